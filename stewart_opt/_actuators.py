@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import real_number
 from .errors import LegParameterError
 
-__all__ = ["HydraulicActuator", "PneumaticActuator"]
+__all__ = ["HydraulicActuator", "PneumaticActuator", "Actuator", "valve_damping"]
 
 
 def _positive(name: str, value: float, unit: str, *, zero: bool = False) -> float:
@@ -63,6 +63,36 @@ class _Cylinder:
         V2 = self.rod_dead_volume + self.rod_area * (self.travel - x)
         with np.errstate(divide="ignore"):
             return cap_modulus * self.cap_area**2 / V1 + rod_modulus * self.rod_area**2 / V2
+
+    def valve_damping(self, flow_pressure_coefficient: float) -> float:
+        """Leg damping (N s/m) through a centred valve: :func:`valve_damping` on the cap area."""
+        return valve_damping(self.cap_area, flow_pressure_coefficient)
+
+
+def valve_damping(piston_area: float, flow_pressure_coefficient: float) -> float:
+    """Leg damping (N s/m) of a cylinder held by a centred valve, linearised.
+
+    Parameters
+    ----------
+    piston_area : float
+        ``A_p``, m^2: the area the load pressure acts on (the cap area of an unequal
+        cylinder, with the load pressure ``p_L = p1 - (A2/A1) p2``).
+    flow_pressure_coefficient : float
+        ``K_ce = K_c + C_tp``, m^3/(s Pa): the valve's flow-pressure coefficient at its
+        operating point plus the cylinder's total leakage coefficient.
+
+    Notes
+    -----
+    Linearised at a centred valve, the load flow is ``q_L = -K_ce p_L`` and, below the
+    oil column's own resonance, equals the swept flow ``A_p v``; the force ``A_p p_L``
+    is then ``-(A_p^2 / K_ce) v`` (Merritt, *Hydraulic Control Systems*, 1967, §6-2), a
+    dashpot of ``delta = A_p^2 / K_ce`` that does not change with the piston position.
+    The same linearisation holds for a pneumatic valve with its volumetric coefficient at
+    the operating pressure.
+    """
+    A = _positive("piston_area", piston_area, "m^2")
+    K_ce = _positive("flow_pressure_coefficient", flow_pressure_coefficient, "m^3/(s Pa)")
+    return A**2 / K_ce
 
 
 @dataclass(frozen=True)
@@ -141,3 +171,7 @@ class PneumaticActuator(_Cylinder):
         """Air-column stiffness (N/m) at leg lengths ``length`` (m), any shape."""
         n = self.polytropic_index
         return self._column(length, n * self.cap_pressure, n * self.rod_pressure)
+
+
+#: An actuator model: leg stiffness as a function of the leg length.
+Actuator = HydraulicActuator | PneumaticActuator

@@ -8,7 +8,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ._criteria import duffin_test, eigenstiffnesses, frequencies_over
+from ._criteria import damping_scale, duffin_test, eigenstiffnesses, frequencies_over, workspace_damping_scale
 from ._geometry import Geometry
 from ._modal import (
     ScrewAxis,
@@ -19,7 +19,7 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
-from ._model import Legs, RigidBody, StrutInertia, assemble
+from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, is_proportional
 from ._poses import Poses
 from ._workspace import Limits, Workspace, check_limits
 from .errors import EmptyWorkspaceError, SingularConfigurationError
@@ -80,6 +80,12 @@ class PoseAnalysis:
     duffin_nu : float or None
         The certificate ``nu`` (1/s) for non-proportional damping, when it exists.
     duffin_reason : str or None
+    damping_scale : float
+        The least factor on the legs' damping that over-damps this pose (joint friction
+        held fixed; see :func:`damping_scale`): over-damped iff below 1; ``xi*/xi`` when
+        ``D = xi K``.
+    model : tuple of str
+        What the model adds to the paper's (actuators, joint friction, static load).
     """
 
     pose: Poses
@@ -98,6 +104,8 @@ class PoseAnalysis:
     eigenstiffness_positive_definite: bool
     duffin_nu: float | None
     duffin_reason: str | None
+    damping_scale: float = float("nan")
+    model: tuple[str, ...] = ()
 
     @property
     def frequencies_hz(self) -> NDArray[np.float64]:
@@ -130,6 +138,8 @@ class PoseAnalysis:
             "eigenstiffness_positive_definite": self.eigenstiffness_positive_definite,
             "duffin_nu": self.duffin_nu,
             "duffin_reason": self.duffin_reason,
+            "damping_scale": _finite_or_none(self.damping_scale),
+            "model": list(self.model),
         }
 
 
@@ -159,7 +169,12 @@ def _equivalent_nu(legs: Legs) -> float:
 
 
 def analyze_pose(
-    geometry: Geometry, body: RigidBody, legs: Legs, pose: Poses, struts: StrutInertia | None = None
+    geometry: Geometry,
+    body: RigidBody,
+    legs: Legs,
+    pose: Poses,
+    struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
 ) -> PoseAnalysis:
     """Frequencies, harmonic screws, damped spectrum and the over-damping verdict at one pose.
 
@@ -171,15 +186,17 @@ def analyze_pose(
         The pose (the first of the batch is used).
     struts : StrutInertia, optional
         Leg masses; massless legs by default.
+    extensions : ModelExtensions, optional
+        Actuators, joint friction, static load; the paper's model by default.
 
     Notes
     -----
-    With ``D = xi K`` the verdict is the paper's test ``xi^2 K - 4N > 0`` and the
-    eigenvalues are the closed form of §6; otherwise the verdict is Duffin's test and the
-    eigenvalues come from the first-order form of §5.
+    With ``D = xi K`` (one ratio ``delta/k`` and no extension) the verdict is the paper's
+    test ``xi^2 K - 4N > 0`` and the eigenvalues are the closed form of §6; otherwise the
+    verdict is Duffin's test and the eigenvalues come from the first-order form of §5.
     """
     pose = pose[:1]
-    m = assemble(geometry, body, legs, pose, struts)
+    m = assemble(geometry, body, legs, pose, struts, extensions)
     K, D, N = m.K[0], m.D[0], m.N[0]
     try:
         modes = harmonic_screws(K, N)
@@ -196,7 +213,9 @@ def analyze_pose(
     nu: float | None = None
     reason: str | None = None
     margin: float | None = None
-    if xi is not None:
+    if is_proportional(legs, extensions):
+        assert xi is not None
+        scale = xi_star / xi if xi > 0 else np.inf
         lam = sort_eigenvalues(proportional_eigenvalues(modes.mu, xi).ravel())
         margin = xi**2 * float(modes.mu[0]) ** 2 - 4.0
         overdamped = margin > 0
@@ -204,6 +223,8 @@ def analyze_pose(
         certificate = eigenstiffnesses(xi**2 * K - 4 * N)
         criterion = PAPER
     else:
+        D_legs = damping_matrix(m.lines, legs.damping)[0]
+        scale = float(damping_scale(K, D_legs, N, D - D_legs).scale[0])
         lam = damped_spectrum(K, D, N).eigenvalues
         duffin = duffin_test(K, D, N)
         overdamped = bool(duffin.overdamped[0])
@@ -231,6 +252,8 @@ def analyze_pose(
         eigenstiffness_positive_definite=bool(certificate.positive_definite),
         duffin_nu=nu,
         duffin_reason=reason,
+        damping_scale=float(scale),
+        model=tuple((extensions or ModelExtensions()).describe()),
     )
 
 
@@ -266,6 +289,11 @@ class WorkspaceAnalysis:
     overdamped : (P,) bool ndarray
         Per pose, by the criterion of :class:`PoseAnalysis`.
     criterion : str
+    damping_scale : (P,) ndarray or None
+        Per pose, the least factor on the legs' damping that over-damps it (Duffin's
+        criterion; None when D = xi K, where it is ``xi* / xi`` at every pose).
+    model : tuple of str
+        What the model adds to the paper's.
     """
 
     poses_evaluated: int
@@ -279,6 +307,13 @@ class WorkspaceAnalysis:
     overdamped: NDArray[np.bool_]
     criterion: str
     workspace: Workspace | None = None
+    damping_scale: NDArray[np.float64] | None = None
+    model: tuple[str, ...] = ()
+
+    @property
+    def max_damping_scale(self) -> float | None:
+        """The least factor on the legs' damping that over-damps every pose (Duffin), or None."""
+        return None if self.damping_scale is None else float(self.damping_scale.max())
 
     @property
     def worst_pose(self) -> Poses:
@@ -298,6 +333,10 @@ class WorkspaceAnalysis:
             "min_xi_overdamped": self.min_xi_overdamped,
             "overdamped_fraction": self.overdamped_fraction,
             "criterion": self.criterion,
+            "model": list(self.model),
+            "max_damping_scale": _finite_or_none(self.max_damping_scale)
+            if self.max_damping_scale is not None
+            else None,
             "frequency_range_hz": [[float(lo), float(hi)] for lo, hi in self.frequency_range_hz],
             "sampling": _sampling(self.workspace),
         }
@@ -348,36 +387,42 @@ def analyze_workspace(
     workspace: Workspace,
     limits: Limits | None = None,
     struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
 ) -> WorkspaceAnalysis:
     """Frequencies and the over-damping verdict at every feasible pose of a workspace.
 
     Parameters
     ----------
-    geometry, body, legs, struts
-        The design.
+    geometry, body, legs, struts, extensions
+        The design and its model.
     workspace : Workspace
         Sampled around ``geometry.home``; poses outside ``limits`` are left out.
     limits : Limits, optional
 
     Notes
     -----
-    With non-proportional damping each pose gets Duffin's test; ``worst_index`` is still
-    the pose of the lowest frequency (the one that decides ``xi*``).
+    With non-proportional damping (unequal ``delta/k``, or any extension) each pose gets
+    Duffin's criterion through :func:`damping_scale`, and ``worst_index`` is the pose
+    that needs the most damping; with ``D = xi K`` it is the pose of the lowest
+    frequency, the one that decides ``xi*``.
     """
     feasible = feasible_poses(geometry, workspace, limits or Limits())
     poses = feasible.poses
-    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices)
-    xi = legs.xi
-    if xi is None:
-        overdamped = np.empty(len(poses), dtype=bool)
-        for start in range(0, len(poses), 20_000):
-            part = poses[start : start + 20_000]
-            m = assemble(geometry, body, legs, part, struts)
-            overdamped[start : start + len(part)] = duffin_test(m.K, m.D, m.N).overdamped
-    else:
+    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
+    proportional = is_proportional(legs, extensions)
+    xi = legs.xi if proportional else None
+    scale = None
+    if proportional:
+        assert xi is not None
         overdamped = xi**2 * mu[:, 0] ** 2 - 4.0 > 0
-    worst = int(np.argmin(mu[:, 0]))
-    mu_min = float(mu[worst, 0])
+        worst = int(np.argmin(mu[:, 0]))
+    else:
+        scale = workspace_damping_scale(
+            geometry, body, legs, poses, struts=struts, extensions=extensions, index=feasible.indices
+        )
+        overdamped = scale < 1.0
+        worst = int(np.argmax(scale))
+    mu_min = float(mu[:, 0].min())
     return WorkspaceAnalysis(
         poses_evaluated=len(poses),
         poses_excluded=feasible.excluded,
@@ -388,6 +433,8 @@ def analyze_workspace(
         min_margin=None if xi is None else xi**2 * mu_min**2 - 4.0,
         min_xi_overdamped=2.0 / mu_min,
         overdamped=overdamped,
-        criterion=PAPER if xi is not None else DUFFIN,
+        criterion=PAPER if proportional else DUFFIN,
         workspace=workspace,
+        damping_scale=scale,
+        model=tuple((extensions or ModelExtensions()).describe()),
     )

@@ -16,10 +16,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._analysis import slowest_decay_rate
-from ._criteria import workspace_mu_min
+from ._criteria import equivalent_margin, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
-from ._modal import natural_frequencies
-from ._model import Legs, RigidBody, StrutInertia, assemble
+from ._modal import _state_matrix, natural_frequencies
+from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, is_proportional
 from ._poses import Poses
 from ._workspace import Limits, limit_excess
 from .errors import OptionError, SingularConfigurationError
@@ -38,6 +38,11 @@ class DesignEvaluation:
         The workspace poses, P of them.
     limits : Limits
         Stroke and joint angle limits.
+    extensions : ModelExtensions, optional
+        Actuators, joint friction, static load. With any of them D is not ``xi K`` and
+        the damping measures come from Duffin's criterion (:func:`damping_scale`): the
+        margin is ``4 (1/s^2 - 1)`` with ``s`` the least factor on the legs' damping, which
+        is the paper's margin when ``D = xi K``.
     """
 
     def __init__(
@@ -48,10 +53,15 @@ class DesignEvaluation:
         poses: Poses,
         limits: Limits | None = None,
         struts: StrutInertia | None = None,
+        extensions: ModelExtensions | None = None,
     ) -> None:
         self.geometry, self.body, self.legs, self.poses = geometry, body, legs, poses
         self.limits = limits or Limits()
         self.struts = struts
+        self.extensions = extensions
+        self.proportional = is_proportional(legs, extensions)
+        # Friction changes D only: the compiled frequency kernel (constant k) still applies.
+        self._paper_stiffness = extensions is None or (extensions.actuator is None and extensions.load is None)
         xi = legs.xi
         if xi is None:
             raise OptionError("the catalogue's measures need legs with one ratio xi = delta/k")
@@ -70,13 +80,13 @@ class DesignEvaluation:
     @cached_property
     def mu(self) -> NDArray[np.float64]:
         """All frequencies ``(P, 6)``, rad/s (numpy path)."""
-        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts)
+        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
         return natural_frequencies(m.K, m.N)
 
     @cached_property
     def worst(self) -> tuple[float, int]:
         """``(mu_min, index)``: the lowest frequency over the poses (rad/s) and where."""
-        if "mu" in self.__dict__:
+        if "mu" in self.__dict__ or not self._paper_stiffness:
             i = int(np.argmin(self.mu[:, 0]))
             return float(self.mu[i, 0]), i
         mu2, i, _ = workspace_mu_min(self.geometry, self.body, self.legs, self.poses, struts=self.struts)
@@ -85,6 +95,37 @@ class DesignEvaluation:
     @property
     def mu_min(self) -> float:
         return self.worst[0]
+
+    @cached_property
+    def damping_scale(self) -> float:
+        """The least factor on the legs' damping that over-damps every pose (Duffin)."""
+        if self.proportional:
+            return 2.0 / (self.xi * self.mu_min) if self.xi > 0 else np.inf
+        scale = workspace_damping_scale(
+            self.geometry, self.body, self.legs, self.poses, struts=self.struts, extensions=self.extensions
+        )
+        return float(scale.max())
+
+    @property
+    def margin(self) -> float:
+        """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K)."""
+        if self.proportional:
+            return self.xi**2 * self.mu_min**2 - 4.0
+        return float(equivalent_margin(self.damping_scale))
+
+    @property
+    def min_xi(self) -> float:
+        """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s."""
+        return 2.0 / self.mu_min if self.proportional else self.damping_scale * self.xi
+
+    @property
+    def settling_rate(self) -> float:
+        """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
+        if self.proportional:
+            return slowest_decay_rate(self.mu, self.xi)
+        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
+        lam = np.linalg.eigvals(_state_matrix(m.K, m.D, m.N))
+        return float(np.min(-lam.real))
 
 
 @dataclass(frozen=True)
@@ -140,10 +181,10 @@ MEASURES: dict[str, Measure] = {
             "margin",
             "max",
             "1",
-            "worst over-damping margin xi^2 mu_min^2 - 4 over the poses",
-            lambda e: e.xi**2 * e.mu_min**2 - 4.0,
+            "worst over-damping margin xi^2 mu_min^2 - 4 over the poses (4 (1/s^2 - 1) beyond the paper)",
+            lambda e: e.margin,
         ),
-        Measure("min_xi", "min", "s", "xi* = 2 / mu_min over the poses", lambda e: 2.0 / e.mu_min),
+        Measure("min_xi", "min", "s", "xi* = 2 / mu_min over the poses (Duffin beyond the paper)", lambda e: e.min_xi),
         Measure(
             "fundamental_frequency",
             "max",
@@ -156,7 +197,7 @@ MEASURES: dict[str, Measure] = {
             "max",
             "1/s",
             "slowest decay rate |Re lambda| over the poses at the design's xi",
-            lambda e: slowest_decay_rate(e.mu, e.xi),
+            lambda e: e.settling_rate,
         ),
         Measure(
             "isotropy",

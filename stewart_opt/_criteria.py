@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -18,7 +19,7 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
-from ._model import Legs, RigidBody, StrutInertia, assemble
+from ._model import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
 from ._poses import Poses
 from .errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
 
@@ -40,6 +41,10 @@ __all__ = [
     "rayleigh_bounds",
     "DuffinResult",
     "duffin_test",
+    "DampingScale",
+    "damping_scale",
+    "equivalent_margin",
+    "workspace_damping_scale",
 ]
 
 #: The reciprocal-product matrix: ``s1^T Q0 s2`` is the reciprocal product of two screws.
@@ -134,6 +139,41 @@ def _legs_xi(legs: Legs) -> float:
     return xi
 
 
+def _chunked(
+    geometry: Geometry,
+    body: RigidBody,
+    legs: Legs,
+    poses: Poses,
+    struts: StrutInertia | None,
+    extensions: ModelExtensions | None,
+    index: NDArray[np.intp] | None,
+    fn: Callable[[ModelMatrices], NDArray[np.float64]],
+    width: int,
+) -> NDArray[np.float64]:
+    """``fn`` of the model at every pose, in chunks that bound the memory; errors name the
+    pose's index in the caller's batch (through ``index``) and its position."""
+    out = np.empty((len(poses), width))
+    for start in range(0, len(poses), _CHUNK):
+        chunk = poses[start : start + _CHUNK]
+        try:
+            model = assemble(geometry, body, legs, chunk, struts, extensions)
+            out[start : start + len(chunk)] = fn(model).reshape(len(chunk), width)
+        except (SingularConfigurationError, ZeroLengthLegError) as exc:
+            local = start + max(exc.pose_index, 0)
+            i = int(index[local]) if index is not None else local
+            position = poses.position[local]
+            if isinstance(exc, ZeroLengthLegError):
+                raise ZeroLengthLegError(zero_length_message(exc.leg, i, position), i, exc.leg) from None
+            raise SingularConfigurationError(
+                f"the stiffness matrix K is singular at pose {i} (position {position.tolist()} m, "
+                f"rpy {np.rad2deg(poses.rpy[local]).round(4).tolist()} deg): the legs cannot resist some small "
+                "motion there; move the pose or change the joint layout",
+                pose_index=i,
+                position=tuple(position.tolist()),
+            ) from None
+    return out
+
+
 def frequencies_over(
     geometry: Geometry,
     body: RigidBody,
@@ -141,13 +181,14 @@ def frequencies_over(
     poses: Poses,
     struts: StrutInertia | None = None,
     index: NDArray[np.intp] | None = None,
+    extensions: ModelExtensions | None = None,
 ) -> NDArray[np.float64]:
     """Natural frequencies at every pose, in chunks that bound the memory.
 
     Parameters
     ----------
-    geometry, body, legs, struts
-        The design.
+    geometry, body, legs, struts, extensions
+        The design and its model.
     poses : Poses
         P poses.
     index : (P,) int array, optional
@@ -163,26 +204,117 @@ def frequencies_over(
     SingularConfigurationError, ZeroLengthLegError
         At some pose; the error names its index (mapped through ``index``) and position.
     """
-    out = np.empty((len(poses), 6))
-    for start in range(0, len(poses), _CHUNK):
-        chunk = poses[start : start + _CHUNK]
-        try:
-            model = assemble(geometry, body, legs, chunk, struts)
-            out[start : start + len(chunk)] = natural_frequencies(model.K, model.N)
-        except (SingularConfigurationError, ZeroLengthLegError) as exc:
-            local = start + exc.pose_index
-            i = int(index[local]) if index is not None else local
-            position = poses.position[local]
-            if isinstance(exc, ZeroLengthLegError):
-                raise ZeroLengthLegError(zero_length_message(exc.leg, i, position), i, exc.leg) from None
-            raise SingularConfigurationError(
-                f"the stiffness matrix K is singular at pose {i} (position {position.tolist()} m, "
-                f"rpy {np.rad2deg(poses.rpy[local]).round(4).tolist()} deg): the legs cannot resist some small "
-                "motion there; move the pose or change the joint layout",
-                pose_index=i,
-                position=tuple(position.tolist()),
-            ) from None
-    return out
+    return _chunked(geometry, body, legs, poses, struts, extensions, index, lambda m: natural_frequencies(m.K, m.N), 6)
+
+
+class DampingScale(NamedTuple):
+    """The least factor on the damping that over-damps each pose (see :func:`damping_scale`)."""
+
+    scale: NDArray[np.float64]
+    """``(P,)``: over-damped exactly where ``scale < 1``; ``inf`` where no factor suffices."""
+    nu: NDArray[np.float64]
+    """``(P,)``, 1/s: Duffin's certificate at that factor (``nu^2 N + nu D + K`` singular)."""
+
+
+def damping_scale(
+    K: ArrayLike, D: ArrayLike, N: ArrayLike, D_fixed: ArrayLike | None = None, *, iterations: int = 60
+) -> DampingScale:
+    """The least factor ``s`` such that ``(K, s D + D_fixed, N)`` is over-damped, per pose.
+
+    Parameters
+    ----------
+    K, D, N : (6, 6) or (P, 6, 6) array_like
+        Model matrices in one frame; ``D`` is the damping to be scaled (the legs').
+    D_fixed : (6, 6) or (P, 6, 6) array_like, optional
+        Damping that is not scaled (joint friction).
+
+    Returns
+    -------
+    DampingScale
+
+    Notes
+    -----
+    By Duffin's criterion the system is over-damped iff ``lambda^2 N - lambda D_s + K``
+    is negative definite for some ``lambda > 0`` (``nu = -lambda``), i.e. iff
+    ``s D - D_fixed > lambda N + K / lambda``. With ``D = L L^T`` positive definite the
+    least such ``s`` at a given ``lambda`` is ``f(lambda) = lambda_max(L^-1 (lambda N +
+    K / lambda - D_fixed) L^-T)``, a maximum of functions convex in ``lambda`` whose
+    minimisers ``sqrt(x^T K x / x^T N x)`` lie in ``[mu_min, mu_max]``; so ``s* = min f``
+    is found by golden section over ``log lambda`` in that bracket. The factor is
+    monotone: more damping never undoes over-damping. With ``D = xi K`` and no
+    ``D_fixed``, ``s* = 2 / (xi mu_min) = xi* / xi`` and ``lambda = mu_min`` (the paper's
+    test), which the tests check.
+    """
+    K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
+    F = np.zeros_like(D) if D_fixed is None else np.asarray(D_fixed, dtype=float)
+    K, D, N, F = (M.reshape(-1, 6, 6) for M in np.broadcast_arrays(K, D, N, F))
+    P = len(K)
+    mu = natural_frequencies(K, N)
+    scale = np.full(P, np.inf)
+    nu = np.full(P, np.nan)
+    d_low = np.linalg.eigvalsh(D)
+    # A damping matrix with a null direction cannot be scaled into over-damping.
+    ok = d_low[:, 0] > 1e-12 * np.maximum(np.abs(d_low[:, -1]), 1e-300)
+    if not ok.any():
+        return DampingScale(scale, nu)
+    Linv = np.linalg.inv(np.linalg.cholesky(D[ok]))
+    LinvT = np.swapaxes(Linv, -1, -2)
+    AN, AK, AF = (Linv @ M[ok] @ LinvT for M in (N, K, F))
+
+    def f(t: NDArray[np.float64]) -> NDArray[np.float64]:
+        lam = np.exp(t)[:, None, None]
+        M = lam * AN + AK / lam - AF
+        return np.asarray(np.linalg.eigvalsh(0.5 * (M + np.swapaxes(M, -1, -2)))[:, -1], dtype=float)
+
+    a, b = np.log(mu[ok, 0]), np.log(mu[ok, -1])
+    g = (np.sqrt(5) - 1) / 2
+    x1, x2 = b - g * (b - a), a + g * (b - a)
+    f1, f2 = f(x1), f(x2)
+    for _ in range(iterations):
+        left = f1 < f2
+        a, b = np.where(left, a, x1), np.where(left, x2, b)
+        x1, x2 = np.where(left, b - g * (b - a), x2), np.where(left, x1, a + g * (b - a))
+        fn = f(np.where(left, x1, x2))
+        f1, f2 = np.where(left, fn, f2), np.where(left, f1, fn)
+    t = 0.5 * (a + b)
+    scale[ok] = f(t)
+    nu[ok] = -np.exp(t)
+    return DampingScale(scale, nu)
+
+
+def equivalent_margin(scale: ArrayLike) -> NDArray[np.float64]:
+    """``4 (1/s^2 - 1)``: the paper's margin ``xi^2 mu_min^2 - 4`` when ``D = xi K``
+    (then ``s = xi*/xi``), and the same function of the damping factor otherwise."""
+    s = np.asarray(scale, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(s > 0, 4.0 * (1.0 / np.where(s > 0, s, 1.0) ** 2 - 1.0), np.inf)
+
+
+def workspace_damping_scale(
+    geometry: Geometry,
+    body: RigidBody,
+    legs: Legs,
+    poses: Poses,
+    *,
+    struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
+    index: NDArray[np.intp] | None = None,
+) -> NDArray[np.float64]:
+    """:func:`damping_scale` of the legs' damping (joint friction held fixed) at every pose.
+
+    Returns
+    -------
+    scale : (P,) ndarray
+        The design is over-damped at pose ``p`` iff ``scale[p] < 1``; ``max(scale)``
+        times the legs' damping is the least damping of that shape for the workspace.
+    """
+    fixed_legs = Legs(legs.stiffness, np.zeros(6))
+
+    def scale_of(m: ModelMatrices) -> NDArray[np.float64]:
+        D_legs = damping_matrix(m.lines, legs.damping)
+        return damping_scale(m.K, D_legs, m.N, m.D).scale
+
+    return _chunked(geometry, body, fixed_legs, poses, struts, extensions, index, scale_of, 1)[:, 0]
 
 
 class MuMin(NamedTuple):

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._actuators import Actuator
 from ._geometry import Geometry, leg_lines, leg_vectors, platform_joints
 from ._poses import Poses, rpy_to_matrix
 from ._validate import as_float_array, frozen, per_leg, real_number
@@ -25,6 +26,10 @@ __all__ = [
     "joint_friction_matrix",
     "LoadStiffness",
     "load_stiffness",
+    "JointFriction",
+    "StaticLoad",
+    "ModelExtensions",
+    "is_proportional",
     "assemble",
 ]
 
@@ -486,12 +491,106 @@ def strut_inertia_matrix(geometry: Geometry, poses: Poses, struts: StrutInertia)
     return N
 
 
+@dataclass(frozen=True, eq=False)
+class JointFriction:
+    """Viscous friction in the passive joints (see :func:`joint_friction_matrix`).
+
+    Parameters
+    ----------
+    base, platform : float or (6,)
+        Coefficients of the base and platform joints, N m s/rad, >= 0.
+    """
+
+    base: NDArray[np.float64]
+    platform: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name in ("base", "platform"):
+            values = per_leg(f"{name} joint friction", getattr(self, name), unit="N m s/rad")
+            if np.any(values < 0):
+                i = int(np.argmax(values < 0))
+                raise LegParameterError(
+                    f"{name} joint friction[{i}] = {float(values[i])!r} N m s/rad: friction coefficients must be >= 0"
+                )
+            object.__setattr__(self, name, frozen(values))
+
+
+@dataclass(frozen=True, eq=False)
+class StaticLoad:
+    """Gravity and a constant external force (see :func:`load_stiffness`).
+
+    Parameters
+    ----------
+    gravity : (3,) array_like
+        m/s^2, {F}; ``(0, 0, -9.81)`` for a base on the floor with z up.
+    force : (3,) array_like
+        A dead-load force on the platform, N, {F}.
+    force_point : (3,) array_like
+        Where it acts, m, platform frame {M}.
+    """
+
+    gravity: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    force: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    force_point: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        for name in ("gravity", "force", "force_point"):
+            object.__setattr__(self, name, frozen(as_float_array(name, getattr(self, name), (3,))))
+
+
+@dataclass(frozen=True, eq=False)
+class ModelExtensions:
+    """What the model adds beyond the paper's springs and dashpots (all optional).
+
+    Parameters
+    ----------
+    actuator : HydraulicActuator or PneumaticActuator, optional
+        The legs' stiffness follows the piston position, ``k_i = k(L_i)``, at every pose
+        (``Legs.stiffness`` then holds the home-pose values, for reference only).
+    friction : JointFriction, optional
+        Adds :func:`joint_friction_matrix` to D.
+    load : StaticLoad, optional
+        Adds the geometric stiffness of the loaded legs (:func:`load_stiffness`) to K.
+
+    Notes
+    -----
+    With any of them, D is no longer ``xi K`` at every pose, and the criteria use the
+    general (Duffin) test; with none, the model is exactly the paper's.
+    """
+
+    actuator: Actuator | None = None
+    friction: JointFriction | None = None
+    load: StaticLoad | None = None
+
+    @property
+    def empty(self) -> bool:
+        """True when nothing is added: the paper's model."""
+        return self.actuator is None and self.friction is None and self.load is None
+
+    def describe(self) -> list[str]:
+        """One phrase per extension in use, for reports."""
+        out = []
+        if self.actuator is not None:
+            out.append(f"{type(self.actuator).__name__.removesuffix('Actuator').lower()} actuators")
+        if self.friction is not None:
+            out.append("joint friction")
+        if self.load is not None:
+            out.append("static load")
+        return out
+
+
+def is_proportional(legs: Legs, extensions: ModelExtensions | None = None) -> bool:
+    """Whether ``D = xi K`` at every pose: one ratio ``delta_i / k_i`` and no extension."""
+    return legs.xi is not None and (extensions is None or extensions.empty)
+
+
 def assemble(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
     poses: Poses,
     struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
 ) -> ModelMatrices:
     """K, D and N of the platform at every pose.
 
@@ -505,6 +604,8 @@ def assemble(
         P poses.
     struts : StrutInertia, optional
         Leg masses, adding :func:`strut_inertia_matrix` to N; massless legs by default.
+    extensions : ModelExtensions, optional
+        Actuator stiffness, joint friction and static load; the paper's model by default.
 
     Returns
     -------
@@ -517,10 +618,13 @@ def assemble(
     N = inertia_matrix(body, poses)
     if struts is not None:
         N = N + strut_inertia_matrix(geometry, poses, struts)
-    return ModelMatrices(
-        K=stiffness_matrix(lines, legs.stiffness),
-        D=damping_matrix(lines, legs.damping),
-        N=N,
-        lines=lines,
-        lengths=lengths,
-    )
+    ext = extensions or ModelExtensions()
+    k = legs.stiffness if ext.actuator is None else ext.actuator.stiffness(lengths)
+    K = stiffness_matrix(lines, k)
+    D = damping_matrix(lines, legs.damping)
+    if ext.load is not None:
+        L = ext.load
+        K = K + load_stiffness(geometry, body, poses, L.gravity, L.force, L.force_point).K
+    if ext.friction is not None:
+        D = D + joint_friction_matrix(geometry, poses, ext.friction.base, ext.friction.platform)
+    return ModelMatrices(K=K, D=D, N=N, lines=lines, lengths=lengths)

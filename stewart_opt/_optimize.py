@@ -25,10 +25,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._catalogue import DesignEvaluation, Measure, measure
+from ._criteria import equivalent_margin
 from ._design import Design, DesignSpace, Parameter
 from ._poses import Poses
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
-from ._sizing import refine_worst_pose
+from ._sizing import refine_worst_pose, size_damping_scale
 from ._workspace import Workspace
 from .errors import OptionError, StewartOptError
 
@@ -144,7 +145,13 @@ class DesignObjective:
             tilt = space.leg_inclination(design.geometry)
             violations["leg_inclination"] = (tilt - space.max_leg_inclination) / space.max_leg_inclination
         evaluation = DesignEvaluation(
-            design.geometry, self.problem.body, design.legs, self.poses(design), limits, self.problem.struts
+            design.geometry,
+            self.problem.body,
+            design.legs,
+            self.poses(design),
+            limits,
+            self.problem.struts,
+            self.problem.extensions,
         )
         try:
             excess = evaluation.excess
@@ -694,20 +701,35 @@ def _finish(
         status, message = 2, "no feasible design found: loosen the constraints or widen the design space"
     else:
         design = objective.space.build(best.params)
-        worst, _, _, _ = refine_worst_pose(
-            design.geometry,
-            problem.body,
-            design.legs,
-            _with_corners(problem.require_workspace()),
-            limits=problem.limits,
-            struts=problem.struts,
-            starts=2,
-        )
         xi = design.legs.xi
         assert xi is not None
-        margin = xi**2 * worst.mu_min**2 - 4.0
-        xi_star = 2.0 / worst.mu_min
-        worst_pose = worst.pose
+        if problem.extensions is None:
+            worst, _, _, _ = refine_worst_pose(
+                design.geometry,
+                problem.body,
+                design.legs,
+                _with_corners(problem.require_workspace()),
+                limits=problem.limits,
+                struts=problem.struts,
+                starts=2,
+            )
+            margin = xi**2 * worst.mu_min**2 - 4.0
+            xi_star = 2.0 / worst.mu_min
+            worst_pose = worst.pose
+        else:  # Duffin's criterion: the least factor on the legs' damping
+            sized = size_damping_scale(
+                design.geometry,
+                problem.body,
+                design.legs,
+                _with_corners(problem.require_workspace()),
+                limits=problem.limits,
+                struts=problem.struts,
+                extensions=problem.extensions,
+                starts=2,
+            )
+            margin = float(equivalent_margin(sized.scale_star))
+            xi_star = sized.scale_star * xi
+            worst_pose = sized.pose
         _write(
             run_dir / "best.toml",
             "# Best design of a stewart-opt run; analyze and size read it like any problem file.\n"
@@ -730,9 +752,9 @@ def _finish(
                 "xi": xi,
                 "stiffness": design.legs.stiffness.tolist(),
                 "worst_pose": {
-                    "position": worst.pose.position[0].tolist(),
-                    "rotation_matrix": worst.pose.rotation[0].tolist(),
-                    "rpy_deg": np.rad2deg(worst.pose.rpy[0]).tolist(),
+                    "position": worst_pose.position[0].tolist(),
+                    "rotation_matrix": worst_pose.rotation[0].tolist(),
+                    "rpy_deg": np.rad2deg(worst_pose.rpy[0]).tolist(),
                 },
                 "workspace_poses": problem.require_workspace().samples,
                 "base_points": design.geometry.base_points.tolist(),

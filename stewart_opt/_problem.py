@@ -19,10 +19,20 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._actuators import Actuator, HydraulicActuator, PneumaticActuator
 from ._catalogue import Bound, measure
 from ._design import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
 from ._geometry import Geometry, cubic, leg_lengths, semi_regular
-from ._model import MAX_LEG_DAMPING, MAX_LEG_STIFFNESS, Legs, RigidBody, StrutInertia
+from ._model import (
+    MAX_LEG_DAMPING,
+    MAX_LEG_STIFFNESS,
+    JointFriction,
+    Legs,
+    ModelExtensions,
+    RigidBody,
+    StaticLoad,
+    StrutInertia,
+)
 from ._poses import ROTATION_TOL, Poses, rpy_to_matrix
 from ._workspace import MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
 from .errors import OptionError, ProblemFileError, StewartOptError
@@ -78,7 +88,7 @@ FAMILIES = ("semi_regular", "cubic")
 #: projected onto the nearest rotation; further off they are an error.
 FILE_ROTATION_TOL = 1e-5
 
-_TOP = {"name", "description", "geometry", "body", "legs", "pose", "workspace", "design", "optimize"}
+_TOP = {"name", "description", "geometry", "body", "legs", "load", "pose", "workspace", "design", "optimize"}
 _DESIGN = {
     "family",
     *(name for name in SEMI_REGULAR_PARAMETERS),
@@ -115,7 +125,18 @@ _LEGS = {
     "base_joint_max_angle_deg",
     "platform_joint_max_angle_deg",
     "strut",
+    "actuator",
+    "hydraulic",
+    "pneumatic",
+    "friction",
 }
+#: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
+ACTUATORS = ("spring", "hydraulic", "pneumatic")
+_CYLINDER = {"bore", "rod_diameter", "travel", "retracted_length", "cap_dead_volume", "rod_dead_volume"}
+_HYDRAULIC = {*_CYLINDER, "bulk_modulus", "flow_pressure_coefficient"}
+_PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure", "flow_pressure_coefficient"}
+_FRICTION = {"base", "platform"}
+_LOAD = {"gravity", "force", "force_point"}
 _STRUT = {"cylinder_mass", "cylinder_com", "cylinder_inertia", "rod_mass", "rod_com", "rod_inertia"}
 _POSE = {"position", "rpy_deg", "rotation_matrix"}
 _RANGES = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
@@ -133,6 +154,9 @@ class Problem:
     body : RigidBody
     legs : Legs
     struts : StrutInertia or None
+    extensions : ModelExtensions or None
+        Actuators, joint friction and static load (``[legs] actuator``,
+        ``[legs.friction]``, ``[load]``); None for the paper's model.
     limits : Limits
     pose : Poses
         The analysis pose (the home pose unless ``[pose]`` says otherwise).
@@ -157,6 +181,7 @@ class Problem:
     design: DesignSpace | None = None
     optimize: OptimizeSettings | None = None
     data: dict[str, Any] | None = None
+    extensions: ModelExtensions | None = None
 
     def require_design(self) -> tuple[DesignSpace, OptimizeSettings]:
         """The design space and optimiser settings, or a :class:`ProblemFileError` saying how to add them."""
@@ -452,9 +477,106 @@ def _body(s: _Section) -> RigidBody:
     )
 
 
-def _legs(s: _Section) -> tuple[Legs, StrutInertia | None, Limits]:
+def _cylinder(s: _Section, kind: str, stroke: NDArray[np.float64] | None) -> dict[str, float]:
+    """Chamber geometry from bore and rod diameters (m); travel and retracted length
+    default to the stroke."""
+    bore = s.number("bore", "m", positive=True)
+    rod = s.number("rod_diameter", "m", positive=True)
+    if rod >= bore:
+        raise s.error("rod_diameter", f"= {rod!r} m is not smaller than the bore {bore!r} m: check the diameters")
+    if stroke is None and not (s.has("travel") and s.has("retracted_length")):
+        raise s.error(None, f"the {kind} cylinder needs travel and retracted_length (m), or [legs] stroke")
+    retracted = s.number("retracted_length", "m", None if stroke is None else float(stroke[0]), positive=True)
+    travel = s.number("travel", "m", None if stroke is None else float(stroke[1] - stroke[0]), positive=True)
+    return {
+        "cap_area": math.pi * bore**2 / 4,
+        "rod_area": math.pi * (bore**2 - rod**2) / 4,
+        "travel": travel,
+        "retracted_length": retracted,
+        "cap_dead_volume": s.number("cap_dead_volume", "m^3", 0.0, minimum=0.0),
+        "rod_dead_volume": s.number("rod_dead_volume", "m^3", 0.0, minimum=0.0),
+    }
+
+
+def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> tuple[Actuator | None, float | None]:
+    """The ``[legs]`` actuator model and, when its table gives a valve coefficient, the
+    leg damping it implies (N s/m)."""
+    kind = s.text("actuator", "spring")
+    if kind not in ACTUATORS:
+        raise s.error("actuator", f"= {kind!r} is unknown: choose one of {', '.join(ACTUATORS)}")
+    for other in ("hydraulic", "pneumatic"):
+        if s.has(other) and other != kind:
+            raise s.error(other, f"is given but actuator = {kind!r}: set actuator = {other!r} or remove [legs.{other}]")
+    if kind == "spring":
+        return None, None
+    if not s.has(kind):
+        raise s.error(kind, f"is missing: actuator = {kind!r} needs a [legs.{kind}] table (see README)")
+    if s.has("stiffness"):
+        raise s.error(
+            "stiffness", f"is given with actuator = {kind!r}: the {kind} model gives the stiffness; remove it"
+        )
+    t = s.table(kind)
+    t.check_keys(_HYDRAULIC if kind == "hydraulic" else _PNEUMATIC)
+    chambers = _cylinder(t, kind, stroke)
+    actuator: Actuator
+    if kind == "hydraulic":
+        modulus = t.number("bulk_modulus", "Pa", positive=True)
+        actuator = t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))
+    else:
+        n = t.number("polytropic_index", "", 1.4, positive=True)
+        p1, p2 = (
+            t.number("cap_pressure", "Pa (absolute)", positive=True),
+            t.number("rod_pressure", "Pa (absolute)", positive=True),
+        )
+        actuator = t.build(
+            None, lambda: PneumaticActuator(**chambers, polytropic_index=n, cap_pressure=p1, rod_pressure=p2)
+        )
+    delta = None
+    if t.has("flow_pressure_coefficient"):
+        coefficient = t.number("flow_pressure_coefficient", "m^3/(s Pa)", positive=True)
+        delta = actuator.valve_damping(coefficient)
+    return actuator, delta
+
+
+def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> ModelExtensions | None:
+    friction = load = None
+    if legs.has("friction"):
+        t = legs.table("friction")
+        t.check_keys(_FRICTION)
+        base, platform = t.per_leg("base", "N m s/rad", 0.0), t.per_leg("platform", "N m s/rad", 0.0)
+        friction = t.build(None, lambda: JointFriction(base, platform))
+    if top.has("load"):
+        t = top.table("load")
+        t.check_keys(_LOAD)
+        load = StaticLoad(
+            t.array("gravity", (3,), "m/s^2 (world frame)", default=[0.0, 0.0, -9.81]),
+            t.array("force", (3,), "N (world frame)", default=[0.0, 0.0, 0.0]),
+            t.array("force_point", (3,), "m (platform frame)", default=[0.0, 0.0, 0.0]),
+        )
+    ext = ModelExtensions(actuator, friction, load)
+    return None if ext.empty else ext
+
+
+def _legs(s: _Section, geometry: Geometry) -> tuple[Legs, StrutInertia | None, Limits, Actuator | None]:
     s.check_keys(_LEGS)
-    k = _leg_values(s, "stiffness", "N/m", None, positive=True, below=MAX_LEG_STIFFNESS)
+    stroke = s.array("stroke", (2,), "m ([min, max] leg length)") if s.has("stroke") else None
+    actuator, valve_delta = _actuator(s, stroke)
+    if actuator is None:
+        k = _leg_values(s, "stiffness", "N/m", None, positive=True, below=MAX_LEG_STIFFNESS)
+    else:
+        home = leg_lengths(geometry, geometry.home)[0]
+        k = s.build("actuator", lambda: actuator.stiffness(home))
+        if stroke is None:  # the cylinder's travel is the stroke
+            stroke = np.array([actuator.retracted_length, actuator.retracted_length + actuator.travel])
+    given = [key for key in ("damping", "xi") if s.has(key)]
+    if valve_delta is not None and given:
+        raise s.error(
+            given[0],
+            f"and [legs.{s.text('actuator')}] flow_pressure_coefficient are both given: the valve sets the damping; "
+            "give one of them",
+        )
+    if valve_delta is not None:
+        return (*_legs_rest(s, Legs(k, np.full(6, valve_delta)), stroke), actuator)
     if s.has("damping") and s.has("xi"):
         raise s.error("xi", "and damping are both given: give damping (N s/m per leg) or xi = delta/k (s)")
     if s.has("xi"):
@@ -469,6 +591,10 @@ def _legs(s: _Section) -> tuple[Legs, StrutInertia | None, Limits]:
     else:
         delta = _leg_values(s, "damping", "N s/m", 0.0, positive=False, below=MAX_LEG_DAMPING)
         legs = s.build("damping", lambda: Legs(k, delta))
+    return (*_legs_rest(s, legs, stroke), actuator)
+
+
+def _legs_rest(s: _Section, legs: Legs, stroke: NDArray[np.float64] | None) -> tuple[Legs, StrutInertia | None, Limits]:
     struts = None
     if s.has("strut"):
         t = s.table("strut")
@@ -476,7 +602,6 @@ def _legs(s: _Section) -> tuple[Legs, StrutInertia | None, Limits]:
         units = {"mass": "kg", "com": "m", "inertia": "kg m^2"}
         values = {key: t.per_leg(key, units[key.split("_")[1]], default=0.0) for key in sorted(_STRUT)}
         struts = t.build(None, lambda: StrutInertia(**values))
-    stroke = s.array("stroke", (2,), "m ([min, max] leg length)") if s.has("stroke") else None
 
     def angle(key: str) -> float | None:
         if not s.has(key):
@@ -711,7 +836,8 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     geometry = _geometry(top.table("geometry"))
     body = _body(top.table("body"))
     legs_section = top.table("legs")
-    legs, struts, limits = _legs(legs_section)
+    legs, struts, limits, actuator = _legs(legs_section, geometry)
+    extensions = _extensions(top, legs_section, actuator)
     _check_stroke(legs_section, geometry, geometry.home, limits, "home pose")
     pose = _pose(top.table("pose"), geometry) if top.has("pose") else geometry.home
     _check_stroke(legs_section, geometry, pose, limits, "analysis pose ([pose])")
@@ -743,6 +869,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
         design=design,
         optimize=settings,
         data=data,
+        extensions=extensions,
     )
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -10,9 +11,10 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from ._analysis import feasible_poses, pose_dict, slowest_decay_rate
-from ._criteria import frequencies_over
+from ._criteria import frequencies_over, workspace_damping_scale
 from ._geometry import Geometry
-from ._model import Legs, RigidBody, StrutInertia
+from ._modal import _state_matrix
+from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
 from ._poses import Poses
 from ._workspace import Limits, Workspace, check_limits
 from .errors import OptionError
@@ -21,6 +23,8 @@ __all__ = [
     "WorstPose",
     "RefinedWorkspace",
     "SizingResult",
+    "ScaleSizingResult",
+    "size_damping_scale",
     "refine_worst_pose",
     "size_damping",
     "DEFAULT_SAFETY_FACTORS",
@@ -90,6 +94,7 @@ def refine_worst_pose(
     *,
     limits: Limits | None = None,
     struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
     starts: int = 4,
     max_evaluations: int = 600,
 ) -> RefinedWorkspace:
@@ -103,8 +108,8 @@ def refine_worst_pose(
 
     Parameters
     ----------
-    geometry, body, legs, struts
-        The design.
+    geometry, body, legs, struts, extensions
+        The design and its model.
     workspace : Workspace
         A box (refined) or an explicit pose list (not refined).
     limits : Limits, optional
@@ -118,9 +123,8 @@ def refine_worst_pose(
     limits = limits or Limits()
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
-    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices)
-    order = np.argsort(mu[:, 0])
-    best = int(order[0])
+    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
+    best = int(np.argmin(mu[:, 0]))
     sampled, sampled_mu = poses[best], float(mu[best, 0])
     free = workspace.free_axes
     if workspace.poses is not None:
@@ -132,6 +136,31 @@ def refine_worst_pose(
         worst = WorstPose(sampled, sampled_mu, sampled, sampled_mu, offsets, False, 0, 0)
         return RefinedWorkspace(worst, poses, mu, feasible.excluded)
 
+    def objective(pose: Poses) -> float:
+        return float(frequencies_over(geometry, body, legs, pose, struts, extensions=extensions)[0, 0] ** 2)
+
+    best_u, best_f, evaluations, converged = _refine(
+        geometry, workspace, limits, unit_kept, mu[:, 0] ** 2, objective, starts, max_evaluations
+    )
+    offsets = workspace.coordinates(best_u[None])[0]
+    pose = workspace.poses_at(geometry.home, offsets[None])
+    worst = WorstPose(pose, float(np.sqrt(best_f)), sampled, sampled_mu, offsets, True, evaluations, converged)
+    return RefinedWorkspace(worst, poses, mu, feasible.excluded)
+
+
+def _refine(
+    geometry: Geometry,
+    workspace: Workspace,
+    limits: Limits,
+    unit_kept: NDArray[np.float64],
+    values: NDArray[np.float64],
+    f: Callable[[Poses], float],
+    starts: int,
+    max_evaluations: int,
+) -> tuple[NDArray[np.float64], float, int, int]:
+    """Bounded Nelder-Mead searches minimising ``f`` over the workspace's unit box from the
+    ``starts`` samples of lowest ``values``; poses outside the limits count as ``inf``.
+    Returns the best unit point, its value, the evaluations and the converged searches."""
     evaluations = 0
 
     def objective(u: NDArray[np.float64]) -> float:
@@ -140,25 +169,23 @@ def refine_worst_pose(
         pose = workspace.poses_at(geometry.home, workspace.coordinates(np.clip(u, 0.0, 1.0)[None]))
         if not check_limits(geometry, pose, limits).ok[0]:
             return np.inf
-        return float(frequencies_over(geometry, body, legs, pose, struts)[0, 0] ** 2)
+        return f(pose)
 
-    best_u, best_f = unit_kept[best], sampled_mu**2
+    order = np.argsort(values)
+    best_u, best_f = unit_kept[int(order[0])], float(values[order[0]])
     converged = 0
     for i in order[:starts]:
         res = minimize(
             objective,
             unit_kept[int(i)],
             method="Nelder-Mead",
-            bounds=[(0.0, 1.0)] * free.size,
-            options={"maxfev": max_evaluations, "xatol": 1e-7, "fatol": 1e-12 * best_f},
+            bounds=[(0.0, 1.0)] * unit_kept.shape[1],
+            options={"maxfev": max_evaluations, "xatol": 1e-7, "fatol": 1e-12 * abs(best_f)},
         )
         converged += bool(res.success)
         if np.isfinite(res.fun) and res.fun < best_f:
             best_u, best_f = np.clip(res.x, 0.0, 1.0), float(res.fun)
-    offsets = workspace.coordinates(best_u[None])[0]
-    pose = workspace.poses_at(geometry.home, offsets[None])
-    worst = WorstPose(pose, float(np.sqrt(best_f)), sampled, sampled_mu, offsets, True, evaluations, converged)
-    return RefinedWorkspace(worst, poses, mu, feasible.excluded)
+    return best_u, best_f, evaluations, converged
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,4 +321,183 @@ def size_damping(
         table=table,
         poses_evaluated=len(poses),
         poses_excluded=excluded,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class ScaleSizingResult:
+    """The least common factor on the given leg damping that over-damps the workspace.
+
+    For models where D is not ``xi K`` (actuators with pose-dependent stiffness, joint
+    friction, static load, unequal ``delta/k``): the shape of the damping stays the one
+    given, and Duffin's criterion (:func:`damping_scale`) decides.
+
+    Attributes
+    ----------
+    scale_star : float
+        The least factor ``s*`` on the legs' damping (joint friction held fixed).
+    damping_per_leg : (6,) ndarray
+        ``s* delta_i``, N s/m.
+    pose : Poses
+        The decisive pose (one), refined beyond the samples.
+    sampled_pose : Poses
+        The sample that needed the most damping.
+    sampled_scale : float
+        Its factor; never above ``scale_star``.
+    refined : bool
+    evaluations, converged : int
+        Of the refinement (as :class:`WorstPose`).
+    safety_factor : float
+    damping : (6,) ndarray
+        ``safety_factor * s* * delta_i``, N s/m.
+    margin : float
+        The equivalent margin ``4 (f^2 - 1)`` at that damping (see :func:`equivalent_margin`).
+    slowest_decay_rate : float
+        At the chosen damping, the slowest pole's ``|Re lambda|`` over the poses, 1/s.
+    table : list of dict
+        Per safety factor: ``damping_per_leg``, ``margin`` and ``slowest_decay_rate``.
+    poses_evaluated, poses_excluded : int
+    model : tuple of str
+        What the model adds to the paper's.
+    """
+
+    scale_star: float
+    damping_per_leg: NDArray[np.float64]
+    pose: Poses
+    sampled_pose: Poses
+    sampled_scale: float
+    refined: bool
+    evaluations: int
+    converged: int
+    safety_factor: float
+    damping: NDArray[np.float64]
+    margin: float
+    slowest_decay_rate: float
+    table: list[dict[str, Any]]
+    poses_evaluated: int
+    poses_excluded: int
+    model: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "criterion": "Duffin",
+            "model": list(self.model),
+            "damping_scale_min": self.scale_star,
+            "damping_per_leg_at_min_scale": self.damping_per_leg.tolist(),
+            "decisive_pose": pose_dict(self.pose),
+            "sampled_worst_pose": pose_dict(self.sampled_pose),
+            "sampled_damping_scale": self.sampled_scale,
+            "refined": self.refined,
+            "refinement_evaluations": self.evaluations,
+            "refinement_converged_starts": self.converged,
+            "safety_factor": self.safety_factor,
+            "damping_per_leg": self.damping.tolist(),
+            "margin": self.margin,
+            "slowest_decay_rate": self.slowest_decay_rate,
+            "slowest_time_constant": 1.0 / self.slowest_decay_rate,
+            "safety_table": self.table,
+            "poses_evaluated": self.poses_evaluated,
+            "poses_excluded": self.poses_excluded,
+        }
+
+
+def _slowest_decay(K: NDArray[np.float64], D: NDArray[np.float64], N: NDArray[np.float64]) -> float:
+    return float(np.min(-np.linalg.eigvals(_state_matrix(K, D, N)).real))
+
+
+def size_damping_scale(
+    geometry: Geometry,
+    body: RigidBody,
+    legs: Legs,
+    workspace: Workspace,
+    *,
+    limits: Limits | None = None,
+    struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
+    safety_factor: float = 1.0,
+    refine: bool = True,
+    starts: int = 4,
+    max_evaluations: int = 600,
+) -> ScaleSizingResult:
+    """The least factor on the legs' damping that over-damps every pose of a workspace.
+
+    Parameters
+    ----------
+    geometry, body, struts, extensions
+        The platform and its model.
+    legs : Legs
+        The stiffness (for spring legs) and the damping whose shape is kept; with no
+        damping at all, ``delta_i`` proportional to ``k_i`` at the home pose is scaled.
+    workspace : Workspace
+        Poses to cover; poses outside ``limits`` are left out.
+    safety_factor : float
+        Factor (>= 1) on the least damping for the recommendation.
+    refine : bool
+        Refine the samples that need the most damping with a local search in the box.
+
+    Notes
+    -----
+    The factor at each pose is :func:`damping_scale` (Duffin's criterion, exact for any
+    damping matrix); it is monotone in the damping, so ``s* = max_p s_p`` over-damps
+    every pose. With ``D = xi K`` and no extension it equals ``xi* / xi`` of
+    :func:`size_damping`, which the tests check.
+    """
+    if not np.isfinite(safety_factor) or safety_factor < 1:
+        raise OptionError(f"safety_factor = {safety_factor!r}: give a factor >= 1 on the least damping")
+    if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
+        raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
+    if not np.any(legs.damping > 0):
+        legs = Legs(legs.stiffness, legs.stiffness * 1e-3)  # delta proportional to k: the shape to scale
+    limits = limits or Limits()
+    feasible = feasible_poses(geometry, workspace, limits)
+    poses = feasible.poses
+    scale = workspace_damping_scale(
+        geometry, body, legs, poses, struts=struts, extensions=extensions, index=feasible.indices
+    )
+    best = int(np.argmax(scale))
+    sampled, sampled_scale = poses[best], float(scale[best])
+    pose, s_star, refined, evaluations, converged = sampled, sampled_scale, False, 0, 0
+    free = workspace.free_axes
+    if refine and starts > 0 and workspace.poses is None and free.size > 0 and np.isfinite(sampled_scale):
+        unit_kept = workspace.unit_samples()[feasible.indices]
+
+        def negative_scale(p: Poses) -> float:
+            return -float(workspace_damping_scale(geometry, body, legs, p, struts=struts, extensions=extensions)[0])
+
+        best_u, best_f, evaluations, converged = _refine(
+            geometry, workspace, limits, unit_kept, -scale, negative_scale, starts, max_evaluations
+        )
+        offsets = workspace.coordinates(best_u[None])[0]
+        pose, s_star, refined = workspace.poses_at(geometry.home, offsets[None]), -best_f, True
+    both = Poses(np.concatenate([poses.position, pose.position]), np.concatenate([poses.rotation, pose.rotation]))
+    m = assemble(geometry, body, Legs(legs.stiffness, np.zeros(6)), both, struts, extensions)
+    D_legs = damping_matrix(m.lines, legs.damping)
+    table = []
+    for f in sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)}):
+        table.append(
+            {
+                "safety_factor": f,
+                "damping_per_leg": (f * s_star * legs.damping).tolist(),
+                "margin": 4.0 * (f**2 - 1.0),
+                "slowest_decay_rate": _slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
+            }
+        )
+    chosen = next(row for row in table if row["safety_factor"] == float(safety_factor))
+    return ScaleSizingResult(
+        scale_star=s_star,
+        damping_per_leg=s_star * legs.damping,
+        pose=pose,
+        sampled_pose=sampled,
+        sampled_scale=sampled_scale,
+        refined=refined,
+        evaluations=evaluations,
+        converged=converged,
+        safety_factor=float(safety_factor),
+        damping=safety_factor * s_star * legs.damping,
+        margin=4.0 * (safety_factor**2 - 1.0),
+        slowest_decay_rate=float(chosen["slowest_decay_rate"]),
+        table=table,
+        poses_evaluated=len(poses),
+        poses_excluded=feasible.excluded,
+        model=tuple((extensions or ModelExtensions()).describe()),
     )

@@ -62,10 +62,16 @@ def _render_pose(name: str, description: str, doc: dict[str, Any]) -> list[str]:
         )
     else:
         nu = doc["duffin_nu"]
+        why = "model with " + ", ".join(doc["model"]) if doc["model"] else "legs differ in delta/k"
+        scale = doc["damping_scale"]
         out.append(
-            f"legs differ in delta/k: Duffin's test, {doc['duffin_reason']}"
+            f"{why}: D is not xi K, so Duffin's test: {doc['duffin_reason']}"
             + (f" (nu = {nu:.4g} 1/s)" if nu is not None else "")
-            + f"; xi* = 2/mu_min = {doc['min_xi_overdamped']:.4g} s"
+            + (
+                f"; least factor on the leg damping = {scale:.4g} (over-damped below 1)"
+                if scale is not None
+                else "; no factor on the leg damping over-damps this pose"
+            )
         )
     sig = doc["eigenstiffness_signature"]
     definite = "positive definite" if doc["eigenstiffness_positive_definite"] else "not positive definite"
@@ -87,12 +93,18 @@ def _render_workspace(doc: dict[str, Any]) -> list[str]:
     )
     if doc["min_margin"] is not None:
         out.append(f"  min margin {doc['min_margin']:+.4f} at {_pose_text(doc['worst_pose'])}")
+        out.append(
+            f"  xi* over the workspace = {doc['min_xi_overdamped']:.4g} s; over-damped at "
+            f"{100 * doc['overdamped_fraction']:.1f} % of the poses"
+        )
     else:
-        out.append(f"  lowest frequency at {_pose_text(doc['worst_pose'])}")
-    out.append(
-        f"  xi* over the workspace = {doc['min_xi_overdamped']:.4g} s; over-damped at "
-        f"{100 * doc['overdamped_fraction']:.1f} % of the poses"
-    )
+        scale = doc["max_damping_scale"]
+        need = f"{scale:.4g}" if scale is not None else "no factor (some pose has an undamped direction)"
+        out.append(f"  most damping needed at {_pose_text(doc['worst_pose'])} (Duffin's test)")
+        out.append(
+            f"  least factor on the leg damping over the workspace = {need}; over-damped at "
+            f"{100 * doc['overdamped_fraction']:.1f} % of the poses"
+        )
     everywhere = doc["overdamped_fraction"] == 1.0
     out.append(_verdict(everywhere, "over the whole workspace", doc["min_margin"]))
     return out
@@ -140,11 +152,17 @@ def _render_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
     from ._analysis import analyze_pose, analyze_workspace
 
-    pose = analyze_pose(problem.geometry, problem.body, problem.legs, problem.pose, problem.struts)
+    pose = analyze_pose(problem.geometry, problem.body, problem.legs, problem.pose, problem.struts, problem.extensions)
     doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.to_dict()}
     if workspace:
         ws = analyze_workspace(
-            problem.geometry, problem.body, problem.legs, problem.require_workspace(), problem.limits, problem.struts
+            problem.geometry,
+            problem.body,
+            problem.legs,
+            problem.require_workspace(),
+            problem.limits,
+            problem.struts,
+            problem.extensions,
         )
         doc["workspace"] = ws.to_dict()
     if args.json:
@@ -176,10 +194,57 @@ def _cmd_example(args: argparse.Namespace) -> int:
     return _analyze(example_problem(), args, workspace=True)
 
 
+def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
+    out = [
+        f"{name}: least damping over {doc['poses_evaluated']} workspace poses ({doc['poses_excluded']} excluded), "
+        f"model with {', '.join(doc['model'])}: D is not xi K, so Duffin's test decides"
+    ]
+    out.append(f"decisive pose: {_pose_text(doc['decisive_pose'])}")
+    if doc["refined"]:
+        out.append(
+            f"  found by refining the samples that need the most damping ({doc['refinement_evaluations']} "
+            f"evaluations, {doc['refinement_converged_starts']} searches converged); the worst sample needed a "
+            f"factor {doc['sampled_damping_scale']:.5g} at {_pose_text(doc['sampled_worst_pose'])}"
+        )
+    damping = doc["damping_per_leg_at_min_scale"]
+    out.append(
+        f"least factor on the given leg damping s* = {doc['damping_scale_min']:.5g}: damping per leg "
+        + "["
+        + ", ".join(f"{d:.4g}" for d in damping)
+        + "] N s/m"
+    )
+    out.append("safety factor   margin  slowest decay (1/s)  time constant (ms)  damping per leg (N s/m)")
+    for row in doc["safety_table"]:
+        mark = " <" if np.isclose(row["safety_factor"], doc["safety_factor"]) else ""
+        out.append(
+            f"{row['safety_factor']:>13.2f}  {row['margin']:+7.3f}  {row['slowest_decay_rate']:19.1f}"
+            f"  {1e3 / row['slowest_decay_rate']:18.3f}  "
+            + ", ".join(f"{d:.4g}" for d in row["damping_per_leg"])
+            + mark
+        )
+    return out
+
+
 def _cmd_size(args: argparse.Namespace) -> int:
-    from ._sizing import size_damping
+    from ._sizing import size_damping, size_damping_scale
 
     problem = _load(args)
+    if problem.extensions is not None:
+        scaled = size_damping_scale(
+            problem.geometry,
+            problem.body,
+            problem.legs,
+            problem.require_workspace(),
+            limits=problem.limits,
+            struts=problem.struts,
+            extensions=problem.extensions,
+            safety_factor=args.safety_factor,
+            refine=not args.no_refine,
+            starts=args.starts,
+        )
+        doc = {"name": problem.name, "description": problem.description, **scaled.to_dict()}
+        print(json.dumps(doc, indent=2) if args.json else "\n".join(_render_scale_sizing(problem.name, doc)))
+        return 0
     result = size_damping(
         problem.geometry,
         problem.body,
