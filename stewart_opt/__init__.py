@@ -11,23 +11,32 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from . import errors
-from ._actuators import HydraulicActuator, PneumaticActuator
+from ._actuators import (
+    HydraulicActuator,
+    PneumaticActuator,
+    orifice_damping,
+    turbulent_flow_pressure_coefficient,
+)
 from ._analysis import PoseAnalysis, WorkspaceAnalysis, analyze_pose, analyze_workspace, slowest_decay_rate
 from ._catalogue import MEASURES, Bound, DesignEvaluation, Measure, measure
 from ._criteria import (
     Q0,
+    DampingScale,
     DuffinResult,
     Eigenstiffnesses,
     OverdampedCheck,
     WorkspaceMargin,
     all_overdamped,
+    damping_scale,
     duffin_test,
     eigenstiffnesses,
+    equivalent_margin,
     min_xi_overdamped,
     overdamping_margin,
     per_leg_damping,
     rayleigh_bounds,
     rayleigh_quotient,
+    workspace_damping_scale,
     workspace_margin,
     workspace_mu_min,
 )
@@ -52,14 +61,18 @@ from ._modal import (
     sort_eigenvalues,
 )
 from ._model import (
+    JointFriction,
     Legs,
     LoadStiffness,
+    ModelExtensions,
     ModelMatrices,
     RigidBody,
+    StaticLoad,
     StrutInertia,
     assemble,
     damping_matrix,
     inertia_matrix,
+    is_proportional,
     joint_friction_matrix,
     load_stiffness,
     skew,
@@ -70,7 +83,14 @@ from ._optimize import OptimizeResult, list_runs, optimize
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, load_problem, parse_problem
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi
-from ._sizing import SizingResult, WorstPose, refine_worst_pose, size_damping
+from ._sizing import (
+    ScaleSizingResult,
+    SizingResult,
+    WorstPose,
+    refine_worst_pose,
+    size_damping,
+    size_damping_scale,
+)
 from ._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
 
 try:
@@ -109,6 +129,12 @@ __all__ = [
     "PneumaticActuator",
     "LoadStiffness",
     "load_stiffness",
+    "orifice_damping",
+    "turbulent_flow_pressure_coefficient",
+    "JointFriction",
+    "StaticLoad",
+    "ModelExtensions",
+    "is_proportional",
     # modal analysis
     "HarmonicScrews",
     "ScrewAxis",
@@ -142,6 +168,10 @@ __all__ = [
     "rayleigh_bounds",
     "DuffinResult",
     "duffin_test",
+    "DampingScale",
+    "damping_scale",
+    "equivalent_margin",
+    "workspace_damping_scale",
     # workspaces and limits
     "AXES",
     "SAMPLERS",
@@ -159,6 +189,8 @@ __all__ = [
     "SizingResult",
     "refine_worst_pose",
     "size_damping",
+    "ScaleSizingResult",
+    "size_damping_scale",
     # problem files
     "Problem",
     "load_problem",

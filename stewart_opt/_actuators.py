@@ -18,7 +18,13 @@ from numpy.typing import ArrayLike, NDArray
 from ._validate import real_number
 from .errors import LegParameterError
 
-__all__ = ["HydraulicActuator", "PneumaticActuator", "Actuator", "valve_damping"]
+__all__ = [
+    "HydraulicActuator",
+    "PneumaticActuator",
+    "Actuator",
+    "orifice_damping",
+    "turbulent_flow_pressure_coefficient",
+]
 
 
 def _positive(name: str, value: float, unit: str, *, zero: bool = False) -> float:
@@ -64,35 +70,38 @@ class _Cylinder:
         with np.errstate(divide="ignore"):
             return cap_modulus * self.cap_area**2 / V1 + rod_modulus * self.rod_area**2 / V2
 
-    def valve_damping(self, flow_pressure_coefficient: float) -> float:
-        """Leg damping (N s/m) through a centred valve: :func:`valve_damping` on the cap area."""
-        return valve_damping(self.cap_area, flow_pressure_coefficient)
 
-
-def valve_damping(piston_area: float, flow_pressure_coefficient: float) -> float:
-    """Leg damping (N s/m) of a cylinder held by a centred valve, linearised.
+def orifice_damping(piston_area: float, flow_pressure_coefficient: float) -> float:
+    """Damping (N s/m) of a hydraulic dashpot beside the actuator, linearised.
 
     Parameters
     ----------
     piston_area : float
-        ``A_p``, m^2: the area the load pressure acts on (the cap area of an unequal
-        cylinder, with the load pressure ``p_L = p1 - (A2/A1) p2``).
+        ``A``, m^2: the damper piston's effective area (the annulus of a through-rod
+        damper).
     flow_pressure_coefficient : float
-        ``K_ce = K_c + C_tp``, m^3/(s Pa): the valve's flow-pressure coefficient at its
-        operating point plus the cylinder's total leakage coefficient.
+        ``c = dq/dp``, m^3/(s Pa), of its orifice at the operating point; for a turbulent
+        orifice :func:`turbulent_flow_pressure_coefficient`.
 
     Notes
     -----
-    Linearised at a centred valve, the load flow is ``q_L = -K_ce p_L`` and, below the
-    oil column's own resonance, equals the swept flow ``A_p v``; the force ``A_p p_L``
-    is then ``-(A_p^2 / K_ce) v`` (Merritt, *Hydraulic Control Systems*, 1967, §6-2), a
-    dashpot of ``delta = A_p^2 / K_ce`` that does not change with the piston position.
-    The same linearisation holds for a pneumatic valve with its volumetric coefficient at
-    the operating pressure.
+    The piston pushes oil, taken as incompressible in the damper, through the orifice:
+    ``q = A v`` and ``p = q / c``, so the force ``A p = (A^2 / c) v``: a dashpot of
+    ``delta = A^2 / c``, in parallel with the actuator's spring as the paper's leg has it.
+    A valve or bypass on the actuator's own chambers is different: the oil column and the
+    orifice then share the flow and act in series (a Maxwell element with an extra
+    state), which a spring and dashpot in parallel cannot represent; give such damping as
+    an equivalent viscous coefficient.
     """
     A = _positive("piston_area", piston_area, "m^2")
-    K_ce = _positive("flow_pressure_coefficient", flow_pressure_coefficient, "m^3/(s Pa)")
-    return A**2 / K_ce
+    c = _positive("flow_pressure_coefficient", flow_pressure_coefficient, "m^3/(s Pa)")
+    return A**2 / c
+
+
+def turbulent_flow_pressure_coefficient(flow: float, pressure_drop: float) -> float:
+    """``dq/dp = q0 / (2 dp0)`` (m^3/(s Pa)) of a turbulent orifice, ``q ~ sqrt(dp)``, at the
+    operating flow ``q0`` (m^3/s) and pressure drop ``dp0`` (Pa)."""
+    return _positive("flow", flow, "m^3/s") / (2.0 * _positive("pressure_drop", pressure_drop, "Pa"))
 
 
 @dataclass(frozen=True)

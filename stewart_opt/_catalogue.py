@@ -62,10 +62,8 @@ class DesignEvaluation:
         self.proportional = is_proportional(legs, extensions)
         # Friction changes D only: the compiled frequency kernel (constant k) still applies.
         self._paper_stiffness = extensions is None or (extensions.actuator is None and extensions.load is None)
-        xi = legs.xi
-        if xi is None:
-            raise OptionError("the catalogue's measures need legs with one ratio xi = delta/k")
-        self.xi: float = xi
+        #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
+        self.xi: float | None = legs.xi
 
     @cached_property
     def excess(self) -> dict[str, NDArray[np.float64]]:
@@ -96,11 +94,17 @@ class DesignEvaluation:
     def mu_min(self) -> float:
         return self.worst[0]
 
+    def _xi(self) -> float:
+        if self.xi is None:
+            raise OptionError("this measure needs legs with one ratio xi = delta/k: give [legs] xi or a free xi")
+        return self.xi
+
     @cached_property
     def damping_scale(self) -> float:
         """The least factor on the legs' damping that over-damps every pose (Duffin)."""
         if self.proportional:
-            return 2.0 / (self.xi * self.mu_min) if self.xi > 0 else np.inf
+            xi = self._xi()
+            return 2.0 / (xi * self.mu_min) if xi > 0 else np.inf
         scale = workspace_damping_scale(
             self.geometry, self.body, self.legs, self.poses, struts=self.struts, extensions=self.extensions
         )
@@ -110,19 +114,19 @@ class DesignEvaluation:
     def margin(self) -> float:
         """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K)."""
         if self.proportional:
-            return self.xi**2 * self.mu_min**2 - 4.0
+            return self._xi() ** 2 * self.mu_min**2 - 4.0
         return float(equivalent_margin(self.damping_scale))
 
     @property
     def min_xi(self) -> float:
         """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s."""
-        return 2.0 / self.mu_min if self.proportional else self.damping_scale * self.xi
+        return 2.0 / self.mu_min if self.proportional else self.damping_scale * self._xi()
 
     @property
     def settling_rate(self) -> float:
         """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
         if self.proportional:
-            return slowest_decay_rate(self.mu, self.xi)
+            return slowest_decay_rate(self.mu, self._xi())
         m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
         lam = np.linalg.eigvals(_state_matrix(m.K, m.D, m.N))
         return float(np.min(-lam.real))

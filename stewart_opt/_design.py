@@ -154,10 +154,6 @@ class DesignSpace:
             missing = set(SEMI_REGULAR_PARAMETERS) - set(self.start_values)
             if missing:
                 raise OptionError(f"semi_regular design needs start values for {', '.join(sorted(missing))}")
-        if self.xi is None and self.legs.xi is None:
-            raise OptionError(
-                "the legs differ in delta/k, so the margin is not defined: give [legs] xi, or free xi in [design]"
-            )
         if not self.parameters:
             raise OptionError("the design space has no free parameter: give bounds for at least one")
         if self.max_leg_inclination is not None and not 0 < self.max_leg_inclination <= np.pi / 2:
@@ -303,9 +299,12 @@ class DesignSpace:
             k = np.array(pair * 3 if self.symmetry == "3-fold" else pair)
         else:
             k = np.full(6, values["stiffness"])
-        xi = values["xi"] if self.xi is not None else self.legs.xi
-        assert xi is not None
-        return Design(geometry, Legs.proportional(k, xi), dict(values))
+        if self.xi is not None:
+            return Design(geometry, Legs.proportional(k, values["xi"]), dict(values))
+        xi = self.legs.xi
+        # Without a free xi the damping keeps its ratio to k, or its values when the legs differ in delta/k.
+        legs = Legs.proportional(k, xi) if xi is not None else Legs(k, self.legs.damping)
+        return Design(geometry, legs, dict(values))
 
     def joint_spacing(self, geometry: Geometry) -> float:
         """The smallest distance between two joints of one plate, m."""

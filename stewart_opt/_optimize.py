@@ -117,6 +117,12 @@ class DesignObjective:
             keys.append("base_joint_angle")
         if limits.platform_joint_max_angle is not None:
             keys.append("platform_joint_angle")
+        names = [settings.objective, *(bound.name for bound in settings.constraints)]
+        if "min_xi" in names and space.xi is None and space.legs.xi is None:
+            raise OptionError(
+                "min_xi needs legs with one ratio xi = delta/k: give [legs] xi or free xi in [design], or optimise "
+                "the margin (Duffin's 4 (1/s*^2 - 1) for any damping)"
+            )
         self._bound_keys = _bound_keys(settings.constraints)
         keys += self._bound_keys
         #: The constraint names every outcome reports, in this order.
@@ -644,10 +650,19 @@ def best_problem_data(problem: Problem, design: Design) -> dict[str, Any]:
             "shared_joints": g.shared_joints,
         }
     legs = dict(data["legs"])
-    legs.pop("damping", None)
-    k = design.legs.stiffness
-    legs["stiffness"] = float(k[0]) if np.all(k == k[0]) else k.tolist()
-    legs["xi"] = design.legs.xi
+    if problem.design.xi is not None or problem.design.stiffness is not None:
+        # the design's own legs; an actuator model keeps its table (it gives the stiffness)
+        legs.pop("damping", None)
+        legs.pop("damper", None)
+        legs.pop("xi", None)
+        if "actuator" not in legs or legs["actuator"] == "spring":
+            k = design.legs.stiffness
+            legs["stiffness"] = float(k[0]) if np.all(k == k[0]) else k.tolist()
+        if design.legs.xi is not None and problem.extensions is None:
+            legs["xi"] = design.legs.xi
+        else:
+            d = design.legs.damping
+            legs["damping"] = float(d[0]) if np.all(d == d[0]) else d.tolist()
     data["legs"] = legs
     if "poses" not in data.get("workspace", {"poses": None}):
         data["workspace"] = {**data["workspace"], "corners": True}  # as the optimiser scored it
@@ -702,8 +717,8 @@ def _finish(
     else:
         design = objective.space.build(best.params)
         xi = design.legs.xi
-        assert xi is not None
         if problem.extensions is None:
+            assert xi is not None
             worst, _, _, _ = refine_worst_pose(
                 design.geometry,
                 problem.body,
@@ -728,7 +743,7 @@ def _finish(
                 starts=2,
             )
             margin = float(equivalent_margin(sized.scale_star))
-            xi_star = sized.scale_star * xi
+            xi_star = sized.scale_star * xi if xi is not None else None
             worst_pose = sized.pose
         _write(
             run_dir / "best.toml",

@@ -19,7 +19,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._actuators import Actuator, HydraulicActuator, PneumaticActuator
+from ._actuators import (
+    Actuator,
+    HydraulicActuator,
+    PneumaticActuator,
+    orifice_damping,
+    turbulent_flow_pressure_coefficient,
+)
 from ._catalogue import Bound, measure
 from ._design import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
 from ._geometry import Geometry, cubic, leg_lengths, semi_regular
@@ -129,12 +135,14 @@ _LEGS = {
     "hydraulic",
     "pneumatic",
     "friction",
+    "damper",
 }
 #: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
 ACTUATORS = ("spring", "hydraulic", "pneumatic")
 _CYLINDER = {"bore", "rod_diameter", "travel", "retracted_length", "cap_dead_volume", "rod_dead_volume"}
-_HYDRAULIC = {*_CYLINDER, "bulk_modulus", "flow_pressure_coefficient"}
-_PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure", "flow_pressure_coefficient"}
+_HYDRAULIC = {*_CYLINDER, "bulk_modulus"}
+_PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure"}
+_DAMPER = {"bore", "rod_diameter", "flow_pressure_coefficient", "flow", "pressure_drop"}
 _FRICTION = {"base", "platform"}
 _LOAD = {"gravity", "force", "force_point"}
 _STRUT = {"cylinder_mass", "cylinder_com", "cylinder_inertia", "rod_mass", "rod_com", "rod_inertia"}
@@ -498,9 +506,8 @@ def _cylinder(s: _Section, kind: str, stroke: NDArray[np.float64] | None) -> dic
     }
 
 
-def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> tuple[Actuator | None, float | None]:
-    """The ``[legs]`` actuator model and, when its table gives a valve coefficient, the
-    leg damping it implies (N s/m)."""
+def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | None:
+    """The ``[legs]`` actuator model (None for the paper's spring)."""
     kind = s.text("actuator", "spring")
     if kind not in ACTUATORS:
         raise s.error("actuator", f"= {kind!r} is unknown: choose one of {', '.join(ACTUATORS)}")
@@ -508,34 +515,46 @@ def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> tuple[Actuator
         if s.has(other) and other != kind:
             raise s.error(other, f"is given but actuator = {kind!r}: set actuator = {other!r} or remove [legs.{other}]")
     if kind == "spring":
-        return None, None
+        return None
     if not s.has(kind):
         raise s.error(kind, f"is missing: actuator = {kind!r} needs a [legs.{kind}] table (see README)")
     if s.has("stiffness"):
-        raise s.error(
-            "stiffness", f"is given with actuator = {kind!r}: the {kind} model gives the stiffness; remove it"
-        )
+        raise s.error("stiffness", f"is given with actuator = {kind!r}: the {kind} model gives it; remove it")
     t = s.table(kind)
     t.check_keys(_HYDRAULIC if kind == "hydraulic" else _PNEUMATIC)
     chambers = _cylinder(t, kind, stroke)
-    actuator: Actuator
     if kind == "hydraulic":
         modulus = t.number("bulk_modulus", "Pa", positive=True)
-        actuator = t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))
+        return t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))  # type: ignore[no-any-return]
+    n = t.number("polytropic_index", "(1 isothermal to 1.4 adiabatic)", 1.4, positive=True)
+    p1 = t.number("cap_pressure", "Pa (absolute)", positive=True)
+    p2 = t.number("rod_pressure", "Pa (absolute)", positive=True)
+    return t.build(  # type: ignore[no-any-return]
+        None, lambda: PneumaticActuator(**chambers, polytropic_index=n, cap_pressure=p1, rod_pressure=p2)
+    )
+
+
+def _damper(s: _Section) -> float:
+    """Leg damping (N s/m) of the ``[legs.damper]`` table: a through-rod hydraulic dashpot."""
+    t = s.table("damper")
+    t.check_keys(_DAMPER)
+    bore = t.number("bore", "m", positive=True)
+    rod = t.number("rod_diameter", "m", 0.0, minimum=0.0)
+    if rod >= bore:
+        raise t.error("rod_diameter", f"= {rod!r} m is not smaller than the bore {bore!r} m: check the diameters")
+    orifice = [key for key in ("flow", "pressure_drop") if t.has(key)]
+    if t.has("flow_pressure_coefficient") == bool(orifice) or len(orifice) == 1:
+        raise t.error(
+            None,
+            "give flow_pressure_coefficient (m^3/(s Pa)), or flow (m^3/s) and pressure_drop (Pa) of a turbulent "
+            "orifice at the operating point",
+        )
+    if orifice:
+        q0, dp0 = t.number("flow", "m^3/s", positive=True), t.number("pressure_drop", "Pa", positive=True)
+        c = turbulent_flow_pressure_coefficient(q0, dp0)
     else:
-        n = t.number("polytropic_index", "", 1.4, positive=True)
-        p1, p2 = (
-            t.number("cap_pressure", "Pa (absolute)", positive=True),
-            t.number("rod_pressure", "Pa (absolute)", positive=True),
-        )
-        actuator = t.build(
-            None, lambda: PneumaticActuator(**chambers, polytropic_index=n, cap_pressure=p1, rod_pressure=p2)
-        )
-    delta = None
-    if t.has("flow_pressure_coefficient"):
-        coefficient = t.number("flow_pressure_coefficient", "m^3/(s Pa)", positive=True)
-        delta = actuator.valve_damping(coefficient)
-    return actuator, delta
+        c = t.number("flow_pressure_coefficient", "m^3/(s Pa)", positive=True)
+    return orifice_damping(math.pi * (bore**2 - rod**2) / 4, c)
 
 
 def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> ModelExtensions | None:
@@ -560,7 +579,7 @@ def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> Mod
 def _legs(s: _Section, geometry: Geometry) -> tuple[Legs, StrutInertia | None, Limits, Actuator | None]:
     s.check_keys(_LEGS)
     stroke = s.array("stroke", (2,), "m ([min, max] leg length)") if s.has("stroke") else None
-    actuator, valve_delta = _actuator(s, stroke)
+    actuator = _actuator(s, stroke)
     if actuator is None:
         k = _leg_values(s, "stiffness", "N/m", None, positive=True, below=MAX_LEG_STIFFNESS)
     else:
@@ -568,15 +587,12 @@ def _legs(s: _Section, geometry: Geometry) -> tuple[Legs, StrutInertia | None, L
         k = s.build("actuator", lambda: actuator.stiffness(home))
         if stroke is None:  # the cylinder's travel is the stroke
             stroke = np.array([actuator.retracted_length, actuator.retracted_length + actuator.travel])
-    given = [key for key in ("damping", "xi") if s.has(key)]
-    if valve_delta is not None and given:
-        raise s.error(
-            given[0],
-            f"and [legs.{s.text('actuator')}] flow_pressure_coefficient are both given: the valve sets the damping; "
-            "give one of them",
-        )
-    if valve_delta is not None:
-        return (*_legs_rest(s, Legs(k, np.full(6, valve_delta)), stroke), actuator)
+    if s.has("damper"):
+        given = [key for key in ("damping", "xi") if s.has(key)]
+        if given:
+            raise s.error(given[0], "and [legs.damper] are both given: the damper sets the damping; give one of them")
+        damper = _damper(s)
+        return (*_legs_rest(s, s.build("damper", lambda: Legs(k, np.full(6, damper))), stroke), actuator)
     if s.has("damping") and s.has("xi"):
         raise s.error("xi", "and damping are both given: give damping (N s/m per leg) or xi = delta/k (s)")
     if s.has("xi"):
@@ -846,6 +862,11 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     if top.has("design"):
         geometry_table = top.table("geometry")
         design = _design(top.table("design"), geometry, legs, geometry_table)
+    if design is not None and design.stiffness is not None and actuator is not None:
+        raise ProblemFileError(
+            f"{source}: [design] stiffness cannot be free with [legs] actuator = {legs_section.text('actuator')!r}: "
+            "the actuator model sets the leg stiffness; remove [design] stiffness"
+        )
     settings = _optimize(top.table("optimize")) if top.has("optimize") else OptimizeSettings()
     if top.has("optimize") and design is None:
         raise ProblemFileError(f"{source}: [optimize] needs a [design] section saying what the optimiser may change")

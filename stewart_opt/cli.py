@@ -330,7 +330,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
             lines.append("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["best_params"].items()))
             lines.append(
                 f"over the [workspace] with the decisive pose refined: margin {s['margin']:+.4f}, "
-                f"xi* = {s['min_xi_overdamped']:.5g} s at {_pose_text(s['worst_pose'])}"
+                + (f"xi* = {s['min_xi_overdamped']:.5g} s " if s["min_xi_overdamped"] is not None else "")
+                + f"at {_pose_text(s['worst_pose'])}"
             )
         written = [
             n for n in ("best.toml", "summary.json", "trials.csv", "study.journal") if (result.run_dir / n).exists()
