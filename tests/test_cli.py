@@ -56,7 +56,7 @@ def test_version_and_help():
 def test_analyze_json_matches_the_api(capsys, path):
     doc = json_of(capsys, "analyze", str(path), "--workspace", "--json")
     p = so.load_problem(path)
-    m = so.assemble(p.geometry, p.body, p.legs, p.pose, p.struts)
+    m = so.assemble(p.geometry, p.body, p.legs, p.pose, p.struts, p.extensions)
     mu = so.natural_frequencies(m.K, m.N)[0]
     assert doc["name"] == p.name
     assert_allclose(doc["pose"]["position"], p.pose.position[0], rtol=0, atol=0)
@@ -77,9 +77,9 @@ def test_analyze_json_matches_the_api(capsys, path):
         atol=1e-6 * np.abs(general).max(),
     )
     assert len(doc["damping_ratios"]) == 6 and len(doc["harmonic_screws"]) == 6
-    xi = p.legs.xi
+    xi = p.legs.xi if so.is_proportional(p.legs, p.extensions) else None
     if xi is None:
-        assert doc["xi"] is None and doc["margin"] is None
+        assert doc["margin"] is None
         assert doc["overdamped"] == bool(so.duffin_test(m.K, m.D, m.N).overdamped[0])
     else:
         assert_allclose(doc["xi"], xi, rtol=1e-12)
@@ -89,7 +89,7 @@ def test_analyze_json_matches_the_api(capsys, path):
     assert len(doc["eigenstiffness_signature"]) == 2
     ws = doc["workspace"]
     assert ws["poses_evaluated"] + ws["poses_excluded"] == p.workspace.samples
-    analysis = so.analyze_workspace(p.geometry, p.body, p.legs, p.workspace, p.limits, p.struts)
+    analysis = so.analyze_workspace(p.geometry, p.body, p.legs, p.workspace, p.limits, p.struts, p.extensions)
     assert ws["poses_evaluated"] == analysis.poses_evaluated
     assert_allclose(ws["min_xi_overdamped"], analysis.min_xi_overdamped, rtol=1e-12)
     assert 0 <= ws["overdamped_fraction"] <= 1
@@ -106,8 +106,24 @@ def test_analyze_known_answer_file(capsys):
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
 def test_size_json_matches_the_api(capsys, path):
-    doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2")
     p = so.load_problem(path)
+    if p.extensions is not None:  # Duffin's least factor on the given damping
+        doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2", "--no-refine")
+        s = so.size_damping_scale(
+            p.geometry,
+            p.body,
+            p.legs,
+            p.workspace,
+            limits=p.limits,
+            extensions=p.extensions,
+            safety_factor=1.2,
+            refine=False,
+        )
+        assert_allclose(doc["damping_scale_min"], s.scale_star, rtol=1e-12)
+        assert_allclose(doc["damping_per_leg"], 1.2 * s.scale_star * p.legs.damping, rtol=1e-12)
+        assert doc["slowest_decay_rate"] > 0
+        return
+    doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2")
     r = so.size_damping(
         p.geometry, p.body, p.legs.stiffness, p.workspace, limits=p.limits, struts=p.struts, safety_factor=1.2
     )
