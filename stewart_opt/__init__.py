@@ -82,7 +82,7 @@ from ._model import (
 from ._optimize import OptimizeResult, list_runs, optimize
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, load_problem, parse_problem
-from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi
+from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi, size_damping_per_leg
 from ._sizing import (
     ScaleSizingResult,
     SizingResult,
@@ -215,4 +215,5 @@ __all__ = [
     "min_damping_lmi",
     "allocate_stiffness",
     "allocate_damping",
+    "size_damping_per_leg",
 ]

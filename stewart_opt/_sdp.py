@@ -22,11 +22,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._criteria import duffin_test, workspace_mu_min
+from ._analysis import feasible_poses
+from ._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
-from ._model import Legs, RigidBody, StrutInertia, assemble, damping_matrix
+from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
 from ._poses import Poses
 from ._validate import per_leg
+from ._workspace import Limits, Workspace
 from .errors import OptionError
 
 __all__ = [
@@ -36,6 +38,7 @@ __all__ = [
     "min_damping_lmi",
     "allocate_stiffness",
     "allocate_damping",
+    "size_damping_per_leg",
 ]
 
 #: cvxpy's statuses mapped once to ours: (status code, message).
@@ -343,6 +346,7 @@ def allocate_damping(
     poses: Poses,
     *,
     struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
     solver: str = "CLARABEL",
     margin: float = 1e-6,
     max_iterations: int = 20,
@@ -357,36 +361,50 @@ def allocate_damping(
     ``-Q_p >= margin N_p`` in scaled units); the total cannot grow, and the loop stops
     when it falls by less than ``rtol``. The answer is checked by Duffin's test at every
     pose.
+
+    With ``extensions`` (actuators, joint friction, static load) K and the fixed friction
+    damping come from that model, ``stiffness`` is the home stiffness that shapes the
+    start (``delta = s* k`` with Duffin's least factor ``s*``), and
+    ``details["proportional_total"]`` is that start's total.
     """
     cp = _cvxpy()
     k = per_leg("stiffness", stiffness)
-    base = min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
-    if base.fun is None:
-        return base
-    xi0 = base.fun * (1 + 1e-6)
-    delta = xi0 * k
     scales = _scales(geometry, body, k)
-    m = assemble(geometry, body, Legs(k, np.zeros(6)), poses, struts)
+    m = assemble(geometry, body, Legs(k, np.zeros(6)), poses, struts, extensions)
+    F = m.D  # joint friction: damping that is there whatever the legs' dampers
+    if extensions is None or extensions.empty:
+        base = min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
+        if base.fun is None:
+            return base
+        xi0 = base.fun * (1 + 1e-6)
+        delta = xi0 * k
+        nu = np.full(len(poses), -2.0 / xi0)
+    else:
+        s_star = float(damping_scale(m.K, damping_matrix(m.lines, k), m.N, F).scale.max())
+        if not np.isfinite(s_star):
+            raise OptionError("no damping of the legs over-damps these poses: check the model")
+        delta = s_star * (1 + 1e-6) * k
+        nu = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N).best_nu
     Kh, Nh = scales.stiffness_form(m.K), scales.inertia_form(m.N)
-    Wh = scales.lines(leg_lines(geometry, poses))
+    Fh = scales.stiffness_form(F) / scales.time
+    Wh = scales.lines(m.lines)
     outer = np.einsum("pia,pib->ipab", Wh, Wh)
     damping_unit = scales.stiffness * scales.time  # N s/m
-    nu = np.full(len(poses), -2.0 / xi0)
     history = [float(np.sum(delta))]
     status, message, iterations = 0, "optimal", 0
     for _ in range(max_iterations):
         nuh = nu * scales.time  # dimensionless certificates
         dh = cp.Variable(6, nonneg=True)
-        stacked = cp.multiply(np.broadcast_to(nuh[:, None, None] ** 2, Nh.shape), Nh)
+        fixed = np.broadcast_to(nuh[:, None, None] ** 2, Nh.shape) * Nh + nuh[:, None, None] * Fh + Kh
         linear = sum(dh[i] * (nuh[:, None, None] * outer[i]) for i in range(6))
-        constraint = -(stacked + linear + Kh) - margin * Nh >> 0
+        constraint = -(fixed + linear) - margin * Nh >> 0
         problem = cp.Problem(cp.Minimize(cp.sum(dh)), [constraint])
         status, message = _solve(problem, solver)
         iterations += 1
         if status >= 2 or dh.value is None:
             break
         new = np.clip(dh.value, 0.0, None) * damping_unit
-        check = duffin_test(m.K, damping_matrix(m.lines, new), m.N)
+        check = duffin_test(m.K, damping_matrix(m.lines, new) + F, m.N)
         if not check.overdamped.all():
             break  # rounding left a pose uncertified: keep the last certified answer
         delta = new
@@ -394,7 +412,7 @@ def allocate_damping(
         nu = np.where(np.isfinite(check.best_nu), check.best_nu, nu)
         if history[-2] - history[-1] <= rtol * history[-2]:
             break
-    final = duffin_test(m.K, damping_matrix(m.lines, delta), m.N)
+    final = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N)
     total = float(np.sum(delta))
     return SDPResult(
         x={"damping": delta.tolist()},
@@ -413,4 +431,72 @@ def allocate_damping(
             "history": history,
             "overdamped_everywhere": bool(final.overdamped.all()),
         },
+    )
+
+
+def size_damping_per_leg(
+    geometry: Geometry,
+    body: RigidBody,
+    stiffness: ArrayLike | float,
+    workspace: Workspace,
+    *,
+    limits: Limits | None = None,
+    struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
+    solver: str = "CLARABEL",
+    max_poses: int = 256,
+    rounds: int = 6,
+    extra_poses: Poses | None = None,
+) -> SDPResult:
+    """Per-leg damping of least total that over-damps every feasible pose of a workspace.
+
+    :func:`allocate_damping` on the ``max_poses`` poses that need the most damping (by
+    Duffin's least factor for ``delta ~ k``); the answer is then checked at every
+    feasible pose, poses it leaves under-damped are added, and the SDP is solved again
+    (at most ``rounds`` times). ``extra_poses`` (such as a refined decisive pose) are
+    always among the poses solved and checked. ``details`` gives ``poses_checked`` and
+    ``max_damping_scale`` (the least factor the answer would still need over all the
+    poses: at most 1 when it over-damps them all).
+    """
+    if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
+        raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1")
+    k = per_leg("stiffness", stiffness)
+    poses = feasible_poses(geometry, workspace, limits or Limits()).poses
+    if extra_poses is not None:
+        poses = Poses(
+            np.concatenate([extra_poses.position, poses.position]),
+            np.concatenate([extra_poses.rotation, poses.rotation]),
+        )
+    shape = Legs(k, k * 1e-3)
+    need = workspace_damping_scale(geometry, body, shape, poses, struts=struts, extensions=extensions)
+    chosen = np.union1d(np.argsort(need)[::-1][:max_poses], np.arange(0 if extra_poses is None else len(extra_poses)))
+    result: SDPResult | None = None
+    worst = np.inf
+    for _ in range(rounds):
+        result = allocate_damping(
+            geometry, body, k, poses[np.sort(chosen)], struts=struts, extensions=extensions, solver=solver
+        )
+        if result.fun is None:
+            return result
+        legs = Legs(k, np.asarray(result.x["damping"]))
+        scale = workspace_damping_scale(geometry, body, legs, poses, struts=struts, extensions=extensions)
+        worst = float(scale.max())
+        missing = np.setdiff1d(np.flatnonzero(scale > 1.0), chosen)
+        if missing.size == 0:
+            break
+        chosen = np.union1d(chosen, missing[np.argsort(scale[missing])[::-1][:64]])
+    assert result is not None
+    ok = worst <= 1.0
+    return SDPResult(
+        x=result.x,
+        fun=result.fun,
+        success=result.success and ok,
+        status=result.status if ok else 2,
+        message=result.message if ok else f"the damping found leaves some pose under-damped (factor {worst:.6g})",
+        solver=solver,
+        verified=result.verified,
+        discrepancy=None,
+        poses_used=len(chosen),
+        iterations=result.iterations,
+        details={**result.details, "poses_checked": len(poses), "max_damping_scale": worst},
     )

@@ -243,7 +243,11 @@ def _cmd_size(args: argparse.Namespace) -> int:
             starts=args.starts,
         )
         doc = {"name": problem.name, "description": problem.description, **scaled.to_dict()}
-        print(json.dumps(doc, indent=2) if args.json else "\n".join(_render_scale_sizing(problem.name, doc)))
+        lines = _render_scale_sizing(problem.name, doc)
+        if args.per_leg:
+            doc["per_leg"] = _per_leg(problem, float(np.sum(scaled.damping_per_leg)), scaled.pose)
+            lines += _render_per_leg(doc["per_leg"])
+        print(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
         return 0
     result = size_damping(
         problem.geometry,
@@ -257,11 +261,55 @@ def _cmd_size(args: argparse.Namespace) -> int:
         starts=args.starts,
     )
     doc = {"name": problem.name, "description": problem.description, **result.to_dict()}
-    if args.json:
-        print(json.dumps(doc, indent=2))
-    else:
-        print("\n".join(_render_sizing(problem.name, doc)))
+    lines = _render_sizing(problem.name, doc)
+    if args.per_leg:
+        doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), result.worst.pose)
+        lines += _render_per_leg(doc["per_leg"])
+    print(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
     return 0
+
+
+def _per_leg(problem: Any, common_total: float, decisive: Any) -> dict[str, Any]:
+    """Per-leg damping by the SDP certificate, next to the common-factor answer."""
+    try:
+        from ._sdp import size_damping_per_leg
+
+        r = size_damping_per_leg(
+            problem.geometry,
+            problem.body,
+            problem.legs.stiffness,
+            problem.require_workspace(),
+            limits=problem.limits,
+            struts=problem.struts,
+            extensions=problem.extensions,
+            extra_poses=decisive,
+        )
+    except ImportError as exc:
+        raise OptionError(f"--per-leg: {exc}") from None
+    total = r.fun
+    return {
+        "damping_per_leg": r.x.get("damping"),
+        "total": total,
+        "common_factor_total": common_total,
+        "saving": None if total is None else 1.0 - total / common_total,
+        "success": r.success,
+        "message": r.message,
+        "max_damping_scale": r.details.get("max_damping_scale"),
+        "poses_used": r.poses_used,
+        "poses_checked": r.details.get("poses_checked"),
+    }
+
+
+def _render_per_leg(doc: dict[str, Any]) -> list[str]:
+    if doc["damping_per_leg"] is None:
+        return [f"per-leg damping (SDP): {doc['message']}"]
+    verdict = "over-damps" if doc["success"] else "does NOT over-damp"
+    return [
+        "per-leg damping (SDP, Duffin certificate): ["
+        + ", ".join(f"{d:.4g}" for d in doc["damping_per_leg"])
+        + f"] N s/m, total {doc['total']:.4g} N s/m, {100 * doc['saving']:.1f} % below the common factor's; "
+        f"it {verdict} all {doc['poses_checked']} poses (solved on {doc['poses_used']})"
+    ]
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
@@ -381,6 +429,9 @@ def build_parser() -> argparse.ArgumentParser:
     sz.add_argument("--safety-factor", type=float, default=1.0, help="factor >= 1 on the minimum xi (default 1)")
     sz.add_argument("--starts", type=int, default=4, help="worst samples refined by local search (default 4)")
     sz.add_argument("--no-refine", action="store_true", help="report the worst sample, without local refinement")
+    sz.add_argument(
+        "--per-leg", action="store_true", help="also the per-leg damping of least total, by an SDP (needs [sdp])"
+    )
     sz.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     sz.set_defaults(func=_cmd_size)
 

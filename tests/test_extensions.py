@@ -304,3 +304,45 @@ def test_optimiser_runs_on_the_extended_model(tmp_path):
     assert_allclose(best.geometry.platform_points, design.geometry.platform_points, rtol=1e-12)
     assert set(summary["best_measures"]) == {"margin"}
     assert summary["margin"] <= summary["best_measures"]["margin"] + 1e-9  # refinement only finds worse poses
+
+
+@pytest.mark.sdp
+def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
+    problem = so.load_problem(PNEUMATIC)
+    ws = so.Workspace(problem.workspace.bounds, "sobol", 96, 4, corners=True)
+    common = so.size_damping_scale(
+        problem.geometry,
+        problem.body,
+        problem.legs,
+        ws,
+        limits=problem.limits,
+        extensions=problem.extensions,
+        refine=False,
+    )
+    r = so.size_damping_per_leg(
+        problem.geometry,
+        problem.body,
+        problem.legs.stiffness,
+        ws,
+        limits=problem.limits,
+        extensions=problem.extensions,
+        max_poses=40,
+    )
+    assert r.success and r.details["poses_checked"] == 96 + 64
+    assert r.fun <= np.sum(common.damping_per_leg) * (1 + 1e-6)
+    legs = so.Legs(problem.legs.stiffness, np.array(r.x["damping"]))
+    poses = ws.sample(problem.geometry.home)
+    scale = so.workspace_damping_scale(problem.geometry, problem.body, legs, poses, extensions=problem.extensions)
+    assert scale.max() <= 1.0  # Duffin's criterion agrees with the certificate at every pose
+    check = so.assemble(problem.geometry, problem.body, legs, poses, extensions=problem.extensions)
+    assert so.duffin_test(check.K, check.D, check.N).overdamped.all()
+
+
+@pytest.mark.sdp
+def test_size_per_leg_on_the_command_line(capsys):
+    assert main(["size", str(PNEUMATIC), "--json", "--no-refine", "--per-leg"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    per_leg = doc["per_leg"]
+    assert per_leg["success"] and per_leg["max_damping_scale"] <= 1.0
+    assert_allclose(per_leg["common_factor_total"], np.sum(doc["damping_per_leg_at_min_scale"]), rtol=1e-12)
+    assert per_leg["total"] <= per_leg["common_factor_total"] * (1 + 1e-6)
