@@ -4,7 +4,10 @@
 
 Prints poses/s for (1) the minimum margin of one design over P sampled poses, lines,
 K and N built from the poses included, by the default (numba-pruned) path and by the
-pure numpy path; (2) the yes/no check "is every pose over-damped?"; and their ratio
+pure numpy path; (2) the yes/no check "is every pose over-damped?"; (3) Duffin's least
+damping factor per pose (the criterion beyond the paper, where D is not xi K: here with
+zero joint friction to force it, on a tenth of the poses), against a per-pose scipy
+scalar minimisation of the same quantity; and each one's ratio
 to a per-pose ``scipy.linalg.eigh`` loop measured in the same run (that loop is given
 K and N ready-made, so the ratio is conservative). Runs on one core.
 """
@@ -22,6 +25,7 @@ from collections.abc import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
 import scipy.linalg  # noqa: E402
+import scipy.optimize  # noqa: E402
 
 import stewart_opt as so  # noqa: E402
 from stewart_opt.examples import example_platform  # noqa: E402
@@ -74,6 +78,33 @@ def main() -> None:
     assert so.all_overdamped(g, body, safe, poses)
     t_check = best_time(lambda: so.all_overdamped(g, body, safe, poses), args.repeat)
 
+    # Duffin's least factor (golden section over batched eigvalsh): the general criterion
+    ext = so.ModelExtensions(friction=so.JointFriction(0.0, 0.0))
+    few = poses[: max(1, P // 10)]
+    scale = so.workspace_damping_scale(g, body, legs, few, extensions=ext)
+    reference = so.workspace_margin(g, body, legs, few, method="numpy").xi_star
+    assert np.isclose(scale.max() * legs.xi, reference, rtol=1e-9)  # = xi*/xi when D = xi K
+    t_duffin = best_time(lambda: so.workspace_damping_scale(g, body, legs, few, extensions=ext), 2)
+    # its per-pose baseline: scipy's bounded scalar minimiser over lambda of lambda_max(lambda N + K/lambda; D)
+    md = so.assemble(g, body, legs, few[:300])
+
+    def duffin_loop() -> float:
+        out = 0.0
+        for p in range(len(md.K)):
+            K, D, N = md.K[p], md.D[p], md.N[p]
+            mu = np.sqrt(scipy.linalg.eigh(K, N, eigvals_only=True)[[0, -1]])
+            res = scipy.optimize.minimize_scalar(
+                lambda t, K=K, D=D, N=N: scipy.linalg.eigh(np.exp(t) * N + K / np.exp(t), D, eigvals_only=True)[-1],
+                bounds=(np.log(mu[0]), np.log(mu[1])),
+                method="bounded",
+                options={"xatol": 1e-9},
+            )
+            out = max(out, float(res.fun))
+        return out
+
+    assert np.isclose(duffin_loop(), scale[:300].max(), rtol=1e-7)
+    duffin_loop_rate = len(md.K) / best_time(duffin_loop, 2)
+
     print(f"design: {ex.name}, P = {P} poses, one core; min margin {fast.min_margin:+.6f} at pose {fast.worst_index}")
     print(f"exact eigenvalue evaluations on the fast path: {fast.exact_evaluations} of {P}")
     rows = [
@@ -84,6 +115,12 @@ def main() -> None:
     ]
     for name, rate in rows:
         print(f"{name:<46} {rate:>14,.0f} poses/s   {rate / loop_rate:7.1f}x")
+    print("Duffin's least damping factor, the general criterion (D not xi K), against its own per-pose baseline:")
+    for name, rate in [
+        ("per-pose scipy minimize_scalar + eigh (baseline)", duffin_loop_rate),
+        ("batched golden section (workspace_damping_scale)", len(few) / t_duffin),
+    ]:
+        print(f"{name:<50} {rate:>10,.0f} poses/s   {rate / duffin_loop_rate:7.1f}x")
 
 
 if __name__ == "__main__":

@@ -217,7 +217,7 @@ class DampingScale(NamedTuple):
 
 
 def damping_scale(
-    K: ArrayLike, D: ArrayLike, N: ArrayLike, D_fixed: ArrayLike | None = None, *, iterations: int = 60
+    K: ArrayLike, D: ArrayLike, N: ArrayLike, D_fixed: ArrayLike | None = None, *, iterations: int = 40
 ) -> DampingScale:
     """The least factor ``s`` such that ``(K, s D + D_fixed, N)`` is over-damped, per pose.
 
@@ -240,7 +240,8 @@ def damping_scale(
     least such ``s`` at a given ``lambda`` is ``f(lambda) = lambda_max(L^-1 (lambda N +
     K / lambda - D_fixed) L^-T)``, a maximum of functions convex in ``lambda`` whose
     minimisers ``sqrt(x^T K x / x^T N x)`` lie in ``[mu_min, mu_max]``; so ``s* = min f``
-    is found by golden section over ``log lambda`` in that bracket. The factor is
+    is found by golden section over ``log lambda`` in that bracket (40 steps shrink it
+    by 4e-9; ``f`` is flat at its minimum, so ``s*`` is exact to rounding). The factor is
     monotone: more damping never undoes over-damping. With ``D = xi K`` and no
     ``D_fixed``, ``s* = 2 / (xi mu_min) = xi* / xi`` and ``lambda = mu_min`` (the paper's
     test), which the tests check.
