@@ -67,6 +67,7 @@ from ._model import (
     strut_inertia_matrix,
 )
 from ._optimize import OptimizeResult, list_runs, optimize
+from ._pareto import knee_point, non_dominated
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, load_problem, parse_problem
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi
@@ -178,6 +179,9 @@ __all__ = [
     "OptimizeResult",
     "optimize",
     "list_runs",
+    # Pareto fronts
+    "non_dominated",
+    "knee_point",
     # SDP formulations
     "SDPResult",
     "min_damping_lmi",

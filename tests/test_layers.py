@@ -26,6 +26,7 @@ ORDER = [
     "_catalogue",
     "_design",
     "_problem",
+    "_pareto",
     "_optimize",
     "_sdp",
     "examples",
