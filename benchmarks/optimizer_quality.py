@@ -104,7 +104,8 @@ def main() -> None:
         else [example_path(), *sorted((ROOT / "problems").glob("*.toml"))]
     )
     problems = [so.load_problem(p) for p in paths]
-    problems = [p for p in problems if p.design is not None]
+    # single-objective problems only: a Pareto front has no one best value to compare
+    problems = [p for p in problems if p.design is not None and not (p.optimize and p.optimize.multi)]
     B = args.budget
     print(f"budget {B} evaluations per run, {args.seeds} seeds; values in each objective's own sense")
     columns = ("default", "random", "DE", "default@B/2", "evals to DE")

@@ -69,7 +69,15 @@ from ._model import (
 from ._optimize import OptimizeResult, list_runs, optimize
 from ._pareto import knee_point, non_dominated
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
-from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, load_problem, parse_problem
+from ._problem import (
+    MULTI_OBJECTIVE_SAMPLERS,
+    OPTIMIZE_SAMPLERS,
+    OptimizeSettings,
+    Problem,
+    ReportSettings,
+    load_problem,
+    parse_problem,
+)
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi
 from ._sizing import SizingResult, WorstPose, refine_worst_pose, size_damping
 from ._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
@@ -164,6 +172,7 @@ __all__ = [
     "Problem",
     "load_problem",
     "parse_problem",
+    "ReportSettings",
     # optimisation
     "MEASURES",
     "Measure",
@@ -176,6 +185,7 @@ __all__ = [
     "Design",
     "OptimizeSettings",
     "OPTIMIZE_SAMPLERS",
+    "MULTI_OBJECTIVE_SAMPLERS",
     "OptimizeResult",
     "optimize",
     "list_runs",

@@ -26,6 +26,7 @@ from numpy.typing import NDArray
 
 from ._catalogue import DesignEvaluation, Measure, measure
 from ._design import Design, DesignSpace, Parameter
+from ._pareto import knee_point, non_dominated
 from ._poses import Poses
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ._sizing import refine_worst_pose
@@ -39,6 +40,7 @@ __all__ = [
     "optimize",
     "make_sampler",
     "list_runs",
+    "pareto_front",
     "PENALTY",
 ]
 
@@ -65,6 +67,7 @@ class Outcome:
     value : float
         What the sampler sees: the objective (with the xi cost), or for an infeasible
         design the objective moved by ``PENALTY * (1 + total violation)`` the bad way.
+        The first objective's of a multi-objective run.
     objective : float or None
         The objective with the xi cost, None when it could not be computed.
     feasible : bool
@@ -74,6 +77,10 @@ class Outcome:
         Catalogue values computed for the design (objective and constrained measures).
     reason : str
         Empty, or which constraints the design broke and why.
+    values : tuple of float
+        What the sampler sees for each objective (``(value,)`` for one objective).
+    objectives : tuple of float or None
+        Each objective, None where it could not be computed.
     """
 
     value: float
@@ -82,6 +89,8 @@ class Outcome:
     violations: dict[str, float]
     measures: dict[str, float]
     reason: str
+    values: tuple[float, ...] = ()
+    objectives: tuple[float | None, ...] = ()
 
 
 class DesignObjective:
@@ -91,13 +100,17 @@ class DesignObjective:
     seed, plus the box's corners, where the worst pose usually lies) as offsets from the
     home pose, so designs with different home heights are compared over the same
     motions. Every sampled pose must respect the stroke and joint limits: a design that
-    cannot reach the whole workspace is infeasible.
+    cannot reach the whole workspace is infeasible. With several objectives
+    (``settings.objectives``) every outcome carries one value per objective.
     """
 
     def __init__(self, problem: Problem, space: DesignSpace, settings: OptimizeSettings) -> None:
         self.problem, self.space, self.settings = problem, space, settings
-        self.measure: Measure = measure(settings.objective)
-        self.sign = 1.0 if self.measure.sense == "max" else -1.0
+        #: The objectives' catalogue entries, in order; ``measure`` is the first.
+        self.measures: tuple[Measure, ...] = tuple(measure(n) for n in settings.names)
+        self.measure: Measure = self.measures[0]
+        self.signs = np.array([1.0 if m.sense == "max" else -1.0 for m in self.measures])
+        self.sign = float(self.signs[0])
         ws = problem.require_workspace()
         self._explicit: Poses | None = ws.poses
         # The worst pose of a box workspace is usually at a corner: always include them.
@@ -158,8 +171,10 @@ class DesignObjective:
             ):
                 if limit is not None:
                     violations[name] = float(excess[name].max()) / limit
-            raw = self.measure.evaluate(evaluation)
-            measures[self.measure.name] = raw
+            raws = []
+            for m in self.measures:
+                measures[m.name] = m.evaluate(evaluation)
+                raws.append(measures[m.name])
             for key, bound in zip(self._bound_keys, self.settings.constraints, strict=True):
                 value = measure(bound.name).evaluate(evaluation)
                 measures[bound.name] = value
@@ -167,27 +182,35 @@ class DesignObjective:
             evaluation.mu_min  # noqa: B018 - every objective needs a non-singular design
         except (StewartOptError, np.linalg.LinAlgError) as exc:  # a singular pose or a zero-length leg
             return self._infeasible(None, {**violations, "singular": 1.0}, measures, f"singular: {exc}")
-        objective = raw
-        if space.xi is not None:
-            objective = raw - self.sign * self.settings.xi_cost * design.legs.xi  # type: ignore[operator]
+        objectives: list[float | None] = list(raws)
+        if space.xi is not None and self.settings.xi_cost > 0:  # one objective (several take no xi cost)
+            objectives[0] = raws[0] - self.sign * self.settings.xi_cost * design.legs.xi  # type: ignore[operator]
         broken = {k: v for k, v in violations.items() if v > 0}
         for name, v in broken.items():
             reasons.append(f"{name} (by {100 * v:.3g} %)")
         if broken:
-            return self._infeasible(objective, violations, measures, "broke " + ", ".join(reasons))
-        return Outcome(objective, objective, True, self._complete(violations), measures, "")
+            return self._infeasible(objectives, violations, measures, "broke " + ", ".join(reasons))
+        done = tuple(float(v) for v in objectives if v is not None)
+        return Outcome(done[0], done[0], True, self._complete(violations), measures, "", done, tuple(objectives))
 
     def _complete(self, violations: dict[str, float]) -> dict[str, float]:
         # Every outcome carries every constraint (Optuna compares them trial to trial).
         return {k: float(np.clip(violations.get(k, -1.0), -1.0, np.inf)) for k in self.constraint_names}
 
     def _infeasible(
-        self, objective: float | None, violations: dict[str, float], measures: dict[str, float], reason: str
+        self,
+        objectives: list[float | None] | None,
+        violations: dict[str, float],
+        measures: dict[str, float],
+        reason: str,
     ) -> Outcome:
         total = sum(max(v, 0.0) for v in violations.values())
-        base = objective if objective is not None and np.isfinite(objective) else 0.0
-        value = base - self.sign * PENALTY * (1.0 + total)
-        return Outcome(value, objective, False, self._complete(violations), measures, reason)
+        known = objectives if objectives is not None else [None] * len(self.measures)
+        values = tuple(
+            (v if v is not None and np.isfinite(v) else 0.0) - sign * PENALTY * (1.0 + total)
+            for v, sign in zip(known, self.signs, strict=True)
+        )
+        return Outcome(values[0], known[0], False, self._complete(violations), measures, reason, values, tuple(known))
 
     def to_unit(self, values: dict[str, float]) -> NDArray[np.float64]:
         """Parameter values to the unit cube (log parameters on a log scale)."""
@@ -247,9 +270,10 @@ class OptimizeResult:
     Attributes
     ----------
     x : dict
-        Parameter values of the best feasible design (empty when none was found).
+        Parameter values of the best feasible design (empty when none was found); of
+        the knee of the front with several objectives.
     fun : float or None
-        Its objective (with the xi cost).
+        Its objective (with the xi cost); None with several objectives.
     success : bool
         A feasible design was found and the run finished its trials.
     status : int
@@ -268,6 +292,9 @@ class OptimizeResult:
     run_dir : Path
     summary : dict
         What ``summary.json`` holds.
+    front : list of dict
+        With several objectives, the feasible non-dominated designs (``trial``,
+        ``values``, ``params``, ``measures``), best first in the first objective.
     """
 
     x: dict[str, float]
@@ -285,6 +312,7 @@ class OptimizeResult:
     summary: dict[str, Any] = field(default_factory=dict)
     bound: float | None = None
     gap: float | None = None
+    front: list[dict[str, Any]] = field(default_factory=list)
 
 
 class _Stop(Exception):
@@ -307,10 +335,11 @@ def _check_run_options(settings: OptimizeSettings, timeout: float | None) -> Non
 
 
 def problem_digest(problem: Problem) -> str:
-    """A hash of what a run depends on: the parsed problem without comments, layout, or
-    ``[optimize] trials`` (which may grow between sessions)."""
+    """A hash of what a run depends on: the parsed problem without comments, layout,
+    ``[optimize] trials`` (which may grow between sessions) or ``[report]``."""
     data = json.loads(json.dumps(problem.data or {}, default=str))
     data.get("optimize", {}).pop("trials", None)
+    data.pop("report", None)  # how the run is drawn, not what it computes
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
@@ -337,6 +366,22 @@ def _storage(url: str | None, run_dir: Path) -> Any:
             "ending in .journal"
         )
     return optuna.storages.RDBStorage(url)
+
+
+def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[Any], Any | None]:
+    """The feasible non-dominated trials of a multi-objective study, in order of the first
+    objective, and the knee among them (see :func:`knee_point`); ``([], None)`` when no
+    trial is feasible."""
+    feasible = [t for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    if not feasible:
+        return [], None
+    senses = [m.sense for m in objective.measures]
+    values = np.array([t.values for t in feasible], dtype=float)
+    on_front = non_dominated(values, senses)
+    front = [t for t, keep in zip(feasible, on_front, strict=True) if keep]
+    knee = front[knee_point(values[on_front], senses)]
+    order = np.lexsort((np.array([t.number for t in front]), values[on_front][:, 0] * objective.signs[0] * -1))
+    return [front[i] for i in order], knee
 
 
 def _best(trials: list[Any], sense: str) -> Any | None:
@@ -398,14 +443,15 @@ def optimize(
     space, base_settings = problem.require_design()
     settings = OptimizeSettings(
         objective=base_settings.objective,
+        objectives=base_settings.objectives,
         xi_cost=base_settings.xi_cost,
         constraints=base_settings.constraints,
         workspace_samples=base_settings.workspace_samples,
         trials=base_settings.trials if trials is None else trials,
         sampler=base_settings.sampler if sampler is None else sampler,
         seed=base_settings.seed if seed is None else seed,
-        # random search means random search: no Nelder-Mead polish on top
-        polish=base_settings.polish and (sampler or base_settings.sampler) != "random",
+        # random search means random search: no Nelder-Mead polish on top; a front has no one best to polish
+        polish=base_settings.polish and (sampler or base_settings.sampler) != "random" and not base_settings.multi,
     )
     _check_run_options(settings, timeout)
     objective = DesignObjective(problem, space, settings)
@@ -425,7 +471,7 @@ def optimize(
         study = optuna.create_study(
             storage=_storage(storage, run_dir),
             study_name=f"{problem.name}/{run_id}",  # one study per run, even in a shared storage
-            direction=objective.measure.direction,
+            directions=[m.direction for m in objective.measures],
             load_if_exists=True,
         )
     except StewartOptError:
@@ -475,16 +521,16 @@ def optimize(
         point = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(point)
         trial.set_user_attr("feasible", outcome.feasible)
-        trial.set_user_attr("objective", outcome.objective)
+        trial.set_user_attr("objective", list(outcome.objectives) if settings.multi else outcome.objective)
         trial.set_user_attr("reason", outcome.reason)
         trial.set_user_attr("measures", outcome.measures)
         for key, v in outcome.violations.items():
             trial.set_constraint(key, v)
         trial.set_user_attr("stage", stage)
-        study.tell(trial, outcome.value)
+        study.tell(trial, list(outcome.values) if settings.multi else outcome.value)
         done += 1
         evaluations += 1
-        if outcome.feasible:
+        if outcome.feasible and not settings.multi:
             better = best_value[0] is None or objective.sign * (outcome.value - best_value[0]) > 0
             if better:
                 best_value[0] = outcome.value
@@ -492,7 +538,7 @@ def optimize(
             progress(done, settings.trials, best_value[0])
         return outcome
 
-    previous = _best(study.get_trials(deepcopy=False), objective.measure.sense)
+    previous = None if settings.multi else _best(study.get_trials(deepcopy=False), objective.measure.sense)
     best_value[0] = previous.value if previous is not None else None
     with warnings.catch_warnings():
         # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
@@ -502,7 +548,7 @@ def optimize(
     total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
     study.set_user_attr("wall_time_s", total_wall)
     all_trials = study.get_trials(deepcopy=False)
-    best = _best(all_trials, objective.measure.sense)
+    best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
     stopped = done < settings.trials
     return _finish(problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall)
 
@@ -584,22 +630,30 @@ def _polish(
         pass
 
 
-def _csv_rows(trials: list[Any], parameters: tuple[Parameter, ...]) -> tuple[list[str], list[list[Any]]]:
+def _csv_rows(
+    trials: list[Any], parameters: tuple[Parameter, ...], objectives: tuple[str, ...] = ()
+) -> tuple[list[str], list[list[Any]]]:
+    """Header and rows of ``trials.csv``; with several ``objectives``, one ``value:<name>``
+    column for each instead of ``value`` and ``objective`` (which are then the measures)."""
     names = [p.name for p in parameters]
     measure_names = sorted({k for t in trials for k in t.user_attrs.get("measures", {})})
-    header = ["number", "state", "stage", "value", "objective", "feasible", "reason"]
+    values = [f"value:{n}" for n in objectives] if len(objectives) > 1 else ["value", "objective"]
+    header = ["number", "state", "stage", *values, "feasible", "reason"]
     header += [*names, *measure_names, "duration_s"]
     rows = []
     for t in trials:
         measures = t.user_attrs.get("measures", {})
         duration = t.duration.total_seconds() if t.duration is not None else ""
+        if len(objectives) > 1:
+            shown = list(t.values) if t.values is not None else [None] * len(objectives)
+        else:
+            shown = [t.value, t.user_attrs.get("objective")]
         rows.append(
             [
                 t.number,
                 t.state.name,
                 t.user_attrs.get("stage", ""),
-                t.value,
-                t.user_attrs.get("objective"),
+                *shown,
                 t.user_attrs.get("feasible"),
                 t.user_attrs.get("reason", ""),
                 *(t.params.get(n) for n in names),
@@ -663,7 +717,7 @@ def _finish(
 ) -> OptimizeResult:
     import tomli_w
 
-    header, rows = _csv_rows(trials, objective.parameters)
+    header, rows = _csv_rows(trials, objective.parameters, settings.names)
     buffer = io.StringIO(newline="")
     writer = csv.writer(buffer)
     writer.writerow(header)
@@ -674,9 +728,12 @@ def _finish(
     summary: dict[str, Any] = {
         "problem": problem.name,
         "run_dir": str(run_dir),
-        "objective": settings.objective,
-        "sense": objective.measure.sense,
-        "unit": objective.measure.unit,
+        "objective": None if settings.multi else settings.objective,
+        "sense": None if settings.multi else objective.measure.sense,
+        "unit": None if settings.multi else objective.measure.unit,
+        "objectives": list(settings.names),
+        "senses": [m.sense for m in objective.measures],
+        "units": [m.unit for m in objective.measures],
         "sampler": settings.sampler,
         "seed": settings.seed,
         "trials_requested": settings.trials,
@@ -689,6 +746,8 @@ def _finish(
         "bound": None,
         "best": None,
         "gap": None,
+        "front": None,
+        "knee_trial": None,
     }
     if best is None:
         status, message = 2, "no feasible design found: loosen the constraints or widen the design space"
@@ -710,7 +769,8 @@ def _finish(
         worst_pose = worst.pose
         _write(
             run_dir / "best.toml",
-            "# Best design of a stewart-opt run; analyze and size read it like any problem file.\n"
+            ("# Knee design of the Pareto front" if settings.multi else "# Best design")
+            + " of a stewart-opt run; analyze and size read it like any problem file.\n"
             + tomli_w.dumps(best_problem_data(problem, design)),
         )
         status = 1 if stopped else 0
@@ -719,12 +779,32 @@ def _finish(
             if stopped
             else f"finished {complete} trials"
         )
+        if settings.multi:
+            front, _ = pareto_front(trials, objective)
+            message += f"; {len(front)} designs on the Pareto front, the knee is trial {best.number}"
+            summary["front"] = [
+                {
+                    "trial": t.number,
+                    "values": list(t.values),
+                    "params": dict(t.params),
+                    "measures": t.user_attrs.get("measures", {}),
+                }
+                for t in front
+            ]
+            summary["knee_trial"] = best.number
+            summary["knee_params"] = dict(best.params)
+            summary["knee_measures"] = best.user_attrs.get("measures", {})
+        else:
+            summary.update(
+                {
+                    "best": best.value,
+                    "best_trial": best.number,
+                    "best_params": dict(best.params),
+                    "best_measures": best.user_attrs.get("measures", {}),
+                }
+            )
         summary.update(
             {
-                "best": best.value,
-                "best_trial": best.number,
-                "best_params": dict(best.params),
-                "best_measures": best.user_attrs.get("measures", {}),
                 "margin": margin,
                 "min_xi_overdamped": xi_star,
                 "xi": xi,
@@ -743,7 +823,7 @@ def _finish(
     _write(run_dir / "summary.json", json.dumps(summary, indent=2))
     return OptimizeResult(
         x=dict(best.params) if best is not None else {},
-        fun=best.value if best is not None else None,
+        fun=None if best is None or settings.multi else best.value,
         success=status == 0,
         status=status,
         message=message,
@@ -755,6 +835,7 @@ def _finish(
         worst_pose=worst_pose,
         run_dir=run_dir,
         summary=summary,
+        front=summary["front"] or [],
     )
 
 

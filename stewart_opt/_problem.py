@@ -24,13 +24,24 @@ from ._design import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
 from ._geometry import Geometry, cubic, leg_lengths, semi_regular
 from ._model import MAX_LEG_DAMPING, MAX_LEG_STIFFNESS, Legs, RigidBody, StrutInertia
 from ._poses import ROTATION_TOL, Poses, rpy_to_matrix
-from ._workspace import MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
+from ._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
 from .errors import OptionError, ProblemFileError, StewartOptError
 
-__all__ = ["Problem", "OptimizeSettings", "load_problem", "parse_problem", "FAMILIES", "OPTIMIZE_SAMPLERS"]
+__all__ = [
+    "Problem",
+    "OptimizeSettings",
+    "load_problem",
+    "parse_problem",
+    "FAMILIES",
+    "OPTIMIZE_SAMPLERS",
+    "MULTI_OBJECTIVE_SAMPLERS",
+    "ReportSettings",
+]
 
 #: Black-box samplers by name; ``auto`` is CMA-ES started from the problem's own design.
 OPTIMIZE_SAMPLERS = ("auto", "cmaes", "tpe", "nsga2", "random")
+#: The samplers that can search for a Pareto front (TPE is Optuna's multi-objective TPE).
+MULTI_OBJECTIVE_SAMPLERS = ("nsga2", "tpe", "random")
 
 
 @dataclass(frozen=True)
@@ -41,6 +52,12 @@ class OptimizeSettings:
     ----------
     objective : str
         A catalogue measure (see ``stewart_opt.MEASURES``), optimised in its own sense.
+        With several ``objectives``, set to the first of them.
+    objectives : tuple of str
+        Two or more distinct catalogue measures for a multi-objective run (Pareto
+        front), or empty for a single objective. Multi-objective runs use the samplers
+        of :data:`MULTI_OBJECTIVE_SAMPLERS` (``nsga2`` by default), take no ``xi_cost``
+        and no polish.
     xi_cost : float
         With a free ``xi``: the objective is ``f - xi_cost * xi`` (maximised measures) or
         ``f + xi_cost * xi`` (minimised), in the measure's unit per second.
@@ -65,11 +82,70 @@ class OptimizeSettings:
     sampler: str = "auto"
     seed: int = 0
     polish: bool = True
+    objectives: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         measure(self.objective)
+        object.__setattr__(self, "objectives", tuple(self.objectives))
         if self.sampler not in OPTIMIZE_SAMPLERS:
             raise OptionError(f"sampler {self.sampler!r} is unknown: choose one of {', '.join(OPTIMIZE_SAMPLERS)}")
+        if not self.objectives:
+            return
+        for name in self.objectives:
+            measure(name)
+        if len(self.objectives) < 2:
+            raise OptionError(
+                f'objectives = {list(self.objectives)}: give two or more measures, or one as objective = "..."'
+            )
+        if len(set(self.objectives)) != len(self.objectives):
+            raise OptionError(f"objectives = {list(self.objectives)}: each measure may appear once")
+        object.__setattr__(self, "objective", self.objectives[0])
+        if self.sampler not in MULTI_OBJECTIVE_SAMPLERS:
+            raise OptionError(
+                f"sampler {self.sampler!r} cannot optimise several objectives: choose one of "
+                f"{', '.join(MULTI_OBJECTIVE_SAMPLERS)} (nsga2 is the default for objectives = [...])"
+            )
+        if self.xi_cost > 0:
+            raise OptionError(
+                "xi_cost applies to a single objective: with objectives = [...] leave it out and read the trade-off "
+                "from the front"
+            )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The objectives of the run: ``objectives``, or ``(objective,)``."""
+        return self.objectives or (self.objective,)
+
+    @property
+    def multi(self) -> bool:
+        """Several objectives (a Pareto front)."""
+        return len(self.names) > 1
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """The ``[report]`` section: how ``stewart-opt report`` draws a run.
+
+    Attributes
+    ----------
+    heatmap_axes : tuple of two str, or None
+        Workspace axes (of ``AXES``: ``x``, ``y``, ``z``, ``roll``, ``pitch``, ``yaw``)
+        of the heat maps; None lets the report choose the two free axes along which the
+        lowest frequency changes most.
+    """
+
+    heatmap_axes: tuple[str, str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.heatmap_axes is None:
+            return
+        axes = tuple(self.heatmap_axes)
+        bad = [a for a in axes if a not in AXES]
+        if len(axes) != 2 or bad or axes[0] == axes[1]:
+            raise OptionError(
+                f"heatmap_axes = {list(axes)}: give two different workspace axes of "
+                f"{', '.join(a if a in ('x', 'y', 'z') else a + '_deg' for a in AXES)}"
+            )
 
 
 FAMILIES = ("semi_regular", "cubic")
@@ -78,7 +154,8 @@ FAMILIES = ("semi_regular", "cubic")
 #: projected onto the nearest rotation; further off they are an error.
 FILE_ROTATION_TOL = 1e-5
 
-_TOP = {"name", "description", "geometry", "body", "legs", "pose", "workspace", "design", "optimize"}
+_TOP = {"name", "description", "geometry", "body", "legs", "pose", "workspace", "design", "optimize", "report"}
+_REPORT = {"heatmap_axes"}
 _DESIGN = {
     "family",
     *(name for name in SEMI_REGULAR_PARAMETERS),
@@ -92,7 +169,17 @@ _DESIGN = {
     "max_leg_inclination_deg",
 }
 _REGION = {"region", "angle_range_deg", "radius", "offset"}
-_OPTIMIZE = {"objective", "xi_cost", "constraints", "workspace_samples", "trials", "sampler", "seed", "polish"}
+_OPTIMIZE = {
+    "objective",
+    "objectives",
+    "xi_cost",
+    "constraints",
+    "workspace_samples",
+    "trials",
+    "sampler",
+    "seed",
+    "polish",
+}
 _CONSTRAINT = {"name", "min", "max"}
 _GEOMETRY = {
     None: {"base_points", "platform_points", "home_position", "home_rpy_deg", "home_rotation_matrix", "shared_joints"},
@@ -157,6 +244,7 @@ class Problem:
     design: DesignSpace | None = None
     optimize: OptimizeSettings | None = None
     data: dict[str, Any] | None = None
+    report: ReportSettings = ReportSettings()
 
     def require_design(self) -> tuple[DesignSpace, OptimizeSettings]:
         """The design space and optimiser settings, or a :class:`ProblemFileError` saying how to add them."""
@@ -672,21 +760,47 @@ def _optimize(s: _Section) -> OptimizeSettings:
         low = t.number("min", "the measure's unit") if t.has("min") else None
         high = t.number("max", "the measure's unit") if t.has("max") else None
         constraints.append(t.build("name", functools.partial(Bound, name, low, high)))
-    objective = s.text("objective", "margin")
+    objectives: tuple[str, ...] = ()
+    if s.has("objectives"):
+        if s.has("objective"):
+            raise s.error("objectives", "is given with objective: keep one (objectives = [...] for a front)")
+        items = s.data["objectives"]
+        if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+            raise s.error("objectives", f'= {items!r}: give a list of measure names, e.g. ["min_xi", "footprint"]')
+        for name in items:
+            s.build("objectives", functools.partial(measure, name))
+        objectives = tuple(items)
+    objective = objectives[0] if objectives else s.text("objective", "margin")
     s.build("objective", lambda: measure(objective))
     return s.build(  # type: ignore[no-any-return]
         None,
         lambda: OptimizeSettings(
             objective=objective,
+            objectives=objectives,
             xi_cost=s.number("xi_cost", "the objective's unit per second", 0.0, minimum=0.0),
             constraints=tuple(constraints),
             workspace_samples=s.integer("workspace_samples", 256, minimum=1, maximum=MAX_SAMPLES),
             trials=s.integer("trials", 200, minimum=1),
-            sampler=s.text("sampler", "auto"),
+            sampler=s.text("sampler", "nsga2" if objectives else "auto"),
             seed=s.integer("seed", 0, minimum=0),
             polish=s.boolean("polish", True),
         ),
     )
+
+
+def _report(s: _Section) -> ReportSettings:
+    s.check_keys(_REPORT)
+    if not s.has("heatmap_axes"):
+        return ReportSettings()
+    items = s.data["heatmap_axes"]
+    if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
+        raise s.error("heatmap_axes", f'= {items!r}: give two axis names, e.g. ["x", "roll_deg"]')
+    for name in items:
+        if name in ("roll", "pitch", "yaw"):
+            raise s.error("heatmap_axes", f"{name!r}: angles are named with _deg here: {name}_deg")
+    file_names = {"x": "x", "y": "y", "z": "z", "roll_deg": "roll", "pitch_deg": "pitch", "yaw_deg": "yaw"}
+    axes: Any = tuple(file_names.get(x, x) for x in items)  # ReportSettings checks there are two
+    return s.build("heatmap_axes", lambda: ReportSettings(axes))  # type: ignore[no-any-return]
 
 
 def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, what: str) -> None:
@@ -743,6 +857,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
         design=design,
         optimize=settings,
         data=data,
+        report=_report(top.table("report")) if top.has("report") else ReportSettings(),
     )
 
 

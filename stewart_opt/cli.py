@@ -260,9 +260,18 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     else:
         s = result.summary
         lines = [f"{problem.name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"]
-        if result.design is not None:
+        if result.design is not None and s["front"] is not None:
+            names = s["objectives"]
+            lines.append(f"Pareto front of {' against '.join(names)}: {len(s['front'])} designs")
+            for d in s["front"]:
+                knee = "  <- knee (best.toml)" if d["trial"] == s["knee_trial"] else ""
+                values = ", ".join(f"{n} = {v:.6g} {u}" for n, v, u in zip(names, d["values"], s["units"], strict=True))
+                lines.append(f"  trial {d['trial']:>5}: {values}{knee}")
+            lines.append("knee parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["knee_params"].items()))
+        elif result.design is not None:
             lines.append(f"best {s['objective']} = {s['best']:.6g} {s['unit']} (trial {s['best_trial']})")
             lines.append("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["best_params"].items()))
+        if result.design is not None:
             lines.append(
                 f"over the [workspace] with the decisive pose refined: margin {s['margin']:+.4f}, "
                 f"xi* = {s['min_xi_overdamped']:.5g} s at {_pose_text(s['worst_pose'])}"
@@ -290,9 +299,12 @@ def _cmd_runs(args: argparse.Namespace) -> int:
     print(f"{'problem':<28} {'run':<18} {'trials':>7} {'objective':<22} {'best':>12}  folder")
     for r in runs:
         best = "-" if r.get("best") is None else f"{r['best']:.6g}"
+        if r.get("front"):
+            best = f"front of {len(r['front'])}"
+        objective = ",".join(r.get("objectives") or [r.get("objective") or ""])
         trials = f"{r.get('evaluations', 0)}/{r.get('trials_requested', '?')}"
         run = Path(r["_path"]).name
-        print(f"{r['problem']:<28} {run:<18} {trials:>7} {r.get('objective', ''):<22} {best:>12}  {r['_path']}")
+        print(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
     return 0
 
 

@@ -30,3 +30,22 @@ def asymmetric():
     bounds = [[-0.02, 0.02]] * 3 + [[-0.1, 0.1]] * 3
     poses = so.Workspace(bounds, sampler="random", samples=200, seed=3).sample(geometry.home)
     return geometry, body, legs, poses
+
+
+def multi_objective_text(samples: int = 16) -> str:
+    """The example problem with two objectives (min_xi against footprint) and few poses."""
+    from stewart_opt.examples import example_path
+
+    text = example_path().read_text()
+    text = text.replace('objective = "margin"', 'objectives = ["min_xi", "footprint"]')
+    text = text.replace('sampler = "auto"\n', "")
+    text = text.replace("workspace_samples = 256", f"workspace_samples = {samples}")
+    assert 'objectives = ["min_xi", "footprint"]' in text and "sampler" not in text.split("[optimize]")[1]
+    return text
+
+
+@pytest.fixture
+def multi_problem_file(tmp_path):
+    path = tmp_path / "tradeoff.toml"
+    path.write_text(multi_objective_text())
+    return path

@@ -311,3 +311,58 @@ def test_resumed_random_search_does_not_replay(tmp_path, problem_file):
     first, second = ([row["base_radius"] for row in rows[s]] for s in (slice(0, 10), slice(10, 20)))
     assert not set(first) & set(second)
     assert all(row["stage"] == "search" for row in rows)  # random search is not polished
+
+
+# --- several objectives: the Pareto front ---------------------------------------------
+
+
+@pytest.mark.parametrize("sampler", so.MULTI_OBJECTIVE_SAMPLERS)
+def test_multi_objective_front_is_the_non_dominated_feasible_trials(tmp_path, multi_problem_file, sampler):
+    problem = so.load_problem(multi_problem_file)
+    assert problem.optimize.names == ("min_xi", "footprint") and problem.optimize.sampler == "nsga2"
+    r = so.optimize(problem, trials=36, sampler=sampler, seed=2, results_dir=tmp_path)
+    assert r.nfev == 36 and r.fun is None and r.design is not None
+    rows = [row for row in read_csv(r.run_dir / "trials.csv") if row["feasible"] == "True"]
+    values = np.array([[float(row["min_xi"]), float(row["footprint"])] for row in rows])
+    numbers = np.array([int(row["number"]) for row in rows])
+    # brute force: a feasible trial is on the front when no feasible trial is no worse in both and better in one
+    expected = {
+        int(n)
+        for n, v in zip(numbers, values, strict=True)
+        if not np.any(np.all(values <= v, 1) & np.any(values < v, 1))
+    }
+    summary = json.loads((r.run_dir / "summary.json").read_text())
+    assert {d["trial"] for d in summary["front"]} == expected == {d["trial"] for d in r.front}
+    assert summary["objectives"] == ["min_xi", "footprint"] and summary["senses"] == ["min", "min"]
+    first = [d["values"][0] for d in summary["front"]]
+    assert first == sorted(first)
+    assert summary["knee_trial"] in expected and summary["knee_params"] == r.x
+    for d in summary["front"]:
+        assert_allclose(d["values"], [d["measures"]["min_xi"], d["measures"]["footprint"]], rtol=1e-12)
+    assert (r.run_dir / "best.toml").read_text().startswith("# Knee design")
+    assert {row["stage"] for row in read_csv(r.run_dir / "trials.csv")} == {"search"}  # no polish
+
+
+def test_multi_objective_run_resumes(tmp_path, multi_problem_file):
+    problem = so.load_problem(multi_problem_file)
+    first = so.optimize(problem, trials=12, results_dir=tmp_path)
+    again = so.optimize(problem, trials=30, results_dir=tmp_path)
+    assert first.run_dir == again.run_dir and (first.nfev, again.nfev, again.nit) == (12, 30, 18)
+    rows = read_csv(again.run_dir / "trials.csv")
+    assert [int(row["number"]) for row in rows] == list(range(30))
+    assert "value:min_xi" in rows[0] and "value:footprint" in rows[0]
+
+
+@pytest.mark.parametrize("sampler", ["auto", "cmaes"])
+def test_multi_objective_refuses_single_objective_samplers(tmp_path, multi_problem_file, sampler):
+    problem = so.load_problem(multi_problem_file)
+    with pytest.raises(so.errors.OptionError, match=f"sampler '{sampler}' cannot optimise several objectives"):
+        so.optimize(problem, trials=5, sampler=sampler, results_dir=tmp_path)
+
+
+def test_multi_objective_cli(tmp_path, multi_problem_file, capsys):
+    assert main(["optimize", str(multi_problem_file), "--trials", "20", "--results", str(tmp_path), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "Pareto front of min_xi against footprint" in out and "<- knee (best.toml)" in out
+    assert main(["runs", "--results", str(tmp_path)]) == 0
+    assert "min_xi,footprint" in capsys.readouterr().out

@@ -481,3 +481,55 @@ def test_bad_layout_regions_and_optimize_sections(tmp_path):
     skew = text.replace('family = "semi_regular"\nbase_radius = 0.40', 'family = "semi_regular"\nbase_radius = 0.40', 1)
     assert skew  # the example's start is symmetric, so a layout design on it loads
     so.load_problem(write(tmp_path, head + design_text + 'region = "circle"\n'))
+
+
+@pytest.mark.parametrize(
+    ("optimize", "match"),
+    [
+        ('objectives = ["min_xi", "footprint"]\nobjective = "margin"', "objectives: is given with objective"),
+        ('objectives = ["min_xi"]', "give two or more measures"),
+        ('objectives = ["min_xi", "min_xi"]', "each measure may appear once"),
+        ('objectives = ["min_xi", "speed"]', "unknown measure 'speed'"),
+        ('objectives = "min_xi"', "give a list of measure names"),
+        ('objectives = ["min_xi", "footprint"]\nsampler = "cmaes"', "cannot optimise several objectives"),
+    ],
+)
+def test_bad_objectives(tmp_path, optimize, match):
+    from conftest import multi_objective_text
+
+    text = multi_objective_text().replace('objectives = ["min_xi", "footprint"]', optimize)
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(so.errors.ProblemFileError, match=match):
+        so.load_problem(path)
+
+
+@pytest.mark.parametrize(
+    ("report", "match"),
+    [
+        ('heatmap_axes = ["x"]', "give two different workspace axes"),
+        ('heatmap_axes = ["x", "x"]', "give two different workspace axes"),
+        ('heatmap_axes = ["x", "roll"]', "roll_deg"),
+        ('heatmap_axes = ["x", "spin_deg"]', "give two different workspace axes"),
+        ("heatmap = 1", "heatmap"),
+    ],
+)
+def test_bad_report_section(tmp_path, report, match):
+    from conftest import multi_objective_text
+
+    path = tmp_path / "p.toml"
+    path.write_text(multi_objective_text() + f"\n[report]\n{report}\n")
+    with pytest.raises(so.errors.ProblemFileError, match=match):
+        so.load_problem(path)
+
+
+def test_report_section_and_single_objective_still_parse(tmp_path):
+    from conftest import multi_objective_text
+
+    path = tmp_path / "p.toml"
+    path.write_text(multi_objective_text() + '\n[report]\nheatmap_axes = ["z", "yaw_deg"]\n')
+    problem = so.load_problem(path)
+    assert problem.report.heatmap_axes == ("z", "yaw")
+    assert problem.optimize.objective == "min_xi" and problem.optimize.multi
+    single = so.OptimizeSettings(objective="stroke")
+    assert single.names == ("stroke",) and not single.multi
