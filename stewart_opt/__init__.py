@@ -78,6 +78,7 @@ from ._problem import (
     load_problem,
     parse_problem,
 )
+from ._report import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi
 from ._sizing import SizingResult, WorstPose, refine_worst_pose, size_damping
 from ._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
@@ -197,4 +198,11 @@ __all__ = [
     "min_damping_lmi",
     "allocate_stiffness",
     "allocate_damping",
+    # reports
+    "ReportData",
+    "DesignReport",
+    "DesignFigures",
+    "build_report",
+    "render_report",
+    "write_report",
 ]

@@ -308,6 +308,23 @@ def _cmd_runs(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from ._report import build_report, render_report
+
+    data = build_report(args.run, max_poses=args.poses)
+    if args.json:
+        print(json.dumps(data.to_dict(), indent=2))
+        return 0
+    path = render_report(data)
+    chosen = [d for d in data.designs if d.figures is not None]
+    print(
+        f"{data.problem}: report of {len(data.trial_numbers)} trials"
+        + (f", {len(data.front)} designs on the front" if data.multi else "")
+        + f", {len(chosen)} designs drawn: {path} (figures in {path.parent / 'report_figures'}/)"
+    )
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="stewart-opt",
@@ -349,6 +366,14 @@ def build_parser() -> argparse.ArgumentParser:
     rn.add_argument("--results", default="results", help="folder of runs (default results/)")
     rn.add_argument("--json", action="store_true", help="print one JSON document")
     rn.set_defaults(func=_cmd_runs)
+
+    rp = sub.add_parser("report", help="write report.html of an optimisation run (Pareto front, chosen designs)")
+    rp.add_argument("run", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
+    rp.add_argument(
+        "--poses", type=int, default=512, help="workspace poses per design for the histograms (default 512)"
+    )
+    rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
+    rp.set_defaults(func=_cmd_report)
 
     ex = sub.add_parser("example", help="analyse the bundled example hexapod at home and over its workspace")
     ex.add_argument("--json", action="store_true", help="print one JSON document instead of the report")

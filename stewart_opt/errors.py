@@ -22,6 +22,7 @@ __all__ = [
     "WorkspaceError",
     "EmptyWorkspaceError",
     "ProblemFileError",
+    "RunFolderError",
 ]
 
 
@@ -105,3 +106,8 @@ class EmptyWorkspaceError(WorkspaceError):
 
 class ProblemFileError(StewartOptError, ValueError):
     """A problem file is missing, is not TOML, or has a wrong, missing or unknown key."""
+
+
+class RunFolderError(StewartOptError, FileNotFoundError):
+    """A folder given as an optimisation run is not one (no ``summary.json``, ``trials.csv``
+    or ``problem.toml``), or one of its files cannot be read."""

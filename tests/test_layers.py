@@ -29,6 +29,7 @@ ORDER = [
     "_pareto",
     "_optimize",
     "_sdp",
+    "_report",
     "examples",
     "cli",
 ]
