@@ -645,11 +645,18 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
         ax.scatter(values[knee, i], values[knee, j], marker="*", s=260, c="#e8a317", ec="k", zorder=4, label="knee")
         for t, x, y in zip(data.trial_numbers[on_front], fv[:, i], fv[:, j], strict=True):
             ax.annotate(str(t), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, color="#123d6b")
+        # the view holds the feasible trials; far-off infeasible ones fall outside it
+        for k, setter in ((i, ax.set_xlim), (j, ax.set_ylim)):
+            lo, hi = float(values[ok, k].min()), float(values[ok, k].max())
+            pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-12)
+            setter(lo - pad, hi + pad)
         if m == 2:
             ax.set_xlabel(_label(data, i))
             ax.set_ylabel(_label(data, j))
         else:
             ax.tick_params(labelsize=7)
+            ax.set_xlabel(f"{data.objectives[i]} ({data.units[i]})", fontsize=8)
+            ax.set_ylabel(f"{data.objectives[j]} ({data.units[j]})", fontsize=8)
     if m == 2:
         pairs[0][0].legend(fontsize=8, framealpha=0.9)
     else:

@@ -211,3 +211,32 @@ def test_report_in_headless_chromium(rendered, tmp_path):
         assert img["alt"]
     assert tables > 0
     assert shot.stat().st_size > 10_000
+
+
+def synthetic(objectives: tuple[str, ...], values: np.ndarray, feasible: np.ndarray) -> so.ReportData:
+    """A report of trials alone (no design sections), to test the front figure."""
+    numbers = np.arange(len(values))
+    senses = tuple(so.measure(n).sense for n in objectives)
+    ok = feasible
+    front = tuple(int(t) for t in numbers[ok][so.non_dominated(values[ok], senses)])
+    knee = front[so.knee_point(values[np.isin(numbers, front)], senses)] if front else None
+    return so.ReportData(
+        run_dir="", problem="synthetic", description="", objectives=objectives, senses=senses,
+        units=tuple(so.measure(n).unit for n in objectives), status=0, message="", trial_numbers=numbers,
+        trial_feasible=feasible, trial_values=values, front=front, knee=knee, best={}, designs=(),
+    )  # fmt: skip
+
+
+def test_three_objectives_get_a_pairs_plot(tmp_path):
+    rng = np.random.default_rng(4)
+    values = rng.random((40, 3))
+    data = synthetic(("min_xi", "footprint", "stroke"), values, rng.random(40) < 0.7)
+    page = so.render_report(data, tmp_path)
+    assert (tmp_path / "report_figures" / "pareto.png").exists()
+    assert "Pareto front of min_xi against footprint against stroke" in page.read_text()
+
+
+def test_a_run_without_a_feasible_design_still_reports(tmp_path):
+    data = synthetic(("min_xi", "footprint"), np.full((5, 2), np.nan), np.zeros(5, dtype=bool))
+    text = so.render_report(data, tmp_path).read_text()
+    assert "No feasible design was found" in text and "<img" not in text
