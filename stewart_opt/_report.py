@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._analysis import slowest_decay_rate
-from ._catalogue import measure
+from ._catalogue import MEASURES, measure
 from ._criteria import frequencies_over
 from ._design import Design
 from ._modal import harmonic_screws, impulse_response, screw_axis
@@ -253,9 +253,9 @@ class ReportData:
                 {
                     "trial": d.trial,
                     "roles": list(d.roles),
-                    "params": d.params,
-                    "values": d.values,
-                    "measures": d.measures,
+                    "params": {k: _jsonable(v) for k, v in d.params.items()},
+                    "values": {k: _jsonable(v) for k, v in d.values.items()},
+                    "measures": {k: _jsonable(v) for k, v in d.measures.items()},
                     "figures": None if d.figures is None else _figures_dict(d.figures),
                 }
                 for d in self.designs
@@ -428,12 +428,8 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     )
 
 
-_CSV_FIXED = {"number", "state", "stage", "value", "objective", "feasible", "reason", "duration_s"}
-
-
 def _measure_columns(row: dict[str, str]) -> set[str]:
-    from ._catalogue import MEASURES
-
+    """The catalogue measures a trial recorded (objectives and constrained measures)."""
     return {k for k in row if k in MEASURES and row[k] not in ("", None)}
 
 

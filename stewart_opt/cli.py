@@ -352,7 +352,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--trials", type=int, help="design evaluations in all, over every session of the run")
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(
-        "--sampler", help="auto (the problem's design first, then CMA-ES, with polish), cmaes, tpe, nsga2 or random"
+        "--sampler",
+        help="auto (the problem's design first, then CMA-ES, with polish), cmaes, tpe, nsga2 or random; "
+        "with [optimize] objectives: nsga2 (default), tpe or random",
     )
     op.add_argument("--seed", type=int, help="sampler seed (default [optimize] seed)")
     op.add_argument("--storage", help="Optuna storage URL or journal file (default the run folder's journal)")
