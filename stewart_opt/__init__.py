@@ -80,8 +80,18 @@ from ._model import (
     strut_inertia_matrix,
 )
 from ._optimize import OptimizeResult, list_runs, optimize
+from ._pareto import knee_point, non_dominated
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
-from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, load_problem, parse_problem
+from ._problem import (
+    MULTI_OBJECTIVE_SAMPLERS,
+    OPTIMIZE_SAMPLERS,
+    OptimizeSettings,
+    Problem,
+    ReportSettings,
+    load_problem,
+    parse_problem,
+)
+from ._report import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi, size_damping_per_leg
 from ._sizing import (
     ScaleSizingResult,
@@ -195,6 +205,7 @@ __all__ = [
     "Problem",
     "load_problem",
     "parse_problem",
+    "ReportSettings",
     # optimisation
     "MEASURES",
     "Measure",
@@ -207,13 +218,24 @@ __all__ = [
     "Design",
     "OptimizeSettings",
     "OPTIMIZE_SAMPLERS",
+    "MULTI_OBJECTIVE_SAMPLERS",
     "OptimizeResult",
     "optimize",
     "list_runs",
+    # Pareto fronts
+    "non_dominated",
+    "knee_point",
     # SDP formulations
     "SDPResult",
     "min_damping_lmi",
     "allocate_stiffness",
     "allocate_damping",
     "size_damping_per_leg",
+    # reports
+    "ReportData",
+    "DesignReport",
+    "DesignFigures",
+    "build_report",
+    "render_report",
+    "write_report",
 ]

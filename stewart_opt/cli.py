@@ -373,9 +373,18 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     else:
         s = result.summary
         lines = [f"{problem.name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"]
-        if result.design is not None:
+        if result.design is not None and s["front"] is not None:
+            names = s["objectives"]
+            lines.append(f"Pareto front of {' against '.join(names)}: {len(s['front'])} designs")
+            for d in s["front"]:
+                knee = "  <- knee (best.toml)" if d["trial"] == s["knee_trial"] else ""
+                values = ", ".join(f"{n} = {v:.6g} {u}" for n, v, u in zip(names, d["values"], s["units"], strict=True))
+                lines.append(f"  trial {d['trial']:>5}: {values}{knee}")
+            lines.append("knee parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["knee_params"].items()))
+        elif result.design is not None:
             lines.append(f"best {s['objective']} = {s['best']:.6g} {s['unit']} (trial {s['best_trial']})")
             lines.append("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["best_params"].items()))
+        if result.design is not None:
             lines.append(
                 f"over the [workspace] with the decisive pose refined: margin {s['margin']:+.4f}, "
                 + (f"xi* = {s['min_xi_overdamped']:.5g} s " if s["min_xi_overdamped"] is not None else "")
@@ -404,9 +413,29 @@ def _cmd_runs(args: argparse.Namespace) -> int:
     print(f"{'problem':<28} {'run':<18} {'trials':>7} {'objective':<22} {'best':>12}  folder")
     for r in runs:
         best = "-" if r.get("best") is None else f"{r['best']:.6g}"
+        if r.get("front"):
+            best = f"front of {len(r['front'])}"
+        objective = ",".join(r.get("objectives") or [r.get("objective") or ""])
         trials = f"{r.get('evaluations', 0)}/{r.get('trials_requested', '?')}"
         run = Path(r["_path"]).name
-        print(f"{r['problem']:<28} {run:<18} {trials:>7} {r.get('objective', ''):<22} {best:>12}  {r['_path']}")
+        print(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from ._report import build_report, render_report
+
+    data = build_report(args.run, max_poses=args.poses)
+    if args.json:
+        print(json.dumps(data.to_dict(), indent=2))
+        return 0
+    path = render_report(data)
+    chosen = [d for d in data.designs if d.figures is not None]
+    print(
+        f"{data.problem}: report of {len(data.trial_numbers)} trials"
+        + (f", {len(data.front)} designs on the front" if data.multi else "")
+        + f", {len(chosen)} designs drawn: {path} (figures in {path.parent / 'report_figures'}/)"
+    )
     return 0
 
 
@@ -440,7 +469,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--trials", type=int, help="design evaluations in all, over every session of the run")
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(
-        "--sampler", help="auto (the problem's design first, then CMA-ES, with polish), cmaes, tpe, nsga2 or random"
+        "--sampler",
+        help="auto (the problem's design first, then CMA-ES, with polish), cmaes, tpe, nsga2 or random; "
+        "with [optimize] objectives: nsga2 (default), tpe or random",
     )
     op.add_argument("--seed", type=int, help="sampler seed (default [optimize] seed)")
     op.add_argument("--storage", help="Optuna storage URL or journal file (default the run folder's journal)")
@@ -454,6 +485,14 @@ def build_parser() -> argparse.ArgumentParser:
     rn.add_argument("--results", default="results", help="folder of runs (default results/)")
     rn.add_argument("--json", action="store_true", help="print one JSON document")
     rn.set_defaults(func=_cmd_runs)
+
+    rp = sub.add_parser("report", help="write report.html of an optimisation run (Pareto front, chosen designs)")
+    rp.add_argument("run", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
+    rp.add_argument(
+        "--poses", type=int, default=512, help="workspace poses per design for the histograms (default 512)"
+    )
+    rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
+    rp.set_defaults(func=_cmd_report)
 
     ex = sub.add_parser("example", help="analyse the bundled example hexapod at home and over its workspace")
     ex.add_argument("--json", action="store_true", help="print one JSON document instead of the report")

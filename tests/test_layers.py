@@ -26,8 +26,10 @@ ORDER = [
     "_catalogue",
     "_design",
     "_problem",
+    "_pareto",
     "_optimize",
     "_sdp",
+    "_report",
     "examples",
     "cli",
 ]
