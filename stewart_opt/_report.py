@@ -23,17 +23,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._analysis import slowest_decay_rate
+from ._analysis import feasible_poses, slowest_decay_rate
 from ._catalogue import MEASURES, measure
-from ._criteria import frequencies_over
+from ._criteria import equivalent_margin, frequencies_over, workspace_damping_scale
 from ._design import Design
-from ._modal import harmonic_screws, impulse_response, screw_axis
-from ._model import assemble
+from ._modal import _state_matrix, harmonic_screws, impulse_response, modal_damping_ratios, screw_axis
+from ._model import assemble, is_proportional
 from ._pareto import knee_point, non_dominated
 from ._problem import Problem, parse_problem
-from ._sizing import refine_worst_pose
+from ._sizing import refine_worst_pose, size_damping_scale
 from ._workspace import AXES, Workspace, check_limits
-from .errors import OptionError, RunFolderError, StewartOptError
+from .errors import OptionError, RunFolderError
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures", "build_report", "render_report", "write_report"]
 
@@ -68,7 +68,8 @@ class DesignFigures:
     frequencies_hz : (P, 6) ndarray
         Natural frequencies at every used pose, Hz, ascending.
     damping_ratios : (P, 6) ndarray
-        Modal damping ratios ``xi mu_j / 2``.
+        Modal damping ratios ``xi mu_j / 2`` (``s_j^T D s_j / 2 mu_j``, the modal
+        approximation, when D is not ``xi K``).
     heatmap_axes : tuple of str, or None
         The two workspace axes of the heat maps (of ``AXES``); None when the workspace
         has fewer than two free axes or is an explicit pose list.
@@ -77,7 +78,9 @@ class DesignFigures:
     heatmap_frequency_hz : (T, T) ndarray or None
         Lowest frequency, Hz, rows along the second axis; NaN where a limit is broken.
     heatmap_zeta_min : (T, T) ndarray or None
-        Lowest modal damping ratio.
+        Lowest modal damping ratio; when D is not ``xi K``, the over-damping index
+        ``1/s`` (``s`` Duffin's least factor on the legs' damping), which is ``zeta_min``
+        when ``D = xi K``.
     screw_frequencies_hz : (6,) ndarray
         At the home pose.
     screw_points, screw_directions : (6, 3) ndarray
@@ -88,16 +91,16 @@ class DesignFigures:
     mu_min : float
         Lowest frequency over the workspace, the decisive pose refined, rad/s.
     xi_star : float
-        ``2 / mu_min``, s.
+        ``2 / mu_min``, s (``s* xi`` by Duffin's least factor when D is not ``xi K``).
     margin : float
-        ``xi^2 mu_min^2 - 4`` at the design's xi.
+        ``xi^2 mu_min^2 - 4`` at the design's xi (``4 (1/s*^2 - 1)`` when D is not ``xi K``).
     decisive_position : (3,) ndarray
         m.
     decisive_rpy_deg : (3,) ndarray
     margin_xi : (X,) ndarray
         xi values of the margin curve, s.
     margin_curve : (X,) ndarray
-        ``xi^2 mu_min^2 - 4``.
+        ``4 (xi^2 / xi*^2 - 1)``: ``xi^2 mu_min^2 - 4`` when ``D = xi K``.
     knock_point : (3,) ndarray
         The knocked platform point (the centroid of the platform joints) at the decisive pose, m.
     knock_impulse : (6,) ndarray
@@ -109,6 +112,10 @@ class DesignFigures:
         Of the knocked point, m, {F}.
     slowest_decay_rate : float
         1/s at the decisive pose.
+    criterion : str
+        ``"paper"`` (``D = xi K``) or ``"Duffin"``.
+    model : tuple of str
+        What the model adds to the paper's (actuators, joint friction, static load).
     """
 
     xi: float
@@ -140,6 +147,8 @@ class DesignFigures:
     response_times: NDArray[np.float64]
     response_displacement: NDArray[np.float64]
     slowest_decay_rate: float
+    criterion: str = "paper"
+    model: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -452,7 +461,12 @@ def _default_heatmap_axes(problem: Problem, design: Design, ws: Workspace) -> tu
     mu = np.full(len(offsets), np.nan)
     if ok.any():
         mu[ok] = frequencies_over(
-            design.geometry, problem.body, design.legs, poses[np.flatnonzero(ok)], problem.struts
+            design.geometry,
+            problem.body,
+            design.legs,
+            poses[np.flatnonzero(ok)],
+            problem.struts,
+            extensions=problem.extensions,
         )[:, 0]
     with warnings.catch_warnings():  # an axis whose every pose breaks a limit has no spread
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -474,31 +488,60 @@ def _heatmap(
     poses = ws.poses_at(design.geometry.home, offsets)
     ok = check_limits(design.geometry, poses, problem.limits).ok
     mu_min = np.full(gi.size, np.nan)
+    index = np.full(gi.size, np.nan)
     if ok.any():
         keep = np.flatnonzero(ok)
-        mu_min[keep] = frequencies_over(design.geometry, problem.body, design.legs, poses[keep], problem.struts)[:, 0]
-    xi = float(design.legs.xi or 0.0)
+        args = (design.geometry, problem.body, design.legs, poses[keep])
+        mu_min[keep] = frequencies_over(*args, problem.struts, extensions=problem.extensions)[:, 0]
+        if is_proportional(design.legs, problem.extensions):
+            index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
+        else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
+            index[keep] = 1.0 / workspace_damping_scale(*args, struts=problem.struts, extensions=problem.extensions)
     scale = np.array([1.0 if a in ("x", "y", "z") else 180.0 / np.pi for a in axes])
     ticks = np.vstack([ti * scale[0], tj * scale[1]])
     shape = gi.shape
-    return ticks, (mu_min / (2 * np.pi)).reshape(shape), (xi * mu_min / 2).reshape(shape)
+    return ticks, (mu_min / (2 * np.pi)).reshape(shape), index.reshape(shape)
 
 
 def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
-    geometry, body, legs, struts = design.geometry, problem.body, design.legs, problem.struts
-    xi = legs.xi
-    if xi is None:  # pragma: no cover - the design space always gives one ratio
-        raise StewartOptError("the report needs legs with one ratio xi = delta/k")
+    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    proportional = is_proportional(legs, ext)
+    # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
+    xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
     if full.poses is not None:
         ws = Workspace(full.bounds, poses=full.poses[:max_poses])
     else:
         ws = Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
-    refined = refine_worst_pose(
-        geometry, body, legs, ws, limits=problem.limits, struts=struts, starts=1, max_evaluations=200
-    )
-    worst = refined.worst
-    mu = refined.mu
+    if proportional:
+        refined = refine_worst_pose(
+            geometry, body, legs, ws, limits=problem.limits, struts=struts, starts=1, max_evaluations=200
+        )
+        used, mu, excluded = refined.poses, refined.mu, int(refined.excluded)
+        pose, mu_min = refined.worst.pose, float(refined.worst.mu_min)
+        xi_star = 2.0 / mu_min
+        margin = xi**2 * mu_min**2 - 4.0
+        ratios = xi * mu / 2
+    else:  # Duffin: the pose that needs the most damping decides
+        sized = size_damping_scale(
+            geometry,
+            body,
+            legs,
+            ws,
+            limits=problem.limits,
+            struts=struts,
+            extensions=ext,
+            starts=1,
+            max_evaluations=200,
+        )
+        feasible = feasible_poses(geometry, ws, problem.limits)
+        used, excluded = feasible.poses, feasible.excluded
+        m = assemble(geometry, body, legs, used, struts, ext)
+        workspace_modes = harmonic_screws(m.K, m.N)
+        mu, ratios = workspace_modes.mu, modal_damping_ratios(workspace_modes, m.D)
+        pose, mu_min = sized.pose, float(mu[:, 0].min())
+        xi_star = sized.scale_star * xi
+        margin = float(equivalent_margin(sized.scale_star))
     axes = problem.report.heatmap_axes
     if axes is not None and (
         ws.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
@@ -511,7 +554,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         ticks, hf, hz = _heatmap(problem, design, full, axes)
 
     home = geometry.home
-    model = assemble(geometry, body, legs, home, struts)
+    model = assemble(geometry, body, legs, home, struts, ext)
     modes = harmonic_screws(model.K, model.N)
     platform_home = home.position[0] + geometry.platform_points @ home.rotation[0].T
     centre = platform_home.mean(axis=0)
@@ -523,14 +566,10 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     translation = ~np.isfinite(axis.pitch)
     points[translation] = centre
 
-    mu_min = float(worst.mu_min)
-    xi_star = 2.0 / mu_min
-    margin = xi**2 * mu_min**2 - 4.0
     top = 2.0 * max(xi_star, xi)
     margin_xi = np.linspace(0.0, top, 200)
 
-    pose = worst.pose
-    at = assemble(geometry, body, legs, pose, struts)
+    at = assemble(geometry, body, legs, pose, struts, ext)
     K, D, N = at.K[0], at.D[0], at.N[0]
     worst_modes = harmonic_screws(K, N)
     s1 = worst_modes.screws[0]
@@ -538,7 +577,10 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     motion = s1[3:] + np.cross(s1[:3], q)
     direction = motion / max(float(np.linalg.norm(motion)), 1e-300)
     impulse = np.concatenate([np.cross(q, direction), direction])  # 1 N s at q
-    decay = slowest_decay_rate(worst_modes.mu, xi)
+    if proportional:
+        decay = slowest_decay_rate(worst_modes.mu, xi)
+    else:
+        decay = float(np.min(-np.linalg.eigvals(_state_matrix(K, D, N)).real))
     period = 2 * np.pi / mu_min
     duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
     times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)
@@ -549,10 +591,10 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         base_points=geometry.base_points.copy(),
         platform_points=platform_home,
         home_position=home.position[0].copy(),
-        poses_used=len(refined.poses),
-        poses_excluded=int(refined.excluded),
+        poses_used=len(used),
+        poses_excluded=int(excluded),
         frequencies_hz=mu / (2 * np.pi),
-        damping_ratios=xi * mu / 2,
+        damping_ratios=ratios,
         heatmap_axes=axes,
         heatmap_ticks=ticks,
         heatmap_frequency_hz=hf,
@@ -568,12 +610,14 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         decisive_position=pose.position[0].copy(),
         decisive_rpy_deg=np.rad2deg(pose.rpy[0]),
         margin_xi=margin_xi,
-        margin_curve=margin_xi**2 * mu_min**2 - 4.0,
+        margin_curve=4.0 * ((margin_xi / xi_star) ** 2 - 1.0),
         knock_point=q,
         knock_impulse=impulse,
         response_times=times,
         response_displacement=response.point_displacement[:, 0, :],
         slowest_decay_rate=float(decay),
+        criterion="paper" if proportional else "Duffin",
+        model=tuple(ext.describe()) if ext is not None else (),
     )
 
 
@@ -764,7 +808,11 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     zmin = f.damping_ratios[:, 0]
     a2.hist(zmin, bins=30, color="#1f5fa8")
     a2.axvline(1.0, c="k", ls="--", lw=1)
-    a2.set_xlabel("lowest modal damping ratio zeta_min (1 = critical)")
+    a2.set_xlabel(
+        "lowest modal damping ratio zeta_min (1 = critical)"
+        if f.criterion == "paper"
+        else "lowest modal damping ratio (modal approximation: D is not xi K)"
+    )
     a2.set_ylabel("poses")
     fig.suptitle(f"{title}: over {f.poses_used} workspace poses")
     f_lo, f_hi = float(f.frequencies_hz.min()), float(f.frequencies_hz.max())
@@ -788,7 +836,7 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
         extent = (f.heatmap_ticks[0, 0], f.heatmap_ticks[0, -1], f.heatmap_ticks[1, 0], f.heatmap_ticks[1, -1])
         for ax, grid, label in (
             (h1, f.heatmap_frequency_hz, "lowest frequency (Hz)"),
-            (h2, f.heatmap_zeta_min, "zeta_min"),
+            (h2, f.heatmap_zeta_min, "zeta_min" if f.criterion == "paper" else "1/s* (Duffin; zeta_min when D = xi K)"),
         ):
             im = ax.imshow(grid, origin="lower", extent=extent, aspect="auto", cmap="viridis")
             fig.colorbar(im, ax=ax, label=label)
@@ -839,7 +887,12 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     )
 
     fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
-    ax.plot(f.margin_xi * 1e3, f.margin_curve, c="#1f5fa8", label="margin xi^2 mu_min^2 - 4")
+    ax.plot(
+        f.margin_xi * 1e3,
+        f.margin_curve,
+        c="#1f5fa8",
+        label="margin xi^2 mu_min^2 - 4" if f.criterion == "paper" else "Duffin margin 4 (xi^2 / xi*^2 - 1)",
+    )
     ax.axhline(0.0, c="k", lw=0.8)
     ax.axvline(f.xi_star * 1e3, c="#c0392b", ls="--", label=f"xi* = {f.xi_star * 1e3:.4g} ms")
     ax.scatter([f.xi * 1e3], [f.margin], marker="o", s=50, c="#e8a317", ec="k", zorder=3, label="design's xi")
@@ -953,8 +1006,10 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
                 ["xi of the legs (s)", f.xi],
                 ["stiffness per leg (N/m)", ", ".join(f"{k:.4g}" for k in f.stiffness)],
                 ["lowest frequency over the workspace (Hz)", f.mu_min / (2 * np.pi)],
-                ["xi* = 2 / mu_min (s)", f.xi_star],
+                ["xi* = 2 / mu_min (s)" if f.criterion == "paper" else "xi* by Duffin's least factor (s)", f.xi_star],
                 ["margin at the design's xi", f.margin],
+                ["over-damping test", "paper: xi^2 K - 4N > 0" if f.criterion == "paper" else "Duffin (D is not xi K)"],
+                ["model beyond the paper", ", ".join(f.model) or "none"],
                 ["decisive pose position (m)", ", ".join(f"{x:+.4f}" for x in f.decisive_position)],
                 ["decisive pose roll, pitch, yaw (deg)", ", ".join(f"{x:+.3f}" for x in f.decisive_rpy_deg)],
                 ["workspace poses used (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],

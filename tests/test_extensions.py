@@ -287,7 +287,7 @@ def test_free_stiffness_with_an_actuator_is_refused(tmp_path):
 
 
 @pytest.mark.optuna
-def test_optimiser_runs_on_the_extended_model(tmp_path):
+def test_optimiser_and_report_on_the_extended_model(tmp_path):
     problem = so.load_problem(HYDRAULIC)
     text = problem.text.replace("workspace_samples = 128", "workspace_samples = 8").replace(
         "samples = 1024", "samples = 64"
@@ -304,6 +304,12 @@ def test_optimiser_runs_on_the_extended_model(tmp_path):
     assert_allclose(best.geometry.platform_points, design.geometry.platform_points, rtol=1e-12)
     assert set(summary["best_measures"]) == {"margin"}
     assert summary["margin"] <= summary["best_measures"]["margin"] + 1e-9  # refinement only finds worse poses
+    # the report of the run uses the same model and says which test decided
+    data = so.build_report(result.run_dir, max_poses=64)
+    figures = [d.figures for d in data.designs if d.figures is not None]
+    assert figures and all(f.criterion == "Duffin" for f in figures)
+    assert figures[0].model == ("hydraulic actuators", "joint friction", "static load")
+    assert_allclose(figures[0].margin_curve[0], -4.0, rtol=1e-12)  # no damping: the margin's floor
 
 
 @pytest.mark.sdp
