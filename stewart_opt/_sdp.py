@@ -16,6 +16,7 @@ answer is checked afterwards with an eigenvalue computation over all the poses.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +27,7 @@ from ._analysis import feasible_poses
 from ._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
 from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ._optimize import DesignObjective, Outcome
 from ._poses import Poses
 from ._validate import per_leg
 from ._workspace import Limits, Workspace
@@ -39,6 +41,8 @@ __all__ = [
     "allocate_stiffness",
     "allocate_damping",
     "size_damping_per_leg",
+    "sdp_refine",
+    "MU_MIN_MEASURES",
 ]
 
 #: cvxpy's statuses mapped once to ours: (status code, message).
@@ -500,3 +504,141 @@ def size_damping_per_leg(
         iterations=result.iterations,
         details={**result.details, "poses_checked": len(poses), "max_damping_scale": worst},
     )
+
+
+#: Catalogue measures that are monotone in ``mu_min^2`` at a fixed ``xi``: the ones the
+#: SDP steps of :func:`sdp_refine` (and the geometry relaxation) can target.
+MU_MIN_MEASURES = ("margin", "min_xi", "fundamental_frequency")
+
+
+def _model_at(objective: DesignObjective, u: NDArray[np.float64]) -> tuple[Any, Any]:
+    design = objective.space.build(objective.from_unit(u))
+    problem = objective.problem
+    return design, assemble(design.geometry, problem.body, design.legs, objective.poses(design), problem.struts)
+
+
+def sdp_refine(
+    objective: DesignObjective,
+    values: dict[str, float],
+    *,
+    evaluate: Callable[[dict[str, float]], Outcome] | None = None,
+    max_steps: int = 20,
+    radius: float = 0.05,
+    min_radius: float = 1e-3,
+    max_poses: int = 128,
+    solver: str = "CLARABEL",
+) -> SDPResult:
+    """Trust-region SDP steps on the worst-pose ``mu_min^2`` from a design (issue: sequential SDP).
+
+    Parameters
+    ----------
+    objective : DesignObjective
+        The problem, its design space and its settings; the objective must be one of
+        :data:`MU_MIN_MEASURES` (monotone in ``mu_min^2``) and the model the paper's.
+    values : dict
+        The start design (a value for every free parameter), e.g. the best of a search.
+    evaluate : callable, optional
+        ``values -> Outcome``; :meth:`DesignObjective.evaluate` by default. The optimiser
+        passes one that records each step as a trial of its study.
+    max_steps : int
+        Evaluated steps at most.
+    radius, min_radius : float
+        Initial and smallest trust region, a box in the unit cube of the parameters.
+    max_poses : int
+        The lowest-``mu_min`` evaluation poses kept in each SDP.
+
+    Notes
+    -----
+    Each step linearises the stiffness in the parameters by central differences,
+    ``K_p(u + d) ~ K_p(u) + sum_j d_j dK_p/du_j`` (exact for leg stiffness parameters),
+    and solves ``max t`` subject to ``K_p(u) + sum_j d_j dK_p/du_j >= t N_p`` at the
+    poses (one batched PSD constraint, non-dimensionalised), ``|d_j| <= r`` and
+    ``0 <= u + d <= 1``. The SDP handles the repeated lowest eigenvalues that defeat
+    gradient steps (symmetric layouts have them). A step is kept when the evaluated
+    objective improves (constraints included); then the region grows, otherwise it
+    halves, and the search stops below ``min_radius``, after ``max_steps``, or when the
+    SDP predicts no gain. A free ``xi`` is held fixed (it does not change ``mu_min``).
+    """
+    cp = _cvxpy()
+    settings = objective.settings
+    names = getattr(settings, "objectives", None) or (settings.objective,)
+    if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
+        raise OptionError(
+            f"the SDP refinement targets mu_min: objective {', '.join(names)} is not one of "
+            f"{', '.join(MU_MIN_MEASURES)}"
+        )
+    if objective.problem.extensions is not None:
+        raise OptionError("the SDP refinement works on the paper's model: this problem has actuators, friction or load")
+    evaluate = evaluate or objective.evaluate
+    sign = objective.sign
+    free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
+    u = objective.to_unit(values)
+    start = evaluate(objective.from_unit(u))
+    best_value = start.objective if start.feasible else None
+    history: list[float | None] = [best_value]
+    accepted = steps = iterations = 0
+    status, message, r, h = 0, "optimal", radius, 1e-4
+    while steps < max_steps and r >= min_radius and best_value is not None:
+        design, m = _model_at(objective, u)
+        scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
+        mu2 = np.linalg.eigvalsh(_reduced_pair(m.K, m.N))[:, 0]
+        keep = np.argsort(mu2)[:max_poses]
+        Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
+        grads = []
+        for j in free:
+            e = np.zeros_like(u)
+            e[j] = h
+            hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
+            dK = (_model_at(objective, hi)[1].K[keep] - _model_at(objective, lo)[1].K[keep]) / (hi[j] - lo[j])
+            grads.append(scales.stiffness_form(dK))
+        d = cp.Variable(len(free))
+        t = cp.Variable()
+        lin = Kh + sum(d[i] * grads[i] for i in range(len(free)))
+        cons = [lin - cp.multiply(t, Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
+        problem = cp.Problem(cp.Maximize(t), cons)
+        status, message = _solve(problem, solver)
+        iterations += 1
+        if status >= 2 or d.value is None:
+            break
+        t_now = float(np.min(np.linalg.eigvalsh(_reduced_pair(Kh, Nh))[:, 0]))
+        if float(t.value) <= t_now * (1 + 1e-9):
+            break  # the linear model sees no gain: a (local) optimum of mu_min
+        trial = u.copy()
+        trial[free] = np.clip(u[free] + d.value, 0.0, 1.0)
+        outcome = evaluate(objective.from_unit(trial))
+        steps += 1
+        if outcome.feasible and outcome.objective is not None and sign * (outcome.objective - best_value) > 0:
+            u, best_value = trial, outcome.objective
+            accepted += 1
+            r = min(2 * r, 0.5)
+        else:
+            r /= 2
+        history.append(best_value)
+    x = objective.from_unit(u)
+    return SDPResult(
+        x=x,
+        fun=best_value,
+        success=best_value is not None,
+        status=status if best_value is not None else 2,
+        message=f"{steps} SDP steps evaluated, {accepted} kept (last solver status: {message})"
+        if best_value is not None
+        else "the start design is infeasible: nothing to refine",
+        solver=solver,
+        verified=best_value,
+        discrepancy=None,
+        poses_used=max_poses,
+        iterations=iterations,
+        details={
+            "start": history[0],
+            "steps": steps,
+            "accepted": accepted,
+            "history": history,
+            "final_radius": r,
+        },
+    )
+
+
+def _reduced_pair(K: NDArray[np.float64], N: NDArray[np.float64]) -> NDArray[np.float64]:
+    Linv = np.linalg.inv(np.linalg.cholesky(N))
+    A = Linv @ K @ np.swapaxes(Linv, -1, -2)
+    return 0.5 * (A + np.swapaxes(A, -1, -2))

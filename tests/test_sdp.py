@@ -109,3 +109,35 @@ def test_constraint_generation_with_tiny_batches_terminates():
     assert_allclose(one.fun, full.fun, rtol=1e-6)
     with pytest.raises(so.errors.OptionError, match="max_poses"):
         _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=0)
+
+
+def test_sdp_refine_improves_a_start_design_and_never_worsens_it():
+    from stewart_opt._optimize import DesignObjective
+
+    p = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
+    space, settings = p.require_design()
+    objective = DesignObjective(p, space, settings)
+    start = space.initial()
+    seen = []
+
+    def evaluate(values):
+        outcome = objective.evaluate(values)
+        seen.append(outcome)
+        return outcome
+
+    r = _sdp.sdp_refine(objective, start, evaluate=evaluate, max_steps=8)
+    assert r.success and r.details["steps"] == len(seen) - 1 <= 8
+    assert r.fun > r.details["start"]  # the margin rises from the problem's own layout
+    assert np.all(np.diff([h for h in r.details["history"]]) >= 0)  # kept steps only improve
+    again = objective.evaluate(r.x)
+    assert again.feasible and again.objective == pytest.approx(r.fun, rel=1e-12)
+    assert all(space.parameters[i].low <= r.x[q.name] <= space.parameters[i].high for i, q in enumerate(space.parameters))
+
+
+def test_sdp_refine_refuses_measures_it_cannot_target():
+    from stewart_opt._optimize import DesignObjective
+
+    p = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # settling_rate
+    space, settings = p.require_design()
+    with pytest.raises(so.errors.OptionError, match="targets mu_min"):
+        _sdp.sdp_refine(DesignObjective(p, space, settings), space.initial())
