@@ -35,6 +35,7 @@ from ._workspace import Workspace
 from .errors import OptionError, StewartOptError
 
 __all__ = [
+    "RunPlan",
     "Outcome",
     "DesignObjective",
     "OptimizeResult",
@@ -300,8 +301,9 @@ class OptimizeResult:
     margin, xi_star : float or None
         Of the best design over the full ``[workspace]`` with the decisive pose refined.
     worst_pose : Poses or None
-    bound, gap : None
-        Filled by methods that certify a bound (the SDP relaxation); None here.
+    bound, gap : float or None
+        The certified bound on the objective over the design space and the gap to the
+        best design, from the ``sdp`` and ``hybrid`` methods; None for black-box runs.
     run_dir : Path
     summary : dict
         What ``summary.json`` holds.
@@ -417,6 +419,39 @@ def _versions() -> dict[str, str]:
     return out
 
 
+@dataclass(frozen=True, eq=False)
+class RunPlan:
+    """Stages a method above the black-box search adds to a run (the SDP layer's ``hybrid``).
+
+    Attributes
+    ----------
+    method : str
+        Recorded with the run; a run is resumed only with the same method.
+    start_points : tuple of dict
+        Designs evaluated first (stage ``rounding``), once per run.
+    search : bool
+        Run the sampler's schedule (False: only the start points and the refinement).
+    refine : callable, optional
+        ``(objective, best values, evaluate, budget) -> None``, run last on the best
+        design with ``budget`` evaluations; ``evaluate(values)`` records a trial (stage
+        ``sdp-refine``).
+    refine_share : float
+        Share of the trials kept for ``refine`` when the search runs too.
+    bound : float, optional
+        A certified bound on the objective over the design space (objective units).
+    gap_of : callable, optional
+        ``(bound, best) -> gap``; ``bound / best - 1`` by default.
+    """
+
+    method: str = "blackbox"
+    start_points: tuple[dict[str, float], ...] = ()
+    search: bool = True
+    refine: Callable[[DesignObjective, dict[str, float], Callable[[dict[str, float]], Outcome], int], Any] | None = None
+    refine_share: float = 0.1
+    bound: float | None = None
+    gap_of: Callable[[float, float], float] | None = None
+
+
 def optimize(
     problem: Problem,
     *,
@@ -429,6 +464,7 @@ def optimize(
     run_id: str | None = None,
     progress: Callable[[int, int, float | None], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    plan: RunPlan | None = None,
 ) -> OptimizeResult:
     """Optimise a problem's design space with Optuna, resuming the run if it exists.
 
@@ -451,8 +487,12 @@ def optimize(
     stop : callable, optional
         Polled between trials; when it returns True the run stops after the running
         trial and writes its outputs (the CLI sets it on Ctrl-C).
+    plan : RunPlan, optional
+        Extra stages (start points, a final refinement, a bound) from the methods of
+        ``stewart_opt.optimize(method=...)``; the plain black-box search by default.
     """
     optuna = _optuna()
+    plan = plan or RunPlan()
     space, base_settings = problem.require_design()
     settings = OptimizeSettings(
         objective=base_settings.objective,
@@ -468,7 +508,8 @@ def optimize(
     )
     _check_run_options(settings, timeout)
     objective = DesignObjective(problem, space, settings)
-    run_id = run_id or f"{settings.sampler}-seed{settings.seed}"
+    prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
+    run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     for label, value in (("run id", run_id), ("problem name", problem.name)):
         if not _SAFE_NAME.fullmatch(value):
             raise OptionError(
@@ -497,6 +538,7 @@ def optimize(
         study.set_user_attr("problem_text", problem.text)
         study.set_user_attr("sampler", settings.sampler)
         study.set_user_attr("seed", settings.seed)
+        study.set_user_attr("method", plan.method)
     elif known != digest:
         raise OptionError(
             f"{run_dir}: this run was made from a different problem (only [optimize] trials may change between "
@@ -507,6 +549,11 @@ def optimize(
             f"{run_dir}: this run uses sampler {study.user_attrs.get('sampler')!r} with seed "
             f"{study.user_attrs.get('seed')}; give another --run-id for sampler {settings.sampler!r}, "
             f"seed {settings.seed}"
+        )
+    elif study.user_attrs.get("method", "blackbox") != plan.method:
+        raise OptionError(
+            f"{run_dir}: this run uses method {study.user_attrs.get('method', 'blackbox')!r}; give another --run-id "
+            f"for method {plan.method!r}"
         )
     existing = len(study.get_trials(deepcopy=False))
     # A resumed session must not replay the first session's random draws.
@@ -520,7 +567,6 @@ def optimize(
     start = time.monotonic()
     done = len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
     evaluations = 0
-    schedule = _schedule(settings.trials, len(objective.parameters), settings.polish)
     best_value: list[float | None] = [None]
 
     def over() -> bool:
@@ -556,14 +602,48 @@ def optimize(
     with warnings.catch_warnings():
         # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
         warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-        _search(study, objective, settings, space, schedule, run_trial, over, lambda: done)
+        _planned(study, objective, settings, space, plan, run_trial, over, lambda: done)
     wall = time.monotonic() - start
     total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
     study.set_user_attr("wall_time_s", total_wall)
     all_trials = study.get_trials(deepcopy=False)
     best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
     stopped = done < settings.trials
-    return _finish(problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall)
+    return _finish(
+        problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall, plan
+    )
+
+
+def _planned(
+    study: Any,
+    objective: DesignObjective,
+    settings: OptimizeSettings,
+    space: DesignSpace,
+    plan: RunPlan,
+    run_trial: Callable[[dict[str, float] | None, str], Outcome],
+    over: Callable[[], bool],
+    done: Callable[[], int],
+) -> None:
+    """The plan's start points, the sampler's schedule, then the plan's refinement."""
+    stages = {t.user_attrs.get("stage") for t in study.get_trials(deepcopy=False)}
+    if plan.start_points and "rounding" not in stages:
+        for values in plan.start_points:
+            if done() >= settings.trials or over():
+                break
+            run_trial(values, "rounding")
+    reserve = 0
+    if plan.refine is not None:
+        reserve = settings.trials - done() if not plan.search else int(round(plan.refine_share * settings.trials))
+    if plan.search:
+        end = settings.trials - reserve
+        schedule = [(kind, min(e, end)) for kind, e in _schedule(end, len(objective.parameters), settings.polish)]
+        _search(study, objective, settings, space, schedule, run_trial, over, done)
+    if plan.refine is not None and done() < settings.trials and not over():
+        best = _best(study.get_trials(deepcopy=False), objective.measure.sense)
+        if best is not None:
+            plan.refine(objective, dict(best.params), lambda v: run_trial(v, "sdp-refine"), settings.trials - done())
+    while done() < settings.trials and not over() and plan.search:  # a refinement that stopped early
+        run_trial(None, "search")
 
 
 def _schedule(trials: int, dimension: int, polish: bool) -> list[tuple[str, int]]:
@@ -736,8 +816,11 @@ def _finish(
     evaluations: int,
     wall: float,
     total_wall: float,
+    plan: RunPlan | None = None,
 ) -> OptimizeResult:
     import tomli_w
+
+    plan = plan or RunPlan()
 
     header, rows = _csv_rows(trials, objective.parameters, settings.names)
     buffer = io.StringIO(newline="")
@@ -765,7 +848,8 @@ def _finish(
         "wall_time_s": wall,
         "wall_time_total_s": total_wall,
         "versions": _versions(),
-        "bound": None,
+        "method": plan.method,
+        "bound": plan.bound,
         "best": None,
         "gap": None,
         "front": None,
@@ -840,6 +924,9 @@ def _finish(
                     "best_measures": best.user_attrs.get("measures", {}),
                 }
             )
+            if plan.bound is not None:
+                gap_of = plan.gap_of or (lambda bound, value: bound / value - 1.0)
+                summary["gap"] = float(gap_of(plan.bound, best.value))
         summary.update(
             {
                 "margin": margin,
@@ -873,6 +960,8 @@ def _finish(
         run_dir=run_dir,
         summary=summary,
         front=summary["front"] or [],
+        bound=plan.bound,
+        gap=summary["gap"],
     )
 
 
