@@ -432,9 +432,10 @@ class RunPlan:
     search : bool
         Run the sampler's schedule (False: only the start points and the refinement).
     refine : callable, optional
-        ``(objective, best values, evaluate, budget) -> None``, run last on the best
-        design with ``budget`` evaluations; ``evaluate(values)`` records a trial (stage
-        ``sdp-refine``).
+        ``(objective, best values, best objective, evaluate, budget) -> None``, run last
+        on the best design with ``budget`` evaluations; ``evaluate(values)`` records a
+        trial (stage ``sdp-refine``). Without the search, a refinement that converges
+        early ends the run.
     refine_share : float
         Share of the trials kept for ``refine`` when the search runs too.
     bound : float, optional
@@ -446,7 +447,9 @@ class RunPlan:
     method: str = "blackbox"
     start_points: tuple[dict[str, float], ...] = ()
     search: bool = True
-    refine: Callable[[DesignObjective, dict[str, float], Callable[[dict[str, float]], Outcome], int], Any] | None = None
+    refine: (
+        Callable[[DesignObjective, dict[str, float], float, Callable[[dict[str, float]], Outcome], int], Any] | None
+    ) = None
     refine_share: float = 0.1
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
@@ -608,7 +611,8 @@ def optimize(
     study.set_user_attr("wall_time_s", total_wall)
     all_trials = study.get_trials(deepcopy=False)
     best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
-    stopped = done < settings.trials
+    # Without the search a converged refinement is the end of the run, not an interruption.
+    stopped = done < settings.trials and (plan.search or over())
     return _finish(
         problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall, plan
     )
@@ -641,7 +645,8 @@ def _planned(
     if plan.refine is not None and done() < settings.trials and not over():
         best = _best(study.get_trials(deepcopy=False), objective.measure.sense)
         if best is not None:
-            plan.refine(objective, dict(best.params), lambda v: run_trial(v, "sdp-refine"), settings.trials - done())
+            evaluate = lambda v: run_trial(v, "sdp-refine")  # noqa: E731
+            plan.refine(objective, dict(best.params), float(best.value), evaluate, settings.trials - done())
     while done() < settings.trials and not over() and plan.search:  # a refinement that stopped early
         run_trial(None, "search")
 

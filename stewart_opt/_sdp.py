@@ -527,6 +527,7 @@ def sdp_refine(
     min_radius: float = 1e-3,
     max_poses: int = 128,
     solver: str = "CLARABEL",
+    start_value: float | None = None,
 ) -> SDPResult:
     """Trust-region SDP steps on the worst-pose ``mu_min^2`` from a design (issue: sequential SDP).
 
@@ -546,6 +547,8 @@ def sdp_refine(
         Initial and smallest trust region, a box in the unit cube of the parameters.
     max_poses : int
         The lowest-``mu_min`` evaluation poses kept in each SDP.
+    start_value : float, optional
+        The start design's objective when already known (it is then not evaluated again).
 
     Notes
     -----
@@ -573,8 +576,11 @@ def sdp_refine(
     sign = objective.sign
     free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
     u = objective.to_unit(values)
-    start = evaluate(objective.from_unit(u))
-    best_value = start.objective if start.feasible else None
+    if start_value is None:
+        start = evaluate(objective.from_unit(u))
+        best_value = start.objective if start.feasible else None
+    else:
+        best_value = start_value
     history: list[float | None] = [best_value]
     accepted = steps = iterations = 0
     status, message, r, h = 0, "optimal", radius, 1e-4
