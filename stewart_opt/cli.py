@@ -229,41 +229,33 @@ def _cmd_size(args: argparse.Namespace) -> int:
     from ._sizing import size_damping, size_damping_scale
 
     problem = _load(args)
-    if problem.extensions is not None:
-        scaled = size_damping_scale(
-            problem.geometry,
-            problem.body,
-            problem.legs,
-            problem.require_workspace(),
-            limits=problem.limits,
-            struts=problem.struts,
-            extensions=problem.extensions,
-            safety_factor=args.safety_factor,
-            refine=not args.no_refine,
-            starts=args.starts,
-        )
-        doc = {"name": problem.name, "description": problem.description, **scaled.to_dict()}
-        lines = _render_scale_sizing(problem.name, doc)
-        if args.per_leg:
-            doc["per_leg"] = _per_leg(problem, float(np.sum(scaled.damping_per_leg)), scaled.pose)
-            lines += _render_per_leg(doc["per_leg"])
-        print(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
-        return 0
-    result = size_damping(
-        problem.geometry,
-        problem.body,
-        problem.legs.stiffness,
-        problem.require_workspace(),
+    options = dict(
         limits=problem.limits,
         struts=problem.struts,
         safety_factor=args.safety_factor,
         refine=not args.no_refine,
         starts=args.starts,
     )
+    result: Any
+    if problem.extensions is not None:  # Duffin's least factor on the damping the file gives
+        result = size_damping_scale(
+            problem.geometry,
+            problem.body,
+            problem.legs,
+            problem.require_workspace(),
+            extensions=problem.extensions,
+            **options,
+        )
+        render, decisive = _render_scale_sizing, result.pose
+    else:
+        result = size_damping(
+            problem.geometry, problem.body, problem.legs.stiffness, problem.require_workspace(), **options
+        )
+        render, decisive = _render_sizing, result.worst.pose
     doc = {"name": problem.name, "description": problem.description, **result.to_dict()}
-    lines = _render_sizing(problem.name, doc)
+    lines = render(problem.name, doc)
     if args.per_leg:
-        doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), result.worst.pose)
+        doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), decisive)
         lines += _render_per_leg(doc["per_leg"])
     print(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
     return 0
