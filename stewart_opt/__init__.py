@@ -32,6 +32,7 @@ from ._criteria import (
     workspace_mu_min,
 )
 from ._design import Design, DesignSpace, Parameter, Region
+from ._distributed import StudyRun, list_studies, load_run, run_worker
 from ._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
 from ._modal import (
     DampedSpectrum,
@@ -178,6 +179,11 @@ __all__ = [
     "OptimizeResult",
     "optimize",
     "list_runs",
+    # shared studies: many workers on PostgreSQL or a journal file
+    "run_worker",
+    "load_run",
+    "StudyRun",
+    "list_studies",
     # SDP formulations
     "SDPResult",
     "min_damping_lmi",

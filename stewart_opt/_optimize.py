@@ -218,8 +218,11 @@ def _bound_keys(bounds: tuple[Any, ...]) -> list[str]:
     return [n if names.count(n) == 1 else f"{n}#{names[:i].count(n) + 1}" for i, n in enumerate(names)]
 
 
-def make_sampler(name: str, objective: DesignObjective, seed: int) -> Any:
+def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: bool = False) -> Any:
     """The Optuna sampler called ``name`` (see :data:`OPTIMIZE_SAMPLERS`), seeded.
+
+    ``parallel``: the study is shared by several workers, so TPE uses the constant liar
+    (running trials count as bad) rather than all workers proposing the same point.
 
     ``auto`` is CMA-ES: rank-based, so the kink of ``mu_min`` where two frequencies
     cross (at symmetric designs) does not mislead it, and the infeasibility penalty
@@ -234,7 +237,9 @@ def make_sampler(name: str, objective: DesignObjective, seed: int) -> Any:
     if name in ("auto", "cmaes"):
         return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=1, warn_independent_sampling=False)
     if name == "tpe":
-        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=max(10, 2 * d))
+        return optuna.samplers.TPESampler(
+            seed=seed, multivariate=True, n_startup_trials=max(10, 2 * d), constant_liar=parallel
+        )
     if name == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(20, 4 * d))
     return optuna.samplers.RandomSampler(seed=seed)
@@ -660,6 +665,7 @@ def _finish(
     evaluations: int,
     wall: float,
     total_wall: float,
+    extra: dict[str, Any] | None = None,
 ) -> OptimizeResult:
     import tomli_w
 
@@ -689,6 +695,7 @@ def _finish(
         "bound": None,
         "best": None,
         "gap": None,
+        **(extra or {}),
     }
     if best is None:
         status, message = 2, "no feasible design found: loosen the constraints or widen the design space"

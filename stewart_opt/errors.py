@@ -22,6 +22,8 @@ __all__ = [
     "WorkspaceError",
     "EmptyWorkspaceError",
     "ProblemFileError",
+    "StudyError",
+    "StorageUnavailableError",
 ]
 
 
@@ -105,3 +107,12 @@ class EmptyWorkspaceError(WorkspaceError):
 
 class ProblemFileError(StewartOptError, ValueError):
     """A problem file is missing, is not TOML, or has a wrong, missing or unknown key."""
+
+
+class StudyError(StewartOptError, ValueError):
+    """A shared study that does not exist, was not made by stewart-opt, or was made from
+    a different problem file than the one given."""
+
+
+class StorageUnavailableError(StewartOptError, ConnectionError):
+    """The study's database could not be reached, even after retrying with backoff."""

@@ -27,6 +27,7 @@ ORDER = [
     "_design",
     "_problem",
     "_optimize",
+    "_distributed",
     "_sdp",
     "examples",
     "cli",

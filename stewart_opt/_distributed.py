@@ -1,0 +1,847 @@
+"""Many workers on one study: Optuna's RDB storage (PostgreSQL) or a journal file, with
+heartbeats, retried trials and database-loss backoff.
+
+A shared study is an ordinary Optuna study whose user attributes carry the problem
+(``problem_text``, ``problem_sha256``, ``problem_name``), the sampler, its seed and the
+trial target. Any number of workers, on any machines that reach the database, join it
+with :func:`run_worker`; the problem comes from the study, so every worker evaluates the
+same designs.
+
+How the workers share the work:
+
+- The trial target is global: before each ask a worker counts the COMPLETE and RUNNING
+  trials in the storage and asks only while they are fewer than the target; after the
+  ask it counts again, and a trial that more than the target trials precede (two
+  workers that asked at the same moment) is released, marked FAIL with stage
+  ``surplus``, before any evaluation. So the study ends with exactly the target of
+  COMPLETE trials. A worker that finds the target covered by running trials waits for
+  them (they may still fail and be retried) and leaves when they are complete.
+- Workers run sampler search only (CMA-ES, TPE with the constant liar, NSGA-II or
+  random search, each worker seeded differently): the Nelder-Mead polish of a single
+  run is sequential and does not parallelise.
+- Heartbeats (RDB storages): each worker records a heartbeat of its running trial every
+  ``heartbeat_interval`` seconds in a thread; a trial whose heartbeat is older than the
+  grace period (a killed worker, a lost machine) is marked FAIL by the next worker that
+  looks (Optuna's ``fail_stale_trials``), and Optuna's retry callback queues the same
+  parameters again as a WAITING trial, which the next ask takes (at most ``max_retry``
+  times). A worker that finds its own trial failed that way drops its result, so no
+  trial is counted twice.
+- Journal files have no heartbeats (Optuna 5.1): they serve several workers on one
+  machine, and each trial records its worker's host and process id, so a worker fails
+  and retries the running trials of processes on its own host that no longer exist.
+- Database loss: every storage operation that fails with a connection error is retried
+  with exponential backoff (0.5 s doubling to 10 s) for ``retry_timeout`` seconds, then
+  :class:`~stewart_opt.errors.StorageUnavailableError` says what was lost; a ``tell``
+  that is retried after its commit went through is not applied twice.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import socket
+import threading
+import time
+import tomllib
+import warnings
+import zlib
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from functools import partial
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+
+from ._catalogue import measure
+from ._design import Design
+from ._optimize import (
+    _SAFE_NAME,
+    DesignObjective,
+    OptimizeResult,
+    Outcome,
+    _best,
+    _check_run_options,
+    _csv_rows,
+    _finish,
+    _optuna,
+    _write,
+    make_sampler,
+    problem_digest,
+)
+from ._problem import OptimizeSettings, Problem, parse_problem
+from .errors import OptionError, ProblemFileError, StewartOptError, StorageUnavailableError, StudyError
+
+__all__ = [
+    "run_worker",
+    "load_run",
+    "StudyRun",
+    "list_studies",
+    "open_storage",
+    "redact_url",
+    "DEFAULT_HEARTBEAT_INTERVAL",
+    "DEFAULT_MAX_RETRY",
+    "DEFAULT_RETRY_TIMEOUT",
+]
+
+#: Seconds between heartbeats of a running trial.
+DEFAULT_HEARTBEAT_INTERVAL = 10
+#: How often a stale trial is retried before it stays failed.
+DEFAULT_MAX_RETRY = 3
+#: Seconds a worker keeps retrying a lost database before it gives up.
+DEFAULT_RETRY_TIMEOUT = 120.0
+
+_T = TypeVar("_T")
+
+
+def redact_url(url: str) -> str:
+    """``url`` without its password, for messages."""
+    return re.sub(r"(://[^:/@]+):[^@/]*@", r"\1:***@", url)
+
+
+def _is_journal(url: str) -> bool:
+    return url.endswith((".journal", ".log")) or "://" not in url
+
+
+def _sqlalchemy_url(url: str) -> str:
+    """A PostgreSQL URL with a driver SQLAlchemy can load (psycopg 3, else psycopg2)."""
+    scheme, sep, rest = url.partition("://")
+    if scheme not in ("postgres", "postgresql"):
+        return url
+    import importlib.util
+
+    for module, driver in (("psycopg", "psycopg"), ("psycopg2", "psycopg2")):
+        if importlib.util.find_spec(module) is not None:
+            return f"postgresql+{driver}{sep}{rest}"
+    raise OptionError(
+        f"storage {redact_url(url)}: no PostgreSQL driver is installed: pip install 'stewart-opt[postgres]' (psycopg)"
+    )
+
+
+def _connection_error(exc: BaseException) -> bool:
+    """Whether ``exc`` (or what caused it) is a lost or refused database connection."""
+    try:
+        from sqlalchemy import exc as sa_exc
+    except ImportError:  # pragma: no cover - optuna depends on sqlalchemy
+        return False
+    seen: BaseException | None = exc
+    for _ in range(10):
+        if seen is None:
+            return False
+        if isinstance(seen, sa_exc.OperationalError | sa_exc.InterfaceError | sa_exc.DisconnectionError):
+            return True
+        if isinstance(seen, sa_exc.DBAPIError) and seen.connection_invalidated:
+            return True
+        if isinstance(seen, sa_exc.TimeoutError):  # the connection pool waited in vain
+            return True
+        seen = seen.__cause__ or seen.__context__
+    return False
+
+
+class _Retry:
+    """Call storage operations, retrying connection errors with exponential backoff."""
+
+    def __init__(self, url: str, timeout: float, notify: Callable[[str], None] | None = None) -> None:
+        self.url, self.timeout, self.notify = redact_url(url), timeout, notify
+
+    def __call__(self, fn: Callable[[], _T], what: str = "reach the study's storage") -> _T:
+        start = time.monotonic()
+        delay = 0.5
+        while True:
+            try:
+                return fn()
+            except Exception as exc:
+                if not _connection_error(exc):
+                    raise
+                waited = time.monotonic() - start
+                first = " ".join(str(exc).split())[:200]
+                if waited + delay > self.timeout:
+                    raise StorageUnavailableError(
+                        f"cannot {what}: the database at {self.url} did not answer for {waited:.0f} s of retries "
+                        f"({first}); check that the server is up and reachable, then run the same command again "
+                        "to rejoin the study (finished trials are kept)"
+                    ) from None
+                if self.notify is not None:
+                    self.notify(f"lost the database at {self.url}; retrying in {delay:g} s")
+                time.sleep(delay)
+                delay = min(2 * delay, 10.0)
+
+
+def open_storage(
+    url: str,
+    *,
+    heartbeat_interval: int | None = DEFAULT_HEARTBEAT_INTERVAL,
+    grace_period: int | None = None,
+    max_retry: int | None = DEFAULT_MAX_RETRY,
+    retry_timeout: float = DEFAULT_RETRY_TIMEOUT,
+) -> Any:
+    """An Optuna storage for a shared study.
+
+    Parameters
+    ----------
+    url : str
+        A journal file (a path ending in ``.journal``) or an RDB URL
+        (``postgresql://user:password@host:port/database``, ``sqlite:///path.db``).
+        ``postgresql://`` uses psycopg 3 when it is installed, else psycopg2.
+    heartbeat_interval : int or None
+        Seconds between heartbeats of a running trial (RDB storages; None: no heartbeats).
+    grace_period : int, optional
+        Seconds without a heartbeat after which a running trial is failed and retried;
+        three heartbeat intervals by default.
+    max_retry : int or None
+        Retries of a failed (stale) trial; None retries without limit.
+    retry_timeout : float
+        Seconds to keep retrying while the database does not answer.
+    """
+    optuna = _optuna()
+    if _is_journal(url):
+        from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+        try:
+            return JournalStorage(JournalFileBackend(url))
+        except OSError as exc:
+            raise OptionError(f"cannot open the journal file {url}: {exc.strerror or exc}") from None
+    for name, value in (("heartbeat interval", heartbeat_interval), ("grace period", grace_period)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise OptionError(f"{name} = {value!r} s: give a whole number of seconds, at least 1")
+    if heartbeat_interval is not None and grace_period is not None and grace_period <= heartbeat_interval:
+        raise OptionError(
+            f"grace period {grace_period} s must exceed the heartbeat interval {heartbeat_interval} s "
+            "(three intervals is safe), or live trials are failed"
+        )
+    if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
+        raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
+    engine_kwargs: dict[str, Any] = {"pool_pre_ping": True}  # a restarted server: reconnect, not fail
+    if url.startswith(("postgres://", "postgresql")):
+        engine_kwargs["connect_args"] = {"connect_timeout": 10}
+    kwargs: dict[str, Any] = {}
+    if heartbeat_interval is not None:
+        kwargs = {
+            "heartbeat_interval": heartbeat_interval,
+            "grace_period": grace_period if grace_period is not None else 3 * heartbeat_interval,
+            "heartbeat_stale_trial_callback": _retry_callback(max_retry),
+        }
+    retry = _Retry(url, retry_timeout)
+    full = _sqlalchemy_url(url)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        try:
+            return retry(lambda: optuna.storages.RDBStorage(full, engine_kwargs=engine_kwargs, **kwargs), "open")
+        except StewartOptError:
+            raise
+        except Exception as exc:  # a bad URL or a missing driver
+            raise OptionError(f"cannot open the storage {redact_url(url)}: {' '.join(str(exc).split())}") from None
+
+
+def _retry_callback(max_retry: int | None) -> Any:
+    optuna = _optuna()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=max_retry)
+
+
+def _heartbeats(storage: Any) -> bool:
+    return getattr(storage, "heartbeat_interval", None) is not None
+
+
+class _Heartbeat:
+    """Record a trial's heartbeat now and then every ``interval`` s in a thread.
+
+    Errors in the thread are ignored: a lost database is the main loop's business, and a
+    missed beat only risks the trial being failed and retried elsewhere.
+    """
+
+    def __init__(self, storage: Any, trial_id: int, interval: float) -> None:
+        self.storage, self.trial_id, self.interval = storage, trial_id, interval
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._beat, daemon=True)
+
+    def _beat(self) -> None:
+        while not self._stop.wait(self.interval):
+            try:
+                self.storage.record_heartbeat(self.trial_id)
+            except Exception:  # noqa: S110 - see the class docstring
+                pass
+
+    def __enter__(self) -> _Heartbeat:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+_HOST = socket.gethostname()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _age(trial: Any) -> float:
+    """Seconds since the trial started (Optuna's datetimes may be naive local time or aware)."""
+    if trial.datetime_start is None:
+        return 0.0
+    return time.time() - trial.datetime_start.timestamp()
+
+
+def _owner_state(trial: Any) -> str:
+    """``alive``, ``dead`` (a process of this host that has gone) or ``unknown``.
+
+    A trial younger than a few seconds counts as alive: it may have just been asked (its
+    worker attribute not yet written) or just popped as a retry (still carrying the
+    attribute of the dead worker it replaces).
+    """
+    age = _age(trial)
+    worker = trial.user_attrs.get("worker")
+    if age < 3.0 or (worker is None and age < 10.0):
+        return "alive"
+    if not isinstance(worker, dict) or worker.get("host") != _HOST:
+        return "unknown"
+    pid = worker.get("pid")
+    if pid == os.getpid():
+        return "alive"
+    return "alive" if isinstance(pid, int) and _alive(pid) else "dead"
+
+
+@contextmanager
+def _quiet_optuna() -> Iterator[None]:
+    """Ask-and-tell with heartbeats is what this module does on purpose."""
+    optuna = _optuna()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed to be used")
+        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
+        warnings.filterwarnings("ignore", message=".*RetryFailedTrialCallback")
+        yield
+
+
+def _folder_name(study: str) -> str:
+    """A folder name for a study name (which may hold '/', spaces...)."""
+    name = re.sub(r"[^A-Za-z0-9._-]+", "-", study).strip("-.")
+    return name or "study"
+
+
+def _problem_from_attrs(attrs: dict[str, Any], study: str) -> Problem:
+    text = attrs.get("problem_text")
+    if not isinstance(text, str):
+        raise StudyError(
+            f"study {study!r} holds no stewart-opt problem (no problem_text attribute): it was not made by "
+            "stewart-opt optimize --study; give another --study"
+        )
+    source = f"study {study!r}"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ProblemFileError(f"{source}: the stored problem is not valid TOML ({exc})") from None
+    problem = parse_problem(data, source, text, None)
+    name = attrs.get("problem_name")
+    return replace(problem, name=name) if isinstance(name, str) and name else problem
+
+
+def _wait_for_attrs(study: Any, retry: _Retry, seconds: float = 5.0) -> dict[str, Any]:
+    """The study's user attributes; a study created a moment ago may not have them yet."""
+    deadline = time.monotonic() + seconds
+    while True:
+        attrs = retry(lambda: dict(study.user_attrs))
+        if "problem_sha256" in attrs or time.monotonic() > deadline:
+            return attrs
+        time.sleep(0.1)
+
+
+def _study_names(storage: Any, retry: _Retry) -> list[str]:
+    optuna = _optuna()
+    summaries = retry(lambda: optuna.get_all_study_summaries(storage, include_best_trial=False))
+    return sorted(s.study_name for s in summaries)
+
+
+def _run_folder(results_dir: str | Path, problem_name: str, study: str) -> Path:
+    if not _SAFE_NAME.fullmatch(problem_name):
+        raise OptionError(f"problem name {problem_name!r} cannot name a folder: use letters, digits, '.', '_', '-'")
+    folder = Path(results_dir) / problem_name / _folder_name(study)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}; choose --results") from None
+    return folder
+
+
+def run_worker(
+    storage: str | None,
+    study: str,
+    *,
+    problem: Problem | None = None,
+    create: bool = False,
+    trials: int | None = None,
+    sampler: str | None = None,
+    seed: int | None = None,
+    timeout: float | None = None,
+    results_dir: str | Path = "results",
+    heartbeat_interval: int = DEFAULT_HEARTBEAT_INTERVAL,
+    grace_period: int | None = None,
+    max_retry: int | None = DEFAULT_MAX_RETRY,
+    retry_timeout: float = DEFAULT_RETRY_TIMEOUT,
+    progress: Callable[[int, int, float | None], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+    notify: Callable[[str], None] | None = None,
+) -> OptimizeResult:
+    """Work on a shared study until it has its trials: create it or join it.
+
+    Parameters
+    ----------
+    storage : str or None
+        An RDB URL (``postgresql://...``) or a journal file. None (only with
+        ``problem``): the journal ``results_dir/<problem name>/<study>/study.journal``,
+        for several workers on this machine.
+    study : str
+        The study name.
+    problem : Problem, optional
+        With ``create``: the problem of a new study (an existing study must have been
+        made from the same problem). Without: checked against the study's problem,
+        which is used; a :class:`~stewart_opt.errors.StudyError` when they differ.
+    create : bool
+        Create the study when it does not exist (``optimize --study``); otherwise a
+        missing study is an error (``worker``).
+    trials : int, optional
+        The global target of complete trials; the study's (set by ``optimize``) by
+        default, else the problem's ``[optimize] trials``. A creating call records it.
+    sampler, seed
+        Only when creating (a joining call must agree with the study): the sampler and
+        its seed; each worker draws from its own stream derived from the seed, its
+        host and process and the trials already in the study.
+    timeout : float, optional
+        Stop starting trials after this many seconds.
+    results_dir : path
+        This worker writes ``results_dir/<problem name>/<study folder>/`` (the study
+        name with characters other than letters, digits, '.', '_' and '-' replaced by
+        '-'): ``problem.toml``, ``trials.csv``, ``summary.json`` and ``best.toml`` of
+        the whole study when it leaves; the last worker to leave writes the final ones.
+    heartbeat_interval, grace_period, max_retry, retry_timeout
+        See :func:`open_storage`. Every worker of a study should use the same.
+    progress, stop
+        As for :func:`~stewart_opt.optimize`; ``progress`` sees the study's complete
+        trials, all workers together.
+    notify : callable, optional
+        Called with a one-line message while a lost database is being retried.
+
+    Returns
+    -------
+    OptimizeResult
+        Of the whole study as this worker left it; ``nit`` counts this worker's trials.
+    """
+    optuna = _optuna()
+    state = optuna.trial.TrialState
+    if not isinstance(study, str) or not study.strip():
+        raise OptionError(f"study name {study!r}: give a non-empty name")
+    if storage is None:
+        if problem is None:
+            raise OptionError("a worker needs --storage: the URL or journal file of the study")
+        storage = str(_run_folder(results_dir, problem.name, study) / "study.journal")
+    if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
+        raise OptionError(f"timeout = {timeout!r} s: give a positive number of seconds")
+    if not (math.isfinite(retry_timeout) and retry_timeout >= 0):
+        raise OptionError(f"retry timeout = {retry_timeout!r} s: give a number of seconds, at least 0")
+    if not create and _is_journal(storage) and not Path(storage).is_file():
+        raise StudyError(f"there is no journal file {storage}: give the study's --storage (a URL or journal file)")
+    backend = open_storage(
+        storage,
+        heartbeat_interval=heartbeat_interval,
+        grace_period=grace_period,
+        max_retry=max_retry,
+        retry_timeout=retry_timeout,
+    )
+    retry = _Retry(storage, retry_timeout, notify)
+    existing_names = _study_names(backend, retry)
+    exists = study in existing_names
+    if not exists and not create:
+        listed = ", ".join(repr(n) for n in existing_names[:10]) or "none"
+        raise StudyError(
+            f"there is no study {study!r} in {redact_url(storage)} (studies there: {listed}); start it with "
+            f"stewart-opt optimize PROBLEM.toml --storage URL --study {study}"
+        )
+    if not exists and problem is None:
+        raise OptionError(f"creating study {study!r} needs a problem file")
+
+    if exists:
+        handle = retry(lambda: optuna.load_study(study_name=study, storage=backend))
+        attrs = _wait_for_attrs(handle, retry)
+        stored = _problem_from_attrs(attrs, study)
+        if problem is not None and problem_digest(problem) != attrs.get("problem_sha256"):
+            where = problem.path or problem.name
+            raise StudyError(
+                f"{where} differs from the problem of study {study!r} (sha256 {problem_digest(problem)[:12]} vs "
+                f"{str(attrs.get('problem_sha256'))[:12]}; only [optimize] trials may differ): run the worker "
+                "without a problem file to take the study's own, or give another --study"
+            )
+        for label, mine, theirs in (("sampler", sampler, attrs.get("sampler")), ("seed", seed, attrs.get("seed"))):
+            if mine is not None and mine != theirs:
+                raise StudyError(
+                    f"study {study!r} uses {label} {theirs!r}, not {mine!r}: leave --{label} out to join it, or "
+                    "give another --study"
+                )
+        problem = stored if problem is None else replace(problem, name=stored.name)
+    assert problem is not None
+    space, base = problem.require_design()
+    settings = OptimizeSettings(
+        objective=base.objective,
+        xi_cost=base.xi_cost,
+        constraints=base.constraints,
+        workspace_samples=base.workspace_samples,
+        trials=base.trials,
+        sampler=base.sampler if sampler is None else sampler,
+        seed=base.seed if seed is None else seed,
+        polish=False,  # shared studies run sampler search only: the polish is sequential
+    )
+    objective = DesignObjective(problem, space, settings)
+    if not exists:
+        _check_run_options(replace(settings, trials=settings.trials if trials is None else trials), timeout)
+
+        def make() -> Any:
+            return optuna.create_study(
+                storage=backend, study_name=study, direction=objective.measure.direction, load_if_exists=True
+            )
+
+        handle = retry(make)
+        attrs = retry(lambda: dict(handle.user_attrs))
+        if "problem_sha256" not in attrs:  # a second creator may have been quicker: same values then
+            for key, value in (
+                ("problem_sha256", problem_digest(problem)),
+                ("problem_text", problem.text),
+                ("problem_name", problem.name),
+                ("sampler", settings.sampler),
+                ("seed", settings.seed),
+                ("shared", True),
+            ):
+                retry(partial(handle.set_user_attr, key, value))
+            attrs = retry(lambda: dict(handle.user_attrs))
+        elif attrs["problem_sha256"] != problem_digest(problem):
+            raise StudyError(f"study {study!r} was just created from a different problem: give another --study")
+        settings = replace(settings, sampler=attrs["sampler"], seed=attrs["seed"])
+    if create and trials is not None:
+        retry(lambda: handle.set_user_attr("trials", trials))
+    target = trials if trials is not None else attrs.get("trials") or settings.trials
+    settings = replace(settings, trials=int(target))
+    if create and "trials" not in attrs and trials is None:
+        retry(lambda: handle.set_user_attr("trials", settings.trials))
+    _check_run_options(settings, timeout)
+    if settings.sampler not in ("auto", "cmaes", "tpe", "nsga2", "random"):
+        raise StudyError(f"study {study!r} names an unknown sampler {settings.sampler!r}")
+
+    folder = _run_folder(results_dir, problem.name, study)
+    _write(folder / "problem.toml", problem.text)
+
+    n_before = len(retry(lambda: handle.get_trials(deepcopy=False)))
+    stream = np.random.SeedSequence([settings.seed, n_before, os.getpid(), zlib.crc32(_HOST.encode())])
+    handle.sampler = make_sampler(settings.sampler, objective, int(stream.generate_state(1)[0]), parallel=True)
+    beating = _heartbeats(backend)
+    interval = float(heartbeat_interval)
+    callback = _retry_callback(max_retry)
+    start = time.monotonic()
+    evaluations = 0
+    best_value: float | None = None
+
+    def over() -> bool:
+        return (stop is not None and stop()) or (timeout is not None and time.monotonic() - start > timeout)
+
+    def snapshot() -> list[Any]:
+        return retry(lambda: handle.get_trials(deepcopy=False))
+
+    def fail_dead_local(trials_now: list[Any]) -> None:
+        """Journal files: fail and retry the running trials of processes of this host that have gone."""
+        for t in trials_now:
+            if t.state == state.RUNNING and _owner_state(t) == "dead":
+                try:
+                    handle.tell(t.number, state=state.FAIL)
+                except (optuna.exceptions.UpdateFinishedTrialError, ValueError):
+                    continue  # another worker failed it first, and retries it
+                callback(handle, t)
+
+    def evaluate(trial: Any) -> Outcome | None:
+        """Evaluate and tell one trial; None when the trial was failed as stale meanwhile."""
+        try:
+            retry(lambda: trial.set_user_attr("worker", {"host": _HOST, "pid": os.getpid()}))
+            point = retry(
+                lambda: {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
+            )
+            outcome = objective.evaluate(point)
+
+            def record() -> None:
+                trial.set_user_attr("feasible", outcome.feasible)
+                trial.set_user_attr("objective", outcome.objective)
+                trial.set_user_attr("reason", outcome.reason)
+                trial.set_user_attr("measures", outcome.measures)
+                for key, v in outcome.violations.items():
+                    trial.set_constraint(key, v)
+                if "stage" not in trial.user_attrs:
+                    trial.set_user_attr("stage", "search")
+
+            retry(record)
+            retry(lambda: handle.tell(trial, outcome.value, skip_if_finished=True))
+        except optuna.exceptions.UpdateFinishedTrialError:
+            return None  # failed as stale by another worker (this one lost the database too long)
+        return outcome
+
+    with _quiet_optuna():
+        if not exists and settings.sampler == "auto" and not snapshot():
+            initial = space.initial()
+            retry(lambda: handle.enqueue_trial(initial, user_attrs={"stage": "start"}, skip_if_exists=True))
+        while not over():
+            if beating:
+                retry(lambda: optuna.storages.fail_stale_trials(handle))
+            trials_now = snapshot()
+            if not beating:
+                fail_dead_local(trials_now)
+                trials_now = snapshot()
+            complete = [t for t in trials_now if t.state == state.COMPLETE]
+            running = [t for t in trials_now if t.state == state.RUNNING]
+            best = _best(complete, objective.measure.sense)
+            best_value = best.value if best is not None else None
+            if progress is not None:
+                progress(len(complete), settings.trials, best_value)
+            if len(complete) >= settings.trials:
+                break
+            if len(complete) + len(running) >= settings.trials:
+                # The rest is running elsewhere. With heartbeats a dead worker's trial comes back
+                # as a retry; without, wait only for live processes of this host.
+                if not beating and not any(_owner_state(t) == "alive" for t in running):
+                    break
+                time.sleep(min(interval, 1.0) if beating else 0.2)
+                continue
+            trial = retry(handle.ask)
+            live = retry(lambda: handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
+            if sum(1 for t in live if t.number < trial.number) >= settings.trials:
+                # Another worker asked at the same moment: release this one before evaluating it.
+                def release(trial: Any = trial) -> None:
+                    trial.set_user_attr("stage", "surplus")
+                    trial.set_user_attr("reason", "surplus: the study had its trials when this one was asked")
+                    handle.tell(trial, state=state.FAIL, skip_if_finished=True)
+
+                retry(release)
+                continue
+            if beating:
+                trial_id = trial._trial_id  # Optuna's Trial has no public id
+                retry(lambda: backend.record_heartbeat(trial_id))  # noqa: B023 - called at once
+                with _Heartbeat(backend, trial_id, interval):
+                    outcome = evaluate(trial)
+            else:
+                outcome = evaluate(trial)
+            if outcome is not None:
+                evaluations += 1
+
+    wall = time.monotonic() - start
+    all_trials = snapshot()
+    complete_n = sum(1 for t in all_trials if t.state == state.COMPLETE)
+    stopped = complete_n < settings.trials
+    span = _span(all_trials)
+    extra = {
+        "study": study,
+        "storage": redact_url(storage),
+        "shared": True,
+        "trial_states": _counts(all_trials),
+        "workers": len({_worker_key(t) for t in all_trials if t.user_attrs.get("worker")}),
+    }
+    best = _best(all_trials, objective.measure.sense)
+    return _finish(problem, objective, settings, folder, all_trials, best, stopped, evaluations, wall, span, extra)
+
+
+def _worker_key(trial: Any) -> str:
+    w = trial.user_attrs.get("worker") or {}
+    return f"{w.get('host')}:{w.get('pid')}"
+
+
+def _span(trials: list[Any]) -> float:
+    """Seconds from the first trial's start to the last trial's end (all workers)."""
+    starts = [t.datetime_start for t in trials if t.datetime_start is not None]
+    ends = [t.datetime_complete for t in trials if t.datetime_complete is not None]
+    if not starts or not ends:
+        return 0.0
+    return max(0.0, (max(ends) - min(starts)).total_seconds())
+
+
+def _counts(trials: list[Any]) -> dict[str, int]:
+    out = {"COMPLETE": 0, "RUNNING": 0, "WAITING": 0, "FAIL": 0, "PRUNED": 0}
+    for t in trials:
+        out[t.state.name] = out.get(t.state.name, 0) + 1
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class StudyRun:
+    """A stewart-opt study read back from its storage: its problem and its trials.
+
+    Attributes
+    ----------
+    name : str
+        The study name.
+    storage : str
+        Where it lives (password removed).
+    problem : Problem
+        The problem the study was made from (its stored text, parsed).
+    problem_sha256 : str
+        :func:`~stewart_opt._optimize.problem_digest` of it.
+    sampler : str or None
+    seed : int or None
+    trials_requested : int or None
+        The study's trial target, when it records one.
+    trials : tuple of optuna.trial.FrozenTrial
+        Every trial in number order, any state; user attributes ``feasible``,
+        ``objective``, ``reason``, ``measures``, ``stage`` and, for shared studies,
+        ``worker`` (host and process id).
+    best : optuna.trial.FrozenTrial or None
+        The best feasible complete trial (infeasible designs are never best).
+    objective, sense, unit : str
+        The objective measure, ``"max"`` or ``"min"``, and its unit.
+    attrs : dict
+        The study's user attributes.
+    """
+
+    name: str
+    storage: str
+    problem: Problem
+    problem_sha256: str
+    sampler: str | None
+    seed: int | None
+    trials_requested: int | None
+    trials: tuple[Any, ...]
+    best: Any | None
+    objective: str
+    sense: str
+    unit: str
+    attrs: dict[str, Any]
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Trials per state name (COMPLETE, RUNNING, WAITING, FAIL, PRUNED)."""
+        return _counts(list(self.trials))
+
+    def table(self) -> tuple[list[str], list[list[Any]]]:
+        """The header and rows of ``trials.csv`` for these trials."""
+        space, _ = self.problem.require_design()
+        return _csv_rows(list(self.trials), space.parameters)
+
+    def best_design(self) -> Design | None:
+        """The best feasible design, built from its parameters (None when there is none)."""
+        if self.best is None:
+            return None
+        space, _ = self.problem.require_design()
+        return space.build(self.best.params)
+
+
+def load_run(
+    run_dir: str | Path | None = None,
+    *,
+    storage: str | None = None,
+    study: str | None = None,
+    retry_timeout: float = 10.0,
+) -> StudyRun:
+    """Read a study's problem and trials, from a run folder or any storage.
+
+    Parameters
+    ----------
+    run_dir : path, optional
+        A run folder (``results/<problem>/<run-id>/``): its ``study.journal``.
+    storage : str, optional
+        Instead of ``run_dir``: an RDB URL (``postgresql://...``) or a journal file.
+    study : str, optional
+        The study name; may be left out when the storage holds one study.
+    retry_timeout : float
+        Seconds to retry an unreachable database.
+
+    Raises
+    ------
+    StudyError
+        No such study, several and none named, or not a stewart-opt study.
+    StorageUnavailableError
+        The database did not answer.
+    """
+    optuna = _optuna()
+    if (run_dir is None) == (storage is None):
+        raise OptionError("give either a run folder or a storage URL")
+    if run_dir is not None:
+        journal = Path(run_dir) / "study.journal"
+        if not journal.exists():
+            raise StudyError(f"{run_dir}: no study.journal here: give a run folder, or --storage")
+        storage = str(journal)
+    assert storage is not None
+    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout)
+    retry = _Retry(storage, retry_timeout)
+    names = _study_names(backend, retry)
+    if study is None:
+        if len(names) != 1:
+            raise StudyError(
+                f"{redact_url(storage)} holds {len(names)} studies ({', '.join(map(repr, names[:10]))}): name one"
+            )
+        study = names[0]
+    if study not in names:
+        raise StudyError(f"there is no study {study!r} in {redact_url(storage)} (studies there: {names[:10]})")
+    handle = retry(lambda: optuna.load_study(study_name=study, storage=backend))
+    attrs = retry(lambda: dict(handle.user_attrs))
+    problem = _problem_from_attrs(attrs, study)
+    _, settings = problem.require_design()
+    m = measure(settings.objective)
+    trials = tuple(sorted(retry(lambda: handle.get_trials(deepcopy=True)), key=lambda t: t.number))
+    return StudyRun(
+        name=study,
+        storage=redact_url(storage),
+        problem=problem,
+        problem_sha256=str(attrs.get("problem_sha256", "")),
+        sampler=attrs.get("sampler"),
+        seed=attrs.get("seed"),
+        trials_requested=attrs.get("trials"),
+        trials=trials,
+        best=_best([t for t in trials if t.state.name == "COMPLETE"], m.sense),
+        objective=m.name,
+        sense=m.sense,
+        unit=m.unit,
+        attrs=attrs,
+    )
+
+
+def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, Any]]:
+    """One row per study in a storage: its name, problem, objective, trials by state and best.
+
+    Studies that stewart-opt did not make are listed with ``problem`` None.
+    """
+    optuna = _optuna()
+    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout)
+    retry = _Retry(storage, retry_timeout)
+    summaries = retry(lambda: optuna.get_all_study_summaries(backend, include_best_trial=False))
+    rows = []
+    for s in sorted(summaries, key=lambda s: s.study_name):
+        attrs = s.user_attrs
+        handle = retry(partial(optuna.load_study, study_name=s.study_name, storage=backend))
+        trials = retry(partial(handle.get_trials, deepcopy=False))
+        row: dict[str, Any] = {
+            "study": s.study_name,
+            "problem": attrs.get("problem_name"),
+            "objective": None,
+            "sampler": attrs.get("sampler"),
+            "trials_requested": attrs.get("trials"),
+            **{k.lower(): v for k, v in _counts(trials).items()},
+            "best": None,
+            "best_trial": None,
+        }
+        text = attrs.get("problem_text")
+        if isinstance(text, str):
+            try:
+                data = tomllib.loads(text)
+                obj = data.get("optimize", {}).get("objective", "margin")
+                sense = measure(obj).sense
+                row["objective"] = obj
+                row["problem"] = row["problem"] or data.get("name")
+                best = _best([t for t in trials if t.state.name == "COMPLETE"], sense)
+                if best is not None:
+                    row["best"], row["best_trial"] = best.value, best.number
+            except (tomllib.TOMLDecodeError, StewartOptError, AttributeError):
+                pass
+        rows.append(row)
+    return rows
