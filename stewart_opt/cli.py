@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .errors import OptionError, StewartOptError
+from .errors import OptionError, StewartOptError, StorageUnavailableError
 
 __all__ = ["main", "build_parser"]
 
@@ -199,16 +199,13 @@ def _cmd_size(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_optimize(args: argparse.Namespace) -> int:
+def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, run: Any) -> tuple[Any, bool]:
+    """Call ``run(progress, stop)`` with a progress bar and Ctrl-C handling; (result, Ctrl-C seen)."""
     import signal
 
     import optuna
 
-    from ._optimize import optimize
-
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    problem = _load(args)
-    problem.require_design()
     stop = {"requested": False}
 
     def on_sigint(signum: int, frame: Any) -> None:
@@ -222,12 +219,10 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     try:
         from tqdm import tqdm
 
-        settings = problem.optimize
-        total = args.trials if args.trials is not None else settings.trials
         # disable=None: a bar on a terminal, none in a pipe or a log file
         bar = tqdm(
             total=total,
-            desc=problem.name,
+            desc=label,
             unit="trial",
             file=sys.stderr,
             disable=True if args.quiet else None,
@@ -236,30 +231,33 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         )
 
         def progress(done: int, total: int, best: float | None) -> None:
+            if bar.total != total:
+                bar.total = total
             bar.set_postfix_str("best " + ("-" if best is None else f"{best:.6g}"), refresh=False)
             bar.update(done - bar.n)
 
-        result = optimize(
-            problem,
-            trials=args.trials,
-            sampler=args.sampler,
-            seed=args.seed,
-            timeout=args.timeout,
-            storage=args.storage,
-            results_dir=args.results,
-            run_id=args.run_id,
-            progress=progress,
-            stop=lambda: stop["requested"],
-        )
+        result = run(progress, lambda: stop["requested"])
     finally:
         if bar is not None:
             bar.close()
         signal.signal(signal.SIGINT, previous)
+    return result, stop["requested"]
+
+
+def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: bool) -> int:
     if args.json:
         print(json.dumps(result.summary, indent=2))
     else:
         s = result.summary
-        lines = [f"{problem.name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"]
+        head = f"{name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"
+        if s.get("shared"):
+            states = s["trial_states"]
+            head = (
+                f"{name}, study {s['study']!r}: {result.message} ({s['evaluations']} complete, {states['FAIL']} "
+                f"failed, {states['RUNNING']} running; {result.nit} by this worker; {s['workers']} workers; "
+                f"{s['wall_time_total_s']:.1f} s)"
+            )
+        lines = [head]
         if result.design is not None:
             lines.append(f"best {s['objective']} = {s['best']:.6g} {s['unit']} (trial {s['best_trial']})")
             lines.append("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["best_params"].items()))
@@ -272,14 +270,102 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         ]
         lines.append(f"results in {result.run_dir}/ ({', '.join(written)})")
         print("\n".join(lines))
-    if stop["requested"] and result.status == 1:
+    if interrupted and result.status == 1:
         return 130  # stopped early by Ctrl-C: the same command resumes
     return 0 if result.status in (0, 1) else 3
+
+
+def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
+    from ._distributed import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
+
+    interval = args.heartbeat_interval
+    return {
+        "heartbeat_interval": DEFAULT_HEARTBEAT_INTERVAL if interval is None else interval,
+        "grace_period": args.grace_period,
+        "max_retry": DEFAULT_MAX_RETRY if args.max_retry is None else args.max_retry,
+        "retry_timeout": DEFAULT_RETRY_TIMEOUT if args.db_retry_timeout is None else args.db_retry_timeout,
+        "notify": lambda message: print(f"stewart-opt: {message}", file=sys.stderr),
+    }
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    from ._distributed import run_worker
+    from ._optimize import optimize
+
+    problem = _load(args)
+    problem.require_design()
+    total = args.trials if args.trials is not None else problem.optimize.trials
+    if args.study is None:
+        for flag in ("heartbeat_interval", "grace_period", "max_retry", "db_retry_timeout"):
+            if getattr(args, flag) is not None:
+                raise OptionError(f"--{flag.replace('_', '-')} applies to shared studies: add --study NAME")
+
+        def run(progress: Any, stop: Any) -> Any:
+            return optimize(
+                problem,
+                trials=args.trials,
+                sampler=args.sampler,
+                seed=args.seed,
+                timeout=args.timeout,
+                storage=args.storage,
+                results_dir=args.results,
+                run_id=args.run_id,
+                progress=progress,
+                stop=stop,
+            )
+
+    else:
+        if args.run_id is not None:
+            raise OptionError("--run-id and --study exclude each other: a shared study's folder is named after it")
+
+        def run(progress: Any, stop: Any) -> Any:
+            return run_worker(
+                args.storage,
+                args.study,
+                problem=problem,
+                create=True,
+                trials=args.trials,
+                sampler=args.sampler,
+                seed=args.seed,
+                timeout=args.timeout,
+                results_dir=args.results,
+                progress=progress,
+                stop=stop,
+                **_shared_options(args),
+            )
+
+    result, interrupted = _run_with_progress(args, problem.name, total, run)
+    return _report_run(args, problem.name, result, interrupted)
+
+
+def _cmd_worker(args: argparse.Namespace) -> int:
+    from ._distributed import run_worker
+
+    problem = _load(args) if args.problem else None
+
+    def run(progress: Any, stop: Any) -> Any:
+        return run_worker(
+            args.storage,
+            args.study,
+            problem=problem,
+            create=False,
+            trials=args.trials,
+            timeout=args.timeout,
+            results_dir=args.results,
+            progress=progress,
+            stop=stop,
+            **_shared_options(args),
+        )
+
+    result, interrupted = _run_with_progress(args, args.study, args.trials, run)
+    return _report_run(args, result.summary["problem"], result, interrupted)
 
 
 def _cmd_runs(args: argparse.Namespace) -> int:
     from ._optimize import list_runs
 
+    if args.storage is not None:
+        return _studies(args)
     runs = list_runs(args.results)
     if args.json:
         print(json.dumps(runs, indent=2))
@@ -294,6 +380,46 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         run = Path(r["_path"]).name
         print(f"{r['problem']:<28} {run:<18} {trials:>7} {r.get('objective', ''):<22} {best:>12}  {r['_path']}")
     return 0
+
+
+def _studies(args: argparse.Namespace) -> int:
+    from ._distributed import list_studies, redact_url
+
+    rows = list_studies(args.storage)
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    if not rows:
+        print(f"no studies in {redact_url(args.storage)}")
+        return 0
+    print(f"{'study':<30} {'problem':<24} {'complete':>8} {'running':>7} {'failed':>6} {'objective':<22} {'best':>12}")
+    for r in rows:
+        best = "-" if r["best"] is None else f"{r['best']:.6g}"
+        complete = f"{r['complete']}/{r['trials_requested'] or '?'}"
+        print(
+            f"{r['study']:<30} {r['problem'] or '-':<24} {complete:>8} {r['running']:>7} {r['fail']:>6} "
+            f"{r['objective'] or '-':<22} {best:>12}"
+        )
+    return 0
+
+
+def _add_shared_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--heartbeat-interval", type=int, metavar="S", help="seconds between heartbeats of a running trial (default 10)"
+    )
+    p.add_argument(
+        "--grace-period",
+        type=int,
+        metavar="S",
+        help="seconds without a heartbeat before a running trial is failed and retried (default 3 intervals)",
+    )
+    p.add_argument("--max-retry", type=int, metavar="N", help="retries of a failed (stale) trial (default 3)")
+    p.add_argument(
+        "--db-retry-timeout",
+        type=float,
+        metavar="S",
+        help="seconds to retry a lost database, with backoff, before giving up (default 120)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -329,12 +455,33 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--storage", help="Optuna storage URL or journal file (default the run folder's journal)")
     op.add_argument("--results", default="results", help="folder of runs (default results/)")
     op.add_argument("--run-id", help="run folder name (default <sampler>-seed<seed>)")
+    op.add_argument(
+        "--study",
+        help="create or join the shared study NAME (in --storage, or a journal in the results folder): "
+        "several workers, sampler search only",
+    )
+    _add_shared_options(op)
     op.add_argument("--json", action="store_true", help="print summary.json")
     op.add_argument("--quiet", action="store_true", help="no progress bar")
     op.set_defaults(func=_cmd_optimize)
 
+    wk = sub.add_parser("worker", help="join a shared study (made by optimize --study) and run its trials")
+    wk.add_argument(
+        "problem", nargs="?", help="problem file (optional): must be the study's own; by default the study's is used"
+    )
+    wk.add_argument("--storage", required=True, help="the study's storage: postgresql://... URL or journal file")
+    wk.add_argument("--study", required=True, help="the study name")
+    wk.add_argument("--trials", type=int, help="complete trials in all, every worker together (default the study's)")
+    wk.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
+    wk.add_argument("--results", default="results", help="folder of runs for this worker's outputs (default results/)")
+    _add_shared_options(wk)
+    wk.add_argument("--json", action="store_true", help="print summary.json")
+    wk.add_argument("--quiet", action="store_true", help="no progress bar")
+    wk.set_defaults(func=_cmd_worker)
+
     rn = sub.add_parser("runs", help="list the optimisation runs")
     rn.add_argument("--results", default="results", help="folder of runs (default results/)")
+    rn.add_argument("--storage", help="list the studies in this storage (postgresql://... URL or journal) instead")
     rn.add_argument("--json", action="store_true", help="print one JSON document")
     rn.set_defaults(func=_cmd_runs)
 
@@ -353,6 +500,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args))
+    except StorageUnavailableError as exc:
+        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 4  # the database is gone: the same command later rejoins
     except StewartOptError as exc:
         message = " ".join(str(exc).split())  # one line, always
         path = getattr(args, "problem", None)
