@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import itertools
+import os
+import re
+
 import numpy as np
 import pytest
 
@@ -30,3 +34,40 @@ def asymmetric():
     bounds = [[-0.02, 0.02]] * 3 + [[-0.1, 0.1]] * 3
     poses = so.Workspace(bounds, sampler="random", samples=200, seed=3).sample(geometry.home)
     return geometry, body, legs, poses
+
+
+def _ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
+
+
+def _missing_postgres(reason: str) -> None:
+    """Skip on a developer machine; under CI=true the PostgreSQL tests must run."""
+    if _ci():
+        pytest.fail(f"CI=true but {reason} (.ci/run installs PostgreSQL from the system packages)")
+    pytest.skip(f"{reason}; install postgresql (and pip install -e '.[postgres]') to run it")
+
+
+@pytest.fixture(scope="session")
+def postgres():
+    """A temporary PostgreSQL server on a free loopback port, for the whole session."""
+    from pgserver import TemporaryPostgres, find_binaries
+
+    if find_binaries() is None:
+        _missing_postgres("the PostgreSQL server binaries (initdb, pg_ctl) are not on PATH or in /usr/lib/postgresql")
+    try:
+        import psycopg  # noqa: F401
+    except ImportError:
+        _missing_postgres("the PostgreSQL driver psycopg is not installed")
+    server = TemporaryPostgres.start()
+    yield server
+    server.stop()
+
+
+@pytest.fixture
+def pg_url(postgres, request):
+    """A fresh database of the session's server, for one test."""
+    name = "t_" + re.sub(r"[^a-z0-9]+", "_", request.node.name.lower())[:40] + f"_{next(_DATABASES)}"
+    return postgres.create_database(name)
+
+
+_DATABASES = itertools.count()

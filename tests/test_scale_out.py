@@ -1,0 +1,295 @@
+"""Shared studies: several worker processes on PostgreSQL (a temporary server on
+loopback) and on a journal file, heartbeats and retries after SIGKILL, the global trial
+target, problem identity, database loss."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import optuna
+import pytest
+from pgserver import TemporaryPostgres, free_port, wait_for
+
+import stewart_opt as so
+from stewart_opt.examples import example_path
+
+pytestmark = pytest.mark.optuna
+
+FAST = ["--heartbeat-interval", "1", "--grace-period", "3", "--quiet"]
+
+
+def problem_file(tmp_path: Path, samples: int = 256, trials: int = 30) -> Path:
+    path = tmp_path / "example.toml"
+    text = example_path().read_text()
+    text = text.replace("workspace_samples = 256", f"workspace_samples = {samples}")
+    text = text.replace("trials = 300", f"trials = {trials}")
+    path.write_text(text)
+    return path
+
+
+def cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "stewart_opt", *args]
+
+
+def spawn(*args: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(cli(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def finish(proc: subprocess.Popen[str], timeout: float = 120) -> tuple[int, str, str]:
+    out, err = proc.communicate(timeout=timeout)
+    return proc.returncode, out, err
+
+
+def trials_of(url: str, study: str) -> tuple[optuna.trial.FrozenTrial, ...]:
+    return so.load_run(storage=url, study=study).trials
+
+
+def study_exists(url: str, study: str) -> bool:
+    try:
+        return any(r["study"] == study and r["problem"] for r in so.list_studies(url))
+    except (so.errors.StewartOptError, OSError):
+        return False
+
+
+def states(trials) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for t in trials:
+        out[t.state.name] = out.get(t.state.name, 0) + 1
+    return out
+
+
+def read_csv(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def check_best_is_best_of_trials(run_dir: Path, url: str, study: str) -> None:
+    """The reported best equals the best feasible complete trial, in every view of the study."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    rows = [r for r in read_csv(run_dir / "trials.csv") if r["state"] == "COMPLETE" and r["feasible"] == "True"]
+    best_row = max(rows, key=lambda r: float(r["objective"]))
+    assert summary["best"] == float(best_row["objective"]) and summary["best_trial"] == int(best_row["number"])
+    run = so.load_run(storage=url, study=study)
+    assert run.best.number == summary["best_trial"] and run.best.value == summary["best"]
+    feasible = [t for t in run.trials if t.state.name == "COMPLETE" and t.user_attrs["feasible"]]
+    assert run.best.value == max(t.value for t in feasible)
+    listed = {r["study"]: r for r in so.list_studies(url)}[study]
+    assert listed["best"] == summary["best"] and listed["best_trial"] == summary["best_trial"]
+
+
+@pytest.mark.postgres
+@pytest.mark.slow
+def test_three_workers_reach_exactly_the_target(tmp_path, pg_url):
+    path = problem_file(tmp_path, samples=30_000)
+    results = tmp_path / "results"
+    first = spawn("optimize", str(path), "--storage", pg_url, "--study", "three", "--trials", "36",
+                  "--results", str(results), *FAST)  # fmt: skip
+    assert wait_for(lambda: study_exists(pg_url, "three"), 60)
+    others = [
+        spawn("worker", "--storage", pg_url, "--study", "three", "--results", str(results / f"w{i}"), *FAST)
+        for i in range(2)
+    ]
+    outcomes = [finish(p) for p in (first, *others)]
+    for code, out, err in outcomes:
+        assert code == 0 and "Traceback" not in err, (out, err)
+    trials = trials_of(pg_url, "three")
+    counts = states(trials)
+    assert counts.get("COMPLETE") == 36 and "RUNNING" not in counts and "WAITING" not in counts, counts
+    # surplus trials (two workers asking at once) are released before evaluation, never complete
+    assert all(t.user_attrs.get("stage") == "surplus" for t in trials if t.state.name == "FAIL")
+    pids = {t.user_attrs["worker"]["pid"] for t in trials if t.state.name == "COMPLETE"}
+    assert len(pids) >= 2  # the workers really shared the study
+    run_dir = results / "example-hexapod" / "three"
+    assert json.loads((run_dir / "summary.json").read_text())["evaluations"] == 36
+    check_best_is_best_of_trials(run_dir, pg_url, "three")
+    listing = subprocess.run(cli("runs", "--storage", pg_url), capture_output=True, text=True, timeout=60)
+    assert listing.returncode == 0 and "three" in listing.stdout and "36/36" in listing.stdout, listing.stdout
+
+
+@pytest.mark.postgres
+@pytest.mark.slow
+def test_sigkilled_worker_trial_is_failed_and_retried(tmp_path, pg_url):
+    path = problem_file(tmp_path, samples=150_000, trials=10)
+    results = tmp_path / "results"
+    keeper = spawn("optimize", str(path), "--storage", pg_url, "--study", "kill", "--results", str(results), *FAST)
+    assert wait_for(lambda: study_exists(pg_url, "kill"), 60)
+    victim = spawn("worker", "--storage", pg_url, "--study", "kill", "--results", str(tmp_path / "v"), *FAST)
+
+    def victim_running() -> bool:
+        return any(
+            t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == victim.pid and t.params
+            for t in trials_of(pg_url, "kill")
+        )
+
+    assert wait_for(victim_running, 90, interval=0.02), finish(victim)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(timeout=30)
+    code, out, err = finish(keeper, timeout=180)
+    assert code == 0, (out, err)
+    trials = trials_of(pg_url, "kill")
+    counts = states(trials)
+    assert counts.get("COMPLETE") == 10 and "RUNNING" not in counts, counts
+    killed = [t for t in trials if t.state.name == "FAIL" and t.user_attrs.get("worker", {}).get("pid") == victim.pid]
+    killed = [t for t in killed if t.user_attrs.get("stage") != "surplus"]
+    assert len(killed) == 1
+    retried = [t for t in trials if t.system_attrs.get("failed_trial") == killed[0].number]
+    assert len(retried) == 1 and retried[0].state.name == "COMPLETE"
+    assert retried[0].params == killed[0].params
+    check_best_is_best_of_trials(results / "example-hexapod" / "kill", pg_url, "kill")
+
+
+def test_local_workers_share_a_journal_and_survive_a_kill(tmp_path):
+    """Several workers on this machine on the default journal file: exactly the target,
+    and a killed worker's trial is failed and retried (its process is gone)."""
+    path = problem_file(tmp_path, samples=100_000, trials=12)
+    results = tmp_path / "results"
+    journal = results / "example-hexapod" / "local" / "study.journal"
+    args = ["optimize", str(path), "--study", "local", "--results", str(results), "--quiet"]
+    workers = [spawn(*args) for _ in range(3)]
+    url = str(journal)
+
+    def running_by(pid: int) -> bool:
+        if not journal.exists() or not study_exists(url, "local"):
+            return False
+        return any(
+            t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == pid and t.params
+            for t in trials_of(url, "local")
+        )
+
+    victim = workers[2]
+    assert wait_for(lambda: running_by(victim.pid), 90, interval=0.02)
+    victim.send_signal(signal.SIGKILL)
+    victim.wait(timeout=30)
+    for p in workers[:2]:
+        code, out, err = finish(p, timeout=180)
+        assert code == 0 and "Traceback" not in err, (out, err)
+    trials = trials_of(url, "local")
+    counts = states(trials)
+    assert counts.get("COMPLETE") == 12 and "RUNNING" not in counts, counts
+    killed = [t for t in trials if t.state.name == "FAIL" and t.user_attrs.get("stage") != "surplus"]
+    assert [t.user_attrs["worker"]["pid"] for t in killed] == [victim.pid]
+    retried = [t for t in trials if t.system_attrs.get("failed_trial") == killed[0].number]
+    assert len(retried) == 1 and retried[0].state.name == "COMPLETE"
+    check_best_is_best_of_trials(journal.parent, url, "local")
+
+
+def test_worker_refuses_a_different_problem_and_takes_the_study_one(tmp_path):
+    path = problem_file(tmp_path, trials=6)
+    results = tmp_path / "results"
+    r = so.run_worker(None, "same", problem=so.load_problem(path), create=True, results_dir=results)
+    assert r.nfev == 6 and r.summary["shared"]
+    url = str(results / "example-hexapod" / "same" / "study.journal")
+    changed = tmp_path / "changed.toml"
+    changed.write_text(path.read_text().replace("mass = 60.0", "mass = 61.0"))
+    bad = subprocess.run(
+        cli("worker", str(changed), "--storage", url, "--study", "same", "--quiet"),
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "differs from the problem of study 'same'" in bad.stderr, bad.stderr
+    assert bad.stderr.count("\n") == 1
+    # only [optimize] trials may differ; without a file the study's own problem is used
+    more = so.run_worker(url, "same", problem=so.load_problem(path), trials=8, results_dir=results)
+    assert more.nfev == 8 and more.nit == 2
+    again = so.run_worker(url, "same", trials=9, results_dir=results)
+    assert again.nfev == 9 and again.summary["problem"] == "example-hexapod"
+    with pytest.raises(so.errors.StudyError, match="uses sampler 'auto'"):
+        so.run_worker(url, "same", problem=so.load_problem(path), sampler="tpe", results_dir=results, create=True)
+    with pytest.raises(so.errors.StudyError, match="there is no study 'other'"):
+        so.run_worker(url, "other", results_dir=results)
+    run = so.load_run(results / "example-hexapod" / "same")
+    assert run.name == "same" and run.counts["COMPLETE"] == 9 and run.problem.name == "example-hexapod"
+    header, rows = run.table()
+    assert header[:3] == ["number", "state", "stage"] and len(rows) == len(run.trials)
+    assert run.best_design() is not None
+
+
+def test_exact_target_when_workers_ask_at_once(tmp_path):
+    """Workers started together on a tiny target: exactly that many complete trials."""
+    path = problem_file(tmp_path, trials=4)
+    results = tmp_path / "results"
+    so.run_worker(None, "race", problem=so.load_problem(path), create=True, trials=1, results_dir=results)
+    url = str(results / "example-hexapod" / "race" / "study.journal")
+    procs = [spawn("worker", "--storage", url, "--study", "race", "--trials", "5", "--quiet") for _ in range(3)]
+    for p in procs:
+        code, out, err = finish(p)
+        assert code == 0, err
+    assert states(trials_of(url, "race")).get("COMPLETE") == 5
+
+
+@pytest.mark.postgres
+def test_dead_database_port_is_a_one_line_error(tmp_path, postgres):
+    url = f"postgresql://postgres@127.0.0.1:{free_port()}/none"
+    start = time.monotonic()
+    r = subprocess.run(
+        cli("worker", "--storage", url, "--study", "s", "--db-retry-timeout", "1.5", "--quiet"),
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 4 and "Traceback" not in r.stderr, r.stderr
+    last = r.stderr.strip().splitlines()[-1]
+    assert "did not answer" in last and "run the same command again" in last, r.stderr
+    assert time.monotonic() - start < 60
+
+
+@pytest.mark.postgres
+@pytest.mark.slow
+def test_worker_rides_out_a_restart_then_gives_up_when_the_server_is_gone(tmp_path):
+    """A server of its own (this test stops it): a short outage is retried through, a
+    long one ends the worker with one clear line and exit status 4."""
+    server = TemporaryPostgres.start()
+    try:
+        url = server.create_database("loss")
+        path = problem_file(tmp_path, samples=30_000, trials=400)
+        proc = spawn("optimize", str(path), "--storage", url, "--study", "loss", "--results", str(tmp_path),
+                     "--db-retry-timeout", "4", *FAST)  # fmt: skip
+
+        def complete() -> int:
+            return states(trials_of(url, "loss")).get("COMPLETE", 0) if study_exists(url, "loss") else 0
+
+        assert wait_for(lambda: complete() >= 3, 90)
+        server.halt()
+        time.sleep(1.0)
+        server.restart()
+        before = complete()
+        assert wait_for(lambda: complete() >= before + 3, 60), finish(proc)
+        assert proc.poll() is None
+        server.halt()
+        code, out, err = finish(proc, timeout=120)
+        assert code == 4 and "Traceback" not in err, (out, err)
+        assert "lost the database" in err
+        assert "did not answer" in err.strip().splitlines()[-1]
+        server.restart()
+        counts = states(trials_of(url, "loss"))
+        assert counts.get("COMPLETE", 0) >= before + 3
+    finally:
+        server.stop()
+
+
+def test_runs_storage_lists_studies_and_cli_options(tmp_path):
+    path = problem_file(tmp_path, trials=5)
+    code = subprocess.run(
+        cli("optimize", str(path), "--study", "a b", "--results", str(tmp_path), "--quiet"),
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert code.returncode == 0, code.stderr
+    url = str(tmp_path / "example-hexapod" / "a-b" / "study.journal")
+    r = subprocess.run(cli("runs", "--storage", url, "--json"), capture_output=True, text=True, timeout=60)
+    row = json.loads(r.stdout)[0]
+    assert row["study"] == "a b" and row["complete"] == 5 and row["problem"] == "example-hexapod"
+    bad = subprocess.run(
+        cli("optimize", str(path), "--study", "x", "--run-id", "y", "--results", str(tmp_path)),
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert bad.returncode == 2 and "exclude each other" in bad.stderr
+    none = subprocess.run(
+        cli("worker", "--storage", str(tmp_path / "nothing.journal"), "--study", "x"),
+        capture_output=True, text=True, timeout=60,
+    )  # fmt: skip
+    assert none.returncode == 2 and "no journal file" in none.stderr
+    assert os.path.exists(url)
