@@ -71,7 +71,7 @@ from ._optimize import (
     make_sampler,
     problem_digest,
 )
-from ._problem import OptimizeSettings, Problem, parse_problem
+from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, parse_problem
 from .errors import OptionError, ProblemFileError, StewartOptError, StorageUnavailableError, StudyError
 
 __all__ = [
@@ -213,7 +213,9 @@ def open_storage(
         )
     if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
         raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
-    engine_kwargs: dict[str, Any] = {"pool_pre_ping": True}  # a restarted server: reconnect, not fail
+    # No pool_pre_ping (a round trip per checkout): a connection dropped by a restarted
+    # server fails once, SQLAlchemy discards the pool, and the retry reconnects.
+    engine_kwargs: dict[str, Any] = {}
     if url.startswith(("postgres://", "postgresql")):
         engine_kwargs["connect_args"] = {"connect_timeout": 10}
     kwargs: dict[str, Any] = {}
@@ -525,16 +527,14 @@ def run_worker(
             attrs = retry(lambda: dict(handle.user_attrs))
         elif attrs["problem_sha256"] != problem_digest(problem):
             raise StudyError(f"study {study!r} was just created from a different problem: give another --study")
-        settings = replace(settings, sampler=attrs["sampler"], seed=attrs["seed"])
-    if create and trials is not None:
-        retry(lambda: handle.set_user_attr("trials", trials))
+    # The study's sampler and seed rule, whatever the problem's [optimize] says.
+    if attrs.get("sampler") not in OPTIMIZE_SAMPLERS or not isinstance(attrs.get("seed"), int):
+        raise StudyError(f"study {study!r} names no valid sampler and seed: was it made by stewart-opt?")
     target = trials if trials is not None else attrs.get("trials") or settings.trials
-    settings = replace(settings, trials=int(target))
-    if create and "trials" not in attrs and trials is None:
-        retry(lambda: handle.set_user_attr("trials", settings.trials))
+    settings = replace(settings, sampler=attrs["sampler"], seed=attrs["seed"], trials=int(target))
     _check_run_options(settings, timeout)
-    if settings.sampler not in ("auto", "cmaes", "tpe", "nsga2", "random"):
-        raise StudyError(f"study {study!r} names an unknown sampler {settings.sampler!r}")
+    if create and (trials is not None or "trials" not in attrs):
+        retry(lambda: handle.set_user_attr("trials", settings.trials))
 
     folder = _run_folder(results_dir, problem.name, study)
     _write(folder / "problem.toml", problem.text)
@@ -542,6 +542,7 @@ def run_worker(
     n_before = len(retry(lambda: handle.get_trials(deepcopy=False)))
     stream = np.random.SeedSequence([settings.seed, n_before, os.getpid(), zlib.crc32(_HOST.encode())])
     handle.sampler = make_sampler(settings.sampler, objective, int(stream.generate_state(1)[0]), parallel=True)
+    constrained = settings.sampler in ("tpe", "nsga2")
     beating = _heartbeats(backend)
     interval = float(heartbeat_interval)
     callback = _retry_callback(max_retry)
@@ -579,8 +580,9 @@ def run_worker(
                 trial.set_user_attr("objective", outcome.objective)
                 trial.set_user_attr("reason", outcome.reason)
                 trial.set_user_attr("measures", outcome.measures)
-                for key, v in outcome.violations.items():
-                    trial.set_constraint(key, v)
+                if constrained:  # a storage round trip each: only for the samplers that read them
+                    for key, v in outcome.violations.items():
+                        trial.set_constraint(key, v)
                 if "stage" not in trial.user_attrs:
                     trial.set_user_attr("stage", "search")
 
@@ -594,9 +596,11 @@ def run_worker(
         if not exists and settings.sampler == "auto" and not snapshot():
             initial = space.initial()
             retry(lambda: handle.enqueue_trial(initial, user_attrs={"stage": "start"}, skip_if_exists=True))
+        last_check = -math.inf
         while not over():
-            if beating:
+            if beating and time.monotonic() - last_check >= interval:  # one query: no need at every trial
                 retry(lambda: optuna.storages.fail_stale_trials(handle))
+                last_check = time.monotonic()
             trials_now = snapshot()
             if not beating:
                 fail_dead_local(trials_now)
