@@ -739,6 +739,34 @@ class StudyRun:
         space, _ = self.problem.require_design()
         return space.build(self.best.params)
 
+    def export(self, run_dir: str | Path) -> OptimizeResult:
+        """Write a run folder of this study: ``problem.toml``, ``trials.csv``,
+        ``summary.json`` and ``best.toml``, as :func:`~stewart_opt.optimize` writes them
+        (the best design's worst pose refined over the full ``[workspace]``), so tools
+        that read run folders read any study."""
+        folder = Path(run_dir)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}") from None
+        space, base = self.problem.require_design()
+        settings = replace(
+            base,
+            trials=self.trials_requested or base.trials,
+            sampler=self.sampler if self.sampler in OPTIMIZE_SAMPLERS else base.sampler,
+            seed=self.seed if isinstance(self.seed, int) else base.seed,
+        )
+        objective = DesignObjective(self.problem, space, settings)
+        trials = list(self.trials)
+        _write(folder / "problem.toml", self.problem.text)
+        complete = self.counts["COMPLETE"]
+        extra = {"study": self.name, "storage": self.storage, "shared": bool(self.attrs.get("shared"))}
+        extra["trial_states"] = self.counts
+        return _finish(
+            self.problem, objective, settings, folder, trials, self.best, complete < settings.trials, 0, 0.0,
+            _span(trials), extra,
+        )  # fmt: skip
+
 
 def load_run(
     run_dir: str | Path | None = None,

@@ -208,6 +208,17 @@ def test_worker_refuses_a_different_problem_and_takes_the_study_one(tmp_path):
     header, rows = run.table()
     assert header[:3] == ["number", "state", "stage"] and len(rows) == len(run.trials)
     assert run.best_design() is not None
+    # any study exports to a run folder like optimize's, for tools that read run folders
+    exported = run.export(tmp_path / "exported")
+    assert exported.fun == run.best.value and exported.nfev == 9
+    assert {p.name for p in (tmp_path / "exported").iterdir()} == {
+        "problem.toml",
+        "trials.csv",
+        "summary.json",
+        "best.toml",
+    }
+    assert len(read_csv(tmp_path / "exported" / "trials.csv")) == len(run.trials)
+    assert so.load_problem(tmp_path / "exported" / "best.toml").design is None
 
 
 def test_exact_target_when_workers_ask_at_once(tmp_path):
@@ -293,3 +304,43 @@ def test_runs_storage_lists_studies_and_cli_options(tmp_path):
     )  # fmt: skip
     assert none.returncode == 2 and "no journal file" in none.stderr
     assert os.path.exists(url)
+    for args, needle in [
+        (["--heartbeat-interval", "2"], "applies to shared studies"),
+        (
+            [
+                "--study",
+                "g",
+                "--heartbeat-interval",
+                "2",
+                "--grace-period",
+                "2",
+                "--storage",
+                "sqlite:///" + str(tmp_path / "s.db"),
+            ],
+            "must exceed the heartbeat interval",
+        ),
+        (["--study", "g", "--trials", "0"], "from 1 to"),
+        (
+            ["--study", "g", "--storage", "postgres://u:secret@127.0.0.1:1/x", "--db-retry-timeout", "-1"],
+            "retry timeout",
+        ),
+    ]:
+        r = subprocess.run(
+            cli("optimize", str(path), "--results", str(tmp_path), "--quiet", *args),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+        assert r.returncode == 2 and needle in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
+        assert "secret" not in r.stderr
+
+
+def test_missing_postgres_skips_unless_ci(monkeypatch):
+    from conftest import _missing_postgres
+
+    monkeypatch.setenv("CI", "true")
+    with pytest.raises(pytest.fail.Exception, match="CI=true but no server"):
+        _missing_postgres("no server")
+    monkeypatch.delenv("CI")
+    with pytest.raises(pytest.skip.Exception, match="no server"):
+        _missing_postgres("no server")
