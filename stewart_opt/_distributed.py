@@ -26,9 +26,13 @@ How the workers share the work:
   parameters again as a WAITING trial, which the next ask takes (at most ``max_retry``
   times). A worker that finds its own trial failed that way drops its result, so no
   trial is counted twice.
+- Each trial records the worker that claimed it (host, process id, trial number). A
+  RUNNING trial nobody claimed within the grace period (an ask whose reply was lost, a
+  worker killed before its first heartbeat) has no heartbeat to go stale: the workers
+  fail and retry it themselves.
 - Journal files have no heartbeats (Optuna 5.1): they serve several workers on one
-  machine, and each trial records its worker's host and process id, so a worker fails
-  and retries the running trials of processes on its own host that no longer exist.
+  machine, and a worker fails and retries the running trials of processes on its own
+  host that no longer exist.
 - Database loss: every storage operation that fails with a connection error is retried
   with exponential backoff (0.5 s doubling to 10 s) for ``retry_timeout`` seconds, then
   :class:`~stewart_opt.errors.StorageUnavailableError` says what was lost; a ``tell``
@@ -296,18 +300,29 @@ def _age(trial: Any) -> float:
     return time.time() - trial.datetime_start.timestamp()
 
 
+def _claim(trial: Any) -> dict[str, Any] | None:
+    """The worker that claimed this trial (host, pid, trial number), or None.
+
+    A retried trial carries a copy of the failed one's attributes: its claim names the
+    old trial number, so it counts as unclaimed until a worker claims it.
+    """
+    worker = trial.user_attrs.get("worker")
+    if isinstance(worker, dict) and worker.get("trial") == trial.number:
+        return worker
+    return None
+
+
 def _owner_state(trial: Any) -> str:
     """``alive``, ``dead`` (a process of this host that has gone) or ``unknown``.
 
-    A trial younger than a few seconds counts as alive: it may have just been asked (its
-    worker attribute not yet written) or just popped as a retry (still carrying the
-    attribute of the dead worker it replaces).
+    A trial younger than a few seconds, or unclaimed and younger than ten, counts as
+    alive: its worker may not have claimed it yet.
     """
     age = _age(trial)
-    worker = trial.user_attrs.get("worker")
+    worker = _claim(trial)
     if age < 3.0 or (worker is None and age < 10.0):
         return "alive"
-    if not isinstance(worker, dict) or worker.get("host") != _HOST:
+    if worker is None or worker.get("host") != _HOST:
         return "unknown"
     pid = worker.get("pid")
     if pid == os.getpid():
@@ -543,6 +558,7 @@ def run_worker(
     stream = np.random.SeedSequence([settings.seed, n_before, os.getpid(), zlib.crc32(_HOST.encode())])
     handle.sampler = make_sampler(settings.sampler, objective, int(stream.generate_state(1)[0]), parallel=True)
     constrained = settings.sampler in ("tpe", "nsga2")
+    orphan_age = float(grace_period or 3 * heartbeat_interval) if _heartbeats(backend) else 10.0
     beating = _heartbeats(backend)
     interval = float(heartbeat_interval)
     callback = _retry_callback(max_retry)
@@ -556,40 +572,42 @@ def run_worker(
     def snapshot() -> list[Any]:
         return retry(lambda: handle.get_trials(deepcopy=False))
 
-    def fail_dead_local(trials_now: list[Any]) -> None:
-        """Journal files: fail and retry the running trials of processes of this host that have gone."""
+    def fail_and_retry(trials_now: list[Any], which: Callable[[Any], bool]) -> int:
+        """Fail the RUNNING trials ``which`` picks and queue their parameters again."""
+        failed = 0
         for t in trials_now:
-            if t.state == state.RUNNING and _owner_state(t) == "dead":
+            if t.state == state.RUNNING and which(t):
                 try:
                     handle.tell(t.number, state=state.FAIL)
                 except (optuna.exceptions.UpdateFinishedTrialError, ValueError):
                     continue  # another worker failed it first, and retries it
-                callback(handle, t)
+                failed += 1
+                if t.params:
+                    callback(handle, t)
+        return failed
 
-    def evaluate(trial: Any) -> Outcome | None:
-        """Evaluate and tell one trial; None when the trial was failed as stale meanwhile."""
-        try:
-            retry(lambda: trial.set_user_attr("worker", {"host": _HOST, "pid": os.getpid()}))
-            point = retry(
-                lambda: {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
-            )
-            outcome = objective.evaluate(point)
+    def evaluate(trial: Any) -> Outcome:
+        """Evaluate one trial and tell it (not if another worker failed it as stale meanwhile)."""
+        claim = {"host": _HOST, "pid": os.getpid(), "trial": trial.number}
+        retry(lambda: trial.set_user_attr("worker", claim))
+        point = retry(
+            lambda: {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
+        )
+        outcome = objective.evaluate(point)
 
-            def record() -> None:
-                trial.set_user_attr("feasible", outcome.feasible)
-                trial.set_user_attr("objective", outcome.objective)
-                trial.set_user_attr("reason", outcome.reason)
-                trial.set_user_attr("measures", outcome.measures)
-                if constrained:  # a storage round trip each: only for the samplers that read them
-                    for key, v in outcome.violations.items():
-                        trial.set_constraint(key, v)
-                if "stage" not in trial.user_attrs:
-                    trial.set_user_attr("stage", "search")
+        def record() -> None:
+            trial.set_user_attr("feasible", outcome.feasible)
+            trial.set_user_attr("objective", outcome.objective)
+            trial.set_user_attr("reason", outcome.reason)
+            trial.set_user_attr("measures", outcome.measures)
+            if constrained:  # a storage round trip each: only for the samplers that read them
+                for key, v in outcome.violations.items():
+                    trial.set_constraint(key, v)
+            if "stage" not in trial.user_attrs:
+                trial.set_user_attr("stage", "search")
 
-            retry(record)
-            retry(lambda: handle.tell(trial, outcome.value, skip_if_finished=True))
-        except optuna.exceptions.UpdateFinishedTrialError:
-            return None  # failed as stale by another worker (this one lost the database too long)
+        retry(record)
+        retry(lambda: handle.tell(trial, outcome.value, skip_if_finished=True))
         return outcome
 
     with _quiet_optuna():
@@ -602,8 +620,13 @@ def run_worker(
                 retry(lambda: optuna.storages.fail_stale_trials(handle))
                 last_check = time.monotonic()
             trials_now = snapshot()
-            if not beating:
-                fail_dead_local(trials_now)
+            # Journal files: the running trials of processes of this host that have gone.
+            # Any storage: trials no worker claimed within the grace period (an ask whose
+            # reply was lost with the connection, a worker killed between its ask and its
+            # first heartbeat), which Optuna's stale check, going by heartbeats, never sees.
+            failed = 0 if beating else fail_and_retry(trials_now, lambda t: _owner_state(t) == "dead")
+            failed += fail_and_retry(trials_now, lambda t: _claim(t) is None and _age(t) > orphan_age)
+            if failed:
                 trials_now = snapshot()
             complete = [t for t in trials_now if t.state == state.COMPLETE]
             running = [t for t in trials_now if t.state == state.RUNNING]
@@ -620,26 +643,35 @@ def run_worker(
                     break
                 time.sleep(min(interval, 1.0) if beating else 0.2)
                 continue
-            trial = retry(handle.ask)
-            live = retry(lambda: handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
-            if sum(1 for t in live if t.number < trial.number) >= settings.trials:
-                # Another worker asked at the same moment: release this one before evaluating it.
-                def release(trial: Any = trial) -> None:
-                    trial.set_user_attr("stage", "surplus")
-                    trial.set_user_attr("reason", "surplus: the study had its trials when this one was asked")
-                    handle.tell(trial, state=state.FAIL, skip_if_finished=True)
+            trial = None
+            try:
+                trial = retry(handle.ask)
+                live = retry(lambda: handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
+                if sum(1 for t in live if t.number < trial.number) >= settings.trials:
+                    # Another worker asked at the same moment: release this one before evaluating it.
+                    def release(trial: Any = trial) -> None:
+                        trial.set_user_attr("stage", "surplus")
+                        trial.set_user_attr("reason", "surplus: the study had its trials when this one was asked")
+                        handle.tell(trial, state=state.FAIL, skip_if_finished=True)
 
-                retry(release)
-                continue
-            if beating:
-                trial_id = trial._trial_id  # Optuna's Trial has no public id
-                retry(lambda: backend.record_heartbeat(trial_id))  # noqa: B023 - called at once
-                with _Heartbeat(backend, trial_id, interval):
-                    outcome = evaluate(trial)
-            else:
-                outcome = evaluate(trial)
-            if outcome is not None:
+                    retry(release)
+                    continue
+                if beating:
+                    trial_id = trial._trial_id  # Optuna's Trial has no public id
+                    retry(lambda: backend.record_heartbeat(trial_id))  # noqa: B023 - called at once
+                    with _Heartbeat(backend, trial_id, interval):
+                        evaluate(trial)
+                else:
+                    evaluate(trial)
                 evaluations += 1
+            except (optuna.exceptions.UpdateFinishedTrialError, KeyError) as exc:
+                # Failed as stale by another worker while this one could not reach the
+                # database, or gone with a database that lost its last commits: drop it.
+                if isinstance(exc, KeyError) and "does not exist" not in str(exc):
+                    raise
+                if notify is not None:
+                    which = "a trial" if trial is None else f"trial {trial.number}"
+                    notify(f"{which} was failed by another worker or lost with the database: its result is dropped")
 
     wall = time.monotonic() - start
     all_trials = snapshot()

@@ -10,8 +10,9 @@ PostgreSQL refuses to run as root. As root (CI runs so), the cluster belongs to 
 ``nobody`` otherwise; the commands run under that account through ``subprocess``'s
 ``user=``/``group=`` arguments (no sudo, runuser or su needed), and the temporary
 folder, created directly under the system temporary directory, is handed to it.
-Durability is off (``fsync``, ``synchronous_commit``, ``full_page_writes``): the data
-is thrown away anyway.
+``fsync`` and ``full_page_writes`` are off (the data is thrown away anyway), but commits
+stay synchronous: with ``synchronous_commit=off`` an immediate stop would lose the last
+commits, which the database-loss test must not see.
 """
 
 from __future__ import annotations
@@ -114,7 +115,7 @@ class TemporaryPostgres:
     def _pg_start(self) -> subprocess.CompletedProcess[str]:
         options = (
             f"-p {self.port} -k {self.folder} -c listen_addresses=127.0.0.1 -c fsync=off "
-            "-c synchronous_commit=off -c full_page_writes=off -c max_connections=100"
+            "-c full_page_writes=off -c max_connections=100"
         )
         return self._run(
             str(self.bin_dir / "pg_ctl"), "-D", str(self.data), "-l", str(self.folder / "log"), "-o", options,

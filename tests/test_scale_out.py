@@ -344,3 +344,17 @@ def test_missing_postgres_skips_unless_ci(monkeypatch):
     monkeypatch.delenv("CI")
     with pytest.raises(pytest.skip.Exception, match="no server"):
         _missing_postgres("no server")
+
+
+@pytest.mark.postgres
+def test_unclaimed_running_trial_is_failed_after_the_grace_period(tmp_path, pg_url):
+    """A RUNNING trial that no worker claimed (an ask whose reply was lost, a worker killed
+    before its first heartbeat) has no heartbeat for Optuna to go stale: it is failed
+    after the grace period, and the target is still met exactly."""
+    path = problem_file(tmp_path, trials=3)
+    so.run_worker(pg_url, "orphan", problem=so.load_problem(path), create=True, results_dir=tmp_path)
+    storage = optuna.storages.RDBStorage(pg_url.replace("postgresql://", "postgresql+psycopg://"))
+    optuna.load_study(study_name="orphan", storage=storage).ask()  # never told
+    r = so.run_worker(pg_url, "orphan", trials=6, heartbeat_interval=1, grace_period=2, results_dir=tmp_path)
+    counts = so.load_run(storage=pg_url, study="orphan").counts
+    assert r.nfev == 6 and counts["COMPLETE"] == 6 and counts["RUNNING"] == 0 and counts["FAIL"] == 1, counts
