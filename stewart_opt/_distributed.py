@@ -586,6 +586,12 @@ def run_worker(
                     callback(handle, t)
         return failed
 
+    def gone(t: Any) -> bool:
+        """A running trial whose worker has gone: see the loop below."""
+        if not beating and _owner_state(t) == "dead":
+            return True
+        return _claim(t) is None and _age(t) > orphan_age
+
     def evaluate(trial: Any) -> Outcome:
         """Evaluate one trial and tell it (not if another worker failed it as stale meanwhile)."""
         claim = {"host": _HOST, "pid": os.getpid(), "trial": trial.number}
@@ -624,8 +630,7 @@ def run_worker(
             # Any storage: trials no worker claimed within the grace period (an ask whose
             # reply was lost with the connection, a worker killed between its ask and its
             # first heartbeat), which Optuna's stale check, going by heartbeats, never sees.
-            failed = 0 if beating else fail_and_retry(trials_now, lambda t: _owner_state(t) == "dead")
-            failed += fail_and_retry(trials_now, lambda t: _claim(t) is None and _age(t) > orphan_age)
+            failed = retry(partial(fail_and_retry, trials_now, gone))  # safe to repeat: a FAIL is told once
             if failed:
                 trials_now = snapshot()
             complete = [t for t in trials_now if t.state == state.COMPLETE]
