@@ -70,6 +70,13 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+def read_table(path: Path) -> tuple[list[str], list[list[str]]]:
+    """trials.csv as written, cells compared as text (the CSV writer's formatting)."""
+    with open(path, newline="") as fh:
+        header, *rows = list(csv.reader(fh))
+    return header, rows
+
+
 def check_best_is_best_of_trials(run_dir: Path, url: str, study: str) -> None:
     """The reported best equals the best feasible complete trial, in every view of the study."""
     summary = json.loads((run_dir / "summary.json").read_text())
@@ -219,6 +226,13 @@ def test_worker_refuses_a_different_problem_and_takes_the_study_one(tmp_path):
     }
     assert len(read_csv(tmp_path / "exported" / "trials.csv")) == len(run.trials)
     assert so.load_problem(tmp_path / "exported" / "best.toml").design is None
+    # a single-process run folder reads back the same way
+    single = so.optimize(so.load_problem(path), trials=5, results_dir=tmp_path / "single")
+    back = so.load_run(single.run_dir)
+    assert back.name == "example-hexapod/auto-seed0" and back.best.value == single.fun
+    header, rows = back.table()
+    as_text = [["" if v is None else str(v) for v in row] for row in rows]
+    assert (header, as_text) == read_table(single.run_dir / "trials.csv")
 
 
 def test_exact_target_when_workers_ask_at_once(tmp_path):
