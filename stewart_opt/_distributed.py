@@ -492,6 +492,11 @@ def run_worker(
         handle = retry(lambda: optuna.load_study(study_name=study, storage=backend))
         attrs = _wait_for_attrs(handle, retry)
         stored = _problem_from_attrs(attrs, study)
+        if problem_digest(stored) != attrs.get("problem_sha256"):
+            raise StudyError(
+                f"study {study!r} holds a problem text that does not match its hash (two different problems "
+                "created it at once?): give another --study"
+            )
         if problem is not None and problem_digest(problem) != attrs.get("problem_sha256"):
             where = problem.path or problem.name
             raise StudyError(
@@ -529,19 +534,23 @@ def run_worker(
 
         handle = retry(make)
         attrs = retry(lambda: dict(handle.user_attrs))
-        if "problem_sha256" not in attrs:  # a second creator may have been quicker: same values then
+        if "problem_sha256" not in attrs:
+            # Several creators may race here (workers started together): each writes the
+            # same values, the hash last, as the mark that the rest is in place.
             for key, value in (
-                ("problem_sha256", problem_digest(problem)),
                 ("problem_text", problem.text),
                 ("problem_name", problem.name),
                 ("sampler", settings.sampler),
                 ("seed", settings.seed),
                 ("shared", True),
+                ("problem_sha256", problem_digest(problem)),
             ):
                 retry(partial(handle.set_user_attr, key, value))
             attrs = retry(lambda: dict(handle.user_attrs))
-        elif attrs["problem_sha256"] != problem_digest(problem):
-            raise StudyError(f"study {study!r} was just created from a different problem: give another --study")
+        if attrs["problem_sha256"] != problem_digest(problem):
+            raise StudyError(
+                f"study {study!r} was created at the same moment from a different problem: give another --study"
+            )
     # The study's sampler and seed rule, whatever the problem's [optimize] says.
     if attrs.get("sampler") not in OPTIMIZE_SAMPLERS or not isinstance(attrs.get("seed"), int):
         raise StudyError(f"study {study!r} names no valid sampler and seed: was it made by stewart-opt?")
