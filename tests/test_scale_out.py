@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -18,6 +17,7 @@ import pytest
 from pgserver import TemporaryPostgres, free_port, wait_for
 
 import stewart_opt as so
+from stewart_opt.cli import main
 from stewart_opt.examples import example_path
 
 pytestmark = pytest.mark.optuna
@@ -296,7 +296,8 @@ def test_worker_rides_out_a_restart_then_gives_up_when_the_server_is_gone(tmp_pa
         server.stop()
 
 
-def test_runs_storage_lists_studies_and_cli_options(tmp_path):
+def test_runs_storage_lists_studies_and_cli_options(tmp_path, capsys):
+    """In process (the CLI's main), apart from one real command."""
     path = problem_file(tmp_path, trials=5)
     code = subprocess.run(
         cli("optimize", str(path), "--study", "a b", "--results", str(tmp_path), "--quiet"),
@@ -304,49 +305,25 @@ def test_runs_storage_lists_studies_and_cli_options(tmp_path):
     )  # fmt: skip
     assert code.returncode == 0, code.stderr
     url = str(tmp_path / "example-hexapod" / "a-b" / "study.journal")
-    r = subprocess.run(cli("runs", "--storage", url, "--json"), capture_output=True, text=True, timeout=60)
-    row = json.loads(r.stdout)[0]
+    assert main(["runs", "--storage", url, "--json"]) == 0
+    row = json.loads(capsys.readouterr().out)[0]
     assert row["study"] == "a b" and row["complete"] == 5 and row["problem"] == "example-hexapod"
-    bad = subprocess.run(
-        cli("optimize", str(path), "--study", "x", "--run-id", "y", "--results", str(tmp_path)),
-        capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert bad.returncode == 2 and "exclude each other" in bad.stderr
-    none = subprocess.run(
-        cli("worker", "--storage", str(tmp_path / "nothing.journal"), "--study", "x"),
-        capture_output=True, text=True, timeout=60,
-    )  # fmt: skip
-    assert none.returncode == 2 and "no journal file" in none.stderr
-    assert os.path.exists(url)
+    assert main(["runs", "--storage", url]) == 0
+    assert "5/5" in capsys.readouterr().out
+    sqlite = "sqlite:///" + str(tmp_path / "s.db")
+    opt = ["optimize", str(path), "--results", str(tmp_path), "--quiet"]
     for args, needle in [
-        (["--heartbeat-interval", "2"], "applies to shared studies"),
-        (
-            [
-                "--study",
-                "g",
-                "--heartbeat-interval",
-                "2",
-                "--grace-period",
-                "2",
-                "--storage",
-                "sqlite:///" + str(tmp_path / "s.db"),
-            ],
-            "must exceed the heartbeat interval",
-        ),
-        (["--study", "g", "--trials", "0"], "from 1 to"),
-        (
-            ["--study", "g", "--storage", "postgres://u:secret@127.0.0.1:1/x", "--db-retry-timeout", "-1"],
-            "retry timeout",
-        ),
+        ([*opt, "--study", "x", "--run-id", "y"], "exclude each other"),
+        (["worker", "--storage", str(tmp_path / "nothing.journal"), "--study", "x"], "no journal file"),
+        ([*opt, "--heartbeat-interval", "2"], "applies to shared studies"),
+        ([*opt, "--study", "g", "--heartbeat-interval", "2", "--grace-period", "2", "--storage", sqlite], "must exceed the heartbeat interval"),
+        ([*opt, "--study", "g", "--trials", "0"], "from 1 to"),
+        ([*opt, "--study", "g", "--storage", "postgres://u:secret@127.0.0.1:1/x", "--db-retry-timeout", "-1"], "retry timeout"),
     ]:
-        r = subprocess.run(
-            cli("optimize", str(path), "--results", str(tmp_path), "--quiet", *args),
-            capture_output=True,
-            text=True,
-            timeout=60,
-        )
-        assert r.returncode == 2 and needle in r.stderr and r.stderr.count("\n") == 1, (args, r.stderr)
-        assert "secret" not in r.stderr
+        assert main(args) == 2, args
+        err = capsys.readouterr().err
+        assert needle in err and err.count("\n") == 1 and "secret" not in err, (args, err)
+    assert not (tmp_path / "nothing.journal").exists()
 
 
 def test_missing_postgres_skips_unless_ci(monkeypatch):
