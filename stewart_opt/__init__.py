@@ -41,6 +41,7 @@ from ._criteria import (
     workspace_mu_min,
 )
 from ._design import Design, DesignSpace, Parameter, Region
+from ._distributed import StudyRun, list_studies, load_run, run_worker
 from ._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
 from ._modal import (
     DampedSpectrum,
@@ -225,6 +226,11 @@ __all__ = [
     # Pareto fronts
     "non_dominated",
     "knee_point",
+    # shared studies: many workers on PostgreSQL or a journal file
+    "run_worker",
+    "load_run",
+    "StudyRun",
+    "list_studies",
     # SDP formulations
     "SDPResult",
     "min_damping_lmi",

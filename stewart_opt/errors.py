@@ -23,6 +23,8 @@ __all__ = [
     "EmptyWorkspaceError",
     "ProblemFileError",
     "RunFolderError",
+    "StudyError",
+    "StorageUnavailableError",
 ]
 
 
@@ -111,3 +113,12 @@ class ProblemFileError(StewartOptError, ValueError):
 class RunFolderError(StewartOptError, FileNotFoundError):
     """A folder given as an optimisation run is not one (no ``summary.json``, ``trials.csv``
     or ``problem.toml``), or one of its files cannot be read."""
+
+
+class StudyError(StewartOptError, ValueError):
+    """A shared study that does not exist, was not made by stewart-opt, or was made from
+    a different problem file than the one given."""
+
+
+class StorageUnavailableError(StewartOptError, ConnectionError):
+    """The study's database could not be reached, even after retrying with backoff."""

@@ -28,6 +28,7 @@ ORDER = [
     "_problem",
     "_pareto",
     "_optimize",
+    "_distributed",
     "_sdp",
     "_report",
     "examples",

@@ -131,7 +131,9 @@ def test_sdp_refine_improves_a_start_design_and_never_worsens_it():
     assert np.all(np.diff([h for h in r.details["history"]]) >= 0)  # kept steps only improve
     again = objective.evaluate(r.x)
     assert again.feasible and again.objective == pytest.approx(r.fun, rel=1e-12)
-    assert all(space.parameters[i].low <= r.x[q.name] <= space.parameters[i].high for i, q in enumerate(space.parameters))
+    assert all(
+        space.parameters[i].low <= r.x[q.name] <= space.parameters[i].high for i, q in enumerate(space.parameters)
+    )
 
 
 def test_sdp_refine_refuses_measures_it_cannot_target():
