@@ -513,6 +513,11 @@ def run_worker(
         problem = stored if problem is None else replace(problem, name=stored.name)
     assert problem is not None
     space, base = problem.require_design()
+    if base.multi:
+        raise OptionError(
+            f"{problem.path or problem.name}: shared studies run one objective; run a problem with [optimize] "
+            "objectives (a Pareto front) as one process, without --study"
+        )
     settings = OptimizeSettings(
         objective=base.objective,
         xi_cost=base.xi_cost,

@@ -503,7 +503,21 @@ def _cmd_runs(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from ._report import build_report, render_report
 
-    data = build_report(args.run, max_poses=args.poses)
+    run = args.run
+    if (args.storage is None) != (args.study is None):
+        raise OptionError("report --storage URL and --study NAME go together: give both, or a run folder")
+    if args.storage is not None:
+        if run is not None:
+            raise OptionError("report takes a run folder or --storage/--study, not both")
+        from ._distributed import _folder_name, load_run
+
+        study = load_run(storage=args.storage, study=args.study)
+        # A run folder of the study (as a worker leaving it writes one), then its report.
+        run = Path(args.results) / study.problem.name / _folder_name(study.name)
+        study.export(run)
+    elif run is None:
+        raise OptionError("report needs a run folder (results/<problem>/<run-id>) or --storage URL --study NAME")
+    data = build_report(run, max_poses=args.poses)
     if args.json:
         print(json.dumps(data.to_dict(), indent=2))
         return 0
@@ -626,7 +640,10 @@ def build_parser() -> argparse.ArgumentParser:
     rn.set_defaults(func=_cmd_runs)
 
     rp = sub.add_parser("report", help="write report.html of an optimisation run (Pareto front, chosen designs)")
-    rp.add_argument("run", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
+    rp.add_argument("run", nargs="?", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
+    rp.add_argument("--storage", help="instead of a folder: the study's storage URL (PostgreSQL, SQLite, journal)")
+    rp.add_argument("--study", help="with --storage: the study's name (see stewart-opt runs --storage URL)")
+    rp.add_argument("--results", default="results", help="with --storage: where its run folder goes (default results/)")
     rp.add_argument(
         "--poses", type=int, default=512, help="workspace poses per design for the histograms (default 512)"
     )

@@ -355,3 +355,25 @@ def test_unclaimed_running_trial_is_failed_after_the_grace_period(tmp_path, pg_u
     r = so.run_worker(pg_url, "orphan", trials=6, heartbeat_interval=1, grace_period=2, results_dir=tmp_path)
     counts = so.load_run(storage=pg_url, study="orphan").counts
     assert r.nfev == 6 and counts["COMPLETE"] == 6 and counts["RUNNING"] == 0 and counts["FAIL"] == 1, counts
+
+
+def test_a_shared_study_refuses_several_objectives(tmp_path, multi_problem_file, capsys):
+    assert main(["optimize", str(multi_problem_file), "--study", "front", "--results", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "shared studies run one objective" in err and err.count("\n") == 1
+
+
+@pytest.mark.postgres
+def test_report_of_a_postgresql_study(tmp_path, pg_url, capsys):
+    path = problem_file(tmp_path, samples=16, trials=6)
+    args = ["optimize", str(path), "--storage", pg_url, "--study", "rep", "--results", str(tmp_path / "w"), *FAST]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert (
+        main(["report", "--storage", pg_url, "--study", "rep", "--results", str(tmp_path / "r"), "--poses", "32"]) == 0
+    )
+    out = capsys.readouterr().out
+    page = tmp_path / "r" / "example-hexapod" / "rep" / "report.html"
+    assert page.exists() and str(page) in out
+    assert main(["report", "--storage", pg_url]) == 2  # --study missing: one line, exit 2
+    assert capsys.readouterr().err.count("\n") == 1
