@@ -91,6 +91,14 @@ from ._problem import (
     load_problem,
     parse_problem,
 )
+from ._relax import (
+    ALL_CUTS,
+    BOUNDED_MEASURES,
+    RelaxationResult,
+    geometry_bound,
+    relaxation_applies,
+    round_relaxation,
+)
 from ._report import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
 from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi, size_damping_per_leg
 from ._sizing import (
@@ -231,6 +239,12 @@ __all__ = [
     "allocate_stiffness",
     "allocate_damping",
     "size_damping_per_leg",
+    "RelaxationResult",
+    "ALL_CUTS",
+    "BOUNDED_MEASURES",
+    "relaxation_applies",
+    "geometry_bound",
+    "round_relaxation",
     # reports
     "ReportData",
     "DesignReport",

@@ -29,6 +29,7 @@ ORDER = [
     "_pareto",
     "_optimize",
     "_sdp",
+    "_relax",
     "_report",
     "examples",
     "cli",
