@@ -135,11 +135,6 @@ def relaxation_applies(problem: Problem) -> str | None:
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1 or getattr(settings, "multi", False):
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
-    if settings.objective not in BOUNDED_MEASURES:
-        return (
-            f"objective {settings.objective!r} is not monotone in mu_min: the relaxation bounds "
-            f"{', '.join(BOUNDED_MEASURES)}"
-        )
     if problem.extensions is not None and not problem.extensions.empty:
         return (
             f"the model has {', '.join(problem.extensions.describe())}: K is not the sum of k_i w_i w_i^T the "
@@ -153,6 +148,11 @@ def relaxation_applies(problem: Problem) -> str | None:
         )
     if space.stiffness is not None:
         return "the leg stiffness is free: the relaxation is linear in the lines only for fixed k_i"
+    if settings.objective not in BOUNDED_MEASURES:
+        return (
+            f"objective {settings.objective!r} is not monotone in mu_min: the relaxation bounds "
+            f"{', '.join(BOUNDED_MEASURES)}"
+        )
     if settings.objective in ("margin", "min_xi") and problem.legs.xi is None:
         return f"{settings.objective} needs legs with one ratio xi = delta/k (the legs' damping is not proportional)"
     if space.family != "layout":
@@ -433,7 +433,8 @@ def _build(
                     add_nonneg(u, x1 / L0 * dz - qx)
                     add_nonneg(u, qy - y0 / L0 * dz)
                     add_nonneg(u, y1 / L0 * dz - qy)
-            if "stroke" in cuts and stroke is not None:
+            # the stroke holds at the poses the optimiser scores, which need not include home
+            if "stroke" in cuts and stroke is not None and inst.uses:
                 lmin, lmax = float(stroke[0]), float(stroke[1])
                 add_nonneg(u, dz - lift(np.zeros(6), u, h_lo / lmax))
                 if lmin > 0 and h_hi / lmin < 1:
@@ -484,8 +485,9 @@ def _constraints(Y: Any, b: _Build, cuts: tuple[str, ...]) -> list[Any]:
     for qx, qy, dz, r_out in b.socs:
         e0 = np.zeros(b.n)
         e0[0] = 1.0
-        rows = np.vstack([e0, G]) if len(G) else e0[None]
-        # |E[q_hat g]| <= r E[delta g] for g = 1 and every linear cut g >= 0
+        rows = np.vstack([e0, G])
+        # |E[q_hat g]| <= r E[delta g] for g = 1 and every linear cut g >= 0 of any line of the
+        # leg: on the machine tool the other lines' cuts lower the bound by 3 %
         Q = cp.vstack([qx @ Y @ rows.T, qy @ Y @ rows.T])
         cons.append(cp.norm(Q, 2, axis=0) <= r_out * (dz @ Y @ rows.T))
     if "rlt" in cuts and len(G):
@@ -601,7 +603,7 @@ def geometry_bound(
     poses: Poses | None = None,
     solver: str = "CLARABEL",
     cuts: tuple[str, ...] = ALL_CUTS,
-    max_poses: int = 4,
+    max_poses: int = 2,
     bare: bool = True,
 ) -> RelaxationResult:
     """An upper bound on the worst ``mu_min^2`` any feasible layout of the design space reaches.
@@ -617,7 +619,9 @@ def geometry_bound(
         around home): first the start layout's worst pose, then, up to ``max_poses``,
         the worst pose of the best layout rounded from the last relaxation. Every pose
         is one the optimiser scores, so a bound over a few of them bounds the minimum
-        over all of them; each added pose can only lower it.
+        over all of them; each added pose can only lower it. Poses given here must be
+        ones every feasible layout reaches within the stroke (the stroke cuts use them);
+        the bound is then on the worst ``mu_min^2`` over them.
     solver : {"CLARABEL", "SCS"}
     cuts : tuple of str
         Cut families from :data:`ALL_CUTS`; ``()`` is the bare relaxation.
