@@ -7,7 +7,7 @@ included) at 10, 100 and 1000 poses with one batched PSD constraint, and at 100,
 poses by constraint generation, each with the eigenvalue verification's discrepancy and
 the time of the closed form ``(2 / min mu_min)`` over the same poses; then the
 stiffness-allocation gain over equal legs on each problem. The bound/best/gap table of
-the geometry relaxation is not written yet.
+the geometry relaxation is ``benchmarks/relax.py``.
 """
 
 from __future__ import annotations

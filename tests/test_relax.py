@@ -165,3 +165,11 @@ def test_relaxation_applies_says_why_not():
         so.geometry_bound(problem, cuts=("disc", "magic"))
     with pytest.raises(OptionError, match="unknown"):
         so.geometry_bound(problem, solver="MOSEK")
+
+
+def test_an_unreachable_stroke_is_an_infeasible_status_not_a_crash():
+    problem = so.load_problem(DISC)
+    short = dataclasses.replace(problem, limits=so.Limits(stroke=np.array([0.1, 0.2])))  # legs are >= 0.58 m
+    r = so.geometry_bound(short, max_poses=1)
+    assert not r.success and r.status == 2 and r.bound is None
+    assert "infeasible" in r.message
