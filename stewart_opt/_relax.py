@@ -298,6 +298,13 @@ def _separations(inst: _Instance, base: _Joint, platform: _Joint) -> tuple[tuple
 CLARABEL_REGULARISATION = (1e-7, 1e-6)
 
 
+#: Relative slack added to the bound, by status (optimal, inaccurate): the solver's answer
+#: is a primal point, whose value may fall short of the SDP's optimum by the duality gap it
+#: stopped at (1e-8 relative when optimal; Clarabel's reduced tolerance, 5e-5, when
+#: inaccurate), so the bound is raised by ten times that and stays an upper bound.
+GAP_SLACK = (1e-7, 5e-4)
+
+
 def _solve(problem: Any, solver: str) -> tuple[int, str]:
     """Solve, mapping statuses through :data:`SOLVER_STATUS`; Clarabel is retried with
     more regularisation when it fails."""
@@ -413,26 +420,10 @@ def _build(
                 a = np.array([joint.point[0], joint.point[1], joint.z])
                 C = np.hstack([np.eye(3), -_cross(a)]) @ maps[plate] / L0  # m - a x d = 0
                 b.fixed.extend(lift(row, u) for row in C)
-                continue
-            if "disc" in cuts:
-                b.discs.append((qx, qy, dz, joint.r_in / L0, joint.r_out / L0, joint.kind))
-            if "soc" in cuts:
-                b.socs.append((qx, qy, dz, joint.r_out / L0))
             if "sector" in cuts:
                 add_nonneg(u, dz)
-                if joint.sector is not None:
-                    t0, t1 = joint.sector
-                    # (x, y) on the inner side of each edge; beyond the chord at r_in cos(half width)
-                    add_nonneg(u, np.sin(t1) * qx - np.cos(t1) * qy)
-                    add_nonneg(u, -np.sin(t0) * qx + np.cos(t0) * qy)
-                    mid, half = (t0 + t1) / 2, (t1 - t0) / 2
-                    add_nonneg(u, np.cos(mid) * qx + np.sin(mid) * qy - joint.r_in / L0 * np.cos(half) * dz)
-                if joint.box is not None:
-                    (x0, x1), (y0, y1) = joint.box
-                    add_nonneg(u, qx - x0 / L0 * dz)
-                    add_nonneg(u, x1 / L0 * dz - qx)
-                    add_nonneg(u, qy - y0 / L0 * dz)
-                    add_nonneg(u, y1 / L0 * dz - qy)
+            if joint.kind != "fixed":
+                _region_cuts(b, u, qx, qy, dz, joint, L0, cuts, add_nonneg)
             # the stroke holds at the poses the optimiser scores, which need not include home
             if "stroke" in cuts and stroke is not None and inst.uses:
                 lmin, lmax = float(stroke[0]), float(stroke[1])
@@ -452,6 +443,39 @@ def _build(
                 b.equal.append((qxu, dv, qxv, du))
                 b.equal.append((qyu, dv, qyv, du))
     return b
+
+
+def _region_cuts(
+    b: _Build,
+    u: int,
+    qx: NDArray[np.float64],
+    qy: NDArray[np.float64],
+    dz: NDArray[np.float64],
+    joint: _Joint,
+    L0: float,
+    cuts: tuple[str, ...],
+    add_nonneg: Any,
+) -> None:
+    """The ``disc``, ``soc`` and ``sector`` cuts of one movable joint of line ``u``."""
+    if "disc" in cuts:
+        b.discs.append((qx, qy, dz, joint.r_in / L0, joint.r_out / L0, joint.kind))
+    if "soc" in cuts:
+        b.socs.append((qx, qy, dz, joint.r_out / L0))
+    if "sector" not in cuts:
+        return
+    if joint.sector is not None:
+        t0, t1 = joint.sector
+        # (x, y) on the inner side of each edge; beyond the chord at r_in cos(half width)
+        add_nonneg(u, np.sin(t1) * qx - np.cos(t1) * qy)
+        add_nonneg(u, -np.sin(t0) * qx + np.cos(t0) * qy)
+        mid, half = (t0 + t1) / 2, (t1 - t0) / 2
+        add_nonneg(u, np.cos(mid) * qx + np.sin(mid) * qy - joint.r_in / L0 * np.cos(half) * dz)
+    if joint.box is not None:
+        (x0, x1), (y0, y1) = joint.box
+        add_nonneg(u, qx - x0 / L0 * dz)
+        add_nonneg(u, x1 / L0 * dz - qx)
+        add_nonneg(u, qy - y0 / L0 * dz)
+        add_nonneg(u, y1 / L0 * dz - qy)
 
 
 def _constraints(Y: Any, b: _Build, cuts: tuple[str, ...]) -> list[Any]:
@@ -646,8 +670,9 @@ def geometry_bound(
     principal axes, radii of gyration, the mean leg stiffness and the platform's mass);
     leg lines are lifted about the same centre in units of the layout's size. The
     answer is checked by the least generalised eigenvalue of the relaxed ``K_p`` and
-    ``N_p`` at each pose (``details["discrepancy"]``); the reported ``t`` is the larger
-    of the two, so rounding in the solver cannot make the bound optimistic.
+    ``N_p`` at each pose (``details["discrepancy"]``). The reported ``t`` is the larger
+    of the two raised by :data:`GAP_SLACK` (the duality gap the solver may have stopped
+    at), so stopping short of the optimum cannot make the bound optimistic.
     """
     unknown = set(cuts) - set(ALL_CUTS)
     if unknown:
@@ -699,14 +724,15 @@ def geometry_bound(
     discrepancy = abs(solved.t - check) / max(abs(check), 1e-300)
     psd = min(float(np.linalg.eigvalsh(Y)[0] / max(np.linalg.eigvalsh(Y)[-1], 1e-300)) for Y in solved.Y)
     success, message = _verdict(solved.status, solved.message, discrepancy)
-    t_phys = max(solved.t, check) / scales.time**2
+    t_phys = max(solved.t, check) * (1 + GAP_SLACK[min(solved.status, 1)]) / scales.time**2
     bare_t = None
     if bare:
         clock = time.perf_counter()
         plain = _relax(problem, space, chosen, scales, frame, (), solver)
         times["bare_s"] = time.perf_counter() - clock
         if plain.t is not None and plain.K is not None:
-            bare_t = max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))) / scales.time**2
+            slack = 1 + GAP_SLACK[min(plain.status, 1)]
+            bare_t = max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))) * slack / scales.time**2
     W = _world_lines(space, solved, frame, chosen, solved.decisive)
     ratios = []
     for Y in solved.Y:
@@ -734,6 +760,7 @@ def geometry_bound(
             "decisive_pose": solved.decisive,
             "rank_one_ratio": ratios,
             "working_length_m": frame.length,
+            "gap_slack": GAP_SLACK[min(solved.status, 1)],
             "instances": len(_instances(chosen, space.start.home, space.symmetry == "3-fold")),
         },
     )
