@@ -1039,7 +1039,8 @@ def round_relaxation(
     -------
     list of dict
         ``count`` parameter dicts, one value per ``space.parameters`` within its bounds,
-        each of which builds; ready for ``optuna.Study.enqueue_trial``.
+        each of which builds; ready for ``optuna.Study.enqueue_trial``. When the
+        relaxation was not solved (no ``moments``), the start design alone.
 
     Notes
     -----
