@@ -30,6 +30,7 @@ ORDER = [
     "_optimize",
     "_distributed",
     "_sdp",
+    "_relax",
     "_report",
     "examples",
     "cli",
