@@ -101,7 +101,7 @@ def main() -> None:
         rounded = (max(feasible) if objective.sign > 0 else min(feasible)) if feasible else None
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            search = so.optimize(problem, trials=args.trials, results_dir=tmp)
+            search = so.optimize(problem, method="blackbox", trials=args.trials, results_dir=tmp)
             t_search = time.perf_counter() - t0
         values = [v for v in (search.fun, rounded) if v is not None]
         best = max(values) if objective.sign > 0 else min(values)

@@ -43,6 +43,7 @@ from ._criteria import (
 from ._design import Design, DesignSpace, Parameter, Region
 from ._distributed import StudyRun, list_studies, load_run, run_worker
 from ._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
+from ._hybrid import METHODS, optimize
 from ._modal import (
     DampedSpectrum,
     HarmonicScrews,
@@ -80,7 +81,7 @@ from ._model import (
     stiffness_matrix,
     strut_inertia_matrix,
 )
-from ._optimize import OptimizeResult, list_runs, optimize
+from ._optimize import OptimizeResult, RunPlan, list_runs
 from ._pareto import knee_point, non_dominated
 from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
 from ._problem import (
@@ -101,7 +102,15 @@ from ._relax import (
     round_relaxation,
 )
 from ._report import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
-from ._sdp import SDPResult, allocate_damping, allocate_stiffness, min_damping_lmi, size_damping_per_leg
+from ._sdp import (
+    MU_MIN_MEASURES,
+    SDPResult,
+    allocate_damping,
+    allocate_stiffness,
+    min_damping_lmi,
+    sdp_refine,
+    size_damping_per_leg,
+)
 from ._sizing import (
     ScaleSizingResult,
     SizingResult,
@@ -230,6 +239,8 @@ __all__ = [
     "MULTI_OBJECTIVE_SAMPLERS",
     "OptimizeResult",
     "optimize",
+    "METHODS",
+    "RunPlan",
     "list_runs",
     # Pareto fronts
     "non_dominated",
@@ -245,6 +256,8 @@ __all__ = [
     "allocate_stiffness",
     "allocate_damping",
     "size_damping_per_leg",
+    "sdp_refine",
+    "MU_MIN_MEASURES",
     "RelaxationResult",
     "ALL_CUTS",
     "BOUNDED_MEASURES",

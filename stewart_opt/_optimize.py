@@ -447,6 +447,8 @@ class RunPlan:
         A certified bound on the objective over the design space (objective units).
     gap_of : callable, optional
         ``(bound, best) -> gap``; ``bound / best - 1`` by default.
+    details : dict
+        Written into ``summary.json`` as they are (the relaxation's numbers and time).
     """
 
     method: str = "blackbox"
@@ -458,6 +460,7 @@ class RunPlan:
     refine_share: float = 0.1
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
+    details: dict[str, Any] = field(default_factory=dict)
 
 
 def optimize(
@@ -860,6 +863,7 @@ def _finish(
         "wall_time_total_s": total_wall,
         "versions": _versions(),
         "method": plan.method,
+        **plan.details,
         "bound": plan.bound,
         "best": None,
         "gap": None,

@@ -380,6 +380,12 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: b
                 + (f"xi* = {s['min_xi_overdamped']:.5g} s " if s["min_xi_overdamped"] is not None else "")
                 + f"at {_pose_text(s['worst_pose'])}"
             )
+        if s.get("bound") is not None:
+            gap = "" if s.get("gap") is None else f"; gap {100 * s['gap']:.2f} % on mu_min^2"
+            lines.append(
+                f"method {s['method']}: certified bound {s['objective']} = {s['bound']:.6g} {s['unit']} over the "
+                f"design space (geometry relaxation){gap}"
+            )
         written = [
             n for n in ("best.toml", "summary.json", "trials.csv", "study.journal") if (result.run_dir / n).exists()
         ]
@@ -403,10 +409,24 @@ def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
+def _print_bound(relaxed: Any) -> None:
+    if relaxed.success:
+        bare = "" if relaxed.bare is None else f" (without the cuts {relaxed.bare:.6g})"
+        print(
+            f"stewart-opt: geometry relaxation: no design of this space beats {relaxed.objective} = "
+            f"{relaxed.bound:.6g}{bare}",
+            file=sys.stderr,
+        )
+    else:
+        print(f"stewart-opt: geometry relaxation: {relaxed.message}", file=sys.stderr)
+
+
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from ._distributed import run_worker
-    from ._optimize import optimize
+    from ._hybrid import METHODS, optimize
 
+    if args.method not in METHODS:
+        raise OptionError(f"--method {args.method!r} is unknown: choose one of {', '.join(METHODS)}")
     problem = _load(args)
     problem.require_design()
     total = args.trials if args.trials is not None else problem.optimize.trials
@@ -418,6 +438,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         def run(progress: Any, stop: Any) -> Any:
             return optimize(
                 problem,
+                method=args.method,
+                on_bound=None if args.quiet or args.json else _print_bound,
                 trials=args.trials,
                 sampler=args.sampler,
                 seed=args.seed,
@@ -432,6 +454,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     else:
         if args.run_id is not None:
             raise OptionError("--run-id and --study exclude each other: a shared study's folder is named after it")
+        if args.method in ("sdp", "hybrid"):
+            raise OptionError(f"--method {args.method} runs in one process: shared studies (--study) run the search")
 
         def run(progress: Any, stop: Any) -> Any:
             return run_worker(
@@ -599,6 +623,12 @@ def build_parser() -> argparse.ArgumentParser:
     op = sub.add_parser("optimize", help="choose the joint layout (and xi) that maximises the worst margin")
     op.add_argument("problem", help="problem file (TOML) with [design] and [workspace]")
     op.add_argument("--trials", type=int, help="design evaluations in all, over every session of the run")
+    op.add_argument(
+        "--method",
+        default="auto",
+        help="blackbox (Optuna search), sdp (geometry relaxation, rounding, SDP steps), hybrid (all of them), or "
+        "auto (default: hybrid where the relaxation applies, else blackbox)",
+    )
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(
         "--sampler",

@@ -31,6 +31,7 @@ ORDER = [
     "_distributed",
     "_sdp",
     "_relax",
+    "_hybrid",
     "_report",
     "examples",
     "cli",

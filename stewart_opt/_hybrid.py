@@ -1,0 +1,156 @@
+"""The optimiser's front door: black-box search, the SDP route, or both (``method=``).
+
+``blackbox`` is the Optuna search of :mod:`._optimize`. ``sdp`` solves the geometry
+relaxation (a certified bound over the design space), evaluates the layouts rounded
+from it, and refines the best by trust-region SDP steps. ``hybrid`` does the same with
+the black-box search between the rounding and the refinement, the rounded layouts
+enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applies and
+``blackbox`` elsewhere.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ._optimize import DesignObjective, OptimizeResult, Outcome, RunPlan
+from ._optimize import optimize as run_blackbox
+from ._problem import Problem
+from ._relax import geometry_bound, relaxation_applies, round_relaxation
+from ._sdp import sdp_refine
+from .errors import OptionError
+
+__all__ = ["METHODS", "optimize", "mu_min_squared"]
+
+#: ``method=`` names of :func:`optimize`.
+METHODS = ("auto", "blackbox", "sdp", "hybrid")
+
+#: Rounded layouts evaluated first by ``sdp`` and ``hybrid``.
+ROUNDED = 8
+
+
+def mu_min_squared(measure: str, value: float, xi: float) -> float:
+    """The ``mu_min^2`` (1/s^2) an objective value stands for: the quantity the gap is on.
+
+    ``margin = xi^2 mu^2 - 4``, ``min_xi = 2 / mu`` and ``fundamental_frequency = mu /
+    2 pi`` are monotone in it, so ``bound / best - 1`` on it is a gap that is positive
+    and means the same for all three (a margin can be negative).
+    """
+    if measure == "margin":
+        return (value + 4.0) / xi**2
+    if measure == "min_xi":
+        return 4.0 / value**2
+    if measure == "fundamental_frequency":
+        return (2.0 * np.pi * value) ** 2
+    raise OptionError(f"no bound applies to objective {measure!r}")
+
+
+def optimize(
+    problem: Problem,
+    *,
+    method: str = "auto",
+    trials: int | None = None,
+    sampler: str | None = None,
+    seed: int | None = None,
+    timeout: float | None = None,
+    storage: str | None = None,
+    results_dir: str | Path = "results",
+    run_id: str | None = None,
+    progress: Callable[[int, int, float | None], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+    on_bound: Callable[[Any], None] | None = None,
+) -> OptimizeResult:
+    """Optimise a problem's design space; resume the run if it exists.
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``[design]``, ``[workspace]`` and (optionally) ``[optimize]``.
+    method : {"auto", "blackbox", "sdp", "hybrid"}
+        ``auto`` is ``hybrid`` where the geometry relaxation applies (objective
+        ``margin``, ``min_xi`` or ``fundamental_frequency``; joint regions it can
+        express; fixed ``xi`` and stiffness; the paper's model), ``blackbox`` elsewhere.
+    trials, sampler, seed, timeout, storage, results_dir, run_id, progress, stop
+        As for the black-box search (:func:`stewart_opt._optimize.optimize`). With
+        ``sdp`` the trials are the rounded layouts and the refinement steps.
+    on_bound : callable, optional
+        Called with the relaxation's result once it is solved (the CLI prints it).
+
+    Returns
+    -------
+    OptimizeResult
+        With ``bound`` (the certified bound on the objective over the design space)
+        and ``gap`` (``bound / best - 1`` on ``mu_min^2``) for ``sdp`` and ``hybrid``;
+        ``summary.json`` holds ``method``, ``bound``, ``best`` and ``gap`` (null
+        where no bound applies).
+    """
+    if method not in METHODS:
+        raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")
+    common: dict[str, Any] = dict(
+        trials=trials,
+        sampler=sampler,
+        seed=seed,
+        timeout=timeout,
+        storage=storage,
+        results_dir=results_dir,
+        run_id=run_id,
+        progress=progress,
+        stop=stop,
+    )
+    reason = relaxation_applies(problem)
+    if method == "auto":
+        method = "blackbox" if reason is not None else "hybrid"
+    if method == "blackbox":
+        return run_blackbox(problem, **common)
+    if reason is not None:
+        raise OptionError(f"method {method!r} needs the geometry relaxation, which does not apply: {reason}")
+    space, settings = problem.require_design()
+    started = time.perf_counter()
+    relaxed = geometry_bound(problem)
+    elapsed = time.perf_counter() - started
+    if on_bound is not None:
+        on_bound(relaxed)
+    candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
+    xi = space.legs.xi
+    assert xi is not None  # the relaxation applies only with one fixed xi
+    measure = settings.objective
+
+    def refine(
+        objective: DesignObjective,
+        best: dict[str, float],
+        value: float,
+        evaluate: Callable[[dict[str, float]], Outcome],
+        budget: int,
+    ) -> None:
+        sdp_refine(objective, best, evaluate=evaluate, max_steps=budget, start_value=value)
+
+    def gap_of(bound: float, best: float) -> float:
+        return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
+
+    plan = RunPlan(
+        method=method,
+        start_points=candidates,
+        search=method == "hybrid",
+        refine=refine,
+        refine_share=0.1,
+        bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
+        gap_of=gap_of,
+        details={
+            "relaxation": {
+                "bound": relaxed.bound,
+                "bare": relaxed.bare,
+                "t": relaxed.t,
+                "status": relaxed.status,
+                "message": relaxed.message,
+                "poses": 0 if relaxed.poses_used is None else len(relaxed.poses_used),
+                "time_s": elapsed,
+                "rounded": len(candidates),
+                "gap_on": "mu_min^2",
+            }
+        },
+    )
+    return run_blackbox(problem, plan=plan, **common)

@@ -1,0 +1,101 @@
+"""optimize(method=...): black-box search, the SDP route and both, with the bound in the run."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import stewart_opt as so
+from stewart_opt._hybrid import mu_min_squared
+from stewart_opt.cli import main
+from stewart_opt.errors import OptionError
+
+pytestmark = [pytest.mark.sdp, pytest.mark.optuna]
+ROOT = Path(__file__).resolve().parent.parent
+DISC = ROOT / "tests" / "data" / "relax-disc.toml"
+
+
+@pytest.fixture(scope="module")
+def disc_runs(tmp_path_factory):
+    """One hybrid and one sdp run of the disc test case, shared by the tests below."""
+    problem = so.load_problem(DISC)
+    tmp = tmp_path_factory.mktemp("runs")
+    hybrid = so.optimize(problem, method="hybrid", trials=40, results_dir=tmp)
+    sdp = so.optimize(problem, method="sdp", trials=40, results_dir=tmp)
+    return problem, hybrid, sdp, tmp
+
+
+def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
+    problem, hybrid, _, _ = disc_runs
+    s = hybrid.summary
+    assert s["method"] == "hybrid" and hybrid.run_dir.name == "hybrid-auto-seed0"
+    assert hybrid.success and s["bound"] == hybrid.bound and s["gap"] == hybrid.gap
+    assert s["best"] <= s["bound"] * (1 + 1e-6)  # margin: maximised, the bound is above any design
+    assert 0 <= s["gap"] < 1.0
+    xi = problem.legs.xi
+    expected = (s["bound"] + 4) / (s["best"] + 4) - 1  # the gap on mu_min^2 = (margin + 4) / xi^2
+    assert s["gap"] == pytest.approx(expected, rel=1e-12)
+    assert mu_min_squared("margin", s["best"], xi) == pytest.approx((s["best"] + 4) / xi**2, rel=1e-15)
+    assert s["relaxation"]["rounded"] == 8 and s["relaxation"]["time_s"] > 0
+    stages = [row["stage"] for row in _rows(hybrid.run_dir)]
+    assert stages[:8] == ["rounding"] * 8 and "search" in stages and stages[-1] in ("sdp-refine", "search")
+    assert len(stages) == 40
+
+
+def test_sdp_method_is_rounding_and_refinement_only(disc_runs):
+    _, hybrid, sdp, _ = disc_runs
+    stages = {row["stage"] for row in _rows(sdp.run_dir)}
+    assert stages <= {"rounding", "sdp-refine"} and "rounding" in stages
+    assert sdp.success and sdp.status == 0 and sdp.summary["best"] <= sdp.summary["bound"] * (1 + 1e-6)
+    assert sdp.summary["bound"] == pytest.approx(hybrid.summary["bound"], rel=1e-9)  # the same relaxation
+
+
+def test_rounded_start_points_beat_the_start_design(disc_runs):
+    problem, hybrid, _, _ = disc_runs
+    space, settings = problem.require_design()
+    start = so._optimize.DesignObjective(problem, space, settings).evaluate(space.initial())
+    rounded = [
+        float(r["objective"]) for r in _rows(hybrid.run_dir) if r["stage"] == "rounding" and r["feasible"] == "True"
+    ]
+    assert rounded and max(rounded) > start.objective
+
+
+def test_resume_with_another_method_is_refused(disc_runs):
+    problem, hybrid, _, tmp = disc_runs
+    with pytest.raises(OptionError, match="uses method 'hybrid'"):
+        so.optimize(problem, method="blackbox", trials=41, results_dir=tmp, run_id=hybrid.run_dir.name)
+
+
+def test_auto_picks_the_method_the_problem_allows():
+    isolator = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
+    with pytest.raises(OptionError, match="needs the geometry relaxation, which does not apply: xi is free"):
+        so.optimize(isolator, method="sdp", trials=5)
+    with pytest.raises(OptionError, match="method 'fast' is unknown"):
+        so.optimize(isolator, method="fast")
+
+
+def test_blackbox_runs_report_no_bound(tmp_path):
+    problem = so.load_problem(DISC)
+    r = so.optimize(problem, method="blackbox", trials=6, results_dir=tmp_path)
+    assert r.summary["method"] == "blackbox" and r.summary["bound"] is None and r.summary["gap"] is None
+    assert r.run_dir.name == "auto-seed0"
+
+
+def test_cli_method_prints_the_bound_and_gap(tmp_path, capsys):
+    args = ["optimize", str(DISC), "--method", "sdp", "--trials", "12", "--results", str(tmp_path), "--quiet"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "certified bound margin" in out and "gap" in out
+    summary = json.loads((tmp_path / "relax-disc" / "sdp-auto-seed0" / "summary.json").read_text())
+    assert summary["bound"] is not None and summary["gap"] is not None
+    assert main(["optimize", str(DISC), "--method", "quick"]) == 2
+    assert "--method 'quick' is unknown" in capsys.readouterr().err
+
+
+def _rows(run_dir):
+    import csv
+
+    with open(run_dir / "trials.csv", newline="") as f:
+        return list(csv.DictReader(f))
