@@ -12,6 +12,8 @@ the geometry relaxation is ``benchmarks/relax.py``.
 
 from __future__ import annotations
 
+import argparse
+import tempfile
 import time
 from pathlib import Path
 
@@ -23,7 +25,55 @@ from stewart_opt.examples import example_path
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def hybrid_table(trials: int) -> None:
+    """Hybrid against black-box search at equal wall time, with the certified bound."""
+    import optuna
+
+    from stewart_opt._hybrid import mu_min_squared
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    print(f"\nbound / best / gap: hybrid ({trials} trials) against black-box search in the same wall time")
+    print(
+        f"{'problem':<24}{'objective':<23}{'bound':>11}{'hybrid':>11}{'blackbox':>11}{'gap hybrid':>12}"
+        f"{'gap bbox':>10}{'wall (s)':>10}  verdict"
+    )
+    paths = [*sorted((ROOT / "problems").glob("*.toml")), ROOT / "tests" / "data" / "relax-disc.toml"]
+    for path in paths:
+        problem = so.load_problem(path)
+        if problem.design is None or so.relaxation_applies(problem) is not None:
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            hybrid = so.optimize(problem, method="hybrid", trials=trials, results_dir=tmp)
+            wall = time.perf_counter() - t0
+            black = so.optimize(problem, method="blackbox", trials=1_000_000, timeout=wall, results_dir=tmp)
+        s, b = hybrid.summary, black.summary
+        name, xi = s["objective"], problem.legs.xi
+        assert xi is not None and s["bound"] is not None
+        t_bound = mu_min_squared(name, s["bound"], xi)
+        gap_b = t_bound / mu_min_squared(name, b["best"], xi) - 1
+        better = (s["best"] - b["best"]) * (1 if so.measure(name).sense == "max" else -1) >= 0
+        verdict = ("within 5 %" if s["gap"] <= 0.05 else "gap above 5 %") + (
+            ", ahead of black-box" if better else ", behind black-box"
+        )
+        print(
+            f"{problem.name:<24}{name + ' (' + s['unit'] + ')':<23}{s['bound']:>11.5g}{s['best']:>11.5g}"
+            f"{b['best']:>11.5g}{100 * s['gap']:>11.2f}%{100 * gap_b:>9.2f}%{wall:>10.1f}  {verdict} "
+            f"({b['evaluations']} black-box trials)"
+        )
+
+
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--trials", type=int, default=200, help="trials of each hybrid run")
+    parser.add_argument("--skip-lmi", action="store_true", help="only the bound/best/gap table")
+    args = parser.parse_args()
+    if not args.skip_lmi:
+        lmi_tables()
+    hybrid_table(args.trials)
+
+
+def lmi_tables() -> None:
     p = so.load_problem(example_path())
     ws = p.require_workspace()
     so.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, p.geometry.home)  # imports, JIT
