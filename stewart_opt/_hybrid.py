@@ -30,7 +30,7 @@ __all__ = ["METHODS", "optimize", "mu_min_squared"]
 METHODS = ("auto", "blackbox", "sdp", "hybrid")
 
 #: Rounded layouts evaluated first by ``sdp`` and ``hybrid``.
-ROUNDED = 8
+ROUNDED = 16
 
 
 def mu_min_squared(measure: str, value: float, xi: float) -> float:
@@ -136,7 +136,7 @@ def optimize(
         start_points=candidates,
         search=method == "hybrid",
         refine=refine,
-        refine_share=0.1,
+        refine_share=0.25,
         bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
         gap_of=gap_of,
         details={

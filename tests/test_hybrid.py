@@ -38,9 +38,9 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     expected = (s["bound"] + 4) / (s["best"] + 4) - 1  # the gap on mu_min^2 = (margin + 4) / xi^2
     assert s["gap"] == pytest.approx(expected, rel=1e-12)
     assert mu_min_squared("margin", s["best"], xi) == pytest.approx((s["best"] + 4) / xi**2, rel=1e-15)
-    assert s["relaxation"]["rounded"] == 8 and s["relaxation"]["time_s"] > 0
+    assert s["relaxation"]["rounded"] == 16 and s["relaxation"]["time_s"] > 0
     stages = [row["stage"] for row in _rows(hybrid.run_dir)]
-    assert stages[:8] == ["rounding"] * 8 and "search" in stages and stages[-1] in ("sdp-refine", "search")
+    assert stages[:16] == ["rounding"] * 16 and "search" in stages and stages[-1] in ("sdp-refine", "search")
     assert len(stages) == 40
 
 
