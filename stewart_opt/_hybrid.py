@@ -10,6 +10,7 @@ enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applie
 
 from __future__ import annotations
 
+import importlib.util
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -102,6 +103,8 @@ def optimize(
         stop=stop,
     )
     reason = relaxation_applies(problem)
+    if reason is None and importlib.util.find_spec("cvxpy") is None:
+        reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
     if method == "auto":
         method = "blackbox" if reason is not None else "hybrid"
     if method == "blackbox":

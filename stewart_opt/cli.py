@@ -706,6 +706,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             message = f"{path}: {message}"
         print(f"stewart-opt: error: {message}", file=sys.stderr)
         return 2
+    except ImportError as exc:  # an optional package a command needs (the message says how to install it)
+        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     except BrokenPipeError:  # e.g. piped into head: the reader has gone, nothing to report
         sys.stderr.close()
         return 0

@@ -180,3 +180,15 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, argv, needle):
     assert needle in r.stderr and "Traceback" not in r.stderr
     if argv[1].endswith(".toml") and not {"--safety-factor", "--starts"} & set(argv):
         assert argv[1] in r.stderr  # errors in the file name it; a bad option does not
+
+
+def test_a_missing_optional_package_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):
+    import stewart_opt._report as report
+
+    def missing(*args, **kwargs):
+        raise ImportError("the report draws its figures with matplotlib: pip install 'stewart-opt[report]'")
+
+    monkeypatch.setattr(report, "build_report", missing)
+    assert main(["report", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "pip install 'stewart-opt[report]'" in err
