@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 import stewart_opt as so
+from stewart_opt._hybrid import mu_min_squared
 from stewart_opt._optimize import DesignObjective
 from stewart_opt.examples import example_path
 
@@ -33,12 +34,8 @@ PROBLEMS = [example_path(), *sorted((ROOT / "problems").glob("*.toml")), ROOT / 
 
 def to_t(problem: so.Problem, objective: str, value: float) -> float:
     """The worst ``mu_min^2`` (1/s^2) a value of the objective stands for."""
-    if objective == "margin":
-        assert problem.legs.xi is not None
-        return (value + 4.0) / problem.legs.xi**2
-    if objective == "min_xi":
-        return 4.0 / value**2
-    return (2 * np.pi * value) ** 2
+    assert problem.legs.xi is not None
+    return mu_min_squared(objective, value, problem.legs.xi)
 
 
 def hull_estimate(problem: so.Problem, pose: so.Poses, lines: int = 4000, seed: int = 0) -> tuple[float, int]:

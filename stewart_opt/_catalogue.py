@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from ._analysis import slowest_decay_rate
 from ._criteria import equivalent_margin, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
-from ._modal import _state_matrix, natural_frequencies
+from ._modal import natural_frequencies, slowest_decay
 from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, is_proportional
 from ._poses import Poses
 from ._workspace import Limits, limit_excess
@@ -128,8 +128,7 @@ class DesignEvaluation:
         if self.proportional:
             return slowest_decay_rate(self.mu, self._xi())
         m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
-        lam = np.linalg.eigvals(_state_matrix(m.K, m.D, m.N))
-        return float(np.min(-lam.real))
+        return slowest_decay(m.K, m.D, m.N)
 
 
 @dataclass(frozen=True)

@@ -273,6 +273,13 @@ def damped_spectrum(K: ArrayLike, D: ArrayLike, N: ArrayLike) -> DampedSpectrum:
     return DampedSpectrum(np.take_along_axis(lam, order, axis=-1), np.take_along_axis(z, order[..., None], axis=-2))
 
 
+def slowest_decay(K: ArrayLike, D: ArrayLike, N: ArrayLike) -> float:
+    """The slowest decay rate ``min |Re lambda|`` (1/s) of the twelve damped eigenvalues
+    of every pose, for any D: ``(..., 6, 6)`` matrices in one frame."""
+    K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
+    return float(np.min(-np.linalg.eigvals(_state_matrix(K, D, N)).real))
+
+
 def _state_matrix(K: NDArray[np.float64], D: NDArray[np.float64], N: NDArray[np.float64]) -> NDArray[np.float64]:
     batch = np.broadcast_shapes(K.shape[:-2], D.shape[:-2], N.shape[:-2])
     A = np.zeros(batch + (12, 12))

@@ -27,7 +27,7 @@ from ._analysis import feasible_poses, slowest_decay_rate
 from ._catalogue import MEASURES, measure
 from ._criteria import equivalent_margin, frequencies_over, workspace_damping_scale
 from ._design import Design
-from ._modal import _state_matrix, harmonic_screws, impulse_response, modal_damping_ratios, screw_axis
+from ._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
 from ._model import assemble, is_proportional
 from ._pareto import knee_point, non_dominated
 from ._problem import Problem, parse_problem
@@ -580,7 +580,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     if proportional:
         decay = slowest_decay_rate(worst_modes.mu, xi)
     else:
-        decay = float(np.min(-np.linalg.eigvals(_state_matrix(K, D, N)).real))
+        decay = slowest_decay(K, D, N)
     period = 2 * np.pi / mu_min
     duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
     times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)

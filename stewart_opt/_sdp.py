@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from ._analysis import feasible_poses
 from ._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
+from ._modal import _reduced
 from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
 from ._optimize import DesignObjective, Outcome
 from ._poses import Poses
@@ -587,7 +588,7 @@ def sdp_refine(
     while steps < max_steps and r >= min_radius and best_value is not None:
         design, m = _model_at(objective, u)
         scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
-        mu2 = np.linalg.eigvalsh(_reduced_pair(m.K, m.N))[:, 0]
+        mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
         keep = np.argsort(mu2)[:max_poses]
         Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
         grads = []
@@ -606,7 +607,7 @@ def sdp_refine(
         iterations += 1
         if status >= 2 or d.value is None:
             break
-        t_now = float(np.min(np.linalg.eigvalsh(_reduced_pair(Kh, Nh))[:, 0]))
+        t_now = float(np.min(np.linalg.eigvalsh(_reduced(Kh, Nh)[0])[:, 0]))
         if float(t.value) <= t_now * (1 + 1e-9):
             break  # the linear model sees no gain: a (local) optimum of mu_min
         trial = u.copy()
@@ -642,9 +643,3 @@ def sdp_refine(
             "final_radius": r,
         },
     )
-
-
-def _reduced_pair(K: NDArray[np.float64], N: NDArray[np.float64]) -> NDArray[np.float64]:
-    Linv = np.linalg.inv(np.linalg.cholesky(N))
-    A = Linv @ K @ np.swapaxes(Linv, -1, -2)
-    return 0.5 * (A + np.swapaxes(A, -1, -2))

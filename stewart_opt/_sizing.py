@@ -13,7 +13,7 @@ from scipy.optimize import minimize
 from ._analysis import feasible_poses, pose_dict, slowest_decay_rate
 from ._criteria import frequencies_over, workspace_damping_scale
 from ._geometry import Geometry
-from ._modal import _state_matrix
+from ._modal import slowest_decay
 from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
 from ._poses import Poses
 from ._workspace import Limits, Workspace, check_limits
@@ -401,10 +401,6 @@ class ScaleSizingResult:
         }
 
 
-def _slowest_decay(K: NDArray[np.float64], D: NDArray[np.float64], N: NDArray[np.float64]) -> float:
-    return float(np.min(-np.linalg.eigvals(_state_matrix(K, D, N)).real))
-
-
 def size_damping_scale(
     geometry: Geometry,
     body: RigidBody,
@@ -479,7 +475,7 @@ def size_damping_scale(
                 "safety_factor": f,
                 "damping_per_leg": (f * s_star * legs.damping).tolist(),
                 "margin": 4.0 * (f**2 - 1.0),
-                "slowest_decay_rate": _slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
+                "slowest_decay_rate": slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
             }
         )
     chosen = next(row for row in table if row["safety_factor"] == float(safety_factor))
