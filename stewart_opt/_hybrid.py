@@ -2,7 +2,8 @@
 
 ``blackbox`` is the Optuna search of :mod:`._optimize`. ``sdp`` solves the geometry
 relaxation (a certified bound over the design space), evaluates the layouts rounded
-from it, and refines the best by trust-region SDP steps. ``hybrid`` does the same with
+from it, polishes the best few by a smoothed local search (:func:`smooth_refine`) and
+refines the best by trust-region SDP steps. ``hybrid`` does the same with
 the black-box search between the rounding and the refinement, the rounded layouts
 enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applies and
 ``blackbox`` elsewhere.
@@ -22,7 +23,7 @@ from ._optimize import DesignObjective, OptimizeResult, Outcome, RunPlan
 from ._optimize import optimize as run_blackbox
 from ._problem import Problem
 from ._relax import geometry_bound, relaxation_applies, round_relaxation
-from ._sdp import sdp_refine
+from ._sdp import sdp_refine, smooth_refine
 from .errors import OptionError
 
 __all__ = ["METHODS", "optimize", "mu_min_squared"]
@@ -32,6 +33,10 @@ METHODS = ("auto", "blackbox", "sdp", "hybrid")
 
 #: Rounded layouts evaluated first by ``sdp`` and ``hybrid``.
 ROUNDED = 16
+
+#: Designs the smoothed local search polishes before the SDP steps: the best of the run,
+#: the best rounded layout and the best of the search (see :func:`smooth_refine`).
+SMOOTHED = 3
 
 
 def mu_min_squared(measure: str, value: float, xi: float) -> float:
@@ -124,11 +129,23 @@ def optimize(
 
     def refine(
         objective: DesignObjective,
-        best: dict[str, float],
-        value: float,
-        evaluate: Callable[[dict[str, float]], Outcome],
+        starts: list[tuple[dict[str, float], float]],
+        evaluate: Callable[..., Outcome],
         budget: int,
     ) -> None:
+        best, value = starts[0]
+        sign = objective.sign
+        # one polish per 15 trials of the budget: each costs one trial and thousands of
+        # model evaluations (half a minute on the 24 parameters of the disc case)
+        for values, _ in starts[: min(SMOOTHED, max(1, budget // 15))]:
+            if budget <= 1:
+                break
+            polished = smooth_refine(objective, values)
+            if polished.feasible and polished.mu2 > polished.mu2_start:
+                outcome = evaluate(polished.x, "smooth-refine")
+                budget -= 1
+                if outcome.feasible and outcome.objective is not None and sign * (outcome.objective - value) > 0:
+                    best, value = polished.x, float(outcome.objective)
         sdp_refine(objective, best, evaluate=evaluate, max_steps=budget, start_value=value)
 
     def gap_of(bound: float, best: float) -> float:
@@ -140,6 +157,7 @@ def optimize(
         search=method == "hybrid",
         refine=refine,
         refine_share=0.25,
+        refine_starts=SMOOTHED,
         bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
         gap_of=gap_of,
         details={

@@ -148,6 +148,45 @@ class DesignObjective:
             return self._explicit
         return self._workspace.poses_at(design.geometry.home, self._offsets)
 
+    def evaluation(self, design: Design) -> DesignEvaluation:
+        """The catalogue's view of ``design`` over its evaluation poses."""
+        return DesignEvaluation(
+            design.geometry,
+            self.problem.body,
+            design.legs,
+            self.poses(design),
+            self.problem.limits,
+            self.problem.struts,
+            self.problem.extensions,
+        )
+
+    def limit_violations(self, design: Design, evaluation: DesignEvaluation) -> dict[str, float]:
+        """The layout's own constraints, each as a fraction of its limit (``> 0`` broken):
+        joint spacing, leg inclination, stroke and joint angles over the evaluation poses.
+
+        Raises what the leg-length computation raises for a degenerate layout.
+        """
+        space, limits = self.space, self.problem.limits
+        out: dict[str, float] = {}
+        if space.min_joint_spacing > 0:
+            gap = space.joint_spacing(design.geometry)
+            out["joint_spacing"] = (space.min_joint_spacing - gap) / space.min_joint_spacing
+        if space.max_leg_inclination is not None:
+            tilt = space.leg_inclination(design.geometry)
+            out["leg_inclination"] = (tilt - space.max_leg_inclination) / space.max_leg_inclination
+        excess = evaluation.excess
+        if limits.stroke is not None:
+            span = float(limits.stroke[1] - limits.stroke[0])
+            out["stroke_min"] = float(excess["stroke_min"].max()) / span
+            out["stroke_max"] = float(excess["stroke_max"].max()) / span
+        for name, limit in (
+            ("base_joint_angle", limits.base_joint_max_angle),
+            ("platform_joint_angle", limits.platform_joint_max_angle),
+        ):
+            if limit is not None:
+                out[name] = float(excess[name].max()) / limit
+        return out
+
     def evaluate(self, values: dict[str, float]) -> Outcome:
         """Evaluate the design at ``values``; never raises for a bad design, it is infeasible."""
         violations: dict[str, float] = {}
@@ -157,34 +196,9 @@ class DesignObjective:
             design = self.space.build(values)
         except StewartOptError as exc:
             return self._infeasible(None, {"geometry": 1.0}, measures, f"geometry: {exc}")
-        space, limits = self.space, self.problem.limits
-        if space.min_joint_spacing > 0:
-            gap = space.joint_spacing(design.geometry)
-            violations["joint_spacing"] = (space.min_joint_spacing - gap) / space.min_joint_spacing
-        if space.max_leg_inclination is not None:
-            tilt = space.leg_inclination(design.geometry)
-            violations["leg_inclination"] = (tilt - space.max_leg_inclination) / space.max_leg_inclination
-        evaluation = DesignEvaluation(
-            design.geometry,
-            self.problem.body,
-            design.legs,
-            self.poses(design),
-            limits,
-            self.problem.struts,
-            self.problem.extensions,
-        )
+        evaluation = self.evaluation(design)
         try:
-            excess = evaluation.excess
-            if limits.stroke is not None:
-                span = float(limits.stroke[1] - limits.stroke[0])
-                violations["stroke_min"] = float(excess["stroke_min"].max()) / span
-                violations["stroke_max"] = float(excess["stroke_max"].max()) / span
-            for name, limit in (
-                ("base_joint_angle", limits.base_joint_max_angle),
-                ("platform_joint_angle", limits.platform_joint_max_angle),
-            ):
-                if limit is not None:
-                    violations[name] = float(excess[name].max()) / limit
+            violations.update(self.limit_violations(design, evaluation))
             raws = []
             for m in self.measures:
                 measures[m.name] = m.evaluate(evaluation)
@@ -197,7 +211,7 @@ class DesignObjective:
         except (StewartOptError, np.linalg.LinAlgError) as exc:  # a singular pose or a zero-length leg
             return self._infeasible(None, {**violations, "singular": 1.0}, measures, f"singular: {exc}")
         objectives: list[float | None] = list(raws)
-        if space.xi is not None and self.settings.xi_cost > 0:  # one objective (several take no xi cost)
+        if self.space.xi is not None and self.settings.xi_cost > 0:  # one objective (several take no xi cost)
             objectives[0] = raws[0] - self.sign * self.settings.xi_cost * design.legs.xi  # type: ignore[operator]
         broken = {k: v for k, v in violations.items() if v > 0}
         for name, v in broken.items():
@@ -412,6 +426,24 @@ def _best(trials: list[Any], sense: str) -> Any | None:
     return max(feasible, key=key)
 
 
+def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, float], float]]:
+    """Up to ``count`` feasible designs ``(params, value)`` to refine, best first: the best
+    of all, the best of each stage (rounding, search, ...), then the next best."""
+    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.value is not None]
+    feasible.sort(key=lambda t: t.value, reverse=sense == "max")
+    picks: list[Any] = feasible[:1]
+    for stage in dict.fromkeys(t.user_attrs.get("stage") for t in feasible):
+        first = next(t for t in feasible if t.user_attrs.get("stage") == stage)
+        if all(first.params != p.params for p in picks):
+            picks.append(first)
+    for t in feasible:
+        if len(picks) >= count:
+            break
+        if all(t.params != p.params for p in picks):
+            picks.append(t)
+    return [(dict(t.params), float(t.value)) for t in picks[: max(count, 1)]]
+
+
 def _versions() -> dict[str, str]:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -422,6 +454,10 @@ def _versions() -> dict[str, str]:
         except PackageNotFoundError:
             out[name] = "not installed"
     return out
+
+
+#: ``(objective, starts, evaluate, budget) -> None``: see :attr:`RunPlan.refine`.
+RefineHook = Callable[[DesignObjective, list[tuple[dict[str, float], float]], Callable[..., Outcome], int], Any]
 
 
 @dataclass(frozen=True, eq=False)
@@ -437,10 +473,14 @@ class RunPlan:
     search : bool
         Run the sampler's schedule (False: only the start points and the refinement).
     refine : callable, optional
-        ``(objective, best values, best objective, evaluate, budget) -> None``, run last
-        on the best design with ``budget`` evaluations; ``evaluate(values)`` records a
-        trial (stage ``sdp-refine``). Without the search, a refinement that converges
-        early ends the run.
+        ``(objective, starts, evaluate, budget) -> None``, run last with ``budget``
+        evaluations; ``starts`` is a list of ``(values, objective)`` of the best feasible
+        designs so far, best first (see ``refine_starts``); ``evaluate(values, stage=
+        "sdp-refine")`` records a trial. Without the search, a refinement that
+        converges early ends the run.
+    refine_starts : int
+        How many designs ``refine`` receives: the best, the best of each stage
+        (rounding, search), then the next best.
     refine_share : float
         Share of the trials kept for ``refine`` when the search runs too.
     bound : float, optional
@@ -454,10 +494,9 @@ class RunPlan:
     method: str = "blackbox"
     start_points: tuple[dict[str, float], ...] = ()
     search: bool = True
-    refine: (
-        Callable[[DesignObjective, dict[str, float], float, Callable[[dict[str, float]], Outcome], int], Any] | None
-    ) = None
+    refine: RefineHook | None = None
     refine_share: float = 0.1
+    refine_starts: int = 1
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
     details: dict[str, Any] = field(default_factory=dict)
@@ -651,10 +690,13 @@ def _planned(
         schedule = [(kind, min(e, end)) for kind, e in _schedule(end, len(objective.parameters), settings.polish)]
         _search(study, objective, settings, space, schedule, run_trial, over, done)
     if plan.refine is not None and done() < settings.trials and not over():
-        best = _best(study.get_trials(deepcopy=False), objective.measure.sense)
-        if best is not None:
-            evaluate = lambda v: run_trial(v, "sdp-refine")  # noqa: E731
-            plan.refine(objective, dict(best.params), float(best.value), evaluate, settings.trials - done())
+        starts = _starts(study.get_trials(deepcopy=False), objective.measure.sense, plan.refine_starts)
+        if starts:
+
+            def evaluate(values: dict[str, float], stage: str = "sdp-refine") -> Outcome:
+                return run_trial(values, stage)
+
+            plan.refine(objective, starts, evaluate, settings.trials - done())
     while done() < settings.trials and not over() and plan.search:  # a refinement that stopped early
         run_trial(None, "search")
 

@@ -40,14 +40,15 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     assert mu_min_squared("margin", s["best"], xi) == pytest.approx((s["best"] + 4) / xi**2, rel=1e-15)
     assert s["relaxation"]["rounded"] == 16 and s["relaxation"]["time_s"] > 0
     stages = [row["stage"] for row in _rows(hybrid.run_dir)]
-    assert stages[:16] == ["rounding"] * 16 and "search" in stages and stages[-1] in ("sdp-refine", "search")
+    assert stages[:16] == ["rounding"] * 16 and "search" in stages
+    assert stages[-1] in ("sdp-refine", "smooth-refine", "search")
     assert len(stages) == 40
 
 
 def test_sdp_method_is_rounding_and_refinement_only(disc_runs):
     _, hybrid, sdp, _ = disc_runs
     stages = {row["stage"] for row in _rows(sdp.run_dir)}
-    assert stages <= {"rounding", "sdp-refine"} and "rounding" in stages
+    assert stages <= {"rounding", "smooth-refine", "sdp-refine"} and "rounding" in stages
     assert sdp.success and sdp.status == 0 and sdp.summary["best"] <= sdp.summary["bound"] * (1 + 1e-6)
     assert sdp.summary["bound"] == pytest.approx(hybrid.summary["bound"], rel=1e-9)  # the same relaxation
 
@@ -99,3 +100,55 @@ def _rows(run_dir):
 
     with open(run_dir / "trials.csv", newline="") as f:
         return list(csv.DictReader(f))
+
+
+def test_smooth_refine_lifts_a_rounded_layout_close_to_the_bound():
+    """From the layout rounded from the relaxation's means, the smoothed local search
+    brings the disc case within 5 % of the bound (on mu_min^2), where 200 black-box
+    trials stay far below it."""
+    from stewart_opt._sdp import smooth_refine
+
+    problem = so.load_problem(DISC)
+    space, settings = problem.require_design()
+    objective = so._optimize.DesignObjective(problem, space, settings)
+    bound = so.geometry_bound(problem, bare=False)
+    start = so.round_relaxation(problem, bound, count=2)[1]
+    r = smooth_refine(objective, start)
+    assert r.feasible and r.mu2 > r.mu2_start
+    outcome = objective.evaluate(r.x)
+    assert outcome.feasible
+    assert mu_min_squared("margin", outcome.objective, problem.legs.xi) == pytest.approx(r.mu2, rel=1e-9)
+    assert bound.t / r.mu2 - 1 < 0.05
+
+
+def test_smooth_refine_never_returns_a_worse_design():
+    from stewart_opt._sdp import smooth_refine
+
+    problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
+    space, settings = problem.require_design()
+    objective = so._optimize.DesignObjective(problem, space, settings)
+    start = objective.evaluate(space.initial())
+    r = smooth_refine(objective, space.initial())
+    after = objective.evaluate(r.x)
+    assert after.feasible == start.feasible or after.feasible
+    assert after.objective >= start.objective - 1e-12
+
+
+def test_sdp_steps_slide_along_an_active_stroke_limit():
+    """The positioner's best layouts sit on the shortest-leg limit: with the stroke
+    linearised per pose and leg the SDP steps follow it to the optimum black-box search
+    finds in 1000 trials (18.8178 Hz), where a step refused for breaking the stroke
+    used to stall the refinement near 18.757 Hz."""
+    import numpy as np
+
+    from stewart_opt._sdp import sdp_refine, smooth_refine
+
+    problem = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
+    space, settings = problem.require_design()
+    objective = so._optimize.DesignObjective(problem, space, settings)
+    start = objective.from_unit(np.random.default_rng(0).random(len(objective.parameters)))
+    polished = smooth_refine(objective, start)
+    r = sdp_refine(objective, polished.x, max_steps=40)
+    assert r.success and objective.evaluate(r.x).feasible
+    assert r.fun > 18.81
+    assert r.details["accepted"] >= 1
