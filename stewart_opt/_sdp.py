@@ -630,7 +630,8 @@ def sdp_refine(
         keep = np.argsort(mu2)[:max_poses]
         Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
         limits = _limits_at(objective, design)
-        grads, slopes = [], []
+        grads: list[NDArray[np.float64]] = []
+        slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
         for j in free:
             e = np.zeros_like(u)
             e[j] = h
@@ -639,14 +640,21 @@ def sdp_refine(
             dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
             grads.append(scales.stiffness_form(dK))
             l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
-            ok = limits is not None and l_hi is not None and l_lo is not None and len(l_hi) == len(l_lo) == len(limits)
-            slopes.append((l_hi - l_lo) / (hi[j] - lo[j]) if ok else None)
+            if (
+                slopes is not None
+                and l_hi is not None
+                and l_lo is not None
+                and len(l_hi) == len(l_lo) == len(slopes[0] if slopes else l_hi)
+            ):
+                slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
+            else:
+                slopes = None
         d = cp.Variable(len(free))
         t = cp.Variable()
         lin = Kh + sum(d[i] * grads[i] for i in range(len(free)))
         cons = [lin - cp.multiply(t, Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
         # the layout's constraints near their limits, linearised: steps slide along them
-        if limits is not None and all(sl is not None for sl in slopes):
+        if limits is not None and slopes and all(len(sl) == len(limits) for sl in slopes):
             G = np.column_stack(slopes)
             near = (limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
             if near.any():
