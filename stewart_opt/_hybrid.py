@@ -17,12 +17,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ._optimize import DesignObjective, OptimizeResult, Outcome, RunPlan
 from ._optimize import optimize as run_blackbox
 from ._problem import Problem
-from ._relax import geometry_bound, relaxation_applies, round_relaxation
+from ._relax import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
 from ._sdp import sdp_refine, smooth_refine
 from .errors import OptionError
 
@@ -34,25 +32,15 @@ METHODS = ("auto", "blackbox", "sdp", "hybrid")
 #: Rounded layouts evaluated first by ``sdp`` and ``hybrid``.
 ROUNDED = 16
 
+#: Default seconds of branch and bound on the bound, its target gap (on ``mu_min^2``),
+#: and the most free joint coordinates it splits (beyond, its pieces are too many).
+BRANCH_TIME = 120.0
+BRANCH_GAP = 0.03
+BRANCH_MAX_COORDINATES = 8
+
 #: Designs the smoothed local search polishes before the SDP steps: the best of the run,
 #: the best rounded layout and the best of the search (see :func:`smooth_refine`).
 SMOOTHED = 3
-
-
-def mu_min_squared(measure: str, value: float, xi: float) -> float:
-    """The ``mu_min^2`` (1/s^2) an objective value stands for: the quantity the gap is on.
-
-    ``margin = xi^2 mu^2 - 4``, ``min_xi = 2 / mu`` and ``fundamental_frequency = mu /
-    2 pi`` are monotone in it, so ``bound / best - 1`` on it is a gap that is positive
-    and means the same for all three (a margin can be negative).
-    """
-    if measure == "margin":
-        return (value + 4.0) / xi**2
-    if measure == "min_xi":
-        return 4.0 / value**2
-    if measure == "fundamental_frequency":
-        return (2.0 * np.pi * value) ** 2
-    raise OptionError(f"no bound applies to objective {measure!r}")
 
 
 def optimize(
@@ -69,6 +57,8 @@ def optimize(
     progress: Callable[[int, int, float | None], None] | None = None,
     stop: Callable[[], bool] | None = None,
     on_bound: Callable[[Any], None] | None = None,
+    branch_time: float = BRANCH_TIME,
+    on_branch: Callable[[int, float | None], None] | None = None,
 ) -> OptimizeResult:
     """Optimise a problem's design space; resume the run if it exists.
 
@@ -85,6 +75,12 @@ def optimize(
         ``sdp`` the trials are the rounded layouts and the refinement steps.
     on_bound : callable, optional
         Called with the relaxation's result once it is solved (the CLI prints it).
+    branch_time : float
+        Seconds of branch and bound (:func:`branch_and_bound`) that tighten the bound
+        once the trials are done, when the gap is above 3 % and the design space has
+        at most 8 free joint coordinates; 0 keeps the relaxation's bound.
+    on_branch : callable, optional
+        ``(nodes, bound)`` after each split of the branch and bound.
 
     Returns
     -------
@@ -94,6 +90,8 @@ def optimize(
         ``summary.json`` holds ``method``, ``bound``, ``best`` and ``gap`` (null
         where no bound applies).
     """
+    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not branch_time >= 0:
+        raise OptionError(f"branch_time = {branch_time!r}: give seconds >= 0 (0 keeps the relaxation's bound)")
     if method not in METHODS:
         raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")
     common: dict[str, Any] = dict(
@@ -151,7 +149,31 @@ def optimize(
     def gap_of(bound: float, best: float) -> float:
         return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
 
+    coordinates = len([p for p in space.parameters if p.name != "xi"])
+
+    def tighten(best: float) -> tuple[float | None, dict[str, Any]]:
+        if branch_time <= 0 or not relaxed.success:
+            return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
+        if coordinates > BRANCH_MAX_COORDINATES:
+            return None, {
+                "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
+            }
+        result = branch_and_bound(
+            problem,
+            incumbent=best,
+            root=relaxed,
+            time_limit=branch_time,
+            max_nodes=1000,
+            target_gap=BRANCH_GAP,
+            progress=on_branch,
+        )
+        info = result.details["branch"]
+        return result.bound, {
+            k: info[k] for k in ("nodes", "leaves", "infeasible", "time_s", "root_bound", "target_gap")
+        }
+
     plan = RunPlan(
+        tighten=tighten,
         method=method,
         start_points=candidates,
         search=method == "hybrid",

@@ -9,6 +9,7 @@ evaluation takes about a millisecond), the problem file as used, ``best.toml``,
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import io
 import json
@@ -478,11 +479,15 @@ class RunPlan:
         designs so far, best first (see ``refine_starts``); ``evaluate(values, stage=
         "sdp-refine")`` records a trial. Without the search, a refinement that
         converges early ends the run.
+    refine_share : float
+        Share of the trials kept for ``refine`` when the search runs too.
     refine_starts : int
         How many designs ``refine`` receives: the best, the best of each stage
         (rounding, search), then the next best.
-    refine_share : float
-        Share of the trials kept for ``refine`` when the search runs too.
+    tighten : callable, optional
+        ``best objective -> (bound, details)``, run once when the trials are done: a
+        tighter certified bound given the best design (branch and bound); stored in the
+        study (``tightened``) and in ``summary.json`` (``bound``, ``branch``).
     bound : float, optional
         A certified bound on the objective over the design space (objective units).
     gap_of : callable, optional
@@ -497,6 +502,7 @@ class RunPlan:
     refine: RefineHook | None = None
     refine_share: float = 0.1
     refine_starts: int = 1
+    tighten: Callable[[float], tuple[float | None, dict[str, Any]]] | None = None
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
     details: dict[str, Any] = field(default_factory=dict)
@@ -660,8 +666,16 @@ def optimize(
     best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
     # Without the search a converged refinement is the end of the run, not an interruption.
     stopped = done < settings.trials and (plan.search or over())
+    tightened = study.user_attrs.get("tightened")
+    if plan.tighten is not None and tightened is None and best is not None and not stopped and not settings.multi:
+        bound, info = plan.tighten(float(best.value))
+        tightened = {"bound": bound, **info}
+        study.set_user_attr("tightened", tightened)
+    extra = {"branch": tightened} if tightened is not None else None
+    if tightened is not None and tightened.get("bound") is not None:
+        plan = dataclasses.replace(plan, bound=float(tightened["bound"]))
     return _finish(
-        problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall, plan
+        problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall, plan, extra
     )
 
 

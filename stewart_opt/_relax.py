@@ -43,6 +43,8 @@ __all__ = [
     "relaxation_applies",
     "geometry_bound",
     "round_relaxation",
+    "branch_and_bound",
+    "mu_min_squared",
 ]
 
 #: The families of valid cuts, each optional (``cuts=``); the bare relaxation has none.
@@ -127,6 +129,22 @@ class RelaxationResult:
     details: dict[str, Any] = field(default_factory=dict)
 
 
+def mu_min_squared(measure: str, value: float, xi: float) -> float:
+    """The ``mu_min^2`` (1/s^2) an objective value stands for: the quantity the gap is on.
+
+    ``margin = xi^2 mu^2 - 4``, ``min_xi = 2 / mu`` and ``fundamental_frequency = mu /
+    2 pi`` are monotone in it, so ``bound / best - 1`` on it is a gap that is positive
+    and means the same for all three (a margin can be negative).
+    """
+    if measure == "margin":
+        return (value + 4.0) / xi**2
+    if measure == "min_xi":
+        return 4.0 / value**2
+    if measure == "fundamental_frequency":
+        return (2.0 * np.pi * value) ** 2
+    raise OptionError(f"no bound applies to objective {measure!r}")
+
+
 def relaxation_applies(problem: Problem) -> str | None:
     """None when :func:`geometry_bound` gives a bound for ``problem``, else why not."""
     if problem.design is None:
@@ -197,6 +215,7 @@ class _Joint:
     r_out: float
     sector: tuple[float, float] | None  # absolute angles (rad), width below pi
     box: tuple[tuple[float, float], tuple[float, float]] | None
+    arc: tuple[float, float] | None = None  # the whole angle range (any width); None: all round
 
     def xy_range(self) -> tuple[tuple[float, float], tuple[float, float]]:
         if self.kind == "box":
@@ -216,8 +235,11 @@ def _joints(space: DesignSpace, plate: str, j: int, spacing: bool) -> _Joint:
     sector = None
     r_in, r_out = r, r
     box = None
+    arc = None
     if region.kind in ("circle", "annulus"):
         lo, hi = np.deg2rad(region.angle_range_deg)
+        if hi - lo < 2 * np.pi - 1e-9:
+            arc = (theta + float(lo), theta + float(hi))
         if hi - lo < np.pi - 1e-9:
             sector = (theta + float(lo), theta + float(hi))
         if region.kind == "annulus":
@@ -232,7 +254,7 @@ def _joints(space: DesignSpace, plate: str, j: int, spacing: bool) -> _Joint:
         r_in = 0.0
     if spacing and space.symmetry == "3-fold" and region.kind != "fixed" and space.min_joint_spacing > 0:
         r_in = max(r_in, space.min_joint_spacing / np.sqrt(3.0))
-    return _Joint(plate, z, region.kind, (x, y), float(r_in), float(r_out), sector, box)
+    return _Joint(plate, z, region.kind, (x, y), float(r_in), float(r_out), sector, box, arc)
 
 
 @dataclass(frozen=True, eq=False)
@@ -378,9 +400,10 @@ def _build(
     instances: list[_Instance],
     frame: _Frame,
     cuts: tuple[str, ...],
+    regions: dict[str, _Joint] | None = None,
 ) -> _Build:
     n = 1 + 6 * len(instances)
-    joints = {plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")}
+    joints = regions or {plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")}
     stroke = problem.limits.stroke
     incl = space.max_leg_inclination
     L0 = frame.length
@@ -546,6 +569,7 @@ def _relax(
     frame: _Frame,
     cuts: tuple[str, ...],
     solver: str,
+    regions: list[dict[str, _Joint]] | None = None,
 ) -> _Solved:
     cp = _cvxpy()
     symmetric = space.symmetry == "3-fold"
@@ -556,7 +580,9 @@ def _relax(
     P = len(poses)
     m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
     Nh = scales.inertia_form(m.N)
-    builds = [_build(space, problem, j, instances, frame, cuts) for j in range(free)]
+    builds = [
+        _build(space, problem, j, instances, frame, cuts, None if regions is None else regions[j]) for j in range(free)
+    ]
     Ys = [cp.Variable((b.n, b.n), PSD=True) for b in builds]
     cons: list[Any] = []
     for Y, b in zip(Ys, builds, strict=True):
@@ -764,6 +790,185 @@ def geometry_bound(
             "instances": len(_instances(chosen, space.start.home, space.symmetry == "3-fold")),
         },
     )
+
+
+# ---------------------------------------------------------------------------- branch and bound
+
+
+def _split(joint: _Joint) -> tuple[float, list[_Joint]]:
+    """The joint region's longest extent (m) and its halves along it (thirds of a full turn)."""
+    import dataclasses
+
+    if joint.kind == "fixed":
+        return 0.0, []
+    if joint.kind == "box":
+        assert joint.box is not None
+        (x0, x1), (y0, y1) = joint.box
+        axis = 0 if x1 - x0 >= y1 - y0 else 1
+        lo, hi = joint.box[axis]
+        mid = (lo + hi) / 2
+        parts = []
+        for piece in ((lo, mid), (mid, hi)):
+            box = (piece, joint.box[1]) if axis == 0 else (joint.box[0], piece)
+            r_out = max(float(np.hypot(a, b)) for a in box[0] for b in box[1])
+            parts.append(dataclasses.replace(joint, box=box, r_out=r_out))
+        return float(hi - lo), parts
+    theta = float(np.arctan2(joint.point[1], joint.point[0]))
+    arc = joint.arc if joint.arc is not None else (theta - np.pi, theta + np.pi)
+    width = arc[1] - arc[0]
+    radial = joint.r_out - joint.r_in
+    if joint.r_out * width >= radial:
+        pieces = 3 if joint.arc is None else 2
+        edges = np.linspace(arc[0], arc[1], pieces + 1)
+        parts = [
+            dataclasses.replace(
+                joint,
+                arc=(float(a), float(b)),
+                sector=(float(a), float(b)) if b - a < np.pi - 1e-9 else None,
+            )
+            for a, b in zip(edges[:-1], edges[1:], strict=True)
+        ]
+        return float(joint.r_out * width), parts
+    mid = (joint.r_in + joint.r_out) / 2
+    return float(radial), [
+        dataclasses.replace(joint, r_out=mid),
+        dataclasses.replace(joint, r_in=mid),
+    ]
+
+
+def _children(regions: list[dict[str, _Joint]]) -> list[list[dict[str, _Joint]]]:
+    """Split the node's longest joint region."""
+    best: tuple[float, int, str, list[_Joint]] = (0.0, -1, "", [])
+    for j, plates in enumerate(regions):
+        for plate, joint in plates.items():
+            extent, parts = _split(joint)
+            if extent > best[0]:
+                best = (extent, j, plate, parts)
+    _, j, plate, parts = best
+    out = []
+    for part in parts:
+        child = [dict(r) for r in regions]
+        child[j][plate] = part
+        out.append(child)
+    return out
+
+
+def branch_and_bound(
+    problem: Problem,
+    *,
+    incumbent: float | None = None,
+    root: RelaxationResult | None = None,
+    max_nodes: int = 40,
+    time_limit: float | None = None,
+    target_gap: float = 0.02,
+    solver: str = "CLARABEL",
+    cuts: tuple[str, ...] = ALL_CUTS,
+    progress: Any = None,
+) -> RelaxationResult:
+    """Tighten the geometry bound by splitting the joint regions (spatial branch and bound).
+
+    The relaxation of a smaller region is tighter (a joint confined to a small patch
+    leaves its lines little room), and the best layout of the whole design space lies
+    in one of the pieces, so the largest bound over the leaves of a partition is still
+    an upper bound on every layout. Best first: the leaf with the largest bound has its
+    longest joint region halved (in radius, angle or a box side; a full circle in
+    thirds) and both halves solved on the root's poses; a half whose relaxation is
+    infeasible holds no layout. It stops when the largest leaf is within
+    ``target_gap`` of ``incumbent`` (on ``mu_min^2``), after ``max_nodes`` solves or
+    ``time_limit`` seconds; what is left open still bounds the design space.
+
+    Parameters
+    ----------
+    problem : Problem
+        One the geometry relaxation applies to.
+    incumbent : float, optional
+        The best design found, in the objective's own unit (to stop at the target).
+    root : RelaxationResult, optional
+        :func:`geometry_bound`'s result for the problem (solved here otherwise); its
+        poses are the poses of every node.
+    max_nodes : int
+        Relaxations solved beyond the root.
+    time_limit : float, optional
+        Seconds.
+    target_gap : float
+        Stop when the bound is within this of the incumbent (on ``mu_min^2``).
+    progress : callable, optional
+        Called as ``progress(nodes, bound)`` after each split (bound in objective units).
+
+    Returns
+    -------
+    RelaxationResult
+        The root's fields with ``t`` and ``bound`` the largest over the open leaves
+        (never above the root's), and ``details["branch"]``: ``nodes``, ``leaves``,
+        ``infeasible`` (pieces without layouts), ``root_t``, ``history_t``, ``time_s``.
+    """
+    if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
+        raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
+    import dataclasses
+    import heapq
+
+    clock = time.perf_counter()
+    space, settings, _objective_ = _objective(problem)
+    root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
+    if not root.success or root.t is None or root.poses_used is None:
+        return root
+    cuts = tuple(c for c in ALL_CUTS if c in cuts)
+    name = settings.objective
+    poses = root.poses_used
+    start = space.build(space.initial())
+    scales = _scales(start.geometry, problem.body, start.legs.stiffness)
+    frame = _Frame(np.asarray(scales.origin), float(root.details["working_length_m"]))
+    m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
+    Nh = scales.inertia_form(m.N)
+    free = 2 if space.symmetry == "3-fold" else 6
+    target = None
+    if incumbent is not None:
+        xi = problem.legs.xi if problem.legs.xi is not None else 1.0
+        target = mu_min_squared(name, incumbent, xi) * (1 + target_gap)
+    top = [{plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")} for j in range(free)]
+    heap: list[tuple[float, int, list[dict[str, _Joint]]]] = [(-float(root.t), 0, top)]
+    counter, nodes, infeasible, history = 1, 0, 0, [float(root.t)]
+    while heap:
+        t_top = -heap[0][0]
+        if target is not None and t_top <= target:
+            break
+        if nodes >= max_nodes or (time_limit is not None and time.perf_counter() - clock > time_limit):
+            break
+        _, _, regions = heapq.heappop(heap)
+        kids = _children(regions)
+        if not kids:  # every joint fixed: nothing to split
+            heapq.heappush(heap, (-t_top, counter, regions))
+            break
+        for child in kids:
+            solved = _relax(problem, space, poses, scales, frame, cuts, solver, child)
+            nodes += 1
+            if solved.status == 2:
+                infeasible += 1
+                continue  # no layout in this piece
+            t_child = t_top
+            if solved.t is not None and solved.K is not None and solved.status <= 1:
+                check = float(np.min(_generalised_min(solved.K, Nh)))
+                t_child = min(t_top, max(solved.t, check) * (1 + GAP_SLACK[solved.status]) / scales.time**2)
+            heapq.heappush(heap, (-t_child, counter, child))
+            counter += 1
+        history.append(-heap[0][0] if heap else t_top)
+        if progress is not None:
+            progress(nodes, _in_units(problem, name, history[-1]))
+    t_bound = -heap[0][0] if heap else -np.inf
+    if not np.isfinite(t_bound):
+        t_bound = float(root.t)  # every piece infeasible: keep the root's (a numerical doubt, not a proof)
+    details = dict(root.details)
+    details["branch"] = {
+        "nodes": nodes,
+        "leaves": len(heap),
+        "infeasible": infeasible,
+        "root_t": float(root.t),
+        "root_bound": root.bound,
+        "history_t": history,
+        "time_s": time.perf_counter() - clock,
+        "target_gap": target_gap,
+    }
+    return dataclasses.replace(root, t=float(t_bound), bound=_in_units(problem, name, float(t_bound)), details=details)
 
 
 def _world_lines(space: DesignSpace, solved: _Solved, frame: _Frame, poses: Poses, p: int) -> NDArray[np.float64]:

@@ -384,7 +384,7 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: b
             gap = "" if s.get("gap") is None else f"; gap {100 * s['gap']:.2f} % on mu_min^2"
             lines.append(
                 f"method {s['method']}: certified bound {s['objective']} = {s['bound']:.6g} {s['unit']} over the "
-                f"design space (geometry relaxation){gap}"
+                f"design space (geometry relaxation{_branch_text(s)}){gap}"
             )
         written = [
             n for n in ("best.toml", "summary.json", "trials.csv", "study.journal") if (result.run_dir / n).exists()
@@ -394,6 +394,13 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: b
     if interrupted and result.status == 1:
         return 130  # stopped early by Ctrl-C: the same command resumes
     return 0 if result.status in (0, 1) else 3
+
+
+def _branch_text(summary: dict[str, Any]) -> str:
+    branch = summary.get("branch") or {}
+    if not branch.get("nodes"):
+        return ""
+    return f", tightened by branch and bound on {branch['nodes']} pieces from {branch['root_bound']:.6g}"
 
 
 def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -421,6 +428,11 @@ def _print_bound(relaxed: Any) -> None:
         print(f"stewart-opt: geometry relaxation: {relaxed.message}", file=sys.stderr)
 
 
+def _print_branch(nodes: int, bound: float | None) -> None:
+    if bound is not None:
+        print(f"stewart-opt: branch and bound: {nodes} pieces solved, bound {bound:.6g}", file=sys.stderr)
+
+
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from ._distributed import run_worker
     from ._hybrid import METHODS, optimize
@@ -440,6 +452,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
                 problem,
                 method=args.method,
                 on_bound=None if args.quiet or args.json else _print_bound,
+                on_branch=None if args.quiet or args.json else _print_branch,
+                **({} if args.branch_time is None else {"branch_time": args.branch_time}),
                 trials=args.trials,
                 sampler=args.sampler,
                 seed=args.seed,
@@ -628,6 +642,14 @@ def build_parser() -> argparse.ArgumentParser:
         default="auto",
         help="blackbox (Optuna search), sdp (geometry relaxation, rounding, SDP steps), hybrid (all of them), or "
         "auto (default: hybrid where the relaxation applies, else blackbox)",
+    )
+    op.add_argument(
+        "--branch-time",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help="seconds of branch and bound that tighten the certified bound after the trials (hybrid and sdp; "
+        "default 120, 0 keeps the relaxation's bound)",
     )
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(
