@@ -97,6 +97,7 @@ from ._relax import (
     ALL_CUTS,
     BOUNDED_MEASURES,
     RelaxationResult,
+    branch_and_bound,
     geometry_bound,
     relaxation_applies,
     round_relaxation,
@@ -263,6 +264,7 @@ __all__ = [
     "BOUNDED_MEASURES",
     "relaxation_applies",
     "geometry_bound",
+    "branch_and_bound",
     "round_relaxation",
     # reports
     "ReportData",

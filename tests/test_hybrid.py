@@ -152,3 +152,16 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     assert r.success and objective.evaluate(r.x).feasible
     assert r.fun > 18.81
     assert r.details["accepted"] >= 1
+
+
+def test_branching_is_skipped_with_a_reason_on_many_free_joints(disc_runs):
+    _, hybrid, _, _ = disc_runs
+    branch = hybrid.summary["branch"]
+    assert "24 free joint coordinates" in branch["skipped"] and branch["bound"] is None
+    assert hybrid.summary["bound"] == hybrid.summary["relaxation"]["bound"]
+
+
+def test_a_negative_branch_time_is_one_line_and_exit_2(capsys, tmp_path):
+    code = main(["optimize", str(DISC), "--trials", "3", "--branch-time", "-1", "--results", str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and "branch_time = -1.0" in err[0]

@@ -173,3 +173,91 @@ def test_an_unreachable_stroke_is_an_infeasible_status_not_a_crash():
     r = so.geometry_bound(short, max_poses=1)
     assert not r.success and r.status == 2 and r.bound is None
     assert "infeasible" in r.message
+
+
+def _inside(joint, xy):
+    """Whether the points ``xy`` (n, 2) lie in the joint's region (its arc, radii or box)."""
+    if joint.box is not None:
+        (x0, x1), (y0, y1) = joint.box
+        return (xy[:, 0] >= x0 - 1e-12) & (xy[:, 0] <= x1 + 1e-12) & (xy[:, 1] >= y0 - 1e-12) & (xy[:, 1] <= y1 + 1e-12)
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    ok = (r >= joint.r_in - 1e-12) & (r <= joint.r_out + 1e-12)
+    if joint.arc is not None:
+        a0, a1 = joint.arc
+        theta = a0 + np.mod(np.arctan2(xy[:, 1], xy[:, 0]) - a0, 2 * np.pi)
+        ok &= theta <= a1 + 1e-12
+    return ok
+
+
+@pytest.mark.parametrize(
+    "joint",
+    [
+        dict(kind="annulus", r_in=0.15, r_out=0.4, arc=(-0.4, 0.4), sector=(-0.4, 0.4)),  # angular split
+        dict(kind="annulus", r_in=0.1, r_out=0.4, arc=(0.0, 0.2), sector=(0.0, 0.2)),  # radial split
+        dict(kind="annulus", r_in=0.0, r_out=0.5, arc=None, sector=None),  # a whole disc: thirds
+        dict(kind="circle", r_in=0.3, r_out=0.3, arc=(1.0, 4.0), sector=None),  # wider than 180 degrees
+        dict(kind="box", r_in=0.0, r_out=np.hypot(0.3, 0.1), arc=None, sector=None, box=((0.1, 0.3), (-0.1, 0.1))),
+    ],
+)
+def test_branching_pieces_cover_their_region_and_shrink(joint):
+    from stewart_opt._relax import _Joint, _split
+
+    parent = _Joint("platform", 0.0, joint.pop("kind"), (0.2, 0.0), box=joint.pop("box", None), **joint)
+    extent, parts = _split(parent)
+    assert extent > 0 and len(parts) in (2, 3)
+    rng = np.random.default_rng(0)
+    if parent.box is not None:
+        (x0, x1), (y0, y1) = parent.box
+        xy = np.column_stack([rng.uniform(x0, x1, 4000), rng.uniform(y0, y1, 4000)])
+    else:
+        a0, a1 = parent.arc if parent.arc is not None else (-np.pi, np.pi)
+        r = np.sqrt(rng.uniform(parent.r_in**2, parent.r_out**2, 4000))
+        th = rng.uniform(a0, a1, 4000)
+        xy = np.column_stack([r * np.cos(th), r * np.sin(th)])
+    assert _inside(parent, xy).all()
+    covered = np.zeros(len(xy), dtype=bool)
+    for part in parts:
+        covered |= _inside(part, xy)
+        assert _split(part)[0] <= extent + 1e-12
+        # the half-plane cuts are only valid, and only set, for sectors narrower than 180 degrees
+        if part.sector is not None:
+            assert part.sector[1] - part.sector[0] < np.pi
+    assert covered.all()
+
+
+@pytest.fixture(scope="module")
+def machine_tool_branch():
+    problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
+    root = so.geometry_bound(problem, bare=False)
+    return problem, root, so.branch_and_bound(problem, root=root, incumbent=-3.9642, max_nodes=2)
+
+
+def test_branch_and_bound_tightens_the_bound(machine_tool_branch):
+    _, root, branched = machine_tool_branch
+    info = branched.details["branch"]
+    assert info["nodes"] == 2 and info["root_bound"] == root.bound
+    assert branched.t <= root.t and branched.bound <= root.bound
+    assert branched.bound < root.bound - 1e-4  # one split of the widest region already helps
+
+
+def test_branch_and_bound_is_not_beaten_by_designs(machine_tool_branch):
+    problem, _, branched = machine_tool_branch
+    space, objective = objective_of(problem)
+    # the best layout the hybrid finds: both free platform joints at the outer radius
+    best = {
+        "platform_0_angle_deg": -25.0,
+        "platform_0_radius": 0.4,
+        "platform_1_angle_deg": 83.52,
+        "platform_1_radius": 0.4,
+    }
+    outcome = objective.evaluate(best)
+    assert outcome.feasible
+    assert not_beaten(outcome.value, branched.bound, "max")
+    value, count = best_random(problem, 40)
+    assert count > 0 and not_beaten(value, branched.bound, "max")
+
+
+def test_branch_and_bound_options_are_checked():
+    problem = so.load_problem(DISC)
+    with pytest.raises(OptionError, match="max_nodes"):
+        so.branch_and_bound(problem, max_nodes=-1)
