@@ -6,8 +6,9 @@ Prints, for the minimum-damping LMI on the bundled example, the solve time (comp
 included) at 10, 100 and 1000 poses with one batched PSD constraint, and at 100,000
 poses by constraint generation, each with the eigenvalue verification's discrepancy and
 the time of the closed form ``(2 / min mu_min)`` over the same poses; then the
-stiffness-allocation gain over equal legs on each problem. The bound/best/gap table of
-the geometry relaxation is ``benchmarks/relax.py``.
+stiffness-allocation gain over equal legs on each problem; then ``hybrid`` against
+black-box search given the same wall time, with the bound, the best and the gap. What
+each cut family buys is ``benchmarks/relax.py``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,9 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def hybrid_table(trials: int) -> None:
-    """Hybrid against black-box search at equal wall time, with the certified bound."""
+    """Hybrid against black-box search at equal wall time, with the certified bound: the
+    relaxation's (``relaxed``) and after branch and bound on ``pieces`` pieces (``bound``);
+    the wall time is the hybrid's whole run, relaxation and branching included."""
     import optuna
 
     from stewart_opt._hybrid import mu_min_squared
@@ -34,8 +37,8 @@ def hybrid_table(trials: int) -> None:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     print(f"\nbound / best / gap: hybrid ({trials} trials) against black-box search in the same wall time")
     print(
-        f"{'problem':<24}{'objective':<23}{'bound':>11}{'hybrid':>11}{'blackbox':>11}{'gap hybrid':>12}"
-        f"{'gap bbox':>10}{'wall (s)':>10}  verdict"
+        f"{'problem':<24}{'objective':<23}{'relaxed':>11}{'pieces':>7}{'bound':>11}{'hybrid':>11}{'blackbox':>11}"
+        f"{'gap hybrid':>12}{'gap bbox':>10}{'wall (s)':>10}  verdict"
     )
     paths = [*sorted((ROOT / "problems").glob("*.toml")), ROOT / "tests" / "data" / "relax-disc.toml"]
     for path in paths:
@@ -57,7 +60,8 @@ def hybrid_table(trials: int) -> None:
             ", ahead of black-box" if better else ", behind black-box"
         )
         print(
-            f"{problem.name:<24}{name + ' (' + s['unit'] + ')':<23}{s['bound']:>11.5g}{s['best']:>11.5g}"
+            f"{problem.name:<24}{name + ' (' + s['unit'] + ')':<23}{s['relaxation']['bound']:>11.5g}"
+            f"{(s.get('branch') or {}).get('nodes', 0):>7}{s['bound']:>11.5g}{s['best']:>11.5g}"
             f"{b['best']:>11.5g}{100 * s['gap']:>11.2f}%{100 * gap_b:>9.2f}%{wall:>10.1f}  {verdict} "
             f"({b['evaluations']} black-box trials)"
         )

@@ -166,6 +166,7 @@ def optimize(
             max_nodes=1000,
             target_gap=BRANCH_GAP,
             progress=on_branch,
+            stop=stop,
         )
         info = result.details["branch"]
         return result.bound, {

@@ -864,6 +864,7 @@ def branch_and_bound(
     solver: str = "CLARABEL",
     cuts: tuple[str, ...] = ALL_CUTS,
     progress: Any = None,
+    stop: Any = None,
 ) -> RelaxationResult:
     """Tighten the geometry bound by splitting the joint regions (spatial branch and bound).
 
@@ -894,6 +895,8 @@ def branch_and_bound(
         Stop when the bound is within this of the incumbent (on ``mu_min^2``).
     progress : callable, optional
         Called as ``progress(nodes, bound)`` after each split (bound in objective units).
+    stop : callable, optional
+        ``() -> bool``, asked before each split: True stops with the bound so far.
 
     Returns
     -------
@@ -933,6 +936,8 @@ def branch_and_bound(
         if target is not None and t_top <= target:
             break
         if nodes >= max_nodes or (time_limit is not None and time.perf_counter() - clock > time_limit):
+            break
+        if stop is not None and stop():
             break
         _, _, regions = heapq.heappop(heap)
         kids = _children(regions)

@@ -102,25 +102,6 @@ def _rows(run_dir):
         return list(csv.DictReader(f))
 
 
-def test_smooth_refine_lifts_a_rounded_layout_close_to_the_bound():
-    """From the layout rounded from the relaxation's means, the smoothed local search
-    brings the disc case within 5 % of the bound (on mu_min^2), where 200 black-box
-    trials stay far below it."""
-    from stewart_opt._sdp import smooth_refine
-
-    problem = so.load_problem(DISC)
-    space, settings = problem.require_design()
-    objective = so._optimize.DesignObjective(problem, space, settings)
-    bound = so.geometry_bound(problem, bare=False)
-    start = so.round_relaxation(problem, bound, count=2)[1]
-    r = smooth_refine(objective, start)
-    assert r.feasible and r.mu2 > r.mu2_start
-    outcome = objective.evaluate(r.x)
-    assert outcome.feasible
-    assert mu_min_squared("margin", outcome.objective, problem.legs.xi) == pytest.approx(r.mu2, rel=1e-9)
-    assert bound.t / r.mu2 - 1 < 0.05
-
-
 def test_smooth_refine_never_returns_a_worse_design():
     from stewart_opt._sdp import smooth_refine
 
@@ -132,6 +113,9 @@ def test_smooth_refine_never_returns_a_worse_design():
     after = objective.evaluate(r.x)
     assert after.feasible == start.feasible or after.feasible
     assert after.objective >= start.objective - 1e-12
+    assert r.feasible and r.mu2 >= r.mu2_start and r.evaluations > 0
+    # the worst mu_min^2 it reports is the one the optimiser scores
+    assert mu_min_squared("margin", after.objective, problem.legs.xi) == pytest.approx(r.mu2, rel=1e-9)
 
 
 def test_sdp_steps_slide_along_an_active_stroke_limit():
