@@ -24,6 +24,8 @@ import stewart_opt as so
 from stewart_opt.examples import example_path
 
 ROOT = Path(__file__).resolve().parent.parent
+#: Relative difference on mu_min^2 below which hybrid and black-box are level.
+LEVEL = 1e-4
 
 
 def hybrid_table(trials: int) -> None:
@@ -55,10 +57,11 @@ def hybrid_table(trials: int) -> None:
         assert xi is not None and s["bound"] is not None
         t_bound = mu_min_squared(name, s["bound"], xi)
         gap_b = t_bound / mu_min_squared(name, b["best"], xi) - 1
-        better = (s["best"] - b["best"]) * (1 if so.measure(name).sense == "max" else -1) >= 0
-        verdict = ("within 5 %" if s["gap"] <= 0.05 else "gap above 5 %") + (
-            ", ahead of black-box" if better else ", behind black-box"
-        )
+        # compared on mu_min^2; within 1e-4 the two found the same optimum to the accuracy
+        # of their last local steps
+        lead = mu_min_squared(name, s["best"], xi) / mu_min_squared(name, b["best"], xi) - 1
+        side = "ahead of" if lead > LEVEL else ("level with" if lead >= -LEVEL else "behind")
+        verdict = ("within 5 %" if s["gap"] <= 0.05 else "gap above 5 %") + f", {side} black-box ({lead:+.1e})"
         print(
             f"{problem.name:<24}{name + ' (' + s['unit'] + ')':<23}{s['relaxation']['bound']:>11.5g}"
             f"{(s.get('branch') or {}).get('nodes', 0):>7}{s['bound']:>11.5g}{s['best']:>11.5g}"

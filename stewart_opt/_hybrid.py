@@ -131,20 +131,26 @@ def optimize(
         evaluate: Callable[..., Outcome],
         budget: int,
     ) -> None:
-        best, value = starts[0]
-        sign = objective.sign
-        # one polish per 15 trials of the budget: each costs one trial and thousands of
-        # model evaluations (half a minute on the 24 parameters of the disc case)
-        for values, _ in starts[: min(SMOOTHED, max(1, budget // 15))]:
-            if budget <= 1:
+        # each start is polished (one trial, thousands of model evaluations: half a minute
+        # on the 24 parameters of the disc case), then refined by SDP steps on its share of
+        # the budget; near-optimal layouts of one problem often sit on different local optima
+        chosen = starts[: min(SMOOTHED, max(1, budget // 15))]
+        for n, (values, value) in enumerate(chosen):
+            share = (budget - 1) // (len(chosen) - n) if len(chosen) > n else budget
+            if budget <= 1 or share < 1:
                 break
             polished = smooth_refine(objective, values)
             if polished.feasible and polished.mu2 > polished.mu2_start:
                 outcome = evaluate(polished.x, "smooth-refine")
                 budget -= 1
-                if outcome.feasible and outcome.objective is not None and sign * (outcome.objective - value) > 0:
-                    best, value = polished.x, float(outcome.objective)
-        sdp_refine(objective, best, evaluate=evaluate, max_steps=budget, start_value=value)
+                if (
+                    outcome.feasible
+                    and outcome.objective is not None
+                    and objective.sign * (outcome.objective - value) > 0
+                ):
+                    values, value = polished.x, float(outcome.objective)
+            steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
+            budget -= int(steps.details.get("steps", 0))
 
     def gap_of(bound: float, best: float) -> float:
         return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
