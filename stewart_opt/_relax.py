@@ -947,9 +947,9 @@ def branch_and_bound(
         for child in kids:
             solved = _relax(problem, space, poses, scales, frame, cuts, solver, child)
             nodes += 1
-            if solved.status == 2:
+            if solved.status == 2 and solved.message.startswith("infeasible:"):
                 infeasible += 1
-                continue  # no layout in this piece
+                continue  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
             t_child = t_top
             if solved.t is not None and solved.K is not None and solved.status <= 1:
                 check = float(np.min(_generalised_min(solved.K, Nh)))
