@@ -161,32 +161,38 @@ class DesignObjective:
             self.problem.extensions,
         )
 
-    def limit_violations(self, design: Design, evaluation: DesignEvaluation) -> dict[str, float]:
-        """The layout's own constraints, each as a fraction of its limit (``> 0`` broken):
-        joint spacing, leg inclination, stroke and joint angles over the evaluation poses.
+    def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:
+        """Every term of the layout's own constraints, as fractions of the limit (``> 0``
+        broken): joint spacing and leg inclination (one term each), the stroke per pose and
+        leg ``(P * 6,)``, the joint angles per pose ``(P,)``.
 
         Raises what the leg-length computation raises for a degenerate layout.
         """
         space, limits = self.space, self.problem.limits
-        out: dict[str, float] = {}
+        out: dict[str, NDArray[np.float64]] = {}
         if space.min_joint_spacing > 0:
             gap = space.joint_spacing(design.geometry)
-            out["joint_spacing"] = (space.min_joint_spacing - gap) / space.min_joint_spacing
+            out["joint_spacing"] = np.array([(space.min_joint_spacing - gap) / space.min_joint_spacing])
         if space.max_leg_inclination is not None:
             tilt = space.leg_inclination(design.geometry)
-            out["leg_inclination"] = (tilt - space.max_leg_inclination) / space.max_leg_inclination
+            out["leg_inclination"] = np.array([(tilt - space.max_leg_inclination) / space.max_leg_inclination])
         excess = evaluation.excess
         if limits.stroke is not None:
-            span = float(limits.stroke[1] - limits.stroke[0])
-            out["stroke_min"] = float(excess["stroke_min"].max()) / span
-            out["stroke_max"] = float(excess["stroke_max"].max()) / span
+            lo, hi = (float(v) for v in limits.stroke)
+            lengths = excess["lengths"].ravel()
+            out["stroke_min"] = (lo - lengths) / (hi - lo)
+            out["stroke_max"] = (lengths - hi) / (hi - lo)
         for name, limit in (
             ("base_joint_angle", limits.base_joint_max_angle),
             ("platform_joint_angle", limits.platform_joint_max_angle),
         ):
             if limit is not None:
-                out[name] = float(excess[name].max()) / limit
+                out[name] = np.asarray(excess[name], dtype=float) / limit
         return out
+
+    def limit_violations(self, design: Design, evaluation: DesignEvaluation) -> dict[str, float]:
+        """The worst term of each of :meth:`limit_terms` (``> 0`` broken)."""
+        return {name: float(terms.max()) for name, terms in self.limit_terms(design, evaluation).items()}
 
     def evaluate(self, values: dict[str, float]) -> Outcome:
         """Evaluate the design at ``values``; never raises for a bad design, it is infeasible."""

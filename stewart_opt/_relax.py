@@ -19,6 +19,8 @@ cone constraints in ``z`` and, multiplied by each other, linear ones in ``Y``.
 
 from __future__ import annotations
 
+import dataclasses
+import heapq
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -797,8 +799,6 @@ def geometry_bound(
 
 def _split(joint: _Joint) -> tuple[float, list[_Joint]]:
     """The joint region's longest extent (m) and its halves along it (thirds of a full turn)."""
-    import dataclasses
-
     if joint.kind == "fixed":
         return 0.0, []
     if joint.kind == "box":
@@ -907,8 +907,13 @@ def branch_and_bound(
     """
     if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
         raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
-    import dataclasses
-    import heapq
+    for key, value in (("time_limit", time_limit), ("target_gap", target_gap), ("incumbent", incumbent)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value)
+        ):
+            raise OptionError(f"{key} = {value!r}: give a finite number")
+    if (time_limit is not None and time_limit < 0) or target_gap < 0:
+        raise OptionError(f"time_limit = {time_limit!r}, target_gap = {target_gap!r}: give values >= 0")
 
     clock = time.perf_counter()
     space, settings, _objective_ = _objective(problem)

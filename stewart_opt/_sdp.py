@@ -27,12 +27,12 @@ from ._analysis import feasible_poses
 from ._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
 from ._geometry import Geometry, leg_lines
 from ._modal import _reduced
-from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, stiffness_matrix
 from ._optimize import DesignObjective, Outcome
 from ._poses import Poses
 from ._validate import per_leg
 from ._workspace import Limits, Workspace
-from .errors import OptionError
+from .errors import OptionError, StewartOptError
 
 __all__ = [
     "SDPResult",
@@ -527,30 +527,14 @@ CONSTRAINT_SLACK = 1e-6
 
 
 def _limits_at(objective: DesignObjective, design: Any) -> NDArray[np.float64] | None:
-    """Every limit of the layout as one vector of fractions (``> 0`` broken): the stroke
-    per pose and leg (the worst leg changes from step to step, so its maximum is not a
-    smooth function), the joint angles per pose, spacing and inclination."""
-    from .errors import StewartOptError
-
+    """Every term of the layout's limits as one vector (:meth:`DesignObjective.limit_terms`):
+    the stroke per pose and leg, since the worst leg changes from step to step and its
+    length is not a smooth function; None for a degenerate layout."""
     try:
-        evaluation = objective.evaluation(design)
-        summary = objective.limit_violations(design, evaluation)
-        excess = evaluation.excess
+        terms = objective.limit_terms(design, objective.evaluation(design))
     except (StewartOptError, np.linalg.LinAlgError):
         return None
-    limits = objective.problem.limits
-    parts = [np.array([summary[k] for k in ("joint_spacing", "leg_inclination") if k in summary])]
-    if limits.stroke is not None:
-        lo, hi = (float(v) for v in limits.stroke)
-        lengths = excess["lengths"].ravel()
-        parts += [(lo - lengths) / (hi - lo), (lengths - hi) / (hi - lo)]
-    for name, limit in (
-        ("base_joint_angle", limits.base_joint_max_angle),
-        ("platform_joint_angle", limits.platform_joint_max_angle),
-    ):
-        if limit is not None:
-            parts.append(excess[name] / limit)
-    return np.concatenate(parts)
+    return np.concatenate(list(terms.values())) if terms else np.zeros(0)
 
 
 def sdp_refine(
@@ -640,12 +624,7 @@ def sdp_refine(
             dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
             grads.append(scales.stiffness_form(dK))
             l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
-            if (
-                slopes is not None
-                and l_hi is not None
-                and l_lo is not None
-                and len(l_hi) == len(l_lo) == len(slopes[0] if slopes else l_hi)
-            ):
+            if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
                 slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
             else:
                 slopes = None
@@ -654,7 +633,7 @@ def sdp_refine(
         lin = Kh + sum(d[i] * grads[i] for i in range(len(free)))
         cons = [lin - cp.multiply(t, Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
         # the layout's constraints near their limits, linearised: steps slide along them
-        if limits is not None and slopes and all(len(sl) == len(limits) for sl in slopes):
+        if limits is not None and slopes:
             G = np.column_stack(slopes)
             near = (limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
             if near.any():
@@ -778,8 +757,6 @@ def smooth_refine(
     """
     from scipy.optimize import minimize
 
-    from .errors import StewartOptError
-
     settings = objective.settings
     names = getattr(settings, "objectives", None) or (settings.objective,)
     if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
@@ -806,7 +783,7 @@ def smooth_refine(
                 m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts)
                 cache.update(key=key, Linv=_reduced(m.K, m.N)[1])
             w = leg_lines(design.geometry, poses)
-            K = np.einsum("pia,i,pib->pab", w, np.asarray(design.legs.stiffness, dtype=float), w, optimize=True)
+            K = stiffness_matrix(w, design.legs.stiffness)
             Linv = cache["Linv"]
             violations = objective.limit_violations(design, objective.evaluation(design))
             lam = np.linalg.eigvalsh(Linv @ K @ np.swapaxes(Linv, -1, -2))

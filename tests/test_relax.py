@@ -264,3 +264,12 @@ def test_branch_and_bound_options_are_checked():
     problem = so.load_problem(DISC)
     with pytest.raises(OptionError, match="max_nodes"):
         so.branch_and_bound(problem, max_nodes=-1)
+    with pytest.raises(OptionError, match="incumbent = nan: give a finite number"):
+        so.branch_and_bound(problem, incumbent=float("nan"))
+    with pytest.raises(OptionError, match="target_gap = -0.1"):
+        so.branch_and_bound(problem, target_gap=-0.1)
+    with pytest.raises(OptionError, match="time_limit = -1"):
+        so.branch_and_bound(problem, time_limit=-1)
+    vertical = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
+    with pytest.raises(OptionError, match="xi is free"):
+        so.branch_and_bound(vertical, max_nodes=1)
