@@ -128,10 +128,15 @@ def test_sigkilled_worker_trial_is_failed_and_retried(tmp_path, pg_url):
     keeper = spawn("optimize", str(path), "--storage", pg_url, "--study", "kill", "--results", str(results), *FAST)
     assert wait_for(lambda: study_exists(pg_url, "kill"), 60)
     victim = spawn("worker", "--storage", pg_url, "--study", "kill", "--results", str(tmp_path / "v"), *FAST)
+    # kill it while it evaluates: once every parameter is suggested (a kill between two
+    # suggestions leaves a partial point, which the retry completes with fresh values)
+    n_params = len(so.load_problem(path).design.parameters)
 
     def victim_running() -> bool:
         return any(
-            t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == victim.pid and t.params
+            t.state.name == "RUNNING"
+            and t.user_attrs.get("worker", {}).get("pid") == victim.pid
+            and len(t.params) == n_params
             for t in trials_of(pg_url, "kill")
         )
 
@@ -161,12 +166,13 @@ def test_local_workers_share_a_journal_and_survive_a_kill(tmp_path):
     args = ["optimize", str(path), "--study", "local", "--results", str(results), "--quiet"]
     workers = [spawn(*args) for _ in range(3)]
     url = str(journal)
+    n_params = len(so.load_problem(path).design.parameters)  # killed while it evaluates, as above
 
     def running_by(pid: int) -> bool:
         if not journal.exists() or not study_exists(url, "local"):
             return False
         return any(
-            t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == pid and t.params
+            t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == pid and len(t.params) == n_params
             for t in trials_of(url, "local")
         )
 
