@@ -33,6 +33,9 @@ How the workers share the work:
 - Journal files have no heartbeats (Optuna 5.1): they serve several workers on one
   machine, and a worker fails and retries the running trials of processes on its own
   host that no longer exist.
+- Failing a trial and queueing its retry are two writes: a worker that sees a trial
+  failed in the last ``RETRY_WINDOW`` seconds whose retry is not there yet waits for it,
+  rather than filling the target with a fresh trial and leaving the retry unrun.
 - Database loss: every storage operation that fails with a connection error is retried
   with exponential backoff (0.5 s doubling to 10 s) for ``retry_timeout`` seconds, then
   :class:`~stewart_opt.errors.StorageUnavailableError` says what was lost; a ``tell``
@@ -310,6 +313,28 @@ def _claim(trial: Any) -> dict[str, Any] | None:
     if isinstance(worker, dict) and worker.get("trial") == trial.number:
         return worker
     return None
+
+
+#: Seconds a failed trial's retry may take to appear after the FAIL (two separate writes).
+RETRY_WINDOW = 10.0
+
+
+def _retry_due(trial: Any, trials: list[Any], max_retry: int | None) -> bool:
+    """Whether a failed trial's retry is on its way but not yet in the study.
+
+    Failing a trial and queueing its retry are two storage writes (in Optuna's stale
+    check and here alike). A worker that looks in between must not take the gap as free
+    room for a fresh trial: that meets the target and leaves the retry waiting for ever.
+    """
+    if trial.state.name != "FAIL" or not trial.params or trial.user_attrs.get("stage") == "surplus":
+        return False
+    # Optuna's callback appends to the list it was given, which may be this very snapshot's
+    history = [n for n in trial.system_attrs.get("retry_history", ()) if n != trial.number]
+    if max_retry is not None and len(history) + 1 > max_retry:
+        return False  # no retry will come
+    if trial.datetime_complete is None or time.time() - trial.datetime_complete.timestamp() > RETRY_WINDOW:
+        return False  # its failer died in between: go on without it
+    return not any(t.number != trial.number and trial.number in t.system_attrs.get("retry_history", ()) for t in trials)
 
 
 def _owner_state(trial: Any) -> str:
@@ -649,16 +674,18 @@ def run_worker(
                 trials_now = snapshot()
             complete = [t for t in trials_now if t.state == state.COMPLETE]
             running = [t for t in trials_now if t.state == state.RUNNING]
+            due = [t for t in trials_now if _retry_due(t, trials_now, max_retry)]
             best = _best(complete, objective.measure.sense)
             best_value = best.value if best is not None else None
             if progress is not None:
                 progress(len(complete), settings.trials, best_value)
             if len(complete) >= settings.trials:
                 break
-            if len(complete) + len(running) >= settings.trials:
-                # The rest is running elsewhere. With heartbeats a dead worker's trial comes back
-                # as a retry; without, wait only for live processes of this host.
-                if not beating and not any(_owner_state(t) == "alive" for t in running):
+            if len(complete) + len(running) + len(due) >= settings.trials:
+                # The rest is running elsewhere, or about to come back as a retry. With heartbeats
+                # a dead worker's trial comes back as a retry; without, wait only for live
+                # processes of this host.
+                if not beating and not due and not any(_owner_state(t) == "alive" for t in running):
                     break
                 time.sleep(min(interval, 1.0) if beating else 0.2)
                 continue

@@ -13,9 +13,11 @@ import dataclasses
 import hashlib
 import io
 import json
+import os
 import platform
 import re
 import time
+import uuid
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -385,10 +387,19 @@ def problem_digest(problem: Problem) -> str:
 
 
 def _write(path: Path, text: str) -> None:
-    """Write a whole file or nothing (a second Ctrl-C must not leave half a summary)."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
+    """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
+
+    The temporary file is this call's own: workers sharing a run folder write the same
+    files at the same moments, and a shared temporary name let one rename the other's.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")  # umask applies, unlike mkstemp
+    try:
+        with open(tmp, "x", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _storage(url: str | None, run_dir: Path) -> Any:

@@ -8,9 +8,16 @@ import re
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import stewart_opt as so
 from stewart_opt.examples import example_platform
+
+# CI replays the same examples every run (a red CI run is then a change, not a draw) and
+# keeps no example database; elsewhere Hypothesis explores afresh each run.
+settings.register_profile("ci", derandomize=True, database=None)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @pytest.fixture(scope="session")

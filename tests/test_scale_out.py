@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import optuna
@@ -23,6 +25,8 @@ from stewart_opt.examples import example_path
 pytestmark = pytest.mark.optuna
 
 FAST = ["--heartbeat-interval", "1", "--grace-period", "3", "--quiet"]
+# Where no test needs a quick stale verdict: a loaded machine may stall a worker for seconds.
+STEADY = ["--heartbeat-interval", "1", "--grace-period", "10", "--quiet"]
 
 
 def problem_file(tmp_path: Path, samples: int = 256, trials: int = 30) -> Path:
@@ -45,6 +49,22 @@ def spawn(*args: str) -> subprocess.Popen[str]:
 def finish(proc: subprocess.Popen[str], timeout: float = 120) -> tuple[int, str, str]:
     out, err = proc.communicate(timeout=timeout)
     return proc.returncode, out, err
+
+
+def kill_while(proc: subprocess.Popen[str], evaluating: Callable[[], bool], timeout: float = 90) -> None:
+    """SIGKILL ``proc`` while ``evaluating()`` holds, checked again with the process stopped
+    (SIGSTOP): a kill sent after a plain check may land once the trial has moved on."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if evaluating():
+            os.kill(proc.pid, signal.SIGSTOP)
+            if evaluating():
+                proc.kill()
+                proc.wait(timeout=30)
+                return
+            os.kill(proc.pid, signal.SIGCONT)
+        time.sleep(0.02)
+    raise AssertionError(("the process never evaluated a trial", finish(proc)))
 
 
 def trials_of(url: str, study: str) -> tuple[optuna.trial.FrozenTrial, ...]:
@@ -97,10 +117,10 @@ def test_three_workers_reach_exactly_the_target(tmp_path, pg_url):
     path = problem_file(tmp_path, samples=30_000)
     results = tmp_path / "results"
     first = spawn("optimize", str(path), "--storage", pg_url, "--study", "three", "--trials", "36",
-                  "--results", str(results), *FAST)  # fmt: skip
+                  "--results", str(results), *STEADY)  # fmt: skip
     assert wait_for(lambda: study_exists(pg_url, "three"), 60)
     others = [
-        spawn("worker", "--storage", pg_url, "--study", "three", "--results", str(results / f"w{i}"), *FAST)
+        spawn("worker", "--storage", pg_url, "--study", "three", "--results", str(results / f"w{i}"), *STEADY)
         for i in range(2)
     ]
     outcomes = [finish(p) for p in (first, *others)]
@@ -140,9 +160,7 @@ def test_sigkilled_worker_trial_is_failed_and_retried(tmp_path, pg_url):
             for t in trials_of(pg_url, "kill")
         )
 
-    assert wait_for(victim_running, 90, interval=0.02), finish(victim)
-    victim.send_signal(signal.SIGKILL)
-    victim.wait(timeout=30)
+    kill_while(victim, victim_running)
     code, out, err = finish(keeper, timeout=180)
     assert code == 0, (out, err)
     trials = trials_of(pg_url, "kill")
@@ -169,17 +187,15 @@ def test_local_workers_share_a_journal_and_survive_a_kill(tmp_path):
     n_params = len(so.load_problem(path).design.parameters)  # killed while it evaluates, as above
 
     def running_by(pid: int) -> bool:
-        if not journal.exists() or not study_exists(url, "local"):
-            return False
+        if not journal.exists() or os.path.lexists(f"{journal}.lock") or not study_exists(url, "local"):
+            return False  # (not while a worker holds the journal's lock: a kill would leave it held)
         return any(
             t.state.name == "RUNNING" and t.user_attrs.get("worker", {}).get("pid") == pid and len(t.params) == n_params
             for t in trials_of(url, "local")
         )
 
     victim = workers[2]
-    assert wait_for(lambda: running_by(victim.pid), 90, interval=0.02)
-    victim.send_signal(signal.SIGKILL)
-    victim.wait(timeout=30)
+    kill_while(victim, lambda: running_by(victim.pid))
     for p in workers[:2]:
         code, out, err = finish(p, timeout=180)
         assert code == 0 and "Traceback" not in err, (out, err)
@@ -247,7 +263,10 @@ def test_exact_target_when_workers_ask_at_once(tmp_path):
     results = tmp_path / "results"
     so.run_worker(None, "race", problem=so.load_problem(path), create=True, trials=1, results_dir=results)
     url = str(results / "example-hexapod" / "race" / "study.journal")
-    procs = [spawn("worker", "--storage", url, "--study", "race", "--trials", "5", "--quiet") for _ in range(3)]
+    procs = [
+        spawn("worker", "--storage", url, "--study", "race", "--trials", "5", "--results", str(results), "--quiet")
+        for _ in range(3)
+    ]
     for p in procs:
         code, out, err = finish(p)
         assert code == 0, err
@@ -278,7 +297,7 @@ def test_worker_rides_out_a_restart_then_gives_up_when_the_server_is_gone(tmp_pa
         url = server.create_database("loss")
         path = problem_file(tmp_path, samples=30_000, trials=400)
         proc = spawn("optimize", str(path), "--storage", url, "--study", "loss", "--results", str(tmp_path),
-                     "--db-retry-timeout", "4", *FAST)  # fmt: skip
+                     "--db-retry-timeout", "15", *FAST)  # fmt: skip
 
         def complete() -> int:
             return states(trials_of(url, "loss")).get("COMPLETE", 0) if study_exists(url, "loss") else 0
@@ -383,3 +402,61 @@ def test_report_of_a_postgresql_study(tmp_path, pg_url, capsys):
     assert page.exists() and str(page) in out
     assert main(["report", "--storage", pg_url]) == 2  # --study missing: one line, exit 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def _write_many(path: str, tag: int) -> None:
+    from stewart_opt._optimize import _write
+
+    for k in range(200):
+        _write(Path(path), f"{tag} {k}\n" * 2000)
+
+
+def test_workers_sharing_a_run_folder_write_whole_files(tmp_path):
+    """Three processes rewriting one file at once: no error, no torn file, no temporary left."""
+    import multiprocessing
+
+    target = tmp_path / "summary.json"
+    ctx = multiprocessing.get_context("spawn")
+    procs = [ctx.Process(target=_write_many, args=(str(target), i)) for i in range(3)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(timeout=120)
+    assert [p.exitcode for p in procs] == [0, 0, 0]
+    lines = target.read_text().splitlines()
+    assert len(lines) == 2000 and len(set(lines)) == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
+    """Failing a trial and queueing its retry are two writes: in between, the trial still
+    counts towards the target (for a while), so no fresh trial takes its place."""
+    from datetime import datetime, timedelta
+
+    from stewart_opt._distributed import RETRY_WINDOW, _retry_callback, _retry_due
+
+    dist = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
+    study = optuna.create_study()
+    study.add_trial(optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist))
+    failed = study.get_trials()[0]
+    assert _retry_due(failed, study.get_trials(), max_retry=3)
+    assert not _retry_due(failed, study.get_trials(), max_retry=0)  # no retry will come
+    old = optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist)
+    old.datetime_complete = datetime.now() - timedelta(seconds=RETRY_WINDOW + 1)
+    assert not _retry_due(old, [old], max_retry=3)  # its failer died in between
+    surplus = optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, user_attrs={"stage": "surplus"})
+    assert not _retry_due(surplus, [surplus], max_retry=3)
+    _retry_callback(3)(study, failed)
+    trials = study.get_trials()
+    assert trials[1].state.name == "WAITING" and trials[1].params == failed.params
+    assert not _retry_due(trials[0], trials, max_retry=3)  # its retry is queued
+    # the retry fails too: its own retry is due in turn, up to max_retry
+    study.add_trial(
+        optuna.trial.create_trial(
+            state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist,
+            system_attrs=dict(trials[1].system_attrs),
+        )
+    )  # fmt: skip
+    again = study.get_trials()[2]
+    assert _retry_due(again, study.get_trials(), max_retry=2)
+    assert not _retry_due(again, study.get_trials(), max_retry=1)
