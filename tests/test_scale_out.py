@@ -437,7 +437,9 @@ def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
 
     dist = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
     study = optuna.create_study()
-    study.add_trial(optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist))
+    study.add_trial(
+        optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist)
+    )
     failed = study.get_trials()[0]
     assert _retry_due(failed, study.get_trials(), max_retry=3)
     assert not _retry_due(failed, study.get_trials(), max_retry=0)  # no retry will come
