@@ -182,6 +182,21 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, argv, needle):
         assert argv[1] in r.stderr  # errors in the file name it; a bad option does not
 
 
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["optimize", "p.toml", "--branch-time", "abc"], "stewart-opt optimize: error: argument --branch-time"),
+        (["frobnicate"], "stewart-opt: error: argument COMMAND: invalid choice: 'frobnicate'"),
+        (["size"], "stewart-opt size: error: the following arguments are required: problem"),
+    ],
+)
+def test_usage_errors_are_one_line_too(argv, needle):
+    """argparse's own errors, without its usage block: one line that says where to look."""
+    r = run(*argv)
+    assert r.returncode == 2 and r.stdout == "", r
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith(needle) and "--help)" in r.stderr, r.stderr
+
+
 def test_a_missing_optional_package_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):
     import stewart_opt._report as report
 
