@@ -50,7 +50,8 @@ class Region:
     ``circle``: on the start circle (radius and height kept), each angle free within
     ``angle_range_deg`` of its start; ``annulus``: also the radius free in
     ``radius`` = ``[r_in, r_out]`` (a disc has ``r_in = 0``); ``box``: each joint
-    within ``offset`` = ``[[dx], [dy], [dz]]`` ranges (m) of its start position;
+    within ``offset`` = ``[[dx], [dy], [dz]]`` ranges (m) of its start position (a
+    zero-width range ``[d, d]`` moves the joint by ``d`` and keeps it there);
     ``fixed``: the joints do not move.
     """
 
@@ -249,6 +250,13 @@ class DesignSpace:
     def _plate(self, plate: str, region: Region, values: dict[str, float]) -> NDArray[np.float64]:
         pts = self._start_points(plate).copy()
         if region.kind == "fixed":
+            if self.symmetry == "3-fold":
+                # the nearest exactly symmetric plate (the mean of its three turned copies):
+                # the design is then 3-fold symmetric as asked, which the relaxation assumes
+                turns = [_rot_z(np.deg2rad(-120.0 * k)) for k in range(3)]
+                mean = sum(pts[2 * k : 2 * k + 2] @ turns[k].T for k in range(3)) / 3.0
+                for k in range(3):
+                    pts[2 * k : 2 * k + 2] = mean @ _rot_z(np.deg2rad(120.0 * k)).T
             return pts
         r, theta, z = self._start_polar(plate)
         free = list(self._free_joints())
@@ -258,10 +266,13 @@ class DesignSpace:
                 radius = values[f"{plate}_{j}_radius"] if region.kind == "annulus" else r[j]
                 pts[j] = [radius * np.cos(angle), radius * np.sin(angle), z[j]]
             else:
-                for axis in "xyz":
+                assert region.offset is not None
+                for i, (axis, (lo, _hi)) in enumerate(zip("xyz", region.offset, strict=True)):
                     key = f"{plate}_{j}_{axis}"
                     if key in values:
-                        pts[j, "xyz".index(axis)] = values[key]
+                        pts[j, i] = values[key]
+                    else:
+                        pts[j, i] += lo  # a zero-width range: the start moved by that offset
         if self.symmetry == "3-fold":
             for k in (1, 2):
                 R = _rot_z(np.deg2rad(120.0 * k))

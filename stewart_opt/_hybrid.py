@@ -121,8 +121,8 @@ def optimize(
     if on_bound is not None:
         on_bound(relaxed)
     candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
-    xi = space.legs.xi
-    assert xi is not None  # the relaxation applies only with one fixed xi
+    # margin and min_xi need one xi (relaxation_applies says so); the frequency has none
+    xi = space.legs.xi if space.legs.xi is not None else 1.0
     measure = settings.objective
 
     def refine(

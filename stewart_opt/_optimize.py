@@ -949,8 +949,8 @@ def _finish(
     else:
         design = objective.space.build(best.params)
         xi = design.legs.xi
-        if problem.extensions is None:
-            assert xi is not None
+        paper = problem.extensions is None or problem.extensions.empty
+        if paper and xi is not None:  # one ratio delta/k: the closed form on mu_min
             worst, _, _, _ = refine_worst_pose(
                 design.geometry,
                 problem.body,
@@ -963,7 +963,7 @@ def _finish(
             margin = xi**2 * worst.mu_min**2 - 4.0
             xi_star = 2.0 / worst.mu_min
             worst_pose = worst.pose
-        else:  # Duffin's criterion: the least factor on the legs' damping
+        else:  # unequal ratios or an extended model: Duffin's least factor on the legs' damping
             sized = size_damping_scale(
                 design.geometry,
                 problem.body,

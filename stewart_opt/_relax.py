@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import heapq
+import numbers
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -141,7 +142,7 @@ def mu_min_squared(measure: str, value: float, xi: float) -> float:
     if measure == "margin":
         return (value + 4.0) / xi**2
     if measure == "min_xi":
-        return 4.0 / value**2
+        return 4.0 / value**2 if value != 0 else float("inf")  # xi* = 0: no pose needs damping
     if measure == "fundamental_frequency":
         return (2.0 * np.pi * value) ** 2
     raise OptionError(f"no bound applies to objective {measure!r}")
@@ -230,7 +231,11 @@ class _Joint:
 
 def _joints(space: DesignSpace, plate: str, j: int, spacing: bool) -> _Joint:
     region: Region = space.base if plate == "base" else space.platform
-    pts = space.start.base_points if plate == "base" else space.start.platform_points
+    if region.kind == "fixed":  # as the design space builds it (made exactly symmetric under 3-fold)
+        built = space.build(space.initial()).geometry
+        pts = built.base_points if plate == "base" else built.platform_points
+    else:  # the regions are about the start joints
+        pts = space.start.base_points if plate == "base" else space.start.platform_points
     x, y, z = (float(v) for v in pts[j])
     r = float(np.hypot(x, y))
     theta = float(np.arctan2(y, x))
@@ -249,8 +254,9 @@ def _joints(space: DesignSpace, plate: str, j: int, spacing: bool) -> _Joint:
             r_in, r_out = region.radius
     elif region.kind == "box":
         assert region.offset is not None
-        (dx0, dx1), (dy0, dy1), _ = region.offset
+        (dx0, dx1), (dy0, dy1), (dz0, _dz1) = region.offset
         box = ((x + dx0, x + dx1), (y + dy0, y + dy1))
+        z += dz0  # a fixed dz moves the plane (relaxation_applies refuses a dz range)
         corners = [np.hypot(a, b) for a in box[0] for b in box[1]]
         r_out = float(max(corners))
         r_in = 0.0
@@ -322,11 +328,17 @@ def _separations(inst: _Instance, base: _Joint, platform: _Joint) -> tuple[tuple
 CLARABEL_REGULARISATION = (1e-7, 1e-6)
 
 
-#: Relative slack added to the bound, by status (optimal, inaccurate): the solver's answer
-#: is a primal point, whose value may fall short of the SDP's optimum by the duality gap it
-#: stopped at (1e-8 relative when optimal; Clarabel's reduced tolerance, 5e-5, when
-#: inaccurate), so the bound is raised by ten times that and stays an upper bound.
+#: Slack added to the bound, by status (optimal, inaccurate): the solver's answer is a
+#: primal point, whose value may fall short of the SDP's optimum by the duality gap it
+#: stopped at (Clarabel stops at an absolute or a relative gap of 1e-8 when optimal, of
+#: its reduced 5e-5 when inaccurate), so the bound is raised by ten times that,
+#: relative with an absolute floor (:func:`_raised`), and stays an upper bound.
 GAP_SLACK = (1e-7, 5e-4)
+
+
+def _raised(t: float, status: int) -> float:
+    """A solver's (scaled, dimensionless) optimum raised by the gap it may have stopped at."""
+    return t + GAP_SLACK[min(status, 1)] * max(abs(t), 1.0)
 
 
 def _solve(problem: Any, solver: str) -> tuple[int, str]:
@@ -752,15 +764,15 @@ def geometry_bound(
     discrepancy = abs(solved.t - check) / max(abs(check), 1e-300)
     psd = min(float(np.linalg.eigvalsh(Y)[0] / max(np.linalg.eigvalsh(Y)[-1], 1e-300)) for Y in solved.Y)
     success, message = _verdict(solved.status, solved.message, discrepancy)
-    t_phys = max(solved.t, check) * (1 + GAP_SLACK[min(solved.status, 1)]) / scales.time**2
+    t_phys = _raised(max(solved.t, check), solved.status) / scales.time**2
     bare_t = None
     if bare:
         clock = time.perf_counter()
         plain = _relax(problem, space, chosen, scales, frame, (), solver)
         times["bare_s"] = time.perf_counter() - clock
         if plain.t is not None and plain.K is not None:
-            slack = 1 + GAP_SLACK[min(plain.status, 1)]
-            bare_t = max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))) * slack / scales.time**2
+            bare_t = _raised(max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))), plain.status)
+            bare_t /= scales.time**2
     W = _world_lines(space, solved, frame, chosen, solved.decisive)
     ratios = []
     for Y in solved.Y:
@@ -904,13 +916,19 @@ def branch_and_bound(
         The root's fields with ``t`` and ``bound`` the largest over the open leaves
         (never above the root's), and ``details["branch"]``: ``nodes``, ``leaves``,
         ``infeasible`` (pieces without layouts), ``root_t``, ``history_t``, ``time_s``.
+        A root that gave no bound is returned as it is (``success`` False, its message
+        saying why), without ``details["branch"]``.
     """
     if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
         raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
-    for key, value in (("time_limit", time_limit), ("target_gap", target_gap), ("incumbent", incumbent)):
-        if value is not None and (
-            isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value)
-        ):
+    for key, value, optional in (
+        ("time_limit", time_limit, True),
+        ("target_gap", target_gap, False),
+        ("incumbent", incumbent, True),
+    ):
+        if value is None and optional:
+            continue
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(float(value)):
             raise OptionError(f"{key} = {value!r}: give a finite number")
     if (time_limit is not None and time_limit < 0) or target_gap < 0:
         raise OptionError(f"time_limit = {time_limit!r}, target_gap = {target_gap!r}: give values >= 0")
@@ -958,7 +976,7 @@ def branch_and_bound(
             t_child = t_top
             if solved.t is not None and solved.K is not None and solved.status <= 1:
                 check = float(np.min(_generalised_min(solved.K, Nh)))
-                t_child = min(t_top, max(solved.t, check) * (1 + GAP_SLACK[solved.status]) / scales.time**2)
+                t_child = min(t_top, _raised(max(solved.t, check), solved.status) / scales.time**2)
             heapq.heappush(heap, (-t_child, counter, child))
             counter += 1
         history.append(-heap[0][0] if heap else t_top)

@@ -399,6 +399,7 @@ def allocate_damping(
     damping_unit = scales.stiffness * scales.time  # N s/m
     history = [float(np.sum(delta))]
     status, message, iterations = 0, "optimal", 0
+    kept = (0, "optimal")  # the status of the answer in hand (a later failed solve keeps it)
     for _ in range(max_iterations):
         nuh = nu * scales.time  # dimensionless certificates
         dh = cp.Variable(6, nonneg=True)
@@ -415,18 +416,21 @@ def allocate_damping(
         if not check.overdamped.all():
             break  # rounding left a pose uncertified: keep the last certified answer
         delta = new
+        kept = (status, message)
         history.append(float(np.sum(delta)))
         nu = np.where(np.isfinite(check.best_nu), check.best_nu, nu)
         if history[-2] - history[-1] <= rtol * history[-2]:
             break
     final = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N)
     total = float(np.sum(delta))
+    if status >= 2 and kept[0] <= 1:
+        kept = (kept[0], f"{kept[1]} (a later SDP solve failed: {message}; the last certified damping is returned)")
     return SDPResult(
         x={"damping": delta.tolist()},
         fun=total,
-        success=bool(final.overdamped.all()) and status <= 1,
-        status=status if final.overdamped.all() else 2,
-        message=message if final.overdamped.all() else "the damping found does not over-damp every pose",
+        success=bool(final.overdamped.all()) and kept[0] <= 1,
+        status=kept[0] if final.overdamped.all() else 2,
+        message=kept[1] if final.overdamped.all() else "the damping found does not over-damp every pose",
         solver=solver,
         verified=float(np.min(final.certificate_margin)),
         discrepancy=None,
@@ -593,8 +597,7 @@ def sdp_refine(
             f"the SDP refinement targets mu_min: objective {', '.join(names)} is not one of "
             f"{', '.join(MU_MIN_MEASURES)}"
         )
-    if objective.problem.extensions is not None:
-        raise OptionError("the SDP refinement works on the paper's model: this problem has actuators, friction or load")
+    _require_paper_model(objective, "SDP")
     evaluate = evaluate or objective.evaluate
     sign = objective.sign
     free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
@@ -607,11 +610,13 @@ def sdp_refine(
     history: list[float | None] = [best_value]
     accepted = steps = iterations = 0
     status, message, r, h = 0, "optimal", radius, 1e-4
+    used = 0
     while steps < max_steps and r >= min_radius and best_value is not None:
         design, m = _model_at(objective, u)
         scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
         mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
         keep = np.argsort(mu2)[:max_poses]
+        used = len(keep)
         Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
         limits = _limits_at(objective, design)
         grads: list[NDArray[np.float64]] = []
@@ -668,14 +673,14 @@ def sdp_refine(
         x=x,
         fun=best_value,
         success=best_value is not None,
-        status=status if best_value is not None else 2,
+        status=0 if best_value is not None else 2,  # the last solve's status ends the search; it is in message
         message=f"{steps} SDP steps evaluated, {accepted} kept (last solver status: {message})"
         if best_value is not None
         else "the start design is infeasible: nothing to refine",
         solver=solver,
         verified=best_value,
         discrepancy=None,
-        poses_used=max_poses,
+        poses_used=used,
         iterations=iterations,
         details={
             "start": history[0],
@@ -713,6 +718,14 @@ class SmoothResult:
 #: Sharpness of the soft minimum, in units of the start's worst ``mu_min^2``, and the
 #: penalty weight on broken constraints, raised together stage by stage.
 SMOOTH_STAGES: tuple[tuple[float, float], ...] = ((5.0, 1e2), (20.0, 1e3), (100.0, 1e4), (500.0, 1e5), (2000.0, 1e6))
+
+
+def _require_paper_model(objective: DesignObjective, which: str) -> None:
+    extensions = objective.problem.extensions
+    if extensions is not None and not extensions.empty:
+        raise OptionError(
+            f"the {which} refinement works on the paper's model: this problem has {', '.join(extensions.describe())}"
+        )
 
 
 def smooth_refine(
@@ -764,6 +777,7 @@ def smooth_refine(
             f"the smooth refinement targets mu_min: objective {', '.join(names)} is not one of "
             f"{', '.join(MU_MIN_MEASURES)}"
         )
+    _require_paper_model(objective, "smooth")
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
     u0 = objective.to_unit(values)
     count = 0

@@ -149,3 +149,46 @@ def test_a_negative_branch_time_is_one_line_and_exit_2(capsys, tmp_path):
     code = main(["optimize", str(DISC), "--trials", "3", "--branch-time", "-1", "--results", str(tmp_path)])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "branch_time = -1.0" in err[0]
+
+
+def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
+    """The frequency objective needs no xi: legs of unequal delta/k still get the bound
+    (this used to stop on an internal assertion)."""
+    import dataclasses
+
+    import numpy as np
+
+    problem = so.load_problem(DISC)
+    k = problem.legs.stiffness
+    legs = so.Legs(k, k * np.array([1e-2, 1.1e-2, 1e-2, 1e-2, 1e-2, 1e-2]))
+    q = dataclasses.replace(
+        problem,
+        legs=legs,
+        design=dataclasses.replace(problem.design, legs=legs),
+        optimize=dataclasses.replace(problem.optimize, objective="fundamental_frequency"),
+    )
+    assert q.legs.xi is None and so.relaxation_applies(q) is None
+    r = so.optimize(q, method="sdp", trials=16, results_dir=tmp_path, branch_time=0)
+    assert r.success and r.summary["bound"] is not None
+    assert r.summary["best"] <= r.summary["bound"] * (1 + 1e-6) and r.summary["gap"] >= 0
+
+
+def test_the_refinements_work_on_the_papers_model_only():
+    from stewart_opt._model import ModelExtensions
+    from stewart_opt._sdp import sdp_refine, smooth_refine
+
+    problem = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")
+    space, settings = problem.require_design()
+    objective = so._optimize.DesignObjective(problem, space, settings)
+    for refine in (smooth_refine, sdp_refine):
+        with pytest.raises(OptionError, match="paper's model: this problem has hydraulic actuators"):
+            refine(objective, space.initial())
+    # an empty set of extensions is the paper's model
+    import dataclasses
+
+    plain = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
+    plain = dataclasses.replace(plain, extensions=ModelExtensions())
+    space, settings = plain.require_design()
+    objective = so._optimize.DesignObjective(plain, space, settings)
+    r = sdp_refine(objective, space.initial(), max_steps=0)
+    assert r.success and r.status == 0 and r.details["steps"] == 0

@@ -270,6 +270,52 @@ def test_branch_and_bound_options_are_checked():
         so.branch_and_bound(problem, target_gap=-0.1)
     with pytest.raises(OptionError, match="time_limit = -1"):
         so.branch_and_bound(problem, time_limit=-1)
+    with pytest.raises(OptionError, match="target_gap = None: give a finite number"):
+        so.branch_and_bound(problem, target_gap=None)
     vertical = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
     with pytest.raises(OptionError, match="xi is free"):
         so.branch_and_bound(vertical, max_nodes=1)
+
+
+def test_branch_and_bound_takes_numpy_numbers(disc):
+    problem, root = disc
+    r = so.branch_and_bound(problem, root=root, incumbent=np.float32(1.0), target_gap=np.float64(0.5), max_nodes=0)
+    assert r.bound == root.bound and r.details["branch"]["nodes"] == 0
+
+
+def test_mu_min_squared_of_a_zero_min_xi_is_infinite():
+    from stewart_opt._relax import mu_min_squared
+
+    assert mu_min_squared("min_xi", 0.0, 1.0) == np.inf
+    assert mu_min_squared("min_xi", 0.01, 1.0) == pytest.approx(4e4, rel=1e-12)
+
+
+def test_a_zero_width_box_offset_moves_the_joint_in_the_design_and_the_bound():
+    """offset x = [d, d] is a fixed move: the design space and the relaxation agree on it."""
+    problem = so.load_problem(DISC)
+    base = so.Region("box", offset=((0.05, 0.05), (-0.05, 0.05), (0.0, 0.0)))
+    space = dataclasses.replace(problem.design, base=base, platform=so.Region("fixed"), min_joint_spacing=0.0)
+    boxed = dataclasses.replace(
+        problem, design=space, optimize=dataclasses.replace(problem.optimize, objective="fundamental_frequency")
+    )
+    assert [p.name for p in space.parameters][:2] == ["base_0_y", "base_1_y"]  # no x parameter
+    built = space.build(space.initial()).geometry.base_points
+    assert_allclose(built[:, 0], problem.geometry.base_points[:, 0] + 0.05, atol=1e-15)
+    r = so.geometry_bound(boxed, max_poses=1)
+    assert r.success, r.message  # it was 'infeasible' when the relaxation left the joint at its start x
+    value, count = best_random(boxed, 40)
+    assert count > 0 and not_beaten(value, r.bound, "max")
+
+
+def test_a_fixed_plate_under_3_fold_symmetry_is_made_exactly_symmetric():
+    problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
+    space = problem.design
+    assert space.symmetry == "3-fold" and space.base.kind == "fixed"
+    a = space.build(space.initial()).geometry.base_points
+    start = space.start.base_points
+    for k in (1, 2):
+        t = np.deg2rad(120.0 * k)
+        R = np.array([[np.cos(t), -np.sin(t), 0.0], [np.sin(t), np.cos(t), 0.0], [0.0, 0.0, 1.0]])
+        assert_allclose(a[2 * k : 2 * k + 2], a[0:2] @ R.T, atol=1e-12)
+    off = np.abs(a - start).max()
+    assert 0 < off < 1e-4  # the measured base is symmetric to 27 micrometres
