@@ -143,7 +143,7 @@ def test_three_workers_reach_exactly_the_target(tmp_path, pg_url):
 @pytest.mark.postgres
 @pytest.mark.slow
 def test_sigkilled_worker_trial_is_failed_and_retried(tmp_path, pg_url):
-    path = problem_file(tmp_path, samples=150_000, trials=10)
+    path = problem_file(tmp_path, samples=300_000, trials=10)  # slow trials: the victim joins in time
     results = tmp_path / "results"
     keeper = spawn("optimize", str(path), "--storage", pg_url, "--study", "kill", "--results", str(results), *FAST)
     assert wait_for(lambda: study_exists(pg_url, "kill"), 60)
