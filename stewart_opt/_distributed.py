@@ -33,9 +33,10 @@ How the workers share the work:
 - Journal files have no heartbeats (Optuna 5.1): they serve several workers on one
   machine, and a worker fails and retries the running trials of processes on its own
   host that no longer exist.
-- Failing a trial and queueing its retry are two writes: a worker that sees a trial
-  failed in the last ``RETRY_WINDOW`` seconds whose retry is not there yet waits for it,
-  rather than filling the target with a fresh trial and leaving the retry unrun.
+- Failing a trial and queueing its retry are two writes: a worker that sees a failed
+  trial whose retry is not there yet counts it towards the target (no fresh trial takes
+  its place) and, after ``RETRY_WINDOW`` seconds or so on its own clock, queues the
+  retry itself (its failer died or lost the database in between).
 - Database loss: every storage operation that fails with a connection error is retried
   with exponential backoff (0.5 s doubling to 10 s) for ``retry_timeout`` seconds, then
   :class:`~stewart_opt.errors.StorageUnavailableError` says what was lost; a ``tell``
@@ -44,6 +45,7 @@ How the workers share the work:
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import re
@@ -315,16 +317,20 @@ def _claim(trial: Any) -> dict[str, Any] | None:
     return None
 
 
-#: Seconds a failed trial's retry may take to appear after the FAIL (two separate writes).
+#: Seconds a worker waits for a failed trial's retry to appear (failing and queueing are
+#: two writes) before it queues the retry itself; each worker adds up to as much again
+#: of its own, so two workers seldom queue the same retry at once.
 RETRY_WINDOW = 10.0
 
 
-def _retry_due(trial: Any, trials: list[Any], max_retry: int | None) -> bool:
-    """Whether a failed trial's retry is on its way but not yet in the study.
+def _retry_pending(trial: Any, trials: list[Any], max_retry: int | None) -> bool:
+    """Whether a failed trial is owed a retry that is not in the study yet.
 
     Failing a trial and queueing its retry are two storage writes (in Optuna's stale
     check and here alike). A worker that looks in between must not take the gap as free
-    room for a fresh trial: that meets the target and leaves the retry waiting for ever.
+    room for a fresh trial: that meets the target and leaves the retry unrun. A retry
+    still missing after a while (its failer died or lost the database in between) is
+    queued by whichever worker notices.
     """
     if trial.state.name != "FAIL" or not trial.params or trial.user_attrs.get("stage") == "surplus":
         return False
@@ -332,9 +338,23 @@ def _retry_due(trial: Any, trials: list[Any], max_retry: int | None) -> bool:
     history = [n for n in trial.system_attrs.get("retry_history", ()) if n != trial.number]
     if max_retry is not None and len(history) + 1 > max_retry:
         return False  # no retry will come
-    if trial.datetime_complete is None or time.time() - trial.datetime_complete.timestamp() > RETRY_WINDOW:
-        return False  # its failer died in between: go on without it
     return not any(t.number != trial.number and trial.number in t.system_attrs.get("retry_history", ()) for t in trials)
+
+
+class _Watch:
+    """Seconds since this worker first saw each trial in its current state.
+
+    Timed on this process's monotonic clock: the storage's datetimes are the writer's
+    (naive local time in an RDB), which other hosts cannot compare with their own.
+    """
+
+    def __init__(self, clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock = clock
+        self.first: dict[tuple[int, str], float] = {}
+
+    def __call__(self, trial: Any) -> float:
+        now = self.clock()
+        return now - self.first.setdefault((trial.number, trial.state.name), now)
 
 
 def _owner_state(trial: Any) -> str:
@@ -611,25 +631,33 @@ def run_worker(
     def snapshot() -> list[Any]:
         return retry(lambda: handle.get_trials(deepcopy=False))
 
+    watch = _Watch()
+    window = RETRY_WINDOW * (1.0 + (os.getpid() % 101) / 101.0)
+
+    def queue_retry(t: Any) -> None:
+        """Queue ``t``'s retry unless one is there (a repeat after a lost reply adds none)."""
+        if _retry_pending(t, handle.get_trials(deepcopy=False), max_retry):
+            callback(handle, copy.deepcopy(t))  # Optuna's callback appends to the trial's own history
+
     def fail_and_retry(trials_now: list[Any], which: Callable[[Any], bool]) -> int:
         """Fail the RUNNING trials ``which`` picks and queue their parameters again."""
         failed = 0
         for t in trials_now:
             if t.state == state.RUNNING and which(t):
                 try:
-                    handle.tell(t.number, state=state.FAIL)
+                    retry(partial(handle.tell, t.number, state=state.FAIL))
                 except (optuna.exceptions.UpdateFinishedTrialError, ValueError):
                     continue  # another worker failed it first, and retries it
                 failed += 1
                 if t.params:
-                    callback(handle, t)
+                    retry(partial(queue_retry, t))
         return failed
 
     def gone(t: Any) -> bool:
         """A running trial whose worker has gone: see the loop below."""
         if not beating and _owner_state(t) == "dead":
             return True
-        return _claim(t) is None and _age(t) > orphan_age
+        return _claim(t) is None and watch(t) > orphan_age
 
     def evaluate(trial: Any) -> Outcome:
         """Evaluate one trial and tell it (not if another worker failed it as stale meanwhile)."""
@@ -669,12 +697,19 @@ def run_worker(
             # Any storage: trials no worker claimed within the grace period (an ask whose
             # reply was lost with the connection, a worker killed between its ask and its
             # first heartbeat), which Optuna's stale check, going by heartbeats, never sees.
-            failed = retry(partial(fail_and_retry, trials_now, gone))  # safe to repeat: a FAIL is told once
+            failed = fail_and_retry(trials_now, gone)
             if failed:
                 trials_now = snapshot()
+            # failed trials still owed a retry: wait for it a while, then queue it here
+            due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
+            if any(watch(t) > window for t in due):
+                for t in due:
+                    if watch(t) > window:
+                        retry(partial(queue_retry, t))
+                trials_now = snapshot()
+                due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
             complete = [t for t in trials_now if t.state == state.COMPLETE]
             running = [t for t in trials_now if t.state == state.RUNNING]
-            due = [t for t in trials_now if _retry_due(t, trials_now, max_retry)]
             best = _best(complete, objective.measure.sense)
             best_value = best.value if best is not None else None
             if progress is not None:

@@ -232,8 +232,7 @@ class _Joint:
 def _joints(space: DesignSpace, plate: str, j: int, spacing: bool) -> _Joint:
     region: Region = space.base if plate == "base" else space.platform
     if region.kind == "fixed":  # as the design space builds it (made exactly symmetric under 3-fold)
-        built = space.build(space.initial()).geometry
-        pts = built.base_points if plate == "base" else built.platform_points
+        pts = space._plate(plate, region, {})
     else:  # the regions are about the start joints
         pts = space.start.base_points if plate == "base" else space.start.platform_points
     x, y, z = (float(v) for v in pts[j])

@@ -29,6 +29,7 @@ from ._criteria import equivalent_margin, frequencies_over, workspace_damping_sc
 from ._design import Design
 from ._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
 from ._model import assemble, is_proportional
+from ._optimize import _write
 from ._pareto import knee_point, non_dominated
 from ._problem import Problem, parse_problem
 from ._sizing import refine_worst_pose, size_damping_scale
@@ -1183,9 +1184,7 @@ def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
     for fig in figures:
         (folder / fig.name).write_bytes(fig.png)
     path = out / "report.html"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(_html(data, {f.name: f for f in figures}), encoding="utf-8")
-    tmp.replace(path)
+    _write(path, _html(data, {f.name: f for f in figures}))
     return path
 
 

@@ -155,7 +155,9 @@ class SDPResult:
         The objective in physical units.
     success : bool
     status : int
-        0 optimal, 1 inaccurate, 2 infeasible, 3 unbounded, 4 solver error.
+        0 optimal, 1 inaccurate, 2 infeasible, 3 unbounded, 4 solver error (of the
+        answer returned; :func:`sdp_refine`, a search, gives 0 once it has a design and
+        the last solve's status in ``message``).
     message : str
     solver : str
     verified : float or None
@@ -383,6 +385,7 @@ def allocate_damping(
         base = min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
         if base.fun is None:
             return base
+        start: tuple[int, str] = (base.status, f"{base.message} (proportional damping from the LMI)")
         xi0 = base.fun * (1 + 1e-6)
         delta = xi0 * k
         nu = np.full(len(poses), -2.0 / xi0)
@@ -392,6 +395,7 @@ def allocate_damping(
             raise OptionError("no damping of the legs over-damps these poses: check the model")
         delta = s_star * (1 + 1e-6) * k
         nu = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N).best_nu
+        start = (0, "proportional damping at Duffin's least factor")
     Kh, Nh = scales.stiffness_form(m.K), scales.inertia_form(m.N)
     Fh = scales.stiffness_form(F) / scales.time
     Wh = scales.lines(m.lines)
@@ -399,7 +403,7 @@ def allocate_damping(
     damping_unit = scales.stiffness * scales.time  # N s/m
     history = [float(np.sum(delta))]
     status, message, iterations = 0, "optimal", 0
-    kept = (0, "optimal")  # the status of the answer in hand (a later failed solve keeps it)
+    kept = start  # the status of the answer in hand (a later failed solve keeps it)
     for _ in range(max_iterations):
         nuh = nu * scales.time  # dimensionless certificates
         dh = cp.Variable(6, nonneg=True)

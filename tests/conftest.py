@@ -8,15 +8,22 @@ import re
 
 import numpy as np
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
+from hypothesis.errors import InvalidArgument
 
 import stewart_opt as so
 from stewart_opt.examples import example_platform
 
 # CI replays the same examples every run (a red CI run is then a change, not a draw) and
-# keeps no example database; elsewhere Hypothesis explores afresh each run.
-settings.register_profile("ci", derandomize=True, database=None)
-if os.environ.get("CI"):
+# keeps no example database; elsewhere Hypothesis explores afresh each run. Recent
+# Hypothesis has this "ci" profile built in (and loads it under CI); older, not.
+try:
+    settings.get_profile("ci")
+except InvalidArgument:
+    settings.register_profile(
+        "ci", derandomize=True, database=None, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+    )
+if os.environ.get("CI", "").lower() not in ("", "0", "false"):
     settings.load_profile("ci")
 
 

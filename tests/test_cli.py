@@ -188,6 +188,8 @@ def test_user_errors_are_one_line_and_exit_2(tmp_path, argv, needle):
         (["optimize", "p.toml", "--branch-time", "abc"], "stewart-opt optimize: error: argument --branch-time"),
         (["frobnicate"], "stewart-opt: error: argument COMMAND: invalid choice: 'frobnicate'"),
         (["size"], "stewart-opt size: error: the following arguments are required: problem"),
+        (["optimize", "p.toml", "--bogus"], "stewart-opt optimize: error: unrecognized arguments: --bogus"),
+        (["--bogus"], "stewart-opt: error: unrecognized arguments: --bogus"),
     ],
 )
 def test_usage_errors_are_one_line_too(argv, needle):

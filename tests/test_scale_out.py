@@ -58,7 +58,12 @@ def kill_while(proc: subprocess.Popen[str], evaluating: Callable[[], bool], time
     while time.monotonic() < deadline:
         if evaluating():
             os.kill(proc.pid, signal.SIGSTOP)
-            if evaluating():
+            try:
+                now = evaluating()
+            except BaseException:
+                proc.kill()  # never leave it stopped
+                raise
+            if now:
                 proc.kill()
                 proc.wait(timeout=30)
                 return
@@ -429,36 +434,62 @@ def test_workers_sharing_a_run_folder_write_whole_files(tmp_path):
 
 
 def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
-    """Failing a trial and queueing its retry are two writes: in between, the trial still
-    counts towards the target (for a while), so no fresh trial takes its place."""
-    from datetime import datetime, timedelta
+    """Failing a trial and queueing its retry are two writes: in between, the trial is
+    owed a retry (it counts towards the target, so no fresh trial takes its place)."""
+    from stewart_opt._distributed import _retry_callback, _retry_pending, _Watch
 
-    from stewart_opt._distributed import RETRY_WINDOW, _retry_callback, _retry_due
-
+    fail = optuna.trial.TrialState.FAIL
     dist = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
     study = optuna.create_study()
-    study.add_trial(
-        optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist)
-    )
+    study.add_trial(optuna.trial.create_trial(state=fail, params={"x": 0.5}, distributions=dist))
     failed = study.get_trials()[0]
-    assert _retry_due(failed, study.get_trials(), max_retry=3)
-    assert not _retry_due(failed, study.get_trials(), max_retry=0)  # no retry will come
-    old = optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist)
-    old.datetime_complete = datetime.now() - timedelta(seconds=RETRY_WINDOW + 1)
-    assert not _retry_due(old, [old], max_retry=3)  # its failer died in between
-    surplus = optuna.trial.create_trial(state=optuna.trial.TrialState.FAIL, user_attrs={"stage": "surplus"})
-    assert not _retry_due(surplus, [surplus], max_retry=3)
+    assert _retry_pending(failed, study.get_trials(), max_retry=3)
+    assert _retry_pending(failed, study.get_trials(), max_retry=None)
+    assert not _retry_pending(failed, study.get_trials(), max_retry=0)  # no retry will come
+    surplus = optuna.trial.create_trial(state=fail, user_attrs={"stage": "surplus"})
+    assert not _retry_pending(surplus, [surplus], max_retry=3)
     _retry_callback(3)(study, failed)
     trials = study.get_trials()
     assert trials[1].state.name == "WAITING" and trials[1].params == failed.params
-    assert not _retry_due(trials[0], trials, max_retry=3)  # its retry is queued
-    # the retry fails too: its own retry is due in turn, up to max_retry
+    assert not _retry_pending(trials[0], trials, max_retry=3)  # its retry is queued
+    # the retry fails too: its own retry is owed in turn, up to max_retry
+    again = optuna.trial.create_trial(
+        state=fail, params={"x": 0.5}, distributions=dist, system_attrs=dict(trials[1].system_attrs)
+    )
+    study.add_trial(again)
+    again = study.get_trials()[2]
+    assert _retry_pending(again, study.get_trials(), max_retry=2)
+    assert not _retry_pending(again, study.get_trials(), max_retry=1)
+    # waiting is timed on the worker's own clock, per trial and state
+    now = [100.0]
+    watch = _Watch(lambda: now[0])
+    assert watch(failed) == 0.0
+    now[0] = 104.5
+    assert watch(failed) == 4.5 and watch(again) == 0.0
+
+
+def test_a_retry_lost_between_fail_and_queue_is_queued_by_a_worker(tmp_path, monkeypatch):
+    """A trial failed by a worker that died before queueing its retry: the next worker
+    waits a little, queues the retry itself and runs it; the target stays exact."""
+    import stewart_opt._distributed as dist
+
+    monkeypatch.setattr(dist, "RETRY_WINDOW", 0.3)
+    path = problem_file(tmp_path, trials=2)
+    results = tmp_path / "results"
+    so.run_worker(None, "lost", problem=so.load_problem(path), create=True, trials=2, results_dir=results)
+    url = str(results / "example-hexapod" / "lost" / "study.journal")
+    study = optuna.load_study(study_name="lost", storage=so._optimize._storage(url, results))
+    done = study.get_trials()[1]
+    point = {k: v * 1.01 for k, v in done.params.items()}  # a point of its own, failed with no retry
     study.add_trial(
         optuna.trial.create_trial(
-            state=optuna.trial.TrialState.FAIL, params={"x": 0.5}, distributions=dist,
-            system_attrs=dict(trials[1].system_attrs),
+            state=optuna.trial.TrialState.FAIL, params=point, distributions=done.distributions,
+            user_attrs={"stage": "search"},
         )
     )  # fmt: skip
-    again = study.get_trials()[2]
-    assert _retry_due(again, study.get_trials(), max_retry=2)
-    assert not _retry_due(again, study.get_trials(), max_retry=1)
+    r = so.run_worker(url, "lost", trials=3, results_dir=results)
+    trials = trials_of(url, "lost")
+    assert states(trials) == {"COMPLETE": 3, "FAIL": 1}, states(trials)
+    retried = [t for t in trials if t.system_attrs.get("failed_trial") == 2]
+    assert len(retried) == 1 and retried[0].state.name == "COMPLETE" and retried[0].params == point
+    assert r.nfev == 3 and r.nit == 1  # the study's complete trials; this worker ran the retry only
