@@ -250,17 +250,13 @@ class DesignSpace:
     def _plate(self, plate: str, region: Region, values: dict[str, float]) -> NDArray[np.float64]:
         pts = self._start_points(plate).copy()
         if region.kind == "fixed":
-            if self.symmetry == "3-fold":
-                # the nearest exactly symmetric plate (the mean of its three turned copies):
-                # the design is then 3-fold symmetric as asked, which the relaxation assumes
-                turns = [_rot_z(np.deg2rad(-120.0 * k)) for k in range(3)]
-                mean = sum(pts[2 * k : 2 * k + 2] @ turns[k].T for k in range(3)) / 3.0
-                for k in range(3):
-                    pts[2 * k : 2 * k + 2] = mean @ _rot_z(np.deg2rad(120.0 * k)).T
-            return pts
+            if self.symmetry != "3-fold":
+                return pts
+            # the nearest exactly symmetric plate: joints 0-1 become the mean of the three
+            # pairs turned back, and their copies follow below (the relaxation assumes it)
+            pts[0:2] = sum(pts[2 * k : 2 * k + 2] @ _rot_z(np.deg2rad(-120.0 * k)).T for k in range(3)) / 3.0
         r, theta, z = self._start_polar(plate)
-        free = list(self._free_joints())
-        for j in free:
+        for j in self._free_joints() if region.kind != "fixed" else ():
             if region.kind in ("circle", "annulus"):
                 angle = np.deg2rad(values[f"{plate}_{j}_angle_deg"])
                 radius = values[f"{plate}_{j}_radius"] if region.kind == "annulus" else r[j]

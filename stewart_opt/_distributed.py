@@ -702,10 +702,10 @@ def run_worker(
                 trials_now = snapshot()
             # failed trials still owed a retry: wait for it a while, then queue it here
             due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
-            if any(watch(t) > window for t in due):
-                for t in due:
-                    if watch(t) > window:
-                        retry(partial(queue_retry, t))
+            late = [t for t in due if watch(t) > window]
+            for t in late:
+                retry(partial(queue_retry, t))
+            if late:
                 trials_now = snapshot()
                 due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
             complete = [t for t in trials_now if t.state == state.COMPLETE]

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from ._catalogue import DesignEvaluation, Measure, measure
 from ._criteria import equivalent_margin
 from ._design import Design, DesignSpace, Parameter
+from ._model import is_proportional
 from ._pareto import knee_point, non_dominated
 from ._poses import Poses
 from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
@@ -949,8 +950,7 @@ def _finish(
     else:
         design = objective.space.build(best.params)
         xi = design.legs.xi
-        paper = problem.extensions is None or problem.extensions.empty
-        if paper and xi is not None:  # one ratio delta/k: the closed form on mu_min
+        if xi is not None and is_proportional(design.legs, problem.extensions):  # the closed form on mu_min
             worst, _, _, _ = refine_worst_pose(
                 design.geometry,
                 problem.body,

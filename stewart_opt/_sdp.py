@@ -594,14 +594,7 @@ def sdp_refine(
     SDP predicts no gain. A free ``xi`` is held fixed (it does not change ``mu_min``).
     """
     cp = _cvxpy()
-    settings = objective.settings
-    names = getattr(settings, "objectives", None) or (settings.objective,)
-    if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
-        raise OptionError(
-            f"the SDP refinement targets mu_min: objective {', '.join(names)} is not one of "
-            f"{', '.join(MU_MIN_MEASURES)}"
-        )
-    _require_paper_model(objective, "SDP")
+    _require_refinable(objective, "SDP")
     evaluate = evaluate or objective.evaluate
     sign = objective.sign
     free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
@@ -724,7 +717,15 @@ class SmoothResult:
 SMOOTH_STAGES: tuple[tuple[float, float], ...] = ((5.0, 1e2), (20.0, 1e3), (100.0, 1e4), (500.0, 1e5), (2000.0, 1e6))
 
 
-def _require_paper_model(objective: DesignObjective, which: str) -> None:
+def _require_refinable(objective: DesignObjective, which: str) -> None:
+    """The refinements target ``mu_min`` of the paper's model: refuse anything else."""
+    settings = objective.settings
+    names = getattr(settings, "objectives", None) or (settings.objective,)
+    if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
+        raise OptionError(
+            f"the {which} refinement targets mu_min: objective {', '.join(names)} is not one of "
+            f"{', '.join(MU_MIN_MEASURES)}"
+        )
     extensions = objective.problem.extensions
     if extensions is not None and not extensions.empty:
         raise OptionError(
@@ -774,14 +775,7 @@ def smooth_refine(
     """
     from scipy.optimize import minimize
 
-    settings = objective.settings
-    names = getattr(settings, "objectives", None) or (settings.objective,)
-    if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
-        raise OptionError(
-            f"the smooth refinement targets mu_min: objective {', '.join(names)} is not one of "
-            f"{', '.join(MU_MIN_MEASURES)}"
-        )
-    _require_paper_model(objective, "smooth")
+    _require_refinable(objective, "smooth")
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
     u0 = objective.to_unit(values)
     count = 0
