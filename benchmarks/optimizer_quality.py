@@ -34,8 +34,8 @@ import numpy as np
 from scipy.optimize import differential_evolution
 
 import stewart_opt as so
-from stewart_opt._optimize import DesignObjective
 from stewart_opt.examples import example_path
+from stewart_opt.problem import DesignObjective
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 
 import stewart_opt as so
-from stewart_opt._hybrid import mu_min_squared
-from stewart_opt._optimize import DesignObjective
 from stewart_opt.examples import example_path
+from stewart_opt.optimization._methods import mu_min_squared
+from stewart_opt.problem import DesignObjective
 
 ROOT = Path(__file__).resolve().parent.parent
 PROBLEMS = [example_path(), *sorted((ROOT / "problems").glob("*.toml")), ROOT / "tests" / "data" / "relax-disc.toml"]
@@ -46,7 +46,7 @@ def hull_estimate(problem: so.Problem, pose: so.Poses, lines: int = 4000, seed: 
     Returns ``t`` (1/s^2) and how many lines carry weight."""
     import cvxpy as cp
 
-    from stewart_opt import _sdp
+    from stewart_opt.convex import _lmi as _sdp
 
     space, _ = problem.require_design()
     assert space.base.radius is not None and space.platform.radius is not None

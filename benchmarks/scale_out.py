@@ -116,7 +116,7 @@ def main() -> None:
                 return str(args.url)
 
             space, settings = problem.require_design()
-            from stewart_opt._optimize import DesignObjective
+            from stewart_opt.problem import DesignObjective
 
             objective = DesignObjective(problem, space, settings)
             objective.evaluate(space.initial())
@@ -139,7 +139,7 @@ def main() -> None:
 
             overhead_storages["journal file"] = JournalStorage(JournalFileBackend(str(folder / "overhead.journal")))
             if args.storage == "postgres":
-                from stewart_opt._distributed import open_storage
+                from stewart_opt.distributed._worker import open_storage
 
                 pg = fresh("overhead")
                 overhead_storages["PostgreSQL"] = open_storage(pg, heartbeat_interval=None)

@@ -34,7 +34,7 @@ def hybrid_table(trials: int) -> None:
     the wall time is the hybrid's whole run, relaxation and branching included."""
     import optuna
 
-    from stewart_opt._hybrid import mu_min_squared
+    from stewart_opt.optimization._methods import mu_min_squared
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     print(f"\nbound / best / gap: hybrid ({trials} trials) against black-box search in the same wall time")

@@ -11,15 +11,8 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from . import errors
-from ._actuators import (
-    HydraulicActuator,
-    PneumaticActuator,
-    orifice_damping,
-    turbulent_flow_pressure_coefficient,
-)
-from ._analysis import PoseAnalysis, WorkspaceAnalysis, analyze_pose, analyze_workspace, slowest_decay_rate
-from ._catalogue import MEASURES, Bound, DesignEvaluation, Measure, measure
-from ._criteria import (
+from .analysis._analyze import PoseAnalysis, WorkspaceAnalysis, analyze_pose, analyze_workspace, slowest_decay_rate
+from .analysis._criteria import (
     Q0,
     DampingScale,
     DuffinResult,
@@ -40,11 +33,7 @@ from ._criteria import (
     workspace_margin,
     workspace_mu_min,
 )
-from ._design import Design, DesignSpace, Parameter, Region
-from ._distributed import StudyRun, list_studies, load_run, run_worker
-from ._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
-from ._hybrid import METHODS, optimize
-from ._modal import (
+from .analysis._modal import (
     DampedSpectrum,
     HarmonicScrews,
     ImpulseResponse,
@@ -62,7 +51,41 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
-from ._model import (
+from .analysis._sizing import (
+    ScaleSizingResult,
+    SizingResult,
+    WorstPose,
+    refine_worst_pose,
+    size_damping,
+    size_damping_scale,
+)
+from .convex._lmi import (
+    MU_MIN_MEASURES,
+    SDPResult,
+    allocate_damping,
+    allocate_stiffness,
+    min_damping_lmi,
+    sdp_refine,
+    size_damping_per_leg,
+)
+from .convex._relaxation import (
+    ALL_CUTS,
+    BOUNDED_MEASURES,
+    RelaxationResult,
+    branch_and_bound,
+    geometry_bound,
+    relaxation_applies,
+    round_relaxation,
+)
+from .distributed._worker import StudyRun, list_studies, load_run, run_worker
+from .model._actuators import (
+    HydraulicActuator,
+    PneumaticActuator,
+    orifice_damping,
+    turbulent_flow_pressure_coefficient,
+)
+from .model._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
+from .model._matrices import (
     JointFriction,
     Legs,
     LoadStiffness,
@@ -81,10 +104,13 @@ from ._model import (
     stiffness_matrix,
     strut_inertia_matrix,
 )
-from ._optimize import OptimizeResult, RunPlan, list_runs
-from ._pareto import knee_point, non_dominated
-from ._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
-from ._problem import (
+from .model._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
+from .model._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
+from .optimization._blackbox import OptimizeResult, RunPlan, list_runs
+from .optimization._methods import METHODS, optimize
+from .optimization._pareto import knee_point, non_dominated
+from .problem._evaluation import DesignEvaluation
+from .problem._file import (
     MULTI_OBJECTIVE_SAMPLERS,
     OPTIMIZE_SAMPLERS,
     OptimizeSettings,
@@ -93,34 +119,9 @@ from ._problem import (
     load_problem,
     parse_problem,
 )
-from ._relax import (
-    ALL_CUTS,
-    BOUNDED_MEASURES,
-    RelaxationResult,
-    branch_and_bound,
-    geometry_bound,
-    relaxation_applies,
-    round_relaxation,
-)
-from ._report import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
-from ._sdp import (
-    MU_MIN_MEASURES,
-    SDPResult,
-    allocate_damping,
-    allocate_stiffness,
-    min_damping_lmi,
-    sdp_refine,
-    size_damping_per_leg,
-)
-from ._sizing import (
-    ScaleSizingResult,
-    SizingResult,
-    WorstPose,
-    refine_worst_pose,
-    size_damping,
-    size_damping_scale,
-)
-from ._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
+from .problem._measures import MEASURES, Bound, Measure, measure
+from .problem._space import Design, DesignSpace, Parameter, Region
+from .report._html import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
 
 try:
     __version__ = version("stewart-opt")

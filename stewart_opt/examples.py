@@ -6,11 +6,11 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
-from ._geometry import Geometry
-from ._model import Legs, RigidBody
-from ._poses import Poses
-from ._problem import Problem, load_problem
-from ._workspace import Workspace
+from .model._geometry import Geometry
+from .model._matrices import Legs, RigidBody
+from .model._poses import Poses
+from .model._workspace import Workspace
+from .problem._file import Problem, load_problem
 
 __all__ = ["ExamplePlatform", "example_path", "example_problem", "example_platform"]
 

@@ -19,9 +19,27 @@ ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "data" / "golden"
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 # Keys whose values change from run to run (time, place, versions), left out of the comparison.
-VOLATILE = {"run_dir", "wall_time_s", "wall_time_total_s", "versions", "storage", "created", "finished",
-            "started", "report", "files", "journal", "problem_file", "duration_s", "seconds", "time_s",
-            "elapsed_s", "datetime_start", "datetime_complete", "path"}
+VOLATILE = {
+    "run_dir",
+    "wall_time_s",
+    "wall_time_total_s",
+    "versions",
+    "storage",
+    "created",
+    "finished",
+    "started",
+    "report",
+    "files",
+    "journal",
+    "problem_file",
+    "duration_s",
+    "seconds",
+    "time_s",
+    "elapsed_s",
+    "datetime_start",
+    "datetime_complete",
+    "path",
+}
 
 
 def commands(results: Path) -> dict[str, list[str]]:
@@ -33,8 +51,20 @@ def commands(results: Path) -> dict[str, list[str]]:
         out[f"{name}.size"] = ["size", str(path), "--json"]
         if "design" not in tomllib.loads(path.read_text()):
             continue
-        out[f"{name}.optimize"] = ["optimize", str(path), "--trials", "6", "--method", "blackbox", "--seed", "1",
-                                   "--quiet", "--json", "--results", str(results)]
+        out[f"{name}.optimize"] = [
+            "optimize",
+            str(path),
+            "--trials",
+            "6",
+            "--method",
+            "blackbox",
+            "--seed",
+            "1",
+            "--quiet",
+            "--json",
+            "--results",
+            str(results),
+        ]
     return out
 
 

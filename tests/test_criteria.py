@@ -91,7 +91,7 @@ def test_numba_and_numpy_paths_agree(example, struts):
 @pytest.mark.parametrize("quantile", [0.0, 0.3, 0.9])
 def test_fast_check_flags_exactly_the_low_poses(asymmetric, struts, quantile):
     """The compiled Cholesky test flags mu_min^2 <= U; compare with eigenvalues per pose."""
-    from stewart_opt import _kernels
+    from stewart_opt.analysis import _kernels as _kernels
 
     geometry, body, legs, poses = asymmetric
     m = so.assemble(geometry, body, legs, poses, struts=struts)

@@ -32,7 +32,6 @@ from stewart_opt import (
     semi_regular,
     workspace_margin,
 )
-from stewart_opt._model import MAX_LEG_DAMPING, MAX_LEG_STIFFNESS
 from stewart_opt._validate import real_number
 from stewart_opt.errors import (
     CoincidentJointsError,
@@ -46,6 +45,7 @@ from stewart_opt.errors import (
     StewartOptError,
     ZeroLengthLegError,
 )
+from stewart_opt.model._matrices import MAX_LEG_DAMPING, MAX_LEG_STIFFNESS
 
 
 @contextmanager
@@ -639,7 +639,7 @@ def test_absurd_leg_stiffness_and_damping() -> None:
 
 
 def test_legs_xi_uses_the_proportional_tolerance_of_the_modal_functions() -> None:
-    from stewart_opt._model import PROPORTIONAL_RTOL
+    from stewart_opt.model._matrices import PROPORTIONAL_RTOL
 
     assert PROPORTIONAL_RTOL == 1e-9
     k = np.array([1e7, 2e7, 1.5e7, 1e7, 1e7, 1e7])

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 
 import stewart_opt as so
-from stewart_opt._hybrid import mu_min_squared
 from stewart_opt.cli import main
 from stewart_opt.errors import OptionError
+from stewart_opt.optimization._methods import mu_min_squared
 
 pytestmark = [pytest.mark.sdp, pytest.mark.optuna]
 ROOT = Path(__file__).resolve().parent.parent
@@ -56,7 +56,7 @@ def test_sdp_method_is_rounding_and_refinement_only(disc_runs):
 def test_rounded_start_points_beat_the_start_design(disc_runs):
     problem, hybrid, _, _ = disc_runs
     space, settings = problem.require_design()
-    start = so._optimize.DesignObjective(problem, space, settings).evaluate(space.initial())
+    start = so.problem.DesignObjective(problem, space, settings).evaluate(space.initial())
     rounded = [
         float(r["objective"]) for r in _rows(hybrid.run_dir) if r["stage"] == "rounding" and r["feasible"] == "True"
     ]
@@ -103,11 +103,11 @@ def _rows(run_dir):
 
 
 def test_smooth_refine_never_returns_a_worse_design():
-    from stewart_opt._sdp import smooth_refine
+    from stewart_opt.convex._lmi import smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
     space, settings = problem.require_design()
-    objective = so._optimize.DesignObjective(problem, space, settings)
+    objective = so.problem.DesignObjective(problem, space, settings)
     start = objective.evaluate(space.initial())
     r = smooth_refine(objective, space.initial())
     after = objective.evaluate(r.x)
@@ -125,11 +125,11 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     used to stall the refinement near 18.757 Hz."""
     import numpy as np
 
-    from stewart_opt._sdp import sdp_refine, smooth_refine
+    from stewart_opt.convex._lmi import sdp_refine, smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
     space, settings = problem.require_design()
-    objective = so._optimize.DesignObjective(problem, space, settings)
+    objective = so.problem.DesignObjective(problem, space, settings)
     start = objective.from_unit(np.random.default_rng(0).random(len(objective.parameters)))
     polished = smooth_refine(objective, start)
     r = sdp_refine(objective, polished.x, max_steps=40)
@@ -174,12 +174,12 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
 
 
 def test_the_refinements_work_on_the_papers_model_only():
-    from stewart_opt._model import ModelExtensions
-    from stewart_opt._sdp import sdp_refine, smooth_refine
+    from stewart_opt.convex._lmi import sdp_refine, smooth_refine
+    from stewart_opt.model._matrices import ModelExtensions
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")
     space, settings = problem.require_design()
-    objective = so._optimize.DesignObjective(problem, space, settings)
+    objective = so.problem.DesignObjective(problem, space, settings)
     for refine in (smooth_refine, sdp_refine):
         with pytest.raises(OptionError, match="paper's model: this problem has hydraulic actuators"):
             refine(objective, space.initial())
@@ -189,6 +189,6 @@ def test_the_refinements_work_on_the_papers_model_only():
     plain = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
     plain = dataclasses.replace(plain, extensions=ModelExtensions())
     space, settings = plain.require_design()
-    objective = so._optimize.DesignObjective(plain, space, settings)
+    objective = so.problem.DesignObjective(plain, space, settings)
     r = sdp_refine(objective, space.initial(), max_steps=0)
     assert r.success and r.status == 0 and r.details["steps"] == 0

@@ -15,9 +15,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
-from stewart_opt._optimize import DesignObjective
 from stewart_opt.cli import main
 from stewart_opt.examples import example_path
+from stewart_opt.problem import DesignObjective
 
 pytestmark = pytest.mark.optuna
 

@@ -10,8 +10,8 @@ from hypothesis.extra.numpy import arrays
 from numpy.testing import assert_allclose, assert_array_equal
 
 import stewart_opt as so
-from stewart_opt._pareto import _CHUNK
 from stewart_opt.errors import NonFiniteError, OptionError, ShapeError
+from stewart_opt.optimization._pareto import _CHUNK
 
 
 def brute_force(f: np.ndarray) -> np.ndarray:

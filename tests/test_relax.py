@@ -10,10 +10,10 @@ import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
-from stewart_opt._criteria import Q0
-from stewart_opt._optimize import DesignObjective
-from stewart_opt._problem import OptimizeSettings
+from stewart_opt.analysis._criteria import Q0
 from stewart_opt.errors import OptionError
+from stewart_opt.problem import DesignObjective
+from stewart_opt.problem._file import OptimizeSettings
 
 pytestmark = pytest.mark.sdp
 ROOT = Path(__file__).resolve().parent.parent
@@ -203,7 +203,7 @@ def _inside(joint, xy):
     ],
 )
 def test_branching_pieces_cover_their_region_and_shrink(joint):
-    from stewart_opt._relax import _Joint, _split
+    from stewart_opt.convex._relaxation import _Joint, _split
 
     parent = _Joint("platform", 0.0, joint.pop("kind"), (0.2, 0.0), box=joint.pop("box", None), **joint)
     extent, parts = _split(parent)
@@ -284,7 +284,7 @@ def test_branch_and_bound_takes_numpy_numbers(disc):
 
 
 def test_mu_min_squared_of_a_zero_min_xi_is_infinite():
-    from stewart_opt._relax import mu_min_squared
+    from stewart_opt.convex._relaxation import mu_min_squared
 
     assert mu_min_squared("min_xi", 0.0, 1.0) == np.inf
     assert mu_min_squared("min_xi", 0.01, 1.0) == pytest.approx(4e4, rel=1e-12)

@@ -410,7 +410,7 @@ def test_report_of_a_postgresql_study(tmp_path, pg_url, capsys):
 
 
 def _write_many(path: str, tag: int) -> None:
-    from stewart_opt._optimize import _write
+    from stewart_opt.optimization._blackbox import _write
 
     for k in range(200):
         _write(Path(path), f"{tag} {k}\n" * 2000)
@@ -436,7 +436,7 @@ def test_workers_sharing_a_run_folder_write_whole_files(tmp_path):
 def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
     """Failing a trial and queueing its retry are two writes: in between, the trial is
     owed a retry (it counts towards the target, so no fresh trial takes its place)."""
-    from stewart_opt._distributed import _retry_callback, _retry_pending, _Watch
+    from stewart_opt.distributed._worker import _retry_callback, _retry_pending, _Watch
 
     fail = optuna.trial.TrialState.FAIL
     dist = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
@@ -471,14 +471,14 @@ def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
 def test_a_retry_lost_between_fail_and_queue_is_queued_by_a_worker(tmp_path, monkeypatch):
     """A trial failed by a worker that died before queueing its retry: the next worker
     waits a little, queues the retry itself and runs it; the target stays exact."""
-    import stewart_opt._distributed as dist
+    import stewart_opt.distributed._worker as dist
 
     monkeypatch.setattr(dist, "RETRY_WINDOW", 0.3)
     path = problem_file(tmp_path, trials=2)
     results = tmp_path / "results"
     so.run_worker(None, "lost", problem=so.load_problem(path), create=True, trials=2, results_dir=results)
     url = str(results / "example-hexapod" / "lost" / "study.journal")
-    study = optuna.load_study(study_name="lost", storage=so._optimize._storage(url, results))
+    study = optuna.load_study(study_name="lost", storage=so.optimization._blackbox._storage(url, results))
     done = study.get_trials()[1]
     point = {k: v * 1.01 for k, v in done.params.items()}  # a point of its own, failed with no retry
     study.add_trial(

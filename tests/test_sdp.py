@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
-from stewart_opt import _sdp
+from stewart_opt.convex import _lmi as _sdp
 from stewart_opt.examples import example_path
 
 pytestmark = pytest.mark.sdp
@@ -112,7 +112,7 @@ def test_constraint_generation_with_tiny_batches_terminates():
 
 
 def test_sdp_refine_improves_a_start_design_and_never_worsens_it():
-    from stewart_opt._optimize import DesignObjective
+    from stewart_opt.problem import DesignObjective
 
     p = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
     space, settings = p.require_design()
@@ -137,7 +137,7 @@ def test_sdp_refine_improves_a_start_design_and_never_worsens_it():
 
 
 def test_sdp_refine_refuses_measures_it_cannot_target():
-    from stewart_opt._optimize import DesignObjective
+    from stewart_opt.problem import DesignObjective
 
     p = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # settling_rate
     space, settings = p.require_design()

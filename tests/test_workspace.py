@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
-from stewart_opt._workspace import MAX_SAMPLES, limit_excess
+from stewart_opt.model._workspace import MAX_SAMPLES, limit_excess
 
 BOUNDS = [[-0.02, 0.02], [-0.01, 0.03], [0.0, 0.0], [-0.1, 0.1], [-0.05, 0.05], [-0.2, 0.2]]
 

@@ -23,18 +23,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._analysis import feasible_poses, slowest_decay_rate
-from ._catalogue import MEASURES, measure
-from ._criteria import equivalent_margin, frequencies_over, workspace_damping_scale
-from ._design import Design
-from ._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
-from ._model import assemble, is_proportional
-from ._optimize import _write
-from ._pareto import knee_point, non_dominated
-from ._problem import Problem, parse_problem
-from ._sizing import refine_worst_pose, size_damping_scale
-from ._workspace import AXES, Workspace, check_limits
-from .errors import OptionError, RunFolderError
+from .._imports import optional
+from ..analysis._analyze import feasible_poses, slowest_decay_rate
+from ..analysis._criteria import equivalent_margin, frequencies_over, workspace_damping_scale
+from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
+from ..analysis._sizing import refine_worst_pose, size_damping_scale
+from ..errors import OptionError, RunFolderError
+from ..model._matrices import assemble, is_proportional
+from ..model._workspace import AXES, Workspace, check_limits
+from ..optimization._blackbox import _write
+from ..optimization._pareto import knee_point, non_dominated
+from ..problem._file import Problem, parse_problem
+from ..problem._measures import MEASURES, measure
+from ..problem._space import Design
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures", "build_report", "render_report", "write_report"]
 
@@ -626,10 +627,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
 
 
 def _pyplot() -> Any:
-    try:
-        import matplotlib
-    except ImportError:
-        raise ImportError("the report draws its figures with matplotlib: pip install 'stewart-opt[report]'") from None
+    matplotlib = optional("matplotlib")
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 

@@ -16,8 +16,8 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from . import __version__
-from .errors import OptionError, StewartOptError, StorageUnavailableError
+from .. import __version__
+from ..errors import OptionError, StewartOptError, StorageUnavailableError
 
 __all__ = ["main", "build_parser"]
 
@@ -150,7 +150,7 @@ def _render_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 
 
 def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
-    from ._analysis import analyze_pose, analyze_workspace
+    from ..analysis._analyze import analyze_pose, analyze_workspace
 
     pose = analyze_pose(problem.geometry, problem.body, problem.legs, problem.pose, problem.struts, problem.extensions)
     doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.to_dict()}
@@ -176,7 +176,7 @@ def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from ._problem import load_problem
+    from ..problem._file import load_problem
 
     return load_problem(args.problem)
 
@@ -186,7 +186,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _cmd_example(args: argparse.Namespace) -> int:
-    from .examples import example_path, example_problem
+    from ..examples import example_path, example_problem
 
     if args.print:
         print(Path(example_path()).read_text(encoding="utf-8"), end="")
@@ -226,7 +226,7 @@ def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 
 
 def _cmd_size(args: argparse.Namespace) -> int:
-    from ._sizing import size_damping, size_damping_scale
+    from ..analysis._sizing import size_damping, size_damping_scale
 
     problem = _load(args)
     options = dict(
@@ -264,7 +264,7 @@ def _cmd_size(args: argparse.Namespace) -> int:
 def _per_leg(problem: Any, common_total: float, decisive: Any) -> dict[str, Any]:
     """Per-leg damping by the SDP certificate, next to the common-factor answer."""
     try:
-        from ._sdp import size_damping_per_leg
+        from ..convex._lmi import size_damping_per_leg
 
         r = size_damping_per_leg(
             problem.geometry,
@@ -404,7 +404,7 @@ def _branch_text(summary: dict[str, Any]) -> str:
 
 
 def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
-    from ._distributed import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
+    from ..distributed._worker import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 
     interval = args.heartbeat_interval
     return {
@@ -434,8 +434,8 @@ def _print_branch(nodes: int, bound: float | None) -> None:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from ._distributed import run_worker
-    from ._hybrid import METHODS, optimize
+    from ..distributed._worker import run_worker
+    from ..optimization._methods import METHODS, optimize
 
     if args.method not in METHODS:
         raise OptionError(f"--method {args.method!r} is unknown: choose one of {', '.join(METHODS)}")
@@ -492,7 +492,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def _cmd_worker(args: argparse.Namespace) -> int:
-    from ._distributed import run_worker
+    from ..distributed._worker import run_worker
 
     problem = _load(args) if args.problem else None
 
@@ -515,7 +515,7 @@ def _cmd_worker(args: argparse.Namespace) -> int:
 
 
 def _cmd_runs(args: argparse.Namespace) -> int:
-    from ._optimize import list_runs
+    from ..optimization._blackbox import list_runs
 
     if args.storage is not None:
         return _studies(args)
@@ -539,7 +539,7 @@ def _cmd_runs(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from ._report import build_report, render_report
+    from ..report._html import build_report, render_report
 
     run = args.run
     if (args.storage is None) != (args.study is None):
@@ -547,7 +547,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.storage is not None:
         if run is not None:
             raise OptionError("report takes a run folder or --storage/--study, not both")
-        from ._distributed import _folder_name, load_run
+        from ..distributed._worker import _folder_name, load_run
 
         study = load_run(storage=args.storage, study=args.study)
         # A run folder of the study (as a worker leaving it writes one), then its report.
@@ -570,7 +570,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _studies(args: argparse.Namespace) -> int:
-    from ._distributed import list_studies, redact_url
+    from ..distributed._worker import list_studies, redact_url
 
     rows = list_studies(args.storage)
     if args.json:

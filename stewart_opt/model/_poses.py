@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import as_float_array, frozen
-from .errors import PoseError, ShapeError
+from .._validate import as_float_array, frozen
+from ..errors import PoseError, ShapeError
 
 __all__ = ["Poses", "rpy_to_matrix", "matrix_to_rpy", "quaternion_to_matrix"]
 

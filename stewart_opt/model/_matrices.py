@@ -7,11 +7,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validate import as_float_array, frozen, per_leg, real_number
+from ..errors import InertiaError, LegParameterError, SingularConfigurationError
 from ._actuators import Actuator
 from ._geometry import Geometry, leg_lines, leg_vectors, platform_joints
 from ._poses import Poses, rpy_to_matrix
-from ._validate import as_float_array, frozen, per_leg, real_number
-from .errors import InertiaError, LegParameterError, SingularConfigurationError
 
 __all__ = [
     "RigidBody",

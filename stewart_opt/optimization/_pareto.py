@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import NonFiniteError, OptionError, ShapeError
+from ..errors import NonFiniteError, OptionError, ShapeError
 
 __all__ = ["non_dominated", "knee_point", "to_minimisation"]
 

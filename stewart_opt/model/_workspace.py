@@ -9,10 +9,10 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validate import as_float_array, real_number
+from ..errors import WorkspaceError
 from ._geometry import Geometry, leg_vectors
 from ._poses import Poses, rpy_to_matrix
-from ._validate import as_float_array, real_number
-from .errors import WorkspaceError
 
 __all__ = ["Workspace", "Limits", "Feasibility", "SAMPLERS", "AXES", "check_limits", "limit_excess"]
 

@@ -13,10 +13,10 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from ._geometry import Geometry, leg_vectors, semi_regular
-from ._model import Legs
-from ._poses import rpy_to_matrix
-from .errors import OptionError
+from ..errors import OptionError
+from ..model._geometry import Geometry, leg_vectors, semi_regular
+from ..model._matrices import Legs
+from ..model._poses import rpy_to_matrix
 
 __all__ = ["Parameter", "Region", "DesignSpace", "Design", "SEMI_REGULAR_PARAMETERS", "REGIONS"]
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._validate import real_number
-from .errors import LegParameterError
+from .._validate import real_number
+from ..errors import LegParameterError
 
 __all__ = [
     "HydraulicActuator",

@@ -19,17 +19,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._actuators import (
+from ..errors import OptionError, ProblemFileError, StewartOptError
+from ..model._actuators import (
     Actuator,
     HydraulicActuator,
     PneumaticActuator,
     orifice_damping,
     turbulent_flow_pressure_coefficient,
 )
-from ._catalogue import Bound, measure
-from ._design import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
-from ._geometry import Geometry, cubic, leg_lengths, semi_regular
-from ._model import (
+from ..model._geometry import Geometry, cubic, leg_lengths, semi_regular
+from ..model._matrices import (
     MAX_LEG_DAMPING,
     MAX_LEG_STIFFNESS,
     JointFriction,
@@ -39,9 +38,10 @@ from ._model import (
     StaticLoad,
     StrutInertia,
 )
-from ._poses import ROTATION_TOL, Poses, rpy_to_matrix
-from ._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
-from .errors import OptionError, ProblemFileError, StewartOptError
+from ..model._poses import ROTATION_TOL, Poses, rpy_to_matrix
+from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
+from ._measures import Bound, measure
+from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
 
 __all__ = [
     "Problem",

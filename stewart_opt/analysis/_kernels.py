@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from ._geometry import COINCIDENT_RTOL, Geometry, zero_length_message
-from ._model import Legs, RigidBody, StrutInertia
-from ._poses import Poses
-from .errors import ZeroLengthLegError
+from ..errors import ZeroLengthLegError
+from ..model._geometry import COINCIDENT_RTOL, Geometry, zero_length_message
+from ..model._matrices import Legs, RigidBody, StrutInertia
+from ..model._poses import Poses
 
 try:
     import numba

@@ -23,16 +23,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._analysis import feasible_poses
-from ._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
-from ._geometry import Geometry, leg_lines
-from ._modal import _reduced
-from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, stiffness_matrix
-from ._optimize import DesignObjective, Outcome
-from ._poses import Poses
-from ._validate import per_leg
-from ._workspace import Limits, Workspace
-from .errors import OptionError, StewartOptError
+from .._imports import optional
+from .._validate import per_leg
+from ..analysis._analyze import feasible_poses
+from ..analysis._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
+from ..analysis._modal import _reduced
+from ..errors import OptionError, StewartOptError
+from ..model._geometry import Geometry, leg_lines
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, stiffness_matrix
+from ..model._poses import Poses
+from ..model._workspace import Limits, Workspace
+from ..problem._objective import DesignObjective, Outcome
 
 __all__ = [
     "SDPResult",
@@ -73,11 +74,7 @@ def _verdict(status: int, message: str, discrepancy: float) -> tuple[bool, str]:
 
 
 def _cvxpy() -> Any:
-    try:
-        import cvxpy
-    except ImportError:  # pragma: no cover - cvxpy is a dependency of the sdp extra
-        raise ImportError("the SDP formulations need cvxpy and clarabel: pip install 'stewart-opt[sdp]'") from None
-    return cvxpy
+    return optional("cvxpy")
 
 
 @dataclass(frozen=True, eq=False)
@@ -254,7 +251,7 @@ def min_damping_lmi(
         xi = float(np.sqrt(t.value)) * scales.time
         if P <= max_poses:
             break
-        from . import _kernels
+        from ..analysis import _kernels
 
         # poses whose mu_min^2 falls below 4/xi^2 (by more than the solver's tolerance)
         violated = _kernels.below_bound(geometry, body, legs, poses, struts, 4.0 / xi**2 * (1 - 1e-7))

@@ -8,8 +8,12 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import EmptyWorkspaceError, SingularConfigurationError
+from ..model._geometry import Geometry
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, is_proportional
+from ..model._poses import Poses
+from ..model._workspace import Limits, Workspace, check_limits
 from ._criteria import damping_scale, duffin_test, eigenstiffnesses, frequencies_over, workspace_damping_scale
-from ._geometry import Geometry
 from ._modal import (
     ScrewAxis,
     damped_spectrum,
@@ -19,10 +23,6 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
-from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, is_proportional
-from ._poses import Poses
-from ._workspace import Limits, Workspace, check_limits
-from .errors import EmptyWorkspaceError, SingularConfigurationError
 
 __all__ = [
     "PoseAnalysis",

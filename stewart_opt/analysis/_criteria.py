@@ -9,7 +9,10 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._geometry import Geometry, zero_length_message
+from ..errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
+from ..model._geometry import Geometry, zero_length_message
+from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._poses import Poses
 from ._modal import (
     _check_square,
     _reduced,
@@ -19,9 +22,6 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
-from ._model import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
-from ._poses import Poses
-from .errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
 
 __all__ = [
     "overdamping_margin",

@@ -10,14 +10,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from ._analysis import feasible_poses, pose_dict, slowest_decay_rate
+from ..errors import OptionError
+from ..model._geometry import Geometry
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._poses import Poses
+from ..model._workspace import Limits, Workspace, check_limits
+from ._analyze import feasible_poses, pose_dict, slowest_decay_rate
 from ._criteria import frequencies_over, workspace_damping_scale
-from ._geometry import Geometry
 from ._modal import slowest_decay
-from ._model import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
-from ._poses import Poses
-from ._workspace import Limits, Workspace, check_limits
-from .errors import OptionError
 
 __all__ = [
     "WorstPose",

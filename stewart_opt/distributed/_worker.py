@@ -64,13 +64,11 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from ._catalogue import measure
-from ._design import Design
-from ._optimize import (
+from .._imports import available
+from ..errors import OptionError, ProblemFileError, StewartOptError, StorageUnavailableError, StudyError
+from ..optimization._blackbox import (
     _SAFE_NAME,
-    DesignObjective,
     OptimizeResult,
-    Outcome,
     _best,
     _check_run_options,
     _csv_rows,
@@ -80,8 +78,10 @@ from ._optimize import (
     make_sampler,
     problem_digest,
 )
-from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, parse_problem
-from .errors import OptionError, ProblemFileError, StewartOptError, StorageUnavailableError, StudyError
+from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, parse_problem
+from ..problem._measures import measure
+from ..problem._objective import DesignObjective, Outcome
+from ..problem._space import Design
 
 __all__ = [
     "run_worker",
@@ -119,10 +119,8 @@ def _sqlalchemy_url(url: str) -> str:
     scheme, sep, rest = url.partition("://")
     if scheme not in ("postgres", "postgresql"):
         return url
-    import importlib.util
-
     for module, driver in (("psycopg", "psycopg"), ("psycopg2", "psycopg2")):
-        if importlib.util.find_spec(module) is not None:
+        if available(module):
             return f"postgresql+{driver}{sep}{rest}"
     raise OptionError(
         f"storage {redact_url(url)}: no PostgreSQL driver is installed: pip install 'stewart-opt[postgres]' (psycopg)"

@@ -11,18 +11,18 @@ enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applie
 
 from __future__ import annotations
 
-import importlib.util
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ._optimize import DesignObjective, OptimizeResult, Outcome, RunPlan
-from ._optimize import optimize as run_blackbox
-from ._problem import Problem
-from ._relax import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
-from ._sdp import sdp_refine, smooth_refine
-from .errors import OptionError
+from .._imports import available
+from ..convex._lmi import sdp_refine, smooth_refine
+from ..convex._relaxation import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
+from ..errors import OptionError
+from ..problem._file import Problem
+from ..problem._objective import DesignObjective, Outcome
+from ._blackbox import OptimizeResult, RunPlan, blackbox_search
 
 __all__ = ["METHODS", "optimize", "mu_min_squared"]
 
@@ -106,12 +106,12 @@ def optimize(
         stop=stop,
     )
     reason = relaxation_applies(problem)
-    if reason is None and importlib.util.find_spec("cvxpy") is None:
+    if reason is None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
     if method == "auto":
         method = "blackbox" if reason is not None else "hybrid"
     if method == "blackbox":
-        return run_blackbox(problem, **common)
+        return blackbox_search(problem, **common)
     if reason is not None:
         raise OptionError(f"method {method!r} needs the geometry relaxation, which does not apply: {reason}")
     space, settings = problem.require_design()
@@ -203,4 +203,4 @@ def optimize(
             }
         },
     )
-    return run_blackbox(problem, plan=plan, **common)
+    return blackbox_search(problem, plan=plan, **common)

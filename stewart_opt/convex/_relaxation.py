@@ -30,14 +30,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._design import DesignSpace, Region
-from ._modal import natural_frequencies
-from ._model import Legs, assemble
-from ._optimize import DesignObjective
-from ._poses import Poses, rpy_to_matrix
-from ._problem import OptimizeSettings, Problem
-from ._sdp import SOLVER_STATUS, SOLVERS, Scales, _cvxpy, _scales, _verdict
-from .errors import OptionError, StewartOptError
+from ..analysis._modal import natural_frequencies
+from ..errors import OptionError, StewartOptError
+from ..model._matrices import Legs, assemble
+from ..model._poses import Poses, rpy_to_matrix
+from ..problem._file import OptimizeSettings, Problem
+from ..problem._objective import DesignObjective
+from ..problem._space import DesignSpace, Region
+from ._lmi import SOLVER_STATUS, SOLVERS, Scales, _cvxpy, _scales, _verdict
 
 __all__ = [
     "RelaxationResult",

@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._validate import as_float_array, frozen, real_number
+from ..errors import CoincidentJointsError, GeometryError, ZeroLengthLegError
 from ._poses import Poses
-from ._validate import as_float_array, frozen, real_number
-from .errors import CoincidentJointsError, GeometryError, ZeroLengthLegError
 
 __all__ = [
     "Geometry",

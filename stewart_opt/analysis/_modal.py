@@ -8,9 +8,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ._model import PROPORTIONAL_RTOL
-from ._validate import as_float_array
-from .errors import InertiaError, NonFiniteError, OptionError, ShapeError, SingularConfigurationError
+from .._validate import as_float_array
+from ..errors import InertiaError, NonFiniteError, OptionError, ShapeError, SingularConfigurationError
+from ..model._matrices import PROPORTIONAL_RTOL
 
 __all__ = [
     "HarmonicScrews",

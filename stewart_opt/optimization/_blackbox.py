@@ -27,256 +27,30 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._catalogue import DesignEvaluation, Measure, measure
-from ._criteria import equivalent_margin
-from ._design import Design, DesignSpace, Parameter
-from ._model import is_proportional
+from .._imports import optional
+from ..analysis._criteria import equivalent_margin
+from ..analysis._sizing import refine_worst_pose, size_damping_scale
+from ..errors import OptionError, StewartOptError
+from ..model._matrices import is_proportional
+from ..model._poses import Poses
+from ..model._workspace import Workspace
+from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
+from ..problem._objective import DesignObjective, Outcome
+from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
-from ._poses import Poses
-from ._problem import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
-from ._sizing import refine_worst_pose, size_damping_scale
-from ._workspace import Workspace
-from .errors import OptionError, StewartOptError
 
 __all__ = [
     "RunPlan",
-    "Outcome",
-    "DesignObjective",
     "OptimizeResult",
-    "optimize",
+    "blackbox_search",
     "make_sampler",
     "list_runs",
     "pareto_front",
-    "PENALTY",
 ]
-
-#: Added (in the study's bad direction) to the objective of an infeasible design, times
-#: one plus its total relative violation, so samplers without constraint support (CMA-ES)
-#: rank every infeasible design below every feasible one, and nearer-feasible ones higher.
-PENALTY = 1.0e6
 
 
 def _optuna() -> Any:
-    try:
-        import optuna
-    except ImportError:  # pragma: no cover - optuna is a dependency of the optimize extra
-        raise ImportError("the optimiser needs optuna and cmaes: pip install optuna cmaes") from None
-    return optuna
-
-
-@dataclass(frozen=True, eq=False)
-class Outcome:
-    """What one design evaluation found.
-
-    Attributes
-    ----------
-    value : float
-        What the sampler sees: the objective (with the xi cost), or for an infeasible
-        design the objective moved by ``PENALTY * (1 + total violation)`` the bad way.
-        The first objective's of a multi-objective run.
-    objective : float or None
-        The objective with the xi cost, None when it could not be computed.
-    feasible : bool
-    violations : dict
-        Constraint name -> relative violation (positive means broken).
-    measures : dict
-        Catalogue values computed for the design (objective and constrained measures).
-    reason : str
-        Empty, or which constraints the design broke and why.
-    values : tuple of float
-        What the sampler sees for each objective (``(value,)`` for one objective).
-    objectives : tuple of float or None
-        Each objective, None where it could not be computed.
-    """
-
-    value: float
-    objective: float | None
-    feasible: bool
-    violations: dict[str, float]
-    measures: dict[str, float]
-    reason: str
-    values: tuple[float, ...] = ()
-    objectives: tuple[float | None, ...] = ()
-
-
-class DesignObjective:
-    """Evaluates points of a design space for one problem and its optimiser settings.
-
-    The workspace is sampled once (Sobol, ``workspace_samples`` poses, the problem's
-    seed, plus the box's corners, where the worst pose usually lies) as offsets from the
-    home pose, so designs with different home heights are compared over the same
-    motions. Every sampled pose must respect the stroke and joint limits: a design that
-    cannot reach the whole workspace is infeasible. With several objectives
-    (``settings.objectives``) every outcome carries one value per objective.
-    """
-
-    def __init__(self, problem: Problem, space: DesignSpace, settings: OptimizeSettings) -> None:
-        self.problem, self.space, self.settings = problem, space, settings
-        #: The objectives' catalogue entries, in order; ``measure`` is the first.
-        self.measures: tuple[Measure, ...] = tuple(measure(n) for n in settings.names)
-        self.measure: Measure = self.measures[0]
-        self.signs = np.array([1.0 if m.sense == "max" else -1.0 for m in self.measures])
-        self.sign = float(self.signs[0])
-        ws = problem.require_workspace()
-        self._explicit: Poses | None = ws.poses
-        # The worst pose of a box workspace is usually at a corner: always include them.
-        self._workspace = Workspace(ws.bounds, "sobol", settings.workspace_samples, ws.seed, corners=True)
-        self._offsets = self._workspace.coordinates(self._workspace.unit_samples())
-        self.parameters: tuple[Parameter, ...] = space.parameters
-        keys = ["geometry", "singular"]
-        if space.min_joint_spacing > 0:
-            keys.append("joint_spacing")
-        if space.max_leg_inclination is not None:
-            keys.append("leg_inclination")
-        limits = problem.limits
-        if limits.stroke is not None:
-            keys += ["stroke_min", "stroke_max"]
-        if limits.base_joint_max_angle is not None:
-            keys.append("base_joint_angle")
-        if limits.platform_joint_max_angle is not None:
-            keys.append("platform_joint_angle")
-        names = [settings.objective, *(bound.name for bound in settings.constraints)]
-        if "min_xi" in names and space.xi is None and space.legs.xi is None:
-            raise OptionError(
-                "min_xi needs legs with one ratio xi = delta/k: give [legs] xi or free xi in [design], or optimise "
-                "the margin (Duffin's 4 (1/s*^2 - 1) for any damping)"
-            )
-        self._bound_keys = _bound_keys(settings.constraints)
-        keys += self._bound_keys
-        #: The constraint names every outcome reports, in this order.
-        self.constraint_names: tuple[str, ...] = tuple(keys)
-
-    def poses(self, design: Design) -> Poses:
-        """The evaluation poses of a design (around its own home pose)."""
-        if self._explicit is not None:
-            return self._explicit
-        return self._workspace.poses_at(design.geometry.home, self._offsets)
-
-    def evaluation(self, design: Design) -> DesignEvaluation:
-        """The catalogue's view of ``design`` over its evaluation poses."""
-        return DesignEvaluation(
-            design.geometry,
-            self.problem.body,
-            design.legs,
-            self.poses(design),
-            self.problem.limits,
-            self.problem.struts,
-            self.problem.extensions,
-        )
-
-    def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:
-        """Every term of the layout's own constraints, as fractions of the limit (``> 0``
-        broken): joint spacing and leg inclination (one term each), the stroke per pose and
-        leg ``(P * 6,)``, the joint angles per pose ``(P,)``.
-
-        Raises what the leg-length computation raises for a degenerate layout.
-        """
-        space, limits = self.space, self.problem.limits
-        out: dict[str, NDArray[np.float64]] = {}
-        if space.min_joint_spacing > 0:
-            gap = space.joint_spacing(design.geometry)
-            out["joint_spacing"] = np.array([(space.min_joint_spacing - gap) / space.min_joint_spacing])
-        if space.max_leg_inclination is not None:
-            tilt = space.leg_inclination(design.geometry)
-            out["leg_inclination"] = np.array([(tilt - space.max_leg_inclination) / space.max_leg_inclination])
-        excess = evaluation.excess
-        if limits.stroke is not None:
-            lo, hi = (float(v) for v in limits.stroke)
-            lengths = excess["lengths"].ravel()
-            out["stroke_min"] = (lo - lengths) / (hi - lo)
-            out["stroke_max"] = (lengths - hi) / (hi - lo)
-        for name, limit in (
-            ("base_joint_angle", limits.base_joint_max_angle),
-            ("platform_joint_angle", limits.platform_joint_max_angle),
-        ):
-            if limit is not None:
-                out[name] = np.asarray(excess[name], dtype=float) / limit
-        return out
-
-    def limit_violations(self, design: Design, evaluation: DesignEvaluation) -> dict[str, float]:
-        """The worst term of each of :meth:`limit_terms` (``> 0`` broken)."""
-        return {name: float(terms.max()) for name, terms in self.limit_terms(design, evaluation).items()}
-
-    def evaluate(self, values: dict[str, float]) -> Outcome:
-        """Evaluate the design at ``values``; never raises for a bad design, it is infeasible."""
-        violations: dict[str, float] = {}
-        measures: dict[str, float] = {}
-        reasons: list[str] = []
-        try:
-            design = self.space.build(values)
-        except StewartOptError as exc:
-            return self._infeasible(None, {"geometry": 1.0}, measures, f"geometry: {exc}")
-        evaluation = self.evaluation(design)
-        try:
-            violations.update(self.limit_violations(design, evaluation))
-            raws = []
-            for m in self.measures:
-                measures[m.name] = m.evaluate(evaluation)
-                raws.append(measures[m.name])
-            for key, bound in zip(self._bound_keys, self.settings.constraints, strict=True):
-                value = measure(bound.name).evaluate(evaluation)
-                measures[bound.name] = value
-                violations[key] = bound.violation(value)
-            evaluation.mu_min  # noqa: B018 - every objective needs a non-singular design
-        except (StewartOptError, np.linalg.LinAlgError) as exc:  # a singular pose or a zero-length leg
-            return self._infeasible(None, {**violations, "singular": 1.0}, measures, f"singular: {exc}")
-        objectives: list[float | None] = list(raws)
-        if self.space.xi is not None and self.settings.xi_cost > 0:  # one objective (several take no xi cost)
-            objectives[0] = raws[0] - self.sign * self.settings.xi_cost * design.legs.xi  # type: ignore[operator]
-        broken = {k: v for k, v in violations.items() if v > 0}
-        for name, v in broken.items():
-            reasons.append(f"{name} (by {100 * v:.3g} %)")
-        if broken:
-            return self._infeasible(objectives, violations, measures, "broke " + ", ".join(reasons))
-        done = tuple(float(v) for v in objectives if v is not None)
-        return Outcome(done[0], done[0], True, self._complete(violations), measures, "", done, tuple(objectives))
-
-    def _complete(self, violations: dict[str, float]) -> dict[str, float]:
-        # Every outcome carries every constraint (Optuna compares them trial to trial).
-        return {k: float(np.clip(violations.get(k, -1.0), -1.0, np.inf)) for k in self.constraint_names}
-
-    def _infeasible(
-        self,
-        objectives: list[float | None] | None,
-        violations: dict[str, float],
-        measures: dict[str, float],
-        reason: str,
-    ) -> Outcome:
-        total = sum(max(v, 0.0) for v in violations.values())
-        known = objectives if objectives is not None else [None] * len(self.measures)
-        values = tuple(
-            (v if v is not None and np.isfinite(v) else 0.0) - sign * PENALTY * (1.0 + total)
-            for v, sign in zip(known, self.signs, strict=True)
-        )
-        return Outcome(values[0], known[0], False, self._complete(violations), measures, reason, values, tuple(known))
-
-    def to_unit(self, values: dict[str, float]) -> NDArray[np.float64]:
-        """Parameter values to the unit cube (log parameters on a log scale)."""
-        out = []
-        for p in self.parameters:
-            v = values[p.name]
-            if p.log:
-                out.append((np.log(v) - np.log(p.low)) / (np.log(p.high) - np.log(p.low)))
-            else:
-                out.append((v - p.low) / (p.high - p.low))
-        return np.clip(np.array(out), 0.0, 1.0)
-
-    def from_unit(self, u: NDArray[np.float64]) -> dict[str, float]:
-        """The inverse of :meth:`to_unit`."""
-        u = np.clip(u, 0.0, 1.0)
-        out = {}
-        for p, x in zip(self.parameters, u, strict=True):
-            if p.log:
-                out[p.name] = float(np.exp(np.log(p.low) + x * (np.log(p.high) - np.log(p.low))))
-            else:
-                out[p.name] = float(p.low + x * (p.high - p.low))
-        return out
-
-
-def _bound_keys(bounds: tuple[Any, ...]) -> list[str]:
-    """Constraint names, numbered when one measure has several bounds."""
-    names = [b.name for b in bounds]
-    return [n if names.count(n) == 1 else f"{n}#{names[:i].count(n) + 1}" for i, n in enumerate(names)]
+    return optional("optuna")
 
 
 def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: bool = False) -> Any:
@@ -526,7 +300,7 @@ class RunPlan:
     details: dict[str, Any] = field(default_factory=dict)
 
 
-def optimize(
+def blackbox_search(
     problem: Problem,
     *,
     trials: int | None = None,

@@ -1,0 +1,49 @@
+"""The convex side: LMIs, SDP refinements and the geometry relaxation (cvxpy, Clarabel)."""
+
+from __future__ import annotations
+
+from ._lmi import (
+    MU_MIN_MEASURES,
+    SOLVER_STATUS,
+    Scales,
+    SDPResult,
+    SmoothResult,
+    allocate_damping,
+    allocate_stiffness,
+    min_damping_lmi,
+    sdp_refine,
+    size_damping_per_leg,
+    smooth_refine,
+)
+from ._relaxation import (
+    ALL_CUTS,
+    BOUNDED_MEASURES,
+    RelaxationResult,
+    branch_and_bound,
+    geometry_bound,
+    mu_min_squared,
+    relaxation_applies,
+    round_relaxation,
+)
+
+__all__ = [
+    "SDPResult",
+    "SOLVER_STATUS",
+    "Scales",
+    "min_damping_lmi",
+    "allocate_stiffness",
+    "allocate_damping",
+    "size_damping_per_leg",
+    "sdp_refine",
+    "smooth_refine",
+    "SmoothResult",
+    "MU_MIN_MEASURES",
+    "RelaxationResult",
+    "ALL_CUTS",
+    "BOUNDED_MEASURES",
+    "relaxation_applies",
+    "geometry_bound",
+    "round_relaxation",
+    "branch_and_bound",
+    "mu_min_squared",
+]

@@ -1,0 +1,99 @@
+"""The model: poses, joint layouts, workspaces and limits, actuators, and the matrices K, D, N
+(with the extensions beyond the paper), batched over poses.
+"""
+
+from __future__ import annotations
+
+from ._actuators import (
+    Actuator,
+    HydraulicActuator,
+    PneumaticActuator,
+    orifice_damping,
+    turbulent_flow_pressure_coefficient,
+)
+from ._geometry import (
+    Geometry,
+    cubic,
+    leg_lengths,
+    leg_lines,
+    leg_vectors,
+    platform_joints,
+    semi_regular,
+)
+from ._matrices import (
+    JointFriction,
+    Legs,
+    LoadStiffness,
+    ModelExtensions,
+    ModelMatrices,
+    RigidBody,
+    StaticLoad,
+    StrutInertia,
+    assemble,
+    damping_matrix,
+    inertia_matrix,
+    is_proportional,
+    joint_friction_matrix,
+    load_stiffness,
+    skew,
+    stiffness_matrix,
+    strut_inertia_matrix,
+)
+from ._poses import (
+    Poses,
+    matrix_to_rpy,
+    quaternion_to_matrix,
+    rpy_to_matrix,
+)
+from ._workspace import (
+    AXES,
+    SAMPLERS,
+    Feasibility,
+    Limits,
+    Workspace,
+    check_limits,
+    limit_excess,
+)
+
+__all__ = [
+    "Poses",
+    "rpy_to_matrix",
+    "matrix_to_rpy",
+    "quaternion_to_matrix",
+    "Geometry",
+    "semi_regular",
+    "cubic",
+    "platform_joints",
+    "leg_vectors",
+    "leg_lengths",
+    "leg_lines",
+    "Workspace",
+    "Limits",
+    "Feasibility",
+    "SAMPLERS",
+    "AXES",
+    "check_limits",
+    "limit_excess",
+    "HydraulicActuator",
+    "PneumaticActuator",
+    "Actuator",
+    "orifice_damping",
+    "turbulent_flow_pressure_coefficient",
+    "RigidBody",
+    "Legs",
+    "StrutInertia",
+    "ModelMatrices",
+    "skew",
+    "stiffness_matrix",
+    "damping_matrix",
+    "inertia_matrix",
+    "strut_inertia_matrix",
+    "joint_friction_matrix",
+    "LoadStiffness",
+    "load_stiffness",
+    "JointFriction",
+    "StaticLoad",
+    "ModelExtensions",
+    "is_proportional",
+    "assemble",
+]

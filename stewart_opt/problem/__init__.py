@@ -1,0 +1,61 @@
+"""Problems: the catalogue of measures, design spaces, and the TOML problem file."""
+
+from __future__ import annotations
+
+from ._evaluation import (
+    DesignEvaluation,
+)
+from ._file import (
+    FAMILIES,
+    MULTI_OBJECTIVE_SAMPLERS,
+    OPTIMIZE_SAMPLERS,
+    OptimizeSettings,
+    Problem,
+    ReportSettings,
+    load_problem,
+    parse_problem,
+)
+from ._measures import (
+    MEASURES,
+    Bound,
+    Measure,
+    measure,
+)
+from ._objective import (
+    PENALTY,
+    DesignObjective,
+    Outcome,
+)
+from ._space import (
+    REGIONS,
+    SEMI_REGULAR_PARAMETERS,
+    Design,
+    DesignSpace,
+    Parameter,
+    Region,
+)
+
+__all__ = [
+    "Measure",
+    "MEASURES",
+    "measure",
+    "Bound",
+    "Parameter",
+    "Region",
+    "DesignSpace",
+    "Design",
+    "SEMI_REGULAR_PARAMETERS",
+    "REGIONS",
+    "Problem",
+    "OptimizeSettings",
+    "load_problem",
+    "parse_problem",
+    "FAMILIES",
+    "OPTIMIZE_SAMPLERS",
+    "MULTI_OBJECTIVE_SAMPLERS",
+    "ReportSettings",
+    "DesignEvaluation",
+    "Outcome",
+    "DesignObjective",
+    "PENALTY",
+]

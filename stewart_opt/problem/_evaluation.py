@@ -1,0 +1,123 @@
+"""One design over a pose set, each quantity the catalogue needs computed once and only when asked."""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..analysis._analyze import slowest_decay_rate
+from ..analysis._criteria import equivalent_margin, workspace_damping_scale, workspace_mu_min
+from ..analysis._modal import natural_frequencies, slowest_decay
+from ..errors import OptionError
+from ..model._geometry import Geometry
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, is_proportional
+from ..model._poses import Poses
+from ..model._workspace import Limits, limit_excess
+
+__all__ = ["DesignEvaluation"]
+
+
+class DesignEvaluation:
+    """A design over a pose set, computing each quantity once and only when asked.
+
+    Parameters
+    ----------
+    geometry, body, legs, struts
+        The design (``legs`` must have one ratio ``xi``).
+    poses : Poses
+        The workspace poses, P of them.
+    limits : Limits
+        Stroke and joint angle limits.
+    extensions : ModelExtensions, optional
+        Actuators, joint friction, static load. With any of them D is not ``xi K`` and
+        the damping measures come from Duffin's criterion (:func:`damping_scale`): the
+        margin is ``4 (1/s^2 - 1)`` with ``s`` the least factor on the legs' damping, which
+        is the paper's margin when ``D = xi K``.
+    """
+
+    def __init__(
+        self,
+        geometry: Geometry,
+        body: RigidBody,
+        legs: Legs,
+        poses: Poses,
+        limits: Limits | None = None,
+        struts: StrutInertia | None = None,
+        extensions: ModelExtensions | None = None,
+    ) -> None:
+        self.geometry, self.body, self.legs, self.poses = geometry, body, legs, poses
+        self.limits = limits or Limits()
+        self.struts = struts
+        self.extensions = extensions
+        self.proportional = is_proportional(legs, extensions)
+        # Friction changes D only: the compiled frequency kernel (constant k) still applies.
+        self._paper_stiffness = extensions is None or (extensions.actuator is None and extensions.load is None)
+        #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
+        self.xi: float | None = legs.xi
+
+    @cached_property
+    def excess(self) -> dict[str, NDArray[np.float64]]:
+        """Per-pose excess over each limit (see :func:`limit_excess`), with ``lengths``."""
+        return limit_excess(self.geometry, self.poses, self.limits)
+
+    @cached_property
+    def lengths(self) -> NDArray[np.float64]:
+        """Leg lengths ``(P, 6)``, m."""
+        return self.excess["lengths"]
+
+    @cached_property
+    def mu(self) -> NDArray[np.float64]:
+        """All frequencies ``(P, 6)``, rad/s (numpy path)."""
+        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
+        return natural_frequencies(m.K, m.N)
+
+    @cached_property
+    def worst(self) -> tuple[float, int]:
+        """``(mu_min, index)``: the lowest frequency over the poses (rad/s) and where."""
+        if "mu" in self.__dict__ or not self._paper_stiffness:
+            i = int(np.argmin(self.mu[:, 0]))
+            return float(self.mu[i, 0]), i
+        mu2, i, _ = workspace_mu_min(self.geometry, self.body, self.legs, self.poses, struts=self.struts)
+        return float(np.sqrt(mu2)), i
+
+    @property
+    def mu_min(self) -> float:
+        return self.worst[0]
+
+    def _xi(self) -> float:
+        if self.xi is None:
+            raise OptionError("this measure needs legs with one ratio xi = delta/k: give [legs] xi or a free xi")
+        return self.xi
+
+    @cached_property
+    def damping_scale(self) -> float:
+        """The least factor on the legs' damping that over-damps every pose (Duffin)."""
+        if self.proportional:
+            xi = self._xi()
+            return 2.0 / (xi * self.mu_min) if xi > 0 else np.inf
+        scale = workspace_damping_scale(
+            self.geometry, self.body, self.legs, self.poses, struts=self.struts, extensions=self.extensions
+        )
+        return float(scale.max())
+
+    @property
+    def margin(self) -> float:
+        """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K)."""
+        if self.proportional:
+            return self._xi() ** 2 * self.mu_min**2 - 4.0
+        return float(equivalent_margin(self.damping_scale))
+
+    @property
+    def min_xi(self) -> float:
+        """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s."""
+        return 2.0 / self.mu_min if self.proportional else self.damping_scale * self._xi()
+
+    @property
+    def settling_rate(self) -> float:
+        """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
+        if self.proportional:
+            return slowest_decay_rate(self.mu, self._xi())
+        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
+        return slowest_decay(m.K, m.D, m.N)

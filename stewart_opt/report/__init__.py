@@ -1,0 +1,21 @@
+"""Run reports: data first, then figures and one self-contained HTML page."""
+
+from __future__ import annotations
+
+from ._html import (
+    DesignFigures,
+    DesignReport,
+    ReportData,
+    build_report,
+    render_report,
+    write_report,
+)
+
+__all__ = [
+    "ReportData",
+    "DesignReport",
+    "DesignFigures",
+    "build_report",
+    "render_report",
+    "write_report",
+]
