@@ -2,7 +2,7 @@
 
 The numeric core follows Selig & Ding, "Theory of Vibrations in Stewart Platforms":
 leg lines and the model matrices K, D, N (batched over poses), harmonic screws and the
-damped spectrum, and the over-damping criteria. Conventions are in DESIGN.md: SI
+damped spectrum, and the over-damping criteria. Conventions are in docs/theory.md: SI
 units, screws ordered (omega; v), the pose axis first.
 """
 

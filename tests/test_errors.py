@@ -2,7 +2,7 @@
 
 Each check asserts the class, that it is also the builtin it resembles (so ``except
 ValueError`` keeps working), and that the message names the offending key or value and
-says how to fix it (STYLE.md: "messages quote the bad value and suggest the fix").
+says how to fix it (docs/development.md: messages quote the bad value and suggest the fix).
 """
 
 from __future__ import annotations

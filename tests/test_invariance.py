@@ -1,4 +1,4 @@
-"""Numbers that must not depend on the frame, the units or the leg numbering (DESIGN.md §2).
+"""Numbers that must not depend on the frame, the units or the leg numbering (docs/theory.md).
 
 Property tests over random, well-conditioned semi-regular designs:
 

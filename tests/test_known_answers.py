@@ -1,4 +1,4 @@
-"""Closed forms of shared/reference/cubic-configuration.md, to rounding error."""
+"""Closed forms of the cubic configuration (docs/theory.md, "Known answer"), to rounding error."""
 
 from __future__ import annotations
 

@@ -1,15 +1,11 @@
-"""The README's Python examples run, in order, in one namespace: the README cannot drift."""
+"""The README's commands and examples run: the front door cannot drift."""
 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-
-
-def python_blocks() -> list[str]:
-    return re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+import pytest
+from docblocks import README, blocks, run_python, run_shell
 
 
 def test_readme_has_the_two_start_commands():
@@ -19,15 +15,23 @@ def test_readme_has_the_two_start_commands():
     assert 'pip install -e ".[test]" && python -m pytest' in head
 
 
-def test_readme_python_examples_run(capsys, monkeypatch):
-    monkeypatch.chdir(README.parent)  # the examples use paths relative to the repository
-    blocks = python_blocks()
-    assert len(blocks) >= 5
-    namespace: dict = {}
-    for block in blocks:
-        exec(compile(block, str(README), "exec"), namespace)
-    out = capsys.readouterr().out
-    assert "(2, 6, 6)" in out and "modal (500, 1, 3)" in out
+def test_readme_is_a_front_door():
+    assert len(README.read_bytes()) <= 12_500
+
+
+def test_readme_python_quick_start_runs(capsys):
+    assert len(blocks(README, "python")) >= 1
+    namespace = run_python(README)
+    assert namespace["need"].xi_star > 0
+    assert "False" in capsys.readouterr().out  # the isolator rings at its given damping
+
+
+@pytest.mark.slow
+def test_readme_tour_of_the_commands_runs(tmp_path):
+    (done,) = run_shell(README, tmp_path)
+    assert "certified bound" in done.stdout
+    assert (tmp_path / "results" / "hydraulic-machine-tool" / "hybrid-auto-seed0" / "report.html").is_file()
+    assert (tmp_path / "my-hexapod.toml").read_text().startswith("#")
 
 
 def test_ci_runs_the_readme_test_command():

@@ -70,7 +70,7 @@ def overdamping_margin(K: ArrayLike, N: ArrayLike, xi: float | ArrayLike) -> NDA
     Returns
     -------
     margin : (...,) ndarray
-        Dimensionless and independent of frame and units (DESIGN.md §2); positive
+        Dimensionless and independent of frame and units (docs/theory.md); positive
         exactly when every mode is over-damped.
     """
     mu = natural_frequencies(K, N)
@@ -597,7 +597,7 @@ def _qep_top(
 
 
 def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 60) -> DuffinResult:
-    """Over-damping for any damping matrix (DESIGN.md §1; Guo, Higham & Tisseur 2009).
+    """Over-damping for any damping matrix (docs/theory.md; Guo, Higham & Tisseur 2009).
 
     Parameters
     ----------

@@ -163,7 +163,7 @@ def semi_regular(
 
 
 def cubic(edge: float) -> Geometry:
-    """The cubic configuration (``shared/reference/cubic-configuration.md``).
+    """The cubic configuration (docs/theory.md, "Known answer: the cubic configuration").
 
     The six legs are six edges of a cube of edge ``edge`` (m) whose main diagonal is
     vertical. The world origin and, at home, the platform origin are both at the cube

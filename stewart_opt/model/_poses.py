@@ -28,7 +28,7 @@ def rpy_to_matrix(rpy: ArrayLike) -> NDArray[np.float64]:
     Returns
     -------
     R : (..., 3, 3) ndarray
-        ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (DESIGN.md §3).
+        ``R = Rz(yaw) Ry(pitch) Rx(roll)`` (docs/theory.md, "Conventions").
     """
     rpy = np.asarray(rpy, dtype=float)
     cr, sr = np.cos(rpy[..., 0]), np.sin(rpy[..., 0])

@@ -1,0 +1,45 @@
+site_name: stewart-opt
+site_description: Vibration analysis and damping design of Stewart (Gough-Stewart) platforms
+repo_name: stewart-opt
+docs_dir: docs
+site_dir: site
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - The problem file: problem-file.md
+  - Command line: cli.md
+  - Python API: python-api.md
+  - Models beyond the paper: models.md
+  - Optimising a design: optimization.md
+  - Convex formulations: convex.md
+  - Scaling out: scaling-out.md
+  - Theory and conventions: theory.md
+  - Benchmarks: benchmarks.md
+  - Development: development.md
+  - API reference: reference.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          options:
+            docstring_style: numpy
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            filters: ["!^_"]
+validation:
+  links:
+    not_found: warn
+    anchors: warn
