@@ -37,6 +37,12 @@ from ._criteria import (
     workspace_margin,
     workspace_mu_min,
 )
+from ._criterion import (
+    DUFFIN,
+    PAPER,
+    Criterion,
+    CriterionResult,
+)
 from ._kernels import (
     AVAILABLE,
     below_bound,
@@ -112,6 +118,10 @@ __all__ = [
     "damping_scale",
     "equivalent_margin",
     "workspace_damping_scale",
+    "Criterion",
+    "CriterionResult",
+    "PAPER",
+    "DUFFIN",
     "PoseAnalysis",
     "WorkspaceAnalysis",
     "FeasibleSet",

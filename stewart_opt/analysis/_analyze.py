@@ -10,10 +10,12 @@ from numpy.typing import NDArray
 
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, is_proportional
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
-from ._criteria import damping_scale, duffin_test, eigenstiffnesses, frequencies_over, workspace_damping_scale
+from ._criteria import damping_scale, duffin_test, eigenstiffnesses, frequencies_over
+from ._criterion import DUFFIN, PAPER, Criterion
 from ._modal import (
     ScrewAxis,
     damped_spectrum,
@@ -34,9 +36,6 @@ __all__ = [
     "pose_dict",
     "slowest_decay_rate",
 ]
-
-PAPER = "paper: xi^2 K - 4N positive definite (D = xi K)"
-DUFFIN = "Duffin: nu^2 N + nu D + K negative definite for some nu < 0 (D not proportional to K)"
 
 
 @dataclass(frozen=True, eq=False)
@@ -213,7 +212,7 @@ def analyze_pose(
     nu: float | None = None
     reason: str | None = None
     margin: float | None = None
-    if is_proportional(legs, extensions):
+    if Criterion(Platform(geometry, body, legs, struts, extensions)).paper:
         assert xi is not None
         scale = xi_star / xi if xi > 0 else np.inf
         lam = sort_eigenvalues(proportional_eigenvalues(modes.mu, xi).ravel())
@@ -409,17 +408,15 @@ def analyze_workspace(
     feasible = feasible_poses(geometry, workspace, limits or Limits())
     poses = feasible.poses
     mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
-    proportional = is_proportional(legs, extensions)
-    xi = legs.xi if proportional else None
+    criterion = Criterion(Platform(geometry, body, legs, struts, extensions))
+    xi = legs.xi if criterion.paper else None
     scale = None
-    if proportional:
+    if criterion.paper:
         assert xi is not None
         overdamped = xi**2 * mu[:, 0] ** 2 - 4.0 > 0
         worst = int(np.argmin(mu[:, 0]))
     else:
-        scale = workspace_damping_scale(
-            geometry, body, legs, poses, struts=struts, extensions=extensions, index=feasible.indices
-        )
+        scale = criterion.damping_scales(poses, feasible.indices)
         overdamped = scale < 1.0
         worst = int(np.argmax(scale))
     mu_min = float(mu[:, 0].min())
@@ -433,7 +430,7 @@ def analyze_workspace(
         min_margin=None if xi is None else xi**2 * mu_min**2 - 4.0,
         min_xi_overdamped=2.0 / mu_min,
         overdamped=overdamped,
-        criterion=PAPER if proportional else DUFFIN,
+        criterion=criterion.description,
         workspace=workspace,
         damping_scale=scale,
         model=tuple((extensions or ModelExtensions()).describe()),

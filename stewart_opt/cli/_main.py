@@ -226,7 +226,9 @@ def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 
 
 def _cmd_size(args: argparse.Namespace) -> int:
+    from ..analysis._criterion import Criterion
     from ..analysis._sizing import size_damping, size_damping_scale
+    from ..model._matrices import Legs
 
     problem = _load(args)
     options = dict(
@@ -237,7 +239,9 @@ def _cmd_size(args: argparse.Namespace) -> int:
         starts=args.starts,
     )
     result: Any
-    if problem.extensions is not None:  # Duffin's least factor on the damping the file gives
+    # The platform as sized (delta_i = xi k_i): Duffin's criterion there means the least factor
+    # on the damping the file gives; the paper's, the least xi.
+    if not Criterion(problem.platform.replace(legs=Legs.proportional(problem.legs.stiffness, 1.0))).paper:
         result = size_damping_scale(
             problem.geometry,
             problem.body,

@@ -6,7 +6,7 @@ bound looks at, the leg's line there is a block ``x_u`` of one vector ``z = (1, 
 a pose is linear in the blocks of ``Y``, so ``max t`` with ``K_p(Y) - t N_p >= 0`` at
 every chosen pose is an SDP whose optimum is at least the worst ``mu_min^2`` of every
 layout in the design space: every layout's own ``z z^T`` satisfies each constraint
-(see :data:`ALL_CUTS` and the README, "SDP formulations"). :func:`round_relaxation` turns
+(see :data:`ALL_CUTS` and docs/convex.md). :func:`round_relaxation` turns
 the relaxed solution back into layouts.
 
 A joint on the plane ``z = z0`` of its plate's frame at ``(X, Y)`` and a line through it

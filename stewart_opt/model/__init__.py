@@ -39,6 +39,9 @@ from ._matrices import (
     stiffness_matrix,
     strut_inertia_matrix,
 )
+from ._platform import (
+    Platform,
+)
 from ._poses import (
     Poses,
     matrix_to_rpy,
@@ -96,4 +99,5 @@ __all__ = [
     "ModelExtensions",
     "is_proportional",
     "assemble",
+    "Platform",
 ]

@@ -29,9 +29,9 @@ from numpy.typing import NDArray
 
 from .._imports import optional
 from ..analysis._criteria import equivalent_margin
+from ..analysis._criterion import Criterion
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, StewartOptError
-from ..model._matrices import is_proportional
 from ..model._poses import Poses
 from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
@@ -724,7 +724,8 @@ def _finish(
     else:
         design = objective.space.build(best.params)
         xi = design.legs.xi
-        if xi is not None and is_proportional(design.legs, problem.extensions):  # the closed form on mu_min
+        platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
+        if xi is not None and Criterion(platform).paper:  # the closed form on mu_min
             worst, _, _, _ = refine_worst_pose(
                 design.geometry,
                 problem.body,

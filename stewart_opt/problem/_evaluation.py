@@ -8,11 +8,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..analysis._analyze import slowest_decay_rate
-from ..analysis._criteria import equivalent_margin, workspace_damping_scale, workspace_mu_min
+from ..analysis._criteria import equivalent_margin, workspace_mu_min
+from ..analysis._criterion import Criterion
 from ..analysis._modal import natural_frequencies, slowest_decay
 from ..errors import OptionError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, is_proportional
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble
+from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, limit_excess
 
@@ -51,9 +53,10 @@ class DesignEvaluation:
         self.limits = limits or Limits()
         self.struts = struts
         self.extensions = extensions
-        self.proportional = is_proportional(legs, extensions)
-        # Friction changes D only: the compiled frequency kernel (constant k) still applies.
-        self._paper_stiffness = extensions is None or (extensions.actuator is None and extensions.load is None)
+        #: The over-damping test that applies (the paper's when D = xi K, Duffin's otherwise).
+        self.criterion = Criterion(Platform(geometry, body, legs, struts, extensions))
+        self.proportional = self.criterion.paper
+        self._paper_stiffness = self.criterion.constant_stiffness
         #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
         self.xi: float | None = legs.xi
 
@@ -97,10 +100,7 @@ class DesignEvaluation:
         if self.proportional:
             xi = self._xi()
             return 2.0 / (xi * self.mu_min) if xi > 0 else np.inf
-        scale = workspace_damping_scale(
-            self.geometry, self.body, self.legs, self.poses, struts=self.struts, extensions=self.extensions
-        )
-        return float(scale.max())
+        return float(self.criterion.damping_scales(self.poses).max())
 
     @property
     def margin(self) -> float:

@@ -1,6 +1,6 @@
 """Problem files: a platform, its legs and its workspace in TOML.
 
-Every key, unit and default is documented in README.md ("The problem file"). Unknown
+Every key, unit and default is documented in docs/problem-file.md. Unknown
 keys are errors; angles are in degrees only in keys ending ``_deg``. Errors name the
 file, the section and key, what is wrong and how to fix it.
 """
@@ -38,6 +38,7 @@ from ..model._matrices import (
     StaticLoad,
     StrutInertia,
 )
+from ..model._platform import Platform
 from ..model._poses import ROTATION_TOL, Poses, rpy_to_matrix
 from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
 from ._measures import Bound, measure
@@ -279,12 +280,17 @@ class Problem:
     extensions: ModelExtensions | None = None
     report: ReportSettings = ReportSettings()
 
+    @property
+    def platform(self) -> Platform:
+        """The platform the file describes: geometry, body, legs, struts and model extensions."""
+        return Platform(self.geometry, self.body, self.legs, self.struts, self.extensions)
+
     def require_design(self) -> tuple[DesignSpace, OptimizeSettings]:
         """The design space and optimiser settings, or a :class:`ProblemFileError` saying how to add them."""
         if self.design is None:
             raise ProblemFileError(
                 f"{self.path or '<problem>'}: there is no [design] section: add one saying what the optimiser may "
-                "change (see README, 'Optimising a design')"
+                "change (see docs/optimization.md)"
             )
         self.require_workspace()
         return self.design, self.optimize or OptimizeSettings()
@@ -294,7 +300,7 @@ class Problem:
         if self.workspace is None:
             raise ProblemFileError(
                 f"{self.path or '<problem>'}: there is no [workspace] section: add one with ranges of x, y, z "
-                "(m) and roll_deg, pitch_deg, yaw_deg around the home pose (see README, 'The problem file')"
+                "(m) and roll_deg, pitch_deg, yaw_deg around the home pose (see docs/problem-file.md)"
             )
         return self.workspace
 
@@ -605,7 +611,7 @@ def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | Non
     if kind == "spring":
         return None
     if not s.has(kind):
-        raise s.error(kind, f"is missing: actuator = {kind!r} needs a [legs.{kind}] table (see README)")
+        raise s.error(kind, f"is missing: actuator = {kind!r} needs a [legs.{kind}] table (see docs/problem-file.md)")
     if s.has("stiffness"):
         raise s.error("stiffness", f"is given with actuator = {kind!r}: the {kind} model gives it; remove it")
     t = s.table(kind)
@@ -962,7 +968,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     top.check_keys(_TOP)
     for required in ("geometry", "body", "legs"):
         if not top.has(required):
-            raise ProblemFileError(f"{source}: the [{required}] section is missing: add it (see README)")
+            raise ProblemFileError(f"{source}: the [{required}] section is missing: add it (see docs/problem-file.md)")
     geometry = _geometry(top.table("geometry"))
     body = _body(top.table("body"))
     legs_section = top.table("legs")

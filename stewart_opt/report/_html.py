@@ -25,11 +25,12 @@ from numpy.typing import NDArray
 
 from .._imports import optional
 from ..analysis._analyze import feasible_poses, slowest_decay_rate
-from ..analysis._criteria import equivalent_margin, frequencies_over, workspace_damping_scale
+from ..analysis._criteria import equivalent_margin, frequencies_over
+from ..analysis._criterion import Criterion
 from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
-from ..model._matrices import assemble, is_proportional
+from ..model._matrices import assemble
 from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._blackbox import _write
 from ..optimization._pareto import knee_point, non_dominated
@@ -495,10 +496,11 @@ def _heatmap(
         keep = np.flatnonzero(ok)
         args = (design.geometry, problem.body, design.legs, poses[keep])
         mu_min[keep] = frequencies_over(*args, problem.struts, extensions=problem.extensions)[:, 0]
-        if is_proportional(design.legs, problem.extensions):
+        criterion = Criterion(problem.platform.replace(geometry=design.geometry, legs=design.legs))
+        if criterion.paper:
             index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
         else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
-            index[keep] = 1.0 / workspace_damping_scale(*args, struts=problem.struts, extensions=problem.extensions)
+            index[keep] = 1.0 / criterion.damping_scales(poses[keep])
     scale = np.array([1.0 if a in ("x", "y", "z") else 180.0 / np.pi for a in axes])
     ticks = np.vstack([ti * scale[0], tj * scale[1]])
     shape = gi.shape
@@ -507,7 +509,7 @@ def _heatmap(
 
 def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
     geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
-    proportional = is_proportional(legs, ext)
+    proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
     # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
     xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
