@@ -21,7 +21,9 @@ def platform(asymmetric):
 def test_the_paper_decides_only_for_d_equal_xi_k(platform):
     p, _ = platform
     assert Criterion(p).name == "paper" and Criterion(p).paper
-    struts = so.StrutInertia(cylinder_mass=1.0, cylinder_com=0.1, cylinder_inertia=0.01, rod_mass=0.5, rod_com=0.1, rod_inertia=0.005)
+    struts = so.StrutInertia(
+        cylinder_mass=1.0, cylinder_com=0.1, cylinder_inertia=0.01, rod_mass=0.5, rod_com=0.1, rod_inertia=0.005
+    )
     assert Criterion(p.replace(struts=struts)).paper  # strut mass changes N only
     unequal = so.Legs(p.legs.stiffness, p.legs.damping * np.linspace(0.8, 1.2, 6))
     assert Criterion(p.replace(legs=unequal)).name == "Duffin"
