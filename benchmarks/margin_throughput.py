@@ -53,7 +53,7 @@ def main() -> None:
 
     # warm-up: JIT compile (cached on disk after the first run)
     so.workspace_margin(g, body, legs, poses[:100])
-    so.all_overdamped(g, body, legs, poses[:100])
+    so.analysis.all_overdamped(g, body, legs, poses[:100])
 
     # baseline: per-pose scipy eigh on ready-made K and N
     sub = poses[: args.loop_poses]
@@ -75,16 +75,16 @@ def main() -> None:
 
     # yes/no: make every pose over-damped so the check must scan the whole batch
     safe = legs.with_xi(1.01 * fast.xi_star)
-    assert so.all_overdamped(g, body, safe, poses)
-    t_check = best_time(lambda: so.all_overdamped(g, body, safe, poses), args.repeat)
+    assert so.analysis.all_overdamped(g, body, safe, poses)
+    t_check = best_time(lambda: so.analysis.all_overdamped(g, body, safe, poses), args.repeat)
 
     # Duffin's least factor (golden section over batched eigvalsh): the general criterion
-    ext = so.ModelExtensions(friction=so.JointFriction(0.0, 0.0))
+    ext = so.ModelExtensions(friction=so.model.JointFriction(0.0, 0.0))
     few = poses[: max(1, P // 10)]
-    scale = so.workspace_damping_scale(g, body, legs, few, extensions=ext)
+    scale = so.analysis.workspace_damping_scale(g, body, legs, few, extensions=ext)
     reference = so.workspace_margin(g, body, legs, few, method="numpy").xi_star
     assert np.isclose(scale.max() * legs.xi, reference, rtol=1e-9)  # = xi*/xi when D = xi K
-    t_duffin = best_time(lambda: so.workspace_damping_scale(g, body, legs, few, extensions=ext), 2)
+    t_duffin = best_time(lambda: so.analysis.workspace_damping_scale(g, body, legs, few, extensions=ext), 2)
     # its per-pose baseline: scipy's bounded scalar minimiser over lambda of lambda_max(lambda N + K/lambda; D)
     md = so.assemble(g, body, legs, few[:300])
 

@@ -81,7 +81,7 @@ def main() -> None:
     rows, families = [], []
     for path in PROBLEMS:
         problem = so.load_problem(path)
-        reason = so.relaxation_applies(problem)
+        reason = so.convex.relaxation_applies(problem)
         if reason is not None:
             print(f"{problem.name}: no bound ({reason})")
             continue
@@ -91,7 +91,7 @@ def main() -> None:
         r = so.geometry_bound(problem)
         t_bound = time.perf_counter() - t0
         t0 = time.perf_counter()
-        candidates = so.round_relaxation(problem, r, count=16)
+        candidates = so.convex.round_relaxation(problem, r, count=16)
         outcomes = [objective.evaluate(c) for c in candidates]
         t_round = time.perf_counter() - t0
         feasible = [o.value for o in outcomes if o.feasible]
@@ -111,8 +111,8 @@ def main() -> None:
         )
         first = r.poses_used
         out = {}
-        for family in so.ALL_CUTS:
-            cuts = tuple(c for c in so.ALL_CUTS if c != family)
+        for family in so.convex.ALL_CUTS:
+            cuts = tuple(c for c in so.convex.ALL_CUTS if c != family)
             out[family] = so.geometry_bound(problem, poses=first, cuts=cuts, bare=False).t
         families.append((problem.name, r.t, out))
     print(
@@ -126,9 +126,9 @@ def main() -> None:
             f"{bare_gap:>9.1%}{gap:>8.1%}{len(r.poses_used):>6}{tb:>8.1f}s{tr:>7.1f}s{ts:>8.1f}s"
         )
     print("\nbound on mu_min^2 (1/s^2) on the same poses with one cut family left out (+: what it adds)")
-    print(f"{'problem':<24}{'all cuts':>11}" + "".join(f"{f:>12}" for f in so.ALL_CUTS))
+    print(f"{'problem':<24}{'all cuts':>11}" + "".join(f"{f:>12}" for f in so.convex.ALL_CUTS))
     for name, t_all, out in families:
-        cells = "".join(f"{(out[f] / t_all - 1) if out[f] else float('nan'):>+12.2%}" for f in so.ALL_CUTS)
+        cells = "".join(f"{(out[f] / t_all - 1) if out[f] else float('nan'):>+12.2%}" for f in so.convex.ALL_CUTS)
         print(f"{name:<24}{t_all:>11.5g}{cells}")
     disc = so.load_problem(ROOT / "tests" / "data" / "relax-disc.toml")
     r = so.geometry_bound(disc, max_poses=1, bare=False)

@@ -45,7 +45,7 @@ def hybrid_table(trials: int) -> None:
     paths = [*sorted((ROOT / "problems").glob("*.toml")), ROOT / "tests" / "data" / "relax-disc.toml"]
     for path in paths:
         problem = so.load_problem(path)
-        if problem.design is None or so.relaxation_applies(problem) is not None:
+        if problem.design is None or so.convex.relaxation_applies(problem) is not None:
             continue
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
@@ -92,7 +92,7 @@ def lmi_tables() -> None:
         r = so.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
         t_sdp = time.perf_counter() - t0
         t0 = time.perf_counter()
-        so.workspace_mu_min(p.geometry, p.body, p.legs, poses)
+        so.analysis.workspace_mu_min(p.geometry, p.body, p.legs, poses)
         t_closed = time.perf_counter() - t0
         print(
             f"{P:>8} {r.poses_used:>10} {r.iterations:>7} {t_sdp:>9.3f}s {t_closed:>11.4f}s {r.discrepancy:>12.1e}"
@@ -105,7 +105,7 @@ def lmi_tables() -> None:
         box = so.Workspace(qw.bounds, "sobol", 200, qw.seed)
         poses = so.analyze_workspace(q.geometry, q.body, q.legs, box, q.limits).poses
         t0 = time.perf_counter()
-        r = so.allocate_stiffness(q.geometry, q.body, poses, budget=float(np.sum(q.legs.stiffness)))
+        r = so.convex.allocate_stiffness(q.geometry, q.body, poses, budget=float(np.sum(q.legs.stiffness)))
         print(
             f"{q.name:<24} mu_min {r.details['equal_mu_min_rad_s']:9.3f} -> {r.details['mu_min_rad_s']:9.3f} rad/s "
             f"(gain {100 * r.details['gain']:+.3f} %) in {time.perf_counter() - t0:.2f} s, "

@@ -1,127 +1,85 @@
-"""stewart-opt: vibration analysis and damping design of Stewart platforms.
+"""stewart-opt: vibration analysis and damping design of Stewart (Gough-Stewart) platforms.
 
-The numeric core follows Selig & Ding, "Theory of Vibrations in Stewart Platforms":
-leg lines and the model matrices K, D, N (batched over poses), harmonic screws and the
-damped spectrum, and the over-damping criteria. Conventions are in docs/theory.md: SI
-units, screws ordered (omega; v), the pose axis first.
+The numeric core follows Selig & Ding, "Theory of Vibrations in Stewart Platforms": leg
+lines and the model matrices K, D, N (batched over poses), harmonic screws and the damped
+spectrum, and the over-damping criteria, the paper's and Duffin's beyond it. Conventions
+are in docs/theory.md: SI units, screws ordered (omega; v), the pose axis first.
+
+The top level holds the names a user types most. Everything else is in its room, in the
+order of the flow: ``stewart_opt.model`` (poses, layouts, workspaces, K D N and the
+extensions), ``.analysis`` (modal analysis, criteria, reports, sizing), ``.problem``
+(measures, design spaces, problem files), ``.convex`` (LMIs, SDP refinements, the geometry
+relaxation), ``.optimization``, ``.distributed`` (shared studies), ``.report``.
 """
 
 from __future__ import annotations
 
+import warnings
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
-from . import errors
-from .analysis._analyze import PoseAnalysis, WorkspaceAnalysis, analyze_pose, analyze_workspace, slowest_decay_rate
-from .analysis._criteria import (
-    Q0,
-    DampingScale,
-    DuffinResult,
-    Eigenstiffnesses,
-    OverdampedCheck,
-    WorkspaceMargin,
-    all_overdamped,
-    damping_scale,
-    duffin_test,
-    eigenstiffnesses,
-    equivalent_margin,
-    min_xi_overdamped,
-    overdamping_margin,
-    per_leg_damping,
-    rayleigh_bounds,
-    rayleigh_quotient,
-    workspace_damping_scale,
-    workspace_margin,
-    workspace_mu_min,
-)
-from .analysis._modal import (
-    DampedSpectrum,
-    HarmonicScrews,
-    ImpulseResponse,
-    ScrewAxis,
-    damped_spectrum,
-    damping_ratios,
-    eigenvalue_damping_ratios,
-    harmonic_screws,
-    impulse_response,
-    modal_damping_ratios,
-    natural_frequencies,
-    proportional_eigenvalues,
-    proportional_spectrum,
-    proportional_xi,
-    screw_axis,
-    sort_eigenvalues,
-)
-from .analysis._sizing import (
+from . import analysis, convex, distributed, errors, model, optimization, problem, report
+from .analysis import (
+    Criterion,
+    CriterionResult,
+    PoseAnalysis,
     ScaleSizingResult,
     SizingResult,
-    WorstPose,
-    refine_worst_pose,
+    WorkspaceAnalysis,
+    analyze_pose,
+    analyze_workspace,
+    damped_spectrum,
+    duffin_test,
+    harmonic_screws,
+    impulse_response,
     size_damping,
     size_damping_scale,
+    workspace_margin,
 )
-from .convex._lmi import (
-    MU_MIN_MEASURES,
-    SDPResult,
-    allocate_damping,
-    allocate_stiffness,
-    min_damping_lmi,
-    sdp_refine,
-    size_damping_per_leg,
-)
-from .convex._relaxation import (
-    ALL_CUTS,
-    BOUNDED_MEASURES,
+from .convex import (
     RelaxationResult,
-    branch_and_bound,
+    SDPResult,
     geometry_bound,
-    relaxation_applies,
-    round_relaxation,
+    min_damping_lmi,
 )
-from .distributed._worker import StudyRun, list_studies, load_run, run_worker
-from .model._actuators import (
-    HydraulicActuator,
-    PneumaticActuator,
-    orifice_damping,
-    turbulent_flow_pressure_coefficient,
+from .distributed import (
+    StudyRun,
+    load_run,
+    run_worker,
 )
-from .model._geometry import Geometry, cubic, leg_lengths, leg_lines, leg_vectors, platform_joints, semi_regular
-from .model._matrices import (
-    JointFriction,
+from .model import (
+    Geometry,
     Legs,
-    LoadStiffness,
+    Limits,
     ModelExtensions,
     ModelMatrices,
+    Platform,
+    Poses,
     RigidBody,
-    StaticLoad,
     StrutInertia,
+    Workspace,
     assemble,
-    damping_matrix,
-    inertia_matrix,
-    is_proportional,
-    joint_friction_matrix,
-    load_stiffness,
-    skew,
-    stiffness_matrix,
-    strut_inertia_matrix,
+    cubic,
+    semi_regular,
 )
-from .model._poses import Poses, matrix_to_rpy, quaternion_to_matrix, rpy_to_matrix
-from .model._workspace import AXES, SAMPLERS, Feasibility, Limits, Workspace, check_limits
-from .optimization._blackbox import OptimizeResult, RunPlan, list_runs
-from .optimization._methods import METHODS, optimize
-from .optimization._pareto import knee_point, non_dominated
-from .problem._evaluation import DesignEvaluation
-from .problem._file import (
-    MULTI_OBJECTIVE_SAMPLERS,
-    OPTIMIZE_SAMPLERS,
-    OptimizeSettings,
+from .optimization import (
+    OptimizeResult,
+    knee_point,
+    non_dominated,
+    optimize,
+)
+from .problem import (
+    MEASURES,
+    DesignObjective,
+    DesignSpace,
     Problem,
-    ReportSettings,
     load_problem,
-    parse_problem,
 )
-from .problem._measures import MEASURES, Bound, Measure, measure
-from .problem._space import Design, DesignSpace, Parameter, Region
-from .report._html import DesignFigures, DesignReport, ReportData, build_report, render_report, write_report
+from .report import (
+    ReportData,
+    build_report,
+    write_report,
+)
 
 try:
     __version__ = version("stewart-opt")
@@ -130,148 +88,180 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree wi
 
 __all__ = [
     "__version__",
+    # the rooms
     "errors",
-    # geometry and poses
+    "model",
+    "analysis",
+    "problem",
+    "convex",
+    "optimization",
+    "distributed",
+    "report",
+    # problems
+    "load_problem",
+    "Problem",
+    # the platform, its poses and its model
+    "Platform",
     "Geometry",
-    "semi_regular",
-    "cubic",
-    "Poses",
-    "rpy_to_matrix",
-    "matrix_to_rpy",
-    "quaternion_to_matrix",
-    "platform_joints",
-    "leg_vectors",
-    "leg_lengths",
-    "leg_lines",
-    # model
     "RigidBody",
     "Legs",
     "StrutInertia",
-    "ModelMatrices",
-    "assemble",
-    "skew",
-    "stiffness_matrix",
-    "damping_matrix",
-    "inertia_matrix",
-    "strut_inertia_matrix",
-    "joint_friction_matrix",
-    "HydraulicActuator",
-    "PneumaticActuator",
-    "LoadStiffness",
-    "load_stiffness",
-    "orifice_damping",
-    "turbulent_flow_pressure_coefficient",
-    "JointFriction",
-    "StaticLoad",
     "ModelExtensions",
-    "is_proportional",
-    # modal analysis
-    "HarmonicScrews",
-    "ScrewAxis",
-    "DampedSpectrum",
-    "ImpulseResponse",
-    "natural_frequencies",
-    "harmonic_screws",
-    "screw_axis",
-    "proportional_eigenvalues",
-    "proportional_spectrum",
-    "damped_spectrum",
-    "sort_eigenvalues",
-    "damping_ratios",
-    "modal_damping_ratios",
-    "eigenvalue_damping_ratios",
-    "proportional_xi",
-    "impulse_response",
-    # criteria
-    "Q0",
-    "overdamping_margin",
-    "min_xi_overdamped",
-    "per_leg_damping",
-    "WorkspaceMargin",
-    "workspace_margin",
-    "workspace_mu_min",
-    "OverdampedCheck",
-    "all_overdamped",
-    "Eigenstiffnesses",
-    "eigenstiffnesses",
-    "rayleigh_quotient",
-    "rayleigh_bounds",
-    "DuffinResult",
-    "duffin_test",
-    "DampingScale",
-    "damping_scale",
-    "equivalent_margin",
-    "workspace_damping_scale",
-    # workspaces and limits
-    "AXES",
-    "SAMPLERS",
+    "semi_regular",
+    "cubic",
+    "Poses",
     "Workspace",
     "Limits",
-    "Feasibility",
-    "check_limits",
-    # analysis and sizing
-    "PoseAnalysis",
-    "WorkspaceAnalysis",
+    "assemble",
+    "ModelMatrices",
+    # analysis, the criterion and sizing
+    "Criterion",
+    "CriterionResult",
     "analyze_pose",
     "analyze_workspace",
-    "slowest_decay_rate",
-    "WorstPose",
-    "SizingResult",
-    "refine_worst_pose",
+    "PoseAnalysis",
+    "WorkspaceAnalysis",
+    "harmonic_screws",
+    "damped_spectrum",
+    "impulse_response",
+    "workspace_margin",
+    "duffin_test",
     "size_damping",
-    "ScaleSizingResult",
     "size_damping_scale",
-    # problem files
-    "Problem",
-    "load_problem",
-    "parse_problem",
-    "ReportSettings",
-    # optimisation
-    "MEASURES",
-    "Measure",
-    "measure",
-    "Bound",
-    "DesignEvaluation",
-    "Parameter",
-    "Region",
+    "SizingResult",
+    "ScaleSizingResult",
+    # optimisation and its design spaces
     "DesignSpace",
-    "Design",
-    "OptimizeSettings",
-    "OPTIMIZE_SAMPLERS",
-    "MULTI_OBJECTIVE_SAMPLERS",
-    "OptimizeResult",
+    "DesignObjective",
+    "MEASURES",
     "optimize",
-    "METHODS",
-    "RunPlan",
-    "list_runs",
-    # Pareto fronts
+    "OptimizeResult",
     "non_dominated",
     "knee_point",
-    # shared studies: many workers on PostgreSQL or a journal file
+    # certified bounds
+    "geometry_bound",
+    "min_damping_lmi",
+    "SDPResult",
+    "RelaxationResult",
+    # shared studies and reports
     "run_worker",
     "load_run",
     "StudyRun",
-    "list_studies",
-    # SDP formulations
-    "SDPResult",
-    "min_damping_lmi",
-    "allocate_stiffness",
-    "allocate_damping",
-    "size_damping_per_leg",
-    "sdp_refine",
-    "MU_MIN_MEASURES",
-    "RelaxationResult",
-    "ALL_CUTS",
-    "BOUNDED_MEASURES",
-    "relaxation_applies",
-    "geometry_bound",
-    "branch_and_bound",
-    "round_relaxation",
-    # reports
-    "ReportData",
-    "DesignReport",
-    "DesignFigures",
-    "build_report",
-    "render_report",
     "write_report",
+    "build_report",
+    "ReportData",
 ]
+
+#: Names the top level exported before the package had rooms: still importable for one
+#: release (until 0.2), with a DeprecationWarning that says where each lives now.
+_MOVED: dict[str, str] = {
+    "ALL_CUTS": "convex",
+    "AXES": "model",
+    "Bound": "problem",
+    "DampedSpectrum": "analysis",
+    "DampingScale": "analysis",
+    "Design": "problem",
+    "DesignEvaluation": "problem",
+    "DesignFigures": "report",
+    "DesignReport": "report",
+    "DuffinResult": "analysis",
+    "Eigenstiffnesses": "analysis",
+    "Feasibility": "model",
+    "HarmonicScrews": "analysis",
+    "HydraulicActuator": "model",
+    "ImpulseResponse": "analysis",
+    "JointFriction": "model",
+    "LoadStiffness": "model",
+    "METHODS": "optimization",
+    "MULTI_OBJECTIVE_SAMPLERS": "problem",
+    "MU_MIN_MEASURES": "problem",
+    "Measure": "problem",
+    "OPTIMIZE_SAMPLERS": "problem",
+    "OptimizeSettings": "problem",
+    "OverdampedCheck": "analysis",
+    "Parameter": "problem",
+    "PneumaticActuator": "model",
+    "Q0": "analysis",
+    "Region": "problem",
+    "ReportSettings": "problem",
+    "RunPlan": "optimization._blackbox",
+    "SAMPLERS": "model",
+    "ScrewAxis": "analysis",
+    "StaticLoad": "model",
+    "WorkspaceMargin": "analysis",
+    "WorstPose": "analysis",
+    "all_overdamped": "analysis",
+    "allocate_damping": "convex",
+    "allocate_stiffness": "convex",
+    "branch_and_bound": "convex",
+    "check_limits": "model",
+    "damping_matrix": "model",
+    "damping_ratios": "analysis",
+    "damping_scale": "analysis",
+    "eigenstiffnesses": "analysis",
+    "eigenvalue_damping_ratios": "analysis",
+    "equivalent_margin": "analysis",
+    "inertia_matrix": "model",
+    "is_proportional": "model",
+    "joint_friction_matrix": "model",
+    "leg_lengths": "model",
+    "leg_lines": "model",
+    "leg_vectors": "model",
+    "list_runs": "optimization",
+    "list_studies": "distributed",
+    "load_stiffness": "model",
+    "matrix_to_rpy": "model",
+    "measure": "problem",
+    "min_xi_overdamped": "analysis",
+    "modal_damping_ratios": "analysis",
+    "natural_frequencies": "analysis",
+    "orifice_damping": "model",
+    "overdamping_margin": "analysis",
+    "parse_problem": "problem",
+    "per_leg_damping": "analysis",
+    "platform_joints": "model",
+    "proportional_eigenvalues": "analysis",
+    "proportional_spectrum": "analysis",
+    "proportional_xi": "analysis",
+    "quaternion_to_matrix": "model",
+    "rayleigh_bounds": "analysis",
+    "rayleigh_quotient": "analysis",
+    "refine_worst_pose": "analysis",
+    "relaxation_applies": "convex",
+    "render_report": "report",
+    "round_relaxation": "convex",
+    "rpy_to_matrix": "model",
+    "screw_axis": "analysis",
+    "sdp_refine": "convex",
+    "size_damping_per_leg": "convex",
+    "skew": "model",
+    "slowest_decay_rate": "analysis",
+    "sort_eigenvalues": "analysis",
+    "stiffness_matrix": "model",
+    "strut_inertia_matrix": "model",
+    "turbulent_flow_pressure_coefficient": "model",
+    "workspace_damping_scale": "analysis",
+    "workspace_mu_min": "analysis",
+}
+#: Old names whose object was renamed: old name -> (room, new name).
+_RENAMED: dict[str, tuple[str, str]] = {"BOUNDED_MEASURES": ("problem", "MU_MIN_MEASURES")}
+
+
+def __getattr__(name: str) -> Any:
+    import importlib
+
+    if name in _RENAMED:
+        room, new = _RENAMED[name]
+    elif name in _MOVED:
+        room, new = _MOVED[name], name
+    else:
+        raise AttributeError(f"module 'stewart_opt' has no attribute {name!r}")
+    where = f"stewart_opt.{room}.{new}"
+    warnings.warn(
+        f"stewart_opt.{name} is deprecated and will be removed in 0.2: use {where}", DeprecationWarning, stacklevel=2
+    )
+    return getattr(importlib.import_module(f"stewart_opt.{room}"), new)
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import itertools
-import os
 import re
 
 import numpy as np
 import pytest
+from ci import in_ci, missing
 from hypothesis import HealthCheck, settings
 from hypothesis.errors import InvalidArgument
 
@@ -23,7 +23,7 @@ except InvalidArgument:
     settings.register_profile(
         "ci", derandomize=True, database=None, deadline=None, suppress_health_check=[HealthCheck.too_slow]
     )
-if os.environ.get("CI", "").lower() not in ("", "0", "false"):
+if in_ci():
     settings.load_profile("ci")
 
 
@@ -69,15 +69,9 @@ def multi_problem_file(tmp_path):
     return path
 
 
-def _ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
-
-
 def _missing_postgres(reason: str) -> None:
     """Skip on a developer machine; under CI=true the PostgreSQL tests must run."""
-    if _ci():
-        pytest.fail(f"CI=true but {reason} (.ci/run installs PostgreSQL from the system packages)")
-    pytest.skip(f"{reason}; install postgresql (and pip install -e '.[postgres]') to run it")
+    missing(reason, "install postgresql (and pip install -e '.[postgres]'); .ci/run installs it on CI")
 
 
 @pytest.fixture(scope="session")

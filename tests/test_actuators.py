@@ -19,7 +19,7 @@ CYL = dict(
 
 
 def test_hydraulic_stiffness_is_minus_the_force_gradient():
-    act = so.HydraulicActuator(bulk_modulus=1.5e9, **CYL)
+    act = so.model.HydraulicActuator(bulk_modulus=1.5e9, **CYL)
     for L in (0.62, 0.8, 0.97):
         x0 = L - CYL["retracted_length"]
 
@@ -38,7 +38,7 @@ def test_hydraulic_stiffness_is_minus_the_force_gradient():
 
 
 def test_pneumatic_stiffness_is_minus_the_force_gradient():
-    act = so.PneumaticActuator(polytropic_index=1.4, cap_pressure=6e5, rod_pressure=4e5, **CYL)
+    act = so.model.PneumaticActuator(polytropic_index=1.4, cap_pressure=6e5, rod_pressure=4e5, **CYL)
     L = 0.75
     x0 = L - CYL["retracted_length"]
 
@@ -51,13 +51,13 @@ def test_pneumatic_stiffness_is_minus_the_force_gradient():
 
     h = 1e-7
     assert_allclose(act.stiffness(L), -(force(x0 + h) - force(x0 - h)) / (2 * h), rtol=1e-6)
-    hydraulic = so.HydraulicActuator(bulk_modulus=1.5e9, **CYL)
+    hydraulic = so.model.HydraulicActuator(bulk_modulus=1.5e9, **CYL)
     assert act.stiffness(L) < 1e-3 * hydraulic.stiffness(L)  # air is far more compliant
 
 
 def test_large_dead_volumes_give_the_papers_constant_spring():
     big = dict(CYL, cap_dead_volume=10.0, rod_dead_volume=10.0)  # m^3, against 3e-3 m^3 swept
-    act = so.HydraulicActuator(bulk_modulus=1.5e9, **big)
+    act = so.model.HydraulicActuator(bulk_modulus=1.5e9, **big)
     k = act.stiffness(np.linspace(0.6, 1.0, 50))
     assert np.ptp(k) / k.mean() < 1e-3
     assert_allclose(k.mean(), 1.5e9 * (CYL["cap_area"] ** 2 + CYL["rod_area"] ** 2) / 10.0, rtol=1e-3)
@@ -66,14 +66,14 @@ def test_large_dead_volumes_give_the_papers_constant_spring():
 def test_pose_dependent_stiffness_in_the_model(example):
     """k(L) per pose gives K_p; fixed dampers are then not proportional: Duffin decides."""
     g, body = example.geometry, example.body
-    act = so.HydraulicActuator(bulk_modulus=1.5e9, **dict(CYL, retracted_length=0.42, travel=0.22))
+    act = so.model.HydraulicActuator(bulk_modulus=1.5e9, **dict(CYL, retracted_length=0.42, travel=0.22))
     poses = example.workspace[:20]
-    lines = so.leg_lines(g, poses)
-    k = act.stiffness(so.leg_lengths(g, poses))  # (P, 6)
-    K = so.stiffness_matrix(lines, k)
-    assert_allclose(K[3], so.stiffness_matrix(lines[3:4], k[3])[0], rtol=1e-14)
-    D = so.damping_matrix(lines, 1e5)
-    assert so.proportional_xi(K, D) is None
+    lines = so.model.leg_lines(g, poses)
+    k = act.stiffness(so.model.leg_lengths(g, poses))  # (P, 6)
+    K = so.model.stiffness_matrix(lines, k)
+    assert_allclose(K[3], so.model.stiffness_matrix(lines[3:4], k[3])[0], rtol=1e-14)
+    D = so.model.damping_matrix(lines, 1e5)
+    assert so.analysis.proportional_xi(K, D) is None
     m = so.assemble(g, body, example.legs, poses)
     result = so.duffin_test(K, D, m.N)
     assert result.overdamped.shape == (20,)
@@ -81,8 +81,8 @@ def test_pose_dependent_stiffness_in_the_model(example):
 
 def test_bad_actuator_input():
     with pytest.raises(so.errors.LegParameterError, match="outside the cylinder's travel"):
-        so.HydraulicActuator(bulk_modulus=1.5e9, **CYL).stiffness(1.2)
+        so.model.HydraulicActuator(bulk_modulus=1.5e9, **CYL).stiffness(1.2)
     with pytest.raises(so.errors.LegParameterError, match="cap_area"):
-        so.HydraulicActuator(bulk_modulus=1.5e9, **dict(CYL, cap_area=-1.0))
+        so.model.HydraulicActuator(bulk_modulus=1.5e9, **dict(CYL, cap_area=-1.0))
     with pytest.raises(so.errors.LegParameterError, match="polytropic_index"):
-        so.PneumaticActuator(polytropic_index=3.0, cap_pressure=6e5, rod_pressure=4e5, **CYL)
+        so.model.PneumaticActuator(polytropic_index=3.0, cap_pressure=6e5, rod_pressure=4e5, **CYL)

@@ -57,7 +57,7 @@ def test_analyze_json_matches_the_api(capsys, path):
     doc = json_of(capsys, "analyze", str(path), "--workspace", "--json")
     p = so.load_problem(path)
     m = so.assemble(p.geometry, p.body, p.legs, p.pose, p.struts, p.extensions)
-    mu = so.natural_frequencies(m.K, m.N)[0]
+    mu = so.analysis.natural_frequencies(m.K, m.N)[0]
     assert doc["name"] == p.name
     assert_allclose(doc["pose"]["position"], p.pose.position[0], rtol=0, atol=0)
     assert_allclose(doc["pose"]["rotation_matrix"], p.pose.rotation[0], rtol=0, atol=0)
@@ -67,7 +67,7 @@ def test_analyze_json_matches_the_api(capsys, path):
     eig = np.array(doc["eigenvalues"])
     assert eig.shape == (12, 2)
     z = eig[:, 0] + 1j * eig[:, 1]
-    assert np.array_equal(so.sort_eigenvalues(z), z)  # sorted by re, then im
+    assert np.array_equal(so.analysis.sort_eigenvalues(z), z)  # sorted by re, then im
     assert np.all(np.diff(eig[:, 0]) >= -1e-9 * np.abs(z).max())
     general = so.damped_spectrum(m.K, m.D, m.N).eigenvalues[0]
     assert_allclose(
@@ -77,7 +77,7 @@ def test_analyze_json_matches_the_api(capsys, path):
         atol=1e-6 * np.abs(general).max(),
     )
     assert len(doc["damping_ratios"]) == 6 and len(doc["harmonic_screws"]) == 6
-    xi = p.legs.xi if so.is_proportional(p.legs, p.extensions) else None
+    xi = p.legs.xi if so.model.is_proportional(p.legs, p.extensions) else None
     if xi is None:
         assert doc["margin"] is None
         assert doc["overdamped"] == bool(so.duffin_test(m.K, m.D, m.N).overdamped[0])

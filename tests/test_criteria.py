@@ -27,7 +27,7 @@ def is_pd_cholesky(M):
 def test_patterson_lipkin_agrees_with_cholesky():
     rng = np.random.default_rng(0)
     Ms = np.array([random_symmetric(rng, n) for n in range(7) for _ in range(40)])
-    es = so.eigenstiffnesses(Ms)
+    es = so.analysis.eigenstiffnesses(Ms)
     expected = np.array([is_pd_cholesky(M) for M in Ms])
     assert expected.sum() == 40
     assert np.array_equal(es.positive_definite, expected)
@@ -39,7 +39,7 @@ def test_patterson_lipkin_agrees_with_cholesky():
 
 def test_three_and_three_is_not_enough():
     """-I has eigenstiffnesses +-1 three times each, yet is negative definite."""
-    es = so.eigenstiffnesses(-np.eye(6))
+    es = so.analysis.eigenstiffnesses(-np.eye(6))
     assert es.signature.tolist() == [3, 3]
     assert not bool(es.positive_definite)
 
@@ -51,8 +51,8 @@ def test_margin_changes_sign_at_xi_star(example):
         r = so.workspace_margin(example.geometry, example.body, legs, example.workspace)
         assert np.sign(r.min_margin) == sign
         assert_allclose(r.min_margin, factor**2 * 4 - 4, rtol=1e-9)
-        assert bool(so.all_overdamped(example.geometry, example.body, legs, example.workspace)) == (sign > 0)
-        check = so.all_overdamped(example.geometry, example.body, legs, example.workspace, method="numpy")
+        assert bool(so.analysis.all_overdamped(example.geometry, example.body, legs, example.workspace)) == (sign > 0)
+        check = so.analysis.all_overdamped(example.geometry, example.body, legs, example.workspace, method="numpy")
         assert bool(check) == (sign > 0)
 
 
@@ -64,8 +64,8 @@ def test_margin_is_generalised_eigenvalue(asymmetric):
     Li = np.linalg.inv(L)
     M = legs.xi**2 * m.K - 4 * m.N
     direct = np.linalg.eigvalsh(Li @ M @ np.swapaxes(Li, 1, 2))[:, 0]
-    assert_allclose(so.overdamping_margin(m.K, m.N, legs.xi), direct, rtol=1e-9, atol=1e-12)
-    assert_allclose(so.per_leg_damping(legs.stiffness, 2e-3), 2e-3 * legs.stiffness, rtol=1e-15)
+    assert_allclose(so.analysis.overdamping_margin(m.K, m.N, legs.xi), direct, rtol=1e-9, atol=1e-12)
+    assert_allclose(so.analysis.per_leg_damping(legs.stiffness, 2e-3), 2e-3 * legs.stiffness, rtol=1e-15)
 
 
 @pytest.mark.parametrize("struts", [None, so.StrutInertia(1.5, 0.12, 0.01, 0.8, 0.15, 0.005)])
@@ -82,7 +82,7 @@ def test_numba_and_numpy_paths_agree(example, struts):
     assert a.method == "numba" and b.method == "numpy"
     # the margin is also the minimum over all per-pose margins
     m = so.assemble(example.geometry, example.body, example.legs, example.workspace, struts=struts)
-    per_pose = so.overdamping_margin(m.K, m.N, example.legs.xi)
+    per_pose = so.analysis.overdamping_margin(m.K, m.N, example.legs.xi)
     assert_allclose(a.min_margin, per_pose.min(), rtol=1e-12)
     assert a.worst_index == int(np.argmin(per_pose))
 
@@ -95,7 +95,7 @@ def test_fast_check_flags_exactly_the_low_poses(asymmetric, struts, quantile):
 
     geometry, body, legs, poses = asymmetric
     m = so.assemble(geometry, body, legs, poses, struts=struts)
-    mu2 = so.natural_frequencies(m.K, m.N)[:, 0] ** 2
+    mu2 = so.analysis.natural_frequencies(m.K, m.N)[:, 0] ** 2
     U = float(np.quantile(mu2, quantile)) * (1 + 1e-6)
     flagged = _kernels.below_bound(geometry, body, legs, poses, struts, U)
     assert np.array_equal(flagged, np.flatnonzero(mu2 <= U))
@@ -106,12 +106,12 @@ def test_fast_check_flags_exactly_the_low_poses(asymmetric, struts, quantile):
 def test_duffin_agrees_with_paper_test_when_D_is_xi_K(asymmetric):
     geometry, body, legs, poses = asymmetric
     m0 = so.assemble(geometry, body, legs, poses[:10])
-    xi_star = so.min_xi_overdamped(m0.K, m0.N)
+    xi_star = so.analysis.min_xi_overdamped(m0.K, m0.N)
     for factor in (0.5, 0.99, 1.01, 2.0):
         xi = factor * xi_star  # per pose
         D = xi[:, None, None] * m0.K
         result = so.duffin_test(m0.K, D, m0.N)
-        margin = so.overdamping_margin(m0.K, m0.N, xi)
+        margin = so.analysis.overdamping_margin(m0.K, m0.N, xi)
         assert np.array_equal(result.overdamped, margin > 0)
         # the paper's certificate nu = -2/xi: Q(nu) = 4N/xi^2 - K
         Q = (4 / xi**2)[:, None, None] * m0.N - m0.K
@@ -129,7 +129,7 @@ def test_duffin_certificate_for_unequal_legs(asymmetric):
     geometry, body, legs, poses = asymmetric
     rng = np.random.default_rng(11)
     m0 = so.assemble(geometry, body, legs, poses[:1])
-    xi_star = float(so.min_xi_overdamped(m0.K, m0.N)[0])
+    xi_star = float(so.analysis.min_xi_overdamped(m0.K, m0.N)[0])
     for scale, expect in ((3.0, True), (0.3, False)):
         delta = scale * xi_star * legs.stiffness * rng.uniform(0.7, 1.5, size=6)
         m = so.assemble(geometry, body, so.Legs(legs.stiffness, delta), poses[:1])
@@ -163,15 +163,15 @@ def test_patterson_lipkin_with_repeated_eigenstiffnesses():
         ]
     )
     assert np.linalg.eigvalsh(M)[0] < 0
-    assert not bool(so.eigenstiffnesses(M).positive_definite)
+    assert not bool(so.analysis.eigenstiffnesses(M).positive_definite)
     rng = np.random.default_rng(3)
     for _ in range(20):
         # congruent copies of diag with repeated values, positive and indefinite
         d = np.array([1.0, 1.0, 2.0, 2.0, 3.0, 3.0]) * rng.choice([1, -1], size=6, p=[0.8, 0.2])
         A = np.eye(6) + 0.1 * rng.normal(size=(6, 6))
         Mr = A @ np.diag(d) @ A.T
-        assert bool(so.eigenstiffnesses(Mr).positive_definite) == is_pd_cholesky(Mr)
+        assert bool(so.analysis.eigenstiffnesses(Mr).positive_definite) == is_pd_cholesky(Mr)
     cube = so.cubic(0.5)
-    K = so.stiffness_matrix(so.leg_lines(cube, cube.home), 1e6)[0]
-    assert bool(so.eigenstiffnesses(K).positive_definite)
-    assert not bool(so.eigenstiffnesses(K - 2.0 * np.diag(np.diag(K))).positive_definite)
+    K = so.model.stiffness_matrix(so.model.leg_lines(cube, cube.home), 1e6)[0]
+    assert bool(so.analysis.eigenstiffnesses(K).positive_definite)
+    assert not bool(so.analysis.eigenstiffnesses(K - 2.0 * np.diag(np.diag(K))).positive_definite)

@@ -27,7 +27,7 @@ def test_the_paper_decides_only_for_d_equal_xi_k(platform):
     assert Criterion(p.replace(struts=struts)).paper  # strut mass changes N only
     unequal = so.Legs(p.legs.stiffness, p.legs.damping * np.linspace(0.8, 1.2, 6))
     assert Criterion(p.replace(legs=unequal)).name == "Duffin"
-    friction = so.ModelExtensions(friction=so.JointFriction(2.0, 1.0))
+    friction = so.ModelExtensions(friction=so.model.JointFriction(2.0, 1.0))
     assert Criterion(p.replace(extensions=friction)).name == "Duffin"
     assert Criterion(p.replace(extensions=so.ModelExtensions())).paper  # empty: the paper's model
     assert "xi^2 K - 4N" in Criterion(p).description and "Duffin" in Criterion(p.replace(legs=unequal)).description
@@ -41,7 +41,7 @@ def test_paper_answer_matches_duffins_least_factor(platform):
     assert result.criterion == "paper" and result.poses == len(poses)
     assert_allclose(result.damping_scale, scales.max(), rtol=1e-7)
     assert result.worst_index == int(np.argmax(scales))
-    assert_allclose(result.margin, float(so.equivalent_margin(scales.max())), rtol=1e-6, atol=1e-9)
+    assert_allclose(result.margin, float(so.analysis.equivalent_margin(scales.max())), rtol=1e-6, atol=1e-9)
     assert_allclose(result.xi_star, result.damping_scale * p.legs.xi, rtol=1e-12)
     reference = so.workspace_margin(p.geometry, p.body, p.legs, poses)
     assert_allclose(result.margin, reference.min_margin, rtol=1e-12)
@@ -52,7 +52,7 @@ def test_paper_answer_matches_duffins_least_factor(platform):
 def test_yes_no_agrees_with_the_margin_on_both_criteria(platform, xi):
     p, poses = platform
     paper = p.replace(legs=so.Legs.proportional(p.legs.stiffness, xi))
-    duffin = paper.replace(extensions=so.ModelExtensions(friction=so.JointFriction(0.5, 0.5)))
+    duffin = paper.replace(extensions=so.ModelExtensions(friction=so.model.JointFriction(0.5, 0.5)))
     for criterion in (Criterion(paper), Criterion(duffin)):
         result = criterion.evaluate(poses)
         check = criterion.overdamped(poses)
@@ -63,7 +63,7 @@ def test_yes_no_agrees_with_the_margin_on_both_criteria(platform, xi):
 
 def test_duffin_result_names_the_pose_that_needs_most_damping(platform):
     p, poses = platform
-    loaded = p.replace(extensions=so.ModelExtensions(load=so.StaticLoad()))
+    loaded = p.replace(extensions=so.ModelExtensions(load=so.model.StaticLoad()))
     result = Criterion(loaded).evaluate(poses)
     scales = Criterion(loaded).damping_scales(poses)
     assert result.criterion == "Duffin" and result.worst_index == int(np.argmax(scales))

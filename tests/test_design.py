@@ -42,8 +42,8 @@ def test_layout_with_three_fold_symmetry(problem):
         start=problem.geometry,
         legs=problem.legs,
         family="layout",
-        base=so.Region("annulus", (-20.0, 20.0), (0.3, 0.5)),
-        platform=so.Region("circle", (-15.0, 15.0)),
+        base=so.problem.Region("annulus", (-20.0, 20.0), (0.3, 0.5)),
+        platform=so.problem.Region("circle", (-15.0, 15.0)),
         symmetry="3-fold",
         xi=(1e-3, 1e-2),
         stiffness=(1e7, 4e7),
@@ -65,7 +65,7 @@ def test_layout_with_three_fold_symmetry(problem):
     values.update(base_0_angle_deg=-20.0, base_0_radius=0.35, stiffness_0=1.5e7)
     d = space.build(values)
     a = d.geometry.base_points
-    R = so.rpy_to_matrix([0, 0, 2 * np.pi / 3])
+    R = so.model.rpy_to_matrix([0, 0, 2 * np.pi / 3])
     assert_allclose(a[2:4], a[0:2] @ R.T, rtol=0, atol=1e-14)
     assert_allclose(a[4:6], a[2:4] @ R.T, rtol=0, atol=1e-14)
     assert_allclose(np.hypot(*a[0, :2]), 0.35, rtol=1e-14)
@@ -80,7 +80,7 @@ def test_box_region_and_errors(problem):
         start=problem.geometry,
         legs=problem.legs,
         family="layout",
-        platform=so.Region("box", offset=((-0.02, 0.02), (-0.02, 0.02), (0.0, 0.0))),
+        platform=so.problem.Region("box", offset=((-0.02, 0.02), (-0.02, 0.02), (0.0, 0.0))),
     )
     assert len(space.parameters) == 12  # x and y of six joints; z has an empty range
     v = space.initial()
@@ -90,30 +90,30 @@ def test_box_region_and_errors(problem):
     with pytest.raises(so.errors.OptionError, match="no free parameter"):
         so.DesignSpace(start=problem.geometry, legs=problem.legs, family="layout")
     with pytest.raises(so.errors.OptionError, match="swap"):
-        so.Parameter("x", 1.0, 0.0)
+        so.problem.Parameter("x", 1.0, 0.0)
     with pytest.raises(so.errors.OptionError, match="annulus"):
-        so.Region("annulus")
+        so.problem.Region("annulus")
 
 
 def test_catalogue_entries_against_direct_computations(problem):
     poses = so.Workspace(problem.workspace.bounds, "sobol", 64, 0).sample(problem.geometry.home)
-    e = so.DesignEvaluation(problem.geometry, problem.body, problem.legs, poses, problem.limits)
+    e = so.problem.DesignEvaluation(problem.geometry, problem.body, problem.legs, poses, problem.limits)
     m = so.assemble(problem.geometry, problem.body, problem.legs, poses)
-    mu = so.natural_frequencies(m.K, m.N)
+    mu = so.analysis.natural_frequencies(m.K, m.N)
     xi = problem.legs.xi
     values = {name: entry.evaluate(e) for name, entry in so.MEASURES.items()}
     assert_allclose(values["margin"], xi**2 * mu[:, 0].min() ** 2 - 4, rtol=1e-12)
     assert_allclose(values["min_xi"], 2 / mu[:, 0].min(), rtol=1e-12)
     assert_allclose(values["fundamental_frequency"], mu[:, 0].min() / (2 * np.pi), rtol=1e-12)
     assert_allclose(values["isotropy"], np.max(mu[:, -1] / mu[:, 0]), rtol=1e-12)
-    L = so.leg_lengths(problem.geometry, poses)
+    L = so.model.leg_lengths(problem.geometry, poses)
     assert_allclose(values["stroke"], np.max(L.max(axis=0) - L.min(axis=0)), rtol=1e-12)
     assert_allclose(values["footprint"], 0.40, rtol=1e-12)
     lam = so.damped_spectrum(m.K, m.D, m.N).eigenvalues
     assert_allclose(values["settling_rate"], np.min(-lam.real), rtol=1e-7)
     # actuator force: no unit wrench (moments over the platform radius) loads a leg more
     rng = np.random.default_rng(0)
-    J = so.leg_lines(problem.geometry, poses)
+    J = so.model.leg_lines(problem.geometry, poses)
     W = rng.normal(size=(2000, 6))
     W /= np.linalg.norm(W, axis=1, keepdims=True)
     W[:, :3] *= 0.25  # moments in N m for a unit scaled wrench, platform radius 0.25 m
@@ -125,10 +125,10 @@ def test_catalogue_entries_against_direct_computations(problem):
 
 
 def test_bounds_and_unknown_names():
-    b = so.Bound("fundamental_frequency", low=50.0)
+    b = so.problem.Bound("fundamental_frequency", low=50.0)
     assert b.violation(60.0) < 0 < b.violation(40.0)
     assert_allclose(b.violation(40.0), 0.2, rtol=1e-12)
     with pytest.raises(so.errors.OptionError, match="margin, min_xi"):
-        so.measure("stiffest")
+        so.problem.measure("stiffest")
     with pytest.raises(so.errors.OptionError, match="min or max"):
-        so.Bound("stroke")
+        so.problem.Bound("stroke")

@@ -20,18 +20,15 @@ from stewart_opt import (
     Limits,
     Poses,
     RigidBody,
-    all_overdamped,
     assemble,
     cubic,
     harmonic_screws,
     impulse_response,
-    leg_lengths,
-    leg_lines,
-    natural_frequencies,
-    quaternion_to_matrix,
     semi_regular,
     workspace_margin,
 )
+from stewart_opt.analysis import all_overdamped, natural_frequencies
+from stewart_opt.model import leg_lengths, leg_lines, quaternion_to_matrix
 from stewart_opt._validate import real_number
 from stewart_opt.errors import (
     CoincidentJointsError,

@@ -33,11 +33,11 @@ def _model(asymmetric, n=40, **ext):
 def test_damping_scale_is_xi_star_over_xi_for_proportional_damping(asymmetric):
     geometry, body, legs, poses = asymmetric
     m = so.assemble(geometry, body, legs, poses)
-    mu = so.natural_frequencies(m.K, m.N)
-    ds = so.damping_scale(m.K, m.D, m.N)
+    mu = so.analysis.natural_frequencies(m.K, m.N)
+    ds = so.analysis.damping_scale(m.K, m.D, m.N)
     assert_allclose(ds.scale, 2.0 / (legs.xi * mu[:, 0]), rtol=1e-10)
     assert_allclose(-ds.nu, mu[:, 0], rtol=1e-5)  # the paper's certificate nu = -mu_min
-    assert_allclose(so.equivalent_margin(ds.scale), legs.xi**2 * mu[:, 0] ** 2 - 4, rtol=1e-8, atol=1e-9)
+    assert_allclose(so.analysis.equivalent_margin(ds.scale), legs.xi**2 * mu[:, 0] ** 2 - 4, rtol=1e-8, atol=1e-9)
 
 
 @settings(max_examples=25, deadline=None)
@@ -51,9 +51,9 @@ def test_damping_scale_is_the_threshold_of_duffins_test(asymmetric, shape, frict
     geometry, body, legs, poses = asymmetric
     sub = poses[:8]
     m = so.assemble(geometry, body, so.Legs(legs.stiffness, np.zeros(6)), sub)
-    D = so.damping_matrix(m.lines, legs.damping * np.array(shape))
-    F = so.joint_friction_matrix(geometry, sub, friction, friction)
-    s = so.damping_scale(m.K, D, m.N, F).scale
+    D = so.model.damping_matrix(m.lines, legs.damping * np.array(shape))
+    F = so.model.joint_friction_matrix(geometry, sub, friction, friction)
+    s = so.analysis.damping_scale(m.K, D, m.N, F).scale
     assert np.all(np.isfinite(s))
     above = so.duffin_test(m.K, s[:, None, None] * 1.001 * D + F, m.N)
     below = so.duffin_test(m.K, s[:, None, None] * 0.999 * D + F, m.N)
@@ -65,9 +65,9 @@ def test_damping_scale_is_the_threshold_of_duffins_test(asymmetric, shape, frict
 def test_damping_scale_with_an_undamped_direction_is_infinite(asymmetric):
     m = _model(asymmetric, 3)
     geometry, _, legs, _ = asymmetric
-    D = so.damping_matrix(m.lines, legs.damping * np.array([1, 1, 1, 1, 1, 0.0]))
-    assert np.all(np.isinf(so.damping_scale(m.K, D, m.N).scale))
-    assert np.all(np.isnan(so.damping_scale(m.K, D, m.N).nu))
+    D = so.model.damping_matrix(m.lines, legs.damping * np.array([1, 1, 1, 1, 1, 0.0]))
+    assert np.all(np.isinf(so.analysis.damping_scale(m.K, D, m.N).scale))
+    assert np.all(np.isnan(so.analysis.damping_scale(m.K, D, m.N).nu))
 
 
 # --- each extension reduces to the paper's model in its limit ---------------------
@@ -77,8 +77,8 @@ def test_extensions_reduce_to_the_paper(asymmetric):
     geometry, body, legs, poses = asymmetric
     paper = so.assemble(geometry, body, legs, poses)
     none = so.assemble(geometry, body, legs, poses, extensions=so.ModelExtensions())
-    no_friction = _model(asymmetric, len(poses), friction=so.JointFriction(0.0, 0.0))
-    no_load = _model(asymmetric, len(poses), load=so.StaticLoad(gravity=[0, 0, 0]))
+    no_friction = _model(asymmetric, len(poses), friction=so.model.JointFriction(0.0, 0.0))
+    no_load = _model(asymmetric, len(poses), load=so.model.StaticLoad(gravity=[0, 0, 0]))
     for m in (none, no_friction, no_load):
         assert_allclose(m.K, paper.K, rtol=0, atol=1e-12 * np.abs(paper.K).max())
         assert_allclose(m.D, paper.D, rtol=0, atol=1e-12 * np.abs(paper.D).max())
@@ -90,26 +90,26 @@ def test_stiff_oil_with_large_dead_volumes_is_the_papers_spring(asymmetric):
     geometry, body, _, poses = asymmetric
     area, rod, travel, V0, k = 2e-3, 1e-3, 0.4, 1e6, 2e7
     beta = k * V0 / (area**2 + rod**2)  # k = beta (A1^2 + A2^2) / V0 as V0 -> inf
-    cylinder = so.HydraulicActuator(area, rod, travel, V0, V0, 0.5, beta)
+    cylinder = so.model.HydraulicActuator(area, rod, travel, V0, V0, 0.5, beta)
     legs = so.Legs.proportional(k, 2e-3)
     ext = so.ModelExtensions(actuator=cylinder)
     m = so.assemble(geometry, body, legs, poses, extensions=ext)
     paper = so.assemble(geometry, body, legs, poses)
     assert_allclose(m.K, paper.K, rtol=0, atol=1e-8 * np.abs(paper.K).max())
     # and the Duffin path then agrees with the paper's margin
-    evaluation = so.DesignEvaluation(geometry, body, legs, poses, extensions=ext)
+    evaluation = so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext)
     assert not evaluation.proportional
-    reference = so.DesignEvaluation(geometry, body, legs, poses)
+    reference = so.problem.DesignEvaluation(geometry, body, legs, poses)
     assert_allclose(evaluation.margin, reference.margin, rtol=1e-6)
     assert_allclose(evaluation.min_xi, reference.min_xi, rtol=1e-6)
 
 
 def test_duffin_measures_equal_the_papers_when_nothing_is_added(asymmetric):
     geometry, body, legs, poses = asymmetric
-    ext = so.ModelExtensions(friction=so.JointFriction(0.0, 0.0))  # forces the general path
+    ext = so.ModelExtensions(friction=so.model.JointFriction(0.0, 0.0))  # forces the general path
     e, ref = (
-        so.DesignEvaluation(geometry, body, legs, poses, extensions=ext),
-        so.DesignEvaluation(geometry, body, legs, poses),
+        so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext),
+        so.problem.DesignEvaluation(geometry, body, legs, poses),
     )
     assert not e.proportional and ref.proportional
     for name in ("margin", "min_xi", "settling_rate", "fundamental_frequency", "isotropy"):
@@ -118,11 +118,11 @@ def test_duffin_measures_equal_the_papers_when_nothing_is_added(asymmetric):
 
 def test_friction_and_load_need_more_or_less_damping_as_physics_says(asymmetric):
     geometry, body, legs, poses = asymmetric
-    base = so.DesignEvaluation(
-        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.JointFriction(0, 0))
+    base = so.problem.DesignEvaluation(
+        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.model.JointFriction(0, 0))
     )
-    rubbing = so.DesignEvaluation(
-        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.JointFriction(50.0, 50.0))
+    rubbing = so.problem.DesignEvaluation(
+        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.model.JointFriction(50.0, 50.0))
     )
     assert rubbing.damping_scale < base.damping_scale  # friction adds damping: less is needed from the legs
 
@@ -165,7 +165,7 @@ def test_scale_sizing_equals_xi_sizing_on_the_paper_model():
     ws = so.Workspace(problem.workspace.bounds, "sobol", 256, 1)
     paper = so.size_damping(geometry, body, legs.stiffness, ws, refine=False)
     scaled = so.size_damping_scale(
-        geometry, body, legs, ws, extensions=so.ModelExtensions(friction=so.JointFriction(0, 0)), refine=False
+        geometry, body, legs, ws, extensions=so.ModelExtensions(friction=so.model.JointFriction(0, 0)), refine=False
     )
     assert_allclose(scaled.scale_star * legs.xi, paper.xi_star, rtol=1e-9)
     assert_allclose(scaled.slowest_decay_rate, paper.slowest_decay_rate, rtol=1e-6)
@@ -175,7 +175,7 @@ def test_free_response_of_the_extended_model_matches_solve_ivp():
     problem = so.load_problem(HYDRAULIC)
     m = so.assemble(problem.geometry, problem.body, problem.legs, problem.pose, extensions=problem.extensions)
     K, D, N = m.K[0], m.D[0], m.N[0]
-    assert so.proportional_xi(K, D) is None
+    assert so.analysis.proportional_xi(K, D) is None
     W = np.array([1.0, -0.5, 0.2, 30.0, 10.0, -20.0])
     t = np.linspace(0.0, 0.2, 300)
     resp = so.impulse_response(K, D, N, W, t)
@@ -199,14 +199,14 @@ def test_free_response_of_the_extended_model_matches_solve_ivp():
 
 def test_orifice_damping_and_turbulent_linearisation():
     area, c = 1.2e-3, 3e-10
-    assert_allclose(so.orifice_damping(area, c), area**2 / c, rtol=1e-15)
+    assert_allclose(so.model.orifice_damping(area, c), area**2 / c, rtol=1e-15)
     # q = C sqrt(dp): dq/dp at dp0 by a central difference
     C, dp0 = 2e-7, 1e5
     q0, h = C * np.sqrt(dp0), 1.0
     slope = (C * np.sqrt(dp0 + h) - C * np.sqrt(dp0 - h)) / (2 * h)
-    assert_allclose(so.turbulent_flow_pressure_coefficient(q0, dp0), slope, rtol=1e-8)
+    assert_allclose(so.model.turbulent_flow_pressure_coefficient(q0, dp0), slope, rtol=1e-8)
     with pytest.raises(so.errors.LegParameterError, match="flow_pressure_coefficient"):
-        so.orifice_damping(area, 0.0)
+        so.model.orifice_damping(area, 0.0)
 
 
 # --- problem files and the commands --------------------------------------------------
@@ -217,7 +217,7 @@ def test_example_problems_load_with_their_models(path):
     problem = so.load_problem(path)
     assert problem.extensions is not None and problem.extensions.actuator is not None
     assert problem.extensions.load is not None
-    lengths = so.leg_lengths(problem.geometry, problem.geometry.home)[0]
+    lengths = so.model.leg_lengths(problem.geometry, problem.geometry.home)[0]
     assert_allclose(problem.legs.stiffness, problem.extensions.actuator.stiffness(lengths), rtol=1e-12)
     a = problem.extensions.actuator
     assert_allclose(problem.limits.stroke, [a.retracted_length, a.retracted_length + a.travel], rtol=1e-12)
@@ -292,7 +292,7 @@ def test_optimiser_and_report_on_the_extended_model(tmp_path):
     text = problem.text.replace("workspace_samples = 128", "workspace_samples = 8").replace(
         "samples = 1024", "samples = 64"
     )
-    small = so.parse_problem(__import__("tomllib").loads(text), "small", text)
+    small = so.problem.parse_problem(__import__("tomllib").loads(text), "small", text)
     result = so.optimize(small, trials=10, results_dir=tmp_path, sampler="random")
     assert result.success
     summary = result.summary
@@ -325,7 +325,7 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
         extensions=problem.extensions,
         refine=False,
     )
-    r = so.size_damping_per_leg(
+    r = so.convex.size_damping_per_leg(
         problem.geometry,
         problem.body,
         problem.legs.stiffness,
@@ -338,7 +338,9 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
     assert r.fun <= np.sum(common.damping_per_leg) * (1 + 1e-6)
     legs = so.Legs(problem.legs.stiffness, np.array(r.x["damping"]))
     poses = ws.sample(problem.geometry.home)
-    scale = so.workspace_damping_scale(problem.geometry, problem.body, legs, poses, extensions=problem.extensions)
+    scale = so.analysis.workspace_damping_scale(
+        problem.geometry, problem.body, legs, poses, extensions=problem.extensions
+    )
     assert scale.max() <= 1.0  # Duffin's criterion agrees with the certificate at every pose
     check = so.assemble(problem.geometry, problem.body, legs, poses, extensions=problem.extensions)
     assert so.duffin_test(check.K, check.D, check.N).overdamped.all()

@@ -167,7 +167,7 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
         design=dataclasses.replace(problem.design, legs=legs),
         optimize=dataclasses.replace(problem.optimize, objective="fundamental_frequency"),
     )
-    assert q.legs.xi is None and so.relaxation_applies(q) is None
+    assert q.legs.xi is None and so.convex.relaxation_applies(q) is None
     r = so.optimize(q, method="sdp", trials=16, results_dir=tmp_path, branch_time=0)
     assert r.success and r.summary["bound"] is not None
     assert r.summary["best"] <= r.summary["bound"] * (1 + 1e-6) and r.summary["gap"] >= 0

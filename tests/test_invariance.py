@@ -44,20 +44,8 @@ from numpy.testing import assert_allclose
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
-from stewart_opt import (
-    Geometry,
-    Legs,
-    Poses,
-    RigidBody,
-    StrutInertia,
-    all_overdamped,
-    assemble,
-    damped_spectrum,
-    natural_frequencies,
-    overdamping_margin,
-    semi_regular,
-    workspace_margin,
-)
+from stewart_opt import Geometry, Legs, Poses, RigidBody, StrutInertia, assemble, damped_spectrum, semi_regular
+from stewart_opt.analysis import all_overdamped, natural_frequencies, overdamping_margin, workspace_margin
 
 PROPERTY = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 

@@ -23,9 +23,9 @@ def cube():
 
 def test_cubic_layout_is_a_cube(cube):
     geometry, _ = cube
-    assert_allclose(so.leg_lengths(geometry, geometry.home), EDGE, rtol=1e-14)
+    assert_allclose(so.model.leg_lengths(geometry, geometry.home), EDGE, rtol=1e-14)
     assert_allclose(geometry.platform_points[:, 2] - geometry.base_points[:, 2], EDGE / np.sqrt(3), rtol=1e-14)
-    directions = so.leg_vectors(geometry, geometry.home)[0] / EDGE
+    directions = so.model.leg_vectors(geometry, geometry.home)[0] / EDGE
     # Legs are cube edges: pairwise either parallel or orthogonal.
     dots = np.abs(directions @ directions.T)
     assert np.all((np.abs(dots) < 1e-12) | (np.abs(dots - 1) < 1e-12))
@@ -33,15 +33,15 @@ def test_cubic_layout_is_a_cube(cube):
 
 def test_cubic_stiffness_closed_form(cube):
     geometry, _ = cube
-    K = so.stiffness_matrix(so.leg_lines(geometry, geometry.home), K_LEG)[0]
+    K = so.model.stiffness_matrix(so.model.leg_lines(geometry, geometry.home), K_LEG)[0]
     expected = K_LEG * np.diag([EDGE**2 / 2, EDGE**2 / 2, 2 * EDGE**2, 2, 2, 2])
     assert_allclose(K, expected, rtol=0, atol=1e-12 * K_LEG)
 
 
 def test_cubic_eigenstiffnesses_and_pitches(cube):
     geometry, _ = cube
-    K = so.stiffness_matrix(so.leg_lines(geometry, geometry.home), K_LEG)
-    es = so.eigenstiffnesses(K)
+    K = so.model.stiffness_matrix(so.model.leg_lines(geometry, geometry.home), K_LEG)
+    es = so.analysis.eigenstiffnesses(K)
     ka = K_LEG * EDGE
     assert_allclose(es.gamma[0], [-2 * ka, -ka, -ka, ka, ka, 2 * ka], rtol=1e-12)
     assert_allclose(es.pitch[0], [-EDGE, -EDGE / 2, -EDGE / 2, EDGE / 2, EDGE / 2, EDGE], rtol=1e-10)
@@ -61,9 +61,9 @@ def test_cubic_frequencies_closed_form(cube):
             2 * K_LEG * EDGE**2 / I_PRINCIPAL[2],
         ]
     )
-    assert_allclose(so.natural_frequencies(model.K, model.N)[0], np.sqrt(mu2), rtol=1e-12)
+    assert_allclose(so.analysis.natural_frequencies(model.K, model.N)[0], np.sqrt(mu2), rtol=1e-12)
     xi_star = 2 / np.sqrt(mu2[0])
-    assert_allclose(so.min_xi_overdamped(model.K, model.N)[0], xi_star, rtol=1e-12)
+    assert_allclose(so.analysis.min_xi_overdamped(model.K, model.N)[0], xi_star, rtol=1e-12)
 
 
 @pytest.mark.parametrize("factor, overdamped", [(0.999, False), (1.001, True)])
@@ -73,13 +73,13 @@ def test_cubic_overdamped_exactly_above_xi_star(cube, factor, overdamped):
     xi = factor * 2 / np.sqrt(mu2_min)
     legs = so.Legs.proportional(K_LEG, xi)
     model = so.assemble(geometry, body, legs, geometry.home)
-    margin = so.overdamping_margin(model.K, model.N, xi)[0]
+    margin = so.analysis.overdamping_margin(model.K, model.N, xi)[0]
     assert (margin > 0) == overdamped
     assert_allclose(margin, factor**2 * 4 - 4, rtol=1e-10)
     # The raw matrix test of the paper agrees, by Cholesky and by Patterson-Lipkin.
     M = xi**2 * model.K[0] - 4 * model.N[0]
-    assert bool(so.eigenstiffnesses(M).positive_definite) == overdamped
-    assert bool(so.all_overdamped(geometry, body, legs, geometry.home)) == overdamped
+    assert bool(so.analysis.eigenstiffnesses(M).positive_definite) == overdamped
+    assert bool(so.analysis.all_overdamped(geometry, body, legs, geometry.home)) == overdamped
     damped = so.damped_spectrum(model.K, model.D, model.N).eigenvalues[0]
     oscillation = np.abs(damped.imag).max() / np.abs(damped).max()
     assert oscillation < 1e-9 if overdamped else oscillation > 1e-3
@@ -96,4 +96,6 @@ def test_cubic_frequencies_invariant_under_reference_point(cube):
     m0 = so.assemble(geometry, body, legs, geometry.home)
     m1 = so.assemble(moved, body, legs, moved.home)
     assert np.abs(m1.K - m0.K).max() > 1e-3 * K_LEG
-    assert_allclose(so.natural_frequencies(m1.K, m1.N), so.natural_frequencies(m0.K, m0.N), rtol=1e-11)
+    assert_allclose(
+        so.analysis.natural_frequencies(m1.K, m1.N), so.analysis.natural_frequencies(m0.K, m0.N), rtol=1e-11
+    )

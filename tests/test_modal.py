@@ -40,10 +40,10 @@ def test_harmonic_screws_are_N_and_K_orthogonal(model):
 
 def test_closed_form_eigenvalue_identities(model):
     m, xi = model
-    mu = so.natural_frequencies(m.K, m.N)
+    mu = so.analysis.natural_frequencies(m.K, m.N)
     for factor in (0.3, 1.0, 2.5):  # under-damped, mixed, over-damped
         x = factor * xi
-        lam = so.proportional_eigenvalues(mu, x)
+        lam = so.analysis.proportional_eigenvalues(mu, x)
         lp, lm = lam[..., 0], lam[..., 1]
         assert_allclose(lp * lm, mu**2 + 0j, rtol=1e-12)
         assert_allclose(lp + lm, -(mu**2) * x + 0j, rtol=1e-12)
@@ -56,7 +56,7 @@ def test_state_space_equals_closed_form_when_D_is_xi_K(model, factor):
     x = factor * xi
     D = x * m.K
     general = so.damped_spectrum(m.K, D, m.N)
-    closed = so.proportional_spectrum(so.harmonic_screws(m.K, m.N), x)
+    closed = so.analysis.proportional_spectrum(so.harmonic_screws(m.K, m.N), x)
     for p in range(len(m.K)):
         a, b = match(general.eigenvalues[p], closed.eigenvalues[p])
         assert_allclose(a, b, rtol=1e-8, atol=1e-8 * np.abs(b).max())
@@ -89,24 +89,24 @@ def test_damping_ratios_three_ways(model):
     m, xi = model
     x = 0.3 * xi  # all modes under-damped here
     modes = so.harmonic_screws(m.K, m.N)
-    zeta = so.damping_ratios(modes.mu, x)
+    zeta = so.analysis.damping_ratios(modes.mu, x)
     assert zeta.max() < 1
-    assert_allclose(so.modal_damping_ratios(modes, x * m.K), zeta, rtol=1e-10)
-    lam = so.proportional_eigenvalues(modes.mu, x)[..., 1]
-    assert_allclose(so.eigenvalue_damping_ratios(lam), zeta, rtol=1e-10)
+    assert_allclose(so.analysis.modal_damping_ratios(modes, x * m.K), zeta, rtol=1e-10)
+    lam = so.analysis.proportional_eigenvalues(modes.mu, x)[..., 1]
+    assert_allclose(so.analysis.eigenvalue_damping_ratios(lam), zeta, rtol=1e-10)
 
 
 def test_rayleigh_quotient_bounds(model):
     m, _ = model
     rng = np.random.default_rng(0)
     s = rng.normal(size=(len(m.K), 500, 6)) * np.array([1, 1, 1, 0.3, 0.3, 0.3])
-    rho = so.rayleigh_quotient(m.K[:, None], m.N[:, None], s)
-    lo, hi = so.rayleigh_bounds(m.K, m.N)
+    rho = so.analysis.rayleigh_quotient(m.K[:, None], m.N[:, None], s)
+    lo, hi = so.analysis.rayleigh_bounds(m.K, m.N)
     assert np.all(rho >= lo[:, None] * (1 - 1e-12))
     assert np.all(rho <= hi[:, None] * (1 + 1e-12))
     modes = so.harmonic_screws(m.K, m.N)
-    assert_allclose(so.rayleigh_quotient(m.K, m.N, modes.screws[:, 0]), lo, rtol=1e-10)
-    assert_allclose(so.rayleigh_quotient(m.K, m.N, modes.screws[:, -1]), hi, rtol=1e-10)
+    assert_allclose(so.analysis.rayleigh_quotient(m.K, m.N, modes.screws[:, 0]), lo, rtol=1e-10)
+    assert_allclose(so.analysis.rayleigh_quotient(m.K, m.N, modes.screws[:, -1]), hi, rtol=1e-10)
 
 
 def test_screw_axis_of_known_screws():
@@ -114,12 +114,12 @@ def test_screw_axis_of_known_screws():
     r = np.array([0.3, -0.2, 0.5])
     h = 0.05
     s = np.concatenate([2.0 * d, np.cross(r, 2.0 * d) + h * 2.0 * d])
-    ax = so.screw_axis(s)
+    ax = so.analysis.screw_axis(s)
     assert_allclose(ax.direction, d, rtol=1e-14)
     assert_allclose(ax.pitch, h, rtol=1e-12)
     foot = r - (r @ d) * d
     assert_allclose(ax.point, foot, rtol=1e-12)
-    t = so.screw_axis([0, 0, 0, 0, 0, 3.0])
+    t = so.analysis.screw_axis([0, 0, 0, 0, 0, 3.0])
     assert np.isinf(t.pitch) and t.direction.tolist() == [0, 0, 1]
 
 
@@ -140,7 +140,7 @@ def test_impulse_response_matches_solve_ivp(asymmetric, factor):
     m = so.assemble(geometry, body, legs.with_xi(factor * legs.xi), poses[:1])
     K, D, N = m.K[0], m.D[0], m.N[0]
     W = np.array([2.0, -1.0, 0.5, 300.0, 100.0, -200.0]) * 1e-2  # N m s, N s
-    mu = so.natural_frequencies(K, N)
+    mu = so.analysis.natural_frequencies(K, N)
     t = np.linspace(0, 6 * 2 * np.pi / mu[0], 400)
     point = poses.position[0] + poses.rotation[0] @ np.array([0.2, 0.1, 0.05])
     resp = so.impulse_response(K, D, N, W, t, point)
@@ -174,7 +174,7 @@ def test_impulse_response_non_proportional_matches_solve_ivp(asymmetric):
 def test_impulse_response_at_critical_damping_is_finite_and_correct(asymmetric):
     geometry, body, legs, poses = asymmetric
     m0 = so.assemble(geometry, body, legs, poses[:1])
-    mu = so.natural_frequencies(m0.K, m0.N)[0]
+    mu = so.analysis.natural_frequencies(m0.K, m0.N)[0]
     xi = 2.0 / mu[0]  # the slowest mode exactly critical
     K, N = m0.K[0], m0.N[0]
     W = np.array([1.0, 1.0, 1.0, 50.0, 50.0, 50.0]) * 1e-2
@@ -187,6 +187,6 @@ def test_impulse_response_at_critical_damping_is_finite_and_correct(asymmetric):
 
 def test_sorting_is_stable_under_rounding_noise():
     lam = np.array([-1.0 + 2j, -1.0 - 2j, -1.0 + 1e-13 + 2j, -1.0 - 1e-13 - 2j, -3.0 + 0j, -0.5 + 0j])
-    out = so.sort_eigenvalues(lam)
+    out = so.analysis.sort_eigenvalues(lam)
     assert_allclose(out.real, [-3.0, -1.0, -1.0, -1.0, -1.0, -0.5], rtol=0, atol=1e-12)
     assert_allclose(out.imag, [0.0, -2.0, -2.0, 2.0, 2.0, 0.0], rtol=0, atol=0)

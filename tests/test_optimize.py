@@ -34,7 +34,7 @@ def read_csv(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
-@pytest.mark.parametrize("sampler", so.OPTIMIZE_SAMPLERS)
+@pytest.mark.parametrize("sampler", so.problem.OPTIMIZE_SAMPLERS)
 def test_contract_every_sampler(tmp_path, problem_file, sampler):
     """Every back end: the reported best is the best feasible trial, it really is feasible,
     and the same seed gives the same trials."""
@@ -316,7 +316,7 @@ def test_resumed_random_search_does_not_replay(tmp_path, problem_file):
 # --- several objectives: the Pareto front ---------------------------------------------
 
 
-@pytest.mark.parametrize("sampler", so.MULTI_OBJECTIVE_SAMPLERS)
+@pytest.mark.parametrize("sampler", so.problem.MULTI_OBJECTIVE_SAMPLERS)
 def test_multi_objective_front_is_the_non_dominated_feasible_trials(tmp_path, multi_problem_file, sampler):
     problem = so.load_problem(multi_problem_file)
     assert problem.optimize.names == ("min_xi", "footprint") and problem.optimize.sampler == "nsga2"

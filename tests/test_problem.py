@@ -115,7 +115,7 @@ poses = [
 
 
 def test_rounded_rotation_matrix_is_accepted(tmp_path):
-    R = so.rpy_to_matrix(np.deg2rad([1.0, 0.5, 2.0])).round(6)
+    R = so.model.rpy_to_matrix(np.deg2rad([1.0, 0.5, 2.0])).round(6)
     text = GOOD + f"[pose]\nposition = [0, 0, 0.45]\nrotation_matrix = {R.tolist()}\n"
     p = so.load_problem(write(tmp_path, text))
     assert_allclose(p.pose.rotation[0], R, rtol=0, atol=1e-6)
@@ -531,5 +531,5 @@ def test_report_section_and_single_objective_still_parse(tmp_path):
     problem = so.load_problem(path)
     assert problem.report.heatmap_axes == ("z", "yaw")
     assert problem.optimize.objective == "min_xi" and problem.optimize.multi
-    single = so.OptimizeSettings(objective="stroke")
+    single = so.problem.OptimizeSettings(objective="stroke")
     assert single.names == ("stroke",) and not single.multi

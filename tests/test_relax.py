@@ -88,7 +88,7 @@ def test_disc_case_bound_is_not_beaten_by_search(disc, tmp_path):
 def test_rounding_yields_buildable_designs_in_bounds_and_a_feasible_one(disc):
     problem, r = disc
     space, objective = objective_of(problem)
-    candidates = so.round_relaxation(problem, r, count=8, seed=1)
+    candidates = so.convex.round_relaxation(problem, r, count=8, seed=1)
     assert len(candidates) == 8
     outcomes = []
     for values in candidates:
@@ -110,7 +110,7 @@ def test_rounded_candidates_enqueue_in_an_optuna_study(disc):
 
     problem, r = disc
     space, objective = objective_of(problem)
-    candidate = so.round_relaxation(problem, r, count=1)[0]
+    candidate = so.convex.round_relaxation(problem, r, count=1)[0]
     study = optuna.create_study(direction="maximize")
     study.enqueue_trial(candidate)
     trial = study.ask()
@@ -121,14 +121,14 @@ def test_rounded_candidates_enqueue_in_an_optuna_study(disc):
 @pytest.mark.parametrize("name", ["hydraulic-machine-tool", "precision-positioner"])
 def test_bound_is_not_beaten_on_the_example_problems(name):
     problem = so.load_problem(ROOT / "problems" / f"{name}.toml")
-    assert so.relaxation_applies(problem) is None
+    assert so.convex.relaxation_applies(problem) is None
     r = so.geometry_bound(problem, max_poses=1, bare=False)
     assert r.success, r.message
     space, objective = objective_of(problem)
     best, _ = best_random(problem, 100)
     sense = objective.measure.sense
     assert not_beaten(best, r.bound, sense)
-    candidates = so.round_relaxation(problem, r, count=3)
+    candidates = so.convex.round_relaxation(problem, r, count=3)
     for values in candidates:
         space.build(values)
         outcome = objective.evaluate(values)
@@ -147,7 +147,7 @@ def test_clarabel_and_scs_agree_on_the_bound(disc):
 
 
 def test_relaxation_applies_says_why_not():
-    assert so.relaxation_applies(so.load_problem(DISC)) is None
+    assert so.convex.relaxation_applies(so.load_problem(DISC)) is None
     reasons = {
         "vibration-isolator": "xi is free",
         "flight-simulator": "semi_regular",
@@ -155,15 +155,15 @@ def test_relaxation_applies_says_why_not():
         "hydraulic-hexapod-cylinders": "hydraulic",
     }
     for name, words in reasons.items():
-        reason = so.relaxation_applies(so.load_problem(ROOT / "problems" / f"{name}.toml"))
+        reason = so.convex.relaxation_applies(so.load_problem(ROOT / "problems" / f"{name}.toml"))
         assert reason is not None and words in reason, (name, reason)
     with pytest.raises(OptionError, match="xi is free"):
         so.geometry_bound(so.load_problem(ROOT / "problems" / "vibration-isolator.toml"))
     problem = so.load_problem(DISC)
     other = dataclasses.replace(problem, optimize=OptimizeSettings(objective="stroke"))
-    assert "not monotone in mu_min" in (so.relaxation_applies(other) or "")
+    assert "not monotone in mu_min" in (so.convex.relaxation_applies(other) or "")
     space = dataclasses.replace(problem.design, stiffness=(1e7, 3e7))
-    assert "stiffness is free" in (so.relaxation_applies(dataclasses.replace(problem, design=space)) or "")
+    assert "stiffness is free" in (so.convex.relaxation_applies(dataclasses.replace(problem, design=space)) or "")
     with pytest.raises(OptionError, match="unknown"):
         so.geometry_bound(problem, cuts=("disc", "magic"))
     with pytest.raises(OptionError, match="unknown"):
@@ -232,7 +232,7 @@ def test_branching_pieces_cover_their_region_and_shrink(joint):
 def machine_tool_branch():
     problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
     root = so.geometry_bound(problem, bare=False)
-    return problem, root, so.branch_and_bound(problem, root=root, incumbent=-3.9642, max_nodes=2)
+    return problem, root, so.convex.branch_and_bound(problem, root=root, incumbent=-3.9642, max_nodes=2)
 
 
 def test_branch_and_bound_tightens_the_bound(machine_tool_branch):
@@ -263,23 +263,25 @@ def test_branch_and_bound_is_not_beaten_by_designs(machine_tool_branch):
 def test_branch_and_bound_options_are_checked():
     problem = so.load_problem(DISC)
     with pytest.raises(OptionError, match="max_nodes"):
-        so.branch_and_bound(problem, max_nodes=-1)
+        so.convex.branch_and_bound(problem, max_nodes=-1)
     with pytest.raises(OptionError, match="incumbent = nan: give a finite number"):
-        so.branch_and_bound(problem, incumbent=float("nan"))
+        so.convex.branch_and_bound(problem, incumbent=float("nan"))
     with pytest.raises(OptionError, match="target_gap = -0.1"):
-        so.branch_and_bound(problem, target_gap=-0.1)
+        so.convex.branch_and_bound(problem, target_gap=-0.1)
     with pytest.raises(OptionError, match="time_limit = -1"):
-        so.branch_and_bound(problem, time_limit=-1)
+        so.convex.branch_and_bound(problem, time_limit=-1)
     with pytest.raises(OptionError, match="target_gap = None: give a finite number"):
-        so.branch_and_bound(problem, target_gap=None)
+        so.convex.branch_and_bound(problem, target_gap=None)
     vertical = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
     with pytest.raises(OptionError, match="xi is free"):
-        so.branch_and_bound(vertical, max_nodes=1)
+        so.convex.branch_and_bound(vertical, max_nodes=1)
 
 
 def test_branch_and_bound_takes_numpy_numbers(disc):
     problem, root = disc
-    r = so.branch_and_bound(problem, root=root, incumbent=np.float32(1.0), target_gap=np.float64(0.5), max_nodes=0)
+    r = so.convex.branch_and_bound(
+        problem, root=root, incumbent=np.float32(1.0), target_gap=np.float64(0.5), max_nodes=0
+    )
     assert r.bound == root.bound and r.details["branch"]["nodes"] == 0
 
 
@@ -293,8 +295,8 @@ def test_mu_min_squared_of_a_zero_min_xi_is_infinite():
 def test_a_zero_width_box_offset_moves_the_joint_in_the_design_and_the_bound():
     """offset x = [d, d] is a fixed move: the design space and the relaxation agree on it."""
     problem = so.load_problem(DISC)
-    base = so.Region("box", offset=((0.05, 0.05), (-0.05, 0.05), (0.0, 0.0)))
-    space = dataclasses.replace(problem.design, base=base, platform=so.Region("fixed"), min_joint_spacing=0.0)
+    base = so.problem.Region("box", offset=((0.05, 0.05), (-0.05, 0.05), (0.0, 0.0)))
+    space = dataclasses.replace(problem.design, base=base, platform=so.problem.Region("fixed"), min_joint_spacing=0.0)
     boxed = dataclasses.replace(
         problem, design=space, optimize=dataclasses.replace(problem.optimize, objective="fundamental_frequency")
     )

@@ -4,7 +4,6 @@ real browser rendering the page."""
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import tempfile
@@ -12,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ci import in_ci, missing
 from conftest import multi_objective_text
 from numpy.testing import assert_allclose
 
@@ -42,7 +42,7 @@ def multi_report(multi_run):
 @pytest.fixture(scope="module")
 def rendered(multi_report, tmp_path_factory):
     out = tmp_path_factory.mktemp("rendered")
-    return so.render_report(multi_report, out)
+    return so.report.render_report(multi_report, out)
 
 
 def test_report_data_of_a_multi_objective_run(multi_run, multi_report):
@@ -84,7 +84,7 @@ def test_default_heatmap_axes_are_free_axes(tmp_path, multi_run):
     data = so.build_report(run, max_poses=16)
     axes = [d.figures.heatmap_axes for d in data.designs if d.figures is not None]
     problem = so.load_problem(run / "problem.toml")
-    free = {so.AXES[i] for i in problem.workspace.free_axes}
+    free = {so.model.AXES[i] for i in problem.workspace.free_axes}
     assert all(a is not None and len(set(a)) == 2 and set(a) <= free for a in axes)
 
 
@@ -115,7 +115,7 @@ def test_bound_and_gap_are_shown_when_present(tmp_path, multi_run):
     (run / "summary.json").write_text(json.dumps(summary))
     data = so.build_report(run, max_poses=16)
     assert (data.bound, data.gap) == (0.0512, 0.0123)
-    text = so.render_report(data).read_text()
+    text = so.report.render_report(data).read_text()
     assert "Bound and gap" in text and "0.0512" in text and "0.0123" in text
 
 
@@ -162,10 +162,8 @@ def test_bad_pose_count(multi_run):
 def test_report_in_headless_chromium(rendered, tmp_path):
     """Chromium loads the page without console errors and draws every figure at a size."""
     if not CHROMIUM.exists():
-        if os.environ.get("CI") == "true":
-            pytest.fail(f"{CHROMIUM} is missing on CI: .ci/run installs it (apt-get install chromium)")
-        pytest.skip(f"{CHROMIUM} is not installed (apt-get install chromium)")
-    if os.environ.get("CI") == "true":
+        missing(f"{CHROMIUM} is not installed", "apt-get install chromium; .ci/run installs it on CI")
+    if in_ci():
         from playwright.sync_api import sync_playwright
     else:
         sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
@@ -216,13 +214,13 @@ def test_report_in_headless_chromium(rendered, tmp_path):
 def synthetic(objectives: tuple[str, ...], values: np.ndarray, feasible: np.ndarray) -> so.ReportData:
     """A report of trials alone (no design sections), to test the front figure."""
     numbers = np.arange(len(values))
-    senses = tuple(so.measure(n).sense for n in objectives)
+    senses = tuple(so.problem.measure(n).sense for n in objectives)
     ok = feasible
     front = tuple(int(t) for t in numbers[ok][so.non_dominated(values[ok], senses)])
     knee = front[so.knee_point(values[np.isin(numbers, front)], senses)] if front else None
     return so.ReportData(
         run_dir="", problem="synthetic", description="", objectives=objectives, senses=senses,
-        units=tuple(so.measure(n).unit for n in objectives), status=0, message="", trial_numbers=numbers,
+        units=tuple(so.problem.measure(n).unit for n in objectives), status=0, message="", trial_numbers=numbers,
         trial_feasible=feasible, trial_values=values, front=front, knee=knee, best={}, designs=(),
     )  # fmt: skip
 
@@ -231,12 +229,12 @@ def test_three_objectives_get_a_pairs_plot(tmp_path):
     rng = np.random.default_rng(4)
     values = rng.random((40, 3))
     data = synthetic(("min_xi", "footprint", "stroke"), values, rng.random(40) < 0.7)
-    page = so.render_report(data, tmp_path)
+    page = so.report.render_report(data, tmp_path)
     assert (tmp_path / "report_figures" / "pareto.png").exists()
     assert "Pareto front of min_xi against footprint against stroke" in page.read_text()
 
 
 def test_a_run_without_a_feasible_design_still_reports(tmp_path):
     data = synthetic(("min_xi", "footprint"), np.full((5, 2), np.nan), np.zeros(5, dtype=bool))
-    text = so.render_report(data, tmp_path).read_text()
+    text = so.report.render_report(data, tmp_path).read_text()
     assert "No feasible design was found" in text and "<img" not in text

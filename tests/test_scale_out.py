@@ -78,7 +78,7 @@ def trials_of(url: str, study: str) -> tuple[optuna.trial.FrozenTrial, ...]:
 
 def study_exists(url: str, study: str) -> bool:
     try:
-        return any(r["study"] == study and r["problem"] for r in so.list_studies(url))
+        return any(r["study"] == study and r["problem"] for r in so.distributed.list_studies(url))
     except (so.errors.StewartOptError, OSError):
         return False
 
@@ -112,7 +112,7 @@ def check_best_is_best_of_trials(run_dir: Path, url: str, study: str) -> None:
     assert run.best.number == summary["best_trial"] and run.best.value == summary["best"]
     feasible = [t for t in run.trials if t.state.name == "COMPLETE" and t.user_attrs["feasible"]]
     assert run.best.value == max(t.value for t in feasible)
-    listed = {r["study"]: r for r in so.list_studies(url)}[study]
+    listed = {r["study"]: r for r in so.distributed.list_studies(url)}[study]
     assert listed["best"] == summary["best"] and listed["best_trial"] == summary["best_trial"]
 
 

@@ -30,7 +30,7 @@ def test_min_damping_lmi_equals_the_closed_form(path):
     r = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
     assert r.status in (0, 1) and r.success  # "inaccurate" only when eigenvalues confirm it
     m = so.assemble(p.geometry, p.body, p.legs, poses)
-    closed = (2 / so.natural_frequencies(m.K, m.N)[:, 0].min()) ** 2
+    closed = (2 / so.analysis.natural_frequencies(m.K, m.N)[:, 0].min()) ** 2
     assert_allclose(r.fun**2, closed, rtol=1e-6)
     assert r.discrepancy < 1e-6
 

@@ -21,15 +21,15 @@ def test_refinement_never_reports_a_pose_better_than_the_worst_sample(problem):
     p, ws = problem
     for seed in range(3):
         w = so.Workspace(ws.bounds, "random", 128, seed=seed)
-        worst, poses, mu, _ = so.refine_worst_pose(p.geometry, p.body, p.legs, w, limits=p.limits)
+        worst, poses, mu, _ = so.analysis.refine_worst_pose(p.geometry, p.body, p.legs, w, limits=p.limits)
         assert worst.mu_min <= mu[:, 0].min()
         assert worst.sampled_mu_min == mu[:, 0].min()
         assert worst.refined and worst.lowering >= 0
         # the refined pose is inside the box and the limits, and its mu_min is what it says
         assert np.all(worst.offsets >= ws.bounds[:, 0] - 1e-12) and np.all(worst.offsets <= ws.bounds[:, 1] + 1e-12)
-        assert so.check_limits(p.geometry, worst.pose, p.limits).ok[0]
+        assert so.model.check_limits(p.geometry, worst.pose, p.limits).ok[0]
         m = so.assemble(p.geometry, p.body, p.legs, worst.pose)
-        assert_allclose(so.natural_frequencies(m.K, m.N)[0, 0], worst.mu_min, rtol=1e-12)
+        assert_allclose(so.analysis.natural_frequencies(m.K, m.N)[0, 0], worst.mu_min, rtol=1e-12)
 
 
 def test_size_damping_is_the_threshold(problem):
@@ -43,9 +43,9 @@ def test_size_damping_is_the_threshold(problem):
     for factor, expect in ((1.0 + 1e-9, True), (0.999, False)):
         legs = so.Legs.proportional(p.legs.stiffness, factor * r.xi_star)
         samples = ws.sample(p.geometry.home)
-        ok = so.check_limits(p.geometry, samples, p.limits).ok
+        ok = so.model.check_limits(p.geometry, samples, p.limits).ok
         both = so.Poses.concatenate([samples[np.flatnonzero(ok)], r.worst.pose])
-        assert bool(so.all_overdamped(p.geometry, p.body, legs, both)) == expect
+        assert bool(so.analysis.all_overdamped(p.geometry, p.body, legs, both)) == expect
     assert r.worst.mu_min <= r.worst.sampled_mu_min
     factors = [row["safety_factor"] for row in r.table]
     assert 1.3 in factors and factors == sorted(factors)
@@ -56,12 +56,12 @@ def test_size_damping_is_the_threshold(problem):
 def test_slowest_decay_rate_matches_the_eigenvalues(problem):
     p, ws = problem
     m = so.assemble(p.geometry, p.body, p.legs, p.pose)
-    mu = so.natural_frequencies(m.K, m.N)
+    mu = so.analysis.natural_frequencies(m.K, m.N)
     for xi in (0.5 * p.legs.xi, p.legs.xi, 5 * p.legs.xi):
         lam = so.damped_spectrum(m.K, xi * m.K, m.N).eigenvalues
-        assert_allclose(so.slowest_decay_rate(mu, xi), np.min(-lam.real), rtol=1e-8)
+        assert_allclose(so.analysis.slowest_decay_rate(mu, xi), np.min(-lam.real), rtol=1e-8)
     # heavily damped: the slow pole tends to -1/xi
-    assert_allclose(so.slowest_decay_rate(mu, 1.0), 1.0, rtol=1e-3)
+    assert_allclose(so.analysis.slowest_decay_rate(mu, 1.0), 1.0, rtol=1e-3)
 
 
 def test_explicit_poses_are_not_refined():

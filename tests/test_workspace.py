@@ -12,7 +12,7 @@ from stewart_opt.model._workspace import MAX_SAMPLES, limit_excess
 BOUNDS = [[-0.02, 0.02], [-0.01, 0.03], [0.0, 0.0], [-0.1, 0.1], [-0.05, 0.05], [-0.2, 0.2]]
 
 
-@pytest.mark.parametrize("sampler", so.SAMPLERS)
+@pytest.mark.parametrize("sampler", so.model.SAMPLERS)
 def test_samplers_are_deterministic_and_inside_the_box(sampler):
     home = so.Poses.from_rpy([0.0, 0.0, 0.5], [0.0, 0.0, 0.3])
     a = so.Workspace(BOUNDS, sampler, 200, seed=5).sample(home)
@@ -23,7 +23,7 @@ def test_samplers_are_deterministic_and_inside_the_box(sampler):
     lo, hi = np.array(BOUNDS)[:3].T
     assert np.all(offsets >= lo - 1e-15) and np.all(offsets <= hi + 1e-15)
     # the rotation offset is R(rpy) R_home, so R R_home^T recovers the sampled angles
-    rpy = so.matrix_to_rpy(a.rotation @ home.rotation[0].T)
+    rpy = so.model.matrix_to_rpy(a.rotation @ home.rotation[0].T)
     lo, hi = np.array(BOUNDS)[3:].T
     assert np.all(rpy >= lo - 1e-12) and np.all(rpy <= hi + 1e-12)
     if sampler != "grid":
@@ -42,14 +42,14 @@ def test_grid_covers_corners():
 def test_limits_exclude_the_right_poses(example):
     g = example.geometry
     poses = example.workspace
-    lengths = so.leg_lengths(g, poses)
+    lengths = so.model.leg_lengths(g, poses)
     stroke = [float(np.quantile(lengths.min(axis=1), 0.2)), float(np.quantile(lengths.max(axis=1), 0.8))]
-    feas = so.check_limits(g, poses, so.Limits(stroke=stroke))
+    feas = so.model.check_limits(g, poses, so.Limits(stroke=stroke))
     expected = (lengths.min(axis=1) >= stroke[0]) & (lengths.max(axis=1) <= stroke[1])
     assert np.array_equal(feas.ok, expected)
     assert feas.counts["stroke_min"] == int(np.sum(lengths.min(axis=1) < stroke[0]))
     # joint angles: zero at home, growing with the tilt; exactly the poses past a limit go
-    assert so.check_limits(g, g.home, so.Limits(base_joint_max_angle=1e-9)).ok.all()
+    assert so.model.check_limits(g, g.home, so.Limits(base_joint_max_angle=1e-9)).ok.all()
     _check_joint_angle_limits(g, poses, np.deg2rad(5.0), np.deg2rad(5.0))
 
 
@@ -90,7 +90,7 @@ def _check_joint_angle_limits(g: so.Geometry, poses: so.Poses, base_limit: float
         (so.Limits(platform_joint_max_angle=platform_limit), platform_ok),
         (so.Limits(base_joint_max_angle=base_limit, platform_joint_max_angle=platform_limit), base_ok & platform_ok),
     ]:
-        feas = so.check_limits(g, poses, limits)
+        feas = so.model.check_limits(g, poses, limits)
         assert np.array_equal(feas.ok, expected)
         assert 0 < feas.excluded < len(poses)
     assert feas.counts == {"base_joint_angle": int(np.sum(~base_ok)), "platform_joint_angle": int(np.sum(~platform_ok))}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from ._lmi import (
-    MU_MIN_MEASURES,
     SOLVER_STATUS,
     Scales,
     SDPResult,
@@ -17,7 +16,6 @@ from ._lmi import (
 )
 from ._relaxation import (
     ALL_CUTS,
-    BOUNDED_MEASURES,
     RelaxationResult,
     branch_and_bound,
     geometry_bound,
@@ -37,10 +35,8 @@ __all__ = [
     "sdp_refine",
     "smooth_refine",
     "SmoothResult",
-    "MU_MIN_MEASURES",
     "RelaxationResult",
     "ALL_CUTS",
-    "BOUNDED_MEASURES",
     "relaxation_applies",
     "geometry_bound",
     "round_relaxation",

@@ -33,6 +33,7 @@ from ..model._geometry import Geometry, leg_lines
 from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix, stiffness_matrix
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace
+from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
 
 __all__ = [
@@ -46,7 +47,6 @@ __all__ = [
     "sdp_refine",
     "smooth_refine",
     "SmoothResult",
-    "MU_MIN_MEASURES",
 ]
 
 #: cvxpy's statuses mapped once to ours: (status code, message).
@@ -516,7 +516,6 @@ def size_damping_per_leg(
 
 #: Catalogue measures that are monotone in ``mu_min^2`` at a fixed ``xi``: the ones the
 #: SDP steps of :func:`sdp_refine` (and the geometry relaxation) can target.
-MU_MIN_MEASURES = ("margin", "min_xi", "fundamental_frequency")
 
 
 def _model_at(objective: DesignObjective, u: NDArray[np.float64]) -> tuple[Any, Any]:

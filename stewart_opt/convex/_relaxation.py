@@ -35,6 +35,7 @@ from ..errors import OptionError, StewartOptError
 from ..model._matrices import Legs, assemble
 from ..model._poses import Poses, rpy_to_matrix
 from ..problem._file import OptimizeSettings, Problem
+from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective
 from ..problem._space import DesignSpace, Region
 from ._lmi import SOLVER_STATUS, SOLVERS, Scales, _cvxpy, _scales, _verdict
@@ -42,7 +43,6 @@ from ._lmi import SOLVER_STATUS, SOLVERS, Scales, _cvxpy, _scales, _verdict
 __all__ = [
     "RelaxationResult",
     "ALL_CUTS",
-    "BOUNDED_MEASURES",
     "relaxation_applies",
     "geometry_bound",
     "round_relaxation",
@@ -69,7 +69,6 @@ __all__ = [
 ALL_CUTS: tuple[str, ...] = ("disc", "sector", "stroke", "inclination", "spacing", "soc", "rlt")
 
 #: Objectives a bound on ``mu_min^2`` bounds: each is monotone in ``mu_min``.
-BOUNDED_MEASURES: tuple[str, ...] = ("margin", "min_xi", "fundamental_frequency")
 
 _ORDER = ("fixed", "circle", "annulus", "box")
 
@@ -169,10 +168,10 @@ def relaxation_applies(problem: Problem) -> str | None:
         )
     if space.stiffness is not None:
         return "the leg stiffness is free: the relaxation is linear in the lines only for fixed k_i"
-    if settings.objective not in BOUNDED_MEASURES:
+    if settings.objective not in MU_MIN_MEASURES:
         return (
             f"objective {settings.objective!r} is not monotone in mu_min: the relaxation bounds "
-            f"{', '.join(BOUNDED_MEASURES)}"
+            f"{', '.join(MU_MIN_MEASURES)}"
         )
     if settings.objective in ("margin", "min_xi") and problem.legs.xi is None:
         return f"{settings.objective} needs legs with one ratio xi = delta/k (the legs' damping is not proportional)"

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 from ._blackbox import (
     OptimizeResult,
-    RunPlan,
-    blackbox_search,
     list_runs,
     make_sampler,
     pareto_front,
@@ -27,9 +25,7 @@ __all__ = [
     "non_dominated",
     "knee_point",
     "to_minimisation",
-    "RunPlan",
     "OptimizeResult",
-    "blackbox_search",
     "make_sampler",
     "list_runs",
     "pareto_front",

@@ -40,9 +40,7 @@ from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
 
 __all__ = [
-    "RunPlan",
     "OptimizeResult",
-    "blackbox_search",
     "make_sampler",
     "list_runs",
     "pareto_front",

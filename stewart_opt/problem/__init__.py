@@ -17,6 +17,7 @@ from ._file import (
 )
 from ._measures import (
     MEASURES,
+    MU_MIN_MEASURES,
     Bound,
     Measure,
     measure,
@@ -38,6 +39,7 @@ from ._space import (
 __all__ = [
     "Measure",
     "MEASURES",
+    "MU_MIN_MEASURES",
     "measure",
     "Bound",
     "Parameter",

@@ -19,7 +19,11 @@ from ..model._geometry import leg_lines
 if TYPE_CHECKING:  # the evaluation needs the analysis layer; naming its entries does not
     from ._evaluation import DesignEvaluation
 
-__all__ = ["Measure", "MEASURES", "measure", "Bound"]
+__all__ = ["Measure", "MEASURES", "MU_MIN_MEASURES", "measure", "Bound"]
+
+#: The catalogue entries monotone in the worst ``mu_min^2`` over the poses (on the paper's
+#: model): the ones the SDP refinement and the geometry relaxation can bound and improve.
+MU_MIN_MEASURES: tuple[str, ...] = ("margin", "min_xi", "fundamental_frequency")
 
 
 @dataclass(frozen=True)
