@@ -27,9 +27,8 @@ from stewart_opt import (
     semi_regular,
     workspace_margin,
 )
-from stewart_opt.analysis import all_overdamped, natural_frequencies
-from stewart_opt.model import leg_lengths, leg_lines, quaternion_to_matrix
 from stewart_opt._validate import real_number
+from stewart_opt.analysis import all_overdamped, natural_frequencies
 from stewart_opt.errors import (
     CoincidentJointsError,
     GeometryError,
@@ -42,6 +41,7 @@ from stewart_opt.errors import (
     StewartOptError,
     ZeroLengthLegError,
 )
+from stewart_opt.model import leg_lengths, leg_lines, quaternion_to_matrix
 from stewart_opt.model._matrices import MAX_LEG_DAMPING, MAX_LEG_STIFFNESS
 
 
