@@ -46,7 +46,7 @@ def hull_estimate(problem: so.Problem, pose: so.Poses, lines: int = 4000, seed: 
     Returns ``t`` (1/s^2) and how many lines carry weight."""
     import cvxpy as cp
 
-    from stewart_opt.convex import _lmi as _sdp
+    from stewart_opt.convex import _solve as _sdp
 
     space, _ = problem.require_design()
     assert space.base.radius is not None and space.platform.radius is not None

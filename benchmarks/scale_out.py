@@ -139,7 +139,7 @@ def main() -> None:
 
             overhead_storages["journal file"] = JournalStorage(JournalFileBackend(str(folder / "overhead.journal")))
             if args.storage == "postgres":
-                from stewart_opt.distributed._worker import open_storage
+                from stewart_opt.optimization import open_storage
 
                 pg = fresh("overhead")
                 overhead_storages["PostgreSQL"] = open_storage(pg, heartbeat_interval=None)

@@ -103,7 +103,7 @@ def _rows(run_dir):
 
 
 def test_smooth_refine_never_returns_a_worse_design():
-    from stewart_opt.convex._lmi import smooth_refine
+    from stewart_opt.convex._refine import smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
     space, settings = problem.require_design()
@@ -125,7 +125,7 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     used to stall the refinement near 18.757 Hz."""
     import numpy as np
 
-    from stewart_opt.convex._lmi import sdp_refine, smooth_refine
+    from stewart_opt.convex._refine import sdp_refine, smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
     space, settings = problem.require_design()
@@ -174,7 +174,7 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
 
 
 def test_the_refinements_work_on_the_papers_model_only():
-    from stewart_opt.convex._lmi import sdp_refine, smooth_refine
+    from stewart_opt.convex._refine import sdp_refine, smooth_refine
     from stewart_opt.model._matrices import ModelExtensions
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")

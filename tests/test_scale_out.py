@@ -478,7 +478,7 @@ def test_a_retry_lost_between_fail_and_queue_is_queued_by_a_worker(tmp_path, mon
     results = tmp_path / "results"
     so.run_worker(None, "lost", problem=so.load_problem(path), create=True, trials=2, results_dir=results)
     url = str(results / "example-hexapod" / "lost" / "study.journal")
-    study = optuna.load_study(study_name="lost", storage=so.optimization._blackbox._storage(url, results))
+    study = optuna.load_study(study_name="lost", storage=so.optimization.open_storage(url, heartbeat_interval=None))
     done = study.get_trials()[1]
     point = {k: v * 1.01 for k, v in done.params.items()}  # a point of its own, failed with no retry
     study.add_trial(

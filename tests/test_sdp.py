@@ -9,7 +9,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
-from stewart_opt.convex import _lmi as _sdp
+from stewart_opt import convex as _sdp
 from stewart_opt.examples import example_path
 
 pytestmark = pytest.mark.sdp

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from ._lmi import (
-    SOLVER_STATUS,
-    Scales,
-    SDPResult,
-    SmoothResult,
     allocate_damping,
     allocate_stiffness,
     min_damping_lmi,
-    sdp_refine,
     size_damping_per_leg,
+)
+from ._refine import (
+    SmoothResult,
+    sdp_refine,
     smooth_refine,
 )
 from ._relaxation import (
@@ -23,10 +22,17 @@ from ._relaxation import (
     relaxation_applies,
     round_relaxation,
 )
+from ._solve import (
+    SOLVER_STATUS,
+    SOLVERS,
+    Scales,
+    SDPResult,
+)
 
 __all__ = [
     "SDPResult",
     "SOLVER_STATUS",
+    "SOLVERS",
     "Scales",
     "min_damping_lmi",
     "allocate_stiffness",

@@ -23,7 +23,6 @@ import dataclasses
 import heapq
 import numbers
 import time
-import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -32,13 +31,14 @@ from numpy.typing import NDArray
 
 from ..analysis._modal import natural_frequencies
 from ..errors import OptionError, StewartOptError
-from ..model._matrices import Legs, assemble
+from ..model._matrices import Legs, assemble, skew
 from ..model._poses import Poses, rpy_to_matrix
 from ..problem._file import OptimizeSettings, Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective
 from ..problem._space import DesignSpace, Region
-from ._lmi import SOLVER_STATUS, SOLVERS, Scales, _cvxpy, _scales, _verdict
+from ._solve import SOLVERS, Scales, _cvxpy, _scales, _verdict
+from ._solve import _solve as _solve_sdp
 
 __all__ = [
     "RelaxationResult",
@@ -186,10 +186,6 @@ def relaxation_applies(problem: Problem) -> str | None:
 # ---------------------------------------------------------------------------- geometry
 
 
-def _cross(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def _line_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
     """Lines (moment about the origin; direction) turned by ``R`` about the origin."""
     S = np.zeros((6, 6))
@@ -201,7 +197,7 @@ def _to_frame(p: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.floa
     """World lines to the frame at ``(p, R)``: ``d' = R^T d``, ``m' = R^T (m - p x d)``."""
     A = np.zeros((6, 6))
     A[:3, :3] = A[3:, 3:] = R.T
-    A[:3, 3:] = -R.T @ _cross(p)
+    A[:3, 3:] = -R.T @ skew(p)
     return A
 
 
@@ -340,28 +336,8 @@ def _raised(t: float, status: int) -> float:
 
 
 def _solve(problem: Any, solver: str) -> tuple[int, str]:
-    """Solve, mapping statuses through :data:`SOLVER_STATUS`; Clarabel is retried with
-    more regularisation when it fails."""
-    cp = _cvxpy()
-    tries: list[dict[str, Any]] = (
-        [{"eps": 1e-8, "max_iters": 100_000}]
-        if solver == "SCS"
-        else [{"static_regularization_constant": r} for r in CLARABEL_REGULARISATION]
-    )
-    result: tuple[int, str] = (4, "the solver failed")
-    for options in tries:
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", message="The problem has an expression with dimension greater than 2")
-                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-                problem.solve(solver=solver, **options)
-        except cp.error.SolverError as exc:
-            result = (4, f"the solver failed: {exc}")
-            continue
-        result = SOLVER_STATUS.get(problem.status, (4, f"unexpected solver status {problem.status!r}"))
-        if result[0] != 4:
-            break
-    return result
+    """Clarabel with more regularisation than its default, then more again if it fails."""
+    return _solve_sdp(problem, solver, tuple({"static_regularization_constant": r} for r in CLARABEL_REGULARISATION))
 
 
 @dataclass
@@ -387,7 +363,7 @@ class _Frame:
 
     def __init__(self, origin: NDArray[np.float64], length: float) -> None:
         shift = np.eye(6)
-        shift[:3, 3:] = -_cross(origin)
+        shift[:3, 3:] = -skew(origin)
         self.T = np.diag([1 / length] * 3 + [1.0] * 3) @ shift
         self.Tinv = np.linalg.inv(self.T)
         self.length = length
@@ -453,7 +429,7 @@ def _build(
             b.point[u][plate] = (qx, qy, dz)
             if joint.kind == "fixed":
                 a = np.array([joint.point[0], joint.point[1], joint.z])
-                C = np.hstack([np.eye(3), -_cross(a)]) @ maps[plate] / L0  # m - a x d = 0
+                C = np.hstack([np.eye(3), -skew(a)]) @ maps[plate] / L0  # m - a x d = 0
                 b.fixed.extend(lift(row, u) for row in C)
             if "sector" in cuts:
                 add_nonneg(u, dz)

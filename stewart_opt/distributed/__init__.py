@@ -3,14 +3,9 @@
 from __future__ import annotations
 
 from ._worker import (
-    DEFAULT_HEARTBEAT_INTERVAL,
-    DEFAULT_MAX_RETRY,
-    DEFAULT_RETRY_TIMEOUT,
     StudyRun,
     list_studies,
     load_run,
-    open_storage,
-    redact_url,
     run_worker,
 )
 
@@ -19,9 +14,4 @@ __all__ = [
     "load_run",
     "StudyRun",
     "list_studies",
-    "open_storage",
-    "redact_url",
-    "DEFAULT_HEARTBEAT_INTERVAL",
-    "DEFAULT_MAX_RETRY",
-    "DEFAULT_RETRY_TIMEOUT",
 ]

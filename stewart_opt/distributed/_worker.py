@@ -60,23 +60,31 @@ from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from functools import partial
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 import numpy as np
 
-from .._imports import available
-from ..errors import OptionError, ProblemFileError, StewartOptError, StorageUnavailableError, StudyError
+from ..errors import OptionError, ProblemFileError, StewartOptError, StudyError
 from ..optimization._blackbox import (
-    _SAFE_NAME,
     OptimizeResult,
     _best,
     _check_run_options,
     _csv_rows,
     _finish,
     _optuna,
-    _write,
     make_sampler,
     problem_digest,
+)
+from ..optimization._runs import _write, make_folder, run_folder
+from ..optimization._storage import (
+    DEFAULT_HEARTBEAT_INTERVAL,
+    DEFAULT_MAX_RETRY,
+    DEFAULT_RETRY_TIMEOUT,
+    _is_journal,
+    _Retry,
+    _retry_callback,
+    open_storage,
+    redact_url,
 )
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem, parse_problem
 from ..problem._measures import measure
@@ -88,167 +96,7 @@ __all__ = [
     "load_run",
     "StudyRun",
     "list_studies",
-    "open_storage",
-    "redact_url",
-    "DEFAULT_HEARTBEAT_INTERVAL",
-    "DEFAULT_MAX_RETRY",
-    "DEFAULT_RETRY_TIMEOUT",
 ]
-
-#: Seconds between heartbeats of a running trial.
-DEFAULT_HEARTBEAT_INTERVAL = 10
-#: How often a stale trial is retried before it stays failed.
-DEFAULT_MAX_RETRY = 3
-#: Seconds a worker keeps retrying a lost database before it gives up.
-DEFAULT_RETRY_TIMEOUT = 120.0
-
-_T = TypeVar("_T")
-
-
-def redact_url(url: str) -> str:
-    """``url`` without its password, for messages."""
-    return re.sub(r"(://[^:/@]+):[^@/]*@", r"\1:***@", url)
-
-
-def _is_journal(url: str) -> bool:
-    return url.endswith((".journal", ".log")) or "://" not in url
-
-
-def _sqlalchemy_url(url: str) -> str:
-    """A PostgreSQL URL with a driver SQLAlchemy can load (psycopg 3, else psycopg2)."""
-    scheme, sep, rest = url.partition("://")
-    if scheme not in ("postgres", "postgresql"):
-        return url
-    for module, driver in (("psycopg", "psycopg"), ("psycopg2", "psycopg2")):
-        if available(module):
-            return f"postgresql+{driver}{sep}{rest}"
-    raise OptionError(
-        f"storage {redact_url(url)}: no PostgreSQL driver is installed: pip install 'stewart-opt[postgres]' (psycopg)"
-    )
-
-
-def _connection_error(exc: BaseException) -> bool:
-    """Whether ``exc`` (or what caused it) is a lost or refused database connection."""
-    try:
-        from sqlalchemy import exc as sa_exc
-    except ImportError:  # pragma: no cover - optuna depends on sqlalchemy
-        return False
-    seen: BaseException | None = exc
-    for _ in range(10):
-        if seen is None:
-            return False
-        if isinstance(seen, sa_exc.OperationalError | sa_exc.InterfaceError | sa_exc.DisconnectionError):
-            return True
-        if isinstance(seen, sa_exc.DBAPIError) and seen.connection_invalidated:
-            return True
-        if isinstance(seen, sa_exc.TimeoutError):  # the connection pool waited in vain
-            return True
-        seen = seen.__cause__ or seen.__context__
-    return False
-
-
-class _Retry:
-    """Call storage operations, retrying connection errors with exponential backoff."""
-
-    def __init__(self, url: str, timeout: float, notify: Callable[[str], None] | None = None) -> None:
-        self.url, self.timeout, self.notify = redact_url(url), timeout, notify
-
-    def __call__(self, fn: Callable[[], _T], what: str = "reach the study's storage") -> _T:
-        start = time.monotonic()
-        delay = 0.5
-        while True:
-            try:
-                return fn()
-            except Exception as exc:
-                if not _connection_error(exc):
-                    raise
-                waited = time.monotonic() - start
-                first = " ".join(str(exc).split())[:200]
-                if waited + delay > self.timeout:
-                    raise StorageUnavailableError(
-                        f"cannot {what}: the database at {self.url} did not answer for {waited:.0f} s of retries "
-                        f"({first}); check that the server is up and reachable, then run the same command again "
-                        "to rejoin the study (finished trials are kept)"
-                    ) from None
-                if self.notify is not None:
-                    self.notify(f"lost the database at {self.url}; retrying in {delay:g} s")
-                time.sleep(delay)
-                delay = min(2 * delay, 10.0)
-
-
-def open_storage(
-    url: str,
-    *,
-    heartbeat_interval: int | None = DEFAULT_HEARTBEAT_INTERVAL,
-    grace_period: int | None = None,
-    max_retry: int | None = DEFAULT_MAX_RETRY,
-    retry_timeout: float = DEFAULT_RETRY_TIMEOUT,
-) -> Any:
-    """An Optuna storage for a shared study.
-
-    Parameters
-    ----------
-    url : str
-        A journal file (a path ending in ``.journal``) or an RDB URL
-        (``postgresql://user:password@host:port/database``, ``sqlite:///path.db``).
-        ``postgresql://`` uses psycopg 3 when it is installed, else psycopg2.
-    heartbeat_interval : int or None
-        Seconds between heartbeats of a running trial (RDB storages; None: no heartbeats).
-    grace_period : int, optional
-        Seconds without a heartbeat after which a running trial is failed and retried;
-        three heartbeat intervals by default.
-    max_retry : int or None
-        Retries of a failed (stale) trial; None retries without limit.
-    retry_timeout : float
-        Seconds to keep retrying while the database does not answer.
-    """
-    optuna = _optuna()
-    if _is_journal(url):
-        from optuna.storages.journal import JournalFileBackend, JournalStorage
-
-        try:
-            return JournalStorage(JournalFileBackend(url))
-        except OSError as exc:
-            raise OptionError(f"cannot open the journal file {url}: {exc.strerror or exc}") from None
-    for name, value in (("heartbeat interval", heartbeat_interval), ("grace period", grace_period)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-            raise OptionError(f"{name} = {value!r} s: give a whole number of seconds, at least 1")
-    if heartbeat_interval is not None and grace_period is not None and grace_period <= heartbeat_interval:
-        raise OptionError(
-            f"grace period {grace_period} s must exceed the heartbeat interval {heartbeat_interval} s "
-            "(three intervals is safe), or live trials are failed"
-        )
-    if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
-        raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
-    # No pool_pre_ping (a round trip per checkout): a connection dropped by a restarted
-    # server fails once, SQLAlchemy discards the pool, and the retry reconnects.
-    engine_kwargs: dict[str, Any] = {}
-    if url.startswith(("postgres://", "postgresql")):
-        engine_kwargs["connect_args"] = {"connect_timeout": 10}
-    kwargs: dict[str, Any] = {}
-    if heartbeat_interval is not None:
-        kwargs = {
-            "heartbeat_interval": heartbeat_interval,
-            "grace_period": grace_period if grace_period is not None else 3 * heartbeat_interval,
-            "heartbeat_stale_trial_callback": _retry_callback(max_retry),
-        }
-    retry = _Retry(url, retry_timeout)
-    full = _sqlalchemy_url(url)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        try:
-            return retry(lambda: optuna.storages.RDBStorage(full, engine_kwargs=engine_kwargs, **kwargs), "open")
-        except StewartOptError:
-            raise
-        except Exception as exc:  # a bad URL or a missing driver
-            raise OptionError(f"cannot open the storage {redact_url(url)}: {' '.join(str(exc).split())}") from None
-
-
-def _retry_callback(max_retry: int | None) -> Any:
-    optuna = _optuna()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        return optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=max_retry)
 
 
 def _heartbeats(storage: Any) -> bool:
@@ -425,14 +273,7 @@ def _study_names(storage: Any, retry: _Retry) -> list[str]:
 
 
 def _run_folder(results_dir: str | Path, problem_name: str, study: str) -> Path:
-    if not _SAFE_NAME.fullmatch(problem_name):
-        raise OptionError(f"problem name {problem_name!r} cannot name a folder: use letters, digits, '.', '_', '-'")
-    folder = Path(results_dir) / problem_name / _folder_name(study)
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}; choose --results") from None
-    return folder
+    return run_folder(results_dir, problem_name, _folder_name(study))
 
 
 def run_worker(
@@ -857,11 +698,7 @@ class StudyRun:
         ``summary.json`` and ``best.toml``, as :func:`~stewart_opt.optimize` writes them
         (the best design's worst pose refined over the full ``[workspace]``), so tools
         that read run folders read any study."""
-        folder = Path(run_dir)
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}") from None
+        folder = make_folder(Path(run_dir))
         space, base = self.problem.require_design()
         settings = replace(
             base,

@@ -12,7 +12,6 @@ from ._blackbox import (
 )
 from ._methods import (
     METHODS,
-    mu_min_squared,
     optimize,
 )
 from ._pareto import (
@@ -20,16 +19,31 @@ from ._pareto import (
     non_dominated,
     to_minimisation,
 )
+from ._runs import (
+    run_folder,
+)
+from ._storage import (
+    DEFAULT_HEARTBEAT_INTERVAL,
+    DEFAULT_MAX_RETRY,
+    DEFAULT_RETRY_TIMEOUT,
+    open_storage,
+    redact_url,
+)
 
 __all__ = [
     "non_dominated",
     "knee_point",
     "to_minimisation",
+    "open_storage",
+    "redact_url",
+    "DEFAULT_HEARTBEAT_INTERVAL",
+    "DEFAULT_MAX_RETRY",
+    "DEFAULT_RETRY_TIMEOUT",
+    "run_folder",
     "OptimizeResult",
     "make_sampler",
     "list_runs",
     "pareto_front",
     "METHODS",
     "optimize",
-    "mu_min_squared",
 ]

@@ -13,11 +13,8 @@ import dataclasses
 import hashlib
 import io
 import json
-import os
 import platform
-import re
 import time
-import uuid
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -38,6 +35,8 @@ from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
+from ._runs import _write, run_folder
+from ._storage import open_storage, redact_url
 
 __all__ = [
     "OptimizeResult",
@@ -135,8 +134,6 @@ class _Stop(Exception):
     """Raised inside the polish to leave scipy's loop."""
 
 
-_SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
-
 #: Upper limit on ``trials``.
 MAX_TRIALS = 1_000_000
 
@@ -159,38 +156,9 @@ def problem_digest(problem: Problem) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def _write(path: Path, text: str) -> None:
-    """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
-
-    The temporary file is this call's own: workers sharing a run folder write the same
-    files at the same moments, and a shared temporary name let one rename the other's.
-    """
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")  # umask applies, unlike mkstemp
-    try:
-        with open(tmp, "x", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
 def _storage(url: str | None, run_dir: Path) -> Any:
-    optuna = _optuna()
-    if url is None:
-        from optuna.storages.journal import JournalFileBackend, JournalStorage
-
-        return JournalStorage(JournalFileBackend(str(run_dir / "study.journal")))
-    if url.endswith((".journal", ".log")):
-        from optuna.storages.journal import JournalFileBackend, JournalStorage
-
-        return JournalStorage(JournalFileBackend(url))
-    if "://" not in url:
-        raise OptionError(
-            f"storage {url!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file path "
-            "ending in .journal"
-        )
-    return optuna.storages.RDBStorage(url)
+    """A run's storage: ``url``, or the journal file in its run folder."""
+    return open_storage(url or str(run_dir / "study.journal"), heartbeat_interval=None)
 
 
 def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[Any], Any | None]:
@@ -356,16 +324,7 @@ def blackbox_search(
     objective = DesignObjective(problem, space, settings)
     prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
-    for label, value in (("run id", run_id), ("problem name", problem.name)):
-        if not _SAFE_NAME.fullmatch(value):
-            raise OptionError(
-                f"{label} {value!r} cannot name a folder: use letters, digits, '.', '_' and '-' (not starting with '.')"
-            )
-    run_dir = Path(results_dir) / problem.name / run_id
-    try:
-        run_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OptionError(f"cannot create the run folder {run_dir}: {exc.strerror or exc}; choose --results") from None
+    run_dir = run_folder(results_dir, problem.name, run_id)
     digest = problem_digest(problem)
     try:
         study = optuna.create_study(
@@ -377,7 +336,8 @@ def blackbox_search(
     except StewartOptError:
         raise
     except Exception as exc:  # a storage that cannot be opened: a bad URL, a missing driver or folder
-        raise OptionError(f"cannot open the storage {storage or run_dir / 'study.journal'}: {exc}") from None
+        where = redact_url(storage) if storage else run_dir / "study.journal"
+        raise OptionError(f"cannot open the storage {where}: {' '.join(str(exc).split())}") from None
     known = study.user_attrs.get("problem_sha256")
     if known is None:
         study.set_user_attr("problem_sha256", digest)

@@ -17,14 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from .._imports import available
-from ..convex._lmi import sdp_refine, smooth_refine
+from ..convex._refine import sdp_refine, smooth_refine
 from ..convex._relaxation import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
 from ..errors import OptionError
 from ..problem._file import Problem
 from ..problem._objective import DesignObjective, Outcome
 from ._blackbox import OptimizeResult, RunPlan, blackbox_search
 
-__all__ = ["METHODS", "optimize", "mu_min_squared"]
+__all__ = ["METHODS", "optimize"]
 
 #: ``method=`` names of :func:`optimize`.
 METHODS = ("auto", "blackbox", "sdp", "hybrid")

@@ -32,8 +32,8 @@ from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
 from ..model._matrices import assemble
 from ..model._workspace import AXES, Workspace, check_limits
-from ..optimization._blackbox import _write
 from ..optimization._pareto import knee_point, non_dominated
+from ..optimization._runs import _write, make_folder
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
 from ..problem._space import Design
@@ -1179,8 +1179,7 @@ def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
     for d in data.designs:
         if d.figures is not None:
             figures += _design_figures_png(plt, data, d)
-    folder = out / "report_figures"
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = make_folder(out / "report_figures")
     for fig in figures:
         (folder / fig.name).write_bytes(fig.png)
     path = out / "report.html"

@@ -1,0 +1,358 @@
+"""Refinements of a design: trust-region SDP steps (:func:`sdp_refine`) and a smoothed local
+search (:func:`smooth_refine`) on the worst ``mu_min^2`` over the poses, for the measures monotone
+in it (:data:`~stewart_opt.problem.MU_MIN_MEASURES`) on the paper's model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..analysis._modal import _reduced
+from ..errors import OptionError, StewartOptError
+from ..model._geometry import leg_lines
+from ..model._matrices import assemble, stiffness_matrix
+from ..problem._measures import MU_MIN_MEASURES
+from ..problem._objective import DesignObjective, Outcome
+from ._solve import SDPResult, _cvxpy, _scales, _solve
+
+__all__ = ["sdp_refine", "smooth_refine", "SmoothResult"]
+
+
+def _model_at(objective: DesignObjective, u: NDArray[np.float64]) -> tuple[Any, Any]:
+    design = objective.space.build(objective.from_unit(u))
+    problem = objective.problem
+    return design, assemble(design.geometry, problem.body, design.legs, objective.poses(design), problem.struts)
+
+
+#: :func:`sdp_refine` linearises the constraints within this fraction of their limits,
+#: and keeps its steps this far inside them (the linearisation's error).
+CONSTRAINT_WINDOW = 0.05
+CONSTRAINT_SLACK = 1e-6
+
+
+def _limits_at(objective: DesignObjective, design: Any) -> NDArray[np.float64] | None:
+    """Every term of the layout's limits as one vector (:meth:`DesignObjective.limit_terms`):
+    the stroke per pose and leg, since the worst leg changes from step to step and its
+    length is not a smooth function; None for a degenerate layout."""
+    try:
+        terms = objective.limit_terms(design, objective.evaluation(design))
+    except (StewartOptError, np.linalg.LinAlgError):
+        return None
+    return np.concatenate(list(terms.values())) if terms else np.zeros(0)
+
+
+def sdp_refine(
+    objective: DesignObjective,
+    values: dict[str, float],
+    *,
+    evaluate: Callable[[dict[str, float]], Outcome] | None = None,
+    max_steps: int = 20,
+    radius: float = 0.05,
+    min_radius: float = 1e-3,
+    max_poses: int = 128,
+    solver: str = "CLARABEL",
+    start_value: float | None = None,
+) -> SDPResult:
+    """Trust-region SDP steps on the worst-pose ``mu_min^2`` from a design (issue: sequential SDP).
+
+    Parameters
+    ----------
+    objective : DesignObjective
+        The problem, its design space and its settings; the objective must be one of
+        :data:`MU_MIN_MEASURES` (monotone in ``mu_min^2``) and the model the paper's.
+    values : dict
+        The start design (a value for every free parameter), e.g. the best of a search.
+    evaluate : callable, optional
+        ``values -> Outcome``; :meth:`DesignObjective.evaluate` by default. The optimiser
+        passes one that records each step as a trial of its study.
+    max_steps : int
+        Evaluated steps at most.
+    radius, min_radius : float
+        Initial and smallest trust region, a box in the unit cube of the parameters.
+    max_poses : int
+        The lowest-``mu_min`` evaluation poses kept in each SDP.
+    start_value : float, optional
+        The start design's objective when already known (it is then not evaluated again).
+
+    Notes
+    -----
+    Each step linearises the stiffness in the parameters by central differences,
+    ``K_p(u + d) ~ K_p(u) + sum_j d_j dK_p/du_j`` (exact for leg stiffness parameters),
+    and solves ``max t`` subject to ``K_p(u) + sum_j d_j dK_p/du_j >= t N_p`` at the
+    poses (one batched PSD constraint, non-dimensionalised), ``|d_j| <= r`` and
+    ``0 <= u + d <= 1``, and the layout's constraints within 5 % of their limits
+    linearised the same way (``v + grad v . d <= 0``: stroke, joint angles, spacing,
+    inclination), so steps slide along an active limit rather than being refused by
+    it. The SDP handles the repeated lowest eigenvalues that defeat
+    gradient steps (symmetric layouts have them). A step is kept when the evaluated
+    objective improves (constraints included); then the region grows, otherwise it
+    halves, and the search stops below ``min_radius``, after ``max_steps``, or when the
+    SDP predicts no gain. A free ``xi`` is held fixed (it does not change ``mu_min``).
+    """
+    cp = _cvxpy()
+    _require_refinable(objective, "SDP")
+    evaluate = evaluate or objective.evaluate
+    sign = objective.sign
+    free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
+    u = objective.to_unit(values)
+    if start_value is None:
+        start = evaluate(objective.from_unit(u))
+        best_value = start.objective if start.feasible else None
+    else:
+        best_value = start_value
+    history: list[float | None] = [best_value]
+    accepted = steps = iterations = 0
+    status, message, r, h = 0, "optimal", radius, 1e-4
+    used = 0
+    while steps < max_steps and r >= min_radius and best_value is not None:
+        design, m = _model_at(objective, u)
+        scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
+        mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
+        keep = np.argsort(mu2)[:max_poses]
+        used = len(keep)
+        Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
+        limits = _limits_at(objective, design)
+        grads: list[NDArray[np.float64]] = []
+        slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
+        for j in free:
+            e = np.zeros_like(u)
+            e[j] = h
+            hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
+            (d_hi, m_hi), (d_lo, m_lo) = _model_at(objective, hi), _model_at(objective, lo)
+            dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
+            grads.append(scales.stiffness_form(dK))
+            l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
+            if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
+                slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
+            else:
+                slopes = None
+        d = cp.Variable(len(free))
+        t = cp.Variable()
+        lin = Kh + sum(d[i] * grads[i] for i in range(len(free)))
+        cons = [lin - cp.multiply(t, Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
+        # the layout's constraints near their limits, linearised: steps slide along them
+        if limits is not None and slopes:
+            G = np.column_stack(slopes)
+            near = (limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
+            if near.any():
+                cons.append(limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
+        problem = cp.Problem(cp.Maximize(t), cons)
+        status, message = _solve(problem, solver)
+        iterations += 1
+        if status >= 2 or d.value is None:
+            break
+        t_now = float(np.min(np.linalg.eigvalsh(_reduced(Kh, Nh)[0])[:, 0]))
+        if float(t.value) <= t_now * (1 + 1e-9):
+            break  # the linear model sees no gain: a (local) optimum of mu_min
+        # backtrack along the step (unrecorded) while it breaks a limit or loses; the
+        # point kept is then evaluated, and recorded, once
+        for fraction in (1.0, 0.5, 0.25):
+            trial = u.copy()
+            trial[free] = np.clip(u[free] + fraction * d.value, 0.0, 1.0)
+            probe = objective.evaluate(objective.from_unit(trial))
+            if probe.feasible and probe.objective is not None and sign * (probe.objective - best_value) > 0:
+                break
+        outcome = evaluate(objective.from_unit(trial))
+        steps += 1
+        if outcome.feasible and outcome.objective is not None and sign * (outcome.objective - best_value) > 0:
+            u, best_value = trial, outcome.objective
+            accepted += 1
+            r = min(2 * r, 0.5)
+        else:
+            r /= 2
+        history.append(best_value)
+    x = objective.from_unit(u)
+    return SDPResult(
+        x=x,
+        fun=best_value,
+        success=best_value is not None,
+        status=0 if best_value is not None else 2,  # the last solve's status ends the search; it is in message
+        message=f"{steps} SDP steps evaluated, {accepted} kept (last solver status: {message})"
+        if best_value is not None
+        else "the start design is infeasible: nothing to refine",
+        solver=solver,
+        verified=best_value,
+        discrepancy=None,
+        poses_used=used,
+        iterations=iterations,
+        details={
+            "start": history[0],
+            "steps": steps,
+            "accepted": accepted,
+            "history": history,
+            "final_radius": r,
+        },
+    )
+
+
+@dataclass(frozen=True)
+class SmoothResult:
+    """A design polished by :func:`smooth_refine`.
+
+    Attributes
+    ----------
+    x : dict
+        The polished parameter values (the start's when nothing better was found).
+    mu2_start, mu2 : float
+        The worst ``mu_min^2`` over the evaluation poses at the start and at ``x``, 1/s^2.
+    feasible : bool
+        ``x`` passes :meth:`DesignObjective.evaluate` (every constraint of the problem).
+    evaluations : int
+        Model evaluations spent (none of them recorded as trials).
+    """
+
+    x: dict[str, float]
+    mu2_start: float
+    mu2: float
+    feasible: bool
+    evaluations: int
+
+
+#: Sharpness of the soft minimum, in units of the start's worst ``mu_min^2``, and the
+#: penalty weight on broken constraints, raised together stage by stage.
+SMOOTH_STAGES: tuple[tuple[float, float], ...] = ((5.0, 1e2), (20.0, 1e3), (100.0, 1e4), (500.0, 1e5), (2000.0, 1e6))
+
+
+def _require_refinable(objective: DesignObjective, which: str) -> None:
+    """The refinements target ``mu_min`` of the paper's model: refuse anything else."""
+    settings = objective.settings
+    names = getattr(settings, "objectives", None) or (settings.objective,)
+    if len(names) != 1 or names[0] not in MU_MIN_MEASURES:
+        raise OptionError(
+            f"the {which} refinement targets mu_min: objective {', '.join(names)} is not one of "
+            f"{', '.join(MU_MIN_MEASURES)}"
+        )
+    extensions = objective.problem.extensions
+    if extensions is not None and not extensions.empty:
+        raise OptionError(
+            f"the {which} refinement works on the paper's model: this problem has {', '.join(extensions.describe())}"
+        )
+
+
+def smooth_refine(
+    objective: DesignObjective,
+    values: dict[str, float],
+    *,
+    stages: tuple[tuple[float, float], ...] = SMOOTH_STAGES,
+    max_iter: int = 150,
+    interior: float = 2e-3,
+) -> SmoothResult:
+    """Raise the worst-pose ``mu_min^2`` from a design by a smoothed local search.
+
+    The worst ``mu_min^2`` over poses is not differentiable where two poses or two
+    modes tie, which is where optima lie. Each stage maximises the soft minimum
+    ``m - log(sum exp(-beta (lambda - m))) / beta`` of every generalised eigenvalue
+    ``lambda`` of ``(K_p, N_p)`` over the evaluation poses (normalised by the start's
+    worst, so ``beta`` is a relative resolution), less ``rho * sum max(0, v + interior)^2``
+    over the layout's constraint violations ``v`` (:meth:`DesignObjective.limit_violations`,
+    fractions of each limit), by L-BFGS-B in the unit cube of the parameters; ``beta``
+    and ``rho`` grow stage by stage (:data:`SMOOTH_STAGES`) so the first stages average
+    the poses and the last resolves the worst to 0.05 %. A free ``xi`` is held (it does
+    not change ``mu_min``).
+
+    Parameters
+    ----------
+    objective : DesignObjective
+        Its objective must be one of :data:`MU_MIN_MEASURES` on the paper's model.
+    values : dict
+        The start design.
+    stages : tuple of (beta, rho)
+    max_iter : int
+        L-BFGS-B iterations per stage.
+    interior : float
+        The polish aims this far inside every constraint (a fraction of the limit), so
+        the result stays feasible.
+
+    Returns
+    -------
+    SmoothResult
+        ``x`` is the polished design when it is feasible and better than the start,
+        else the start itself; :func:`sdp_refine` finishes from it.
+    """
+    from scipy.optimize import minimize
+
+    _require_refinable(objective, "smooth")
+    free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
+    u0 = objective.to_unit(values)
+    count = 0
+
+    problem = objective.problem
+    cache: dict[str, Any] = {}
+
+    def spectrum(u: NDArray[np.float64]) -> tuple[NDArray[np.float64], dict[str, float]] | None:
+        nonlocal count
+        count += 1
+        try:
+            design = objective.space.build(objective.from_unit(u))
+            poses = objective.poses(design)
+            key = (poses.position.tobytes(), poses.rotation.tobytes())
+            if problem.struts is not None or cache.get("key") != key:
+                # N depends on the layout only through strut inertia: factor it once otherwise
+                m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts)
+                cache.update(key=key, Linv=_reduced(m.K, m.N)[1])
+            w = leg_lines(design.geometry, poses)
+            K = stiffness_matrix(w, design.legs.stiffness)
+            Linv = cache["Linv"]
+            violations = objective.limit_violations(design, objective.evaluation(design))
+            lam = np.linalg.eigvalsh(Linv @ K @ np.swapaxes(Linv, -1, -2))
+        except (StewartOptError, np.linalg.LinAlgError):
+            return None
+        return lam, violations
+
+    first = spectrum(u0)
+    if first is None or not np.isfinite(first[0]).all():
+        return SmoothResult(dict(values), float("nan"), float("nan"), False, count)
+    scale = max(float(first[0][:, 0].min()), 1e-12 * float(np.abs(first[0]).max()))
+
+    def full(x: NDArray[np.float64]) -> NDArray[np.float64]:
+        u = u0.copy()
+        u[free] = x
+        return u
+
+    def cost(x: NDArray[np.float64], beta: float, rho: float) -> float:
+        got = spectrum(full(x))
+        if got is None:
+            return 1e6
+        lam = got[0].ravel() / scale
+        low = float(lam.min())
+        soft = low - float(np.log(np.sum(np.exp(-beta * (lam - low))))) / beta
+        penalty = sum(max(0.0, v + interior) ** 2 for v in got[1].values())
+        return -soft + rho * penalty
+
+    x = u0[free].copy()
+    bounds = [(0.0, 1.0)] * len(free)
+    for beta, rho in stages:
+        x = np.clip(
+            minimize(
+                cost,
+                x,
+                args=(beta, rho),
+                method="L-BFGS-B",
+                bounds=bounds,
+                options={"maxiter": max_iter, "ftol": 1e-10, "gtol": 1e-7},
+            ).x,
+            0.0,
+            1.0,
+        )
+    start_mu2 = float(first[0][:, 0].min())
+    best, best_mu2, feasible = dict(values), start_mu2, False
+    start_outcome = objective.evaluate(dict(values))
+    feasible = start_outcome.feasible
+    # blend back towards the start until the polished layout is feasible
+    for s in (1.0, 0.9, 0.75, 0.5, 0.25):
+        cand = objective.from_unit(full((1 - s) * u0[free] + s * x))
+        got = spectrum(objective.to_unit(cand))
+        if got is None:
+            continue
+        mu2 = float(got[0][:, 0].min())
+        if mu2 <= best_mu2 and feasible:
+            break
+        if objective.evaluate(cand).feasible:
+            best, best_mu2, feasible = cand, mu2, True
+            break
+    return SmoothResult(best, start_mu2, best_mu2, feasible, count)

@@ -1,0 +1,55 @@
+"""Run folders: ``results/<problem>/<run>/``, named safely, created once, each file written whole."""
+
+from __future__ import annotations
+
+import os
+import re
+import uuid
+from pathlib import Path
+
+from ..errors import OptionError
+
+__all__ = ["run_folder"]
+
+#: A name that can be a folder: letters, digits, '.', '_' and '-', not starting with '.'.
+_SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+
+
+def check_name(label: str, value: str) -> None:
+    """Refuse a run id or problem name that cannot name a folder (no '/', no leading '.')."""
+    if not _SAFE_NAME.fullmatch(value):
+        raise OptionError(
+            f"{label} {value!r} cannot name a folder: use letters, digits, '.', '_' and '-' (not starting with '.')"
+        )
+
+
+def make_folder(folder: Path, hint: str = "") -> Path:
+    """Create ``folder`` (and its parents); an error says which folder and why, with ``hint``."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}{hint}") from None
+    return folder
+
+
+def run_folder(results_dir: str | Path, problem_name: str, run_id: str) -> Path:
+    """``results_dir/problem_name/run_id``, both names checked, created if need be."""
+    check_name("problem name", problem_name)
+    check_name("run id", run_id)
+    return make_folder(Path(results_dir) / problem_name / run_id, "; choose --results")
+
+
+def _write(path: Path, text: str) -> None:
+    """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
+
+    The temporary file is this call's own: workers sharing a run folder write the same
+    files at the same moments, and a shared temporary name let one rename the other's.
+    """
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")  # umask applies, unlike mkstemp
+    try:
+        with open(tmp, "x", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
