@@ -104,6 +104,7 @@ def test_analyze_known_answer_file(capsys):
     assert_allclose(doc["leg_lengths"], a, rtol=1e-14)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
 def test_size_json_matches_the_api(capsys, path):
     p = so.load_problem(path)

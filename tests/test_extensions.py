@@ -347,6 +347,7 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
 
 
 @pytest.mark.sdp
+@pytest.mark.slow
 def test_size_per_leg_on_the_command_line(capsys):
     assert main(["size", str(PNEUMATIC), "--json", "--no-refine", "--per-leg"]) == 0
     doc = json.loads(capsys.readouterr().out)

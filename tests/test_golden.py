@@ -10,10 +10,11 @@ from golden import GOLDEN, commands, run
 
 
 def assert_same(actual: object, expected: object, where: str = "") -> None:
-    """Equal structure and strings; numbers within rtol 1e-9 (atol 1e-12)."""
+    """Every stored key with an equal value (strings exactly, numbers within rtol 1e-9, atol
+    1e-12). New keys may be added, none renamed or dropped: users' scripts read these."""
     if isinstance(expected, dict):
         assert isinstance(actual, dict), where
-        assert sorted(actual) == sorted(expected), f"{where}: keys {sorted(set(actual) ^ set(expected))}"
+        assert set(expected) <= set(actual), f"{where}: keys {sorted(set(expected) - set(actual))} are gone"
         for key in expected:
             assert_same(actual[key], expected[key], f"{where}.{key}")
     elif isinstance(expected, list):

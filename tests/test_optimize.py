@@ -19,7 +19,7 @@ from stewart_opt.cli import main
 from stewart_opt.examples import example_path
 from stewart_opt.problem import DesignObjective
 
-pytestmark = pytest.mark.optuna
+pytestmark = [pytest.mark.optuna, pytest.mark.slow]
 
 
 @pytest.fixture

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ci import in_ci, missing
+from browser import open_in_chromium
 from conftest import multi_objective_text
 from numpy.testing import assert_allclose
 
@@ -20,7 +20,7 @@ from stewart_opt.cli import main
 from stewart_opt.errors import OptionError, RunFolderError
 from stewart_opt.examples import example_path
 
-pytestmark = pytest.mark.optuna
+pytestmark = [pytest.mark.optuna, pytest.mark.slow]
 
 CHROMIUM = Path("/usr/bin/chromium")
 
@@ -161,46 +161,9 @@ def test_bad_pose_count(multi_run):
 @pytest.mark.browser
 def test_report_in_headless_chromium(rendered, tmp_path):
     """Chromium loads the page without console errors and draws every figure at a size."""
-    if not CHROMIUM.exists():
-        missing(f"{CHROMIUM} is not installed", "apt-get install chromium; .ci/run installs it on CI")
-    if in_ci():
-        from playwright.sync_api import sync_playwright
-    else:
-        sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
-    args = [
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-    ]
-    problems: list[str] = []
-    requests: list[str] = []
-    with sync_playwright() as pw, tempfile.TemporaryDirectory() as profile:
-        browser = pw.chromium.launch_persistent_context(
-            profile, executable_path=str(CHROMIUM), headless=True, args=args, viewport={"width": 1280, "height": 900}
-        )
-        try:
-            page = browser.new_page()
-            page.on("console", lambda m: problems.append(f"{m.type}: {m.text}") if m.type == "error" else None)
-            page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
-            page.on("requestfailed", lambda r: problems.append(f"failed request: {r.url[:80]}"))
-            page.on("request", lambda r: requests.append(r.url))
-            page.goto(rendered.as_uri(), wait_until="load")
-            images = page.evaluate(
-                """() => Array.from(document.images).map(img => {
-                    const box = img.getBoundingClientRect();
-                    return {complete: img.complete, natural: [img.naturalWidth, img.naturalHeight],
-                            shown: [box.width, box.height], alt: img.alt};
-                })"""
-            )
-            tables = page.evaluate("() => document.querySelectorAll('table').length")
-            shot = tmp_path / "report.png"
-            page.screenshot(path=str(shot), full_page=True)
-        finally:
-            browser.close()
+    shot = tmp_path / "report.png"
+    opened = open_in_chromium(rendered, shot)
+    problems, requests, images, tables = opened.problems, opened.requests, opened.images, opened.tables
     assert problems == []
     assert all(url.startswith(("file:", "data:")) for url in requests)
     assert len(images) == len(list((rendered.parent / "report_figures").glob("*.png"))) > 0

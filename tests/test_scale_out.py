@@ -22,7 +22,7 @@ import stewart_opt as so
 from stewart_opt.cli import main
 from stewart_opt.examples import example_path
 
-pytestmark = pytest.mark.optuna
+pytestmark = [pytest.mark.optuna, pytest.mark.slow]
 
 FAST = ["--heartbeat-interval", "1", "--grace-period", "3", "--quiet"]
 # Where no test needs a quick stale verdict: a loaded machine may stall a worker for seconds.

@@ -35,6 +35,7 @@ def test_min_damping_lmi_equals_the_closed_form(path):
     assert r.discrepancy < 1e-6
 
 
+@pytest.mark.slow
 def test_constraint_generation_matches_the_full_sdp():
     p = so.load_problem(example_path())
     poses = feasible_poses(p, 3000)
@@ -111,6 +112,7 @@ def test_constraint_generation_with_tiny_batches_terminates():
         _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=0)
 
 
+@pytest.mark.slow
 def test_sdp_refine_improves_a_start_design_and_never_worsens_it():
     from stewart_opt.problem import DesignObjective
 

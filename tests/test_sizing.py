@@ -17,6 +17,7 @@ def problem():
     return p, so.Workspace(ws.bounds, "sobol", 512, seed=3)
 
 
+@pytest.mark.slow
 def test_refinement_never_reports_a_pose_better_than_the_worst_sample(problem):
     p, ws = problem
     for seed in range(3):
