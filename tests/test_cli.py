@@ -142,7 +142,7 @@ def test_text_reports_read_well(capsys):
     assert main(["size", str(PROBLEMS[0])]) == 0
     out = capsys.readouterr().out
     assert "decisive pose" in out and "safety factor" in out and "time constant" in out
-    assert main(["example"]) == 0
+    assert main(["example", "--analysis-only"]) == 0
     assert "over the whole workspace" in capsys.readouterr().out
     assert main(["example", "--print"]) == 0
     assert "[workspace]" in capsys.readouterr().out

@@ -74,8 +74,8 @@ class PoseAnalysis:
         verdict; see :func:`eigenstiffnesses`).
     damping_ratio_method : str
         How ``damping_ratios`` were computed.
-    criterion : str
-        Which over-damping test gave ``overdamped``.
+    criterion : {"paper", "Duffin"}
+        Which over-damping test gave ``overdamped`` (see :class:`Criterion`).
     duffin_nu : float or None
         The certificate ``nu`` (1/s) for non-proportional damping, when it exists.
     duffin_reason : str or None
@@ -85,6 +85,8 @@ class PoseAnalysis:
         ``D = xi K``.
     model : tuple of str
         What the model adds to the paper's (actuators, joint friction, static load).
+    criterion_description : str
+        What that test checks, one line.
     """
 
     pose: Poses
@@ -105,6 +107,15 @@ class PoseAnalysis:
     duffin_reason: str | None
     damping_scale: float = float("nan")
     model: tuple[str, ...] = ()
+    criterion_description: str = ""
+
+    @property
+    def xi_star(self) -> float | None:
+        """The least ratio ``xi`` (s, ``delta_i = xi k_i``) that over-damps this pose by its
+        criterion: ``2 / mu_min`` by the paper's, ``s* xi`` by Duffin's (None without one ratio)."""
+        if self.criterion == "paper":
+            return self.min_xi_overdamped
+        return self.damping_scale * self.xi if self.xi is not None and np.isfinite(self.damping_scale) else None
 
     @property
     def frequencies_hz(self) -> NDArray[np.float64]:
@@ -133,6 +144,8 @@ class PoseAnalysis:
             "min_xi_overdamped": self.min_xi_overdamped,
             "overdamped": self.overdamped,
             "criterion": self.criterion,
+            "criterion_description": self.criterion_description,
+            "xi_star": self.xi_star,
             "eigenstiffness_signature": list(self.eigenstiffness_signature),
             "eigenstiffness_positive_definite": self.eigenstiffness_positive_definite,
             "duffin_nu": self.duffin_nu,
@@ -220,7 +233,7 @@ def analyze_pose(
         overdamped = margin > 0
         ratios, method = 0.5 * xi * modes.mu, "xi mu / 2"
         certificate = eigenstiffnesses(xi**2 * K - 4 * N)
-        criterion = PAPER
+        criterion = "paper"
     else:
         D_legs = damping_matrix(m.lines, legs.damping)[0]
         scale = float(damping_scale(K, D_legs, N, D - D_legs).scale[0])
@@ -232,7 +245,7 @@ def analyze_pose(
         ratios, method = modal_damping_ratios(modes, D), "modal approximation s^T D s / (2 mu)"
         at = nu if nu is not None else _equivalent_nu(legs)
         certificate = eigenstiffnesses(-(at**2 * N + at * D + K) if np.isfinite(at) else -N)
-        criterion = DUFFIN
+        criterion = "Duffin"
     signature = certificate.signature
     return PoseAnalysis(
         pose=pose,
@@ -247,6 +260,7 @@ def analyze_pose(
         min_xi_overdamped=xi_star,
         overdamped=overdamped,
         criterion=criterion,
+        criterion_description=PAPER if criterion == "paper" else DUFFIN,
         eigenstiffness_signature=(int(signature[0]), int(signature[1])),
         eigenstiffness_positive_definite=bool(certificate.positive_definite),
         duffin_nu=nu,
@@ -287,12 +301,18 @@ class WorkspaceAnalysis:
         ``2 / min mu_min``, s.
     overdamped : (P,) bool ndarray
         Per pose, by the criterion of :class:`PoseAnalysis`.
-    criterion : str
+    criterion : {"paper", "Duffin"}
+        Which over-damping test decided (see :class:`Criterion`).
     damping_scale : (P,) ndarray or None
         Per pose, the least factor on the legs' damping that over-damps it (Duffin's
         criterion; None when D = xi K, where it is ``xi* / xi`` at every pose).
     model : tuple of str
         What the model adds to the paper's.
+    xi_star : float or None
+        The least ratio ``xi`` (s) that over-damps every pose by the criterion: ``2 / min mu_min``
+        by the paper's, ``max s* xi`` by Duffin's (None when the legs have no one ratio).
+    criterion_description : str
+        What the test checks, one line.
     """
 
     poses_evaluated: int
@@ -308,6 +328,8 @@ class WorkspaceAnalysis:
     workspace: Workspace | None = None
     damping_scale: NDArray[np.float64] | None = None
     model: tuple[str, ...] = ()
+    xi_star: float | None = None
+    criterion_description: str = ""
 
     @property
     def max_damping_scale(self) -> float | None:
@@ -332,6 +354,8 @@ class WorkspaceAnalysis:
             "min_xi_overdamped": self.min_xi_overdamped,
             "overdamped_fraction": self.overdamped_fraction,
             "criterion": self.criterion,
+            "criterion_description": self.criterion_description,
+            "xi_star": self.xi_star,
             "model": list(self.model),
             "max_damping_scale": _finite_or_none(self.max_damping_scale)
             if self.max_damping_scale is not None
@@ -430,7 +454,9 @@ def analyze_workspace(
         min_margin=None if xi is None else xi**2 * mu_min**2 - 4.0,
         min_xi_overdamped=2.0 / mu_min,
         overdamped=overdamped,
-        criterion=criterion.description,
+        criterion=criterion.name,
+        criterion_description=criterion.description,
+        xi_star=2.0 / mu_min if scale is None else (float(np.max(scale)) * legs.xi if legs.xi is not None else None),
         workspace=workspace,
         damping_scale=scale,
         model=tuple((extensions or ModelExtensions()).describe()),

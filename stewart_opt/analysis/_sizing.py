@@ -68,6 +68,11 @@ class WorstPose:
     converged: int
 
     @property
+    def worst_pose(self) -> Poses:
+        """The decisive pose (``pose``), by the name every result uses."""
+        return self.pose
+
+    @property
     def lowering(self) -> float:
         """How much the refinement lowered ``mu_min``: ``1 - mu_min / sampled_mu_min``."""
         return 1.0 - self.mu_min / self.sampled_mu_min
@@ -233,8 +238,22 @@ class SizingResult:
     poses_evaluated: int
     poses_excluded: int
 
+    #: The test the sized design is over-damped by (``D = xi K``).
+    criterion = "paper"
+
+    @property
+    def worst_pose(self) -> Poses:
+        """The decisive pose, refined beyond the samples (``worst.pose``)."""
+        return self.worst.pose
+
+    @property
+    def evaluations(self) -> int:
+        """Eigenvalue evaluations the refinement spent."""
+        return self.worst.evaluations
+
     def to_dict(self) -> dict[str, Any]:
         return {
+            "criterion": self.criterion,
             "min_xi_overdamped": self.xi_star,
             "damping_per_leg_at_min_xi": self.damping_per_leg.tolist(),
             "decisive_pose": pose_dict(self.worst.pose),
@@ -378,9 +397,17 @@ class ScaleSizingResult:
     poses_excluded: int
     model: tuple[str, ...]
 
+    #: The test that decides (D is not ``xi K``).
+    criterion = "Duffin"
+
+    @property
+    def worst_pose(self) -> Poses:
+        """The pose that needs the most damping, refined beyond the samples (``pose``)."""
+        return self.pose
+
     def to_dict(self) -> dict[str, Any]:
         return {
-            "criterion": "Duffin",
+            "criterion": self.criterion,
             "model": list(self.model),
             "damping_scale_min": self.scale_star,
             "damping_per_leg_at_min_scale": self.damping_per_leg.tolist(),

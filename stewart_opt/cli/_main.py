@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import OptionError, StewartOptError, StorageUnavailableError
+from ._example import EXAMPLE_TRIALS
 
 __all__ = ["main", "build_parser"]
 
@@ -187,11 +188,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _cmd_example(args: argparse.Namespace) -> int:
     from ..examples import example_path, example_problem
+    from ._example import run_example
 
     if args.print:
         print(Path(example_path()).read_text(encoding="utf-8"), end="")
         return 0
-    return _analyze(example_problem(), args, workspace=True)
+    if args.analysis_only:
+        return _analyze(example_problem(), args, workspace=True)
+    return run_example(args)
 
 
 def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
@@ -714,8 +718,18 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
     rp.set_defaults(func=_cmd_report)
 
-    ex = sub.add_parser("example", help="analyse the bundled example hexapod at home and over its workspace")
-    ex.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
+    ex = sub.add_parser(
+        "example",
+        help="the whole job on the bundled example hexapod: analysis, least damping, a short optimisation and its "
+        "report",
+    )
+    ex.add_argument("--analysis-only", action="store_true", help="only the analysis at home and over the workspace")
+    ex.add_argument(
+        "--trials", type=int, default=EXAMPLE_TRIALS, help=f"trials of the optimisation (default {EXAMPLE_TRIALS})"
+    )
+    ex.add_argument("--results", default="results", help="folder of runs (default results/)")
+    ex.add_argument("--quiet", action="store_true", help="no progress bar")
+    ex.add_argument("--json", action="store_true", help="print one JSON document (the four parts) instead")
     ex.add_argument("--print", action="store_true", help="print the example's problem file, to copy and edit")
     ex.set_defaults(func=_cmd_example)
     return parser

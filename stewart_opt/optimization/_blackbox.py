@@ -129,6 +129,11 @@ class OptimizeResult:
     gap: float | None = None
     front: list[dict[str, Any]] = field(default_factory=list)
 
+    @property
+    def evaluations(self) -> int:
+        """Design evaluations in all (SciPy's ``nfev``), by the name every result uses."""
+        return self.nfev
+
 
 class _Stop(Exception):
     """Raised inside the polish to leave scipy's loop."""
