@@ -12,7 +12,7 @@ __all__ = ["optional", "available"]
 NEEDED_FOR = {
     "optuna": "the optimiser needs optuna and cmaes: pip install optuna cmaes",
     "cvxpy": "the SDP formulations need cvxpy and clarabel: pip install 'stewart-opt[sdp]'",
-    "matplotlib": "the report draws its figures with matplotlib: pip install 'stewart-opt[report]'",
+    "matplotlib": "the report draws its figures with matplotlib: pip install matplotlib",
     "psycopg": "PostgreSQL storages need the psycopg driver: pip install 'stewart-opt[postgres]'",
 }
 
