@@ -201,7 +201,7 @@ def test_usage_errors_are_one_line_too(argv, needle):
 
 
 def test_a_missing_optional_package_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path):
-    import stewart_opt.report._html as report
+    import stewart_opt.report as report
 
     def missing(*args, **kwargs):
         raise ImportError("the report draws its figures with matplotlib: pip install 'stewart-opt[report]'")

@@ -547,7 +547,7 @@ def _cmd_runs(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from ..report._html import build_report, render_report
+    from ..report import build_report, render_report
 
     run = args.run
     if (args.storage is None) != (args.study is None):

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from ._html import (
+from ._data import (
     DesignFigures,
     DesignReport,
     ReportData,
     build_report,
+)
+from ._html import (
     render_report,
     write_report,
 )

@@ -1,0 +1,621 @@
+"""Reports of optimisation runs, the data: every number a report shows, computed once.
+
+:func:`build_report` reads a run folder (``summary.json``, ``trials.csv``,
+``problem.toml``) and computes every number the report shows into a frozen
+:class:`ReportData`; :func:`render_report` draws the figures from it (matplotlib, Agg)
+and writes one self-contained ``report.html`` with the figures embedded, and the
+figures again as PNG files beside it. Nothing is computed while rendering.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..analysis._analyze import feasible_poses, slowest_decay_rate
+from ..analysis._criteria import equivalent_margin, frequencies_over
+from ..analysis._criterion import Criterion
+from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
+from ..analysis._sizing import refine_worst_pose, size_damping_scale
+from ..errors import OptionError, RunFolderError
+from ..model._matrices import assemble
+from ..model._workspace import AXES, Workspace, check_limits
+from ..optimization._pareto import knee_point, non_dominated
+from ..problem._file import Problem, parse_problem
+from ..problem._measures import MEASURES, measure
+from ..problem._space import Design
+
+__all__ = ["ReportData", "DesignReport", "DesignFigures", "build_report"]
+
+#: Workspace poses sampled (plus the box's corners) for each design's histograms.
+MAX_POSES = 512
+#: Ticks per axis of the heat maps (so ``HEATMAP_TICKS**2`` poses).
+HEATMAP_TICKS = 21
+#: Samples of the impulse response.
+RESPONSE_SAMPLES = 600
+#: Designs with full sections (figures); the rest of the front gets a table each.
+MAX_FULL_SECTIONS = 6
+
+
+@dataclass(frozen=True, eq=False)
+class DesignFigures:
+    """The computed content of a design's full section (all SI unless the name says).
+
+    Attributes
+    ----------
+    xi : float
+        Ratio ``delta/k`` of the design's legs, s.
+    stiffness : (6,) ndarray
+        N/m per leg.
+    base_points : (6, 3) ndarray
+        Base joints, m, {F}.
+    platform_points : (6, 3) ndarray
+        Platform joints at the home pose, m, {F}.
+    home_position : (3,) ndarray
+        m.
+    poses_used, poses_excluded : int
+        Workspace poses in the histograms, and sampled poses left out by the limits.
+    frequencies_hz : (P, 6) ndarray
+        Natural frequencies at every used pose, Hz, ascending.
+    damping_ratios : (P, 6) ndarray
+        Modal damping ratios ``xi mu_j / 2`` (``s_j^T D s_j / 2 mu_j``, the modal
+        approximation, when D is not ``xi K``).
+    heatmap_axes : tuple of str, or None
+        The two workspace axes of the heat maps (of ``AXES``); None when the workspace
+        has fewer than two free axes or is an explicit pose list.
+    heatmap_ticks : (2, T) ndarray or None
+        Offsets along the two axes (m, or degrees for angles).
+    heatmap_frequency_hz : (T, T) ndarray or None
+        Lowest frequency, Hz, rows along the second axis; NaN where a limit is broken.
+    heatmap_zeta_min : (T, T) ndarray or None
+        Lowest modal damping ratio; when D is not ``xi K``, the over-damping index
+        ``1/s`` (``s`` Duffin's least factor on the legs' damping), which is ``zeta_min``
+        when ``D = xi K``.
+    screw_frequencies_hz : (6,) ndarray
+        At the home pose.
+    screw_points, screw_directions : (6, 3) ndarray
+        Each harmonic screw's axis at the home pose: the point nearest the platform
+        centre, m, {F}, and the unit direction.
+    screw_pitches : (6,) ndarray
+        m/rad; inf for a translation.
+    mu_min : float
+        Lowest frequency over the workspace, the decisive pose refined, rad/s.
+    xi_star : float
+        ``2 / mu_min``, s (``s* xi`` by Duffin's least factor when D is not ``xi K``).
+    margin : float
+        ``xi^2 mu_min^2 - 4`` at the design's xi (``4 (1/s*^2 - 1)`` when D is not ``xi K``).
+    decisive_position : (3,) ndarray
+        m.
+    decisive_rpy_deg : (3,) ndarray
+    margin_xi : (X,) ndarray
+        xi values of the margin curve, s.
+    margin_curve : (X,) ndarray
+        ``4 (xi^2 / xi*^2 - 1)``: ``xi^2 mu_min^2 - 4`` when ``D = xi K``.
+    knock_point : (3,) ndarray
+        The knocked platform point (the centroid of the platform joints) at the decisive pose, m.
+    knock_impulse : (6,) ndarray
+        The impulsive wrench (N m s; N s): 1 N s at the knock point along the way the
+        point moves in the lowest mode.
+    response_times : (T,) ndarray
+        s.
+    response_displacement : (T, 3) ndarray
+        Of the knocked point, m, {F}.
+    slowest_decay_rate : float
+        1/s at the decisive pose.
+    criterion : str
+        ``"paper"`` (``D = xi K``) or ``"Duffin"``.
+    model : tuple of str
+        What the model adds to the paper's (actuators, joint friction, static load).
+    """
+
+    xi: float
+    stiffness: NDArray[np.float64]
+    base_points: NDArray[np.float64]
+    platform_points: NDArray[np.float64]
+    home_position: NDArray[np.float64]
+    poses_used: int
+    poses_excluded: int
+    frequencies_hz: NDArray[np.float64]
+    damping_ratios: NDArray[np.float64]
+    heatmap_axes: tuple[str, str] | None
+    heatmap_ticks: NDArray[np.float64] | None
+    heatmap_frequency_hz: NDArray[np.float64] | None
+    heatmap_zeta_min: NDArray[np.float64] | None
+    screw_frequencies_hz: NDArray[np.float64]
+    screw_points: NDArray[np.float64]
+    screw_directions: NDArray[np.float64]
+    screw_pitches: NDArray[np.float64]
+    mu_min: float
+    xi_star: float
+    margin: float
+    decisive_position: NDArray[np.float64]
+    decisive_rpy_deg: NDArray[np.float64]
+    margin_xi: NDArray[np.float64]
+    margin_curve: NDArray[np.float64]
+    knock_point: NDArray[np.float64]
+    knock_impulse: NDArray[np.float64]
+    response_times: NDArray[np.float64]
+    response_displacement: NDArray[np.float64]
+    slowest_decay_rate: float
+    criterion: str = "paper"
+    model: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class DesignReport:
+    """One design of the report.
+
+    Attributes
+    ----------
+    trial : int
+    roles : tuple of str
+        Why it is shown: ``"knee"``, ``"best <objective>"``; empty for the rest of the front.
+    params : dict
+        Design parameters.
+    values : dict
+        Objective name -> value.
+    measures : dict
+        Catalogue values recorded by the run.
+    figures : DesignFigures or None
+        The full section's content, for chosen designs.
+    """
+
+    trial: int
+    roles: tuple[str, ...]
+    params: dict[str, float]
+    values: dict[str, float]
+    measures: dict[str, float]
+    figures: DesignFigures | None = None
+
+    @property
+    def anchor(self) -> str:
+        return f"trial-{self.trial}"
+
+
+@dataclass(frozen=True, eq=False)
+class ReportData:
+    """Everything a run's report shows, computed once.
+
+    Attributes
+    ----------
+    run_dir : str
+    problem, description : str
+    objectives, senses, units : tuple of str
+        The run's objectives, each one's sense (``min``/``max``) and unit.
+    status : int
+        The run's status (0 finished, 1 stopped early, 2 no feasible design).
+    message : str
+    trial_numbers : (n,) int ndarray
+        Complete trials.
+    trial_feasible : (n,) bool ndarray
+    trial_values : (n, m) ndarray
+        Each trial's objective values (NaN where not computed).
+    front : tuple of int
+        Trial numbers on the Pareto front (multi-objective), or the best trial.
+    knee : int or None
+        The knee trial (multi-objective).
+    best : dict
+        Objective name -> the feasible trial best in it.
+    designs : tuple of DesignReport
+        The front's designs (or the best one), full sections first.
+    bound, gap : float or None
+        From SDP or hybrid runs.
+    provenance : dict
+        ``problem_text``, ``sampler``, ``seed``, ``versions``, ``evaluations``,
+        ``feasible_evaluations``, ``trials_requested``, ``wall_time_total_s``,
+        ``study``.
+    """
+
+    run_dir: str
+    problem: str
+    description: str
+    objectives: tuple[str, ...]
+    senses: tuple[str, ...]
+    units: tuple[str, ...]
+    status: int
+    message: str
+    trial_numbers: NDArray[np.int64]
+    trial_feasible: NDArray[np.bool_]
+    trial_values: NDArray[np.float64]
+    front: tuple[int, ...]
+    knee: int | None
+    best: dict[str, int]
+    designs: tuple[DesignReport, ...]
+    bound: float | None = None
+    gap: float | None = None
+    provenance: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def multi(self) -> bool:
+        return len(self.objectives) > 1
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready document (arrays as lists, NaN and inf as null)."""
+        return {
+            "run_dir": self.run_dir,
+            "problem": self.problem,
+            "description": self.description,
+            "objectives": list(self.objectives),
+            "senses": list(self.senses),
+            "units": list(self.units),
+            "status": self.status,
+            "message": self.message,
+            "trials": {
+                "number": self.trial_numbers.tolist(),
+                "feasible": self.trial_feasible.tolist(),
+                "values": _jsonable(self.trial_values),
+            },
+            "front": list(self.front),
+            "knee": self.knee,
+            "best": dict(self.best),
+            "designs": [
+                {
+                    "trial": d.trial,
+                    "roles": list(d.roles),
+                    "params": {k: _jsonable(v) for k, v in d.params.items()},
+                    "values": {k: _jsonable(v) for k, v in d.values.items()},
+                    "measures": {k: _jsonable(v) for k, v in d.measures.items()},
+                    "figures": None if d.figures is None else _figures_dict(d.figures),
+                }
+                for d in self.designs
+            ],
+            "bound": self.bound,
+            "gap": self.gap,
+            "provenance": self.provenance,
+        }
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(x) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def _figures_dict(f: DesignFigures) -> dict[str, Any]:
+    return {name: _jsonable(getattr(f, name)) for name in DesignFigures.__dataclass_fields__}
+
+
+# --- reading a run ----------------------------------------------------------------------
+
+
+def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Problem]:
+    if not run_dir.is_dir():
+        raise RunFolderError(f"{run_dir}: no such folder: give a run folder, results/<problem>/<run-id>")
+    missing = [n for n in ("summary.json", "trials.csv", "problem.toml") if not (run_dir / n).is_file()]
+    if missing:
+        raise RunFolderError(
+            f"{run_dir}: not a run folder (no {', '.join(missing)}): give results/<problem>/<run-id>, "
+            "as listed by stewart-opt runs"
+        )
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
+        with open(run_dir / "trials.csv", newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+        text = (run_dir / "problem.toml").read_text(encoding="utf-8")
+        problem = parse_problem(tomllib.loads(text), str(run_dir / "problem.toml"), text, run_dir / "problem.toml")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise RunFolderError(f"{run_dir}: a file of the run cannot be read ({exc}): run the optimiser again") from None
+    if not isinstance(summary, dict) or "status" not in summary:
+        raise RunFolderError(f"{run_dir}/summary.json: not a stewart-opt summary: run the optimiser again")
+    return summary, rows, problem
+
+
+def _number(text: str | None) -> float:
+    try:
+        return float(text) if text not in (None, "", "None") else math.nan
+    except ValueError:
+        return math.nan
+
+
+def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportData:
+    """Compute everything the report of a run shows.
+
+    Parameters
+    ----------
+    run_dir : path
+        A run folder, ``results/<problem>/<run-id>``.
+    max_poses : int
+        Workspace poses (Sobol, the ``[workspace]`` seed, plus the box's corners) for
+        each chosen design's histograms; the heat maps add ``HEATMAP_TICKS**2``.
+
+    Raises
+    ------
+    RunFolderError
+        ``run_dir`` is not a run folder, or one of its files cannot be read.
+
+    Notes
+    -----
+    The chosen designs are, for several objectives, the knee of the front (see
+    :func:`knee_point`) and the best design in each objective (the front's extremes);
+    for one objective the best design. Each gets: the workspace frequencies and damping
+    ratios, a heat map over two workspace axes (``[report] heatmap_axes``, or the two free
+    axes along which the lowest frequency changes most), the harmonic screws at the
+    home pose, the margin against ``xi``, and the free response of the platform joints'
+    centroid to a 1 N s knock at the decisive pose (the worst sample, refined),
+    along the way that point moves in the lowest mode.
+    """
+    if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or not 1 <= max_poses <= 100_000:
+        raise OptionError(f"max_poses = {max_poses!r}: give a whole number of poses from 1 to 100000")
+    run_dir = Path(run_dir)
+    summary, rows, problem = _read_run(run_dir)
+    space, settings = problem.require_design()
+    objectives = tuple(summary.get("objectives") or [summary.get("objective") or settings.objective])
+    measures = [measure(n) for n in objectives]
+    senses = tuple(m.sense for m in measures)
+    multi = len(objectives) > 1
+    complete = [r for r in rows if r.get("state") == "COMPLETE"]
+    numbers = np.array([int(r["number"]) for r in complete], dtype=np.int64)
+    feasible = np.array([r.get("feasible") == "True" for r in complete], dtype=bool)
+    if multi:
+        values = np.array([[_number(r.get(n)) for n in objectives] for r in complete], dtype=float)
+    else:
+        values = np.array([[_number(r.get("objective"))] for r in complete], dtype=float)
+    values = values.reshape(len(complete), len(objectives))
+    ok = feasible & np.all(np.isfinite(values), axis=1)
+    by_trial = {int(r["number"]): r for r in complete}
+    front: tuple[int, ...] = ()
+    knee = None
+    best: dict[str, int] = {}
+    if ok.any():
+        f = values[ok]
+        for k, name in enumerate(objectives):
+            col = f[:, k] if senses[k] == "min" else -f[:, k]
+            # ties go to the design better in the other objectives, then the earlier trial
+            others = np.sum(np.where(np.array(senses) == "min", f, -f), axis=1)
+            best[name] = int(numbers[ok][np.lexsort((numbers[ok], others, col))[0]])
+        if multi:
+            mask = non_dominated(f, senses)
+            on_front = numbers[ok][mask]
+            order = np.lexsort((on_front, f[mask][:, 0] if senses[0] == "min" else -f[mask][:, 0]))
+            front = tuple(int(t) for t in on_front[order])
+            knee = int(on_front[knee_point(f[mask], senses)])
+        else:
+            front = (best[objectives[0]],)
+    roles: dict[int, list[str]] = {}
+    if knee is not None:
+        roles.setdefault(knee, []).append("knee")
+    for name, t in best.items():
+        roles.setdefault(t, []).append(f"best {name}")
+    chosen = list(roles)[:MAX_FULL_SECTIONS]
+    params_names = [p.name for p in space.parameters]
+    designs = []
+    for t in chosen + [t for t in front if t not in chosen]:
+        row = by_trial[t]
+        params = {n: float(row[n]) for n in params_names}
+        recorded = {k: _number(row.get(k)) for k in sorted({m.name for m in measures} | _measure_columns(row))}
+        vals = {n: float(values[numbers == t][0, k]) for k, n in enumerate(objectives)}
+        figures = _design_figures(problem, space.build(params), max_poses) if t in chosen else None
+        designs.append(DesignReport(t, tuple(roles.get(t, ())), params, vals, recorded, figures))
+    provenance = {
+        "problem_text": problem.text,
+        "problem_file": str(run_dir / "problem.toml"),
+        "sampler": summary.get("sampler"),
+        "seed": summary.get("seed"),
+        "versions": summary.get("versions", {}),
+        "evaluations": summary.get("evaluations"),
+        "feasible_evaluations": summary.get("feasible_evaluations"),
+        "trials_requested": summary.get("trials_requested"),
+        "wall_time_total_s": summary.get("wall_time_total_s"),
+        "study": f"{problem.name}/{run_dir.name}",
+        "study_file": str(run_dir / "study.journal") if (run_dir / "study.journal").exists() else None,
+    }
+    return ReportData(
+        run_dir=str(run_dir),
+        problem=problem.name,
+        description=problem.description,
+        objectives=objectives,
+        senses=senses,
+        units=tuple(m.unit for m in measures),
+        status=int(summary.get("status", 0)),
+        message=str(summary.get("message", "")),
+        trial_numbers=numbers,
+        trial_feasible=feasible,
+        trial_values=values,
+        front=front,
+        knee=knee,
+        best=best,
+        designs=tuple(designs),
+        bound=summary.get("bound"),
+        gap=summary.get("gap"),
+        provenance=provenance,
+    )
+
+
+def _measure_columns(row: dict[str, str]) -> set[str]:
+    """The catalogue measures a trial recorded (objectives and constrained measures)."""
+    return {k for k in row if k in MEASURES and row[k] not in ("", None)}
+
+
+# --- the numbers of one design ------------------------------------------------------------
+
+
+def _default_heatmap_axes(problem: Problem, design: Design, ws: Workspace) -> tuple[str, str] | None:
+    """The two free axes along which the lowest frequency changes most (others centred)."""
+    free = ws.free_axes
+    if ws.poses is not None or free.size < 2:
+        return None
+    ticks = np.linspace(0.0, 1.0, 9)
+    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1])
+    offsets = np.repeat(centre[None], free.size * ticks.size, axis=0)
+    for i, axis in enumerate(free):
+        lo, hi = ws.bounds[axis]
+        offsets[i * ticks.size : (i + 1) * ticks.size, axis] = lo + ticks * (hi - lo)
+    poses = ws.poses_at(design.geometry.home, offsets)
+    ok = check_limits(design.geometry, poses, problem.limits).ok
+    mu = np.full(len(offsets), np.nan)
+    if ok.any():
+        mu[ok] = frequencies_over(
+            design.geometry,
+            problem.body,
+            design.legs,
+            poses[np.flatnonzero(ok)],
+            problem.struts,
+            extensions=problem.extensions,
+        )[:, 0]
+    with warnings.catch_warnings():  # an axis whose every pose breaks a limit has no spread
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread = np.nan_to_num(np.nanmax(mu.reshape(free.size, -1), 1) - np.nanmin(mu.reshape(free.size, -1), 1))
+    top = free[np.sort(np.argsort(-spread, kind="stable")[:2])]
+    return AXES[int(top[0])], AXES[int(top[1])]
+
+
+def _heatmap(
+    problem: Problem, design: Design, ws: Workspace, axes: tuple[str, str]
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    i, j = AXES.index(axes[0]), AXES.index(axes[1])
+    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1])
+    ti = np.linspace(ws.bounds[i, 0], ws.bounds[i, 1], HEATMAP_TICKS)
+    tj = np.linspace(ws.bounds[j, 0], ws.bounds[j, 1], HEATMAP_TICKS)
+    gi, gj = np.meshgrid(ti, tj)  # rows along the second axis
+    offsets = np.repeat(centre[None], gi.size, axis=0)
+    offsets[:, i], offsets[:, j] = gi.ravel(), gj.ravel()
+    poses = ws.poses_at(design.geometry.home, offsets)
+    ok = check_limits(design.geometry, poses, problem.limits).ok
+    mu_min = np.full(gi.size, np.nan)
+    index = np.full(gi.size, np.nan)
+    if ok.any():
+        keep = np.flatnonzero(ok)
+        args = (design.geometry, problem.body, design.legs, poses[keep])
+        mu_min[keep] = frequencies_over(*args, problem.struts, extensions=problem.extensions)[:, 0]
+        criterion = Criterion(problem.platform.replace(geometry=design.geometry, legs=design.legs))
+        if criterion.paper:
+            index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
+        else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
+            index[keep] = 1.0 / criterion.damping_scales(poses[keep])
+    scale = np.array([1.0 if a in ("x", "y", "z") else 180.0 / np.pi for a in axes])
+    ticks = np.vstack([ti * scale[0], tj * scale[1]])
+    shape = gi.shape
+    return ticks, (mu_min / (2 * np.pi)).reshape(shape), index.reshape(shape)
+
+
+def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
+    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
+    # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
+    xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
+    full = problem.require_workspace()
+    if full.poses is not None:
+        ws = Workspace(full.bounds, poses=full.poses[:max_poses])
+    else:
+        ws = Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+    if proportional:
+        refined = refine_worst_pose(
+            geometry, body, legs, ws, limits=problem.limits, struts=struts, starts=1, max_evaluations=200
+        )
+        used, mu, excluded = refined.poses, refined.mu, int(refined.excluded)
+        pose, mu_min = refined.worst.pose, float(refined.worst.mu_min)
+        xi_star = 2.0 / mu_min
+        margin = xi**2 * mu_min**2 - 4.0
+        ratios = xi * mu / 2
+    else:  # Duffin: the pose that needs the most damping decides
+        sized = size_damping_scale(
+            geometry,
+            body,
+            legs,
+            ws,
+            limits=problem.limits,
+            struts=struts,
+            extensions=ext,
+            starts=1,
+            max_evaluations=200,
+        )
+        feasible = feasible_poses(geometry, ws, problem.limits)
+        used, excluded = feasible.poses, feasible.excluded
+        m = assemble(geometry, body, legs, used, struts, ext)
+        workspace_modes = harmonic_screws(m.K, m.N)
+        mu, ratios = workspace_modes.mu, modal_damping_ratios(workspace_modes, m.D)
+        pose, mu_min = sized.pose, float(mu[:, 0].min())
+        xi_star = sized.scale_star * xi
+        margin = float(equivalent_margin(sized.scale_star))
+    axes = problem.report.heatmap_axes
+    if axes is not None and (
+        ws.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
+    ):
+        axes = None  # an explicit pose list, or an axis without a range: nothing to map
+    if axes is None and problem.report.heatmap_axes is None:
+        axes = _default_heatmap_axes(problem, design, full)
+    ticks = hf = hz = None
+    if axes is not None:
+        ticks, hf, hz = _heatmap(problem, design, full, axes)
+
+    home = geometry.home
+    model = assemble(geometry, body, legs, home, struts, ext)
+    modes = harmonic_screws(model.K, model.N)
+    platform_home = home.position[0] + geometry.platform_points @ home.rotation[0].T
+    centre = platform_home.mean(axis=0)
+    size = float(np.max(np.linalg.norm(geometry.base_points[:, :2] - geometry.base_points[:, :2].mean(0), axis=1)))
+    axis = screw_axis(modes.screws[0], length_scale=size)
+    # the point of each axis nearest the platform centre
+    along = np.sum((centre - axis.point) * axis.direction, axis=1)
+    points = axis.point + along[:, None] * axis.direction
+    translation = ~np.isfinite(axis.pitch)
+    points[translation] = centre
+
+    top = 2.0 * max(xi_star, xi)
+    margin_xi = np.linspace(0.0, top, 200)
+
+    at = assemble(geometry, body, legs, pose, struts, ext)
+    K, D, N = at.K[0], at.D[0], at.N[0]
+    worst_modes = harmonic_screws(K, N)
+    s1 = worst_modes.screws[0]
+    q = pose.position[0] + pose.rotation[0] @ geometry.platform_points.mean(axis=0)
+    motion = s1[3:] + np.cross(s1[:3], q)
+    direction = motion / max(float(np.linalg.norm(motion)), 1e-300)
+    impulse = np.concatenate([np.cross(q, direction), direction])  # 1 N s at q
+    if proportional:
+        decay = slowest_decay_rate(worst_modes.mu, xi)
+    else:
+        decay = slowest_decay(K, D, N)
+    period = 2 * np.pi / mu_min
+    duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
+    times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)
+    response = impulse_response(K, D, N, impulse, times, points=q)
+    return DesignFigures(
+        xi=float(xi),
+        stiffness=np.asarray(legs.stiffness, dtype=float),
+        base_points=geometry.base_points.copy(),
+        platform_points=platform_home,
+        home_position=home.position[0].copy(),
+        poses_used=len(used),
+        poses_excluded=int(excluded),
+        frequencies_hz=mu / (2 * np.pi),
+        damping_ratios=ratios,
+        heatmap_axes=axes,
+        heatmap_ticks=ticks,
+        heatmap_frequency_hz=hf,
+        heatmap_zeta_min=hz,
+        screw_frequencies_hz=modes.frequencies_hz[0],
+        screw_points=points,
+        screw_directions=axis.direction,
+        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
+        screw_pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
+        mu_min=mu_min,
+        xi_star=xi_star,
+        margin=float(margin),
+        decisive_position=pose.position[0].copy(),
+        decisive_rpy_deg=np.rad2deg(pose.rpy[0]),
+        margin_xi=margin_xi,
+        margin_curve=4.0 * ((margin_xi / xi_star) ** 2 - 1.0),
+        knock_point=q,
+        knock_impulse=impulse,
+        response_times=times,
+        response_displacement=response.point_displacement[:, 0, :],
+        slowest_decay_rate=float(decay),
+        criterion="paper" if proportional else "Duffin",
+        model=tuple(ext.describe()) if ext is not None else (),
+    )
