@@ -203,7 +203,8 @@ def _inside(joint, xy):
     ],
 )
 def test_branching_pieces_cover_their_region_and_shrink(joint):
-    from stewart_opt.convex._relaxation import _Joint, _split
+    from stewart_opt.convex.relaxation._branch import _split
+    from stewart_opt.convex.relaxation._lifting import _Joint
 
     parent = _Joint("platform", 0.0, joint.pop("kind"), (0.2, 0.0), box=joint.pop("box", None), **joint)
     extent, parts = _split(parent)
@@ -286,7 +287,7 @@ def test_branch_and_bound_takes_numpy_numbers(disc):
 
 
 def test_mu_min_squared_of_a_zero_min_xi_is_infinite():
-    from stewart_opt.convex._relaxation import mu_min_squared
+    from stewart_opt.convex.relaxation import mu_min_squared
 
     assert mu_min_squared("min_xi", 0.0, 1.0) == np.inf
     assert mu_min_squared("min_xi", 0.01, 1.0) == pytest.approx(4e4, rel=1e-12)

@@ -13,7 +13,13 @@ from ._refine import (
     sdp_refine,
     smooth_refine,
 )
-from ._relaxation import (
+from ._solve import (
+    SOLVER_STATUS,
+    SOLVERS,
+    Scales,
+    SDPResult,
+)
+from .relaxation import (
     ALL_CUTS,
     RelaxationResult,
     branch_and_bound,
@@ -21,12 +27,6 @@ from ._relaxation import (
     mu_min_squared,
     relaxation_applies,
     round_relaxation,
-)
-from ._solve import (
-    SOLVER_STATUS,
-    SOLVERS,
-    Scales,
-    SDPResult,
 )
 
 __all__ = [

@@ -18,7 +18,7 @@ from typing import Any
 
 from .._imports import available
 from ..convex._refine import sdp_refine, smooth_refine
-from ..convex._relaxation import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
+from ..convex.relaxation import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
 from ..errors import OptionError
 from ..problem._file import Problem
 from ..problem._objective import DesignObjective, Outcome

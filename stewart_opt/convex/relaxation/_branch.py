@@ -1,0 +1,224 @@
+"""Branch and bound on the joint regions: a tighter bound from smaller pieces."""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import numbers
+import time
+from typing import Any
+
+import numpy as np
+
+from ...errors import OptionError
+from ...model._matrices import Legs, assemble
+from ...problem._file import Problem
+from .._solve import _scales
+from ._bound import geometry_bound
+from ._lifting import (
+    ALL_CUTS,
+    RelaxationResult,
+    _Frame,
+    _generalised_min,
+    _in_units,
+    _Joint,
+    _joints,
+    _objective,
+    _raised,
+    _relax,
+    mu_min_squared,
+)
+
+__all__ = ["branch_and_bound"]
+
+# ---------------------------------------------------------------------------- branch and bound
+
+
+def _split(joint: _Joint) -> tuple[float, list[_Joint]]:
+    """The joint region's longest extent (m) and its halves along it (thirds of a full turn)."""
+    if joint.kind == "fixed":
+        return 0.0, []
+    if joint.kind == "box":
+        assert joint.box is not None
+        (x0, x1), (y0, y1) = joint.box
+        axis = 0 if x1 - x0 >= y1 - y0 else 1
+        lo, hi = joint.box[axis]
+        mid = (lo + hi) / 2
+        parts = []
+        for piece in ((lo, mid), (mid, hi)):
+            box = (piece, joint.box[1]) if axis == 0 else (joint.box[0], piece)
+            r_out = max(float(np.hypot(a, b)) for a in box[0] for b in box[1])
+            parts.append(dataclasses.replace(joint, box=box, r_out=r_out))
+        return float(hi - lo), parts
+    theta = float(np.arctan2(joint.point[1], joint.point[0]))
+    arc = joint.arc if joint.arc is not None else (theta - np.pi, theta + np.pi)
+    width = arc[1] - arc[0]
+    radial = joint.r_out - joint.r_in
+    if joint.r_out * width >= radial:
+        pieces = 3 if joint.arc is None else 2
+        edges = np.linspace(arc[0], arc[1], pieces + 1)
+        parts = [
+            dataclasses.replace(
+                joint,
+                arc=(float(a), float(b)),
+                sector=(float(a), float(b)) if b - a < np.pi - 1e-9 else None,
+            )
+            for a, b in zip(edges[:-1], edges[1:], strict=True)
+        ]
+        return float(joint.r_out * width), parts
+    mid = (joint.r_in + joint.r_out) / 2
+    return float(radial), [
+        dataclasses.replace(joint, r_out=mid),
+        dataclasses.replace(joint, r_in=mid),
+    ]
+
+
+def _children(regions: list[dict[str, _Joint]]) -> list[list[dict[str, _Joint]]]:
+    """Split the node's longest joint region."""
+    best: tuple[float, int, str, list[_Joint]] = (0.0, -1, "", [])
+    for j, plates in enumerate(regions):
+        for plate, joint in plates.items():
+            extent, parts = _split(joint)
+            if extent > best[0]:
+                best = (extent, j, plate, parts)
+    _, j, plate, parts = best
+    out = []
+    for part in parts:
+        child = [dict(r) for r in regions]
+        child[j][plate] = part
+        out.append(child)
+    return out
+
+
+def branch_and_bound(
+    problem: Problem,
+    *,
+    incumbent: float | None = None,
+    root: RelaxationResult | None = None,
+    max_nodes: int = 40,
+    time_limit: float | None = None,
+    target_gap: float = 0.02,
+    solver: str = "CLARABEL",
+    cuts: tuple[str, ...] = ALL_CUTS,
+    progress: Any = None,
+    stop: Any = None,
+) -> RelaxationResult:
+    """Tighten the geometry bound by splitting the joint regions (spatial branch and bound).
+
+    The relaxation of a smaller region is tighter (a joint confined to a small patch
+    leaves its lines little room), and the best layout of the whole design space lies
+    in one of the pieces, so the largest bound over the leaves of a partition is still
+    an upper bound on every layout. Best first: the leaf with the largest bound has its
+    longest joint region halved (in radius, angle or a box side; a full circle in
+    thirds) and both halves solved on the root's poses; a half whose relaxation is
+    infeasible holds no layout. It stops when the largest leaf is within
+    ``target_gap`` of ``incumbent`` (on ``mu_min^2``), after ``max_nodes`` solves or
+    ``time_limit`` seconds; what is left open still bounds the design space.
+
+    Parameters
+    ----------
+    problem : Problem
+        One the geometry relaxation applies to.
+    incumbent : float, optional
+        The best design found, in the objective's own unit (to stop at the target).
+    root : RelaxationResult, optional
+        :func:`geometry_bound`'s result for the problem (solved here otherwise); its
+        poses are the poses of every node.
+    max_nodes : int
+        Relaxations solved beyond the root.
+    time_limit : float, optional
+        Seconds.
+    target_gap : float
+        Stop when the bound is within this of the incumbent (on ``mu_min^2``).
+    progress : callable, optional
+        Called as ``progress(nodes, bound)`` after each split (bound in objective units).
+    stop : callable, optional
+        ``() -> bool``, asked before each split: True stops with the bound so far.
+
+    Returns
+    -------
+    RelaxationResult
+        The root's fields with ``t`` and ``bound`` the largest over the open leaves
+        (never above the root's), and ``details["branch"]``: ``nodes``, ``leaves``,
+        ``infeasible`` (pieces without layouts), ``root_t``, ``history_t``, ``time_s``.
+        A root that gave no bound is returned as it is (``success`` False, its message
+        saying why), without ``details["branch"]``.
+    """
+    if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
+        raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
+    for key, value, optional in (
+        ("time_limit", time_limit, True),
+        ("target_gap", target_gap, False),
+        ("incumbent", incumbent, True),
+    ):
+        if value is None and optional:
+            continue
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(float(value)):
+            raise OptionError(f"{key} = {value!r}: give a finite number")
+    if (time_limit is not None and time_limit < 0) or target_gap < 0:
+        raise OptionError(f"time_limit = {time_limit!r}, target_gap = {target_gap!r}: give values >= 0")
+
+    clock = time.perf_counter()
+    space, settings, _objective_ = _objective(problem)
+    root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
+    if not root.success or root.t is None or root.poses_used is None:
+        return root
+    cuts = tuple(c for c in ALL_CUTS if c in cuts)
+    name = settings.objective
+    poses = root.poses_used
+    start = space.build(space.initial())
+    scales = _scales(start.geometry, problem.body, start.legs.stiffness)
+    frame = _Frame(np.asarray(scales.origin), float(root.details["working_length_m"]))
+    m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
+    Nh = scales.inertia_form(m.N)
+    free = 2 if space.symmetry == "3-fold" else 6
+    target = None
+    if incumbent is not None:
+        xi = problem.legs.xi if problem.legs.xi is not None else 1.0
+        target = mu_min_squared(name, incumbent, xi) * (1 + target_gap)
+    top = [{plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")} for j in range(free)]
+    heap: list[tuple[float, int, list[dict[str, _Joint]]]] = [(-float(root.t), 0, top)]
+    counter, nodes, infeasible, history = 1, 0, 0, [float(root.t)]
+    while heap:
+        t_top = -heap[0][0]
+        if target is not None and t_top <= target:
+            break
+        if nodes >= max_nodes or (time_limit is not None and time.perf_counter() - clock > time_limit):
+            break
+        if stop is not None and stop():
+            break
+        _, _, regions = heapq.heappop(heap)
+        kids = _children(regions)
+        if not kids:  # every joint fixed: nothing to split
+            heapq.heappush(heap, (-t_top, counter, regions))
+            break
+        for child in kids:
+            solved = _relax(problem, space, poses, scales, frame, cuts, solver, child)
+            nodes += 1
+            if solved.status == 2 and solved.message.startswith("infeasible:"):
+                infeasible += 1
+                continue  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
+            t_child = t_top
+            if solved.t is not None and solved.K is not None and solved.status <= 1:
+                check = float(np.min(_generalised_min(solved.K, Nh)))
+                t_child = min(t_top, _raised(max(solved.t, check), solved.status) / scales.time**2)
+            heapq.heappush(heap, (-t_child, counter, child))
+            counter += 1
+        history.append(-heap[0][0] if heap else t_top)
+        if progress is not None:
+            progress(nodes, _in_units(problem, name, history[-1]))
+    t_bound = -heap[0][0] if heap else -np.inf
+    if not np.isfinite(t_bound):
+        t_bound = float(root.t)  # every piece infeasible: keep the root's (a numerical doubt, not a proof)
+    details = dict(root.details)
+    details["branch"] = {
+        "nodes": nodes,
+        "leaves": len(heap),
+        "infeasible": infeasible,
+        "root_t": float(root.t),
+        "root_bound": root.bound,
+        "history_t": history,
+        "time_s": time.perf_counter() - clock,
+        "target_gap": target_gap,
+    }
+    return dataclasses.replace(root, t=float(t_bound), bound=_in_units(problem, name, float(t_bound)), details=details)
