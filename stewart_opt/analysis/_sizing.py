@@ -30,6 +30,9 @@ __all__ = [
     "DEFAULT_SAFETY_FACTORS",
 ]
 
+#: Worst samples refined by local search, by default.
+REFINE_STARTS = 4
+
 #: The safety factors tabulated by :func:`size_damping`.
 DEFAULT_SAFETY_FACTORS = (1.0, 1.1, 1.25, 1.5, 2.0)
 
@@ -100,7 +103,7 @@ def refine_worst_pose(
     limits: Limits | None = None,
     struts: StrutInertia | None = None,
     extensions: ModelExtensions | None = None,
-    starts: int = 4,
+    starts: int = REFINE_STARTS,
     max_evaluations: int = 600,
 ) -> RefinedWorkspace:
     """Find the pose of lowest ``mu_min`` in a workspace.
@@ -288,7 +291,7 @@ def size_damping(
     struts: StrutInertia | None = None,
     safety_factor: float = 1.0,
     refine: bool = True,
-    starts: int = 4,
+    starts: int = REFINE_STARTS,
 ) -> SizingResult:
     """The smallest ``xi = delta/k`` (and damping per leg) over-damped in the whole workspace.
 
@@ -439,7 +442,7 @@ def size_damping_scale(
     extensions: ModelExtensions | None = None,
     safety_factor: float = 1.0,
     refine: bool = True,
-    starts: int = 4,
+    starts: int = REFINE_STARTS,
     max_evaluations: int = 600,
 ) -> ScaleSizingResult:
     """The least factor on the legs' damping that over-damps every pose of a workspace.

@@ -17,7 +17,11 @@ from typing import Any, NoReturn
 import numpy as np
 
 from .. import __version__
+from ..analysis._sizing import REFINE_STARTS
 from ..errors import OptionError, StewartOptError, StorageUnavailableError
+from ..optimization._methods import BRANCH_TIME
+from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
+from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
 
 __all__ = ["main", "build_parser"]
@@ -412,8 +416,6 @@ def _branch_text(summary: dict[str, Any]) -> str:
 
 
 def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
-    from ..distributed._worker import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
-
     interval = args.heartbeat_interval
     return {
         "heartbeat_interval": DEFAULT_HEARTBEAT_INTERVAL if interval is None else interval,
@@ -600,7 +602,10 @@ def _studies(args: argparse.Namespace) -> int:
 
 def _add_shared_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--heartbeat-interval", type=int, metavar="S", help="seconds between heartbeats of a running trial (default 10)"
+        "--heartbeat-interval",
+        type=int,
+        metavar="S",
+        help=f"seconds between heartbeats of a running trial (default {DEFAULT_HEARTBEAT_INTERVAL})",
     )
     p.add_argument(
         "--grace-period",
@@ -608,12 +613,14 @@ def _add_shared_options(p: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds without a heartbeat before a running trial is failed and retried (default 3 intervals)",
     )
-    p.add_argument("--max-retry", type=int, metavar="N", help="retries of a failed (stale) trial (default 3)")
+    p.add_argument(
+        "--max-retry", type=int, metavar="N", help=f"retries of a failed (stale) trial (default {DEFAULT_MAX_RETRY})"
+    )
     p.add_argument(
         "--db-retry-timeout",
         type=float,
         metavar="S",
-        help="seconds to retry a lost database, with backoff, before giving up (default 120)",
+        help=f"seconds to retry a lost database, with backoff, before giving up (default {DEFAULT_RETRY_TIMEOUT:g})",
     )
 
 
@@ -642,7 +649,12 @@ def build_parser() -> argparse.ArgumentParser:
     sz = sub.add_parser("size", help="the least damping that over-damps the platform over its whole workspace")
     sz.add_argument("problem", help="problem file (TOML) with a [workspace]")
     sz.add_argument("--safety-factor", type=float, default=1.0, help="factor >= 1 on the minimum xi (default 1)")
-    sz.add_argument("--starts", type=int, default=4, help="worst samples refined by local search (default 4)")
+    sz.add_argument(
+        "--starts",
+        type=int,
+        default=REFINE_STARTS,
+        help=f"worst samples refined by local search (default {REFINE_STARTS})",
+    )
     sz.add_argument("--no-refine", action="store_true", help="report the worst sample, without local refinement")
     sz.add_argument(
         "--per-leg", action="store_true", help="also the per-leg damping of least total, by an SDP (needs [sdp])"
@@ -665,7 +677,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="SECONDS",
         help="seconds of branch and bound that tighten the certified bound after the trials (hybrid and sdp; "
-        "default 120, 0 keeps the relaxation's bound)",
+        f"default {BRANCH_TIME:g}, 0 keeps the relaxation's bound)",
     )
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(
@@ -713,7 +725,10 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--study", help="with --storage: the study's name (see stewart-opt runs --storage URL)")
     rp.add_argument("--results", default="results", help="with --storage: where its run folder goes (default results/)")
     rp.add_argument(
-        "--poses", type=int, default=512, help="workspace poses per design for the histograms (default 512)"
+        "--poses",
+        type=int,
+        default=MAX_POSES,
+        help=f"workspace poses per design for the histograms (default {MAX_POSES})",
     )
     rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
     rp.set_defaults(func=_cmd_report)
