@@ -1,4 +1,4 @@
-"""Black-box geometry optimisation on Optuna: design evaluation, samplers, resumable runs.
+"""Black-box geometry optimisation on Optuna: samplers, the polish schedule, resumable runs and their summary.
 
 A run lives in ``results/<problem-name>/<run-id>/``: the Optuna study in a journal file
 (``study.journal``; about 2 ms per trial where SQLite costs about 22 ms, and a design
