@@ -339,8 +339,33 @@ def run_worker(
     OptimizeResult
         Of the whole study as this worker left it; ``nit`` counts this worker's trials.
     """
-    optuna = _optuna()
-    state = optuna.trial.TrialState
+    storage = _check_worker_options(storage, study, problem, create, results_dir, timeout, retry_timeout)
+    backend = open_storage(
+        storage,
+        heartbeat_interval=heartbeat_interval,
+        grace_period=grace_period,
+        max_retry=max_retry,
+        retry_timeout=retry_timeout,
+    )
+    retry = _Retry(storage, retry_timeout, notify)
+    joined = _join_study(backend, retry, storage, study, problem, create, trials, sampler, seed, timeout)
+    folder = _run_folder(results_dir, joined.problem.name, study)
+    _write(folder / "problem.toml", joined.problem.text)
+    worker = _Worker(joined, backend, retry, heartbeat_interval, grace_period, max_retry, notify)
+    worker.run(progress=progress, stop=stop, timeout=timeout)
+    return worker.finish(folder, storage)
+
+
+def _check_worker_options(
+    storage: str | None,
+    study: str,
+    problem: Problem | None,
+    create: bool,
+    results_dir: str | Path,
+    timeout: float | None,
+    retry_timeout: float,
+) -> str:
+    """The storage to open (the problem's own journal when None), once the options are valid."""
     if not isinstance(study, str) or not study.strip():
         raise OptionError(f"study name {study!r}: give a non-empty name")
     if storage is None:
@@ -353,14 +378,36 @@ def run_worker(
         raise OptionError(f"retry timeout = {retry_timeout!r} s: give a number of seconds, at least 0")
     if not create and _is_journal(storage) and not Path(storage).is_file():
         raise StudyError(f"there is no journal file {storage}: give the study's --storage (a URL or journal file)")
-    backend = open_storage(
-        storage,
-        heartbeat_interval=heartbeat_interval,
-        grace_period=grace_period,
-        max_retry=max_retry,
-        retry_timeout=retry_timeout,
-    )
-    retry = _Retry(storage, retry_timeout, notify)
+    return storage
+
+
+@dataclass(frozen=True, eq=False)
+class _Joined:
+    """A study this worker has joined (or created): the Optuna handle and what it runs."""
+
+    name: str
+    handle: Any
+    problem: Problem
+    space: Any
+    objective: DesignObjective
+    settings: OptimizeSettings
+    created: bool
+
+
+def _join_study(
+    backend: Any,
+    retry: _Retry,
+    storage: str,
+    study: str,
+    problem: Problem | None,
+    create: bool,
+    trials: int | None,
+    sampler: str | None,
+    seed: int | None,
+    timeout: float | None,
+) -> _Joined:
+    """Load the study (checked against ``problem``, ``sampler`` and ``seed``) or create it."""
+    optuna = _optuna()
     existing_names = _study_names(backend, retry)
     exists = study in existing_names
     if not exists and not create:
@@ -371,31 +418,55 @@ def run_worker(
         )
     if not exists and problem is None:
         raise OptionError(f"creating study {study!r} needs a problem file")
-
     if exists:
         handle = retry(lambda: optuna.load_study(study_name=study, storage=backend))
         attrs = _wait_for_attrs(handle, retry)
-        stored = _problem_from_attrs(attrs, study)
-        if problem_digest(stored) != attrs.get("problem_sha256"):
-            raise StudyError(
-                f"study {study!r} holds a problem text that does not match its hash (two different problems "
-                "created it at once?): give another --study"
-            )
-        if problem is not None and problem_digest(problem) != attrs.get("problem_sha256"):
-            where = problem.path or problem.name
-            raise StudyError(
-                f"{where} differs from the problem of study {study!r} (sha256 {problem_digest(problem)[:12]} vs "
-                f"{str(attrs.get('problem_sha256'))[:12]}; only [optimize] trials may differ): run the worker "
-                "without a problem file to take the study's own, or give another --study"
-            )
-        for label, mine, theirs in (("sampler", sampler, attrs.get("sampler")), ("seed", seed, attrs.get("seed"))):
-            if mine is not None and mine != theirs:
-                raise StudyError(
-                    f"study {study!r} uses {label} {theirs!r}, not {mine!r}: leave --{label} out to join it, or "
-                    "give another --study"
-                )
-        problem = stored if problem is None else replace(problem, name=stored.name)
+        problem = _check_joined(attrs, study, problem, sampler, seed)
     assert problem is not None
+    space, settings = _shared_settings(problem, sampler, seed)
+    objective = DesignObjective(problem, space, settings)
+    if not exists:
+        _check_run_options(replace(settings, trials=settings.trials if trials is None else trials), timeout)
+        handle, attrs = _create_study(backend, retry, study, problem, settings, objective)
+    # The study's sampler and seed rule, whatever the problem's [optimize] says.
+    if attrs.get("sampler") not in OPTIMIZE_SAMPLERS or not isinstance(attrs.get("seed"), int):
+        raise StudyError(f"study {study!r} names no valid sampler and seed: was it made by stewart-opt?")
+    target = trials if trials is not None else attrs.get("trials") or settings.trials
+    settings = replace(settings, sampler=attrs["sampler"], seed=attrs["seed"], trials=int(target))
+    _check_run_options(settings, timeout)
+    if create and (trials is not None or "trials" not in attrs):
+        retry(lambda: handle.set_user_attr("trials", settings.trials))
+    return _Joined(study, handle, problem, space, objective, settings, created=not exists)
+
+
+def _check_joined(
+    attrs: dict[str, Any], study: str, problem: Problem | None, sampler: str | None, seed: int | None
+) -> Problem:
+    """The problem of an existing study, once ``problem``, ``sampler`` and ``seed`` agree with it."""
+    stored = _problem_from_attrs(attrs, study)
+    if problem_digest(stored) != attrs.get("problem_sha256"):
+        raise StudyError(
+            f"study {study!r} holds a problem text that does not match its hash (two different problems "
+            "created it at once?): give another --study"
+        )
+    if problem is not None and problem_digest(problem) != attrs.get("problem_sha256"):
+        where = problem.path or problem.name
+        raise StudyError(
+            f"{where} differs from the problem of study {study!r} (sha256 {problem_digest(problem)[:12]} vs "
+            f"{str(attrs.get('problem_sha256'))[:12]}; only [optimize] trials may differ): run the worker "
+            "without a problem file to take the study's own, or give another --study"
+        )
+    for label, mine, theirs in (("sampler", sampler, attrs.get("sampler")), ("seed", seed, attrs.get("seed"))):
+        if mine is not None and mine != theirs:
+            raise StudyError(
+                f"study {study!r} uses {label} {theirs!r}, not {mine!r}: leave --{label} out to join it, or "
+                "give another --study"
+            )
+    return stored if problem is None else replace(problem, name=stored.name)
+
+
+def _shared_settings(problem: Problem, sampler: str | None, seed: int | None) -> tuple[Any, OptimizeSettings]:
+    """The design space and the settings of a shared study: one objective, sampler search only."""
     space, base = problem.require_design()
     if base.multi:
         raise OptionError(
@@ -412,203 +483,261 @@ def run_worker(
         seed=base.seed if seed is None else seed,
         polish=False,  # shared studies run sampler search only: the polish is sequential
     )
-    objective = DesignObjective(problem, space, settings)
-    if not exists:
-        _check_run_options(replace(settings, trials=settings.trials if trials is None else trials), timeout)
+    return space, settings
 
-        def make() -> Any:
-            return optuna.create_study(
-                storage=backend, study_name=study, direction=objective.measure.direction, load_if_exists=True
-            )
 
-        handle = retry(make)
+def _create_study(
+    backend: Any, retry: _Retry, study: str, problem: Problem, settings: OptimizeSettings, objective: DesignObjective
+) -> tuple[Any, dict[str, Any]]:
+    """Create the study (or load one created a moment ago) and record its problem in it."""
+    optuna = _optuna()
+
+    def make() -> Any:
+        return optuna.create_study(
+            storage=backend, study_name=study, direction=objective.measure.direction, load_if_exists=True
+        )
+
+    handle = retry(make)
+    attrs = retry(lambda: dict(handle.user_attrs))
+    if "problem_sha256" not in attrs:
+        # Several creators may race here (workers started together): each writes the
+        # same values, the hash last, as the mark that the rest is in place.
+        for key, value in (
+            ("problem_text", problem.text),
+            ("problem_name", problem.name),
+            ("sampler", settings.sampler),
+            ("seed", settings.seed),
+            ("shared", True),
+            ("problem_sha256", problem_digest(problem)),
+        ):
+            retry(partial(handle.set_user_attr, key, value))
         attrs = retry(lambda: dict(handle.user_attrs))
-        if "problem_sha256" not in attrs:
-            # Several creators may race here (workers started together): each writes the
-            # same values, the hash last, as the mark that the rest is in place.
-            for key, value in (
-                ("problem_text", problem.text),
-                ("problem_name", problem.name),
-                ("sampler", settings.sampler),
-                ("seed", settings.seed),
-                ("shared", True),
-                ("problem_sha256", problem_digest(problem)),
-            ):
-                retry(partial(handle.set_user_attr, key, value))
-            attrs = retry(lambda: dict(handle.user_attrs))
-        if attrs["problem_sha256"] != problem_digest(problem):
-            raise StudyError(
-                f"study {study!r} was created at the same moment from a different problem: give another --study"
-            )
-    # The study's sampler and seed rule, whatever the problem's [optimize] says.
-    if attrs.get("sampler") not in OPTIMIZE_SAMPLERS or not isinstance(attrs.get("seed"), int):
-        raise StudyError(f"study {study!r} names no valid sampler and seed: was it made by stewart-opt?")
-    target = trials if trials is not None else attrs.get("trials") or settings.trials
-    settings = replace(settings, sampler=attrs["sampler"], seed=attrs["seed"], trials=int(target))
-    _check_run_options(settings, timeout)
-    if create and (trials is not None or "trials" not in attrs):
-        retry(lambda: handle.set_user_attr("trials", settings.trials))
+    if attrs["problem_sha256"] != problem_digest(problem):
+        raise StudyError(
+            f"study {study!r} was created at the same moment from a different problem: give another --study"
+        )
+    return handle, attrs
 
-    folder = _run_folder(results_dir, problem.name, study)
-    _write(folder / "problem.toml", problem.text)
 
-    n_before = len(retry(lambda: handle.get_trials(deepcopy=False)))
-    stream = np.random.SeedSequence([settings.seed, n_before, os.getpid(), zlib.crc32(_HOST.encode())])
-    handle.sampler = make_sampler(settings.sampler, objective, int(stream.generate_state(1)[0]), parallel=True)
-    constrained = settings.sampler in ("tpe", "nsga2")
-    orphan_age = float(grace_period or 3 * heartbeat_interval) if _heartbeats(backend) else 10.0
-    beating = _heartbeats(backend)
-    interval = float(heartbeat_interval)
-    callback = _retry_callback(max_retry)
-    start = time.monotonic()
-    evaluations = 0
-    best_value: float | None = None
+class _Worker:
+    """One worker's loop on a joined study: ask, evaluate and tell until the target is met.
 
-    def over() -> bool:
-        return (stop is not None and stop()) or (timeout is not None and time.monotonic() - start > timeout)
+    Between asks it tidies the study (see the module docstring): stale trials failed,
+    unclaimed or orphaned running trials failed and retried, late retries queued.
+    """
 
-    def snapshot() -> list[Any]:
-        return retry(lambda: handle.get_trials(deepcopy=False))
+    def __init__(
+        self,
+        joined: _Joined,
+        backend: Any,
+        retry: _Retry,
+        heartbeat_interval: int,
+        grace_period: int | None,
+        max_retry: int | None,
+        notify: Callable[[str], None] | None,
+    ) -> None:
+        self.joined, self.backend, self.retry, self.notify = joined, backend, retry, notify
+        self.handle = joined.handle
+        self.settings = joined.settings
+        self.objective = joined.objective
+        self.max_retry = max_retry
+        self.state = _optuna().trial.TrialState
+        self.beating = _heartbeats(backend)
+        self.interval = float(heartbeat_interval)
+        self.orphan_age = float(grace_period or 3 * heartbeat_interval) if self.beating else 10.0
+        self.callback = _retry_callback(max_retry)
+        self.constrained = self.settings.sampler in ("tpe", "nsga2")
+        self.watch = _Watch()
+        self.window = RETRY_WINDOW * (1.0 + (os.getpid() % 101) / 101.0)
+        self.evaluations = 0
+        self.wall = 0.0
+        n_before = len(retry(lambda: self.handle.get_trials(deepcopy=False)))
+        stream = np.random.SeedSequence([self.settings.seed, n_before, os.getpid(), zlib.crc32(_HOST.encode())])
+        self.handle.sampler = make_sampler(
+            self.settings.sampler, self.objective, int(stream.generate_state(1)[0]), parallel=True
+        )
 
-    watch = _Watch()
-    window = RETRY_WINDOW * (1.0 + (os.getpid() % 101) / 101.0)
+    def snapshot(self) -> list[Any]:
+        return self.retry(lambda: self.handle.get_trials(deepcopy=False))
 
-    def queue_retry(t: Any) -> None:
+    def run(
+        self,
+        *,
+        progress: Callable[[int, int, float | None], None] | None,
+        stop: Callable[[], bool] | None,
+        timeout: float | None,
+    ) -> None:
+        """Ask and evaluate trials until the study has its target, ``stop`` says so or time is up."""
+        start = time.monotonic()
+
+        def over() -> bool:
+            return (stop is not None and stop()) or (timeout is not None and time.monotonic() - start > timeout)
+
+        with _quiet_optuna():
+            if self.joined.created and self.settings.sampler == "auto" and not self.snapshot():
+                initial = self.joined.space.initial()
+                self.retry(
+                    lambda: self.handle.enqueue_trial(initial, user_attrs={"stage": "start"}, skip_if_exists=True)
+                )
+            last_check = -math.inf
+            while not over():
+                if self.beating and time.monotonic() - last_check >= self.interval:  # one query, not at every trial
+                    self.retry(lambda: _optuna().storages.fail_stale_trials(self.handle))
+                    last_check = time.monotonic()
+                complete, running, due = self.tidy()
+                if progress is not None:
+                    best = _best(complete, self.objective.measure.sense)
+                    progress(len(complete), self.settings.trials, best.value if best is not None else None)
+                if len(complete) >= self.settings.trials:
+                    break
+                if len(complete) + len(running) + len(due) >= self.settings.trials:
+                    # The rest is running elsewhere, or about to come back as a retry. With heartbeats
+                    # a dead worker's trial comes back as a retry; without, wait only for live
+                    # processes of this host.
+                    if not self.beating and not due and not any(_owner_state(t) == "alive" for t in running):
+                        break
+                    time.sleep(min(self.interval, 1.0) if self.beating else 0.2)
+                    continue
+                self.ask_and_evaluate()
+        self.wall = time.monotonic() - start
+
+    def tidy(self) -> tuple[list[Any], list[Any], list[Any]]:
+        """Fail and retry the trials of gone workers, queue late retries; the complete, running and due trials."""
+        trials_now = self.snapshot()
+        # Journal files: the running trials of processes of this host that have gone.
+        # Any storage: trials no worker claimed within the grace period (an ask whose
+        # reply was lost with the connection, a worker killed between its ask and its
+        # first heartbeat), which Optuna's stale check, going by heartbeats, never sees.
+        if self.fail_and_retry(trials_now, self.gone):
+            trials_now = self.snapshot()
+        # failed trials still owed a retry: wait for it a while, then queue it here
+        due = [t for t in trials_now if _retry_pending(t, trials_now, self.max_retry)]
+        late = [t for t in due if self.watch(t) > self.window]
+        for t in late:
+            self.retry(partial(self.queue_retry, t))
+        if late:
+            trials_now = self.snapshot()
+            due = [t for t in trials_now if _retry_pending(t, trials_now, self.max_retry)]
+        complete = [t for t in trials_now if t.state == self.state.COMPLETE]
+        running = [t for t in trials_now if t.state == self.state.RUNNING]
+        return complete, running, due
+
+    def queue_retry(self, t: Any) -> None:
         """Queue ``t``'s retry unless one is there (a repeat after a lost reply adds none)."""
-        if _retry_pending(t, handle.get_trials(deepcopy=False), max_retry):
-            callback(handle, copy.deepcopy(t))  # Optuna's callback appends to the trial's own history
+        if _retry_pending(t, self.handle.get_trials(deepcopy=False), self.max_retry):
+            self.callback(self.handle, copy.deepcopy(t))  # Optuna's callback appends to the trial's own history
 
-    def fail_and_retry(trials_now: list[Any], which: Callable[[Any], bool]) -> int:
+    def fail_and_retry(self, trials_now: list[Any], which: Callable[[Any], bool]) -> int:
         """Fail the RUNNING trials ``which`` picks and queue their parameters again."""
+        optuna = _optuna()
         failed = 0
         for t in trials_now:
-            if t.state == state.RUNNING and which(t):
+            if t.state == self.state.RUNNING and which(t):
                 try:
-                    retry(partial(handle.tell, t.number, state=state.FAIL))
+                    self.retry(partial(self.handle.tell, t.number, state=self.state.FAIL))
                 except (optuna.exceptions.UpdateFinishedTrialError, ValueError):
                     continue  # another worker failed it first, and retries it
                 failed += 1
                 if t.params:
-                    retry(partial(queue_retry, t))
+                    self.retry(partial(self.queue_retry, t))
         return failed
 
-    def gone(t: Any) -> bool:
-        """A running trial whose worker has gone: see the loop below."""
-        if not beating and _owner_state(t) == "dead":
+    def gone(self, t: Any) -> bool:
+        """A running trial whose worker has gone: see :meth:`tidy`."""
+        if not self.beating and _owner_state(t) == "dead":
             return True
-        return _claim(t) is None and watch(t) > orphan_age
+        return _claim(t) is None and self.watch(t) > self.orphan_age
 
-    def evaluate(trial: Any) -> Outcome:
+    def ask_and_evaluate(self) -> None:
+        """Ask one trial and evaluate it, or release it when the study had its trials meanwhile."""
+        optuna = _optuna()
+        trial = None
+        try:
+            trial = self.retry(self.handle.ask)
+            if self.surplus(trial):
+                return
+            if self.beating:
+                trial_id = trial._trial_id  # Optuna's Trial has no public id
+                self.retry(lambda: self.backend.record_heartbeat(trial_id))
+                with _Heartbeat(self.backend, trial_id, self.interval):
+                    self.evaluate(trial)
+            else:
+                self.evaluate(trial)
+            self.evaluations += 1
+        except (optuna.exceptions.UpdateFinishedTrialError, KeyError) as exc:
+            # Failed as stale by another worker while this one could not reach the
+            # database, or gone with a database that lost its last commits: drop it.
+            if isinstance(exc, KeyError) and "does not exist" not in str(exc):
+                raise
+            if self.notify is not None:
+                which = "a trial" if trial is None else f"trial {trial.number}"
+                self.notify(f"{which} was failed by another worker or lost with the database: its result is dropped")
+
+    def surplus(self, trial: Any) -> bool:
+        """Release ``trial`` (FAIL, stage ``surplus``) if the target's trials precede it: two workers asked at once."""
+        state = self.state
+        live = self.retry(lambda: self.handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
+        if sum(1 for t in live if t.number < trial.number) < self.settings.trials:
+            return False
+
+        def release() -> None:
+            trial.set_user_attr("stage", "surplus")
+            trial.set_user_attr("reason", "surplus: the study had its trials when this one was asked")
+            self.handle.tell(trial, state=state.FAIL, skip_if_finished=True)
+
+        self.retry(release)
+        return True
+
+    def evaluate(self, trial: Any) -> Outcome:
         """Evaluate one trial and tell it (not if another worker failed it as stale meanwhile)."""
         claim = {"host": _HOST, "pid": os.getpid(), "trial": trial.number}
-        retry(lambda: trial.set_user_attr("worker", claim))
-        point = retry(
-            lambda: {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
-        )
-        outcome = objective.evaluate(point)
+        self.retry(lambda: trial.set_user_attr("worker", claim))
+        parameters = self.objective.parameters
+        point = self.retry(lambda: {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in parameters})
+        outcome = self.objective.evaluate(point)
 
         def record() -> None:
             trial.set_user_attr("feasible", outcome.feasible)
             trial.set_user_attr("objective", outcome.objective)
             trial.set_user_attr("reason", outcome.reason)
             trial.set_user_attr("measures", outcome.measures)
-            if constrained:  # a storage round trip each: only for the samplers that read them
+            if self.constrained:  # a storage round trip each: only for the samplers that read them
                 for key, v in outcome.violations.items():
                     trial.set_constraint(key, v)
             if "stage" not in trial.user_attrs:
                 trial.set_user_attr("stage", "search")
 
-        retry(record)
-        retry(lambda: handle.tell(trial, outcome.value, skip_if_finished=True))
+        self.retry(record)
+        self.retry(lambda: self.handle.tell(trial, outcome.value, skip_if_finished=True))
         return outcome
 
-    with _quiet_optuna():
-        if not exists and settings.sampler == "auto" and not snapshot():
-            initial = space.initial()
-            retry(lambda: handle.enqueue_trial(initial, user_attrs={"stage": "start"}, skip_if_exists=True))
-        last_check = -math.inf
-        while not over():
-            if beating and time.monotonic() - last_check >= interval:  # one query: no need at every trial
-                retry(lambda: optuna.storages.fail_stale_trials(handle))
-                last_check = time.monotonic()
-            trials_now = snapshot()
-            # Journal files: the running trials of processes of this host that have gone.
-            # Any storage: trials no worker claimed within the grace period (an ask whose
-            # reply was lost with the connection, a worker killed between its ask and its
-            # first heartbeat), which Optuna's stale check, going by heartbeats, never sees.
-            failed = fail_and_retry(trials_now, gone)
-            if failed:
-                trials_now = snapshot()
-            # failed trials still owed a retry: wait for it a while, then queue it here
-            due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
-            late = [t for t in due if watch(t) > window]
-            for t in late:
-                retry(partial(queue_retry, t))
-            if late:
-                trials_now = snapshot()
-                due = [t for t in trials_now if _retry_pending(t, trials_now, max_retry)]
-            complete = [t for t in trials_now if t.state == state.COMPLETE]
-            running = [t for t in trials_now if t.state == state.RUNNING]
-            best = _best(complete, objective.measure.sense)
-            best_value = best.value if best is not None else None
-            if progress is not None:
-                progress(len(complete), settings.trials, best_value)
-            if len(complete) >= settings.trials:
-                break
-            if len(complete) + len(running) + len(due) >= settings.trials:
-                # The rest is running elsewhere, or about to come back as a retry. With heartbeats
-                # a dead worker's trial comes back as a retry; without, wait only for live
-                # processes of this host.
-                if not beating and not due and not any(_owner_state(t) == "alive" for t in running):
-                    break
-                time.sleep(min(interval, 1.0) if beating else 0.2)
-                continue
-            trial = None
-            try:
-                trial = retry(handle.ask)
-                live = retry(lambda: handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
-                if sum(1 for t in live if t.number < trial.number) >= settings.trials:
-                    # Another worker asked at the same moment: release this one before evaluating it.
-                    def release(trial: Any = trial) -> None:
-                        trial.set_user_attr("stage", "surplus")
-                        trial.set_user_attr("reason", "surplus: the study had its trials when this one was asked")
-                        handle.tell(trial, state=state.FAIL, skip_if_finished=True)
-
-                    retry(release)
-                    continue
-                if beating:
-                    trial_id = trial._trial_id  # Optuna's Trial has no public id
-                    retry(lambda: backend.record_heartbeat(trial_id))  # noqa: B023 - called at once
-                    with _Heartbeat(backend, trial_id, interval):
-                        evaluate(trial)
-                else:
-                    evaluate(trial)
-                evaluations += 1
-            except (optuna.exceptions.UpdateFinishedTrialError, KeyError) as exc:
-                # Failed as stale by another worker while this one could not reach the
-                # database, or gone with a database that lost its last commits: drop it.
-                if isinstance(exc, KeyError) and "does not exist" not in str(exc):
-                    raise
-                if notify is not None:
-                    which = "a trial" if trial is None else f"trial {trial.number}"
-                    notify(f"{which} was failed by another worker or lost with the database: its result is dropped")
-
-    wall = time.monotonic() - start
-    all_trials = snapshot()
-    complete_n = sum(1 for t in all_trials if t.state == state.COMPLETE)
-    stopped = complete_n < settings.trials
-    span = _span(all_trials)
-    extra = {
-        "study": study,
-        "storage": redact_url(storage),
-        "shared": True,
-        "trial_states": _counts(all_trials),
-        "workers": len({_worker_key(t) for t in all_trials if t.user_attrs.get("worker")}),
-    }
-    best = _best(all_trials, objective.measure.sense)
-    return _finish(
-        problem, objective, settings, folder, all_trials, best, stopped, evaluations, wall, span, extra=extra
-    )
+    def finish(self, folder: Path, storage: str) -> OptimizeResult:
+        """Write the whole study's run folder as this worker leaves it, and return its result."""
+        joined, settings = self.joined, self.settings
+        all_trials = self.snapshot()
+        complete_n = sum(1 for t in all_trials if t.state == self.state.COMPLETE)
+        extra = {
+            "study": joined.name,
+            "storage": redact_url(storage),
+            "shared": True,
+            "trial_states": _counts(all_trials),
+            "workers": len({_worker_key(t) for t in all_trials if t.user_attrs.get("worker")}),
+        }
+        best = _best(all_trials, self.objective.measure.sense)
+        stopped = complete_n < settings.trials
+        return _finish(
+            joined.problem,
+            self.objective,
+            settings,
+            folder,
+            all_trials,
+            best,
+            stopped,
+            self.evaluations,
+            self.wall,
+            _span(all_trials),
+            extra=extra,
+        )
 
 
 def _worker_key(trial: Any) -> str:
