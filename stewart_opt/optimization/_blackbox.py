@@ -310,27 +310,80 @@ def blackbox_search(
         Extra stages (start points, a final refinement, a bound) from the methods of
         ``stewart_opt.optimize(method=...)``; the plain black-box search by default.
     """
-    optuna = _optuna()
     plan = plan or RunPlan()
-    space, base_settings = problem.require_design()
-    settings = OptimizeSettings(
-        objective=base_settings.objective,
-        objectives=base_settings.objectives,
-        xi_cost=base_settings.xi_cost,
-        constraints=base_settings.constraints,
-        workspace_samples=base_settings.workspace_samples,
-        trials=base_settings.trials if trials is None else trials,
-        sampler=base_settings.sampler if sampler is None else sampler,
-        seed=base_settings.seed if seed is None else seed,
-        # random search means random search: no Nelder-Mead polish on top; a front has no one best to polish
-        polish=base_settings.polish and (sampler or base_settings.sampler) != "random" and not base_settings.multi,
-    )
+    space, settings = _run_settings(problem, trials, sampler, seed)
     _check_run_options(settings, timeout)
     objective = DesignObjective(problem, space, settings)
     prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     run_dir = run_folder(results_dir, problem.name, run_id)
-    digest = problem_digest(problem)
+    study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)
+    _write(run_dir / "problem.toml", problem.text)
+
+    session = _Session(study, objective, settings, progress, stop, timeout)
+    with warnings.catch_warnings():
+        # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
+        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
+        _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
+    wall = time.monotonic() - session.start
+    total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
+    study.set_user_attr("wall_time_s", total_wall)
+    all_trials = study.get_trials(deepcopy=False)
+    best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
+    # Without the search a converged refinement is the end of the run, not an interruption.
+    stopped = session.done < settings.trials and (plan.search or session.over())
+    plan, extra = _tightened(study, plan, best, stopped, settings.multi)
+    return _finish(
+        problem,
+        objective,
+        settings,
+        run_dir,
+        all_trials,
+        best,
+        stopped,
+        session.evaluations,
+        wall,
+        total_wall,
+        plan,
+        extra,
+    )
+
+
+def _run_settings(
+    problem: Problem, trials: int | None, sampler: str | None, seed: int | None
+) -> tuple[DesignSpace, OptimizeSettings]:
+    """The design space and the problem's ``[optimize]`` settings with the call's overrides."""
+    space, base = problem.require_design()
+    settings = OptimizeSettings(
+        objective=base.objective,
+        objectives=base.objectives,
+        xi_cost=base.xi_cost,
+        constraints=base.constraints,
+        workspace_samples=base.workspace_samples,
+        trials=base.trials if trials is None else trials,
+        sampler=base.sampler if sampler is None else sampler,
+        seed=base.seed if seed is None else seed,
+        # random search means random search: no Nelder-Mead polish on top; a front has no one best to polish
+        polish=base.polish and (sampler or base.sampler) != "random" and not base.multi,
+    )
+    return space, settings
+
+
+def _open_run_study(
+    problem: Problem,
+    run_dir: Path,
+    run_id: str,
+    storage: str | None,
+    objective: DesignObjective,
+    settings: OptimizeSettings,
+    plan: RunPlan,
+) -> Any:
+    """The run's Optuna study, created or resumed, with its sampler.
+
+    A resumed study must match the problem, sampler, seed and method; its trials left
+    RUNNING by a hard kill are failed.
+    """
+    optuna = _optuna()
     try:
         study = optuna.create_study(
             storage=_storage(storage, run_dir),
@@ -343,7 +396,9 @@ def blackbox_search(
     except Exception as exc:  # a storage that cannot be opened: a bad URL, a missing driver or folder
         where = redact_url(storage) if storage else run_dir / "study.journal"
         raise OptionError(f"cannot open the storage {where}: {' '.join(str(exc).split())}") from None
-    known = study.user_attrs.get("problem_sha256")
+    attrs = study.user_attrs
+    digest = problem_digest(problem)
+    known = attrs.get("problem_sha256")
     if known is None:
         study.set_user_attr("problem_sha256", digest)
         study.set_user_attr("problem_text", problem.text)
@@ -355,83 +410,97 @@ def blackbox_search(
             f"{run_dir}: this run was made from a different problem (only [optimize] trials may change between "
             "sessions); give another --run-id, or delete the folder to start afresh"
         )
-    elif (study.user_attrs.get("sampler"), study.user_attrs.get("seed")) != (settings.sampler, settings.seed):
+    elif (attrs.get("sampler"), attrs.get("seed")) != (settings.sampler, settings.seed):
         raise OptionError(
-            f"{run_dir}: this run uses sampler {study.user_attrs.get('sampler')!r} with seed "
-            f"{study.user_attrs.get('seed')}; give another --run-id for sampler {settings.sampler!r}, "
+            f"{run_dir}: this run uses sampler {attrs.get('sampler')!r} with seed "
+            f"{attrs.get('seed')}; give another --run-id for sampler {settings.sampler!r}, "
             f"seed {settings.seed}"
         )
-    elif study.user_attrs.get("method", "blackbox") != plan.method:
+    elif attrs.get("method", "blackbox") != plan.method:
         raise OptionError(
-            f"{run_dir}: this run uses method {study.user_attrs.get('method', 'blackbox')!r}; give another --run-id "
+            f"{run_dir}: this run uses method {attrs.get('method', 'blackbox')!r}; give another --run-id "
             f"for method {plan.method!r}"
         )
     existing = len(study.get_trials(deepcopy=False))
     # A resumed session must not replay the first session's random draws.
     study.sampler = make_sampler(settings.sampler, objective, (settings.seed + 7919 * existing) % 2**32)
-    _write(run_dir / "problem.toml", problem.text)
     state = optuna.trial.TrialState
     # A trial left RUNNING by a hard kill of this single-process run can never finish.
     for t in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
         study.tell(t.number, state=state.FAIL)
+    return study
 
-    start = time.monotonic()
-    done = len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
-    evaluations = 0
-    best_value: list[float | None] = [None]
 
-    def over() -> bool:
-        return (stop is not None and stop()) or (timeout is not None and time.monotonic() - start > timeout)
+class _Session:
+    """This call's trials on a run's study: ``session(values, stage)`` evaluates and records one.
 
-    def run_trial(values: dict[str, float] | None, stage: str = "search") -> Outcome:
-        nonlocal done, evaluations
+    ``values`` None asks the sampler; otherwise those values are enqueued and evaluated.
+    Counts the complete trials (``done``, all sessions) and this session's ``evaluations``,
+    and reports progress after every trial.
+    """
+
+    def __init__(
+        self,
+        study: Any,
+        objective: DesignObjective,
+        settings: OptimizeSettings,
+        progress: Callable[[int, int, float | None], None] | None,
+        stop: Callable[[], bool] | None,
+        timeout: float | None,
+    ) -> None:
+        self.study, self.objective, self.settings = study, objective, settings
+        self.progress, self.stop, self.timeout = progress, stop, timeout
+        self.start = time.monotonic()
+        state = _optuna().trial.TrialState
+        self.done = len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
+        self.evaluations = 0
+        previous = None if settings.multi else _best(study.get_trials(deepcopy=False), objective.measure.sense)
+        self.best_value: float | None = previous.value if previous is not None else None
+
+    def over(self) -> bool:
+        """Whether ``stop`` says so or the timeout has passed."""
+        return (self.stop is not None and self.stop()) or (
+            self.timeout is not None and time.monotonic() - self.start > self.timeout
+        )
+
+    def __call__(self, values: dict[str, float] | None, stage: str = "search") -> Outcome:
+        study, objective, multi = self.study, self.objective, self.settings.multi
         if values is not None:
             study.enqueue_trial(values, skip_if_exists=False)
         trial = study.ask()
         point = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(point)
         trial.set_user_attr("feasible", outcome.feasible)
-        trial.set_user_attr("objective", list(outcome.objectives) if settings.multi else outcome.objective)
+        trial.set_user_attr("objective", list(outcome.objectives) if multi else outcome.objective)
         trial.set_user_attr("reason", outcome.reason)
         trial.set_user_attr("measures", outcome.measures)
         for key, v in outcome.violations.items():
             trial.set_constraint(key, v)
         trial.set_user_attr("stage", stage)
-        study.tell(trial, list(outcome.values) if settings.multi else outcome.value)
-        done += 1
-        evaluations += 1
-        if outcome.feasible and not settings.multi:
-            better = best_value[0] is None or objective.sign * (outcome.value - best_value[0]) > 0
-            if better:
-                best_value[0] = outcome.value
-        if progress is not None:
-            progress(done, settings.trials, best_value[0])
+        study.tell(trial, list(outcome.values) if multi else outcome.value)
+        self.done += 1
+        self.evaluations += 1
+        if outcome.feasible and not multi:
+            if self.best_value is None or objective.sign * (outcome.value - self.best_value) > 0:
+                self.best_value = outcome.value
+        if self.progress is not None:
+            self.progress(self.done, self.settings.trials, self.best_value)
         return outcome
 
-    previous = None if settings.multi else _best(study.get_trials(deepcopy=False), objective.measure.sense)
-    best_value[0] = previous.value if previous is not None else None
-    with warnings.catch_warnings():
-        # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
-        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-        _planned(study, objective, settings, space, plan, run_trial, over, lambda: done)
-    wall = time.monotonic() - start
-    total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
-    study.set_user_attr("wall_time_s", total_wall)
-    all_trials = study.get_trials(deepcopy=False)
-    best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
-    # Without the search a converged refinement is the end of the run, not an interruption.
-    stopped = done < settings.trials and (plan.search or over())
+
+def _tightened(
+    study: Any, plan: RunPlan, best: Any | None, stopped: bool, multi: bool
+) -> tuple[RunPlan, dict[str, Any] | None]:
+    """Run the plan's ``tighten`` once per run (kept in the study); the plan with the tighter bound."""
     tightened = study.user_attrs.get("tightened")
-    if plan.tighten is not None and tightened is None and best is not None and not stopped and not settings.multi:
+    if plan.tighten is not None and tightened is None and best is not None and not stopped and not multi:
         bound, info = plan.tighten(float(best.value))
         tightened = {"bound": bound, **info}
         study.set_user_attr("tightened", tightened)
     extra = {"branch": tightened} if tightened is not None else None
     if tightened is not None and tightened.get("bound") is not None:
         plan = dataclasses.replace(plan, bound=float(tightened["bound"]))
-    return _finish(
-        problem, objective, settings, run_dir, all_trials, best, stopped, evaluations, wall, total_wall, plan, extra
-    )
+    return plan, extra
 
 
 def _planned(
@@ -643,84 +712,18 @@ def _finish(
     plan: RunPlan | None = None,
     extra: dict[str, Any] | None = None,
 ) -> OptimizeResult:
-    import tomli_w
-
+    """Write ``trials.csv``, ``best.toml`` and ``summary.json`` of a run; its result."""
     plan = plan or RunPlan()
-
-    header, rows = _csv_rows(trials, objective.parameters, settings.names)
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer)
-    writer.writerow(header)
-    writer.writerows(rows)
-    _write(run_dir / "trials.csv", buffer.getvalue())
+    _write_trials_csv(run_dir / "trials.csv", trials, objective, settings)
     complete = sum(1 for t in trials if t.state.name == "COMPLETE")
+    summary = _summary_head(problem, objective, settings, run_dir, trials, evaluations, wall, total_wall, plan, extra)
     design = margin = xi_star = worst_pose = None
-    summary: dict[str, Any] = {
-        "problem": problem.name,
-        "run_dir": str(run_dir),
-        "objective": None if settings.multi else settings.objective,
-        "sense": None if settings.multi else objective.measure.sense,
-        "unit": None if settings.multi else objective.measure.unit,
-        "objectives": list(settings.names),
-        "senses": [m.sense for m in objective.measures],
-        "units": [m.unit for m in objective.measures],
-        "sampler": settings.sampler,
-        "seed": settings.seed,
-        "trials_requested": settings.trials,
-        "evaluations": complete,
-        "evaluations_this_session": evaluations,
-        "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
-        "wall_time_s": wall,
-        "wall_time_total_s": total_wall,
-        "versions": _versions(),
-        "method": plan.method,
-        **plan.details,
-        "bound": plan.bound,
-        "best": None,
-        "gap": None,
-        "front": None,
-        "knee_trial": None,
-        **(extra or {}),
-    }
     if best is None:
         status, message = 2, "no feasible design found: loosen the constraints or widen the design space"
     else:
         design = objective.space.build(best.params)
-        xi = design.legs.xi
-        platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
-        if xi is not None and Criterion(platform).paper:  # the closed form on mu_min
-            worst, _, _, _ = refine_worst_pose(
-                design.geometry,
-                problem.body,
-                design.legs,
-                _with_corners(problem.require_workspace()),
-                limits=problem.limits,
-                struts=problem.struts,
-                starts=2,
-            )
-            margin = xi**2 * worst.mu_min**2 - 4.0
-            xi_star = 2.0 / worst.mu_min
-            worst_pose = worst.pose
-        else:  # unequal ratios or an extended model: Duffin's least factor on the legs' damping
-            sized = size_damping_scale(
-                design.geometry,
-                problem.body,
-                design.legs,
-                _with_corners(problem.require_workspace()),
-                limits=problem.limits,
-                struts=problem.struts,
-                extensions=problem.extensions,
-                starts=2,
-            )
-            margin = float(equivalent_margin(sized.scale_star))
-            xi_star = sized.scale_star * xi if xi is not None else None
-            worst_pose = sized.pose
-        _write(
-            run_dir / "best.toml",
-            ("# Knee design of the Pareto front" if settings.multi else "# Best design")
-            + " of a stewart-opt run; analyze and size read it like any problem file.\n"
-            + tomli_w.dumps(best_problem_data(problem, design)),
-        )
+        margin, xi_star, worst_pose = _design_margin(problem, design)
+        _write_best_toml(run_dir / "best.toml", problem, design, settings.multi)
         status = 1 if stopped else 0
         message = (
             f"stopped after {complete} of {settings.trials} trials: run the same command to resume"
@@ -728,48 +731,10 @@ def _finish(
             else f"finished {complete} trials"
         )
         if settings.multi:
-            front, _ = pareto_front(trials, objective)
-            message += f"; {len(front)} designs on the Pareto front, the knee is trial {best.number}"
-            summary["front"] = [
-                {
-                    "trial": t.number,
-                    "values": list(t.values),
-                    "params": dict(t.params),
-                    "measures": t.user_attrs.get("measures", {}),
-                }
-                for t in front
-            ]
-            summary["knee_trial"] = best.number
-            summary["knee_params"] = dict(best.params)
-            summary["knee_measures"] = best.user_attrs.get("measures", {})
+            message += _front_entries(summary, trials, best, objective)
         else:
-            summary.update(
-                {
-                    "best": best.value,
-                    "best_trial": best.number,
-                    "best_params": dict(best.params),
-                    "best_measures": best.user_attrs.get("measures", {}),
-                }
-            )
-            if plan.bound is not None:
-                gap_of = plan.gap_of or (lambda bound, value: bound / value - 1.0)
-                summary["gap"] = float(gap_of(plan.bound, best.value))
-        summary.update(
-            {
-                "margin": margin,
-                "min_xi_overdamped": xi_star,
-                "xi": xi,
-                "stiffness": design.legs.stiffness.tolist(),
-                "worst_pose": {
-                    "position": worst_pose.position[0].tolist(),
-                    "rotation_matrix": worst_pose.rotation[0].tolist(),
-                    "rpy_deg": np.rad2deg(worst_pose.rpy[0]).tolist(),
-                },
-                "workspace_poses": problem.require_workspace().samples,
-                "base_points": design.geometry.base_points.tolist(),
-                "platform_points": design.geometry.platform_points.tolist(),
-            }
-        )
+            _best_entries(summary, best, plan)
+        summary.update(_design_entries(problem, design, margin, xi_star, worst_pose))
     summary.update({"status": status, "message": message})
     _write(run_dir / "summary.json", json.dumps(summary, indent=2))
     return OptimizeResult(
@@ -790,6 +755,156 @@ def _finish(
         bound=plan.bound,
         gap=summary["gap"],
     )
+
+
+def _write_trials_csv(path: Path, trials: list[Any], objective: DesignObjective, settings: OptimizeSettings) -> None:
+    header, rows = _csv_rows(trials, objective.parameters, settings.names)
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    writer.writerows(rows)
+    _write(path, buffer.getvalue())
+
+
+def _summary_head(
+    problem: Problem,
+    objective: DesignObjective,
+    settings: OptimizeSettings,
+    run_dir: Path,
+    trials: list[Any],
+    evaluations: int,
+    wall: float,
+    total_wall: float,
+    plan: RunPlan,
+    extra: dict[str, Any] | None,
+) -> dict[str, Any]:
+    """The keys of ``summary.json`` every run has, design or not (the design's are filled in later)."""
+    multi = settings.multi
+    return {
+        "problem": problem.name,
+        "run_dir": str(run_dir),
+        "objective": None if multi else settings.objective,
+        "sense": None if multi else objective.measure.sense,
+        "unit": None if multi else objective.measure.unit,
+        "objectives": list(settings.names),
+        "senses": [m.sense for m in objective.measures],
+        "units": [m.unit for m in objective.measures],
+        "sampler": settings.sampler,
+        "seed": settings.seed,
+        "trials_requested": settings.trials,
+        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),
+        "evaluations_this_session": evaluations,
+        "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
+        "wall_time_s": wall,
+        "wall_time_total_s": total_wall,
+        "versions": _versions(),
+        "method": plan.method,
+        **plan.details,
+        "bound": plan.bound,
+        "best": None,
+        "gap": None,
+        "front": None,
+        "knee_trial": None,
+        **(extra or {}),
+    }
+
+
+def _design_margin(problem: Problem, design: Design) -> tuple[float, float | None, Poses]:
+    """The design's margin, xi* and decisive pose over the workspace with its corners, refined.
+
+    The paper's closed form on ``mu_min`` when it decides; Duffin's least factor on the
+    legs' damping otherwise (unequal ratios or an extended model).
+    """
+    xi = design.legs.xi
+    workspace = _with_corners(problem.require_workspace())
+    platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
+    if xi is not None and Criterion(platform).paper:
+        worst, _, _, _ = refine_worst_pose(
+            design.geometry,
+            problem.body,
+            design.legs,
+            workspace,
+            limits=problem.limits,
+            struts=problem.struts,
+            starts=2,
+        )
+        return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
+    sized = size_damping_scale(
+        design.geometry,
+        problem.body,
+        design.legs,
+        workspace,
+        limits=problem.limits,
+        struts=problem.struts,
+        extensions=problem.extensions,
+        starts=2,
+    )
+    xi_star = sized.scale_star * xi if xi is not None else None
+    return float(equivalent_margin(sized.scale_star)), xi_star, sized.pose
+
+
+def _write_best_toml(path: Path, problem: Problem, design: Design, multi: bool) -> None:
+    import tomli_w
+
+    _write(
+        path,
+        ("# Knee design of the Pareto front" if multi else "# Best design")
+        + " of a stewart-opt run; analyze and size read it like any problem file.\n"
+        + tomli_w.dumps(best_problem_data(problem, design)),
+    )
+
+
+def _front_entries(summary: dict[str, Any], trials: list[Any], knee: Any, objective: DesignObjective) -> str:
+    """Put the Pareto front and its knee into ``summary``; the sentence for the message."""
+    front, _ = pareto_front(trials, objective)
+    summary["front"] = [
+        {
+            "trial": t.number,
+            "values": list(t.values),
+            "params": dict(t.params),
+            "measures": t.user_attrs.get("measures", {}),
+        }
+        for t in front
+    ]
+    summary["knee_trial"] = knee.number
+    summary["knee_params"] = dict(knee.params)
+    summary["knee_measures"] = knee.user_attrs.get("measures", {})
+    return f"; {len(front)} designs on the Pareto front, the knee is trial {knee.number}"
+
+
+def _best_entries(summary: dict[str, Any], best: Any, plan: RunPlan) -> None:
+    """Put the best trial, and its gap to the plan's bound, into ``summary``."""
+    summary.update(
+        {
+            "best": best.value,
+            "best_trial": best.number,
+            "best_params": dict(best.params),
+            "best_measures": best.user_attrs.get("measures", {}),
+        }
+    )
+    if plan.bound is not None:
+        gap_of = plan.gap_of or (lambda bound, value: bound / value - 1.0)
+        summary["gap"] = float(gap_of(plan.bound, best.value))
+
+
+def _design_entries(
+    problem: Problem, design: Design, margin: float, xi_star: float | None, worst_pose: Poses
+) -> dict[str, Any]:
+    """The reported design's keys of ``summary.json``: margin, xi*, decisive pose, joints."""
+    return {
+        "margin": margin,
+        "min_xi_overdamped": xi_star,
+        "xi": design.legs.xi,
+        "stiffness": design.legs.stiffness.tolist(),
+        "worst_pose": {
+            "position": worst_pose.position[0].tolist(),
+            "rotation_matrix": worst_pose.rotation[0].tolist(),
+            "rpy_deg": np.rad2deg(worst_pose.rpy[0]).tolist(),
+        },
+        "workspace_poses": problem.require_workspace().samples,
+        "base_points": design.geometry.base_points.tolist(),
+        "platform_points": design.geometry.platform_points.tolist(),
+    }
 
 
 def _with_corners(ws: Workspace) -> Workspace:
