@@ -13,12 +13,20 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 from .._imports import available
 from ..convex._refine import sdp_refine, smooth_refine
-from ..convex.relaxation import branch_and_bound, geometry_bound, mu_min_squared, relaxation_applies, round_relaxation
+from ..convex.relaxation import (
+    RelaxationResult,
+    branch_and_bound,
+    geometry_bound,
+    mu_min_squared,
+    relaxation_applies,
+    round_relaxation,
+)
 from ..errors import OptionError
 from ..problem._file import Problem
 from ..problem._objective import DesignObjective, Outcome
@@ -71,7 +79,7 @@ def optimize(
         ``margin``, ``min_xi`` or ``fundamental_frequency``; joint regions it can
         express; fixed ``xi`` and stiffness; the paper's model), ``blackbox`` elsewhere.
     trials, sampler, seed, timeout, storage, results_dir, run_id, progress, stop
-        As for the black-box search (:func:`stewart_opt._optimize.optimize`). With
+        As for the black-box search (``method="blackbox"``). With
         ``sdp`` the trials are the rounded layouts and the refinement steps.
     on_bound : callable, optional
         Called with the relaxation's result once it is solved (the CLI prints it).
@@ -114,81 +122,38 @@ def optimize(
         return blackbox_search(problem, **common)
     if reason is not None:
         raise OptionError(f"method {method!r} needs the geometry relaxation, which does not apply: {reason}")
-    space, settings = problem.require_design()
     started = time.perf_counter()
     relaxed = geometry_bound(problem)
     elapsed = time.perf_counter() - started
     if on_bound is not None:
         on_bound(relaxed)
+    tighten = partial(_tighten, problem, relaxed, branch_time, on_branch, stop)
+    plan = _relaxation_plan(problem, method, relaxed, elapsed, tighten)
+    return blackbox_search(problem, plan=plan, **common)
+
+
+def _relaxation_plan(
+    problem: Problem,
+    method: str,
+    relaxed: RelaxationResult,
+    elapsed: float,
+    tighten: Callable[[float], tuple[float | None, dict[str, Any]]],
+) -> RunPlan:
+    """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound."""
+    space, settings = problem.require_design()
     candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
     # margin and min_xi need one xi (relaxation_applies says so); the frequency has none
     xi = space.legs.xi if space.legs.xi is not None else 1.0
-    measure = settings.objective
-
-    def refine(
-        objective: DesignObjective,
-        starts: list[tuple[dict[str, float], float]],
-        evaluate: Callable[..., Outcome],
-        budget: int,
-    ) -> None:
-        # each start is polished (one trial, thousands of model evaluations: half a minute
-        # on the 24 parameters of the disc case), then refined by SDP steps on its share of
-        # the budget; near-optimal layouts of one problem often sit on different local optima
-        chosen = starts[: min(SMOOTHED, max(1, budget // 15))]
-        for n, (values, value) in enumerate(chosen):
-            share = (budget - 1) // (len(chosen) - n) if len(chosen) > n else budget
-            if budget <= 1 or share < 1:
-                break
-            polished = smooth_refine(objective, values)
-            if polished.feasible and polished.mu2 > polished.mu2_start:
-                outcome = evaluate(polished.x, "smooth-refine")
-                budget -= 1
-                if (
-                    outcome.feasible
-                    and outcome.objective is not None
-                    and objective.sign * (outcome.objective - value) > 0
-                ):
-                    values, value = polished.x, float(outcome.objective)
-            steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
-            budget -= int(steps.details.get("steps", 0))
-
-    def gap_of(bound: float, best: float) -> float:
-        return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
-
-    coordinates = len([p for p in space.parameters if p.name != "xi"])
-
-    def tighten(best: float) -> tuple[float | None, dict[str, Any]]:
-        if branch_time <= 0 or not relaxed.success:
-            return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
-        if coordinates > BRANCH_MAX_COORDINATES:
-            return None, {
-                "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
-            }
-        result = branch_and_bound(
-            problem,
-            incumbent=best,
-            root=relaxed,
-            time_limit=branch_time,
-            max_nodes=1000,
-            target_gap=BRANCH_GAP,
-            progress=on_branch,
-            stop=stop,
-        )
-        info = result.details["branch"]
-        return result.bound, {
-            k: info[k] for k in ("nodes", "leaves", "infeasible", "time_s", "root_bound", "target_gap")
-        }
-
-    plan = RunPlan(
+    return RunPlan(
         tighten=tighten,
         method=method,
         start_points=candidates,
         search=method == "hybrid",
-        refine=refine,
+        refine=_refine,
         refine_share=0.25,
         refine_starts=SMOOTHED,
         bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
-        gap_of=gap_of,
+        gap_of=partial(_gap_on_mu2, settings.objective, xi),
         details={
             "relaxation": {
                 "bound": relaxed.bound,
@@ -203,4 +168,66 @@ def optimize(
             }
         },
     )
-    return blackbox_search(problem, plan=plan, **common)
+
+
+def _refine(
+    objective: DesignObjective,
+    starts: list[tuple[dict[str, float], float]],
+    evaluate: Callable[..., Outcome],
+    budget: int,
+) -> None:
+    """Polish each start by the smoothed local search, then refine it by SDP steps on its share of the budget.
+
+    A polish is one trial but thousands of model evaluations (half a minute on the 24
+    parameters of the disc case); near-optimal layouts of one problem often sit on
+    different local optima, so several starts are refined.
+    """
+    chosen = starts[: min(SMOOTHED, max(1, budget // 15))]
+    for n, (values, value) in enumerate(chosen):
+        share = (budget - 1) // (len(chosen) - n) if len(chosen) > n else budget
+        if budget <= 1 or share < 1:
+            break
+        polished = smooth_refine(objective, values)
+        if polished.feasible and polished.mu2 > polished.mu2_start:
+            outcome = evaluate(polished.x, "smooth-refine")
+            budget -= 1
+            if outcome.feasible and outcome.objective is not None and objective.sign * (outcome.objective - value) > 0:
+                values, value = polished.x, float(outcome.objective)
+        steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
+        budget -= int(steps.details.get("steps", 0))
+
+
+def _gap_on_mu2(measure: str, xi: float, bound: float, best: float) -> float:
+    """The gap between the bound and the best design, measured on ``mu_min^2``."""
+    return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
+
+
+def _tighten(
+    problem: Problem,
+    relaxed: RelaxationResult,
+    branch_time: float,
+    on_branch: Callable[[int, float | None], None] | None,
+    stop: Callable[[], bool] | None,
+    best: float,
+) -> tuple[float | None, dict[str, Any]]:
+    """Branch and bound from the relaxation's root given the best design: the tighter bound and its numbers."""
+    space, _ = problem.require_design()
+    coordinates = len([p for p in space.parameters if p.name != "xi"])
+    if branch_time <= 0 or not relaxed.success:
+        return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
+    if coordinates > BRANCH_MAX_COORDINATES:
+        return None, {
+            "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
+        }
+    result = branch_and_bound(
+        problem,
+        incumbent=best,
+        root=relaxed,
+        time_limit=branch_time,
+        max_nodes=1000,
+        target_gap=BRANCH_GAP,
+        progress=on_branch,
+        stop=stop,
+    )
+    info = result.details["branch"]
+    return result.bound, {k: info[k] for k in ("nodes", "leaves", "infeasible", "time_s", "root_bound", "target_gap")}
