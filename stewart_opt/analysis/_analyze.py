@@ -10,11 +10,11 @@ from numpy.typing import NDArray
 
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
-from ..model._platform import Platform
+from ..model._matrices import Legs, damping_matrix
+from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
-from ._criteria import damping_scale, duffin_test, eigenstiffnesses, frequencies_over
+from ._criteria import _frequencies_over, damping_scale, duffin_test, eigenstiffnesses
 from ._criterion import DUFFIN, PAPER, Criterion
 from ._modal import (
     ScrewAxis,
@@ -180,26 +180,16 @@ def _equivalent_nu(legs: Legs) -> float:
     return -2.0 * float(np.sum(legs.stiffness)) / total if total > 0 else -np.inf
 
 
-def analyze_pose(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    pose: Poses,
-    struts: StrutInertia | None = None,
-    extensions: ModelExtensions | None = None,
-) -> PoseAnalysis:
+@takes_platform("geometry", "body", "legs", "pose", "struts", "extensions")
+def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
     """Frequencies, harmonic screws, damped spectrum and the over-damping verdict at one pose.
 
     Parameters
     ----------
-    geometry, body, legs
-        The design.
+    platform : Platform
+        The design and its model (struts, extensions).
     pose : Poses
         The pose (the first of the batch is used).
-    struts : StrutInertia, optional
-        Leg masses; massless legs by default.
-    extensions : ModelExtensions, optional
-        Actuators, joint friction, static load; the paper's model by default.
 
     Notes
     -----
@@ -207,8 +197,9 @@ def analyze_pose(
     test ``xi^2 K - 4N > 0`` and the eigenvalues are the closed form of §6; otherwise the
     verdict is Duffin's test and the eigenvalues come from the first-order form of §5.
     """
+    geometry, legs = platform.geometry, platform.legs
     pose = pose[:1]
-    m = assemble(geometry, body, legs, pose, struts, extensions)
+    m = platform.assemble(pose)
     K, D, N = m.K[0], m.D[0], m.N[0]
     try:
         modes = harmonic_screws(K, N)
@@ -225,7 +216,7 @@ def analyze_pose(
     nu: float | None = None
     reason: str | None = None
     margin: float | None = None
-    if Criterion(Platform(geometry, body, legs, struts, extensions)).paper:
+    if Criterion(platform).paper:
         assert xi is not None
         scale = xi_star / xi if xi > 0 else np.inf
         lam = sort_eigenvalues(proportional_eigenvalues(modes.mu, xi).ravel())
@@ -266,7 +257,7 @@ def analyze_pose(
         duffin_nu=nu,
         duffin_reason=reason,
         damping_scale=float(scale),
-        model=tuple((extensions or ModelExtensions()).describe()),
+        model=platform.model,
     )
 
 
@@ -403,24 +394,18 @@ def feasible_poses(geometry: Geometry, workspace: Workspace, limits: Limits) -> 
     return FeasibleSet(poses[keep], keep, feas.counts, feas.excluded)
 
 
-def analyze_workspace(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    workspace: Workspace,
-    limits: Limits | None = None,
-    struts: StrutInertia | None = None,
-    extensions: ModelExtensions | None = None,
-) -> WorkspaceAnalysis:
+@takes_platform("geometry", "body", "legs", "workspace", "limits", "struts", "extensions")
+def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits | None = None) -> WorkspaceAnalysis:
     """Frequencies and the over-damping verdict at every feasible pose of a workspace.
 
     Parameters
     ----------
-    geometry, body, legs, struts, extensions
+    platform : Platform
         The design and its model.
     workspace : Workspace
-        Sampled around ``geometry.home``; poses outside ``limits`` are left out.
+        Sampled around ``platform.geometry.home``; poses outside ``limits`` are left out.
     limits : Limits, optional
+        Leg strokes and joint angles; none by default.
 
     Notes
     -----
@@ -429,10 +414,11 @@ def analyze_workspace(
     that needs the most damping; with ``D = xi K`` it is the pose of the lowest
     frequency, the one that decides ``xi*``.
     """
+    geometry, body, legs = platform.geometry, platform.body, platform.legs
     feasible = feasible_poses(geometry, workspace, limits or Limits())
     poses = feasible.poses
-    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
-    criterion = Criterion(Platform(geometry, body, legs, struts, extensions))
+    mu = _frequencies_over(geometry, body, legs, poses, platform.struts, feasible.indices, platform.extensions)
+    criterion = Criterion(platform)
     xi = legs.xi if criterion.paper else None
     scale = None
     if criterion.paper:
@@ -459,5 +445,5 @@ def analyze_workspace(
         xi_star=2.0 / mu_min if scale is None else (float(np.max(scale)) * legs.xi if legs.xi is not None else None),
         workspace=workspace,
         damping_scale=scale,
-        model=tuple((extensions or ModelExtensions()).describe()),
+        model=platform.model,
     )

@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
 from ..model._geometry import Geometry, zero_length_message
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ._modal import (
     _check_square,
@@ -174,7 +175,7 @@ def _chunked(
     return out
 
 
-def frequencies_over(
+def _frequencies_over(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
@@ -183,27 +184,7 @@ def frequencies_over(
     index: NDArray[np.intp] | None = None,
     extensions: ModelExtensions | None = None,
 ) -> NDArray[np.float64]:
-    """Natural frequencies at every pose, in chunks that bound the memory.
-
-    Parameters
-    ----------
-    geometry, body, legs, struts, extensions
-        The design and its model.
-    poses : Poses
-        P poses.
-    index : (P,) int array, optional
-        Where these poses sit in the caller's batch: errors name that index.
-
-    Returns
-    -------
-    mu : (P, 6) ndarray
-        rad/s, ascending per pose.
-
-    Raises
-    ------
-    SingularConfigurationError, ZeroLengthLegError
-        At some pose; the error names its index (mapped through ``index``) and position.
-    """
+    """The loose form of :func:`frequencies_over` (the package's own callers)."""
     return _chunked(geometry, body, legs, poses, struts, extensions, index, lambda m: natural_frequencies(m.K, m.N), 6)
 
 
@@ -291,7 +272,7 @@ def equivalent_margin(scale: ArrayLike) -> NDArray[np.float64]:
         return np.where(s > 0, 4.0 * (1.0 / np.where(s > 0, s, 1.0) ** 2 - 1.0), np.inf)
 
 
-def workspace_damping_scale(
+def _workspace_damping_scale(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
@@ -301,14 +282,7 @@ def workspace_damping_scale(
     extensions: ModelExtensions | None = None,
     index: NDArray[np.intp] | None = None,
 ) -> NDArray[np.float64]:
-    """:func:`damping_scale` of the legs' damping (joint friction held fixed) at every pose.
-
-    Returns
-    -------
-    scale : (P,) ndarray
-        The design is over-damped at pose ``p`` iff ``scale[p] < 1``; ``max(scale)``
-        times the legs' damping is the least damping of that shape for the workspace.
-    """
+    """The loose form of :func:`workspace_damping_scale`."""
     fixed_legs = Legs(legs.stiffness, np.zeros(6))
 
     def scale_of(m: ModelMatrices) -> NDArray[np.float64]:
@@ -341,7 +315,7 @@ def _use_numba(method: Method) -> bool:
     return _kernels.AVAILABLE
 
 
-def workspace_mu_min(
+def _workspace_mu_min(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
@@ -350,35 +324,26 @@ def workspace_mu_min(
     struts: StrutInertia | None = None,
     method: Method = "auto",
 ) -> MuMin:
-    """The lowest squared frequency over the poses, where, and at what cost.
-
-    Notes
-    -----
-    The numba path finds the same minimum with few eigenvalue computations: it takes
-    the exact ``mu^2_min`` of a strided subset of about ``2 sqrt(P)`` poses as a bound
-    ``U``, then rules out every pose whose ``K - U N`` passes a Cholesky test
-    (``mu^2_min > U``), and computes the eigenvalues of the rest. The numbers come from
-    the same numpy eigenvalue routine on both paths.
-    """
+    """The loose form of :func:`workspace_mu_min`."""
     P = len(poses)
     if not _use_numba(method):
-        mu2 = frequencies_over(geometry, body, legs, poses, struts)[:, 0] ** 2
+        mu2 = _frequencies_over(geometry, body, legs, poses, struts)[:, 0] ** 2
         i = int(np.argmin(mu2))
         return MuMin(float(mu2[i]), i, P)
     from . import _kernels
 
     stride = max(1, P // max(1, int(2 * np.sqrt(P))))
     subset = np.arange(0, P, stride)
-    mu2_subset = frequencies_over(geometry, body, legs, poses[subset], struts, subset)[:, 0] ** 2
+    mu2_subset = _frequencies_over(geometry, body, legs, poses[subset], struts, subset)[:, 0] ** 2
     bound = float(mu2_subset.min())
     failing = _kernels.below_bound(geometry, body, legs, poses, struts, bound)
     candidates = np.union1d(subset, failing)
-    mu2 = frequencies_over(geometry, body, legs, poses[candidates], struts, candidates)[:, 0] ** 2
+    mu2 = _frequencies_over(geometry, body, legs, poses[candidates], struts, candidates)[:, 0] ** 2
     j = int(np.argmin(mu2))
     return MuMin(float(mu2[j]), int(candidates[j]), len(candidates))
 
 
-def workspace_margin(
+def _workspace_margin(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
@@ -387,27 +352,9 @@ def workspace_margin(
     struts: StrutInertia | None = None,
     method: Method = "auto",
 ) -> WorkspaceMargin:
-    """Minimum over-damping margin of a design over a batch of poses, and its worst pose.
-
-    Parameters
-    ----------
-    geometry, body, legs
-        The design; the legs must have one ratio ``xi = delta/k`` (``Legs.proportional``).
-    poses : Poses
-        P poses; the numeric work is batched, ~100,000 poses take well under a second.
-    struts : StrutInertia, optional
-        Leg masses; massless legs by default.
-    method : {"auto", "numba", "numpy"}
-        ``numba`` prunes poses with a compiled Cholesky test; ``numpy`` computes every
-        pose's eigenvalues. Both return the same numbers. ``auto`` uses numba if present.
-
-    Raises
-    ------
-    SingularConfigurationError
-        K is singular at the worst pose (its position is in the message).
-    """
+    """The loose form of :func:`workspace_margin`."""
     xi = _legs_xi(legs)
-    mu2, i, exact = workspace_mu_min(geometry, body, legs, poses, struts=struts, method=method)
+    mu2, i, exact = _workspace_mu_min(geometry, body, legs, poses, struts=struts, method=method)
     mu_min = float(np.sqrt(mu2))
     return WorkspaceMargin(
         min_margin=xi**2 * mu2 - 4.0,
@@ -433,7 +380,7 @@ class OverdampedCheck:
         return self.ok
 
 
-def all_overdamped(
+def _all_overdamped(
     geometry: Geometry,
     body: RigidBody,
     legs: Legs,
@@ -442,8 +389,7 @@ def all_overdamped(
     struts: StrutInertia | None = None,
     method: Method = "auto",
 ) -> OverdampedCheck:
-    """Is ``xi^2 K - 4N`` positive definite at every pose? A Cholesky test per pose,
-    stopping at the first failure (the paper's test, §7)."""
+    """The loose form of :func:`all_overdamped`."""
     xi = _legs_xi(legs)
     if xi == 0:
         return OverdampedCheck(False, 0)
@@ -649,3 +595,133 @@ def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 6
                 f"nu^2 N + nu D + K is not negative definite anywhere in the gap (best lambda_max {top[p]:.3e})"
             )
     return DuffinResult(ok, np.where(ok, nu, np.nan), -top, lam, tuple(reasons), np.where(has_gap, nu, np.nan))
+
+
+# The public forms take one platform and the poses; the package's own hot paths call the
+# loose forms above, which skip building a Platform per call.
+
+
+def _paper_only(platform: Platform, name: str) -> None:
+    if platform.extensions is not None:
+        raise OptionError(
+            f"{name} is the paper's criterion, and this platform's model adds {', '.join(platform.model)}: "
+            "use stewart_opt.Criterion(platform), which applies Duffin's criterion to it"
+        )
+
+
+@takes_platform("geometry", "body", "legs", "poses", "struts", "index", "extensions")
+def frequencies_over(platform: Platform, poses: Poses, *, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
+    """Natural frequencies at every pose, in chunks that bound the memory.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design and its model.
+    poses : Poses
+        P poses.
+    index : (P,) int array, optional
+        Where these poses sit in the caller's batch: errors name that index.
+
+    Returns
+    -------
+    mu : (P, 6) ndarray
+        rad/s, ascending per pose.
+
+    Raises
+    ------
+    SingularConfigurationError, ZeroLengthLegError
+        At some pose; the error names its index (mapped through ``index``) and position.
+    """
+    p = platform
+    return _frequencies_over(p.geometry, p.body, p.legs, poses, p.struts, index, p.extensions)
+
+
+@takes_platform("geometry", "body", "legs", "poses")
+def workspace_damping_scale(
+    platform: Platform, poses: Poses, *, index: NDArray[np.intp] | None = None
+) -> NDArray[np.float64]:
+    """:func:`damping_scale` of the legs' damping (joint friction held fixed) at every pose.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design and its model; its legs' damping is the shape that is scaled.
+    poses : Poses
+        P poses.
+    index : (P,) int array, optional
+        Where these poses sit in the caller's batch: errors name that index.
+
+    Returns
+    -------
+    scale : (P,) ndarray
+        The design is over-damped at pose ``p`` iff ``scale[p] < 1``; ``max(scale)``
+        times the legs' damping is the least damping of that shape for the workspace.
+    """
+    p = platform
+    return _workspace_damping_scale(
+        p.geometry, p.body, p.legs, poses, struts=p.struts, extensions=p.extensions, index=index
+    )
+
+
+@takes_platform("geometry", "body", "legs", "poses")
+def workspace_mu_min(platform: Platform, poses: Poses, *, method: Method = "auto") -> MuMin:
+    """The lowest squared frequency over the poses, where, and at what cost.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design, on the paper's model (no extensions).
+    poses : Poses
+        P poses.
+    method : {"auto", "numba", "numpy"}
+        As for :func:`workspace_margin`.
+
+    Notes
+    -----
+    The numba path finds the same minimum with few eigenvalue computations: it takes
+    the exact ``mu^2_min`` of a strided subset of about ``2 sqrt(P)`` poses as a bound
+    ``U``, then rules out every pose whose ``K - U N`` passes a Cholesky test
+    (``mu^2_min > U``), and computes the eigenvalues of the rest. The numbers come from
+    the same numpy eigenvalue routine on both paths.
+    """
+    _paper_only(platform, "workspace_mu_min")
+    p = platform
+    return _workspace_mu_min(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+
+
+@takes_platform("geometry", "body", "legs", "poses")
+def workspace_margin(platform: Platform, poses: Poses, *, method: Method = "auto") -> WorkspaceMargin:
+    """Minimum over-damping margin of a design over a batch of poses, and its worst pose.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design on the paper's model: legs with one ratio ``xi = delta/k``
+        (``Legs.proportional``), struts allowed, no extensions (for those,
+        :class:`~stewart_opt.Criterion` applies Duffin's criterion).
+    poses : Poses
+        P poses; the numeric work is batched, ~100,000 poses take well under a second.
+    method : {"auto", "numba", "numpy"}
+        ``numba`` prunes poses with a compiled Cholesky test; ``numpy`` computes every
+        pose's eigenvalues. Both return the same numbers. ``auto`` uses numba if present.
+
+    Raises
+    ------
+    SingularConfigurationError
+        K is singular at the worst pose (its position is in the message).
+    """
+    _paper_only(platform, "workspace_margin")
+    p = platform
+    return _workspace_margin(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+
+
+@takes_platform("geometry", "body", "legs", "poses")
+def all_overdamped(platform: Platform, poses: Poses, *, method: Method = "auto") -> OverdampedCheck:
+    """Is ``xi^2 K - 4N`` positive definite at every pose? The paper's test (§7).
+
+    A Cholesky test per pose, stopping at the first failure; ``platform`` as for
+    :func:`workspace_margin`.
+    """
+    _paper_only(platform, "all_overdamped")
+    p = platform
+    return _all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)

@@ -19,11 +19,11 @@ from ..model._platform import Platform
 from ..model._poses import Poses
 from ._criteria import (
     OverdampedCheck,
-    all_overdamped,
+    _all_overdamped,
+    _frequencies_over,
+    _workspace_damping_scale,
+    _workspace_mu_min,
     equivalent_margin,
-    frequencies_over,
-    workspace_damping_scale,
-    workspace_mu_min,
 )
 
 __all__ = ["Criterion", "CriterionResult", "PAPER", "DUFFIN"]
@@ -147,10 +147,10 @@ class Criterion:
         p = self.platform
         if self.paper:
             xi = float(self.xi)  # type: ignore[arg-type]
-            mu = frequencies_over(p.geometry, p.body, p.legs, poses, p.struts, index)[:, 0]
+            mu = _frequencies_over(p.geometry, p.body, p.legs, poses, p.struts, index)[:, 0]
             with np.errstate(divide="ignore"):
                 return np.where(xi > 0, 2.0 / (xi * mu), np.inf)
-        return workspace_damping_scale(
+        return _workspace_damping_scale(
             p.geometry, p.body, p.legs, poses, struts=p.struts, extensions=p.extensions, index=index
         )
 
@@ -158,7 +158,7 @@ class Criterion:
         """The margin at every pose, ``(P,)``: ``xi^2 mu_min^2 - 4`` or ``4 (1/s*^2 - 1)``."""
         if self.paper:
             p = self.platform
-            mu = frequencies_over(p.geometry, p.body, p.legs, poses, p.struts)[:, 0]
+            mu = _frequencies_over(p.geometry, p.body, p.legs, poses, p.struts)[:, 0]
             return float(self.xi) ** 2 * mu**2 - 4.0  # type: ignore[arg-type]
         return equivalent_margin(self.damping_scales(poses))
 
@@ -171,7 +171,7 @@ class Criterion:
         p = self.platform
         if self.paper:
             xi = float(self.xi)  # type: ignore[arg-type]
-            mu2, i, exact = workspace_mu_min(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+            mu2, i, exact = _workspace_mu_min(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
             mu_min = float(np.sqrt(mu2))
             scale = 2.0 / (xi * mu_min) if xi > 0 else np.inf
             return CriterionResult("paper", xi**2 * mu2 - 4.0, scale, 2.0 / mu_min, i, poses[i], exact, len(poses))
@@ -189,6 +189,6 @@ class Criterion:
         """
         p = self.platform
         if self.paper:
-            return all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+            return _all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
         bad = np.flatnonzero(self.damping_scales(poses) >= 1.0)
         return OverdampedCheck(bad.size == 0, int(bad[0]) if bad.size else None)

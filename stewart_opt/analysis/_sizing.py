@@ -12,11 +12,12 @@ from scipy.optimize import minimize
 
 from ..errors import OptionError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._matrices import Legs, assemble, damping_matrix
+from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
 from ._analyze import feasible_poses, pose_dict, slowest_decay_rate
-from ._criteria import frequencies_over, workspace_damping_scale
+from ._criteria import _frequencies_over, _workspace_damping_scale
 from ._modal import slowest_decay
 
 __all__ = [
@@ -94,21 +95,18 @@ class RefinedWorkspace(NamedTuple):
     """Sampled poses left out by the limits."""
 
 
+@takes_platform("geometry", "body", "legs", "workspace")
 def refine_worst_pose(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
+    platform: Platform,
     workspace: Workspace,
     *,
     limits: Limits | None = None,
-    struts: StrutInertia | None = None,
-    extensions: ModelExtensions | None = None,
     starts: int = REFINE_STARTS,
     max_evaluations: int = 600,
 ) -> RefinedWorkspace:
     """Find the pose of lowest ``mu_min`` in a workspace.
 
-    Samples the workspace around ``geometry.home``, keeps the poses within the limits,
+    Samples the workspace around ``platform.geometry.home``, keeps the poses within the limits,
     and runs a bounded Nelder-Mead search on ``mu_min^2`` over the workspace offsets
     from each of the ``starts`` worst samples (the function is not smooth where
     frequencies cross, so no gradients). Poses outside the limits count as infinitely
@@ -116,11 +114,12 @@ def refine_worst_pose(
 
     Parameters
     ----------
-    geometry, body, legs, struts, extensions
+    platform : Platform
         The design and its model.
     workspace : Workspace
         A box (refined) or an explicit pose list (not refined).
     limits : Limits, optional
+        Leg strokes and joint angles; none by default.
     starts : int
         Worst samples to refine from, >= 0.
     max_evaluations : int
@@ -128,10 +127,12 @@ def refine_worst_pose(
     """
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
+    geometry, body, legs = platform.geometry, platform.body, platform.legs
+    struts, extensions = platform.struts, platform.extensions
     limits = limits or Limits()
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
-    mu = frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
+    mu = _frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
     best = int(np.argmin(mu[:, 0]))
     sampled, sampled_mu = poses[best], float(mu[best, 0])
     free = workspace.free_axes
@@ -145,7 +146,7 @@ def refine_worst_pose(
         return RefinedWorkspace(worst, poses, mu, feasible.excluded)
 
     def objective(pose: Poses) -> float:
-        return float(frequencies_over(geometry, body, legs, pose, struts, extensions=extensions)[0, 0] ** 2)
+        return float(_frequencies_over(geometry, body, legs, pose, struts, extensions=extensions)[0, 0] ** 2)
 
     best_u, best_f, evaluations, converged = _refine(
         geometry, workspace, limits, unit_kept, mu[:, 0] ** 2, objective, starts, max_evaluations
@@ -281,14 +282,12 @@ class SizingResult:
         }
 
 
+@takes_platform("geometry", "body", "stiffness", "workspace")
 def size_damping(
-    geometry: Geometry,
-    body: RigidBody,
-    stiffness: NDArray[np.float64] | float,
+    platform: Platform,
     workspace: Workspace,
     *,
     limits: Limits | None = None,
-    struts: StrutInertia | None = None,
     safety_factor: float = 1.0,
     refine: bool = True,
     starts: int = REFINE_STARTS,
@@ -297,12 +296,14 @@ def size_damping(
 
     Parameters
     ----------
-    geometry, body
-        The platform.
-    stiffness : float or (6,)
-        Leg stiffness, N/m.
+    platform : Platform
+        The design on the paper's model (struts allowed); its legs' stiffness is kept
+        and their damping is what this sizes (the given damping is not used). For a
+        model with extensions, :func:`size_damping_scale` sizes the damping.
     workspace : Workspace
         Poses to cover; poses outside ``limits`` are left out.
+    limits : Limits, optional
+        Leg strokes and joint angles; none by default.
     safety_factor : float
         Factor (>= 1) on ``xi*`` for the recommended damping.
     refine : bool
@@ -310,11 +311,15 @@ def size_damping(
     """
     if not np.isfinite(safety_factor) or safety_factor < 1:
         raise OptionError(f"safety_factor = {safety_factor!r}: give a factor >= 1 on the minimum xi")
-    legs = Legs(np.broadcast_to(np.asarray(stiffness, dtype=float), (6,)), np.zeros(6))
-    worst, poses, mu, excluded = refine_worst_pose(
-        geometry, body, legs, workspace, limits=limits, struts=struts, starts=starts if refine else 0
-    )
-    mu_worst = frequencies_over(geometry, body, legs, worst.pose, struts)[0]
+    if platform.extensions is not None:
+        raise OptionError(
+            f"size_damping sizes xi = delta/k on the paper's model, and this platform's model adds "
+            f"{', '.join(platform.model)}: use size_damping_scale, which applies Duffin's criterion"
+        )
+    legs = Legs(platform.legs.stiffness, np.zeros(6))
+    platform = platform.replace(legs=legs)
+    worst, poses, mu, excluded = refine_worst_pose(platform, workspace, limits=limits, starts=starts if refine else 0)
+    mu_worst = _frequencies_over(platform.geometry, platform.body, legs, worst.pose, platform.struts)[0]
     xi_star = 2.0 / worst.mu_min
     all_mu = np.vstack([mu, mu_worst[None]])
     table = []
@@ -431,15 +436,12 @@ class ScaleSizingResult:
         }
 
 
+@takes_platform("geometry", "body", "legs", "workspace")
 def size_damping_scale(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
+    platform: Platform,
     workspace: Workspace,
     *,
     limits: Limits | None = None,
-    struts: StrutInertia | None = None,
-    extensions: ModelExtensions | None = None,
     safety_factor: float = 1.0,
     refine: bool = True,
     starts: int = REFINE_STARTS,
@@ -449,13 +451,14 @@ def size_damping_scale(
 
     Parameters
     ----------
-    geometry, body, struts, extensions
-        The platform and its model.
-    legs : Legs
-        The stiffness (for spring legs) and the damping whose shape is kept; with no
-        damping at all, ``delta_i`` proportional to ``k_i`` at the home pose is scaled.
+    platform : Platform
+        The design and its model. Its legs give the stiffness (for spring legs) and the
+        damping whose shape is kept; with no damping at all, ``delta_i`` proportional to
+        ``k_i`` is scaled.
     workspace : Workspace
         Poses to cover; poses outside ``limits`` are left out.
+    limits : Limits, optional
+        Leg strokes and joint angles; none by default.
     safety_factor : float
         Factor (>= 1) on the least damping for the recommendation.
     refine : bool
@@ -472,12 +475,14 @@ def size_damping_scale(
         raise OptionError(f"safety_factor = {safety_factor!r}: give a factor >= 1 on the least damping")
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
+    geometry, body, legs = platform.geometry, platform.body, platform.legs
+    struts, extensions = platform.struts, platform.extensions
     if not np.any(legs.damping > 0):
         legs = Legs(legs.stiffness, legs.stiffness * 1e-3)  # delta proportional to k: the shape to scale
     limits = limits or Limits()
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
-    scale = workspace_damping_scale(
+    scale = _workspace_damping_scale(
         geometry, body, legs, poses, struts=struts, extensions=extensions, index=feasible.indices
     )
     best = int(np.argmax(scale))
@@ -488,7 +493,7 @@ def size_damping_scale(
         unit_kept = workspace.unit_samples()[feasible.indices]
 
         def negative_scale(p: Poses) -> float:
-            return -float(workspace_damping_scale(geometry, body, legs, p, struts=struts, extensions=extensions)[0])
+            return -float(_workspace_damping_scale(geometry, body, legs, p, struts=struts, extensions=extensions)[0])
 
         best_u, best_f, evaluations, converged = _refine(
             geometry, workspace, limits, unit_kept, -scale, negative_scale, starts, max_evaluations
@@ -525,5 +530,5 @@ def size_damping_scale(
         table=table,
         poses_evaluated=len(poses),
         poses_excluded=feasible.excluded,
-        model=tuple((extensions or ModelExtensions()).describe()),
+        model=platform.model,
     )

@@ -26,10 +26,8 @@ def _say(args: argparse.Namespace, text: str) -> None:
 def _analysis(problem: Any) -> tuple[dict[str, Any], list[str]]:
     from ..analysis import analyze_pose, analyze_workspace
 
-    pose = analyze_pose(problem.geometry, problem.body, problem.legs, problem.pose, problem.struts, problem.extensions)
-    ws = analyze_workspace(
-        problem.geometry, problem.body, problem.legs, problem.require_workspace(), problem.limits, problem.struts
-    )
+    pose = analyze_pose(problem.platform, problem.pose)
+    ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
     doc = {**pose.to_dict(), "workspace": ws.to_dict()}
     verdict = "over-damped everywhere" if ws.overdamped_fraction == 1.0 else "rings at some poses"
     lines = [
@@ -45,15 +43,7 @@ def _analysis(problem: Any) -> tuple[dict[str, Any], list[str]]:
 def _sizing(problem: Any) -> tuple[dict[str, Any], list[str]]:
     from ..analysis import size_damping
 
-    result = size_damping(
-        problem.geometry,
-        problem.body,
-        problem.legs.stiffness,
-        problem.require_workspace(),
-        limits=problem.limits,
-        struts=problem.struts,
-        safety_factor=1.25,
-    )
+    result = size_damping(problem.platform, problem.require_workspace(), limits=problem.limits, safety_factor=1.25)
     doc = result.to_dict()
     lines = [
         f"2/4 sizing: the least damping that over-damps every pose is xi* = {result.xi_star:.5g} s "

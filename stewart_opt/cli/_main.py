@@ -157,18 +157,10 @@ def _render_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
     from ..analysis._analyze import analyze_pose, analyze_workspace
 
-    pose = analyze_pose(problem.geometry, problem.body, problem.legs, problem.pose, problem.struts, problem.extensions)
+    pose = analyze_pose(problem.platform, problem.pose)
     doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.to_dict()}
     if workspace:
-        ws = analyze_workspace(
-            problem.geometry,
-            problem.body,
-            problem.legs,
-            problem.require_workspace(),
-            problem.limits,
-            problem.struts,
-            problem.extensions,
-        )
+        ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
         doc["workspace"] = ws.to_dict()
     if args.json:
         print(json.dumps(doc, indent=2))
@@ -241,7 +233,6 @@ def _cmd_size(args: argparse.Namespace) -> int:
     problem = _load(args)
     options = dict(
         limits=problem.limits,
-        struts=problem.struts,
         safety_factor=args.safety_factor,
         refine=not args.no_refine,
         starts=args.starts,
@@ -250,19 +241,10 @@ def _cmd_size(args: argparse.Namespace) -> int:
     # The platform as sized (delta_i = xi k_i): Duffin's criterion there means the least factor
     # on the damping the file gives; the paper's, the least xi.
     if not Criterion(problem.platform.replace(legs=Legs.proportional(problem.legs.stiffness, 1.0))).paper:
-        result = size_damping_scale(
-            problem.geometry,
-            problem.body,
-            problem.legs,
-            problem.require_workspace(),
-            extensions=problem.extensions,
-            **options,
-        )
+        result = size_damping_scale(problem.platform, problem.require_workspace(), **options)
         render, decisive = _render_scale_sizing, result.pose
     else:
-        result = size_damping(
-            problem.geometry, problem.body, problem.legs.stiffness, problem.require_workspace(), **options
-        )
+        result = size_damping(problem.platform, problem.require_workspace(), **options)
         render, decisive = _render_sizing, result.worst.pose
     doc = {"name": problem.name, "description": problem.description, **result.to_dict()}
     lines = render(problem.name, doc)

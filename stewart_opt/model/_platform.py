@@ -3,7 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
+import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, ParamSpec, TypeVar
+
+import numpy as np
 
 from ..errors import OptionError
 from ._geometry import Geometry
@@ -11,6 +17,9 @@ from ._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutIne
 from ._poses import Poses
 
 __all__ = ["Platform"]
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,3 +72,53 @@ class Platform:
     def model(self) -> tuple[str, ...]:
         """What the model adds to the paper's (``("hydraulic actuators", "joint friction")``; empty for the paper's)."""
         return tuple(self.extensions.describe()) if self.extensions is not None else ()
+
+
+def takes_platform(*old: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
+    """Let a function of ``(platform, ...)`` still be called the 0.1 way until 0.2, with a warning.
+
+    In 0.1 the analysis functions took the platform's parts loose:
+    ``f(geometry, body, legs, poses, ..., struts=..., extensions=...)``; ``old`` names
+    that signature's positional parameters in order (``legs`` or ``stiffness`` third).
+    A call whose first argument is a :class:`~stewart_opt.Geometry` (or that passes
+    ``geometry=``) is turned into ``f(Platform(...), ...)`` with a
+    :class:`DeprecationWarning`; the rest of the arguments keep their names.
+    """
+
+    def wrap(function: Callable[_P, _R]) -> Callable[_P, _R]:
+        @functools.wraps(function)
+        def call(*args: Any, **kwargs: Any) -> Any:
+            if (args and isinstance(args[0], Geometry)) or "geometry" in kwargs:
+                platform, kwargs = _from_parts(function.__name__, old, args, kwargs)
+                return function(platform, **kwargs)  # type: ignore[arg-type]
+            return function(*args, **kwargs)
+
+        return call  # type: ignore[return-value]
+
+    return wrap
+
+
+def _from_parts(
+    name: str, old: tuple[str, ...], args: tuple[Any, ...], kwargs: dict[str, Any]
+) -> tuple[Platform, dict[str, Any]]:
+    """The platform and the remaining keyword arguments of a 0.1-style call of ``name``."""
+    if len(args) > len(old):
+        raise TypeError(f"{name}() takes at most {len(old)} positional arguments in the 0.1 form ({len(args)} given)")
+    given = dict(zip(old, args, strict=False))
+    for key in given.keys() & kwargs.keys():
+        raise TypeError(f"{name}() got multiple values for argument {key!r}")
+    given.update(kwargs)
+    parts = {
+        key: given.pop(key) for key in ("geometry", "body", "legs", "stiffness", "struts", "extensions") if key in given
+    }
+    if "geometry" not in parts or "body" not in parts or ("legs" not in parts and "stiffness" not in parts):
+        raise TypeError(f"{name}() takes a stewart_opt.Platform first: {name}(Platform(geometry, body, legs), ...)")
+    legs = parts["legs"] if "legs" in parts else Legs(parts["stiffness"], np.zeros(6))
+    platform = Platform(parts["geometry"], parts["body"], legs, parts.get("struts"), parts.get("extensions"))
+    warnings.warn(
+        f"{name}(geometry, body, legs, ...) is deprecated: pass one platform, "
+        f"{name}(stewart_opt.Platform(geometry, body, legs, struts, extensions), ...); the loose form goes in 0.2",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return platform, given

@@ -819,26 +819,9 @@ def _design_margin(problem: Problem, design: Design) -> tuple[float, float | Non
     workspace = _with_corners(problem.require_workspace())
     platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
     if xi is not None and Criterion(platform).paper:
-        worst, _, _, _ = refine_worst_pose(
-            design.geometry,
-            problem.body,
-            design.legs,
-            workspace,
-            limits=problem.limits,
-            struts=problem.struts,
-            starts=2,
-        )
+        worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=2)
         return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
-    sized = size_damping_scale(
-        design.geometry,
-        problem.body,
-        design.legs,
-        workspace,
-        limits=problem.limits,
-        struts=problem.struts,
-        extensions=problem.extensions,
-        starts=2,
-    )
+    sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=2)
     xi_star = sized.scale_star * xi if xi is not None else None
     return float(equivalent_margin(sized.scale_star)), xi_star, sized.pose
 

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..analysis._analyze import slowest_decay_rate
-from ..analysis._criteria import equivalent_margin, workspace_mu_min
+from ..analysis._criteria import _workspace_mu_min, equivalent_margin
 from ..analysis._criterion import Criterion
 from ..analysis._modal import natural_frequencies, slowest_decay
 from ..errors import OptionError
@@ -82,7 +82,7 @@ class DesignEvaluation:
         if "mu" in self.__dict__ or not self._paper_stiffness:
             i = int(np.argmin(self.mu[:, 0]))
             return float(self.mu[i, 0]), i
-        mu2, i, _ = workspace_mu_min(self.geometry, self.body, self.legs, self.poses, struts=self.struts)
+        mu2, i, _ = _workspace_mu_min(self.geometry, self.body, self.legs, self.poses, struts=self.struts)
         return float(np.sqrt(mu2)), i
 
     @property
