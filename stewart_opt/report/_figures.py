@@ -166,12 +166,36 @@ def _design_title(d: DesignReport) -> str:
 
 
 def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Figure]:
+    """Draw the figures of a chosen design's full section.
+
+    Returns
+    -------
+    list of _Figure
+        Geometry, workspace histograms, the heat maps (when the design has them), harmonic
+        screws, margin against xi and the impulse response, in the order the page shows them.
+    """
     f = d.figures
     assert f is not None
     title = _design_title(d)
     prefix = f"{d.anchor}-"
-    out = []
+    out = [_geometry_figure(plt, f, title, prefix), _workspace_figure(plt, f, title, prefix)]
+    heatmap = _heatmap_figure(plt, f, title, prefix)
+    if heatmap is not None:
+        out.append(heatmap)
+    out.append(_screws_figure(plt, f, title, prefix))
+    out.append(_margin_figure(plt, f, title, prefix))
+    out.append(_impulse_figure(plt, f, title, prefix))
+    return out
 
+
+def _geometry_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the design at its home pose.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>geometry.png``: base, platform and legs in 3-D.
+    """
     fig = plt.figure(figsize=(6.2, 5.6), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     _draw_platform(ax, f)
@@ -179,17 +203,24 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     ax.set_title(f"{title}: base, platform and legs at home")
     r_base = float(np.max(np.linalg.norm(f.base_points[:, :2] - f.base_points[:, :2].mean(0), axis=1)))
     height = float(f.platform_points[:, 2].mean() - f.base_points[:, 2].mean())
-    out.append(
-        _save(
-            plt,
-            fig,
-            prefix + "geometry.png",
-            f"3-D drawing of {title}: base joints on a radius of {r_base:.3g} m, platform {height:.3g} m above, "
-            "six legs",
-            "The design at its home pose: base (grey), platform (blue) and the six legs (red).",
-        )
+    return _save(
+        plt,
+        fig,
+        prefix + "geometry.png",
+        f"3-D drawing of {title}: base joints on a radius of {r_base:.3g} m, platform {height:.3g} m above, six legs",
+        "The design at its home pose: base (grey), platform (blue) and the six legs (red).",
     )
 
+
+def _workspace_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the histograms over the workspace poses.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>workspace.png``: each mode's natural frequency (left) and the lowest
+        modal damping ratio (right).
+    """
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
     for j in range(6):
         a1.hist(f.frequencies_hz[:, j], bins=30, alpha=0.6, label=f"mode {j + 1}")
@@ -207,48 +238,64 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     a2.set_ylabel("poses")
     fig.suptitle(f"{title}: over {f.poses_used} workspace poses")
     f_lo, f_hi = float(f.frequencies_hz.min()), float(f.frequencies_hz.max())
-    out.append(
-        _save(
-            plt,
-            fig,
-            prefix + "workspace.png",
-            f"Histograms over {f.poses_used} workspace poses of {title}: natural frequencies from {f_lo:.3g} to "
-            f"{f_hi:.3g} Hz; lowest damping ratio from {zmin.min():.3g} to {zmin.max():.3g}",
-            "Left: each mode's natural frequency over the workspace. Right: the lowest modal damping ratio; "
-            "the dashed line is critical damping.",
-        )
+    return _save(
+        plt,
+        fig,
+        prefix + "workspace.png",
+        f"Histograms over {f.poses_used} workspace poses of {title}: natural frequencies from {f_lo:.3g} to "
+        f"{f_hi:.3g} Hz; lowest damping ratio from {zmin.min():.3g} to {zmin.max():.3g}",
+        "Left: each mode's natural frequency over the workspace. Right: the lowest modal damping ratio; "
+        "the dashed line is critical damping.",
     )
 
-    if f.heatmap_axes is not None and f.heatmap_ticks is not None:
-        assert f.heatmap_frequency_hz is not None and f.heatmap_zeta_min is not None
-        names = [a if a in ("x", "y", "z") else f"{a}" for a in f.heatmap_axes]
-        units = ["m" if a in ("x", "y", "z") else "deg" for a in f.heatmap_axes]
-        fig, (h1, h2) = plt.subplots(1, 2, figsize=(10, 4.0), layout="constrained")
-        extent = (f.heatmap_ticks[0, 0], f.heatmap_ticks[0, -1], f.heatmap_ticks[1, 0], f.heatmap_ticks[1, -1])
-        for ax, grid, label in (
-            (h1, f.heatmap_frequency_hz, "lowest frequency (Hz)"),
-            (h2, f.heatmap_zeta_min, "zeta_min" if f.criterion == "paper" else "1/s* (Duffin; zeta_min when D = xi K)"),
-        ):
-            im = ax.imshow(grid, origin="lower", extent=extent, aspect="auto", cmap="viridis")
-            fig.colorbar(im, ax=ax, label=label)
-            ax.set_xlabel(f"{names[0]} offset ({units[0]})")
-            ax.set_ylabel(f"{names[1]} offset ({units[1]})")
-        fig.suptitle(f"{title}: over {names[0]} and {names[1]}, the other axes at the centre of the workspace")
-        finite = f.heatmap_frequency_hz[np.isfinite(f.heatmap_frequency_hz)]
-        lo = f"{finite.min():.3g}" if finite.size else "none"
-        hi = f"{finite.max():.3g}" if finite.size else "none"
-        out.append(
-            _save(
-                plt,
-                fig,
-                prefix + "heatmap.png",
-                f"Heat maps of {title} over the {names[0]} and {names[1]} offsets: lowest frequency from {lo} to {hi} "
-                "Hz, and the lowest damping ratio",
-                "The lowest frequency (left) and lowest modal damping ratio (right) over two workspace axes; "
-                "blank cells break a stroke or joint limit.",
-            )
-        )
 
+def _heatmap_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure | None:
+    """Draw the heat maps over two workspace axes.
+
+    Returns
+    -------
+    _Figure or None
+        ``<prefix>heatmap.png``: the lowest frequency (left) and the damping index (right);
+        None when the design has no heat maps.
+    """
+    if f.heatmap_axes is None or f.heatmap_ticks is None:
+        return None
+    assert f.heatmap_frequency_hz is not None and f.heatmap_zeta_min is not None
+    names = [a if a in ("x", "y", "z") else f"{a}" for a in f.heatmap_axes]
+    units = ["m" if a in ("x", "y", "z") else "deg" for a in f.heatmap_axes]
+    fig, (h1, h2) = plt.subplots(1, 2, figsize=(10, 4.0), layout="constrained")
+    extent = (f.heatmap_ticks[0, 0], f.heatmap_ticks[0, -1], f.heatmap_ticks[1, 0], f.heatmap_ticks[1, -1])
+    for ax, grid, label in (
+        (h1, f.heatmap_frequency_hz, "lowest frequency (Hz)"),
+        (h2, f.heatmap_zeta_min, "zeta_min" if f.criterion == "paper" else "1/s* (Duffin; zeta_min when D = xi K)"),
+    ):
+        im = ax.imshow(grid, origin="lower", extent=extent, aspect="auto", cmap="viridis")
+        fig.colorbar(im, ax=ax, label=label)
+        ax.set_xlabel(f"{names[0]} offset ({units[0]})")
+        ax.set_ylabel(f"{names[1]} offset ({units[1]})")
+    fig.suptitle(f"{title}: over {names[0]} and {names[1]}, the other axes at the centre of the workspace")
+    finite = f.heatmap_frequency_hz[np.isfinite(f.heatmap_frequency_hz)]
+    lo = f"{finite.min():.3g}" if finite.size else "none"
+    hi = f"{finite.max():.3g}" if finite.size else "none"
+    return _save(
+        plt,
+        fig,
+        prefix + "heatmap.png",
+        f"Heat maps of {title} over the {names[0]} and {names[1]} offsets: lowest frequency from {lo} to {hi} "
+        "Hz, and the lowest damping ratio",
+        "The lowest frequency (left) and lowest modal damping ratio (right) over two workspace axes; "
+        "blank cells break a stroke or joint limit.",
+    )
+
+
+def _screws_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the harmonic screw axes at the home pose through the platform.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>screws.png``: the six axes (dashed), each labelled by frequency and pitch.
+    """
     fig = plt.figure(figsize=(7.0, 7.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
     size = float(np.max(np.linalg.norm(f.platform_points - f.platform_points.mean(0), axis=1)))
@@ -265,18 +312,25 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
         ax.scatter(*p, color=colours(j), s=18)
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncols=2, fontsize=7)
     ax.set_title(f"{title}: harmonic screw axes at home")
-    out.append(
-        _save(
-            plt,
-            fig,
-            prefix + "screws.png",
-            f"The six harmonic screw axes of {title} at the home pose, drawn through the platform; frequencies "
-            + ", ".join(f"{x:.3g}" for x in f.screw_frequencies_hz)
-            + " Hz",
-            "Each mode's screw axis (dashed) near the platform; the table below gives the axes and pitches.",
-        )
+    return _save(
+        plt,
+        fig,
+        prefix + "screws.png",
+        f"The six harmonic screw axes of {title} at the home pose, drawn through the platform; frequencies "
+        + ", ".join(f"{x:.3g}" for x in f.screw_frequencies_hz)
+        + " Hz",
+        "Each mode's screw axis (dashed) near the platform; the table below gives the axes and pitches.",
     )
 
+
+def _margin_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the over-damping margin against xi.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>margin.png``: the margin curve, xi* and the design's xi.
+    """
     fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
     ax.plot(
         f.margin_xi * 1e3,
@@ -291,20 +345,28 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     ax.set_ylabel("over-damping margin")
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: margin against xi over the workspace")
-    out.append(
-        _save(
-            plt,
-            fig,
-            prefix + "margin.png",
-            f"Over-damping margin of {title} against xi: zero at xi* = {f.xi_star * 1e3:.4g} ms; at the design's "
-            f"xi = {f.xi * 1e3:.4g} ms the margin is {f.margin:+.3g}",
-            "The margin over the workspace (its decisive pose refined) as the damping ratio xi varies; "
-            "positive means over-damped everywhere.",
-        )
+    return _save(
+        plt,
+        fig,
+        prefix + "margin.png",
+        f"Over-damping margin of {title} against xi: zero at xi* = {f.xi_star * 1e3:.4g} ms; at the design's "
+        f"xi = {f.xi * 1e3:.4g} ms the margin is {f.margin:+.3g}",
+        "The margin over the workspace (its decisive pose refined) as the damping ratio xi varies; "
+        "positive means over-damped everywhere.",
     )
 
+
+def _impulse_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the free response to the knock at the decisive pose.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>impulse.png``: the knocked point's x, y, z displacement against time.
+    """
     fig, ax = plt.subplots(figsize=(7.5, 4), layout="constrained")
     peak = float(np.max(np.abs(f.response_displacement)))
+    # the largest unit in which the peak is at least 1
     scale, unit = (1e3, "mm") if peak >= 1e-3 else (1e6, "µm") if peak >= 1e-6 else (1e9, "nm")
     t_scale, t_unit = (1e3, "ms") if f.response_times[-1] < 1.0 else (1.0, "s")
     for k, axis_name in enumerate("xyz"):
@@ -313,15 +375,12 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     ax.set_ylabel(f"displacement ({unit})")
     ax.legend(fontsize=8)
     ax.set_title(f"{title}: a 1 N s knock at the decisive pose")
-    out.append(
-        _save(
-            plt,
-            fig,
-            prefix + "impulse.png",
-            f"Impulse response of the platform centre of {title} after a 1 N s knock at the decisive pose: peak "
-            f"{peak * scale:.3g} {unit}, slowest decay rate {f.slowest_decay_rate:.3g} 1/s",
-            "Displacement of the platform joints' centroid (world x, y, z) after a knock along its motion in the "
-            "lowest mode.",
-        )
+    return _save(
+        plt,
+        fig,
+        prefix + "impulse.png",
+        f"Impulse response of the platform centre of {title} after a 1 N s knock at the decisive pose: peak "
+        f"{peak * scale:.3g} {unit}, slowest decay rate {f.slowest_decay_rate:.3g} 1/s",
+        "Displacement of the platform joints' centroid (world x, y, z) after a knock along its motion in the "
+        "lowest mode.",
     )
-    return out
