@@ -12,7 +12,7 @@ import numpy as np
 
 from ..optimization._runs import _write, make_folder
 from ..problem._measures import measure
-from ._data import MAX_POSES, DesignReport, ReportData, build_report
+from ._data import MAX_POSES, DesignFigures, DesignReport, ReportData, build_report
 from ._figures import _convergence_figure, _design_figures_png, _design_title, _Figure, _front_figure, _pyplot
 
 __all__ = ["render_report", "write_report"]
@@ -70,92 +70,116 @@ def _img(fig: _Figure) -> str:
     )
 
 
+def _design_img(figures: dict[str, _Figure], d: DesignReport, name: str) -> str:
+    """The ``<figure>`` of one of a design's figures (``geometry``, ``workspace``, ...); "" if not drawn."""
+    key = f"{d.anchor}-{name}.png"
+    return _img(figures[key]) if key in figures else ""
+
+
 def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure]) -> str:
+    """One design's ``<section>``: its values and parameters, and for a chosen design its
+    damping, workspace, screws, margin and knock, each table followed by its figure."""
     parts = [f'<section id="{d.anchor}"><h2>{html.escape(_design_title(d).capitalize())}</h2>']
-    rows = [[n, d.values[n], u] for n, u in zip(data.objectives, data.units, strict=True)]
-    rows += [[k, v, measure(k).unit] for k, v in d.measures.items() if k not in d.values]
-    parts.append(_table(["measure", "value", "unit"], rows))
+    parts.append(_measures_table(data, d))
     parts.append(_table(["parameter", "value"], [[k, v] for k, v in d.params.items()]))
     f = d.figures
     if f is None:
         parts.append("<p>On the front; not among the chosen designs, so drawn only in the front figure.</p></section>")
         return "".join(parts)
-    fig = lambda name: _img(figures[f"{d.anchor}-{name}.png"]) if f"{d.anchor}-{name}.png" in figures else ""  # noqa: E731
-    parts.append(
-        _table(
-            ["damping", "value"],
-            [
-                ["xi of the legs (s)", f.xi],
-                ["stiffness per leg (N/m)", ", ".join(f"{k:.4g}" for k in f.stiffness)],
-                ["lowest frequency over the workspace (Hz)", f.mu_min / (2 * np.pi)],
-                ["xi* = 2 / mu_min (s)" if f.criterion == "paper" else "xi* by Duffin's least factor (s)", f.xi_star],
-                ["margin at the design's xi", f.margin],
-                ["over-damping test", "paper: xi^2 K - 4N > 0" if f.criterion == "paper" else "Duffin (D is not xi K)"],
-                ["model beyond the paper", ", ".join(f.model) or "none"],
-                ["decisive pose position (m)", ", ".join(f"{x:+.4f}" for x in f.decisive_position)],
-                ["decisive pose roll, pitch, yaw (deg)", ", ".join(f"{x:+.3f}" for x in f.decisive_rpy_deg)],
-                ["workspace poses used (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],
-            ],
-        )
-    )
-    parts.append(fig("geometry"))
+    parts.append(_damping_table(f))
+    parts.append(_design_img(figures, d, "geometry"))
     parts.append("<h3>Frequencies and damping over the workspace</h3>")
-    parts.append(
-        _table(
-            ["mode", "f min (Hz)", "f max (Hz)", "zeta min", "zeta max"],
-            [
-                [
-                    str(j + 1),
-                    f.frequencies_hz[:, j].min(),
-                    f.frequencies_hz[:, j].max(),
-                    f.damping_ratios[:, j].min(),
-                    f.damping_ratios[:, j].max(),
-                ]
-                for j in range(6)
-            ],
-        )
-    )
-    parts.append(fig("workspace"))
+    parts.append(_modes_table(f))
+    parts.append(_design_img(figures, d, "workspace"))
     if f.heatmap_axes is None:
         parts.append("<p>No heat map: the workspace has fewer than two free axes or is a list of poses.</p>")
-    parts.append(fig("heatmap"))
+    parts.append(_design_img(figures, d, "heatmap"))
     parts.append("<h3>Harmonic screws at the home pose</h3>")
-    parts.append(
-        _table(
-            ["mode", "f (Hz)", "pitch (m/rad)", "axis point (m)", "direction"],
-            [
-                [
-                    str(j + 1),
-                    f.screw_frequencies_hz[j],
-                    f.screw_pitches[j],
-                    ", ".join(f"{x:+.3f}" for x in f.screw_points[j]),
-                    ", ".join(f"{x:+.3f}" for x in f.screw_directions[j]),
-                ]
-                for j in range(6)
-            ],
-        )
-    )
-    parts.append(fig("screws"))
+    parts.append(_screws_table(f))
+    parts.append(_design_img(figures, d, "screws"))
     parts.append("<h3>Margin against xi</h3>")
-    parts.append(fig("margin"))
+    parts.append(_design_img(figures, d, "margin"))
     parts.append("<h3>A knock at the decisive pose</h3>")
-    peak = np.abs(f.response_displacement).max(axis=0)
-    parts.append(
-        _table(
-            ["knock", "value"],
-            [
-                ["knocked point (m)", ", ".join(f"{x:+.4f}" for x in f.knock_point)],
-                ["impulse, moment (N m s)", ", ".join(f"{x:+.4g}" for x in f.knock_impulse[:3])],
-                ["impulse, force (N s)", ", ".join(f"{x:+.4g}" for x in f.knock_impulse[3:])],
-                ["peak displacement x, y, z (m)", ", ".join(f"{x:.4g}" for x in peak)],
-                ["slowest decay rate (1/s)", f.slowest_decay_rate],
-                ["time constant (s)", 1.0 / f.slowest_decay_rate if f.slowest_decay_rate > 0 else math.inf],
-            ],
-        )
-    )
-    parts.append(fig("impulse"))
+    parts.append(_knock_table(f))
+    parts.append(_design_img(figures, d, "impulse"))
     parts.append("</section>")
     return "".join(parts)
+
+
+def _measures_table(data: ReportData, d: DesignReport) -> str:
+    """The design's objectives, then the other measures its trial recorded, with units."""
+    rows = [[n, d.values[n], u] for n, u in zip(data.objectives, data.units, strict=True)]
+    rows += [[k, v, measure(k).unit] for k, v in d.measures.items() if k not in d.values]
+    return _table(["measure", "value", "unit"], rows)
+
+
+def _damping_table(f: DesignFigures) -> str:
+    """The design's damping: xi, xi*, the margin, the criterion, the model and the decisive pose."""
+    return _table(
+        ["damping", "value"],
+        [
+            ["xi of the legs (s)", f.xi],
+            ["stiffness per leg (N/m)", ", ".join(f"{k:.4g}" for k in f.stiffness)],
+            ["lowest frequency over the workspace (Hz)", f.mu_min / (2 * np.pi)],
+            ["xi* = 2 / mu_min (s)" if f.criterion == "paper" else "xi* by Duffin's least factor (s)", f.xi_star],
+            ["margin at the design's xi", f.margin],
+            ["over-damping test", "paper: xi^2 K - 4N > 0" if f.criterion == "paper" else "Duffin (D is not xi K)"],
+            ["model beyond the paper", ", ".join(f.model) or "none"],
+            ["decisive pose position (m)", ", ".join(f"{x:+.4f}" for x in f.decisive_position)],
+            ["decisive pose roll, pitch, yaw (deg)", ", ".join(f"{x:+.3f}" for x in f.decisive_rpy_deg)],
+            ["workspace poses used (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],
+        ],
+    )
+
+
+def _modes_table(f: DesignFigures) -> str:
+    """Each mode's range of natural frequency and damping ratio over the workspace."""
+    return _table(
+        ["mode", "f min (Hz)", "f max (Hz)", "zeta min", "zeta max"],
+        [
+            [
+                str(j + 1),
+                f.frequencies_hz[:, j].min(),
+                f.frequencies_hz[:, j].max(),
+                f.damping_ratios[:, j].min(),
+                f.damping_ratios[:, j].max(),
+            ]
+            for j in range(6)
+        ],
+    )
+
+
+def _screws_table(f: DesignFigures) -> str:
+    """Each harmonic screw at the home pose: frequency, pitch, a point of its axis and its direction."""
+    return _table(
+        ["mode", "f (Hz)", "pitch (m/rad)", "axis point (m)", "direction"],
+        [
+            [
+                str(j + 1),
+                f.screw_frequencies_hz[j],
+                f.screw_pitches[j],
+                ", ".join(f"{x:+.3f}" for x in f.screw_points[j]),
+                ", ".join(f"{x:+.3f}" for x in f.screw_directions[j]),
+            ]
+            for j in range(6)
+        ],
+    )
+
+
+def _knock_table(f: DesignFigures) -> str:
+    """The knock at the decisive pose: where, the impulse, the peak displacement and the decay."""
+    peak = np.abs(f.response_displacement).max(axis=0)
+    return _table(
+        ["knock", "value"],
+        [
+            ["knocked point (m)", ", ".join(f"{x:+.4f}" for x in f.knock_point)],
+            ["impulse, moment (N m s)", ", ".join(f"{x:+.4g}" for x in f.knock_impulse[:3])],
+            ["impulse, force (N s)", ", ".join(f"{x:+.4g}" for x in f.knock_impulse[3:])],
+            ["peak displacement x, y, z (m)", ", ".join(f"{x:.4g}" for x in peak)],
+            ["slowest decay rate (1/s)", f.slowest_decay_rate],
+            ["time constant (s)", 1.0 / f.slowest_decay_rate if f.slowest_decay_rate > 0 else math.inf],
+        ],
+    )
 
 
 def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
