@@ -183,8 +183,9 @@ def _knock_table(f: DesignFigures) -> str:
 
 
 def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
+    """The whole page: head, run summary, front or convergence, designs, bound, each design's
+    section and the provenance, one element a line."""
     title = f"stewart-opt report: {data.problem}"
-    p = data.provenance
     out = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -195,21 +196,38 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
     if data.description:
         out.append(f"<p>{html.escape(data.description)}</p>")
     out.append(f"<p>{html.escape(data.message)}</p>")
-    out.append(
-        _table(
-            ["run", "value"],
+    out.append(_run_table(data))
+    out += _overview_html(data, figures)
+    out += _designs_html(data)
+    if data.bound is not None:
+        out.append("<h2>Bound and gap</h2>")
+        out.append(_table(["certificate", "value"], [["bound", data.bound], ["gap", data.gap]]))
+    for d in data.designs:
+        out.append(_design_html(data, d, figures))
+    out += _provenance_html(data)
+    out.append("</body></html>")
+    return "\n".join(out)
+
+
+def _run_table(data: ReportData) -> str:
+    """The run at a glance: its objectives, evaluations and folder."""
+    p = data.provenance
+    return _table(
+        ["run", "value"],
+        [
             [
-                [
-                    "objectives",
-                    ", ".join(
-                        f"{n} ({s}, {u})" for n, s, u in zip(data.objectives, data.senses, data.units, strict=True)
-                    ),
-                ],
-                ["evaluations (feasible)", f"{p.get('evaluations')} ({p.get('feasible_evaluations')})"],
-                ["run folder", data.run_dir],
+                "objectives",
+                ", ".join(f"{n} ({s}, {u})" for n, s, u in zip(data.objectives, data.senses, data.units, strict=True)),
             ],
-        )
+            ["evaluations (feasible)", f"{p.get('evaluations')} ({p.get('feasible_evaluations')})"],
+            ["run folder", data.run_dir],
+        ],
     )
+
+
+def _overview_html(data: ReportData, figures: dict[str, _Figure]) -> list[str]:
+    """The page's lines of the Pareto front (several objectives) or the convergence (one)."""
+    out = []
     if data.multi:
         out.append("<h2>Pareto front</h2>")
         if "pareto.png" in figures:
@@ -222,35 +240,42 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
         out.append("<h2>Convergence</h2>")
         if "convergence.png" in figures:
             out.append(_img(figures["convergence.png"]))
-    if data.designs:
-        header = ["trial", "role", *[f"{n} ({u})" for n, u in zip(data.objectives, data.units, strict=True)]]
-        extra = sorted({k for d in data.designs for k in d.measures} - set(data.objectives))
-        header += [f"{k} ({measure(k).unit})" for k in extra]
-        params = list(data.designs[0].params)
-        header += params
-        rows = []
-        for d in sorted(data.designs, key=lambda d: data.front.index(d.trial) if d.trial in data.front else 0):
-            rows.append(
-                [
-                    _Raw(f'<a href="#{d.anchor}">{d.trial}</a>'),
-                    ", ".join(d.roles),
-                    *[d.values[n] for n in data.objectives],
-                    *[d.measures.get(k) for k in extra],
-                    *[d.params[k] for k in params],
-                ]
-            )
-        out.append("<h2>Designs on the front</h2>" if data.multi else "<h2>Best design</h2>")
-        out.append(_table(header, rows, text_columns=2))
-    else:
-        out.append("<p>No feasible design was found: there is no design to show.</p>")
-    if data.bound is not None:
-        out.append("<h2>Bound and gap</h2>")
-        out.append(_table(["certificate", "value"], [["bound", data.bound], ["gap", data.gap]]))
-    for d in data.designs:
-        out.append(_design_html(data, d, figures))
-    out.append("<h2>Provenance</h2>")
+    return out
+
+
+def _designs_html(data: ReportData) -> list[str]:
+    """The page's lines of the designs table (one row a design, linked to its section), or the
+    note that no feasible design was found."""
+    if not data.designs:
+        return ["<p>No feasible design was found: there is no design to show.</p>"]
+    header = ["trial", "role", *[f"{n} ({u})" for n, u in zip(data.objectives, data.units, strict=True)]]
+    extra = sorted({k for d in data.designs for k in d.measures} - set(data.objectives))
+    header += [f"{k} ({measure(k).unit})" for k in extra]
+    params = list(data.designs[0].params)
+    header += params
+    rows = []
+    for d in sorted(data.designs, key=lambda d: data.front.index(d.trial) if d.trial in data.front else 0):
+        rows.append(
+            [
+                _Raw(f'<a href="#{d.anchor}">{d.trial}</a>'),
+                ", ".join(d.roles),
+                *[d.values[n] for n in data.objectives],
+                *[d.measures.get(k) for k in extra],
+                *[d.params[k] for k in params],
+            ]
+        )
+    return [
+        "<h2>Designs on the front</h2>" if data.multi else "<h2>Best design</h2>",
+        _table(header, rows, text_columns=2),
+    ]
+
+
+def _provenance_html(data: ReportData) -> list[str]:
+    """The page's lines of the provenance: where the run came from, and the problem file's text."""
+    p = data.provenance
     versions = p.get("versions") or {}
-    out.append(
+    return [
+        "<h2>Provenance</h2>",
         _table(
             ["item", "value"],
             [
@@ -264,11 +289,9 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
                 ["wall time, all sessions (s)", p.get("wall_time_total_s")],
                 *[[f"version of {k}", v] for k, v in versions.items()],
             ],
-        )
-    )
-    out.append(f"<pre>{html.escape(p.get('problem_text') or '')}</pre>")
-    out.append("</body></html>")
-    return "\n".join(out)
+        ),
+        f"<pre>{html.escape(p.get('problem_text') or '')}</pre>",
+    ]
 
 
 def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
