@@ -16,7 +16,7 @@ import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +33,9 @@ from ..optimization._pareto import knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
 from ..problem._space import Design
+
+if TYPE_CHECKING:  # for annotations only: the import graph stays as it is
+    from ..model._poses import Poses
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures", "build_report"]
 
@@ -504,57 +507,220 @@ def _heatmap(
 
 
 def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
-    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    """Compute a chosen design's full section.
+
+    Returns
+    -------
+    DesignFigures
+        The workspace histograms, heat maps, harmonic screws at home, margin curve and
+        the knock at the decisive pose, by the paper's test or Duffin's (when D is not xi K).
+    """
+    geometry, legs, ext = design.geometry, design.legs, problem.extensions
     proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
     # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
     xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
-    if full.poses is not None:
-        ws = Workspace(full.bounds, poses=full.poses[:max_poses])
-    else:
-        ws = Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+    ws = _sampled_workspace(full, max_poses)
     if proportional:
-        refined = refine_worst_pose(
-            geometry, body, legs, ws, limits=problem.limits, struts=struts, starts=1, max_evaluations=200
-        )
-        used, mu, excluded = refined.poses, refined.mu, int(refined.excluded)
-        pose, mu_min = refined.worst.pose, float(refined.worst.mu_min)
-        xi_star = 2.0 / mu_min
-        margin = xi**2 * mu_min**2 - 4.0
-        ratios = xi * mu / 2
-    else:  # Duffin: the pose that needs the most damping decides
-        sized = size_damping_scale(
-            geometry,
-            body,
-            legs,
-            ws,
-            limits=problem.limits,
-            struts=struts,
-            extensions=ext,
-            starts=1,
-            max_evaluations=200,
-        )
-        feasible = feasible_poses(geometry, ws, problem.limits)
-        used, excluded = feasible.poses, feasible.excluded
-        m = assemble(geometry, body, legs, used, struts, ext)
-        workspace_modes = harmonic_screws(m.K, m.N)
-        mu, ratios = workspace_modes.mu, modal_damping_ratios(workspace_modes, m.D)
-        pose, mu_min = sized.pose, float(mu[:, 0].min())
-        xi_star = sized.scale_star * xi
-        margin = float(equivalent_margin(sized.scale_star))
+        worst = _paper_worst_case(problem, design, ws, xi)
+    else:
+        worst = _duffin_worst_case(problem, design, ws, xi)
+    axes = _chosen_heatmap_axes(problem, design, full)
+    ticks = hf = hz = None
+    if axes is not None:
+        ticks, hf, hz = _heatmap(problem, design, full, axes)
+    screws = _home_screws(problem, design)
+    margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
+    knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)
+    home = geometry.home
+    return DesignFigures(
+        xi=float(xi),
+        stiffness=np.asarray(legs.stiffness, dtype=float),
+        base_points=geometry.base_points.copy(),
+        platform_points=screws.platform_points,
+        home_position=home.position[0].copy(),
+        poses_used=worst.poses_used,
+        poses_excluded=worst.poses_excluded,
+        frequencies_hz=worst.mu / (2 * np.pi),
+        damping_ratios=worst.ratios,
+        heatmap_axes=axes,
+        heatmap_ticks=ticks,
+        heatmap_frequency_hz=hf,
+        heatmap_zeta_min=hz,
+        screw_frequencies_hz=screws.frequencies_hz,
+        screw_points=screws.points,
+        screw_directions=screws.directions,
+        screw_pitches=screws.pitches,
+        mu_min=worst.mu_min,
+        xi_star=worst.xi_star,
+        margin=float(worst.margin),
+        decisive_position=worst.pose.position[0].copy(),
+        decisive_rpy_deg=np.rad2deg(worst.pose.rpy[0]),
+        margin_xi=margin_xi,
+        margin_curve=4.0 * ((margin_xi / worst.xi_star) ** 2 - 1.0),
+        knock_point=knock.point,
+        knock_impulse=knock.impulse,
+        response_times=knock.times,
+        response_displacement=knock.displacement,
+        slowest_decay_rate=knock.decay_rate,
+        criterion="paper" if proportional else "Duffin",
+        model=tuple(ext.describe()) if ext is not None else (),
+    )
+
+
+def _sampled_workspace(full: Workspace, max_poses: int) -> Workspace:
+    """The workspace of a design's histograms: at most ``max_poses`` poses, the first of a pose
+    list or Sobol samples of the box (the ``[workspace]`` seed) plus its corners."""
+    if full.poses is not None:
+        return Workspace(full.bounds, poses=full.poses[:max_poses])
+    return Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+
+
+@dataclass(frozen=True, eq=False)
+class _WorstCase:
+    """A design over its sampled workspace, and the pose that decides its damping.
+
+    Attributes
+    ----------
+    poses_used, poses_excluded : int
+        Poses within the limits, and sampled poses left out by them.
+    mu : (P, 6) ndarray
+        Natural frequencies at every used pose, rad/s, ascending.
+    ratios : (P, 6) ndarray
+        Modal damping ratios at every used pose.
+    pose : Poses
+        The decisive pose (one).
+    mu_min : float
+        Lowest frequency, rad/s.
+    xi_star : float
+        The least xi that over-damps the workspace, s.
+    margin : float
+        The margin at the design's xi.
+    """
+
+    poses_used: int
+    poses_excluded: int
+    mu: NDArray[np.float64]
+    ratios: NDArray[np.float64]
+    pose: Poses
+    mu_min: float
+    xi_star: float
+    margin: float
+
+
+def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+    """The workspace by the paper's test (``D = xi K``): the lowest frequency decides, its pose refined.
+
+    Returns
+    -------
+    _WorstCase
+        With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
+    """
+    refined = refine_worst_pose(
+        design.geometry,
+        problem.body,
+        design.legs,
+        ws,
+        limits=problem.limits,
+        struts=problem.struts,
+        starts=1,
+        max_evaluations=200,
+    )
+    mu_min = float(refined.worst.mu_min)
+    return _WorstCase(
+        poses_used=len(refined.poses),
+        poses_excluded=int(refined.excluded),
+        mu=refined.mu,
+        ratios=xi * refined.mu / 2,
+        pose=refined.worst.pose,
+        mu_min=mu_min,
+        xi_star=2.0 / mu_min,
+        margin=xi**2 * mu_min**2 - 4.0,
+    )
+
+
+def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+    """The workspace by Duffin's test (D is not ``xi K``): the pose that needs the most damping decides.
+
+    Returns
+    -------
+    _WorstCase
+        With the modal approximation of the damping ratios, ``xi* = s* xi`` (``s*`` Duffin's
+        least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
+    """
+    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    sized = size_damping_scale(
+        geometry,
+        body,
+        legs,
+        ws,
+        limits=problem.limits,
+        struts=struts,
+        extensions=ext,
+        starts=1,
+        max_evaluations=200,
+    )
+    feasible = feasible_poses(geometry, ws, problem.limits)
+    m = assemble(geometry, body, legs, feasible.poses, struts, ext)
+    modes = harmonic_screws(m.K, m.N)
+    return _WorstCase(
+        poses_used=len(feasible.poses),
+        poses_excluded=int(feasible.excluded),
+        mu=modes.mu,
+        ratios=modal_damping_ratios(modes, m.D),
+        pose=sized.pose,
+        mu_min=float(modes.mu[:, 0].min()),
+        xi_star=sized.scale_star * xi,
+        margin=float(equivalent_margin(sized.scale_star)),
+    )
+
+
+def _chosen_heatmap_axes(problem: Problem, design: Design, full: Workspace) -> tuple[str, str] | None:
+    """The heat maps' two workspace axes: ``[report] heatmap_axes``, or when not given the
+    default ones; None when there is nothing to map."""
     axes = problem.report.heatmap_axes
     if axes is not None and (
-        ws.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
+        full.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
     ):
         axes = None  # an explicit pose list, or an axis without a range: nothing to map
     if axes is None and problem.report.heatmap_axes is None:
         axes = _default_heatmap_axes(problem, design, full)
-    ticks = hf = hz = None
-    if axes is not None:
-        ticks, hf, hz = _heatmap(problem, design, full, axes)
+    return axes
 
+
+@dataclass(frozen=True, eq=False)
+class _HomeScrews:
+    """The harmonic screws at the home pose, drawn near the platform.
+
+    Attributes
+    ----------
+    platform_points : (6, 3) ndarray
+        Platform joints at the home pose, m, {F}.
+    frequencies_hz : (6,) ndarray
+    points, directions : (6, 3) ndarray
+        Each axis's point nearest the platform centre, m, {F}, and its unit direction.
+    pitches : (6,) ndarray
+        m/rad; inf for a translation.
+    """
+
+    platform_points: NDArray[np.float64]
+    frequencies_hz: NDArray[np.float64]
+    points: NDArray[np.float64]
+    directions: NDArray[np.float64]
+    pitches: NDArray[np.float64]
+
+
+def _home_screws(problem: Problem, design: Design) -> _HomeScrews:
+    """The harmonic screws of the design at its home pose.
+
+    Returns
+    -------
+    _HomeScrews
+        Each axis through the point nearest the platform centre (the centre itself for a translation).
+    """
+    geometry = design.geometry
     home = geometry.home
-    model = assemble(geometry, body, legs, home, struts, ext)
+    model = assemble(geometry, problem.body, design.legs, home, problem.struts, problem.extensions)
     modes = harmonic_screws(model.K, model.N)
     platform_home = home.position[0] + geometry.platform_points @ home.rotation[0].T
     centre = platform_home.mean(axis=0)
@@ -565,11 +731,51 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     points = axis.point + along[:, None] * axis.direction
     translation = ~np.isfinite(axis.pitch)
     points[translation] = centre
+    return _HomeScrews(
+        platform_points=platform_home,
+        frequencies_hz=modes.frequencies_hz[0],
+        points=points,
+        directions=axis.direction,
+        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
+        pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
+    )
 
-    top = 2.0 * max(xi_star, xi)
-    margin_xi = np.linspace(0.0, top, 200)
 
-    at = assemble(geometry, body, legs, pose, struts, ext)
+@dataclass(frozen=True, eq=False)
+class _Knock:
+    """The free response to a knock at the decisive pose.
+
+    Attributes
+    ----------
+    point : (3,) ndarray
+        The knocked point (the centroid of the platform joints), m, {F}.
+    impulse : (6,) ndarray
+        The impulsive wrench, N m s; N s.
+    times : (T,) ndarray
+        s.
+    displacement : (T, 3) ndarray
+        Of the knocked point, m, {F}.
+    decay_rate : float
+        The slowest decay rate at the pose, 1/s.
+    """
+
+    point: NDArray[np.float64]
+    impulse: NDArray[np.float64]
+    times: NDArray[np.float64]
+    displacement: NDArray[np.float64]
+    decay_rate: float
+
+
+def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, xi: float, proportional: bool) -> _Knock:
+    """A 1 N s knock at the platform joints' centroid, along the way it moves in the lowest mode.
+
+    Returns
+    -------
+    _Knock
+        The response over six slowest decay times (at most 60 periods of ``mu_min``, at least 4).
+    """
+    geometry = design.geometry
+    at = assemble(geometry, problem.body, design.legs, pose, problem.struts, problem.extensions)
     K, D, N = at.K[0], at.D[0], at.N[0]
     worst_modes = harmonic_screws(K, N)
     s1 = worst_modes.screws[0]
@@ -585,37 +791,4 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
     times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)
     response = impulse_response(K, D, N, impulse, times, points=q)
-    return DesignFigures(
-        xi=float(xi),
-        stiffness=np.asarray(legs.stiffness, dtype=float),
-        base_points=geometry.base_points.copy(),
-        platform_points=platform_home,
-        home_position=home.position[0].copy(),
-        poses_used=len(used),
-        poses_excluded=int(excluded),
-        frequencies_hz=mu / (2 * np.pi),
-        damping_ratios=ratios,
-        heatmap_axes=axes,
-        heatmap_ticks=ticks,
-        heatmap_frequency_hz=hf,
-        heatmap_zeta_min=hz,
-        screw_frequencies_hz=modes.frequencies_hz[0],
-        screw_points=points,
-        screw_directions=axis.direction,
-        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
-        screw_pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
-        mu_min=mu_min,
-        xi_star=xi_star,
-        margin=float(margin),
-        decisive_position=pose.position[0].copy(),
-        decisive_rpy_deg=np.rad2deg(pose.rpy[0]),
-        margin_xi=margin_xi,
-        margin_curve=4.0 * ((margin_xi / xi_star) ** 2 - 1.0),
-        knock_point=q,
-        knock_impulse=impulse,
-        response_times=times,
-        response_displacement=response.point_displacement[:, 0, :],
-        slowest_decay_rate=float(decay),
-        criterion="paper" if proportional else "Duffin",
-        model=tuple(ext.describe()) if ext is not None else (),
-    )
+    return _Knock(q, impulse, times, response.point_displacement[:, 0, :], float(decay))
