@@ -32,7 +32,7 @@ from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._pareto import knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
-from ..problem._space import Design
+from ..problem._space import Design, DesignSpace
 
 if TYPE_CHECKING:  # for annotations only: the import graph stays as it is
     from ..model._poses import Poses
@@ -360,51 +360,147 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     objectives = tuple(summary.get("objectives") or [summary.get("objective") or settings.objective])
     measures = [measure(n) for n in objectives]
     senses = tuple(m.sense for m in measures)
-    multi = len(objectives) > 1
+    trials = _read_trials(rows, objectives)
+    best, front, knee = _best_and_front(trials, objectives, senses)
+    designs = _design_reports(problem, space, trials, objectives, front, _roles(knee, best), max_poses)
+    return ReportData(
+        run_dir=str(run_dir),
+        problem=problem.name,
+        description=problem.description,
+        objectives=objectives,
+        senses=senses,
+        units=tuple(m.unit for m in measures),
+        status=int(summary.get("status", 0)),
+        message=str(summary.get("message", "")),
+        trial_numbers=trials.numbers,
+        trial_feasible=trials.feasible,
+        trial_values=trials.values,
+        front=front,
+        knee=knee,
+        best=best,
+        designs=designs,
+        bound=summary.get("bound"),
+        gap=summary.get("gap"),
+        provenance=_provenance(summary, problem, run_dir),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Trials:
+    """The complete trials of a run.
+
+    Attributes
+    ----------
+    numbers : (n,) int ndarray
+    feasible : (n,) bool ndarray
+    values : (n, m) ndarray
+        Each trial's objective values (NaN where not computed).
+    rows : dict
+        Trial number -> its row of ``trials.csv``.
+    """
+
+    numbers: NDArray[np.int64]
+    feasible: NDArray[np.bool_]
+    values: NDArray[np.float64]
+    rows: dict[int, dict[str, str]]
+
+
+def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...]) -> _Trials:
+    """The complete trials among the rows of ``trials.csv``, with their objective values.
+
+    Returns
+    -------
+    _Trials
+        One row a trial, in the order of the file.
+    """
     complete = [r for r in rows if r.get("state") == "COMPLETE"]
     numbers = np.array([int(r["number"]) for r in complete], dtype=np.int64)
     feasible = np.array([r.get("feasible") == "True" for r in complete], dtype=bool)
-    if multi:
+    if len(objectives) > 1:
         values = np.array([[_number(r.get(n)) for n in objectives] for r in complete], dtype=float)
-    else:
+    else:  # one objective is recorded as "objective"
         values = np.array([[_number(r.get("objective"))] for r in complete], dtype=float)
     values = values.reshape(len(complete), len(objectives))
-    ok = feasible & np.all(np.isfinite(values), axis=1)
-    by_trial = {int(r["number"]): r for r in complete}
-    front: tuple[int, ...] = ()
-    knee = None
+    return _Trials(numbers, feasible, values, {int(r["number"]): r for r in complete})
+
+
+def _best_and_front(
+    trials: _Trials, objectives: tuple[str, ...], senses: tuple[str, ...]
+) -> tuple[dict[str, int], tuple[int, ...], int | None]:
+    """The best feasible trial in each objective, the front and its knee.
+
+    Returns
+    -------
+    best : dict
+        Objective name -> trial; empty when no trial is feasible.
+    front : tuple of int
+        The Pareto front ordered along the first objective (several objectives), or the best trial.
+    knee : int or None
+        The knee of the front (several objectives).
+    """
+    numbers, values = trials.numbers, trials.values
+    ok = trials.feasible & np.all(np.isfinite(values), axis=1)
     best: dict[str, int] = {}
-    if ok.any():
-        f = values[ok]
-        for k, name in enumerate(objectives):
-            col = f[:, k] if senses[k] == "min" else -f[:, k]
-            # ties go to the design better in the other objectives, then the earlier trial
-            others = np.sum(np.where(np.array(senses) == "min", f, -f), axis=1)
-            best[name] = int(numbers[ok][np.lexsort((numbers[ok], others, col))[0]])
-        if multi:
-            mask = non_dominated(f, senses)
-            on_front = numbers[ok][mask]
-            order = np.lexsort((on_front, f[mask][:, 0] if senses[0] == "min" else -f[mask][:, 0]))
-            front = tuple(int(t) for t in on_front[order])
-            knee = int(on_front[knee_point(f[mask], senses)])
-        else:
-            front = (best[objectives[0]],)
+    if not ok.any():
+        return best, (), None
+    f = values[ok]
+    for k, name in enumerate(objectives):
+        col = f[:, k] if senses[k] == "min" else -f[:, k]
+        # ties go to the design better in the other objectives, then the earlier trial
+        others = np.sum(np.where(np.array(senses) == "min", f, -f), axis=1)
+        best[name] = int(numbers[ok][np.lexsort((numbers[ok], others, col))[0]])
+    if len(objectives) == 1:
+        return best, (best[objectives[0]],), None
+    mask = non_dominated(f, senses)
+    on_front = numbers[ok][mask]
+    order = np.lexsort((on_front, f[mask][:, 0] if senses[0] == "min" else -f[mask][:, 0]))
+    front = tuple(int(t) for t in on_front[order])
+    return best, front, int(on_front[knee_point(f[mask], senses)])
+
+
+def _roles(knee: int | None, best: dict[str, int]) -> dict[int, list[str]]:
+    """Why each chosen design is shown: trial -> its roles, the knee first, then the best in each objective."""
     roles: dict[int, list[str]] = {}
     if knee is not None:
         roles.setdefault(knee, []).append("knee")
     for name, t in best.items():
         roles.setdefault(t, []).append(f"best {name}")
+    return roles
+
+
+def _design_reports(
+    problem: Problem,
+    space: DesignSpace,
+    trials: _Trials,
+    objectives: tuple[str, ...],
+    front: tuple[int, ...],
+    roles: dict[int, list[str]],
+    max_poses: int,
+) -> tuple[DesignReport, ...]:
+    """The designs of the report.
+
+    Returns
+    -------
+    tuple of DesignReport
+        The chosen designs (the first ``MAX_FULL_SECTIONS`` of ``roles``) with their full
+        sections, then the rest of the front without.
+    """
     chosen = list(roles)[:MAX_FULL_SECTIONS]
     params_names = [p.name for p in space.parameters]
     designs = []
     for t in chosen + [t for t in front if t not in chosen]:
-        row = by_trial[t]
+        row = trials.rows[t]
         params = {n: float(row[n]) for n in params_names}
-        recorded = {k: _number(row.get(k)) for k in sorted({m.name for m in measures} | _measure_columns(row))}
-        vals = {n: float(values[numbers == t][0, k]) for k, n in enumerate(objectives)}
+        recorded = {k: _number(row.get(k)) for k in sorted(set(objectives) | _measure_columns(row))}
+        vals = {n: float(trials.values[trials.numbers == t][0, k]) for k, n in enumerate(objectives)}
         figures = _design_figures(problem, space.build(params), max_poses) if t in chosen else None
         designs.append(DesignReport(t, tuple(roles.get(t, ())), params, vals, recorded, figures))
-    provenance = {
+    return tuple(designs)
+
+
+def _provenance(summary: dict[str, Any], problem: Problem, run_dir: Path) -> dict[str, Any]:
+    """Where the run came from: the problem, the sampler and seed, versions, evaluations and the study."""
+    return {
         "problem_text": problem.text,
         "problem_file": str(run_dir / "problem.toml"),
         "sampler": summary.get("sampler"),
@@ -417,26 +513,6 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         "study": f"{problem.name}/{run_dir.name}",
         "study_file": str(run_dir / "study.journal") if (run_dir / "study.journal").exists() else None,
     }
-    return ReportData(
-        run_dir=str(run_dir),
-        problem=problem.name,
-        description=problem.description,
-        objectives=objectives,
-        senses=senses,
-        units=tuple(m.unit for m in measures),
-        status=int(summary.get("status", 0)),
-        message=str(summary.get("message", "")),
-        trial_numbers=numbers,
-        trial_feasible=feasible,
-        trial_values=values,
-        front=front,
-        knee=knee,
-        best=best,
-        designs=tuple(designs),
-        bound=summary.get("bound"),
-        gap=summary.get("gap"),
-        provenance=provenance,
-    )
 
 
 def _measure_columns(row: dict[str, str]) -> set[str]:
