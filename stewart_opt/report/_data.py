@@ -16,7 +16,7 @@ import tomllib
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,7 +32,10 @@ from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._pareto import knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
-from ..problem._space import Design
+from ..problem._space import Design, DesignSpace
+
+if TYPE_CHECKING:  # for annotations only: the import graph stays as it is
+    from ..model._poses import Poses
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures", "build_report"]
 
@@ -357,51 +360,147 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     objectives = tuple(summary.get("objectives") or [summary.get("objective") or settings.objective])
     measures = [measure(n) for n in objectives]
     senses = tuple(m.sense for m in measures)
-    multi = len(objectives) > 1
+    trials = _read_trials(rows, objectives)
+    best, front, knee = _best_and_front(trials, objectives, senses)
+    designs = _design_reports(problem, space, trials, objectives, front, _roles(knee, best), max_poses)
+    return ReportData(
+        run_dir=str(run_dir),
+        problem=problem.name,
+        description=problem.description,
+        objectives=objectives,
+        senses=senses,
+        units=tuple(m.unit for m in measures),
+        status=int(summary.get("status", 0)),
+        message=str(summary.get("message", "")),
+        trial_numbers=trials.numbers,
+        trial_feasible=trials.feasible,
+        trial_values=trials.values,
+        front=front,
+        knee=knee,
+        best=best,
+        designs=designs,
+        bound=summary.get("bound"),
+        gap=summary.get("gap"),
+        provenance=_provenance(summary, problem, run_dir),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Trials:
+    """The complete trials of a run.
+
+    Attributes
+    ----------
+    numbers : (n,) int ndarray
+    feasible : (n,) bool ndarray
+    values : (n, m) ndarray
+        Each trial's objective values (NaN where not computed).
+    rows : dict
+        Trial number -> its row of ``trials.csv``.
+    """
+
+    numbers: NDArray[np.int64]
+    feasible: NDArray[np.bool_]
+    values: NDArray[np.float64]
+    rows: dict[int, dict[str, str]]
+
+
+def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...]) -> _Trials:
+    """The complete trials among the rows of ``trials.csv``, with their objective values.
+
+    Returns
+    -------
+    _Trials
+        One row a trial, in the order of the file.
+    """
     complete = [r for r in rows if r.get("state") == "COMPLETE"]
     numbers = np.array([int(r["number"]) for r in complete], dtype=np.int64)
     feasible = np.array([r.get("feasible") == "True" for r in complete], dtype=bool)
-    if multi:
+    if len(objectives) > 1:
         values = np.array([[_number(r.get(n)) for n in objectives] for r in complete], dtype=float)
-    else:
+    else:  # one objective is recorded as "objective"
         values = np.array([[_number(r.get("objective"))] for r in complete], dtype=float)
     values = values.reshape(len(complete), len(objectives))
-    ok = feasible & np.all(np.isfinite(values), axis=1)
-    by_trial = {int(r["number"]): r for r in complete}
-    front: tuple[int, ...] = ()
-    knee = None
+    return _Trials(numbers, feasible, values, {int(r["number"]): r for r in complete})
+
+
+def _best_and_front(
+    trials: _Trials, objectives: tuple[str, ...], senses: tuple[str, ...]
+) -> tuple[dict[str, int], tuple[int, ...], int | None]:
+    """The best feasible trial in each objective, the front and its knee.
+
+    Returns
+    -------
+    best : dict
+        Objective name -> trial; empty when no trial is feasible.
+    front : tuple of int
+        The Pareto front ordered along the first objective (several objectives), or the best trial.
+    knee : int or None
+        The knee of the front (several objectives).
+    """
+    numbers, values = trials.numbers, trials.values
+    ok = trials.feasible & np.all(np.isfinite(values), axis=1)
     best: dict[str, int] = {}
-    if ok.any():
-        f = values[ok]
-        for k, name in enumerate(objectives):
-            col = f[:, k] if senses[k] == "min" else -f[:, k]
-            # ties go to the design better in the other objectives, then the earlier trial
-            others = np.sum(np.where(np.array(senses) == "min", f, -f), axis=1)
-            best[name] = int(numbers[ok][np.lexsort((numbers[ok], others, col))[0]])
-        if multi:
-            mask = non_dominated(f, senses)
-            on_front = numbers[ok][mask]
-            order = np.lexsort((on_front, f[mask][:, 0] if senses[0] == "min" else -f[mask][:, 0]))
-            front = tuple(int(t) for t in on_front[order])
-            knee = int(on_front[knee_point(f[mask], senses)])
-        else:
-            front = (best[objectives[0]],)
+    if not ok.any():
+        return best, (), None
+    f = values[ok]
+    for k, name in enumerate(objectives):
+        col = f[:, k] if senses[k] == "min" else -f[:, k]
+        # ties go to the design better in the other objectives, then the earlier trial
+        others = np.sum(np.where(np.array(senses) == "min", f, -f), axis=1)
+        best[name] = int(numbers[ok][np.lexsort((numbers[ok], others, col))[0]])
+    if len(objectives) == 1:
+        return best, (best[objectives[0]],), None
+    mask = non_dominated(f, senses)
+    on_front = numbers[ok][mask]
+    order = np.lexsort((on_front, f[mask][:, 0] if senses[0] == "min" else -f[mask][:, 0]))
+    front = tuple(int(t) for t in on_front[order])
+    return best, front, int(on_front[knee_point(f[mask], senses)])
+
+
+def _roles(knee: int | None, best: dict[str, int]) -> dict[int, list[str]]:
+    """Why each chosen design is shown: trial -> its roles, the knee first, then the best in each objective."""
     roles: dict[int, list[str]] = {}
     if knee is not None:
         roles.setdefault(knee, []).append("knee")
     for name, t in best.items():
         roles.setdefault(t, []).append(f"best {name}")
+    return roles
+
+
+def _design_reports(
+    problem: Problem,
+    space: DesignSpace,
+    trials: _Trials,
+    objectives: tuple[str, ...],
+    front: tuple[int, ...],
+    roles: dict[int, list[str]],
+    max_poses: int,
+) -> tuple[DesignReport, ...]:
+    """The designs of the report.
+
+    Returns
+    -------
+    tuple of DesignReport
+        The chosen designs (the first ``MAX_FULL_SECTIONS`` of ``roles``) with their full
+        sections, then the rest of the front without.
+    """
     chosen = list(roles)[:MAX_FULL_SECTIONS]
     params_names = [p.name for p in space.parameters]
     designs = []
     for t in chosen + [t for t in front if t not in chosen]:
-        row = by_trial[t]
+        row = trials.rows[t]
         params = {n: float(row[n]) for n in params_names}
-        recorded = {k: _number(row.get(k)) for k in sorted({m.name for m in measures} | _measure_columns(row))}
-        vals = {n: float(values[numbers == t][0, k]) for k, n in enumerate(objectives)}
+        recorded = {k: _number(row.get(k)) for k in sorted(set(objectives) | _measure_columns(row))}
+        vals = {n: float(trials.values[trials.numbers == t][0, k]) for k, n in enumerate(objectives)}
         figures = _design_figures(problem, space.build(params), max_poses) if t in chosen else None
         designs.append(DesignReport(t, tuple(roles.get(t, ())), params, vals, recorded, figures))
-    provenance = {
+    return tuple(designs)
+
+
+def _provenance(summary: dict[str, Any], problem: Problem, run_dir: Path) -> dict[str, Any]:
+    """Where the run came from: the problem, the sampler and seed, versions, evaluations and the study."""
+    return {
         "problem_text": problem.text,
         "problem_file": str(run_dir / "problem.toml"),
         "sampler": summary.get("sampler"),
@@ -414,26 +513,6 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         "study": f"{problem.name}/{run_dir.name}",
         "study_file": str(run_dir / "study.journal") if (run_dir / "study.journal").exists() else None,
     }
-    return ReportData(
-        run_dir=str(run_dir),
-        problem=problem.name,
-        description=problem.description,
-        objectives=objectives,
-        senses=senses,
-        units=tuple(m.unit for m in measures),
-        status=int(summary.get("status", 0)),
-        message=str(summary.get("message", "")),
-        trial_numbers=numbers,
-        trial_feasible=feasible,
-        trial_values=values,
-        front=front,
-        knee=knee,
-        best=best,
-        designs=tuple(designs),
-        bound=summary.get("bound"),
-        gap=summary.get("gap"),
-        provenance=provenance,
-    )
 
 
 def _measure_columns(row: dict[str, str]) -> set[str]:
@@ -504,57 +583,220 @@ def _heatmap(
 
 
 def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
-    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    """Compute a chosen design's full section.
+
+    Returns
+    -------
+    DesignFigures
+        The workspace histograms, heat maps, harmonic screws at home, margin curve and
+        the knock at the decisive pose, by the paper's test or Duffin's (when D is not xi K).
+    """
+    geometry, legs, ext = design.geometry, design.legs, problem.extensions
     proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
     # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
     xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
-    if full.poses is not None:
-        ws = Workspace(full.bounds, poses=full.poses[:max_poses])
-    else:
-        ws = Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+    ws = _sampled_workspace(full, max_poses)
     if proportional:
-        refined = refine_worst_pose(
-            geometry, body, legs, ws, limits=problem.limits, struts=struts, starts=1, max_evaluations=200
-        )
-        used, mu, excluded = refined.poses, refined.mu, int(refined.excluded)
-        pose, mu_min = refined.worst.pose, float(refined.worst.mu_min)
-        xi_star = 2.0 / mu_min
-        margin = xi**2 * mu_min**2 - 4.0
-        ratios = xi * mu / 2
-    else:  # Duffin: the pose that needs the most damping decides
-        sized = size_damping_scale(
-            geometry,
-            body,
-            legs,
-            ws,
-            limits=problem.limits,
-            struts=struts,
-            extensions=ext,
-            starts=1,
-            max_evaluations=200,
-        )
-        feasible = feasible_poses(geometry, ws, problem.limits)
-        used, excluded = feasible.poses, feasible.excluded
-        m = assemble(geometry, body, legs, used, struts, ext)
-        workspace_modes = harmonic_screws(m.K, m.N)
-        mu, ratios = workspace_modes.mu, modal_damping_ratios(workspace_modes, m.D)
-        pose, mu_min = sized.pose, float(mu[:, 0].min())
-        xi_star = sized.scale_star * xi
-        margin = float(equivalent_margin(sized.scale_star))
+        worst = _paper_worst_case(problem, design, ws, xi)
+    else:
+        worst = _duffin_worst_case(problem, design, ws, xi)
+    axes = _chosen_heatmap_axes(problem, design, full)
+    ticks = hf = hz = None
+    if axes is not None:
+        ticks, hf, hz = _heatmap(problem, design, full, axes)
+    screws = _home_screws(problem, design)
+    margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
+    knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)
+    home = geometry.home
+    return DesignFigures(
+        xi=float(xi),
+        stiffness=np.asarray(legs.stiffness, dtype=float),
+        base_points=geometry.base_points.copy(),
+        platform_points=screws.platform_points,
+        home_position=home.position[0].copy(),
+        poses_used=worst.poses_used,
+        poses_excluded=worst.poses_excluded,
+        frequencies_hz=worst.mu / (2 * np.pi),
+        damping_ratios=worst.ratios,
+        heatmap_axes=axes,
+        heatmap_ticks=ticks,
+        heatmap_frequency_hz=hf,
+        heatmap_zeta_min=hz,
+        screw_frequencies_hz=screws.frequencies_hz,
+        screw_points=screws.points,
+        screw_directions=screws.directions,
+        screw_pitches=screws.pitches,
+        mu_min=worst.mu_min,
+        xi_star=worst.xi_star,
+        margin=float(worst.margin),
+        decisive_position=worst.pose.position[0].copy(),
+        decisive_rpy_deg=np.rad2deg(worst.pose.rpy[0]),
+        margin_xi=margin_xi,
+        margin_curve=4.0 * ((margin_xi / worst.xi_star) ** 2 - 1.0),
+        knock_point=knock.point,
+        knock_impulse=knock.impulse,
+        response_times=knock.times,
+        response_displacement=knock.displacement,
+        slowest_decay_rate=knock.decay_rate,
+        criterion="paper" if proportional else "Duffin",
+        model=tuple(ext.describe()) if ext is not None else (),
+    )
+
+
+def _sampled_workspace(full: Workspace, max_poses: int) -> Workspace:
+    """The workspace of a design's histograms: at most ``max_poses`` poses, the first of a pose
+    list or Sobol samples of the box (the ``[workspace]`` seed) plus its corners."""
+    if full.poses is not None:
+        return Workspace(full.bounds, poses=full.poses[:max_poses])
+    return Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+
+
+@dataclass(frozen=True, eq=False)
+class _WorstCase:
+    """A design over its sampled workspace, and the pose that decides its damping.
+
+    Attributes
+    ----------
+    poses_used, poses_excluded : int
+        Poses within the limits, and sampled poses left out by them.
+    mu : (P, 6) ndarray
+        Natural frequencies at every used pose, rad/s, ascending.
+    ratios : (P, 6) ndarray
+        Modal damping ratios at every used pose.
+    pose : Poses
+        The decisive pose (one).
+    mu_min : float
+        Lowest frequency, rad/s.
+    xi_star : float
+        The least xi that over-damps the workspace, s.
+    margin : float
+        The margin at the design's xi.
+    """
+
+    poses_used: int
+    poses_excluded: int
+    mu: NDArray[np.float64]
+    ratios: NDArray[np.float64]
+    pose: Poses
+    mu_min: float
+    xi_star: float
+    margin: float
+
+
+def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+    """The workspace by the paper's test (``D = xi K``): the lowest frequency decides, its pose refined.
+
+    Returns
+    -------
+    _WorstCase
+        With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
+    """
+    refined = refine_worst_pose(
+        design.geometry,
+        problem.body,
+        design.legs,
+        ws,
+        limits=problem.limits,
+        struts=problem.struts,
+        starts=1,
+        max_evaluations=200,
+    )
+    mu_min = float(refined.worst.mu_min)
+    return _WorstCase(
+        poses_used=len(refined.poses),
+        poses_excluded=int(refined.excluded),
+        mu=refined.mu,
+        ratios=xi * refined.mu / 2,
+        pose=refined.worst.pose,
+        mu_min=mu_min,
+        xi_star=2.0 / mu_min,
+        margin=xi**2 * mu_min**2 - 4.0,
+    )
+
+
+def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+    """The workspace by Duffin's test (D is not ``xi K``): the pose that needs the most damping decides.
+
+    Returns
+    -------
+    _WorstCase
+        With the modal approximation of the damping ratios, ``xi* = s* xi`` (``s*`` Duffin's
+        least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
+    """
+    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    sized = size_damping_scale(
+        geometry,
+        body,
+        legs,
+        ws,
+        limits=problem.limits,
+        struts=struts,
+        extensions=ext,
+        starts=1,
+        max_evaluations=200,
+    )
+    feasible = feasible_poses(geometry, ws, problem.limits)
+    m = assemble(geometry, body, legs, feasible.poses, struts, ext)
+    modes = harmonic_screws(m.K, m.N)
+    return _WorstCase(
+        poses_used=len(feasible.poses),
+        poses_excluded=int(feasible.excluded),
+        mu=modes.mu,
+        ratios=modal_damping_ratios(modes, m.D),
+        pose=sized.pose,
+        mu_min=float(modes.mu[:, 0].min()),
+        xi_star=sized.scale_star * xi,
+        margin=float(equivalent_margin(sized.scale_star)),
+    )
+
+
+def _chosen_heatmap_axes(problem: Problem, design: Design, full: Workspace) -> tuple[str, str] | None:
+    """The heat maps' two workspace axes: ``[report] heatmap_axes``, or when not given the
+    default ones; None when there is nothing to map."""
     axes = problem.report.heatmap_axes
     if axes is not None and (
-        ws.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
+        full.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
     ):
         axes = None  # an explicit pose list, or an axis without a range: nothing to map
     if axes is None and problem.report.heatmap_axes is None:
         axes = _default_heatmap_axes(problem, design, full)
-    ticks = hf = hz = None
-    if axes is not None:
-        ticks, hf, hz = _heatmap(problem, design, full, axes)
+    return axes
 
+
+@dataclass(frozen=True, eq=False)
+class _HomeScrews:
+    """The harmonic screws at the home pose, drawn near the platform.
+
+    Attributes
+    ----------
+    platform_points : (6, 3) ndarray
+        Platform joints at the home pose, m, {F}.
+    frequencies_hz : (6,) ndarray
+    points, directions : (6, 3) ndarray
+        Each axis's point nearest the platform centre, m, {F}, and its unit direction.
+    pitches : (6,) ndarray
+        m/rad; inf for a translation.
+    """
+
+    platform_points: NDArray[np.float64]
+    frequencies_hz: NDArray[np.float64]
+    points: NDArray[np.float64]
+    directions: NDArray[np.float64]
+    pitches: NDArray[np.float64]
+
+
+def _home_screws(problem: Problem, design: Design) -> _HomeScrews:
+    """The harmonic screws of the design at its home pose.
+
+    Returns
+    -------
+    _HomeScrews
+        Each axis through the point nearest the platform centre (the centre itself for a translation).
+    """
+    geometry = design.geometry
     home = geometry.home
-    model = assemble(geometry, body, legs, home, struts, ext)
+    model = assemble(geometry, problem.body, design.legs, home, problem.struts, problem.extensions)
     modes = harmonic_screws(model.K, model.N)
     platform_home = home.position[0] + geometry.platform_points @ home.rotation[0].T
     centre = platform_home.mean(axis=0)
@@ -565,11 +807,51 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     points = axis.point + along[:, None] * axis.direction
     translation = ~np.isfinite(axis.pitch)
     points[translation] = centre
+    return _HomeScrews(
+        platform_points=platform_home,
+        frequencies_hz=modes.frequencies_hz[0],
+        points=points,
+        directions=axis.direction,
+        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
+        pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
+    )
 
-    top = 2.0 * max(xi_star, xi)
-    margin_xi = np.linspace(0.0, top, 200)
 
-    at = assemble(geometry, body, legs, pose, struts, ext)
+@dataclass(frozen=True, eq=False)
+class _Knock:
+    """The free response to a knock at the decisive pose.
+
+    Attributes
+    ----------
+    point : (3,) ndarray
+        The knocked point (the centroid of the platform joints), m, {F}.
+    impulse : (6,) ndarray
+        The impulsive wrench, N m s; N s.
+    times : (T,) ndarray
+        s.
+    displacement : (T, 3) ndarray
+        Of the knocked point, m, {F}.
+    decay_rate : float
+        The slowest decay rate at the pose, 1/s.
+    """
+
+    point: NDArray[np.float64]
+    impulse: NDArray[np.float64]
+    times: NDArray[np.float64]
+    displacement: NDArray[np.float64]
+    decay_rate: float
+
+
+def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, xi: float, proportional: bool) -> _Knock:
+    """A 1 N s knock at the platform joints' centroid, along the way it moves in the lowest mode.
+
+    Returns
+    -------
+    _Knock
+        The response over six slowest decay times (at most 60 periods of ``mu_min``, at least 4).
+    """
+    geometry = design.geometry
+    at = assemble(geometry, problem.body, design.legs, pose, problem.struts, problem.extensions)
     K, D, N = at.K[0], at.D[0], at.N[0]
     worst_modes = harmonic_screws(K, N)
     s1 = worst_modes.screws[0]
@@ -585,37 +867,4 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
     times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)
     response = impulse_response(K, D, N, impulse, times, points=q)
-    return DesignFigures(
-        xi=float(xi),
-        stiffness=np.asarray(legs.stiffness, dtype=float),
-        base_points=geometry.base_points.copy(),
-        platform_points=platform_home,
-        home_position=home.position[0].copy(),
-        poses_used=len(used),
-        poses_excluded=int(excluded),
-        frequencies_hz=mu / (2 * np.pi),
-        damping_ratios=ratios,
-        heatmap_axes=axes,
-        heatmap_ticks=ticks,
-        heatmap_frequency_hz=hf,
-        heatmap_zeta_min=hz,
-        screw_frequencies_hz=modes.frequencies_hz[0],
-        screw_points=points,
-        screw_directions=axis.direction,
-        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
-        screw_pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
-        mu_min=mu_min,
-        xi_star=xi_star,
-        margin=float(margin),
-        decisive_position=pose.position[0].copy(),
-        decisive_rpy_deg=np.rad2deg(pose.rpy[0]),
-        margin_xi=margin_xi,
-        margin_curve=4.0 * ((margin_xi / xi_star) ** 2 - 1.0),
-        knock_point=q,
-        knock_impulse=impulse,
-        response_times=times,
-        response_displacement=response.point_displacement[:, 0, :],
-        slowest_decay_rate=float(decay),
-        criterion="paper" if proportional else "Duffin",
-        model=tuple(ext.describe()) if ext is not None else (),
-    )
+    return _Knock(q, impulse, times, response.point_displacement[:, 0, :], float(decay))
