@@ -28,6 +28,7 @@ from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_r
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
 from ..model._matrices import assemble
+from ..model._platform import Platform
 from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._pareto import knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
@@ -538,19 +539,17 @@ def _default_heatmap_axes(problem: Problem, design: Design, ws: Workspace) -> tu
     ok = check_limits(design.geometry, poses, problem.limits).ok
     mu = np.full(len(offsets), np.nan)
     if ok.any():
-        mu[ok] = frequencies_over(
-            design.geometry,
-            problem.body,
-            design.legs,
-            poses[np.flatnonzero(ok)],
-            problem.struts,
-            extensions=problem.extensions,
-        )[:, 0]
+        mu[ok] = frequencies_over(_platform(problem, design), poses[np.flatnonzero(ok)])[:, 0]
     with warnings.catch_warnings():  # an axis whose every pose breaks a limit has no spread
         warnings.simplefilter("ignore", RuntimeWarning)
         spread = np.nan_to_num(np.nanmax(mu.reshape(free.size, -1), 1) - np.nanmin(mu.reshape(free.size, -1), 1))
     top = free[np.sort(np.argsort(-spread, kind="stable")[:2])]
     return AXES[int(top[0])], AXES[int(top[1])]
+
+
+def _platform(problem: Problem, design: Design) -> Platform:
+    """The problem's platform with the design's joints and legs."""
+    return problem.platform.replace(geometry=design.geometry, legs=design.legs)
 
 
 def _heatmap(
@@ -569,9 +568,9 @@ def _heatmap(
     index = np.full(gi.size, np.nan)
     if ok.any():
         keep = np.flatnonzero(ok)
-        args = (design.geometry, problem.body, design.legs, poses[keep])
-        mu_min[keep] = frequencies_over(*args, problem.struts, extensions=problem.extensions)[:, 0]
-        criterion = Criterion(problem.platform.replace(geometry=design.geometry, legs=design.legs))
+        platform = _platform(problem, design)
+        mu_min[keep] = frequencies_over(platform, poses[keep])[:, 0]
+        criterion = Criterion(platform)
         if criterion.paper:
             index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
         else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
@@ -692,16 +691,7 @@ def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float
     _WorstCase
         With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
     """
-    refined = refine_worst_pose(
-        design.geometry,
-        problem.body,
-        design.legs,
-        ws,
-        limits=problem.limits,
-        struts=problem.struts,
-        starts=1,
-        max_evaluations=200,
-    )
+    refined = refine_worst_pose(_platform(problem, design), ws, limits=problem.limits, starts=1, max_evaluations=200)
     mu_min = float(refined.worst.mu_min)
     return _WorstCase(
         poses_used=len(refined.poses),
@@ -725,17 +715,7 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: floa
         least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
     """
     geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
-    sized = size_damping_scale(
-        geometry,
-        body,
-        legs,
-        ws,
-        limits=problem.limits,
-        struts=struts,
-        extensions=ext,
-        starts=1,
-        max_evaluations=200,
-    )
+    sized = size_damping_scale(_platform(problem, design), ws, limits=problem.limits, starts=1, max_evaluations=200)
     feasible = feasible_poses(geometry, ws, problem.limits)
     m = assemble(geometry, body, legs, feasible.poses, struts, ext)
     modes = harmonic_screws(m.K, m.N)
