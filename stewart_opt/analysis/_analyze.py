@@ -8,6 +8,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import Result
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, damping_matrix
@@ -39,7 +40,7 @@ __all__ = [
 
 
 @dataclass(frozen=True, eq=False)
-class PoseAnalysis:
+class PoseAnalysis(Result):
     """Everything the paper says about one pose.
 
     Attributes
@@ -121,8 +122,8 @@ class PoseAnalysis:
     def frequencies_hz(self) -> NDArray[np.float64]:
         return self.mu / (2 * np.pi)
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: complex numbers as ``[re, im]``, the pose as position and rotation matrix."""
+    def cli_dict(self) -> dict[str, Any]:
+        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "pose": pose_dict(self.pose),
             "leg_lengths": self.leg_lengths.tolist(),
@@ -272,7 +273,7 @@ def slowest_decay_rate(mu: NDArray[np.float64], xi: float) -> float:
 
 
 @dataclass(frozen=True, eq=False)
-class WorkspaceAnalysis:
+class WorkspaceAnalysis(Result):
     """The design over a workspace of poses (feasible ones only).
 
     Attributes
@@ -335,7 +336,8 @@ class WorkspaceAnalysis:
     def overdamped_fraction(self) -> float:
         return float(np.mean(self.overdamped))
 
-    def to_dict(self) -> dict[str, Any]:
+    def cli_dict(self) -> dict[str, Any]:
+        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "poses_evaluated": self.poses_evaluated,
             "poses_excluded": self.poses_excluded,

@@ -9,6 +9,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._results import Result
 from ..errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
 from ..model._geometry import Geometry, zero_length_message
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
@@ -89,7 +90,7 @@ def per_leg_damping(stiffness: ArrayLike, xi: float) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True, eq=False)
-class WorkspaceMargin:
+class WorkspaceMargin(Result):
     """The over-damping margin of one design over a batch of poses.
 
     Attributes
@@ -370,7 +371,7 @@ def _workspace_margin(
 
 
 @dataclass(frozen=True, eq=False)
-class OverdampedCheck:
+class OverdampedCheck(Result):
     """Answer of :func:`all_overdamped`: ``ok`` and the first pose that is not over-damped."""
 
     ok: bool
@@ -410,7 +411,7 @@ def _all_overdamped(
 
 
 @dataclass(frozen=True, eq=False)
-class Eigenstiffnesses:
+class Eigenstiffnesses(Result):
     """Patterson-Lipkin eigenstiffnesses ``M s = gamma Q0 s`` of symmetric 6x6 matrices.
 
     Attributes
@@ -505,7 +506,7 @@ def rayleigh_bounds(K: ArrayLike, N: ArrayLike) -> tuple[NDArray[np.float64], ND
 
 
 @dataclass(frozen=True, eq=False)
-class DuffinResult:
+class DuffinResult(Result):
     """Duffin's over-damping test via the hyperbolic-QEP certificate, per pose.
 
     Attributes

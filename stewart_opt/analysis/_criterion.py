@@ -10,11 +10,12 @@ know which one applies asks :class:`Criterion`; nothing else decides.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import Result
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ._criteria import (
@@ -34,7 +35,7 @@ DUFFIN = "Duffin: nu^2 N + nu D + K negative definite for some nu < 0 (D not pro
 
 
 @dataclass(frozen=True, eq=False)
-class CriterionResult:
+class CriterionResult(Result):
     """A platform's over-damping over a set of poses, by its criterion.
 
     Attributes
@@ -75,23 +76,6 @@ class CriterionResult:
     def overdamped(self) -> bool:
         """Whether every pose is over-damped."""
         return bool(self.margin > 0)
-
-    def to_dict(self) -> dict[str, Any]:
-        """The attributes as JSON-ready values (the pose as position and rotation matrix)."""
-        return {
-            "criterion": self.criterion,
-            "margin": self.margin,
-            "damping_scale": self.damping_scale,
-            "xi_star": self.xi_star,
-            "worst_index": self.worst_index,
-            "worst_pose": {
-                "position": self.worst_pose.position[0].tolist(),
-                "rotation_matrix": self.worst_pose.rotation[0].tolist(),
-            },
-            "evaluations": self.evaluations,
-            "poses": self.poses,
-            "overdamped": self.overdamped,
-        }
 
 
 @dataclass(frozen=True, eq=False)

@@ -8,6 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._results import Result
 from .._validate import as_float_array
 from ..errors import InertiaError, NonFiniteError, OptionError, ShapeError, SingularConfigurationError
 from ..model._matrices import PROPORTIONAL_RTOL
@@ -97,7 +98,7 @@ def natural_frequencies(K: ArrayLike, N: ArrayLike, *, check_singular: bool = Tr
 
 
 @dataclass(frozen=True, eq=False)
-class HarmonicScrews:
+class HarmonicScrews(Result):
     """Ball's harmonic screws of ``N z'' + K z = 0``.
 
     Attributes
@@ -144,7 +145,7 @@ def harmonic_screws(K: ArrayLike, N: ArrayLike, *, check_singular: bool = True) 
 
 
 @dataclass(frozen=True, eq=False)
-class ScrewAxis:
+class ScrewAxis(Result):
     """The axis and pitch of screws ``(omega; v)``.
 
     Attributes
@@ -240,7 +241,7 @@ def sort_eigenvalues(lam: ArrayLike) -> NDArray[np.complex128]:
 
 
 @dataclass(frozen=True, eq=False)
-class DampedSpectrum:
+class DampedSpectrum(Result):
     """The twelve solutions ``z = exp(lambda t) z_j`` of ``N z'' + D z' + K z = 0``.
 
     Attributes
@@ -332,7 +333,7 @@ def proportional_xi(K: ArrayLike, D: ArrayLike, rtol: float = PROPORTIONAL_RTOL)
 
 
 @dataclass(frozen=True, eq=False)
-class ImpulseResponse:
+class ImpulseResponse(Result):
     """Free response after an impulsive wrench, at times ``t``.
 
     Attributes

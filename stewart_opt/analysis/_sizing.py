@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
+from .._results import Result
 from ..errors import OptionError
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, assemble, damping_matrix
@@ -39,7 +40,7 @@ DEFAULT_SAFETY_FACTORS = (1.0, 1.1, 1.25, 1.5, 2.0)
 
 
 @dataclass(frozen=True, eq=False)
-class WorstPose:
+class WorstPose(Result):
     """The pose with the lowest fundamental frequency, found by sampling then refining.
 
     Attributes
@@ -198,7 +199,7 @@ def _refine(
 
 
 @dataclass(frozen=True, eq=False)
-class SizingResult:
+class SizingResult(Result):
     """The least damping that over-damps the platform everywhere in the workspace.
 
     Attributes
@@ -255,7 +256,8 @@ class SizingResult:
         """Eigenvalue evaluations the refinement spent."""
         return self.worst.evaluations
 
-    def to_dict(self) -> dict[str, Any]:
+    def cli_dict(self) -> dict[str, Any]:
+        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "criterion": self.criterion,
             "min_xi_overdamped": self.xi_star,
@@ -352,7 +354,7 @@ def size_damping(
 
 
 @dataclass(frozen=True, eq=False)
-class ScaleSizingResult:
+class ScaleSizingResult(Result):
     """The least common factor on the given leg damping that over-damps the workspace.
 
     For models where D is not ``xi K`` (actuators with pose-dependent stiffness, joint
@@ -413,7 +415,8 @@ class ScaleSizingResult:
         """The pose that needs the most damping, refined beyond the samples (``pose``)."""
         return self.pose
 
-    def to_dict(self) -> dict[str, Any]:
+    def cli_dict(self) -> dict[str, Any]:
+        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "criterion": self.criterion,
             "model": list(self.model),

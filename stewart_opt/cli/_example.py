@@ -28,7 +28,7 @@ def _analysis(problem: Any) -> tuple[dict[str, Any], list[str]]:
 
     pose = analyze_pose(problem.platform, problem.pose)
     ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
-    doc = {**pose.to_dict(), "workspace": ws.to_dict()}
+    doc = {**pose.cli_dict(), "workspace": ws.cli_dict()}
     verdict = "over-damped everywhere" if ws.overdamped_fraction == 1.0 else "rings at some poses"
     lines = [
         "1/4 analysis: natural frequencies at home "
@@ -44,7 +44,7 @@ def _sizing(problem: Any) -> tuple[dict[str, Any], list[str]]:
     from ..analysis import size_damping
 
     result = size_damping(problem.platform, problem.require_workspace(), limits=problem.limits, safety_factor=1.25)
-    doc = result.to_dict()
+    doc = result.cli_dict()
     lines = [
         f"2/4 sizing: the least damping that over-damps every pose is xi* = {result.xi_star:.5g} s "
         f"({result.damping_per_leg[0]:.4g} N s/m per leg), decided at position "

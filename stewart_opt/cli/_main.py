@@ -158,10 +158,10 @@ def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
     from ..analysis._analyze import analyze_pose, analyze_workspace
 
     pose = analyze_pose(problem.platform, problem.pose)
-    doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.to_dict()}
+    doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.cli_dict()}
     if workspace:
         ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
-        doc["workspace"] = ws.to_dict()
+        doc["workspace"] = ws.cli_dict()
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
@@ -246,7 +246,7 @@ def _cmd_size(args: argparse.Namespace) -> int:
     else:
         result = size_damping(problem.platform, problem.require_workspace(), **options)
         render, decisive = _render_sizing, result.worst.pose
-    doc = {"name": problem.name, "description": problem.description, **result.to_dict()}
+    doc = {"name": problem.name, "description": problem.description, **result.cli_dict()}
     lines = render(problem.name, doc)
     if args.per_leg:
         doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), decisive)
@@ -549,7 +549,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise OptionError("report needs a run folder (results/<problem>/<run-id>) or --storage URL --study NAME")
     data = build_report(run, max_poses=args.poses)
     if args.json:
-        print(json.dumps(data.to_dict(), indent=2))
+        print(json.dumps(data.cli_dict(), indent=2))
         return 0
     path = render_report(data)
     chosen = [d for d in data.designs if d.figures is not None]

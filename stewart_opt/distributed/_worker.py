@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from .._results import Result
 from ..errors import OptionError, ProblemFileError, StewartOptError, StudyError
 from ..optimization._blackbox import (
     OptimizeResult,
@@ -762,7 +763,7 @@ def _counts(trials: list[Any]) -> dict[str, int]:
 
 
 @dataclass(frozen=True, eq=False)
-class StudyRun:
+class StudyRun(Result):
     """A stewart-opt study read back from its storage: its problem and its trials.
 
     Attributes

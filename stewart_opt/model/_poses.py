@@ -157,6 +157,18 @@ class Poses:
         """``(P, 3)`` roll, pitch, yaw in radians."""
         return matrix_to_rpy(self.rotation)
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``position`` (m), ``rotation_matrix`` and ``rpy_deg`` (roll, pitch, yaw, deg).
+
+        One pose gives ``(3,)``, ``(3, 3)`` and ``(3,)`` lists; a batch of P, lists of P of them.
+        """
+        one = len(self) == 1
+        return {
+            "position": (self.position[0] if one else self.position).tolist(),
+            "rotation_matrix": (self.rotation[0] if one else self.rotation).tolist(),
+            "rpy_deg": np.rad2deg(self.rpy[0] if one else self.rpy).tolist(),
+        }
+
     def __len__(self) -> int:
         return len(self.position)
 

@@ -9,6 +9,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._results import Result
 from .._validate import as_float_array, real_number
 from ..errors import WorkspaceError
 from ._geometry import Geometry, leg_vectors
@@ -200,7 +201,7 @@ class Limits:
 
 
 @dataclass(frozen=True, eq=False)
-class Feasibility:
+class Feasibility(Result):
     """Which poses respect the limits.
 
     Attributes

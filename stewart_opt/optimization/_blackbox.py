@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._imports import optional
+from .._results import Result
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
@@ -78,7 +79,7 @@ def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: boo
 
 
 @dataclass(frozen=True, eq=False)
-class OptimizeResult:
+class OptimizeResult(Result):
     """The outcome of :func:`optimize`, in the manner of ``scipy.optimize.OptimizeResult``.
 
     Attributes

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import Result
 from ..errors import OptionError, StewartOptError
 from ..model._poses import Poses
 from ..model._workspace import Workspace
@@ -30,7 +31,7 @@ PENALTY = 1.0e6
 
 
 @dataclass(frozen=True, eq=False)
-class Outcome:
+class Outcome(Result):
     """What one design evaluation found.
 
     Attributes

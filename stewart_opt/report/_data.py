@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import Result
 from ..analysis._analyze import feasible_poses, slowest_decay_rate
 from ..analysis._criteria import equivalent_margin, frequencies_over
 from ..analysis._criterion import Criterion
@@ -51,7 +52,7 @@ MAX_FULL_SECTIONS = 6
 
 
 @dataclass(frozen=True, eq=False)
-class DesignFigures:
+class DesignFigures(Result):
     """The computed content of a design's full section (all SI unless the name says).
 
     Attributes
@@ -155,7 +156,7 @@ class DesignFigures:
 
 
 @dataclass(frozen=True, eq=False)
-class DesignReport:
+class DesignReport(Result):
     """One design of the report.
 
     Attributes
@@ -186,7 +187,7 @@ class DesignReport:
 
 
 @dataclass(frozen=True, eq=False)
-class ReportData:
+class ReportData(Result):
     """Everything a run's report shows, computed once.
 
     Attributes
@@ -242,8 +243,8 @@ class ReportData:
     def multi(self) -> bool:
         return len(self.objectives) > 1
 
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready document (arrays as lists, NaN and inf as null)."""
+    def cli_dict(self) -> dict[str, Any]:
+        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "run_dir": self.run_dir,
             "problem": self.problem,

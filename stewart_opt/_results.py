@@ -1,0 +1,72 @@
+"""One rule for turning results into JSON-ready dictionaries: keys are attribute names.
+
+Every result type of the package mixes in :class:`Result`, whose :meth:`Result.to_dict`
+gives ``{attribute name: JSON-ready value}`` for each of its fields and public
+properties. Values become plain
+Python: arrays become (nested) lists, complex numbers ``[re, im]``, NaN and infinities
+None (JSON has neither), values with a ``to_dict`` of their own (results, poses) by
+it, other dataclasses dictionaries by the same rule, paths strings. The CLI's
+``--json`` documents keep their own documented keys on top of these (see docs/cli.md).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Result", "jsonable"]
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as plain, JSON-ready Python (see the module docstring for the rules)."""
+    if value is None or isinstance(value, bool | str):
+        return value
+    if isinstance(value, Enum):
+        return jsonable(value.value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, complex | np.complexfloating):
+        return [jsonable(value.real), jsonable(value.imag)]
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind == "b":
+            return value.tolist()
+        return [jsonable(v) for v in value] if value.ndim else jsonable(value[()])
+    if isinstance(value, Path):
+        return str(value)
+    if callable(getattr(value, "to_dict", None)):  # a result, or a value with its own form (Poses)
+        return value.to_dict()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple) and hasattr(value, "_fields"):  # a NamedTuple
+        return {name: jsonable(getattr(value, name)) for name in value._fields}
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple | set | frozenset):
+        return [jsonable(v) for v in value]
+    return repr(value)  # anything else (a callable, an optional library's object) as its repr
+
+
+class Result:
+    """Mixin of the package's result dataclasses: :meth:`to_dict` with attribute names as keys."""
+
+    __slots__ = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every attribute (field or public property) as a JSON-ready value, under its own name.
+
+        Arrays become lists, NaN and infinities None, complex numbers ``[re, im]``, a
+        pose ``{"position", "rotation_matrix", "rpy_deg"}``; ``json.dumps`` takes the
+        result as it is.
+        """
+        assert dataclasses.is_dataclass(self)
+        names = [f.name for f in dataclasses.fields(self)]
+        for cls in type(self).__mro__:  # and the public properties, derived attributes such as xi_star
+            names += [k for k, v in vars(cls).items() if isinstance(v, property) and not k.startswith("_")]
+        return {name: jsonable(getattr(self, name)) for name in dict.fromkeys(names)}
