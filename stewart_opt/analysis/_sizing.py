@@ -13,7 +13,7 @@ from scipy.optimize import minimize
 from .._results import Result
 from ..errors import OptionError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, assemble, damping_matrix
+from ..model._matrices import Legs, damping_matrix
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
@@ -503,19 +503,7 @@ def size_damping_scale(
         )
         offsets = workspace.coordinates(best_u[None])[0]
         pose, s_star, refined = workspace.poses_at(geometry.home, offsets[None]), -best_f, True
-    both = Poses(np.concatenate([poses.position, pose.position]), np.concatenate([poses.rotation, pose.rotation]))
-    m = assemble(geometry, body, Legs(legs.stiffness, np.zeros(6)), both, struts, extensions)
-    D_legs = damping_matrix(m.lines, legs.damping)
-    table = []
-    for f in sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)}):
-        table.append(
-            {
-                "safety_factor": f,
-                "damping_per_leg": (f * s_star * legs.damping).tolist(),
-                "margin": 4.0 * (f**2 - 1.0),
-                "slowest_decay_rate": slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
-            }
-        )
+    table = _scale_table(platform.replace(legs=legs), Poses.concatenate([poses, pose]), s_star, safety_factor)
     chosen = next(row for row in table if row["safety_factor"] == float(safety_factor))
     return ScaleSizingResult(
         scale_star=s_star,
@@ -535,3 +523,19 @@ def size_damping_scale(
         poses_excluded=feasible.excluded,
         model=platform.model,
     )
+
+
+def _scale_table(platform: Platform, poses: Poses, s_star: float, safety_factor: float) -> list[dict[str, Any]]:
+    """Damping per leg, margin and slowest decay at ``f s*`` for the default safety factors and the chosen one."""
+    legs = platform.legs
+    m = platform.replace(legs=Legs(legs.stiffness, np.zeros(6))).assemble(poses)
+    D_legs = damping_matrix(m.lines, legs.damping)
+    return [
+        {
+            "safety_factor": f,
+            "damping_per_leg": (f * s_star * legs.damping).tolist(),
+            "margin": 4.0 * (f**2 - 1.0),
+            "slowest_decay_rate": slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
+        }
+        for f in sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)})
+    ]

@@ -614,20 +614,17 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
-        prog="stewart-opt",
-        description="Vibration analysis and damping design of Stewart platforms (Selig & Ding).",
-    )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def _add_analyze(sub: Any) -> None:
+    """The ``analyze`` command's arguments."""
     an = sub.add_parser("analyze", help="frequencies, mode screws, damped eigenvalues and the margin of a problem file")
     an.add_argument("problem", help="problem file (TOML)")
     an.add_argument("--workspace", action="store_true", help="also analyse every pose of the [workspace]")
     an.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     an.set_defaults(func=_cmd_analyze)
 
+
+def _add_size(sub: Any) -> None:
+    """The ``size`` command's arguments."""
     sz = sub.add_parser("size", help="the least damping that over-damps the platform over its whole workspace")
     sz.add_argument("problem", help="problem file (TOML) with a [workspace]")
     sz.add_argument("--safety-factor", type=float, default=1.0, help="factor >= 1 on the minimum xi (default 1)")
@@ -644,6 +641,9 @@ def build_parser() -> argparse.ArgumentParser:
     sz.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     sz.set_defaults(func=_cmd_size)
 
+
+def _add_optimize(sub: Any) -> None:
+    """The ``optimize`` command's arguments."""
     op = sub.add_parser("optimize", help="choose the joint layout (and xi) that maximises the worst margin")
     op.add_argument("problem", help="problem file (TOML) with [design] and [workspace]")
     op.add_argument("--trials", type=int, help="design evaluations in all, over every session of the run")
@@ -681,6 +681,9 @@ def build_parser() -> argparse.ArgumentParser:
     op.add_argument("--quiet", action="store_true", help="no progress bar")
     op.set_defaults(func=_cmd_optimize)
 
+
+def _add_worker(sub: Any) -> None:
+    """The ``worker`` command's arguments."""
     wk = sub.add_parser("worker", help="join a shared study (made by optimize --study) and run its trials")
     wk.add_argument(
         "problem", nargs="?", help="problem file (optional): must be the study's own; by default the study's is used"
@@ -695,12 +698,18 @@ def build_parser() -> argparse.ArgumentParser:
     wk.add_argument("--quiet", action="store_true", help="no progress bar")
     wk.set_defaults(func=_cmd_worker)
 
+
+def _add_runs(sub: Any) -> None:
+    """The ``runs`` command's arguments."""
     rn = sub.add_parser("runs", help="list the optimisation runs")
     rn.add_argument("--results", default="results", help="folder of runs (default results/)")
     rn.add_argument("--storage", help="list the studies in this storage (postgresql://... URL or journal) instead")
     rn.add_argument("--json", action="store_true", help="print one JSON document")
     rn.set_defaults(func=_cmd_runs)
 
+
+def _add_report(sub: Any) -> None:
+    """The ``report`` command's arguments."""
     rp = sub.add_parser("report", help="write report.html of an optimisation run (Pareto front, chosen designs)")
     rp.add_argument("run", nargs="?", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
     rp.add_argument("--storage", help="instead of a folder: the study's storage URL (PostgreSQL, SQLite, journal)")
@@ -715,6 +724,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
     rp.set_defaults(func=_cmd_report)
 
+
+def _add_example(sub: Any) -> None:
+    """The ``example`` command's arguments."""
     ex = sub.add_parser(
         "example",
         help="the whole job on the bundled example hexapod: analysis, least damping, a short optimisation and its "
@@ -729,6 +741,23 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--json", action="store_true", help="print one JSON document (the four parts) instead")
     ex.add_argument("--print", action="store_true", help="print the example's problem file, to copy and edit")
     ex.set_defaults(func=_cmd_example)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``stewart-opt`` parser: one sub-command per job, each with its ``--help``."""
+    parser = _Parser(
+        prog="stewart-opt",
+        description="Vibration analysis and damping design of Stewart platforms (Selig & Ding).",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    _add_analyze(sub)
+    _add_size(sub)
+    _add_optimize(sub)
+    _add_worker(sub)
+    _add_runs(sub)
+    _add_report(sub)
+    _add_example(sub)
     return parser
 
 
