@@ -38,3 +38,52 @@ def test_a_single_runs_storage_error_hides_the_password(tmp_path, capsys, monkey
     err = capsys.readouterr().err
     assert status == 2 and "hunter2" not in err and "admin:***@" in err, err
     assert redact_url(url) == "mysql+nodriver://admin:***@db.example/studies"
+
+
+HOSTILE = [
+    # (url, the secret, what the masked form keeps)
+    ("postgresql://admin:hunter2@db.example:5432/studies", "hunter2", "admin:***@db.example:5432/studies"),
+    ("postgresql://admin:hun@ter/2@db.example/studies", "hun@ter/2", "admin:***@db.example/studies"),
+    ("postgresql://admin:p%40ss%2Fw0rd@db.example/studies", "p%40ss%2Fw0rd", "admin:***@db.example/studies"),
+    ("postgresql://admin@db.example/studies?password=hunter2&sslmode=require", "hunter2", "password=***&sslmode"),
+    ("postgresql://admin@db.example/studies?sslmode=require&PWD=hunter2", "hunter2", "PWD=***"),
+    ("postgres+nodriver://admin:hunter2@db.example/studies", "hunter2", "admin:***@db.example/studies"),
+    ("postgresql://admin:a:b:c@[::1]:5432/studies", "a:b:c", "admin:***@[::1]:5432/studies"),
+]
+
+
+@pytest.mark.parametrize(("url", "secret", "kept"), HOSTILE)
+def test_every_form_of_password_is_masked(url, secret, kept):
+    from urllib.parse import unquote
+
+    from stewart_opt.optimization._storage import redact
+
+    masked = redact_url(url)
+    assert secret not in masked and unquote(secret) not in masked and kept in masked, masked
+    # a driver's message may quote the URL, or the password alone, decoded or not
+    message = redact(f"could not connect to {url}: password {unquote(secret)!r} rejected ({secret})", url)
+    assert secret not in message and unquote(secret) not in message and kept in message, message
+    assert redact_url("results/run/study.journal") == "results/run/study.journal"
+
+
+def _unreachable(url: str, how: str) -> str:
+    """``url`` with a driver that is not there, or a mistyped scheme: refused before any connection."""
+    scheme, _, rest = url.partition("://")
+    return f"postgresql+nodriver://{rest}" if how == "driver" else f"postgresq://{rest}"
+
+
+@pytest.mark.parametrize(("url", "secret"), [(u, s) for u, s, _ in HOSTILE])
+@pytest.mark.parametrize("how", ["driver", "scheme"])
+@pytest.mark.parametrize(
+    "command", [["runs", "--storage"], ["optimize", "problems/vibration-isolator.toml", "--storage"]]
+)
+def test_no_command_prints_a_password(url, secret, how, command, tmp_path, capsys, monkeypatch):
+    from urllib.parse import unquote
+
+    monkeypatch.chdir(ROOT)
+    status = main([*command, _unreachable(url, how), "--results", str(tmp_path)])
+    captured = capsys.readouterr()
+    for text in (captured.out, captured.err):
+        assert secret not in text and unquote(secret) not in text, text
+    assert status == 2 and captured.err.count("\n") == 1, captured.err
+    assert not list(tmp_path.rglob("summary.json"))

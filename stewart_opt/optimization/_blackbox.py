@@ -37,7 +37,7 @@ from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
 from ._runs import _write, run_folder
-from ._storage import open_storage, redact_url
+from ._storage import open_storage, redact, redact_url
 
 __all__ = [
     "OptimizeResult",
@@ -396,7 +396,8 @@ def _open_run_study(
         raise
     except Exception as exc:  # a storage that cannot be opened: a bad URL, a missing driver or folder
         where = redact_url(storage) if storage else run_dir / "study.journal"
-        raise OptionError(f"cannot open the storage {where}: {' '.join(str(exc).split())}") from None
+        reason = redact(" ".join(str(exc).split()), storage or "")
+        raise OptionError(f"cannot open the storage {where}: {reason}") from None
     attrs = study.user_attrs
     digest = problem_digest(problem)
     known = attrs.get("problem_sha256")

@@ -29,9 +29,74 @@ DEFAULT_RETRY_TIMEOUT = 120.0
 _T = TypeVar("_T")
 
 
+#: Query parameters of a database URL that carry a password (``?password=...``).
+_SECRET_KEYS = ("password", "passwd", "pwd")
+
+
 def redact_url(url: str) -> str:
-    """``url`` without its password, for messages."""
-    return re.sub(r"(://[^:/@]+):[^@/]*@", r"\1:***@", url)
+    """``url`` with its password replaced by ``***``: the one form of a storage URL in any
+    message, file or log line.
+
+    SQLAlchemy's own parser (``make_url(...).render_as_string(hide_password=True)``) reads
+    well-formed URLs; a password with a raw ``@`` (which the parser splits at the first
+    ``@``) or a string it cannot parse is masked by hand: everything between ``user:`` and
+    the last ``@`` before the query. Passwords in the query (``?password=...``) are masked
+    too. A journal path (no ``://``) is returned as it is.
+    """
+    if "://" not in url:
+        return url
+    head, q, query = url.partition("?")
+    if head.count("@") <= 1:
+        try:
+            from sqlalchemy.engine import make_url
+
+            parsed = make_url(url)
+            secret = {k: "***" for k in parsed.query if k.lower() in _SECRET_KEYS}
+            masked = parsed.update_query_dict(secret).render_as_string(hide_password=True)
+            return str(masked).replace("%2A%2A%2A", "***")  # the query's mask, percent-encoded by SQLAlchemy
+        except Exception:  # noqa: S110 - not a URL SQLAlchemy reads: masked by hand below
+            pass
+    scheme, _, rest = head.partition("://")
+    at = rest.rfind("@")
+    if at >= 0:
+        user, colon, _ = rest[:at].partition(":")
+        rest = f"{user}{':***' if colon else ''}{rest[at:]}"
+    if q:
+        keys = "|".join(_SECRET_KEYS)
+        query = re.sub(rf"(?i)(^|&)({keys})=[^&]*", r"\1\2=***", query)
+    return f"{scheme}://{rest}{q}{query}"
+
+
+def redact(text: str, url: str) -> str:
+    """``text`` (an error message from a database driver, say) without ``url``'s password.
+
+    The URL becomes :func:`redact_url`'s form, and any other occurrence of the password,
+    as written or percent-decoded, becomes ``***``.
+    """
+    text = text.replace(url, redact_url(url))
+    for secret in sorted(_secrets(url), key=len, reverse=True):
+        text = text.replace(secret, "***")
+    return text
+
+
+def _secrets(url: str) -> set[str]:
+    """The password of a database URL as written and percent-decoded, and any query password."""
+    from urllib.parse import unquote
+
+    if "://" not in url:
+        return set()
+    head, _, query = url.partition("?")
+    rest = head.partition("://")[2]
+    found = set()
+    at = rest.rfind("@")
+    if at >= 0 and ":" in rest[:at]:
+        found.add(rest[:at].partition(":")[2])
+    for pair in query.split("&"):
+        key, eq, value = pair.partition("=")
+        if eq and key.lower() in _SECRET_KEYS:
+            found.add(value)
+    found |= {unquote(s) for s in found}
+    return {s for s in found if s and s != "***"}
 
 
 def _is_journal(url: str) -> bool:
@@ -76,7 +141,7 @@ class _Retry:
     """Call storage operations, retrying connection errors with exponential backoff."""
 
     def __init__(self, url: str, timeout: float, notify: Callable[[str], None] | None = None) -> None:
-        self.url, self.timeout, self.notify = redact_url(url), timeout, notify
+        self.raw, self.url, self.timeout, self.notify = url, redact_url(url), timeout, notify
 
     def __call__(self, fn: Callable[[], _T], what: str = "reach the study's storage") -> _T:
         start = time.monotonic()
@@ -88,7 +153,7 @@ class _Retry:
                 if not _connection_error(exc):
                     raise
                 waited = time.monotonic() - start
-                first = " ".join(str(exc).split())[:200]
+                first = redact(" ".join(str(exc).split()), self.raw)[:200]
                 if waited + delay > self.timeout:
                     raise StorageUnavailableError(
                         f"cannot {what}: the database at {self.url} did not answer for {waited:.0f} s of retries "
@@ -171,7 +236,8 @@ def open_storage(
         except StewartOptError:
             raise
         except Exception as exc:  # a bad URL or a missing driver
-            raise OptionError(f"cannot open the storage {redact_url(url)}: {' '.join(str(exc).split())}") from None
+            reason = redact(" ".join(str(exc).split()), url)
+            raise OptionError(f"cannot open the storage {redact_url(url)}: {reason}") from None
 
 
 def _retry_callback(max_retry: int | None) -> Any:
