@@ -74,3 +74,45 @@ def test_no_public_function_takes_or_returns_a_private_type():
             hints = typing.get_type_hints(fn)
             for cls in set().union(*(stewart_classes(h) for h in hints.values())) if hints else set():
                 assert cls.__name__ in public or issubclass(cls, Exception), f"{room}.{name} uses {cls.__qualname__}"
+
+
+def test_the_loose_0_1_form_warns_and_gives_the_same_numbers():
+    """The one call of the 0.1 form kept on purpose: ``f(geometry, body, legs, ...)`` until 0.2."""
+    from numpy.testing import assert_array_equal
+
+    from stewart_opt.examples import example_problem
+
+    p = example_problem()
+    g, body, legs = p.geometry, p.body, p.legs
+    struts = so.StrutInertia(1.5, 0.12, 0.01, 0.8, 0.15, 0.005)
+    platform = so.Platform(g, body, legs, struts)
+    box = so.Workspace(p.workspace.bounds, "sobol", 64, 1)
+    poses = box.sample(g.home)
+
+    def old(call):
+        with pytest.warns(DeprecationWarning, match="Platform") as record:
+            result = call()
+        assert [w.filename for w in record] == [__file__]  # the warning points at the caller
+        return result
+
+    pose = old(lambda: so.analyze_pose(g, body, legs, p.pose, struts))
+    assert_array_equal(pose.mu, so.analyze_pose(platform, p.pose).mu)
+    assert pose.margin == so.analyze_pose(platform, p.pose).margin
+    rubbing = so.ModelExtensions(friction=so.model.JointFriction(2.0, 1.0))
+    pose = old(lambda: so.analyze_pose(g, body, legs, p.pose, extensions=rubbing))
+    assert pose.criterion == "Duffin"
+    assert pose.damping_scale == so.analyze_pose(so.Platform(g, body, legs, extensions=rubbing), p.pose).damping_scale
+
+    ws = old(lambda: so.analyze_workspace(g, body, legs, box, p.limits, struts))
+    new = so.analyze_workspace(platform, box, p.limits)
+    assert_array_equal(ws.mu, new.mu)
+    assert (ws.min_margin, ws.worst_index) == (new.min_margin, new.worst_index)
+
+    sized = old(lambda: so.size_damping(g, body, legs.stiffness, box, limits=p.limits, struts=struts, refine=False))
+    new = so.size_damping(platform, box, limits=p.limits, refine=False)
+    assert sized.xi_star == new.xi_star
+    assert_array_equal(sized.damping, new.damping)
+
+    margin = old(lambda: so.workspace_margin(g, body, legs, poses, struts=struts))
+    new = so.workspace_margin(platform, poses)
+    assert (margin.min_margin, margin.worst_index) == (new.min_margin, new.worst_index)

@@ -89,7 +89,7 @@ def test_analyze_json_matches_the_api(capsys, path):
     assert len(doc["eigenstiffness_signature"]) == 2
     ws = doc["workspace"]
     assert ws["poses_evaluated"] + ws["poses_excluded"] == p.workspace.samples
-    analysis = so.analyze_workspace(p.geometry, p.body, p.legs, p.workspace, p.limits, p.struts, p.extensions)
+    analysis = so.analyze_workspace(p.platform, p.workspace, p.limits)
     assert ws["poses_evaluated"] == analysis.poses_evaluated
     assert_allclose(ws["min_xi_overdamped"], analysis.min_xi_overdamped, rtol=1e-12)
     assert 0 <= ws["overdamped_fraction"] <= 1
@@ -110,24 +110,14 @@ def test_size_json_matches_the_api(capsys, path):
     p = so.load_problem(path)
     if p.extensions is not None:  # Duffin's least factor on the given damping
         doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2", "--no-refine")
-        s = so.size_damping_scale(
-            p.geometry,
-            p.body,
-            p.legs,
-            p.workspace,
-            limits=p.limits,
-            extensions=p.extensions,
-            safety_factor=1.2,
-            refine=False,
-        )
+        platform = so.Platform(p.geometry, p.body, p.legs, extensions=p.extensions)
+        s = so.size_damping_scale(platform, p.workspace, limits=p.limits, safety_factor=1.2, refine=False)
         assert_allclose(doc["damping_scale_min"], s.scale_star, rtol=1e-12)
         assert_allclose(doc["damping_per_leg"], 1.2 * s.scale_star * p.legs.damping, rtol=1e-12)
         assert doc["slowest_decay_rate"] > 0
         return
     doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2")
-    r = so.size_damping(
-        p.geometry, p.body, p.legs.stiffness, p.workspace, limits=p.limits, struts=p.struts, safety_factor=1.2
-    )
+    r = so.size_damping(p.platform, p.workspace, limits=p.limits, safety_factor=1.2)
     assert_allclose(doc["min_xi_overdamped"], r.xi_star, rtol=1e-12)
     assert_allclose(doc["damping_per_leg"], 1.2 * r.xi_star * p.legs.stiffness, rtol=1e-12)
     assert doc["decisive_mu_min_rad_s"] <= doc["sampled_mu_min_rad_s"]

@@ -45,14 +45,15 @@ def test_three_and_three_is_not_enough():
 
 
 def test_margin_changes_sign_at_xi_star(example):
-    ws = so.workspace_margin(example.geometry, example.body, example.legs, example.workspace)
+    design = so.Platform(example.geometry, example.body, example.legs)
+    ws = so.workspace_margin(design, example.workspace)
     for factor, sign in ((0.999, -1), (1.001, 1)):
-        legs = example.legs.with_xi(factor * ws.xi_star)
-        r = so.workspace_margin(example.geometry, example.body, legs, example.workspace)
+        platform = design.replace(legs=example.legs.with_xi(factor * ws.xi_star))
+        r = so.workspace_margin(platform, example.workspace)
         assert np.sign(r.min_margin) == sign
         assert_allclose(r.min_margin, factor**2 * 4 - 4, rtol=1e-9)
-        assert bool(so.analysis.all_overdamped(example.geometry, example.body, legs, example.workspace)) == (sign > 0)
-        check = so.analysis.all_overdamped(example.geometry, example.body, legs, example.workspace, method="numpy")
+        assert bool(so.analysis.all_overdamped(platform, example.workspace)) == (sign > 0)
+        check = so.analysis.all_overdamped(platform, example.workspace, method="numpy")
         assert bool(check) == (sign > 0)
 
 
@@ -70,12 +71,9 @@ def test_margin_is_generalised_eigenvalue(asymmetric):
 
 @pytest.mark.parametrize("struts", [None, so.StrutInertia(1.5, 0.12, 0.01, 0.8, 0.15, 0.005)])
 def test_numba_and_numpy_paths_agree(example, struts):
-    a = so.workspace_margin(
-        example.geometry, example.body, example.legs, example.workspace, struts=struts, method="numba"
-    )
-    b = so.workspace_margin(
-        example.geometry, example.body, example.legs, example.workspace, struts=struts, method="numpy"
-    )
+    platform = so.Platform(example.geometry, example.body, example.legs, struts)
+    a = so.workspace_margin(platform, example.workspace, method="numba")
+    b = so.workspace_margin(platform, example.workspace, method="numpy")
     assert a.worst_index == b.worst_index
     assert_allclose(a.min_margin, b.min_margin, rtol=1e-12)
     assert a.exact_evaluations < b.exact_evaluations

@@ -37,13 +37,13 @@ def test_paper_answer_matches_duffins_least_factor(platform):
     # Two independent routes: the lowest frequency (compiled, pruned) and Duffin's least factor.
     p, poses = platform
     result = Criterion(p).evaluate(poses)
-    scales = workspace_damping_scale(p.geometry, p.body, p.legs, poses)
+    scales = workspace_damping_scale(p, poses)
     assert result.criterion == "paper" and result.poses == len(poses)
     assert_allclose(result.damping_scale, scales.max(), rtol=1e-7)
     assert result.worst_index == int(np.argmax(scales))
     assert_allclose(result.margin, float(so.analysis.equivalent_margin(scales.max())), rtol=1e-6, atol=1e-9)
     assert_allclose(result.xi_star, result.damping_scale * p.legs.xi, rtol=1e-12)
-    reference = so.workspace_margin(p.geometry, p.body, p.legs, poses)
+    reference = so.workspace_margin(p, poses)
     assert_allclose(result.margin, reference.min_margin, rtol=1e-12)
     assert_allclose(Criterion(p).margins(poses).min(), result.margin, rtol=1e-12, atol=1e-12)
 

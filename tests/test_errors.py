@@ -18,6 +18,7 @@ from stewart_opt import (
     Geometry,
     Legs,
     Limits,
+    Platform,
     Poses,
     RigidBody,
     assemble,
@@ -372,7 +373,7 @@ def test_workspace_margin_needs_proportional_legs(geo: Geometry, body: RigidBody
     legs = Legs(1e7, [1e4, 1e4, 1e4, 1e4, 1e4, 2e4])
     for function in (workspace_margin, all_overdamped):
         with raises(LegParameterError, ValueError, "delta/k", "duffin_test", "Legs.proportional"):
-            function(geo, body, legs, geo.home)
+            function(Platform(geo, body, legs), geo.home)
 
 
 # --------------------------------------------------------------------------- singular configurations
@@ -416,7 +417,7 @@ def test_singular_layout_in_workspace_margin(geo: Geometry, body: RigidBody, leg
     poses = Poses(singular.home.position + [[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.02, 0.0]])
     for method in ("numpy", "numba"):
         with raises(SingularConfigurationError, ValueError, "singular at pose 0", "[0.0, 0.0, 0.6]"):
-            workspace_margin(singular, body, legs, poses, method=method)
+            workspace_margin(Platform(singular, body, legs), poses, method=method)
 
 
 SINGULAR_INDEX = 9
@@ -457,7 +458,7 @@ def test_workspace_margin_names_the_singular_pose(
     geo: Geometry, body: RigidBody, legs: Legs, batch_with_one_singular_pose: Poses, method: str
 ) -> None:
     with pytest.raises(SingularConfigurationError) as info:
-        workspace_margin(geo, body, legs, batch_with_one_singular_pose, method=method)
+        workspace_margin(Platform(geo, body, legs), batch_with_one_singular_pose, method=method)
     error = info.value
     assert_allclose(error.position, [0.0, 0.0, 0.6], rtol=0.0, atol=1e-15)
     assert "[0.0, 0.0, 0.6]" in str(error)
@@ -490,7 +491,7 @@ def test_workspace_margin_names_the_zero_length_pose(
     geo: Geometry, body: RigidBody, legs: Legs, batch_with_one_zero_length_leg: Poses, method: str
 ) -> None:
     with raises(ZeroLengthLegError, ValueError, "leg 0", f"pose {ZERO_LENGTH_INDEX} "):
-        workspace_margin(geo, body, legs, batch_with_one_zero_length_leg, method=method)
+        workspace_margin(Platform(geo, body, legs), batch_with_one_zero_length_leg, method=method)
 
 
 @pytest.mark.parametrize(
@@ -504,7 +505,7 @@ def test_all_overdamped_rejects_a_zero_length_leg(
     geo: Geometry, body: RigidBody, legs: Legs, batch_with_one_zero_length_leg: Poses, method: str
 ) -> None:
     with raises(ZeroLengthLegError, ValueError, "leg 0", f"pose {ZERO_LENGTH_INDEX} "):
-        all_overdamped(geo, body, legs.with_xi(0.1), batch_with_one_zero_length_leg, method=method)
+        all_overdamped(Platform(geo, body, legs.with_xi(0.1)), batch_with_one_zero_length_leg, method=method)
 
 
 def test_non_positive_definite_spatial_inertia_from_matrices() -> None:
@@ -538,7 +539,7 @@ def test_unknown_method_names_list_the_valid_ones(
 ) -> None:
     K, D, N = one_pose
     with pytest.raises(ValueError, match="method = 'bogus'.*'auto', 'numba' or 'numpy'"):
-        workspace_margin(geo, body, legs, geo.home, method="bogus")  # type: ignore[arg-type]
+        workspace_margin(Platform(geo, body, legs), geo.home, method="bogus")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="method = 'bogus'.*'auto', 'modal' or 'state_space'"):
         impulse_response(K, D, N, np.ones(6), [0.0], method="bogus")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="D = xi K.*method='state_space'"):
@@ -552,7 +553,7 @@ def test_method_errors_are_stewart_opt_errors(
     K, D, N = one_pose
     with pytest.raises(StewartOptError):
         if case == "workspace_margin":
-            workspace_margin(geo, body, legs, geo.home, method="bogus")  # type: ignore[arg-type]
+            workspace_margin(Platform(geo, body, legs), geo.home, method="bogus")  # type: ignore[arg-type]
         elif case == "impulse_response":
             impulse_response(K, D, N, np.ones(6), [0.0], method="bogus")  # type: ignore[arg-type]
         else:

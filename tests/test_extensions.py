@@ -133,26 +133,18 @@ def test_friction_and_load_need_more_or_less_damping_as_physics_says(asymmetric)
 def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     problem = so.load_problem(HYDRAULIC)
     ws = so.Workspace(problem.workspace.bounds, "sobol", 128, 1)
-    args = (problem.geometry, problem.body, problem.legs, ws, problem.limits, problem.struts, problem.extensions)
-    analysis = so.analyze_workspace(*args)
+    analysis = so.analyze_workspace(problem.platform, ws, problem.limits)
     assert analysis.criterion.startswith("Duffin") and analysis.min_margin is None
     assert analysis.model == ("hydraulic actuators", "joint friction", "static load")
-    sized = so.size_damping_scale(
-        problem.geometry,
-        problem.body,
-        problem.legs,
-        ws,
-        limits=problem.limits,
-        extensions=problem.extensions,
-        refine=False,
-    )
+    platform = so.Platform(problem.geometry, problem.body, problem.legs, extensions=problem.extensions)
+    sized = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
     assert_allclose(sized.scale_star, analysis.max_damping_scale, rtol=1e-12)
     assert_allclose(sized.damping_per_leg, sized.scale_star * problem.legs.damping, rtol=1e-12)
     # at the sized damping the decisive pose is over-damped, just below it is not
     legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.scale_star)
     for factor, expected in ((1.001, True), (0.999, False)):
         legs_f = so.Legs(problem.legs.stiffness, legs.damping * factor)
-        pose = so.analyze_pose(problem.geometry, problem.body, legs_f, sized.pose, extensions=problem.extensions)
+        pose = so.analyze_pose(platform.replace(legs=legs_f), sized.pose)
         assert pose.overdamped is expected
         assert pose.criterion.startswith("Duffin")
 
@@ -163,10 +155,9 @@ def test_scale_sizing_equals_xi_sizing_on_the_paper_model():
     problem = example_problem()
     geometry, body, legs = problem.geometry, problem.body, problem.legs
     ws = so.Workspace(problem.workspace.bounds, "sobol", 256, 1)
-    paper = so.size_damping(geometry, body, legs.stiffness, ws, refine=False)
-    scaled = so.size_damping_scale(
-        geometry, body, legs, ws, extensions=so.ModelExtensions(friction=so.model.JointFriction(0, 0)), refine=False
-    )
+    paper = so.size_damping(so.Platform(geometry, body, legs), ws, refine=False)
+    no_friction = so.ModelExtensions(friction=so.model.JointFriction(0, 0))
+    scaled = so.size_damping_scale(so.Platform(geometry, body, legs, extensions=no_friction), ws, refine=False)
     assert_allclose(scaled.scale_star * legs.xi, paper.xi_star, rtol=1e-9)
     assert_allclose(scaled.slowest_decay_rate, paper.slowest_decay_rate, rtol=1e-6)
 
@@ -316,15 +307,8 @@ def test_optimiser_and_report_on_the_extended_model(tmp_path):
 def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
     problem = so.load_problem(PNEUMATIC)
     ws = so.Workspace(problem.workspace.bounds, "sobol", 96, 4, corners=True)
-    common = so.size_damping_scale(
-        problem.geometry,
-        problem.body,
-        problem.legs,
-        ws,
-        limits=problem.limits,
-        extensions=problem.extensions,
-        refine=False,
-    )
+    platform = so.Platform(problem.geometry, problem.body, problem.legs, extensions=problem.extensions)
+    common = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
     r = so.convex.size_damping_per_leg(
         problem.geometry,
         problem.body,
@@ -338,9 +322,7 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
     assert r.fun <= np.sum(common.damping_per_leg) * (1 + 1e-6)
     legs = so.Legs(problem.legs.stiffness, np.array(r.x["damping"]))
     poses = ws.sample(problem.geometry.home)
-    scale = so.analysis.workspace_damping_scale(
-        problem.geometry, problem.body, legs, poses, extensions=problem.extensions
-    )
+    scale = so.analysis.workspace_damping_scale(platform.replace(legs=legs), poses)
     assert scale.max() <= 1.0  # Duffin's criterion agrees with the certificate at every pose
     check = so.assemble(problem.geometry, problem.body, legs, poses, extensions=problem.extensions)
     assert so.duffin_test(check.K, check.D, check.N).overdamped.all()

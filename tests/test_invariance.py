@@ -44,7 +44,17 @@ from numpy.testing import assert_allclose
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
-from stewart_opt import Geometry, Legs, Poses, RigidBody, StrutInertia, assemble, damped_spectrum, semi_regular
+from stewart_opt import (
+    Geometry,
+    Legs,
+    Platform,
+    Poses,
+    RigidBody,
+    StrutInertia,
+    assemble,
+    damped_spectrum,
+    semi_regular,
+)
 from stewart_opt.analysis import all_overdamped, natural_frequencies, overdamping_margin, workspace_margin
 
 PROPERTY = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -128,12 +138,13 @@ rotation_seeds = st.integers(0, 2**32 - 1)
 def _quantities(d: Design) -> dict[str, np.ndarray]:
     model = assemble(d.geometry, d.body, d.legs, d.poses)
     general = assemble(d.geometry, d.body, d.general_legs, d.poses)
+    platform = Platform(d.geometry, d.body, d.legs)
     return {
         "mu": natural_frequencies(model.K, model.N),
         "lam": damped_spectrum(general.K, general.D, general.N).eigenvalues,
         "lam_proportional": damped_spectrum(model.K, model.D, model.N).eigenvalues,
         "margin": overdamping_margin(model.K, model.N, d.xi),
-        "workspace": np.array(workspace_margin(d.geometry, d.body, d.legs, d.poses, method="numpy").min_margin),
+        "workspace": np.array(workspace_margin(platform, d.poses, method="numpy").min_margin),
     }
 
 
@@ -298,8 +309,9 @@ def test_numba_and_numpy_workspace_margin_agree(
 ) -> None:
     size = d.geometry.scale
     poses = _poses_near(d.geometry.home, size, np.random.default_rng(seed), n_poses)
-    fast = workspace_margin(d.geometry, d.body, d.legs, poses, struts=struts, method="numba")
-    slow = workspace_margin(d.geometry, d.body, d.legs, poses, struts=struts, method="numpy")
+    platform = Platform(d.geometry, d.body, d.legs, struts)
+    fast = workspace_margin(platform, poses, method="numba")
+    slow = workspace_margin(platform, poses, method="numpy")
     assert (fast.method, slow.method) == ("numba", "numpy")
     # rtol 1e-12 on the margin, with an absolute floor relative to xi^2 mu_min^2 since
     # the margin itself may be close to zero.
@@ -318,9 +330,9 @@ def test_numba_and_numpy_workspace_margin_agree(
     mu2 = natural_frequencies(model.K, model.N)[:, 0] ** 2
     middle = np.sort(mu2)[n_poses // 2 - 1 : n_poses // 2 + 1]
     xi = 2.0 / np.sqrt(np.sqrt(middle[0] * middle[1]))
-    legs = d.legs.with_xi(xi)
-    first_fast = all_overdamped(d.geometry, d.body, legs, poses, struts=struts, method="numba")
-    first_slow = all_overdamped(d.geometry, d.body, legs, poses, struts=struts, method="numpy")
+    platform = platform.replace(legs=d.legs.with_xi(xi))
+    first_fast = all_overdamped(platform, poses, method="numba")
+    first_slow = all_overdamped(platform, poses, method="numpy")
     expected = int(np.flatnonzero(xi**2 * mu2 - 4.0 <= 0)[0])
     assert first_slow.first_failure == expected
     assert first_fast.first_failure == expected

@@ -79,7 +79,7 @@ def test_cubic_overdamped_exactly_above_xi_star(cube, factor, overdamped):
     # The raw matrix test of the paper agrees, by Cholesky and by Patterson-Lipkin.
     M = xi**2 * model.K[0] - 4 * model.N[0]
     assert bool(so.analysis.eigenstiffnesses(M).positive_definite) == overdamped
-    assert bool(so.analysis.all_overdamped(geometry, body, legs, geometry.home)) == overdamped
+    assert bool(so.analysis.all_overdamped(so.Platform(geometry, body, legs), geometry.home)) == overdamped
     damped = so.damped_spectrum(model.K, model.D, model.N).eigenvalues[0]
     oscillation = np.abs(damped.imag).max() / np.abs(damped).max()
     assert oscillation < 1e-9 if overdamped else oscillation > 1e-3

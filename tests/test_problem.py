@@ -58,11 +58,11 @@ def test_cubic_file_reproduces_closed_forms():
     k, a, m = 4.0e6, 0.5, 12.0
     I = np.array([0.30, 0.36, 0.50])
     mu2 = np.sort([2 * k / m] * 3 + [k * a**2 / (2 * I[0]), k * a**2 / (2 * I[1]), 2 * k * a**2 / I[2]])
-    pa = so.analyze_pose(p.geometry, p.body, p.legs, p.pose)
+    pa = so.analyze_pose(p.platform, p.pose)
     assert_allclose(pa.mu, np.sqrt(mu2), rtol=1e-12)
     assert_allclose(pa.min_xi_overdamped, 2 / np.sqrt(mu2[0]), rtol=1e-12)
     assert pa.margin < 0 and pa.eigenstiffness_signature != (3, 3)  # xi = 2 ms is under-damped here
-    over = so.analyze_pose(p.geometry, p.body, p.legs.with_xi(1.01 * pa.min_xi_overdamped), p.pose)
+    over = so.analyze_pose(p.platform.replace(legs=p.legs.with_xi(1.01 * pa.min_xi_overdamped)), p.pose)
     assert over.margin > 0 and over.eigenstiffness_signature == (3, 3)
 
 
@@ -201,7 +201,7 @@ def test_bad_input_names_file_key_and_fix(tmp_path, text, expected):
     path = write(tmp_path, text)
     with pytest.raises(so.errors.StewartOptError) as info:
         p = so.load_problem(path)
-        so.analyze_workspace(p.geometry, p.body, p.legs, p.require_workspace(), p.limits)
+        so.analyze_workspace(so.Platform(p.geometry, p.body, p.legs), p.require_workspace(), p.limits)
     message = str(info.value)
     assert message.startswith(str(path)) or "workspace poses break" in message
     for part in expected:

@@ -20,7 +20,8 @@ PROBLEMS = [example_path(), *sorted((ROOT / "problems").glob("*.toml"))]
 def feasible_poses(problem, samples):
     ws = problem.require_workspace()
     box = so.Workspace(ws.bounds, "sobol", samples, ws.seed)
-    return so.analyze_workspace(problem.geometry, problem.body, problem.legs, box, problem.limits).poses
+    paper = so.Platform(problem.geometry, problem.body, problem.legs)  # the paper's model, as the LMIs below
+    return so.analyze_workspace(paper, box, problem.limits).poses
 
 
 @pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])

@@ -22,7 +22,7 @@ def test_refinement_never_reports_a_pose_better_than_the_worst_sample(problem):
     p, ws = problem
     for seed in range(3):
         w = so.Workspace(ws.bounds, "random", 128, seed=seed)
-        worst, poses, mu, _ = so.analysis.refine_worst_pose(p.geometry, p.body, p.legs, w, limits=p.limits)
+        worst, poses, mu, _ = so.analysis.refine_worst_pose(p.platform, w, limits=p.limits)
         assert worst.mu_min <= mu[:, 0].min()
         assert worst.sampled_mu_min == mu[:, 0].min()
         assert worst.refined and worst.lowering >= 0
@@ -35,7 +35,7 @@ def test_refinement_never_reports_a_pose_better_than_the_worst_sample(problem):
 
 def test_size_damping_is_the_threshold(problem):
     p, ws = problem
-    r = so.size_damping(p.geometry, p.body, p.legs.stiffness, ws, limits=p.limits, safety_factor=1.3)
+    r = so.size_damping(p.platform, ws, limits=p.limits, safety_factor=1.3)
     assert_allclose(r.xi_star, 2 / r.worst.mu_min, rtol=1e-14)
     assert_allclose(r.damping_per_leg, r.xi_star * p.legs.stiffness, rtol=1e-14)
     assert_allclose(r.damping_ratios.min(), 1.0, rtol=1e-12)
@@ -46,7 +46,7 @@ def test_size_damping_is_the_threshold(problem):
         samples = ws.sample(p.geometry.home)
         ok = so.model.check_limits(p.geometry, samples, p.limits).ok
         both = so.Poses.concatenate([samples[np.flatnonzero(ok)], r.worst.pose])
-        assert bool(so.analysis.all_overdamped(p.geometry, p.body, legs, both)) == expect
+        assert bool(so.analysis.all_overdamped(p.platform.replace(legs=legs), both)) == expect
     assert r.worst.mu_min <= r.worst.sampled_mu_min
     factors = [row["safety_factor"] for row in r.table]
     assert 1.3 in factors and factors == sorted(factors)
@@ -68,11 +68,11 @@ def test_slowest_decay_rate_matches_the_eigenvalues(problem):
 def test_explicit_poses_are_not_refined():
     p = so.load_problem(__file__.replace("test_sizing.py", "data/cubic-centred.toml"))
     poses = p.require_workspace().sample(p.geometry.home)[:5]
-    r = so.size_damping(p.geometry, p.body, p.legs.stiffness, so.Workspace(poses=poses))
+    r = so.size_damping(p.platform, so.Workspace(poses=poses))
     assert not r.worst.refined and r.worst.lowering == 0
 
 
 def test_safety_factor_below_one_is_an_error(problem):
     p, ws = problem
     with pytest.raises(so.errors.OptionError, match=">= 1"):
-        so.size_damping(p.geometry, p.body, p.legs.stiffness, ws, safety_factor=0.8)
+        so.size_damping(p.platform, ws, safety_factor=0.8)
