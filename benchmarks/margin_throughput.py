@@ -49,11 +49,12 @@ def main() -> None:
 
     ex = example_platform(samples=args.poses, seed=0)
     g, body, legs, poses = ex.geometry, ex.body, ex.legs, ex.workspace
+    platform = so.Platform(g, body, legs)
     P = len(poses)
 
     # warm-up: JIT compile (cached on disk after the first run)
-    so.workspace_margin(g, body, legs, poses[:100])
-    so.analysis.all_overdamped(g, body, legs, poses[:100])
+    so.workspace_margin(platform, poses[:100])
+    so.analysis.all_overdamped(platform, poses[:100])
 
     # baseline: per-pose scipy eigh on ready-made K and N
     sub = poses[: args.loop_poses]
@@ -67,24 +68,24 @@ def main() -> None:
     t_loop = best_time(loop, 2) / len(sub)
     loop_rate = 1.0 / t_loop
 
-    fast = so.workspace_margin(g, body, legs, poses, method="numba")
-    slow = so.workspace_margin(g, body, legs, poses, method="numpy")
+    fast = so.workspace_margin(platform, poses, method="numba")
+    slow = so.workspace_margin(platform, poses, method="numpy")
     assert fast.worst_index == slow.worst_index and np.isclose(fast.min_margin, slow.min_margin, rtol=1e-12)
-    t_fast = best_time(lambda: so.workspace_margin(g, body, legs, poses, method="numba"), args.repeat)
-    t_numpy = best_time(lambda: so.workspace_margin(g, body, legs, poses, method="numpy"), 2)
+    t_fast = best_time(lambda: so.workspace_margin(platform, poses, method="numba"), args.repeat)
+    t_numpy = best_time(lambda: so.workspace_margin(platform, poses, method="numpy"), 2)
 
     # yes/no: make every pose over-damped so the check must scan the whole batch
-    safe = legs.with_xi(1.01 * fast.xi_star)
-    assert so.analysis.all_overdamped(g, body, safe, poses)
-    t_check = best_time(lambda: so.analysis.all_overdamped(g, body, safe, poses), args.repeat)
+    safe = platform.replace(legs=legs.with_xi(1.01 * fast.xi_star))
+    assert so.analysis.all_overdamped(safe, poses)
+    t_check = best_time(lambda: so.analysis.all_overdamped(safe, poses), args.repeat)
 
     # Duffin's least factor (golden section over batched eigvalsh): the general criterion
-    ext = so.ModelExtensions(friction=so.model.JointFriction(0.0, 0.0))
+    rubbing = platform.replace(extensions=so.ModelExtensions(friction=so.model.JointFriction(0.0, 0.0)))
     few = poses[: max(1, P // 10)]
-    scale = so.analysis.workspace_damping_scale(g, body, legs, few, extensions=ext)
-    reference = so.workspace_margin(g, body, legs, few, method="numpy").xi_star
+    scale = so.analysis.workspace_damping_scale(rubbing, few)
+    reference = so.workspace_margin(platform, few, method="numpy").xi_star
     assert np.isclose(scale.max() * legs.xi, reference, rtol=1e-9)  # = xi*/xi when D = xi K
-    t_duffin = best_time(lambda: so.analysis.workspace_damping_scale(g, body, legs, few, extensions=ext), 2)
+    t_duffin = best_time(lambda: so.analysis.workspace_damping_scale(rubbing, few), 2)
     # its per-pose baseline: scipy's bounded scalar minimiser over lambda of lambda_max(lambda N + K/lambda; D)
     md = so.assemble(g, body, legs, few[:300])
 

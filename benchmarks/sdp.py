@@ -92,7 +92,7 @@ def lmi_tables() -> None:
         r = so.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
         t_sdp = time.perf_counter() - t0
         t0 = time.perf_counter()
-        so.analysis.workspace_mu_min(p.geometry, p.body, p.legs, poses)
+        so.analysis.workspace_mu_min(p.platform, poses)
         t_closed = time.perf_counter() - t0
         print(
             f"{P:>8} {r.poses_used:>10} {r.iterations:>7} {t_sdp:>9.3f}s {t_closed:>11.4f}s {r.discrepancy:>12.1e}"
@@ -103,7 +103,7 @@ def lmi_tables() -> None:
         q = so.load_problem(path)
         qw = q.require_workspace()
         box = so.Workspace(qw.bounds, "sobol", 200, qw.seed)
-        poses = so.analyze_workspace(q.geometry, q.body, q.legs, box, q.limits).poses
+        poses = so.analyze_workspace(so.Platform(q.geometry, q.body, q.legs), box, q.limits).poses
         t0 = time.perf_counter()
         r = so.convex.allocate_stiffness(q.geometry, q.body, poses, budget=float(np.sum(q.legs.stiffness)))
         print(
