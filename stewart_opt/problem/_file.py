@@ -305,6 +305,16 @@ class Problem:
         return self.workspace
 
 
+#: No number in a problem file is larger than this in magnitude (SI units): beyond it a value
+#: is a slip, and the arithmetic on it (a bore squared, a stiffness summed) overflows.
+MAX_MAGNITUDE = 1e30
+
+
+def _printable(name: str) -> str:
+    """A key or section name as it can be printed on one line (control characters escaped)."""
+    return name if name.isprintable() else repr(name)[1:-1]
+
+
 class _Section:
     """Typed access to one table of the file, with errors that name file, section and key."""
 
@@ -318,8 +328,8 @@ class _Section:
         self.data: dict[str, Any] = data
 
     def where(self, key: str | None) -> str:
-        section = f"[{self.name}]" if self.name else "top level"
-        return f"{self.source}: {section}" + (f" {key}" if key else "")
+        section = f"[{_printable(self.name)}]" if self.name else "top level"
+        return f"{self.source}: {section}" + (f" {_printable(key)}" if key else "")
 
     def error(self, key: str | None, message: str) -> ProblemFileError:
         return ProblemFileError(f"{self.where(key)}: {message}")
@@ -369,9 +379,14 @@ class _Section:
                 hint = "; write the number without quotes" if isinstance(item, str) and _is_float(item) else ""
                 raise self.error(key, f"{entry}{_toml(item)} is {_kind(item)}: expected {expected}{hint}")
             try:
-                return float(item)
+                number = float(item)
             except OverflowError:
                 return math.inf if item > 0 else -math.inf
+            if math.isfinite(number) and abs(number) > MAX_MAGNITUDE:
+                entry = f"entry {''.join(f'[{i}]' for i in index)} = " if index else "= "
+                beyond = f"is beyond any physical value (above {MAX_MAGNITUDE:.0e}): check the units"
+                raise self.error(key, f"{entry}{_toml(item)} {beyond}")
+            return number
 
         return walk(value, ())
 
@@ -1015,6 +1030,32 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     )
 
 
+#: The largest problem file read, bytes: a problem file is a few kB; a path such as
+#: /dev/zero or a multi-gigabyte file by mistake must not fill the memory.
+MAX_PROBLEM_BYTES = 16 * 2**20
+
+
+def _read_problem_text(path: Path) -> str:
+    """The file's text (UTF-8, a byte-order mark allowed), at most :data:`MAX_PROBLEM_BYTES`."""
+    if path.is_dir():
+        raise ProblemFileError(f"{path}: is a folder, not a problem file: give the path of a .toml file")
+    try:
+        with path.open("rb") as f:
+            raw = f.read(MAX_PROBLEM_BYTES + 1)
+    except FileNotFoundError:
+        raise ProblemFileError(f"{path}: no such file: check the path") from None
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
+    if len(raw) > MAX_PROBLEM_BYTES:
+        raise ProblemFileError(
+            f"{path}: is larger than {MAX_PROBLEM_BYTES // 2**20} MiB, which no problem file is: check the path"
+        )
+    try:
+        return raw.decode("utf-8-sig")  # a byte-order mark, as some editors write, is read
+    except UnicodeDecodeError as exc:
+        raise ProblemFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
+
+
 def load_problem(path: str | Path) -> Problem:
     """Read and validate a problem file.
 
@@ -1025,14 +1066,11 @@ def load_problem(path: str | Path) -> Problem:
         message names the file, the key and the fix.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ProblemFileError(f"{path}: no such file: check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProblemFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
+    text = _read_problem_text(path)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ProblemFileError(f"{path}: is not valid TOML ({exc}): check the syntax") from None
+    except RecursionError:  # tomllib recurses per level of nested arrays and inline tables
+        raise ProblemFileError(f"{path}: nests arrays or tables too deeply to be a problem file") from None
     return parse_problem(data, str(path), text, path)

@@ -1,0 +1,132 @@
+"""Any file as a problem file: a valid analysis or a StewartOptError, never another exception."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import stewart_opt as so
+from stewart_opt.cli import main
+from stewart_opt.errors import StewartOptError
+
+ROOT = Path(__file__).resolve().parent.parent
+PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
+BASE = [tomllib.loads(p.read_text()) for p in PROBLEMS]
+
+# TOML values of every kind, small and absurd: what a careless edit or a hostile file holds
+scalars = st.one_of(
+    st.booleans(),
+    st.integers(min_value=-(2**63), max_value=2**63 - 1),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.sampled_from([0.0, -0.0, 1e-300, 1e300, -1.0, 6, 0.5]),
+    st.text(max_size=12),
+)
+values = st.recursive(
+    scalars,
+    lambda inner: st.one_of(st.lists(inner, max_size=7), st.dictionaries(st.text(max_size=6), inner, max_size=4)),
+    max_leaves=20,
+)
+
+
+def _paths(data: dict, prefix: tuple = ()) -> list[tuple]:
+    """Every key path of a nested dictionary (tables and their keys)."""
+    out = []
+    for key, value in data.items():
+        out.append((*prefix, key))
+        if isinstance(value, dict):
+            out += _paths(value, (*prefix, key))
+    return out
+
+
+@st.composite
+def edited_problems(draw: st.DrawFn) -> dict:
+    """A bundled problem with a few keys replaced by arbitrary values, deleted or added."""
+    data = draw(st.sampled_from(BASE))
+    data = tomllib.loads(tomli_w.dumps(data))  # a deep copy
+    for _ in range(draw(st.integers(1, 3))):
+        paths = _paths(data)
+        path = draw(st.sampled_from(paths))
+        table = data
+        for key in path[:-1]:
+            table = table[key]
+        action = draw(st.sampled_from(["replace", "delete", "add"]))
+        if action == "replace":
+            table[path[-1]] = draw(values)
+        elif action == "delete":
+            del table[path[-1]]
+        else:
+            table[draw(st.text(min_size=1, max_size=8))] = draw(values)
+    return data
+
+
+def _analyse(path: Path) -> None:
+    """What the CLI's analyze does, from Python: parse, then analyse at the pose and over the workspace."""
+    problem = so.load_problem(path)
+    so.analyze_pose(problem.platform, problem.pose)
+    if problem.workspace is not None:
+        so.analyze_workspace(problem.platform, problem.workspace, problem.limits)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=edited_problems())
+def test_any_edit_of_a_problem_file_is_an_analysis_or_one_clear_error(data, tmp_path):
+    path = tmp_path / "edited.toml"
+    path.write_text(tomli_w.dumps(data))
+    with np.errstate(all="raise"):  # a numpy warning on the way is a bug too
+        try:
+            _analyse(path)
+        except StewartOptError as exc:
+            assert str(exc) and "\n" not in str(exc).strip(), str(exc)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(raw=st.one_of(st.binary(max_size=400), st.text(max_size=400).map(str.encode)))
+def test_any_bytes_as_a_problem_file_are_one_clear_error(raw, tmp_path):
+    path = tmp_path / "bytes.toml"
+    path.write_bytes(raw)
+    with pytest.raises(StewartOptError):
+        _analyse(path)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(data=edited_problems())
+def test_the_cli_prints_one_line_for_any_edit(data, tmp_path, capsys):
+    path = tmp_path / "edited.toml"
+    path.write_text(tomli_w.dumps(data))
+    status = main(["analyze", str(path), "--workspace", "--json"])
+    err = capsys.readouterr().err
+    assert status in (0, 2)
+    if status == 2:
+        assert err.count("\n") == 1 and err.startswith("stewart-opt: error: "), err
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        (None, "larger than 16 MiB"),  # /dev/zero
+        ("a = " + "[" * 50_000 + "]" * 50_000, "too deeply"),
+        ("\ufeff", "no \\[geometry\\]|missing|geometry"),  # a byte-order mark alone: read, then named as empty
+    ],
+)
+def test_absurd_files_are_refused_in_one_line(content, match, tmp_path, capsys):
+    if content is None:
+        path = Path("/dev/zero")
+    else:
+        path = tmp_path / "absurd.toml"
+        path.write_text(content, encoding="utf-8")
+    with pytest.raises(StewartOptError, match=match):
+        so.load_problem(path)
+    assert main(["analyze", str(path)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_a_byte_order_mark_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + PROBLEMS[0].read_bytes())
+    assert so.load_problem(path).name == so.load_problem(PROBLEMS[0]).name
