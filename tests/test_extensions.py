@@ -136,7 +136,7 @@ def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     analysis = so.analyze_workspace(problem.platform, ws, problem.limits)
     assert analysis.criterion.startswith("Duffin") and analysis.min_margin is None
     assert analysis.model == ("hydraulic actuators", "joint friction", "static load")
-    platform = so.Platform(problem.geometry, problem.body, problem.legs, extensions=problem.extensions)
+    platform = problem.platform
     sized = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
     assert_allclose(sized.scale_star, analysis.max_damping_scale, rtol=1e-12)
     assert_allclose(sized.damping_per_leg, sized.scale_star * problem.legs.damping, rtol=1e-12)
