@@ -428,6 +428,8 @@ def impulse_response(
     if t.ndim != 1:
         raise ShapeError(f"times: expected a 1-D array of seconds, got shape {t.shape}")
     t = as_float_array("times", t, (None,))
+    if t.size == 0:
+        raise ShapeError("times: no times given; give at least one time in s, e.g. numpy.linspace(0, 1, 200)")
     if np.any(t < 0):
         raise ShapeError(
             f"times: {float(t[t < 0][0])!r} s is negative; give non-negative times from the instant of the impulse"

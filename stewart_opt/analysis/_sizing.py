@@ -96,6 +96,22 @@ class RefinedWorkspace(NamedTuple):
     """Sampled poses left out by the limits."""
 
 
+#: The largest safety factor on the least damping: beyond, no damper is built (and the
+#: margin ``4 (f^2 - 1)`` overflows long before a float does).
+MAX_SAFETY_FACTOR = 1e3
+
+
+def _check_safety_factor(safety_factor: float, what: str) -> None:
+    if (
+        isinstance(safety_factor, bool)
+        or not isinstance(safety_factor, int | float | np.integer | np.floating)
+        or not 1 <= safety_factor <= MAX_SAFETY_FACTOR
+    ):
+        raise OptionError(
+            f"safety_factor = {safety_factor!r}: give a factor from 1 to {MAX_SAFETY_FACTOR:g} on {what}"
+        )
+
+
 @takes_platform("geometry", "body", "legs", "workspace")
 def refine_worst_pose(
     platform: Platform,
@@ -311,8 +327,7 @@ def size_damping(
     refine : bool
         Refine the worst samples with a local search inside the workspace box.
     """
-    if not np.isfinite(safety_factor) or safety_factor < 1:
-        raise OptionError(f"safety_factor = {safety_factor!r}: give a factor >= 1 on the minimum xi")
+    _check_safety_factor(safety_factor, "the minimum xi")
     if platform.extensions is not None:
         raise OptionError(
             f"size_damping sizes xi = delta/k on the paper's model, and this platform's model adds "
@@ -474,8 +489,7 @@ def size_damping_scale(
     every pose. With ``D = xi K`` and no extension it equals ``xi* / xi`` of
     :func:`size_damping`, which the tests check.
     """
-    if not np.isfinite(safety_factor) or safety_factor < 1:
-        raise OptionError(f"safety_factor = {safety_factor!r}: give a factor >= 1 on the least damping")
+    _check_safety_factor(safety_factor, "the least damping")
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
     geometry, body, legs = platform.geometry, platform.body, platform.legs
