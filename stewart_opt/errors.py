@@ -25,6 +25,9 @@ __all__ = [
     "RunFolderError",
     "StudyError",
     "StorageUnavailableError",
+    "NotAJournalError",
+    "WriteError",
+    "StewartOptWarning",
 ]
 
 
@@ -122,3 +125,19 @@ class StudyError(StewartOptError, ValueError):
 
 class StorageUnavailableError(StewartOptError, ConnectionError):
     """The study's database could not be reached, even after retrying with backoff."""
+
+
+class NotAJournalError(StudyError):
+    """A file given as a journal storage holds something else (or a record in its middle is
+    broken), so it is refused rather than read as an empty study."""
+
+
+class WriteError(StewartOptError, OSError):
+    """A run's file could not be written (a full disk, a file-size limit, a quota). The run
+    stops; every trial finished before it is kept, and the same command resumes."""
+
+
+class StewartOptWarning(UserWarning):
+    """Something was repaired or adjusted on the way, and the user should know (the CLI
+    prints it as one ``note:`` line)."""
+

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -18,7 +19,7 @@ import numpy as np
 
 from .. import __version__
 from ..analysis._sizing import REFINE_STARTS
-from ..errors import OptionError, StewartOptError, StorageUnavailableError
+from ..errors import OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError
 from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
@@ -761,6 +762,17 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_note(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+    """Print the package's own warnings (something repaired on the way) as one ``note:`` line."""
+    if issubclass(category, StewartOptWarning):
+        print(f"stewart-opt: note: {' '.join(str(message).split())}", file=sys.stderr)
+    else:
+        _SHOW_WARNING(message, category, *args, **kwargs)
+
+
+_SHOW_WARNING = warnings.showwarning
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -771,7 +783,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
-        return int(args.func(args))
+        with warnings.catch_warnings():
+            warnings.showwarning = _show_note
+            return int(args.func(args))
     except StorageUnavailableError as exc:
         print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 4  # the database is gone: the same command later rejoins

@@ -8,14 +8,17 @@ or using an RDB is retried with exponential backoff; messages never show a passw
 
 from __future__ import annotations
 
+import contextlib
+import json
 import re
 import time
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 from .._imports import available, optional
-from ..errors import OptionError, StewartOptError, StorageUnavailableError
+from ..errors import NotAJournalError, OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError
 
 __all__ = ["open_storage", "redact_url", "DEFAULT_HEARTBEAT_INTERVAL", "DEFAULT_MAX_RETRY", "DEFAULT_RETRY_TIMEOUT"]
 
@@ -102,6 +105,105 @@ def _secrets(url: str) -> set[str]:
 def _is_journal(url: str) -> bool:
     """A journal file: a path (no ``scheme://``) ending in ``.journal`` or ``.log``."""
     return "://" not in url and url.endswith((".journal", ".log"))
+
+
+#: Seconds after which a journal's lock file is taken as left by a killed process: a
+#: writer holds it for the milliseconds of one append.
+STALE_LOCK_AGE = 5.0
+
+
+def check_journal(path: str | Path) -> None:
+    """Refuse a file that is not an Optuna journal; set aside a torn last record.
+
+    A journal is one JSON record per line. A process killed while appending (or a full
+    disk) can leave its last line incomplete; Optuna then appends the next record onto
+    it and the study can no longer be read. Here such a tail is moved to a side file
+    (``<journal>.torn-<n>``), with a :class:`~stewart_opt.errors.StewartOptWarning`, so
+    the study opens with every complete record. A lock file older than
+    :data:`STALE_LOCK_AGE` seconds was left by a killed process and is removed, so the
+    next run does not wait out Optuna's 30-second grace period. A missing or empty file
+    is a new journal.
+
+    Raises
+    ------
+    NotAJournalError
+        The path is a folder or a device, or a line other than the last is not a journal
+        record (the file is something else, or was edited by hand).
+    """
+    path = Path(path)
+    _remove_stale_lock(path)
+    if not path.exists():
+        return
+    if not path.is_file():
+        raise NotAJournalError(f"{path} is not a file: give a journal file path (or a folder's study.journal)")
+    try:
+        with path.open("rb") as f:
+            data = f.read()
+    except OSError as exc:
+        raise OptionError(f"cannot read the journal file {path}: {exc.strerror or exc}") from None
+    lines = data.split(b"\n")
+    tail = lines.pop()  # what follows the last newline: empty when the last record is whole
+    for number, line in enumerate(lines, start=1):
+        if not _is_record(line):
+            what = "holds no Optuna journal" if number == 1 else f"has a broken record on line {number}"
+            raise NotAJournalError(
+                f"{path} {what}: it is not a study journal; give another --storage (or move the file away)"
+            )
+    if tail:
+        _set_aside(path, len(data) - len(tail), tail, first=not lines)
+
+
+def _is_record(line: bytes) -> bool:
+    try:
+        record = json.loads(line)
+    except (ValueError, RecursionError):
+        return False
+    return isinstance(record, dict) and "op_code" in record
+
+
+def _set_aside(path: Path, keep: int, tail: bytes, first: bool) -> None:
+    """Cut the journal at byte ``keep`` and keep the torn ``tail`` in a side file."""
+    from optuna.storages.journal import JournalFileSymlinkLock
+
+    if first and not _is_record(tail):
+        if not tail.lstrip().startswith(b"{"):
+            raise NotAJournalError(
+                f"{path} holds no Optuna journal: it is not a study journal; give another --storage "
+                "(or move the file away)"
+            )
+    lock = JournalFileSymlinkLock(str(path), grace_period=int(STALE_LOCK_AGE))
+    lock.acquire()  # a writer appending right now finishes its record first
+    try:
+        with path.open("rb") as f:
+            data = f.read()
+        if data.endswith(b"\n") or len(data) < keep:  # the record was being written, and now is whole
+            return
+        n = 1
+        while (side := path.with_name(f"{path.name}.torn-{n}")).exists():
+            n += 1
+        side.write_bytes(data[keep:])
+        with path.open("r+b") as f:
+            f.truncate(keep)
+    finally:
+        lock.release()
+    records = data[:keep].count(b"\n")
+    warnings.warn(
+        f"{path}: its last record was incomplete (a run killed while writing, or a full disk); it is kept in "
+        f"{side.name} and the study opens with its {records} complete records",
+        StewartOptWarning,
+        stacklevel=3,
+    )
+
+
+def _remove_stale_lock(path: Path) -> None:
+    lock = path.with_name(path.name + ".lock")
+    try:
+        age = time.time() - lock.lstat().st_mtime
+    except OSError:
+        return
+    if age > STALE_LOCK_AGE:
+        with contextlib.suppress(OSError):
+            lock.unlink()
 
 
 def _sqlalchemy_url(url: str) -> str:
@@ -201,6 +303,7 @@ def open_storage(
     if _is_journal(url):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 
+        check_journal(url)
         try:
             return JournalStorage(JournalFileBackend(url))
         except OSError as exc:
