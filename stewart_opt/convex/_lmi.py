@@ -15,6 +15,9 @@ answer is checked afterwards with an eigenvalue computation over all the poses.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -23,7 +26,15 @@ from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
 from ..errors import OptionError
 from ..model._geometry import Geometry, leg_lines
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._matrices import (
+    Legs,
+    ModelExtensions,
+    ModelMatrices,
+    RigidBody,
+    StrutInertia,
+    assemble,
+    damping_matrix,
+)
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace
 from ._solve import Scales, SDPResult, _cvxpy, _scales, _solve, _verdict
@@ -207,6 +218,34 @@ def allocate_damping(
     k = per_leg("stiffness", stiffness)
     scales = _scales(geometry, body, k)
     m = assemble(geometry, body, Legs(k, np.zeros(6)), poses, struts, extensions)
+    start = _proportional_start(geometry, body, k, poses, m, struts=struts, extensions=extensions, solver=solver)
+    if isinstance(start, SDPResult):
+        return start  # the proportional LMI gave no answer to start from
+    delta, nu, kept = start
+    lmi = _damping_lmi(m, scales)
+    search = _DampingSearch(delta, nu, kept, [float(np.sum(delta))])
+    for _ in range(max_iterations):
+        if not _damping_step(cp, lmi, search, margin=margin, rtol=rtol, solver=solver):
+            break
+    return _damping_result(lmi, search, solver, len(poses))
+
+
+def _proportional_start(
+    geometry: Geometry,
+    body: RigidBody,
+    k: NDArray[np.float64],
+    poses: Poses,
+    m: ModelMatrices,
+    *,
+    struts: StrutInertia | None,
+    extensions: ModelExtensions | None,
+    solver: str,
+) -> SDPResult | tuple[NDArray[np.float64], NDArray[np.float64], tuple[int, str]]:
+    """The start of :func:`allocate_damping`: proportional damping, its certificates and status.
+
+    Returns ``(delta, nu, (status, message))``, or :func:`min_damping_lmi`'s result when
+    that SDP gives no answer (paper's model only).
+    """
     F = m.D  # joint friction: damping that is there whatever the legs' dampers
     if extensions is None or extensions.empty:
         base = min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
@@ -214,47 +253,89 @@ def allocate_damping(
             return base
         start: tuple[int, str] = (base.status, f"{base.message} (proportional damping from the LMI)")
         xi0 = base.fun * (1 + 1e-6)
-        delta = xi0 * k
-        nu = np.full(len(poses), -2.0 / xi0)
-    else:
-        s_star = float(damping_scale(m.K, damping_matrix(m.lines, k), m.N, F).scale.max())
-        if not np.isfinite(s_star):
-            raise OptionError("no damping of the legs over-damps these poses: check the model")
-        delta = s_star * (1 + 1e-6) * k
-        nu = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N).best_nu
-        start = (0, "proportional damping at Duffin's least factor")
+        return xi0 * k, np.full(len(poses), -2.0 / xi0), start
+    s_star = float(damping_scale(m.K, damping_matrix(m.lines, k), m.N, F).scale.max())
+    if not np.isfinite(s_star):
+        raise OptionError("no damping of the legs over-damps these poses: check the model")
+    delta = s_star * (1 + 1e-6) * k
+    nu = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N).best_nu
+    return delta, nu, (0, "proportional damping at Duffin's least factor")
+
+
+@dataclass(frozen=True, eq=False)
+class _DampingLMI:
+    """The data of :func:`allocate_damping`'s LMIs: the model at its poses and its scaled forms."""
+
+    m: ModelMatrices
+    F: NDArray[np.float64]  # joint friction damping, N s/m
+    Kh: NDArray[np.float64]
+    Nh: NDArray[np.float64]
+    Fh: NDArray[np.float64]
+    outer: NDArray[np.float64]  # (6, P, 6, 6): each leg's scaled line, squared
+    time: float  # the time scale, s
+    damping_unit: float  # N s/m
+
+
+def _damping_lmi(m: ModelMatrices, scales: Scales) -> _DampingLMI:
+    """The model's forms in the units of ``scales``."""
+    F = m.D
     Kh, Nh = scales.stiffness_form(m.K), scales.inertia_form(m.N)
     Fh = scales.stiffness_form(F) / scales.time
     Wh = scales.lines(m.lines)
     outer = np.einsum("pia,pib->ipab", Wh, Wh)
-    damping_unit = scales.stiffness * scales.time  # N s/m
-    history = [float(np.sum(delta))]
-    status, message, iterations = 0, "optimal", 0
-    kept = start  # the status of the answer in hand (a later failed solve keeps it)
-    for _ in range(max_iterations):
-        nuh = nu * scales.time  # dimensionless certificates
-        dh = cp.Variable(6, nonneg=True)
-        fixed = np.broadcast_to(nuh[:, None, None] ** 2, Nh.shape) * Nh + nuh[:, None, None] * Fh + Kh
-        linear = sum(dh[i] * (nuh[:, None, None] * outer[i]) for i in range(6))
-        constraint = -(fixed + linear) - margin * Nh >> 0
-        problem = cp.Problem(cp.Minimize(cp.sum(dh)), [constraint])
-        status, message = _solve(problem, solver)
-        iterations += 1
-        if status >= 2 or dh.value is None:
-            break
-        new = np.clip(dh.value, 0.0, None) * damping_unit
-        check = duffin_test(m.K, damping_matrix(m.lines, new) + F, m.N)
-        if not check.overdamped.all():
-            break  # rounding left a pose uncertified: keep the last certified answer
-        delta = new
-        kept = (status, message)
-        history.append(float(np.sum(delta)))
-        nu = np.where(np.isfinite(check.best_nu), check.best_nu, nu)
-        if history[-2] - history[-1] <= rtol * history[-2]:
-            break
-    final = duffin_test(m.K, damping_matrix(m.lines, delta) + F, m.N)
+    return _DampingLMI(m, F, Kh, Nh, Fh, outer, scales.time, scales.stiffness * scales.time)
+
+
+@dataclass
+class _DampingSearch:
+    """The alternation of :func:`allocate_damping` so far."""
+
+    delta: NDArray[np.float64]  # the last certified damping, N s/m
+    nu: NDArray[np.float64]  # every pose's certificate, 1/s
+    kept: tuple[int, str]  # the status of delta (a later failed solve keeps it)
+    history: list[float]  # the total of each certified delta
+    status: int = 0  # the last solve's
+    message: str = "optimal"
+    iterations: int = 0
+
+
+def _damping_step(
+    cp: Any, lmi: _DampingLMI, search: _DampingSearch, *, margin: float, rtol: float, solver: str
+) -> bool:
+    """One alternation: the LMI in ``delta`` at the current ``nu``, then the best ``nu`` for its answer.
+
+    Updates ``search`` and returns whether to go on.
+    """
+    nuh = search.nu * lmi.time  # dimensionless certificates
+    dh = cp.Variable(6, nonneg=True)
+    fixed = np.broadcast_to(nuh[:, None, None] ** 2, lmi.Nh.shape) * lmi.Nh + nuh[:, None, None] * lmi.Fh + lmi.Kh
+    linear = sum(dh[i] * (nuh[:, None, None] * lmi.outer[i]) for i in range(6))
+    constraint = -(fixed + linear) - margin * lmi.Nh >> 0
+    problem = cp.Problem(cp.Minimize(cp.sum(dh)), [constraint])
+    search.status, search.message = _solve(problem, solver)
+    search.iterations += 1
+    if search.status >= 2 or dh.value is None:
+        return False
+    new = np.clip(dh.value, 0.0, None) * lmi.damping_unit
+    m = lmi.m
+    check = duffin_test(m.K, damping_matrix(m.lines, new) + lmi.F, m.N)
+    if not check.overdamped.all():
+        return False  # rounding left a pose uncertified: keep the last certified answer
+    search.delta = new
+    search.kept = (search.status, search.message)
+    history = search.history
+    history.append(float(np.sum(new)))
+    search.nu = np.where(np.isfinite(check.best_nu), check.best_nu, search.nu)
+    return not history[-2] - history[-1] <= rtol * history[-2]
+
+
+def _damping_result(lmi: _DampingLMI, search: _DampingSearch, solver: str, poses_used: int) -> SDPResult:
+    """:func:`allocate_damping`'s answer, checked by Duffin's test at every pose."""
+    m, delta, kept, history = lmi.m, search.delta, search.kept, search.history
+    final = duffin_test(m.K, damping_matrix(m.lines, delta) + lmi.F, m.N)
     total = float(np.sum(delta))
-    if status >= 2 and kept[0] <= 1:
+    if search.status >= 2 and kept[0] <= 1:
+        message = search.message
         kept = (kept[0], f"{kept[1]} (a later SDP solve failed: {message}; the last certified damping is returned)")
     return SDPResult(
         x={"damping": delta.tolist()},
@@ -265,8 +346,8 @@ def allocate_damping(
         solver=solver,
         verified=float(np.min(final.certificate_margin)),
         discrepancy=None,
-        poses_used=len(poses),
-        iterations=iterations,
+        poses_used=poses_used,
+        iterations=search.iterations,
         details={
             "proportional_total": history[0],
             "saving": 1.0 - total / history[0],
