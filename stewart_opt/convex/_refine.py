@@ -97,95 +97,169 @@ def sdp_refine(
     cp = _cvxpy()
     _require_refinable(objective, "SDP")
     evaluate = evaluate or objective.evaluate
-    sign = objective.sign
     free = [j for j, p in enumerate(objective.parameters) if p.name != "xi"]
     u = objective.to_unit(values)
     if start_value is None:
         start = evaluate(objective.from_unit(u))
-        best_value = start.objective if start.feasible else None
-    else:
-        best_value = start_value
-    history: list[float | None] = [best_value]
-    accepted = steps = iterations = 0
-    status, message, r, h = 0, "optimal", radius, 1e-4
-    used = 0
-    while steps < max_steps and r >= min_radius and best_value is not None:
-        design, m = _model_at(objective, u)
-        scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
-        mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
-        keep = np.argsort(mu2)[:max_poses]
-        used = len(keep)
-        Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
-        limits = _limits_at(objective, design)
-        grads: list[NDArray[np.float64]] = []
-        slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
-        for j in free:
-            e = np.zeros_like(u)
-            e[j] = h
-            hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
-            (d_hi, m_hi), (d_lo, m_lo) = _model_at(objective, hi), _model_at(objective, lo)
-            dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
-            grads.append(scales.stiffness_form(dK))
-            l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
-            if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
-                slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
-            else:
-                slopes = None
-        d = cp.Variable(len(free))
-        t = cp.Variable()
-        lin = Kh + sum(d[i] * grads[i] for i in range(len(free)))
-        cons = [lin - cp.multiply(t, Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
-        # the layout's constraints near their limits, linearised: steps slide along them
-        if limits is not None and slopes:
-            G = np.column_stack(slopes)
-            near = (limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
-            if near.any():
-                cons.append(limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
-        problem = cp.Problem(cp.Maximize(t), cons)
-        status, message = _solve(problem, solver)
-        iterations += 1
-        if status >= 2 or d.value is None:
+        start_value = start.objective if start.feasible else None
+    region = _TrustRegion(u=u, best=start_value, history=[start_value], r=radius)
+    while region.steps < max_steps and region.r >= min_radius and region.best is not None:
+        if not _trust_region_step(cp, objective, evaluate, region, free, max_poses=max_poses, solver=solver):
             break
-        t_now = float(np.min(np.linalg.eigvalsh(_reduced(Kh, Nh)[0])[:, 0]))
-        if float(t.value) <= t_now * (1 + 1e-9):
-            break  # the linear model sees no gain: a (local) optimum of mu_min
-        # backtrack along the step (unrecorded) while it breaks a limit or loses; the
-        # point kept is then evaluated, and recorded, once
-        for fraction in (1.0, 0.5, 0.25):
-            trial = u.copy()
-            trial[free] = np.clip(u[free] + fraction * d.value, 0.0, 1.0)
-            probe = objective.evaluate(objective.from_unit(trial))
-            if probe.feasible and probe.objective is not None and sign * (probe.objective - best_value) > 0:
-                break
-        outcome = evaluate(objective.from_unit(trial))
-        steps += 1
-        if outcome.feasible and outcome.objective is not None and sign * (outcome.objective - best_value) > 0:
-            u, best_value = trial, outcome.objective
-            accepted += 1
-            r = min(2 * r, 0.5)
+    return _refined(objective, region, solver)
+
+
+#: :func:`sdp_refine`'s central-difference step in the unit cube of the parameters.
+_DIFFERENCE_STEP = 1e-4
+
+
+@dataclass
+class _TrustRegion:
+    """The search of :func:`sdp_refine` so far."""
+
+    u: NDArray[np.float64]  # the best design, in the unit cube
+    best: float | None  # its objective; None for an infeasible start
+    history: list[float | None]  # the best objective after each evaluated step
+    r: float  # the trust region's half-width
+    accepted: int = 0
+    steps: int = 0  # steps evaluated (and recorded)
+    iterations: int = 0  # SDPs solved
+    message: str = "optimal"  # the last solve's
+    used: int = 0  # poses in the last SDP
+
+
+@dataclass(frozen=True, eq=False)
+class _Linearised:
+    """The stiffness and the layout's limits at a design, linearised in its free parameters."""
+
+    Kh: NDArray[np.float64]  # (P, 6, 6) scaled stiffness at the kept poses
+    Nh: NDArray[np.float64]  # (P, 6, 6) scaled inertia there
+    grads: list[NDArray[np.float64]]  # dKh/du_j per free parameter
+    limits: NDArray[np.float64] | None  # None for a degenerate layout
+    slopes: list[NDArray[np.float64]] | None  # dlimits/du_j; None when a neighbour is degenerate
+    poses: int  # poses kept
+
+
+def _linearise(objective: DesignObjective, u: NDArray[np.float64], free: list[int], max_poses: int) -> _Linearised:
+    """Central differences at ``u`` over the ``max_poses`` lowest-``mu_min`` poses."""
+    design, m = _model_at(objective, u)
+    scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
+    mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
+    keep = np.argsort(mu2)[:max_poses]
+    Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
+    limits = _limits_at(objective, design)
+    grads: list[NDArray[np.float64]] = []
+    slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
+    for j in free:
+        e = np.zeros_like(u)
+        e[j] = _DIFFERENCE_STEP
+        hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
+        (d_hi, m_hi), (d_lo, m_lo) = _model_at(objective, hi), _model_at(objective, lo)
+        dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
+        grads.append(scales.stiffness_form(dK))
+        l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
+        if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
+            slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
         else:
-            r /= 2
-        history.append(best_value)
-    x = objective.from_unit(u)
+            slopes = None
+    return _Linearised(Kh, Nh, grads, limits, slopes, len(keep))
+
+
+def _step_sdp(
+    cp: Any, lin: _Linearised, u: NDArray[np.float64], free: list[int], r: float, solver: str
+) -> tuple[int, str, Any, Any]:
+    """Solve the trust-region SDP at ``u``: ``(status, message, d, t)``, the step and its ``t``."""
+    d = cp.Variable(len(free))
+    t = cp.Variable()
+    stiffness = lin.Kh + sum(d[i] * lin.grads[i] for i in range(len(free)))
+    cons = [stiffness - cp.multiply(t, lin.Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
+    # the layout's constraints near their limits, linearised: steps slide along them
+    if lin.limits is not None and lin.slopes:
+        G = np.column_stack(lin.slopes)
+        near = (lin.limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
+        if near.any():
+            cons.append(lin.limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
+    problem = cp.Problem(cp.Maximize(t), cons)
+    status, message = _solve(problem, solver)
+    return status, message, d.value, t.value
+
+
+def _backtrack(
+    objective: DesignObjective, u: NDArray[np.float64], free: list[int], d: NDArray[np.float64], best: float
+) -> NDArray[np.float64]:
+    """The point along the step ``d`` to evaluate: the longest of 1, 1/2, 1/4 of it that is
+    feasible and better than ``best`` (the quarter step when none is); these probes are not recorded."""
+    for fraction in (1.0, 0.5, 0.25):
+        trial = u.copy()
+        trial[free] = np.clip(u[free] + fraction * d, 0.0, 1.0)
+        probe = objective.evaluate(objective.from_unit(trial))
+        if probe.feasible and probe.objective is not None and objective.sign * (probe.objective - best) > 0:
+            break
+    return trial
+
+
+def _trust_region_step(
+    cp: Any,
+    objective: DesignObjective,
+    evaluate: Callable[[dict[str, float]], Outcome],
+    region: _TrustRegion,
+    free: list[int],
+    *,
+    max_poses: int,
+    solver: str,
+) -> bool:
+    """One step of :func:`sdp_refine`: linearise, solve the SDP, evaluate the step, resize the region.
+
+    Updates ``region`` and returns False when the search ends (the SDP failed or sees no gain).
+    """
+    best = region.best
+    assert best is not None  # the search runs from a feasible design only
+    lin = _linearise(objective, region.u, free, max_poses)
+    region.used = lin.poses
+    status, region.message, d, t = _step_sdp(cp, lin, region.u, free, region.r, solver)
+    region.iterations += 1
+    if status >= 2 or d is None:
+        return False
+    t_now = float(np.min(np.linalg.eigvalsh(_reduced(lin.Kh, lin.Nh)[0])[:, 0]))
+    if float(t) <= t_now * (1 + 1e-9):
+        return False  # the linear model sees no gain: a (local) optimum of mu_min
+    # the point kept along the step is evaluated, and recorded, once
+    trial = _backtrack(objective, region.u, free, d, best)
+    outcome = evaluate(objective.from_unit(trial))
+    region.steps += 1
+    if outcome.feasible and outcome.objective is not None and objective.sign * (outcome.objective - best) > 0:
+        region.u, region.best = trial, outcome.objective
+        region.accepted += 1
+        region.r = min(2 * region.r, 0.5)
+    else:
+        region.r /= 2
+    region.history.append(region.best)
+    return True
+
+
+def _refined(objective: DesignObjective, region: _TrustRegion, solver: str) -> SDPResult:
+    """:func:`sdp_refine`'s answer: the best design found and the search's record."""
+    best_value, steps, accepted = region.best, region.steps, region.accepted
+    x = objective.from_unit(region.u)
     return SDPResult(
         x=x,
         fun=best_value,
         success=best_value is not None,
         status=0 if best_value is not None else 2,  # the last solve's status ends the search; it is in message
-        message=f"{steps} SDP steps evaluated, {accepted} kept (last solver status: {message})"
+        message=f"{steps} SDP steps evaluated, {accepted} kept (last solver status: {region.message})"
         if best_value is not None
         else "the start design is infeasible: nothing to refine",
         solver=solver,
         verified=best_value,
         discrepancy=None,
-        poses_used=used,
-        iterations=iterations,
+        poses_used=region.used,
+        iterations=region.iterations,
         details={
-            "start": history[0],
+            "start": region.history[0],
             "steps": steps,
             "accepted": accepted,
-            "history": history,
-            "final_radius": r,
+            "history": region.history,
+            "final_radius": region.r,
         },
     )
 
