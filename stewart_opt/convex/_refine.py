@@ -348,19 +348,32 @@ def smooth_refine(
         ``x`` is the polished design when it is feasible and better than the start,
         else the start itself; :func:`sdp_refine` finishes from it.
     """
-    from scipy.optimize import minimize
-
     _require_refinable(objective, "smooth")
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
     u0 = objective.to_unit(values)
-    count = 0
+    spectra = _Spectra(objective)
+    first = spectra(u0)
+    if first is None or not np.isfinite(first[0]).all():
+        return SmoothResult(dict(values), float("nan"), float("nan"), False, spectra.count)
+    scale = max(float(first[0][:, 0].min()), 1e-12 * float(np.abs(first[0]).max()))
+    soft = _SoftMinimum(spectra, u0, free, scale, interior)
+    x = _polish(soft, stages, max_iter)
+    return _blend_back(objective, values, soft, x, float(first[0][:, 0].min()))
 
-    problem = objective.problem
-    cache: dict[str, Any] = {}
 
-    def spectrum(u: NDArray[np.float64]) -> tuple[NDArray[np.float64], dict[str, float]] | None:
-        nonlocal count
-        count += 1
+class _Spectra:
+    """Every generalised eigenvalue of ``(K_p, N_p)`` over the evaluation poses, and the
+    layout's constraint violations, at points of the unit cube; it counts its calls."""
+
+    def __init__(self, objective: DesignObjective) -> None:
+        self.objective = objective
+        self.count = 0
+        self._cache: dict[str, Any] = {}
+
+    def __call__(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], dict[str, float]] | None:
+        """``(lambda (P, 6), violations)`` at ``u``; None for a degenerate layout."""
+        objective, problem, cache = self.objective, self.objective.problem, self._cache
+        self.count += 1
         try:
             design = objective.space.build(objective.from_unit(u))
             poses = objective.poses(design)
@@ -378,32 +391,45 @@ def smooth_refine(
             return None
         return lam, violations
 
-    first = spectrum(u0)
-    if first is None or not np.isfinite(first[0]).all():
-        return SmoothResult(dict(values), float("nan"), float("nan"), False, count)
-    scale = max(float(first[0][:, 0].min()), 1e-12 * float(np.abs(first[0]).max()))
 
-    def full(x: NDArray[np.float64]) -> NDArray[np.float64]:
-        u = u0.copy()
-        u[free] = x
+@dataclass(frozen=True, eq=False)
+class _SoftMinimum:
+    """The penalised soft minimum :func:`smooth_refine` maximises, over its free parameters."""
+
+    spectra: _Spectra
+    u0: NDArray[np.float64]  # the start, in the unit cube
+    free: NDArray[np.int_]  # the parameters searched (all but xi)
+    scale: float  # the start's worst mu_min^2: eigenvalues are relative to it
+    interior: float
+
+    def full(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The point of the unit cube with free parameters ``x``, the others the start's."""
+        u = self.u0.copy()
+        u[self.free] = x
         return u
 
-    def cost(x: NDArray[np.float64], beta: float, rho: float) -> float:
-        got = spectrum(full(x))
+    def cost(self, x: NDArray[np.float64], beta: float, rho: float) -> float:
+        """Minus the soft minimum plus ``rho`` times the squared violations (1e6 where degenerate)."""
+        got = self.spectra(self.full(x))
         if got is None:
             return 1e6
-        lam = got[0].ravel() / scale
+        lam = got[0].ravel() / self.scale
         low = float(lam.min())
         soft = low - float(np.log(np.sum(np.exp(-beta * (lam - low))))) / beta
-        penalty = sum(max(0.0, v + interior) ** 2 for v in got[1].values())
+        penalty = sum(max(0.0, v + self.interior) ** 2 for v in got[1].values())
         return -soft + rho * penalty
 
-    x = u0[free].copy()
-    bounds = [(0.0, 1.0)] * len(free)
+
+def _polish(soft: _SoftMinimum, stages: tuple[tuple[float, float], ...], max_iter: int) -> NDArray[np.float64]:
+    """L-BFGS-B on ``soft`` stage by stage from the start: the free parameters reached."""
+    from scipy.optimize import minimize
+
+    x = soft.u0[soft.free].copy()
+    bounds = [(0.0, 1.0)] * len(soft.free)
     for beta, rho in stages:
         x = np.clip(
             minimize(
-                cost,
+                soft.cost,
                 x,
                 args=(beta, rho),
                 method="L-BFGS-B",
@@ -413,14 +439,25 @@ def smooth_refine(
             0.0,
             1.0,
         )
-    start_mu2 = float(first[0][:, 0].min())
-    best, best_mu2, feasible = dict(values), start_mu2, False
-    start_outcome = objective.evaluate(dict(values))
-    feasible = start_outcome.feasible
+    return x
+
+
+def _blend_back(
+    objective: DesignObjective,
+    values: dict[str, float],
+    soft: _SoftMinimum,
+    x: NDArray[np.float64],
+    start_mu2: float,
+) -> SmoothResult:
+    """:func:`smooth_refine`'s answer: the polished point ``x``, or the nearest blend of it
+    with the start that is feasible and better, or else the start."""
+    u0, free = soft.u0, soft.free
+    best, best_mu2 = dict(values), start_mu2
+    feasible = objective.evaluate(dict(values)).feasible
     # blend back towards the start until the polished layout is feasible
     for s in (1.0, 0.9, 0.75, 0.5, 0.25):
-        cand = objective.from_unit(full((1 - s) * u0[free] + s * x))
-        got = spectrum(objective.to_unit(cand))
+        cand = objective.from_unit(soft.full((1 - s) * u0[free] + s * x))
+        got = soft.spectra(objective.to_unit(cand))
         if got is None:
             continue
         mu2 = float(got[0][:, 0].min())
@@ -429,4 +466,4 @@ def smooth_refine(
         if objective.evaluate(cand).feasible:
             best, best_mu2, feasible = cand, mu2, True
             break
-    return SmoothResult(best, start_mu2, best_mu2, feasible, count)
+    return SmoothResult(best, start_mu2, best_mu2, feasible, soft.spectra.count)
