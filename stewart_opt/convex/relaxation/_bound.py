@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,6 +88,23 @@ def geometry_bound(
     of the two raised by :data:`GAP_SLACK` (the duality gap the solver may have stopped
     at), so stopping short of the optimum cannot make the bound optimistic.
     """
+    _check_options(cuts, solver, max_poses)
+    space, settings, objective = _objective(problem)
+    cuts = tuple(c for c in ALL_CUTS if c in cuts)
+    scales, frame, candidates = _frame_and_candidates(problem, space, objective)
+    times: dict[str, float] = {}
+    clock = time.perf_counter()
+    coupled = _coupled(
+        problem, space, objective, poses, candidates, scales, frame, cuts=cuts, solver=solver, max_poses=max_poses
+    )
+    times["bound_s"] = time.perf_counter() - clock
+    return _bound_result(
+        problem, space, settings.objective, coupled, scales, frame, cuts=cuts, solver=solver, bare=bare, times=times
+    )
+
+
+def _check_options(cuts: tuple[str, ...], solver: str, max_poses: int) -> None:
+    """Refuse unknown cut families and solvers, and a pose count that is not a whole number >= 1."""
     unknown = set(cuts) - set(ALL_CUTS)
     if unknown:
         raise OptionError(f"cut families {sorted(unknown)} are unknown: choose from {', '.join(ALL_CUTS)}")
@@ -94,8 +112,13 @@ def geometry_bound(
         raise OptionError(f"solver {solver!r} is unknown: choose one of {', '.join(SOLVERS)}")
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1")
-    space, settings, objective = _objective(problem)
-    cuts = tuple(c for c in ALL_CUTS if c in cuts)
+
+
+def _frame_and_candidates(
+    problem: Problem, space: DesignSpace, objective: DesignObjective
+) -> tuple[Scales, _Frame, Poses]:
+    """The start layout's units, the working frame of the lifted lines (about the same
+    centre, in units of the layout's size) and the optimiser's evaluation poses."""
     start = space.build(space.initial())
     scales = _scales(start.geometry, problem.body, start.legs.stiffness)
     reach = max(
@@ -103,30 +126,68 @@ def geometry_bound(
         float(np.linalg.norm(space.start.platform_points, axis=1).max()),
     )
     frame = _Frame(np.asarray(scales.origin), max(reach, 1e-3))
-    candidates = objective.poses(start)
-    times: dict[str, float] = {}
+    return scales, frame, objective.poses(start)
+
+
+class _Coupled(NamedTuple):
+    """The relaxation coupling a few poses: the poses, the last solve and the bound (1/s^2) after each pick."""
+
+    poses: Poses
+    solved: _Solved
+    history: list[float]
+
+
+def _coupled(
+    problem: Problem,
+    space: DesignSpace,
+    objective: DesignObjective,
+    poses: Poses | None,
+    candidates: Poses,
+    scales: Scales,
+    frame: _Frame,
+    *,
+    cuts: tuple[str, ...],
+    solver: str,
+    max_poses: int,
+) -> _Coupled:
+    """The relaxation on ``poses``, or on candidates picked one by one (:func:`_next_pose`)
+    up to ``max_poses``."""
     history: list[float] = []
-    clock = time.perf_counter()
     if poses is not None:
-        chosen = poses
+        return _Coupled(poses, _relax(problem, space, poses, scales, frame, cuts, solver), history)
+    mu2 = _per_pose_mu2(space, problem, space.initial(), candidates)
+    picked = [int(np.argmin(mu2))]
+    while True:
+        chosen = candidates[np.array(picked)]
         solved = _relax(problem, space, chosen, scales, frame, cuts, solver)
-    else:
-        mu2 = _per_pose_mu2(space, problem, space.initial(), candidates)
-        picked = [int(np.argmin(mu2))]
-        while True:
-            chosen = candidates[np.array(picked)]
-            solved = _relax(problem, space, chosen, scales, frame, cuts, solver)
-            if solved.t is None:
-                break
-            history.append(float(solved.t) / scales.time**2)
-            if len(picked) >= max_poses:
-                break
-            nxt = _next_pose(problem, space, objective, solved, candidates, picked, frame, scales)
-            if nxt is None:
-                break
-            picked.append(nxt)
-    times["bound_s"] = time.perf_counter() - clock
-    name = settings.objective
+        if solved.t is None:
+            break
+        history.append(float(solved.t) / scales.time**2)
+        if len(picked) >= max_poses:
+            break
+        nxt = _next_pose(problem, space, objective, solved, candidates, picked, frame, scales)
+        if nxt is None:
+            break
+        picked.append(nxt)
+    return _Coupled(chosen, solved, history)
+
+
+def _bound_result(
+    problem: Problem,
+    space: DesignSpace,
+    name: str,
+    coupled: _Coupled,
+    scales: Scales,
+    frame: _Frame,
+    *,
+    cuts: tuple[str, ...],
+    solver: str,
+    bare: bool,
+    times: dict[str, float],
+) -> RelaxationResult:
+    """:func:`geometry_bound`'s answer from the coupled relaxation: checked by the eigenvalues
+    of the relaxed forms, raised by :data:`GAP_SLACK`, with the bare bound if asked."""
+    chosen, solved = coupled.poses, coupled.solved
     if solved.t is None or solved.K is None:
         return RelaxationResult(
             None, None, None, None, False, solved.status, solved.message, solver, name, None, (), chosen, {}
@@ -138,14 +199,7 @@ def geometry_bound(
     psd = min(float(np.linalg.eigvalsh(Y)[0] / max(np.linalg.eigvalsh(Y)[-1], 1e-300)) for Y in solved.Y)
     success, message = _verdict(solved.status, solved.message, discrepancy)
     t_phys = _raised(max(solved.t, check), solved.status) / scales.time**2
-    bare_t = None
-    if bare:
-        clock = time.perf_counter()
-        plain = _relax(problem, space, chosen, scales, frame, (), solver)
-        times["bare_s"] = time.perf_counter() - clock
-        if plain.t is not None and plain.K is not None:
-            bare_t = _raised(max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))), plain.status)
-            bare_t /= scales.time**2
+    bare_t = _bare_bound(problem, space, chosen, scales, frame, solver, Nh, times) if bare else None
     W = _world_lines(space, solved, frame, chosen, solved.decisive)
     ratios = []
     for Y in solved.Y:
@@ -167,7 +221,7 @@ def geometry_bound(
         details={
             "discrepancy": discrepancy,
             "psd_residual": psd,
-            "history_t": history,
+            "history_t": coupled.history,
             "cuts": list(cuts),
             "times_s": times,
             "decisive_pose": solved.decisive,
@@ -177,6 +231,26 @@ def geometry_bound(
             "instances": len(_instances(chosen, space.start.home, space.symmetry == "3-fold")),
         },
     )
+
+
+def _bare_bound(
+    problem: Problem,
+    space: DesignSpace,
+    chosen: Poses,
+    scales: Scales,
+    frame: _Frame,
+    solver: str,
+    Nh: NDArray[np.float64],
+    times: dict[str, float],
+) -> float | None:
+    """The relaxation without cuts on the same poses (1/s^2, raised like the bound), timed in ``times``."""
+    clock = time.perf_counter()
+    plain = _relax(problem, space, chosen, scales, frame, (), solver)
+    times["bare_s"] = time.perf_counter() - clock
+    if plain.t is None or plain.K is None:
+        return None
+    bare_t = _raised(max(plain.t, float(np.min(_generalised_min(plain.K, Nh)))), plain.status)
+    return bare_t / scales.time**2
 
 
 def _world_lines(space: DesignSpace, solved: _Solved, frame: _Frame, poses: Poses, p: int) -> NDArray[np.float64]:
