@@ -6,14 +6,18 @@ import dataclasses
 import heapq
 import numbers
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ...errors import OptionError
 from ...model._matrices import Legs, assemble
+from ...model._poses import Poses
 from ...problem._file import Problem
-from .._solve import _scales
+from ...problem._space import DesignSpace
+from .._solve import Scales, _scales
 from ._bound import geometry_bound
 from ._lifting import (
     ALL_CUTS,
@@ -144,6 +148,27 @@ def branch_and_bound(
         A root that gave no bound is returned as it is (``success`` False, its message
         saying why), without ``details["branch"]``.
     """
+    _check_options(max_nodes, time_limit, target_gap, incumbent)
+    clock = time.perf_counter()
+    space, settings, _objective_ = _objective(problem)
+    root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
+    if not root.success or root.t is None or root.poses_used is None:
+        return root
+    cuts = tuple(c for c in ALL_CUTS if c in cuts)
+    name = settings.objective
+    nodes = _nodes_of(problem, space, root.poses_used, float(root.details["working_length_m"]), cuts, solver)
+    target = _target(problem, name, incumbent, target_gap)
+    tree = _Tree(heap=[(-float(root.t), 0, _top_regions(space, cuts))], history=[float(root.t)])
+    while tree.heap and not _stopping(tree, target, max_nodes, time_limit, clock, stop):
+        if not _split_top(nodes, tree):
+            break  # every joint fixed: nothing to split
+        if progress is not None:
+            progress(tree.nodes, _in_units(problem, name, tree.history[-1]))
+    return _branch_result(problem, name, root, tree, target_gap, clock)
+
+
+def _check_options(max_nodes: int, time_limit: float | None, target_gap: float, incumbent: float | None) -> None:
+    """Refuse a node count that is not a whole number >= 0 and non-finite or negative limits."""
     if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
         raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
     for key, value, optional in (
@@ -158,66 +183,118 @@ def branch_and_bound(
     if (time_limit is not None and time_limit < 0) or target_gap < 0:
         raise OptionError(f"time_limit = {time_limit!r}, target_gap = {target_gap!r}: give values >= 0")
 
-    clock = time.perf_counter()
-    space, settings, _objective_ = _objective(problem)
-    root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
-    if not root.success or root.t is None or root.poses_used is None:
-        return root
-    cuts = tuple(c for c in ALL_CUTS if c in cuts)
-    name = settings.objective
-    poses = root.poses_used
+
+@dataclass(frozen=True, eq=False)
+class _Nodes:
+    """What every node's relaxation shares: the root's poses, units and frame, the cuts and the solver."""
+
+    problem: Problem
+    space: DesignSpace
+    poses: Poses
+    scales: Scales
+    frame: _Frame
+    Nh: NDArray[np.float64]  # the start layout's scaled inertia at the poses (the eigenvalue check)
+    cuts: tuple[str, ...]
+    solver: str
+
+
+def _nodes_of(
+    problem: Problem, space: DesignSpace, poses: Poses, length: float, cuts: tuple[str, ...], solver: str
+) -> _Nodes:
+    """The shared data in the start layout's units and the root's working length (m)."""
     start = space.build(space.initial())
     scales = _scales(start.geometry, problem.body, start.legs.stiffness)
-    frame = _Frame(np.asarray(scales.origin), float(root.details["working_length_m"]))
+    frame = _Frame(np.asarray(scales.origin), length)
     m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
-    Nh = scales.inertia_form(m.N)
+    return _Nodes(problem, space, poses, scales, frame, scales.inertia_form(m.N), cuts, solver)
+
+
+def _target(problem: Problem, name: str, incumbent: float | None, target_gap: float) -> float | None:
+    """The ``mu_min^2`` (1/s^2) at which the bound is close enough to the incumbent; None without one."""
+    if incumbent is None:
+        return None
+    xi = problem.legs.xi if problem.legs.xi is not None else 1.0
+    return mu_min_squared(name, incumbent, xi) * (1 + target_gap)
+
+
+def _top_regions(space: DesignSpace, cuts: tuple[str, ...]) -> list[dict[str, _Joint]]:
+    """The whole design space: every free leg's base and platform joint regions."""
     free = 2 if space.symmetry == "3-fold" else 6
-    target = None
-    if incumbent is not None:
-        xi = problem.legs.xi if problem.legs.xi is not None else 1.0
-        target = mu_min_squared(name, incumbent, xi) * (1 + target_gap)
-    top = [{plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")} for j in range(free)]
-    heap: list[tuple[float, int, list[dict[str, _Joint]]]] = [(-float(root.t), 0, top)]
-    counter, nodes, infeasible, history = 1, 0, 0, [float(root.t)]
-    while heap:
-        t_top = -heap[0][0]
-        if target is not None and t_top <= target:
-            break
-        if nodes >= max_nodes or (time_limit is not None and time.perf_counter() - clock > time_limit):
-            break
-        if stop is not None and stop():
-            break
-        _, _, regions = heapq.heappop(heap)
-        kids = _children(regions)
-        if not kids:  # every joint fixed: nothing to split
-            heapq.heappush(heap, (-t_top, counter, regions))
-            break
-        for child in kids:
-            solved = _relax(problem, space, poses, scales, frame, cuts, solver, child)
-            nodes += 1
-            if solved.status == 2 and solved.message.startswith("infeasible:"):
-                infeasible += 1
-                continue  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
-            t_child = t_top
-            if solved.t is not None and solved.K is not None and solved.status <= 1:
-                check = float(np.min(_generalised_min(solved.K, Nh)))
-                t_child = min(t_top, _raised(max(solved.t, check), solved.status) / scales.time**2)
-            heapq.heappush(heap, (-t_child, counter, child))
-            counter += 1
-        history.append(-heap[0][0] if heap else t_top)
-        if progress is not None:
-            progress(nodes, _in_units(problem, name, history[-1]))
-    t_bound = -heap[0][0] if heap else -np.inf
+    return [{plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")} for j in range(free)]
+
+
+@dataclass(eq=False)
+class _Tree:
+    """The open leaves (a heap on minus their bound, 1/s^2) and the search's counts."""
+
+    heap: list[tuple[float, int, list[dict[str, _Joint]]]]
+    history: list[float]  # the largest open bound after each split
+    counter: int = 1  # breaks ties in the heap: the older leaf first
+    nodes: int = 0  # relaxations solved
+    infeasible: int = 0  # pieces certified to hold no layout
+
+
+def _stopping(
+    tree: _Tree, target: float | None, max_nodes: int, time_limit: float | None, clock: float, stop: Any
+) -> bool:
+    """Whether to stop before the next split: at the target, out of nodes or time, or when ``stop()`` says so."""
+    t_top = -tree.heap[0][0]
+    if target is not None and t_top <= target:
+        return True
+    if tree.nodes >= max_nodes or (time_limit is not None and time.perf_counter() - clock > time_limit):
+        return True
+    return stop is not None and bool(stop())
+
+
+def _split_top(nodes: _Nodes, tree: _Tree) -> bool:
+    """Split the leaf with the largest bound and solve its pieces; False when it cannot be split."""
+    t_top = -tree.heap[0][0]
+    _, _, regions = heapq.heappop(tree.heap)
+    kids = _children(regions)
+    if not kids:
+        heapq.heappush(tree.heap, (-t_top, tree.counter, regions))
+        return False
+    for child in kids:
+        t_child = _node_bound(nodes, child, t_top)
+        tree.nodes += 1
+        if t_child is None:
+            tree.infeasible += 1
+            continue
+        heapq.heappush(tree.heap, (-t_child, tree.counter, child))
+        tree.counter += 1
+    tree.history.append(-tree.heap[0][0] if tree.heap else t_top)
+    return True
+
+
+def _node_bound(nodes: _Nodes, regions: list[dict[str, _Joint]], t_parent: float) -> float | None:
+    """The bound (1/s^2) on the piece ``regions``, at most its parent's; None when it certainly holds no layout."""
+    solved = _relax(
+        nodes.problem, nodes.space, nodes.poses, nodes.scales, nodes.frame, nodes.cuts, nodes.solver, regions
+    )
+    if solved.status == 2 and solved.message.startswith("infeasible:"):
+        return None  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
+    if solved.t is not None and solved.K is not None and solved.status <= 1:
+        check = float(np.min(_generalised_min(solved.K, nodes.Nh)))
+        return min(t_parent, _raised(max(solved.t, check), solved.status) / nodes.scales.time**2)
+    return t_parent
+
+
+def _branch_result(
+    problem: Problem, name: str, root: RelaxationResult, tree: _Tree, target_gap: float, clock: float
+) -> RelaxationResult:
+    """The root's result with the largest open bound and ``details["branch"]``."""
+    assert root.t is not None  # branching starts from a root with a bound only
+    t_bound = -tree.heap[0][0] if tree.heap else -np.inf
     if not np.isfinite(t_bound):
         t_bound = float(root.t)  # every piece infeasible: keep the root's (a numerical doubt, not a proof)
     details = dict(root.details)
     details["branch"] = {
-        "nodes": nodes,
-        "leaves": len(heap),
-        "infeasible": infeasible,
+        "nodes": tree.nodes,
+        "leaves": len(tree.heap),
+        "infeasible": tree.infeasible,
         "root_t": float(root.t),
         "root_bound": root.bound,
-        "history_t": history,
+        "history_t": tree.history,
         "time_s": time.perf_counter() - clock,
         "target_gap": target_gap,
     }
