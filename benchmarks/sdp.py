@@ -83,13 +83,13 @@ def main() -> None:
 def lmi_tables() -> None:
     p = so.load_problem(example_path())
     ws = p.require_workspace()
-    so.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, p.geometry.home)  # imports, JIT
+    so.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), p.geometry.home)  # imports, JIT
     print("minimum-damping LMI, example-hexapod")
     print(f"{'poses':>8} {'SDP poses':>10} {'solves':>7} {'SDP time':>10} {'closed form':>12} {'discrepancy':>12}")
     for P in (10, 100, 1000, 100_000):
         poses = so.Workspace(ws.bounds, "sobol", P, ws.seed).sample(p.geometry.home)
         t0 = time.perf_counter()
-        r = so.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
+        r = so.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses)
         t_sdp = time.perf_counter() - t0
         t0 = time.perf_counter()
         so.analysis.workspace_mu_min(p.platform, poses)

@@ -309,15 +309,7 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
     ws = so.Workspace(problem.workspace.bounds, "sobol", 96, 4, corners=True)
     platform = so.Platform(problem.geometry, problem.body, problem.legs, extensions=problem.extensions)
     common = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
-    r = so.convex.size_damping_per_leg(
-        problem.geometry,
-        problem.body,
-        problem.legs.stiffness,
-        ws,
-        limits=problem.limits,
-        extensions=problem.extensions,
-        max_poses=40,
-    )
+    r = so.convex.size_damping_per_leg(platform, ws, limits=problem.limits, max_poses=40)
     assert r.success and r.details["poses_checked"] == 96 + 64
     assert r.fun <= np.sum(common.damping_per_leg) * (1 + 1e-6)
     legs = so.Legs(problem.legs.stiffness, np.array(r.x["damping"]))

@@ -28,7 +28,7 @@ def feasible_poses(problem, samples):
 def test_min_damping_lmi_equals_the_closed_form(path):
     p = so.load_problem(path)
     poses = feasible_poses(p, 300)
-    r = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
+    r = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses)
     assert r.status in (0, 1) and r.success  # "inaccurate" only when eigenvalues confirm it
     m = so.assemble(p.geometry, p.body, p.legs, poses)
     closed = (2 / so.analysis.natural_frequencies(m.K, m.N)[:, 0].min()) ** 2
@@ -40,8 +40,8 @@ def test_min_damping_lmi_equals_the_closed_form(path):
 def test_constraint_generation_matches_the_full_sdp():
     p = so.load_problem(example_path())
     poses = feasible_poses(p, 3000)
-    full = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=5000)
-    generated = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=200)
+    full = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=5000)
+    generated = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=200)
     assert generated.poses_used < len(poses) and generated.iterations >= 1
     assert_allclose(generated.fun, full.fun, rtol=1e-6)
     assert_allclose(generated.fun, generated.verified, rtol=1e-6)
@@ -50,8 +50,8 @@ def test_constraint_generation_matches_the_full_sdp():
 def test_clarabel_and_scs_agree():
     p = so.load_problem(example_path())
     poses = feasible_poses(p, 40)
-    a = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, solver="CLARABEL")
-    b = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, solver="SCS")
+    a = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, solver="CLARABEL")
+    b = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, solver="SCS")
     assert b.status in (0, 1)
     assert_allclose(b.fun, a.fun, rtol=1e-4)
     c = _sdp.allocate_stiffness(p.geometry, p.body, poses, budget=1.2e8, solver="CLARABEL")
@@ -80,7 +80,7 @@ def test_stiffness_allocation_helps_an_asymmetric_layout(asymmetric):
 
 def test_damping_allocation_is_certified_by_duffin(asymmetric):
     geometry, body, legs, poses = asymmetric
-    r = _sdp.allocate_damping(geometry, body, legs.stiffness, poses[:30])
+    r = _sdp.allocate_damping(so.Platform(geometry, body, legs), poses[:30])
     assert r.success and r.details["overdamped_everywhere"]
     assert r.fun <= r.details["proportional_total"] * (1 + 1e-9)
     delta = np.array(r.x["damping"])
@@ -97,20 +97,20 @@ def test_infeasible_is_a_status_not_a_crash():
     )
     vertical = so.Geometry(a, a, home=so.Poses([0.0, 0.0, 0.3]))  # K singular: nothing resists sway
     body = so.RigidBody.from_principal(10.0, [1.0, 1.0, 1.5])
-    r = _sdp.min_damping_lmi(vertical, body, 1e6, vertical.home)
+    r = _sdp.min_damping_lmi(so.Platform(vertical, body, so.Legs(1e6, 0.0)), vertical.home)
     assert r.status == 2 and not r.success and "infeasible" in r.message
     with pytest.raises(so.errors.OptionError, match="solver"):
-        _sdp.min_damping_lmi(vertical, body, 1e6, vertical.home, solver="MOSEK")
+        _sdp.min_damping_lmi(so.Platform(vertical, body, so.Legs(1e6, 0.0)), vertical.home, solver="MOSEK")
 
 
 def test_constraint_generation_with_tiny_batches_terminates():
     p = so.load_problem(example_path())
     poses = feasible_poses(p, 200)
-    full = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses)
-    one = _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=1)
+    full = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses)
+    one = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=1)
     assert_allclose(one.fun, full.fun, rtol=1e-6)
     with pytest.raises(so.errors.OptionError, match="max_poses"):
-        _sdp.min_damping_lmi(p.geometry, p.body, p.legs.stiffness, poses, max_poses=0)
+        _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=0)
 
 
 @pytest.mark.slow

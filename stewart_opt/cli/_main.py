@@ -262,14 +262,7 @@ def _per_leg(problem: Any, common_total: float, decisive: Any) -> dict[str, Any]
         from ..convex._lmi import size_damping_per_leg
 
         r = size_damping_per_leg(
-            problem.geometry,
-            problem.body,
-            problem.legs.stiffness,
-            problem.require_workspace(),
-            limits=problem.limits,
-            struts=problem.struts,
-            extensions=problem.extensions,
-            extra_poses=decisive,
+            problem.platform, problem.require_workspace(), limits=problem.limits, extra_poses=decisive
         )
     except ImportError as exc:
         raise OptionError(f"--per-leg: {exc}") from None

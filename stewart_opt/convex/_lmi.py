@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._validate import per_leg
 from ..analysis._analyze import feasible_poses
-from ..analysis._criteria import damping_scale, duffin_test, workspace_damping_scale, workspace_mu_min
+from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
 from ..errors import OptionError
 from ..model._geometry import Geometry, leg_lines
 from ..model._matrices import (
@@ -35,6 +35,7 @@ from ..model._matrices import (
     assemble,
     damping_matrix,
 )
+from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace
 from ._solve import Scales, SDPResult, _cvxpy, _scales, _solve, _verdict
@@ -49,7 +50,7 @@ def _model_forms(
     return scales.stiffness_form(m.K), scales.inertia_form(m.N)
 
 
-def min_damping_lmi(
+def _min_damping_lmi(
     geometry: Geometry,
     body: RigidBody,
     stiffness: ArrayLike | float,
@@ -59,15 +60,7 @@ def min_damping_lmi(
     solver: str = "CLARABEL",
     max_poses: int = 1000,
 ) -> SDPResult:
-    """The least ``xi`` with ``xi^2 K_p - 4 N_p`` positive semidefinite at every pose.
-
-    Minimises ``t = xi^2`` subject to ``t K_p - 4 N_p >= 0`` (one batched ``(P, 6, 6)``
-    PSD constraint). Up to ``max_poses`` poses are solved at once; beyond, by constraint
-    generation: solve on a strided subset, find every pose the answer violates with the
-    compiled Cholesky test, add up to ``max_poses // 2`` of them, repeat until none is
-    violated. The answer
-    is verified against ``2 / min mu_min`` over every pose.
-    """
+    """The loose form of :func:`min_damping_lmi` (the package's own callers)."""
     cp = _cvxpy()
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1 of poses per SDP")
@@ -100,7 +93,7 @@ def min_damping_lmi(
         if violated.size == 0:
             break
         active = np.union1d(active, violated[: max(1, max_poses // 2)])
-    check = workspace_mu_min(geometry, body, legs, poses, struts=struts)
+    check = _workspace_mu_min(geometry, body, legs, poses, struts=struts)
     verified = 2.0 / float(np.sqrt(check.mu2))
     discrepancy = abs(xi - verified) / verified
     success, message = _verdict(status, message, discrepancy)
@@ -160,8 +153,8 @@ def allocate_stiffness(
     mu2 = float(s.value) / scales.time**2
     # eigenvalue checks over every pose, of the answer and of equal legs
     tiny = np.where(k > 1e-9 * k.max(), k, 1e-9 * k.max())  # Legs needs k > 0; a dropped leg keeps a trace
-    verified = workspace_mu_min(geometry, body, Legs(tiny, np.zeros(6)), poses, struts=struts).mu2
-    equal_mu2 = workspace_mu_min(geometry, body, Legs(equal, np.zeros(6)), poses, struts=struts).mu2
+    verified = _workspace_mu_min(geometry, body, Legs(tiny, np.zeros(6)), poses, struts=struts).mu2
+    equal_mu2 = _workspace_mu_min(geometry, body, Legs(equal, np.zeros(6)), poses, struts=struts).mu2
     discrepancy = abs(mu2 - verified) / verified
     success, message = _verdict(status, message, discrepancy)
     return SDPResult(
@@ -186,7 +179,7 @@ def allocate_stiffness(
     )
 
 
-def allocate_damping(
+def _allocate_damping(
     geometry: Geometry,
     body: RigidBody,
     stiffness: ArrayLike | float,
@@ -199,21 +192,7 @@ def allocate_damping(
     max_iterations: int = 20,
     rtol: float = 1e-6,
 ) -> SDPResult:
-    """The least total damping ``sum delta_i`` that over-damps every pose, legs unequal.
-
-    For fixed certificates ``nu_p < 0`` the condition ``nu_p^2 N_p + nu_p D_p(delta) +
-    K_p < 0`` is linear in ``delta``. Starting from the proportional answer (``delta =
-    xi* k`` with ``nu = -2/xi*``), each iteration takes every pose's best ``nu_p`` for the
-    current ``delta`` (Duffin's test), then solves the LMI in ``delta`` (with
-    ``-Q_p >= margin N_p`` in scaled units); the total cannot grow, and the loop stops
-    when it falls by less than ``rtol``. The answer is checked by Duffin's test at every
-    pose.
-
-    With ``extensions`` (actuators, joint friction, static load) K and the fixed friction
-    damping come from that model, ``stiffness`` is the home stiffness that shapes the
-    start (``delta = s* k`` with Duffin's least factor ``s*``), and
-    ``details["proportional_total"]`` is that start's total.
-    """
+    """The loose form of :func:`allocate_damping` (the package's own callers)."""
     cp = _cvxpy()
     k = per_leg("stiffness", stiffness)
     scales = _scales(geometry, body, k)
@@ -248,7 +227,7 @@ def _proportional_start(
     """
     F = m.D  # joint friction: damping that is there whatever the legs' dampers
     if extensions is None or extensions.empty:
-        base = min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
+        base = _min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
         if base.fun is None:
             return base
         start: tuple[int, str] = (base.status, f"{base.message} (proportional damping from the LMI)")
@@ -357,7 +336,7 @@ def _damping_result(lmi: _DampingLMI, search: _DampingSearch, solver: str, poses
     )
 
 
-def size_damping_per_leg(
+def _size_damping_per_leg(
     geometry: Geometry,
     body: RigidBody,
     stiffness: ArrayLike | float,
@@ -371,16 +350,7 @@ def size_damping_per_leg(
     rounds: int = 6,
     extra_poses: Poses | None = None,
 ) -> SDPResult:
-    """Per-leg damping of least total that over-damps every feasible pose of a workspace.
-
-    :func:`allocate_damping` on the ``max_poses`` poses that need the most damping (by
-    Duffin's least factor for ``delta ~ k``); the answer is then checked at every
-    feasible pose, poses it leaves under-damped are added, and the SDP is solved again
-    (at most ``rounds`` times). ``extra_poses`` (such as a refined decisive pose) are
-    always among the poses solved and checked. ``details`` gives ``poses_checked`` and
-    ``max_damping_scale`` (the least factor the answer would still need over all the
-    poses: at most 1 when it over-damps them all).
-    """
+    """The loose form of :func:`size_damping_per_leg` (the package's own callers)."""
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1")
     k = per_leg("stiffness", stiffness)
@@ -391,18 +361,18 @@ def size_damping_per_leg(
             np.concatenate([extra_poses.rotation, poses.rotation]),
         )
     shape = Legs(k, k * 1e-3)
-    need = workspace_damping_scale(geometry, body, shape, poses, struts=struts, extensions=extensions)
+    need = _workspace_damping_scale(geometry, body, shape, poses, struts=struts, extensions=extensions)
     chosen = np.union1d(np.argsort(need)[::-1][:max_poses], np.arange(0 if extra_poses is None else len(extra_poses)))
     result: SDPResult | None = None
     worst = np.inf
     for _ in range(rounds):
-        result = allocate_damping(
+        result = _allocate_damping(
             geometry, body, k, poses[np.sort(chosen)], struts=struts, extensions=extensions, solver=solver
         )
         if result.fun is None:
             return result
         legs = Legs(k, np.asarray(result.x["damping"]))
-        scale = workspace_damping_scale(geometry, body, legs, poses, struts=struts, extensions=extensions)
+        scale = _workspace_damping_scale(geometry, body, legs, poses, struts=struts, extensions=extensions)
         worst = float(scale.max())
         missing = np.setdiff1d(np.flatnonzero(scale > 1.0), chosen)
         if missing.size == 0:
@@ -427,3 +397,141 @@ def size_damping_per_leg(
 
 #: Catalogue measures that are monotone in ``mu_min^2`` at a fixed ``xi``: the ones the
 #: SDP steps of :func:`sdp_refine` (and the geometry relaxation) can target.
+
+
+# The public forms take one platform; the legs' stiffness is used, their damping is what
+# these functions design.
+
+
+@takes_platform("geometry", "body", "stiffness", "poses")
+def min_damping_lmi(platform: Platform, poses: Poses, *, solver: str = "CLARABEL", max_poses: int = 1000) -> SDPResult:
+    """The least ``xi`` with ``xi^2 K_p - 4 N_p`` positive semidefinite at every pose.
+
+    Minimises ``t = xi^2`` subject to ``t K_p - 4 N_p >= 0`` (one batched ``(P, 6, 6)``
+    PSD constraint). Up to ``max_poses`` poses are solved at once; beyond, by constraint
+    generation: solve on a strided subset, find every pose the answer violates with the
+    compiled Cholesky test, add up to ``max_poses // 2`` of them, repeat until none is
+    violated. The answer
+    is verified against ``2 / min mu_min`` over every pose.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design on the paper's model (struts allowed, no extensions); its legs'
+        stiffness is kept.
+    poses : Poses
+        P poses to over-damp.
+    solver : str
+        ``CLARABEL`` (default) or ``SCS``.
+    max_poses : int
+        Poses per SDP; beyond, constraint generation.
+    """
+    if platform.extensions is not None:
+        raise OptionError(
+            f"min_damping_lmi is the paper's criterion, and this platform's model adds {', '.join(platform.model)}: "
+            "use allocate_damping, which applies Duffin's criterion"
+        )
+    p = platform
+    return _min_damping_lmi(
+        p.geometry, p.body, p.legs.stiffness, poses, struts=p.struts, solver=solver, max_poses=max_poses
+    )
+
+
+@takes_platform("geometry", "body", "stiffness", "poses")
+def allocate_damping(
+    platform: Platform,
+    poses: Poses,
+    *,
+    solver: str = "CLARABEL",
+    margin: float = 1e-6,
+    max_iterations: int = 20,
+    rtol: float = 1e-6,
+) -> SDPResult:
+    """The least total damping ``sum delta_i`` that over-damps every pose, legs unequal.
+
+    For fixed certificates ``nu_p < 0`` the condition ``nu_p^2 N_p + nu_p D_p(delta) +
+    K_p < 0`` is linear in ``delta``. Starting from the proportional answer (``delta =
+    xi* k`` with ``nu = -2/xi*``), each iteration takes every pose's best ``nu_p`` for the
+    current ``delta`` (Duffin's test), then solves the LMI in ``delta`` (with
+    ``-Q_p >= margin N_p`` in scaled units); the total cannot grow, and the loop stops
+    when it falls by less than ``rtol``. The answer is checked by Duffin's test at every
+    pose.
+
+    With extensions (actuators, joint friction, static load) K and the fixed friction
+    damping come from that model, the legs' stiffness is the home stiffness that shapes the
+    start (``delta = s* k`` with Duffin's least factor ``s*``), and
+    ``details["proportional_total"]`` is that start's total.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design and its model; its legs' stiffness is kept.
+    poses : Poses
+        P poses to over-damp.
+    solver : str
+        ``CLARABEL`` (default) or ``SCS``.
+    margin, max_iterations, rtol
+        The LMI's margin (scaled units), the most iterations, the relative fall of the
+        total that ends them.
+    """
+    p = platform
+    return _allocate_damping(
+        p.geometry,
+        p.body,
+        p.legs.stiffness,
+        poses,
+        struts=p.struts,
+        extensions=p.extensions,
+        solver=solver,
+        margin=margin,
+        max_iterations=max_iterations,
+        rtol=rtol,
+    )
+
+
+@takes_platform("geometry", "body", "stiffness", "workspace")
+def size_damping_per_leg(
+    platform: Platform,
+    workspace: Workspace,
+    *,
+    limits: Limits | None = None,
+    solver: str = "CLARABEL",
+    max_poses: int = 256,
+    rounds: int = 6,
+    extra_poses: Poses | None = None,
+) -> SDPResult:
+    """Per-leg damping of least total that over-damps every feasible pose of a workspace.
+
+    :func:`allocate_damping` on the ``max_poses`` poses that need the most damping (by
+    Duffin's least factor for ``delta ~ k``); the answer is then checked at every
+    feasible pose, poses it leaves under-damped are added, and the SDP is solved again
+    (at most ``rounds`` times). ``extra_poses`` (such as a refined decisive pose) are
+    always among the poses solved and checked. ``details`` gives ``poses_checked`` and
+    ``max_damping_scale`` (the least factor the answer would still need over all the
+    poses: at most 1 when it over-damps them all).
+
+    Parameters
+    ----------
+    platform : Platform
+        The design and its model; its legs' stiffness is kept.
+    workspace : Workspace
+        Poses to cover; poses outside ``limits`` are left out.
+    limits : Limits, optional
+        Leg strokes and joint angles; none by default.
+    solver, max_poses, rounds, extra_poses
+        As above.
+    """
+    p = platform
+    return _size_damping_per_leg(
+        p.geometry,
+        p.body,
+        p.legs.stiffness,
+        workspace,
+        limits=limits,
+        struts=p.struts,
+        extensions=p.extensions,
+        solver=solver,
+        max_poses=max_poses,
+        rounds=rounds,
+        extra_poses=extra_poses,
+    )
