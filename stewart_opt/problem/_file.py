@@ -305,9 +305,9 @@ class Problem:
         return self.workspace
 
 
-#: No number in a problem file is larger than this in magnitude (SI units): beyond it a value
-#: is a slip, and the arithmetic on it (a bore squared, a stiffness summed) overflows.
-MAX_MAGNITUDE = 1e30
+#: The largest cylinder dimension (bore, rod, travel, length), m: beyond, a value is a slip
+#: of units, and the chamber areas and volumes computed from it overflow.
+MAX_CYLINDER_SIZE = 100.0
 
 
 def _printable(name: str) -> str:
@@ -379,14 +379,9 @@ class _Section:
                 hint = "; write the number without quotes" if isinstance(item, str) and _is_float(item) else ""
                 raise self.error(key, f"{entry}{_toml(item)} is {_kind(item)}: expected {expected}{hint}")
             try:
-                number = float(item)
+                return float(item)
             except OverflowError:
                 return math.inf if item > 0 else -math.inf
-            if math.isfinite(number) and abs(number) > MAX_MAGNITUDE:
-                entry = f"entry {''.join(f'[{i}]' for i in index)} = " if index else "= "
-                beyond = f"is beyond any physical value (above {MAX_MAGNITUDE:.0e}): check the units"
-                raise self.error(key, f"{entry}{_toml(item)} {beyond}")
-            return number
 
         return walk(value, ())
 
@@ -415,6 +410,7 @@ class _Section:
         *,
         positive: bool = False,
         minimum: float | None = None,
+        maximum: float | None = None,
         expected: str = "",
     ) -> float:
         if key not in self.data:
@@ -432,6 +428,8 @@ class _Section:
             raise self.error(key, f"= {_toml(value)}: must be positive ({unit})")
         if minimum is not None and number < minimum:
             raise self.error(key, f"= {_toml(value)}: must be >= {minimum} ({unit})")
+        if maximum is not None and number > maximum:
+            raise self.error(key, f"= {_toml(value)}: must be at most {maximum:g} {unit}: check the units")
         return float(number)
 
     def per_leg(self, key: str, unit: str, default: float | None = None) -> NDArray[np.float64]:
@@ -597,14 +595,19 @@ def _body(s: _Section) -> RigidBody:
 def _cylinder(s: _Section, kind: str, stroke: NDArray[np.float64] | None) -> dict[str, float]:
     """Chamber geometry from bore and rod diameters (m); travel and retracted length
     default to the stroke."""
-    bore = s.number("bore", "m", positive=True)
-    rod = s.number("rod_diameter", "m", positive=True)
+    size = MAX_CYLINDER_SIZE
+    bore = s.number("bore", "m", positive=True, maximum=size)
+    rod = s.number("rod_diameter", "m", positive=True, maximum=size)
     if rod >= bore:
         raise s.error("rod_diameter", f"= {rod!r} m is not smaller than the bore {bore!r} m: check the diameters")
     if stroke is None and not (s.has("travel") and s.has("retracted_length")):
         raise s.error(None, f"the {kind} cylinder needs travel and retracted_length (m), or [legs] stroke")
-    retracted = s.number("retracted_length", "m", None if stroke is None else float(stroke[0]), positive=True)
-    travel = s.number("travel", "m", None if stroke is None else float(stroke[1] - stroke[0]), positive=True)
+    retracted = s.number(
+        "retracted_length", "m", None if stroke is None else float(stroke[0]), positive=True, maximum=size
+    )
+    travel = s.number(
+        "travel", "m", None if stroke is None else float(stroke[1] - stroke[0]), positive=True, maximum=size
+    )
     return {
         "cap_area": math.pi * bore**2 / 4,
         "rod_area": math.pi * (bore**2 - rod**2) / 4,
