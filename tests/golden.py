@@ -2,7 +2,7 @@
 
 ``python tests/golden.py`` runs ``analyze --workspace``, ``size`` and a short ``optimize``
 on every problem in ``problems/`` and writes their ``--json`` documents to
-``tests/data/golden/``; ``tests/test_golden.py`` runs the same commands and compares.
+``tests/data/golden/``; ``tests/cli/test_golden.py`` runs the same commands and compares.
 Re-make the files only when a change of numbers is intended, and say so in the commit.
 """
 

@@ -17,7 +17,7 @@ import stewart_opt as so
 from stewart_opt.cli import main
 from stewart_opt.errors import ProblemFileError
 
-PROBLEMS = Path(__file__).resolve().parent.parent / "problems"
+PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 HYDRAULIC = PROBLEMS / "hydraulic-hexapod-cylinders.toml"
 PNEUMATIC = PROBLEMS / "pneumatic-motion-seat.toml"
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -66,13 +68,16 @@ def test_slowest_decay_rate_matches_the_eigenvalues(problem):
 
 
 def test_explicit_poses_are_not_refined():
-    p = so.load_problem(__file__.replace("test_sizing.py", "data/cubic-centred.toml"))
+    p = so.load_problem(Path(__file__).resolve().parents[1] / "data" / "cubic-centred.toml")
     poses = p.require_workspace().sample(p.geometry.home)[:5]
     r = so.size_damping(p.platform, so.Workspace(poses=poses))
     assert not r.worst.refined and r.worst.lowering == 0
 
 
-def test_safety_factor_below_one_is_an_error(problem):
+@pytest.mark.parametrize("factor", [0.8, 1e200, float("nan"), float("inf"), True])
+def test_safety_factor_outside_one_to_a_thousand_is_an_error(problem, factor):
     p, ws = problem
-    with pytest.raises(so.errors.OptionError, match=">= 1"):
-        so.size_damping(p.platform, ws, safety_factor=0.8)
+    with pytest.raises(so.errors.OptionError, match="from 1 to 1000"):
+        so.size_damping(p.platform, ws, safety_factor=factor)
+    with pytest.raises(so.errors.OptionError, match="from 1 to 1000"):
+        so.size_damping_scale(p.platform, ws, safety_factor=factor)

@@ -15,9 +15,9 @@ from numpy.testing import assert_allclose
 import stewart_opt as so
 from stewart_opt.cli import main
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
-CUBIC = Path(__file__).parent / "data" / "cubic-centred.toml"
+CUBIC = Path(__file__).resolve().parents[1] / "data" / "cubic-centred.toml"
 
 
 SINGULAR = """
@@ -144,7 +144,8 @@ def test_text_reports_read_well(capsys):
         (["size", "@CUBIC_NO_WS"], "no [workspace] section"),
         (["analyze", "@BAD_TOML"], "not valid TOML"),
         (["size", "@EMPTY_WS"], "break a limit"),
-        (["size", str(CUBIC), "--safety-factor", "0.5"], ">= 1"),
+        (["size", str(CUBIC), "--safety-factor", "0.5"], "from 1 to 1000"),
+        (["size", str(CUBIC), "--safety-factor", "1e200"], "from 1 to 1000"),
         (["size", str(CUBIC), "--starts", "-3"], "whole number >= 0"),
         (["analyze", "@SINGULAR_WS", "--workspace"], "K is singular at"),
     ],

@@ -16,7 +16,7 @@ from stewart_opt.problem import DesignObjective
 from stewart_opt.problem._file import OptimizeSettings
 
 pytestmark = [pytest.mark.sdp, pytest.mark.slow]
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DISC = ROOT / "tests" / "data" / "relax-disc.toml"
 #: Relative slack on a bound: the SDP is solved to about 1e-8 and checked by eigenvalues.
 BOUND_RTOL = 1e-6

@@ -13,7 +13,7 @@ from stewart_opt import convex as _sdp
 from stewart_opt.examples import example_path
 
 pytestmark = pytest.mark.sdp
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = [example_path(), *sorted((ROOT / "problems").glob("*.toml"))]
 
 

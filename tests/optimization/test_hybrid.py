@@ -13,7 +13,7 @@ from stewart_opt.errors import OptionError
 from stewart_opt.optimization._methods import mu_min_squared
 
 pytestmark = [pytest.mark.sdp, pytest.mark.optuna, pytest.mark.slow]
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 DISC = ROOT / "tests" / "data" / "relax-disc.toml"
 
 

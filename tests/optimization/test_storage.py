@@ -10,7 +10,7 @@ from stewart_opt.cli import main
 from stewart_opt.errors import OptionError
 from stewart_opt.optimization import open_storage, redact_url
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_a_path_is_a_journal_only_with_its_suffix(tmp_path):

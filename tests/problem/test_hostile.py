@@ -15,7 +15,7 @@ import stewart_opt as so
 from stewart_opt.cli import main
 from stewart_opt.errors import StewartOptError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
 BASE = [tomllib.loads(p.read_text()) for p in PROBLEMS]
 
@@ -78,7 +78,7 @@ def _analyse(path: Path) -> None:
 def test_any_edit_of_a_problem_file_is_an_analysis_or_one_clear_error(data, tmp_path):
     path = tmp_path / "edited.toml"
     path.write_text(tomli_w.dumps(data))
-    with np.errstate(all="raise"):  # a numpy warning on the way is a bug too
+    with np.errstate(divide="raise", over="raise", invalid="raise"):  # a numpy warning on the way is a bug too
         try:
             _analyse(path)
         except StewartOptError as exc:

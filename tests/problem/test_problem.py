@@ -11,9 +11,9 @@ from numpy.testing import assert_allclose
 import stewart_opt as so
 from stewart_opt.errors import ProblemFileError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = sorted((ROOT / "problems").glob("*.toml"))
-CUBIC = Path(__file__).parent / "data" / "cubic-centred.toml"
+CUBIC = Path(__file__).resolve().parents[1] / "data" / "cubic-centred.toml"
 
 GOOD = """
 name = "t"
