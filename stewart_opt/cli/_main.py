@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import __version__
 from ..analysis._sizing import REFINE_STARTS
-from ..errors import OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError
+from ..errors import OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError, WriteError
 from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
@@ -782,6 +782,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except StorageUnavailableError as exc:
         print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 4  # the database is gone: the same command later rejoins
+    except WriteError as exc:
+        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 5  # a full disk: the same command resumes once there is room
     except StewartOptError as exc:
         message = " ".join(str(exc).split())  # one line, always
         path = getattr(args, "problem", None)

@@ -36,7 +36,7 @@ from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
-from ._runs import _write, run_folder
+from ._runs import _write, run_folder, write_error
 from ._storage import open_storage, redact, redact_url
 
 __all__ = [
@@ -325,7 +325,10 @@ def blackbox_search(
     with warnings.catch_warnings():
         # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
         warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-        _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
+        try:
+            _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
+        except OSError as exc:  # the journal could not be appended to: the trials told so far are in it
+            raise write_error(run_dir / "study.journal" if storage is None else redact_url(storage), exc) from None
     wall = time.monotonic() - session.start
     total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
     study.set_user_attr("wall_time_s", total_wall)

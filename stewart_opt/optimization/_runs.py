@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import re
 import uuid
 from pathlib import Path
 
-from ..errors import OptionError
+from ..errors import OptionError, WriteError
 
 __all__ = ["run_folder"]
 
@@ -25,10 +26,12 @@ def check_name(label: str, value: str) -> None:
 
 def make_folder(folder: Path, hint: str = "") -> Path:
     """Create ``folder`` (and its parents); an error says which folder and why, with ``hint``."""
+    if folder.exists() and not folder.is_dir():
+        raise OptionError(f"cannot create the folder {folder}: a file of that name is there; move it away{hint}")
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OptionError(f"cannot create the run folder {folder}: {exc.strerror or exc}{hint}") from None
+        raise OptionError(f"cannot create the folder {folder}: {exc.strerror or exc}{hint}") from None
     return folder
 
 
@@ -39,17 +42,40 @@ def run_folder(results_dir: str | Path, problem_name: str, run_id: str) -> Path:
     return make_folder(Path(results_dir) / problem_name / run_id, "; choose --results")
 
 
-def _write(path: Path, text: str) -> None:
+def _write(path: Path, text: str | bytes) -> None:
     """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
 
     The temporary file is this call's own: workers sharing a run folder write the same
     files at the same moments, and a shared temporary name let one rename the other's.
     """
+    if path.is_dir():
+        raise WriteError(f"cannot write {path}: it is a folder; move it away, then run the same command again")
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp")  # umask applies, unlike mkstemp
     try:
-        with open(tmp, "x", encoding="utf-8") as fh:
-            fh.write(text)
+        if isinstance(text, bytes):
+            with open(tmp, "xb") as fb:
+                fb.write(text)
+        else:
+            with open(tmp, "x", encoding="utf-8") as fh:
+                fh.write(text)
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise write_error(path, exc) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+#: errno values of a write that failed for want of room: a full disk, a file-size limit, a quota.
+NO_ROOM = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
+
+
+def write_error(path: Path | str, exc: OSError) -> WriteError:
+    """The one-line error of a failed write of ``path``, saying what is kept and how to go on."""
+    why = exc.strerror or str(exc)
+    if exc.errno in NO_ROOM:
+        fix = "free some space (or raise the limit), then run the same command: it resumes, finished trials are kept"
+    else:
+        fix = "check the folder's permissions, then run the same command: it resumes, finished trials are kept"
+    return WriteError(f"cannot write {path}: {why}; {fix}")

@@ -309,7 +309,7 @@ def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
             figures += _design_figures_png(plt, data, d)
     folder = make_folder(out / "report_figures")
     for fig in figures:
-        (folder / fig.name).write_bytes(fig.png)
+        _write(folder / fig.name, fig.png)
     path = out / "report.html"
     _write(path, _html(data, {f.name: f for f in figures}))
     return path

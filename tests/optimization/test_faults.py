@@ -1,0 +1,154 @@
+"""Files that are not what they claim, torn journals, stale locks and full disks: no traceback,
+no lost study."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from stewart_opt.cli import main
+from stewart_opt.errors import NotAJournalError
+from stewart_opt.optimization._storage import check_journal
+
+pytestmark = pytest.mark.optuna
+
+ROOT = Path(__file__).resolve().parents[2]
+PROBLEM = ROOT / "problems" / "vibration-isolator.toml"
+
+
+def _complete(journal: Path) -> set[int]:
+    """Trial ids told COMPLETE in a journal (op code 6 sets a trial's state; state 1 is COMPLETE)."""
+    done = set()
+    for line in journal.read_bytes().split(b"\n"):
+        try:
+            record = json.loads(line)
+        except ValueError:
+            continue
+        if record.get("op_code") == 6 and record.get("state") == 1:
+            done.add(record["trial_id"])
+    return done
+
+
+def _run(tmp_path: Path, trials: int, *extra: str) -> tuple[int, str]:
+    code = main(["optimize", str(PROBLEM), "--trials", str(trials), "--results", str(tmp_path), "--quiet", *extra])
+    return code, ""
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        PROBLEM.read_bytes(),  # a TOML file
+        b'{"problem": "x"}\n',  # JSON, but not a journal record
+        b"hello",  # one torn line that is no record either
+        b'{"op_code": 0, "worker_id": "a"}\nnot json\n{"op_code": 1}\n',  # broken inside
+    ],
+)
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["runs", "--storage", "@"],
+        ["optimize", str(PROBLEM), "--storage", "@", "--trials", "2", "--quiet"],
+        ["optimize", str(PROBLEM), "--storage", "@", "--study", "s", "--trials", "2", "--quiet"],
+        ["worker", "--storage", "@", "--study", "s", "--quiet"],
+        ["report", "--storage", "@", "--study", "s"],
+    ],
+)
+def test_a_file_that_is_not_a_journal_is_refused(content, command, tmp_path, capsys):
+    journal = tmp_path / "fake.journal"
+    journal.write_bytes(content)
+    argv = [str(journal) if a == "@" else a for a in command] + ["--results", str(tmp_path / "r")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "journal" in err, err
+    assert journal.read_bytes() == content  # left as it was
+
+
+def test_a_folder_as_journal_is_refused(tmp_path):
+    (tmp_path / "x.journal").mkdir()
+    with pytest.raises(NotAJournalError, match="is not a file"):
+        check_journal(tmp_path / "x.journal")
+
+
+def test_a_torn_last_record_is_set_aside_and_the_run_resumes(tmp_path, capsys):
+    assert _run(tmp_path, 6)[0] == 0
+    journal = next(tmp_path.rglob("study.journal"))
+    before = _complete(journal)
+    data = journal.read_bytes()
+    journal.write_bytes(data + b'{"op_code": 4, "worker_id": "x", "stu')  # killed mid-append
+    capsys.readouterr()
+    assert _run(tmp_path, 9)[0] == 0
+    err = capsys.readouterr().err
+    assert "note:" in err and "study.journal.torn-1" in err and err.count("\n") == 1, err
+    assert (journal.parent / "study.journal.torn-1").read_bytes() == b'{"op_code": 4, "worker_id": "x", "stu'
+    assert before <= _complete(journal) and len(_complete(journal)) == 9
+    summary = json.loads((journal.parent / "summary.json").read_text())
+    assert summary["evaluations"] == 9
+
+
+def test_a_stale_lock_does_not_stall_the_next_run(tmp_path):
+    assert _run(tmp_path, 3)[0] == 0
+    journal = next(tmp_path.rglob("study.journal"))
+    lock = journal.with_name("study.journal.lock")
+    os.symlink(journal, lock)  # what a process killed while appending leaves
+    old = time.time() - 60
+    os.utime(lock, (old, old), follow_symlinks=False)
+    start = time.monotonic()
+    assert _run(tmp_path, 5)[0] == 0
+    assert time.monotonic() - start < 20  # Optuna alone waits out a 30 s grace period
+
+
+def test_report_into_a_folder_named_like_its_file_is_one_line(tmp_path, capsys):
+    assert _run(tmp_path, 3)[0] == 0
+    run = next(tmp_path.rglob("summary.json")).parent
+    (run / "report.html").mkdir()
+    assert main(["report", str(run)]) == 5
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is a folder" in err, err
+    shutil.rmtree(run / "report.html")
+    shutil.rmtree(run / "report_figures", ignore_errors=True)
+    (run / "report_figures").write_text("not a folder")
+    assert main(["report", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "report_figures" in err, err
+
+
+FILL = """
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the limit fails with EFBIG instead
+limit = int(sys.argv[1])
+resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+from stewart_opt.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+@pytest.mark.slow
+def test_a_full_disk_ends_the_run_in_one_line_and_loses_no_trial(tmp_path):
+    """A file-size limit stands for the full disk: the journal's append fails part-way."""
+    argv = ["optimize", str(PROBLEM), "--results", str(tmp_path), "--quiet"]
+    limit = 30_000  # bytes: the journal passes it after a dozen trials
+    full = subprocess.run(
+        [sys.executable, "-c", FILL, str(limit), *argv, "--trials", "40"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    assert full.returncode == 5, full.stderr
+    assert full.stderr.count("\n") == 1 and "cannot write" in full.stderr and "resumes" in full.stderr
+    assert "Traceback" not in full.stderr
+    journal = next(tmp_path.rglob("study.journal"))
+    kept = _complete(journal)
+    assert 0 < len(kept) < 40
+    resumed = subprocess.run(
+        [sys.executable, "-m", "stewart_opt", *argv, "--trials", "40"], capture_output=True, text=True, cwd=ROOT
+    )
+    assert resumed.returncode == 0, resumed.stderr
+    assert kept <= _complete(journal) and len(_complete(journal)) == 40
