@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+import stewart_opt as so
 from stewart_opt import (
     Geometry,
     Legs,
@@ -36,6 +37,7 @@ from stewart_opt.errors import (
     InertiaError,
     LegParameterError,
     NonFiniteError,
+    OptionError,
     PoseError,
     ShapeError,
     SingularConfigurationError,
@@ -645,3 +647,83 @@ def test_legs_xi_uses_the_proportional_tolerance_of_the_modal_functions() -> Non
     delta = np.array([float(f"{v:.10e}") for v in 4.5e-3 * k * (1 + 3e-11 * np.arange(6))])
     assert Legs(k, delta).xi is not None
     assert Legs(k, 4.5e-3 * k * (1 + 1e-8 * np.arange(6))).xi is None
+
+
+# Wrong answers the API used to give silently: each is now a specific error (or the right answer).
+
+
+@pytest.fixture(scope="module")
+def model_at_home():
+    from stewart_opt.examples import example_problem
+
+    p = example_problem()
+    m = p.platform.assemble(p.pose)
+    return p, m.K[0], m.N[0]
+
+
+@pytest.mark.parametrize(
+    ("xi", "error", "needle"),
+    [
+        (-0.0045, LegParameterError, "negative"),  # unstable: eigenvalues with positive real part
+        (float("nan"), NonFiniteError, "finite"),
+        (float("inf"), NonFiniteError, "finite"),
+        ([0.1, 0.2], ShapeError, "one per pose"),
+        ("0.1", OptionError, "seconds"),
+    ],
+)
+def test_overdamping_margin_refuses_a_bad_ratio(model_at_home, xi, error, needle):
+    _, K, N = model_at_home
+    with pytest.raises(error, match=needle):
+        so.analysis.overdamping_margin(K, N, xi)
+
+
+def test_overdamping_margin_takes_one_ratio_per_pose(model_at_home):
+    _, K, N = model_at_home
+    batch_K, batch_N = np.stack([K, K]), np.stack([N, N])
+    both = so.analysis.overdamping_margin(batch_K, batch_N, [0.01, 0.02])
+    assert_allclose(both, [so.analysis.overdamping_margin(K, N, x) for x in (0.01, 0.02)], rtol=1e-14)
+
+
+def test_non_symmetric_matrices_are_refused(model_at_home):
+    _, K, N = model_at_home
+    bent = K.copy()
+    bent[0, 1] += 1e-3 * np.abs(K).max()
+    for call in (
+        lambda: so.analysis.natural_frequencies(bent, N),
+        lambda: so.analysis.natural_frequencies(K, bent / np.abs(K).max() + N),
+        lambda: so.duffin_test(bent, 0.01 * K, N),
+        lambda: so.duffin_test(K, 0.01 * bent, N),
+        lambda: so.analysis.eigenstiffnesses(bent),
+    ):
+        with pytest.raises(ShapeError, match="not symmetric"):
+            call()
+    # rounding-level asymmetry is accepted
+    so.analysis.natural_frequencies(K + 1e-12 * np.abs(K).max() * np.triu(np.ones((6, 6)), 1), N)
+
+
+def test_per_leg_damping_refuses_a_negative_ratio_or_stiffness(model_at_home):
+    p, _, _ = model_at_home
+    with pytest.raises(LegParameterError, match="negative"):
+        so.analysis.per_leg_damping(p.legs.stiffness, -1)
+    with pytest.raises(LegParameterError, match="positive"):
+        so.analysis.per_leg_damping(-p.legs.stiffness, 0.01)
+    assert_allclose(so.analysis.per_leg_damping(2e7, 0.01), np.full(6, 2e5), rtol=1e-15)
+
+
+def test_a_huge_quaternion_is_the_rotation_it_names():
+    huge = Poses.from_quaternion([0.0, 0.0, 0.0], [1e300, 1e300, 0.0, 0.0])
+    tiny = Poses.from_quaternion([0.0, 0.0, 0.0], [1e-300, 1e-300, 0.0, 0.0])
+    unit = Poses.from_quaternion([0.0, 0.0, 0.0], [np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0])  # 90 deg about x
+    assert_allclose(huge.rotation, unit.rotation, rtol=0, atol=1e-15)
+    assert_allclose(tiny.rotation, unit.rotation, rtol=0, atol=1e-15)
+    with pytest.raises(NonFiniteError):
+        Poses.from_quaternion([0.0, 0.0, 0.0], [np.inf, 0.0, 0.0, 0.0])
+
+
+def test_float32_rotations_are_accepted_and_made_orthonormal():
+    R = Poses.from_rpy([0.0, 0.0, 0.0], [0.1, 0.2, 0.3]).rotation[0]
+    p32 = Poses(np.zeros(3, np.float32), R.astype(np.float32))
+    assert_allclose(p32.rotation[0], R, rtol=0, atol=1e-7)
+    assert_allclose(p32.rotation[0].T @ p32.rotation[0], np.eye(3), rtol=0, atol=1e-14)
+    with pytest.raises(PoseError):  # a float32 matrix that is no rotation is still refused
+        Poses(np.zeros(3), (1.01 * R).astype(np.float32))

@@ -10,7 +10,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from ..errors import LegParameterError, OptionError, SingularConfigurationError, ZeroLengthLegError
+from .._validate import per_leg
+from ..errors import (
+    LegParameterError,
+    NonFiniteError,
+    OptionError,
+    ShapeError,
+    SingularConfigurationError,
+    ZeroLengthLegError,
+)
 from ..model._geometry import Geometry, zero_length_message
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
 from ..model._platform import Platform, takes_platform
@@ -76,7 +84,26 @@ def overdamping_margin(K: ArrayLike, N: ArrayLike, xi: float | ArrayLike) -> NDA
         exactly when every mode is over-damped.
     """
     mu = natural_frequencies(K, N)
-    return np.asarray(xi, dtype=float) ** 2 * mu[..., 0] ** 2 - 4.0
+    return _ratio(xi, mu.shape[:-1]) ** 2 * mu[..., 0] ** 2 - 4.0
+
+
+def _ratio(xi: float | ArrayLike, batch: tuple[int, ...]) -> NDArray[np.float64]:
+    """``xi`` (s) checked: finite, at least 0, one number or one per matrix of the batch."""
+    x = np.asarray(xi)
+    if x.dtype.kind not in "iuf" or x.dtype == bool:
+        raise OptionError(f"xi = {xi!r}: give delta/k in seconds, a number or one per pose")
+    x = x.astype(float)
+    if x.shape not in ((), batch):
+        raise ShapeError(f"xi has shape {x.shape}: give one number, or one per pose (shape {batch})")
+    if not np.all(np.isfinite(x)):
+        raise NonFiniteError(f"xi = {xi!r}: every ratio must be a finite number of seconds")
+    if np.any(x < 0):
+        bad = float(x.min())
+        raise LegParameterError(
+            f"xi = {bad!r} s is negative: the dampers would feed energy in and the platform is unstable; "
+            "give delta/k >= 0"
+        )
+    return x
 
 
 def min_xi_overdamped(K: ArrayLike, N: ArrayLike) -> NDArray[np.float64]:
@@ -86,7 +113,10 @@ def min_xi_overdamped(K: ArrayLike, N: ArrayLike) -> NDArray[np.float64]:
 
 def per_leg_damping(stiffness: ArrayLike, xi: float) -> NDArray[np.float64]:
     """Leg damping ``delta_i = xi k_i`` (N s/m) that a ratio ``xi`` (s) implies: ``(6,)``."""
-    return float(xi) * np.asarray(stiffness, dtype=float)
+    k = per_leg("stiffness", stiffness, unit="N/m")
+    if np.any(k <= 0):
+        raise LegParameterError(f"stiffness = {k.tolist()} N/m: every leg stiffness must be positive")
+    return float(_ratio(xi, ())) * k
 
 
 @dataclass(frozen=True, eq=False)
@@ -450,7 +480,7 @@ def eigenstiffnesses(M: ArrayLike, *, rtol: float = 1e-9) -> Eigenstiffnesses:
     max|gamma|`` count as real.
     """
     Ma = np.asarray(M, dtype=float)
-    _check_square("M", Ma)
+    _check_square("M", Ma, symmetric=True)
     Ma = 0.5 * (Ma + np.swapaxes(Ma, -1, -2))
     Q0M = np.concatenate([Ma[..., 3:, :], Ma[..., :3, :]], axis=-2)
     lam, V = np.linalg.eig(Q0M)
@@ -561,6 +591,8 @@ def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 6
     definiteness. With ``D = xi K`` the certificate ``nu = -2/xi`` is the paper's test.
     """
     K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
+    for name, M in (("K", K), ("D", D), ("N", N)):
+        _check_square(name, M, symmetric=True)
     K, D, N = (M.reshape(-1, 6, 6) for M in np.broadcast_arrays(K, D, N))
     inertia_cholesky(N)
     lam = sort_eigenvalues(np.linalg.eigvals(_state_matrix(K, D, N)))

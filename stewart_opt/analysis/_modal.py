@@ -36,12 +36,28 @@ __all__ = [
 SINGULAR_RTOL = 1e-12
 
 
-def _check_square(name: str, M: NDArray[np.float64], n: int = 6) -> None:
+#: Largest asymmetry accepted in a model matrix, relative to its largest entry: rounding
+#: in a sum of symmetric terms stays far below it.
+SYMMETRY_RTOL = 1e-8
+
+
+def _check_square(name: str, M: NDArray[np.float64], n: int = 6, *, symmetric: bool = False) -> None:
     if M.ndim < 2 or M.shape[-2:] != (n, n):
         raise ShapeError(f"{name}: expected shape (..., {n}, {n}), got {M.shape}")
     if not np.all(np.isfinite(M)):
         bad = tuple(int(i) for i in np.argwhere(~np.isfinite(M))[0])
         raise NonFiniteError(f"{name}{list(bad)} is {M[bad]}: every entry must be a finite number")
+    if symmetric:
+        gap = np.abs(M - np.swapaxes(M, -1, -2))
+        scale = np.abs(M).max(axis=(-1, -2), keepdims=True)
+        if np.any(gap > SYMMETRY_RTOL * scale):
+            bad = tuple(int(i) for i in np.argwhere(gap > SYMMETRY_RTOL * scale)[0])
+            i, j = bad[-2:]
+            twin = (*bad[:-2], j, i)
+            raise ShapeError(
+                f"{name} is not symmetric: {name}{list(bad)} = {M[bad]:.6g} but {name}{list(twin)} = {M[twin]:.6g}; "
+                "stiffness, damping and inertia matrices are symmetric: check how it was built"
+            )
 
 
 def inertia_cholesky(N: ArrayLike) -> NDArray[np.float64]:
@@ -89,7 +105,8 @@ def natural_frequencies(K: ArrayLike, N: ArrayLike, *, check_singular: bool = Tr
     the frequencies of null screws come out as 0).
     """
     K = np.asarray(K, dtype=float)
-    _check_square("K", K)
+    _check_square("K", K, symmetric=True)
+    _check_square("N", np.asarray(N, dtype=float), symmetric=True)
     A, _ = _reduced(K, np.asarray(N, dtype=float))
     mu2 = np.asarray(np.linalg.eigvalsh(A), dtype=float)
     if check_singular:

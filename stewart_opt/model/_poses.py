@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import as_float_array, frozen
-from ..errors import PoseError, ShapeError
+from ..errors import NonFiniteError, PoseError, ShapeError
 
 __all__ = ["Poses", "rpy_to_matrix", "matrix_to_rpy", "quaternion_to_matrix"]
 
@@ -61,12 +61,16 @@ def quaternion_to_matrix(q: ArrayLike) -> NDArray[np.float64]:
 
     Quaternions are normalised; a zero quaternion raises :class:`PoseError`.
     """
-    q = np.asarray(q, dtype=float)
-    norm = np.linalg.norm(q, axis=-1, keepdims=True)
-    if np.any(norm < 1e-12):
-        raise PoseError(f"quaternion {q.tolist()} has zero norm: give [w, x, y, z] with w^2+x^2+y^2+z^2 = 1")
-    w, x, y, z = np.moveaxis(q / norm, -1, 0)
-    R = np.empty(q.shape[:-1] + (3, 3))
+    given = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(given)):
+        raise NonFiniteError(f"quaternion {given.tolist()} is not finite: give [w, x, y, z] with finite entries")
+    # scaled by its largest entry first, so that neither 1e300 nor 1e-300 over- or underflows the norm
+    big = np.abs(given).max(axis=-1, keepdims=True)
+    if np.any(big == 0):
+        raise PoseError(f"quaternion {given.tolist()} has zero norm: give [w, x, y, z] with w^2+x^2+y^2+z^2 = 1")
+    unit = given / big
+    w, x, y, z = np.moveaxis(unit / np.linalg.norm(unit, axis=-1, keepdims=True), -1, 0)
+    R = np.empty(given.shape[:-1] + (3, 3))
     R[..., 0, 0] = 1 - 2 * (y * y + z * z)
     R[..., 0, 1] = 2 * (x * y - w * z)
     R[..., 0, 2] = 2 * (x * z + w * y)
@@ -110,10 +114,15 @@ class Poses:
 
     def __post_init__(self) -> None:
         position = _as_batch("position", self.position, (3,))
+        tol = ROTATION_TOL
         if self.rotation is None:
             rotation = np.broadcast_to(np.eye(3), (len(position), 3, 3))
         else:
+            given = np.asarray(self.rotation) if not isinstance(self.rotation, np.ndarray) else self.rotation
             rotation = _as_batch("rotation", self.rotation, (3, 3))
+            if given.dtype.kind == "f" and given.dtype.itemsize < 8:
+                # float32 (or float16) input: its own rounding decides what orthonormal means
+                tol = max(tol, 64 * float(np.finfo(given.dtype).eps))
             if len(rotation) == 1 and len(position) > 1:
                 rotation = np.broadcast_to(rotation, (len(position), 3, 3))
         if len(rotation) != len(position):
@@ -124,7 +133,7 @@ class Poses:
             raise ShapeError("Poses: the batch is empty; give at least one pose")
         err = np.abs(np.swapaxes(rotation, -1, -2) @ rotation - np.eye(3)).max(axis=(-1, -2))
         det = np.linalg.det(rotation)
-        bad = np.flatnonzero((err > ROTATION_TOL) | (det <= 0))
+        bad = np.flatnonzero((err > tol) | (det <= 0))
         if bad.size:
             i = int(bad[0])
             raise PoseError(
@@ -132,6 +141,9 @@ class Poses:
                 f"(max |R^T R - I| = {err[i]:.2e}, det = {det[i]:.6f}); give an orthonormal matrix with "
                 "det +1, or use Poses.from_rpy / Poses.from_quaternion"
             )
+        if tol > ROTATION_TOL and np.any(err > ROTATION_TOL):
+            u, _, vt = np.linalg.svd(rotation)  # the nearest rotation, to double precision
+            rotation = u @ vt
         object.__setattr__(self, "position", frozen(position))
         object.__setattr__(self, "rotation", frozen(rotation))
 
