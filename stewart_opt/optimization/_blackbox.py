@@ -29,7 +29,7 @@ from .._results import Result
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
-from ..errors import OptionError, StewartOptError
+from ..errors import OptionError, StewartOptError, StewartOptWarning
 from ..model._poses import Poses
 from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
@@ -902,14 +902,42 @@ def _with_corners(ws: Workspace) -> Workspace:
 
 
 def list_runs(results_dir: str | Path = "results") -> list[dict[str, Any]]:
-    """Every run under ``results_dir`` that has a ``summary.json``, newest first."""
+    """Every run under ``results_dir`` that has a ``summary.json``, newest first.
+
+    A ``summary.json`` that cannot be read, is not JSON or lacks what a run's summary has
+    is skipped with a :class:`~stewart_opt.errors.StewartOptWarning` naming it.
+    """
     out = []
     for path in Path(results_dir).glob("*/*/summary.json"):
         try:
             summary = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError):
+            problem = _summary_problem(summary)
+        except (OSError, ValueError, RecursionError) as exc:
+            why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).split(":")[0]
+            warnings.warn(f"{path} skipped: not a run's summary ({why})", StewartOptWarning, stacklevel=2)
             continue
+        summary["problem"] = problem
         summary["_path"] = str(path.parent)
         summary["_mtime"] = path.stat().st_mtime
         out.append(summary)
     return sorted(out, key=lambda s: s["_mtime"], reverse=True)
+
+
+def _summary_problem(summary: Any) -> str:
+    """The problem name of a run's summary, once the keys ``runs`` prints have their types."""
+    if not isinstance(summary, dict) or not isinstance(summary.get("problem"), str):
+        raise ValueError("no problem name")
+    kinds: dict[str, tuple[type, ...]] = {
+        "best": (int, float, type(None)),
+        "evaluations": (int,),
+        "trials_requested": (int, type(None)),
+        "objective": (str, type(None)),
+        "objectives": (list, type(None)),
+        "front": (list, type(None)),
+    }
+    for key, kind in kinds.items():
+        if key in summary and (isinstance(summary[key], bool) or not isinstance(summary[key], kind)):
+            raise ValueError(f"{key} is {type(summary[key]).__name__}")
+    if not all(isinstance(o, str) for o in summary.get("objectives") or []):
+        raise ValueError("objectives are not names")
+    return str(summary["problem"])

@@ -152,3 +152,20 @@ def test_a_full_disk_ends_the_run_in_one_line_and_loses_no_trial(tmp_path):
     )
     assert resumed.returncode == 0, resumed.stderr
     assert kept <= _complete(journal) and len(_complete(journal)) == 40
+
+
+@pytest.mark.parametrize(
+    "bad", [b"[1, 2]", b"{not json", b'{"problem": "x", "evaluations": "many"}', b'{"problem": 3}', b"\xff\xfe"]
+)
+def test_one_malformed_summary_does_not_hide_the_other_runs(bad, tmp_path, capsys):
+    assert _run(tmp_path, 2)[0] == 0
+    broken = tmp_path / "other" / "run"
+    broken.mkdir(parents=True)
+    (broken / "summary.json").write_bytes(bad)
+    capsys.readouterr()
+    assert main(["runs", "--results", str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert "vibration-isolator" in out and "auto-seed0" in out
+    assert err.count("\n") == 1 and "note:" in err and "skipped" in err and str(broken) in err, err
+    assert main(["runs", "--results", str(tmp_path), "--json"]) == 0
+    assert len(json.loads(capsys.readouterr().out)) == 1
