@@ -884,7 +884,7 @@ def load_run(
             raise StudyError(f"{run_dir}: no study.journal here: give a run folder, or --storage")
         storage = str(journal)
     assert storage is not None
-    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout)
+    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout, existing=True)
     retry = _Retry(storage, retry_timeout)
     names = _study_names(backend, retry)
     if study is None:
@@ -924,7 +924,7 @@ def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, An
     Studies that stewart-opt did not make are listed with ``problem`` None.
     """
     optuna = _optuna()
-    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout)
+    backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout, existing=True)
     retry = _Retry(storage, retry_timeout)
     summaries = retry(lambda: optuna.get_all_study_summaries(backend, include_best_trial=False))
     rows = []

@@ -316,6 +316,8 @@ def blackbox_search(
     _check_run_options(settings, timeout)
     objective = DesignObjective(problem, space, settings)
     prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
+    if run_id is not None and not run_id.strip():
+        raise OptionError("run id '': give a name for the run folder, or leave --run-id out for the default")
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     run_dir = run_folder(results_dir, problem.name, run_id)
     study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)

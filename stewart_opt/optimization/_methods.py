@@ -11,6 +11,7 @@ enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applie
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from functools import partial
@@ -98,8 +99,10 @@ def optimize(
         ``summary.json`` holds ``method``, ``bound``, ``best`` and ``gap`` (null
         where no bound applies).
     """
-    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not branch_time >= 0:
-        raise OptionError(f"branch_time = {branch_time!r}: give seconds >= 0 (0 keeps the relaxation's bound)")
+    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time < math.inf:
+        raise OptionError(
+            f"branch_time = {branch_time!r}: give a finite number of seconds >= 0 (0 keeps the relaxation's bound)"
+        )
     if method not in METHODS:
         raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")
     common: dict[str, Any] = dict(

@@ -37,6 +37,8 @@ def make_folder(folder: Path, hint: str = "") -> Path:
 
 def run_folder(results_dir: str | Path, problem_name: str, run_id: str) -> Path:
     """``results_dir/problem_name/run_id``, both names checked, created if need be."""
+    if isinstance(results_dir, str) and not results_dir.strip():
+        raise OptionError("results folder '': give a folder for the runs (default results)")
     check_name("problem name", problem_name)
     check_name("run id", run_id)
     return make_folder(Path(results_dir) / problem_name / run_id, "; choose --results")

@@ -18,7 +18,14 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from .._imports import available, optional
-from ..errors import NotAJournalError, OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError
+from ..errors import (
+    NotAJournalError,
+    OptionError,
+    StewartOptError,
+    StewartOptWarning,
+    StorageUnavailableError,
+    StudyError,
+)
 
 __all__ = ["open_storage", "redact_url", "DEFAULT_HEARTBEAT_INTERVAL", "DEFAULT_MAX_RETRY", "DEFAULT_RETRY_TIMEOUT"]
 
@@ -206,6 +213,29 @@ def _remove_stale_lock(path: Path) -> None:
             lock.unlink()
 
 
+def _check_storage_options(heartbeat_interval: int | None, grace_period: int | None, max_retry: int | None) -> None:
+    """The shared-study options, checked alike for journals (which ignore the heartbeats) and RDBs."""
+    for name, value in (("heartbeat interval", heartbeat_interval), ("grace period", grace_period)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            raise OptionError(f"{name} = {value!r} s: give a whole number of seconds, at least 1")
+    if heartbeat_interval is not None and grace_period is not None and grace_period <= heartbeat_interval:
+        raise OptionError(
+            f"grace period {grace_period} s must exceed the heartbeat interval {heartbeat_interval} s "
+            "(three intervals is safe), or live trials are failed"
+        )
+    if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
+        raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
+
+
+def _check_exists(url: str) -> None:
+    """Refuse a journal or SQLite file that is not there (reading must not create one)."""
+    path: str | None = url if _is_journal(url) else None
+    if url.startswith("sqlite:///"):
+        path = url[len("sqlite:///") :].split("?")[0]
+    if path is not None and not Path(path).is_file():
+        raise StudyError(f"there is no storage file {path}: give the study's --storage (a journal or sqlite:/// file)")
+
+
 def _sqlalchemy_url(url: str) -> str:
     """A PostgreSQL URL with a driver SQLAlchemy can load (psycopg 3, else psycopg2)."""
     scheme, sep, rest = url.partition("://")
@@ -275,6 +305,7 @@ def open_storage(
     grace_period: int | None = None,
     max_retry: int | None = DEFAULT_MAX_RETRY,
     retry_timeout: float = DEFAULT_RETRY_TIMEOUT,
+    existing: bool = False,
 ) -> Any:
     """An Optuna storage: a journal file or an RDB, for one run or a shared study.
 
@@ -293,6 +324,10 @@ def open_storage(
         Retries of a failed (stale) trial; None retries without limit.
     retry_timeout : float
         Seconds to keep retrying while the database does not answer.
+    existing : bool
+        Only open a storage that is there (for reading it: ``runs`` and ``report``): a
+        missing journal or SQLite file is a :class:`~stewart_opt.errors.StudyError`
+        instead of a new, empty storage.
     """
     optuna = optional("optuna")
     if "://" not in url and not _is_journal(url):
@@ -300,6 +335,9 @@ def open_storage(
             f"storage {url!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file path "
             "ending in .journal"
         )
+    _check_storage_options(heartbeat_interval, grace_period, max_retry)
+    if existing:
+        _check_exists(url)
     if _is_journal(url):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 
@@ -308,16 +346,6 @@ def open_storage(
             return JournalStorage(JournalFileBackend(url))
         except OSError as exc:
             raise OptionError(f"cannot open the journal file {url}: {exc.strerror or exc}") from None
-    for name, value in (("heartbeat interval", heartbeat_interval), ("grace period", grace_period)):
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-            raise OptionError(f"{name} = {value!r} s: give a whole number of seconds, at least 1")
-    if heartbeat_interval is not None and grace_period is not None and grace_period <= heartbeat_interval:
-        raise OptionError(
-            f"grace period {grace_period} s must exceed the heartbeat interval {heartbeat_interval} s "
-            "(three intervals is safe), or live trials are failed"
-        )
-    if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
-        raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
     # No pool_pre_ping (a round trip per checkout): a connection dropped by a restarted
     # server fails once, SQLAlchemy discards the pool, and the retry reconnects.
     engine_kwargs: dict[str, Any] = {}

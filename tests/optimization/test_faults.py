@@ -169,3 +169,35 @@ def test_one_malformed_summary_does_not_hide_the_other_runs(bad, tmp_path, capsy
     assert err.count("\n") == 1 and "note:" in err and "skipped" in err and str(broken) in err, err
     assert main(["runs", "--results", str(tmp_path), "--json"]) == 0
     assert len(json.loads(capsys.readouterr().out)) == 1
+
+
+@pytest.mark.parametrize(
+    ("extra", "needle"),
+    [
+        (["--run-id", ""], "run id ''"),
+        (["--results", ""], "results folder ''"),
+        (["--branch-time", "inf"], "finite number of seconds"),
+        (["--study", "s", "--heartbeat-interval", "0"], "heartbeat interval = 0"),
+        (["--study", "s", "--grace-period", "-5"], "grace period = -5"),
+        (["--study", "s", "--max-retry", "-1"], "max retry = -1"),
+    ],
+)
+def test_silently_accepted_options_are_refused(extra, needle, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    argv = ["optimize", str(PROBLEM), "--trials", "2", "--quiet", *extra]
+    if "--results" not in extra:
+        argv += ["--results", str(tmp_path / "r")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err, err
+    assert not list(tmp_path.rglob("summary.json"))
+
+
+@pytest.mark.parametrize("storage", ["missing.journal", "sqlite:///missing.db"])
+@pytest.mark.parametrize("command", [["runs", "--storage"], ["report", "--study", "s", "--storage"]])
+def test_reading_a_storage_never_creates_one(storage, command, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main([*command, storage, "--results", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "there is no storage file missing" in err, err
+    assert not (tmp_path / "missing.journal").exists() and not (tmp_path / "missing.db").exists()
