@@ -1042,6 +1042,9 @@ def _read_problem_text(path: Path) -> str:
     """The file's text (UTF-8, a byte-order mark allowed), at most :data:`MAX_PROBLEM_BYTES`."""
     if path.is_dir():
         raise ProblemFileError(f"{path}: is a folder, not a problem file: give the path of a .toml file")
+    if path.exists() and not path.is_file() and not path.is_char_device():
+        # a FIFO or socket would block the read until someone writes to it
+        raise ProblemFileError(f"{path}: is not a regular file (a pipe or socket): give the path of a .toml file")
     try:
         with path.open("rb") as f:
             raw = f.read(MAX_PROBLEM_BYTES + 1)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import tomllib
 from pathlib import Path
 
@@ -130,3 +131,12 @@ def test_a_byte_order_mark_is_read(tmp_path):
     path = tmp_path / "bom.toml"
     path.write_bytes(b"\xef\xbb\xbf" + PROBLEMS[0].read_bytes())
     assert so.load_problem(path).name == so.load_problem(PROBLEMS[0]).name
+
+
+def test_a_pipe_as_a_problem_file_is_refused_not_waited_on(tmp_path, capsys):
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    with pytest.raises(StewartOptError, match="not a regular file"):
+        so.load_problem(fifo)
+    assert main(["analyze", str(fifo)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
