@@ -258,6 +258,9 @@ class RunPlan:
         ``(bound, best) -> gap``; ``bound / best - 1`` by default.
     details : dict
         Written into ``summary.json`` as they are (the relaxation's numbers and time).
+    started : float, optional
+        ``time.perf_counter()`` when the run began (before the relaxation), for the
+        whole run's time in ``summary.json`` (``timings``); the search's start by default.
     """
 
     method: str = "blackbox"
@@ -270,6 +273,7 @@ class RunPlan:
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
     details: dict[str, Any] = field(default_factory=dict)
+    started: float | None = None
 
 
 def blackbox_search(
@@ -312,6 +316,7 @@ def blackbox_search(
         ``stewart_opt.optimize(method=...)``; the plain black-box search by default.
     """
     plan = plan or RunPlan()
+    started = plan.started if plan.started is not None else time.perf_counter()
     space, settings = _run_settings(problem, trials, sampler, seed)
     _check_run_options(settings, timeout)
     objective = DesignObjective(problem, space, settings)
@@ -331,6 +336,20 @@ def blackbox_search(
             _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
         except OSError as exc:  # the journal could not be appended to: the trials told so far are in it
             raise write_error(run_dir / "study.journal" if storage is None else redact_url(storage), exc) from None
+    return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
+
+
+def _conclude(
+    problem: Problem,
+    objective: DesignObjective,
+    settings: OptimizeSettings,
+    study: Any,
+    run_dir: Path,
+    session: _Session,
+    plan: RunPlan,
+    started: float,
+) -> OptimizeResult:
+    """After the trials: the times, the best design or front, the plan's tightening, the outputs."""
     wall = time.monotonic() - session.start
     total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
     study.set_user_attr("wall_time_s", total_wall)
@@ -338,7 +357,14 @@ def blackbox_search(
     best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
     # Without the search a converged refinement is the end of the run, not an interruption.
     stopped = session.done < settings.trials and (plan.search or session.over())
+    branch_started = time.perf_counter()
     plan, extra = _tightened(study, plan, best, stopped, settings.multi)
+    timings = {
+        "relaxation_s": plan.details.get("relaxation", {}).get("time_s", 0.0),
+        "trials_s": wall,
+        "branch_s": time.perf_counter() - branch_started,
+        "started": started,
+    }
     return _finish(
         problem,
         objective,
@@ -352,6 +378,7 @@ def blackbox_search(
         total_wall,
         plan,
         extra,
+        timings,
     )
 
 
@@ -718,8 +745,14 @@ def _finish(
     total_wall: float,
     plan: RunPlan | None = None,
     extra: dict[str, Any] | None = None,
+    timings: dict[str, float] | None = None,
 ) -> OptimizeResult:
-    """Write ``trials.csv``, ``best.toml`` and ``summary.json`` of a run; its result."""
+    """Write ``trials.csv``, ``best.toml`` and ``summary.json`` of a run; its result.
+
+    ``timings`` (seconds of this session's stages, and ``started``, the run's
+    ``perf_counter`` start) becomes ``summary.json``'s ``timings`` with the whole
+    session's ``total_s``, the evaluation of the reported design included.
+    """
     plan = plan or RunPlan()
     _write_trials_csv(run_dir / "trials.csv", trials, objective, settings)
     complete = sum(1 for t in trials if t.state.name == "COMPLETE")
@@ -743,6 +776,9 @@ def _finish(
             _best_entries(summary, best, plan)
         summary.update(_design_entries(problem, design, margin, xi_star, worst_pose))
     summary.update({"status": status, "message": message})
+    if timings is not None:
+        stages = {k: v for k, v in timings.items() if k != "started"}
+        summary["timings"] = {**stages, "total_s": time.perf_counter() - timings["started"]}
     _write(run_dir / "summary.json", json.dumps(summary, indent=2))
     return OptimizeResult(
         x=dict(best.params) if best is not None else {},

@@ -11,6 +11,7 @@ enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applie
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -131,7 +132,7 @@ def optimize(
     if on_bound is not None:
         on_bound(relaxed)
     tighten = partial(_tighten, problem, relaxed, branch_time, on_branch, stop)
-    plan = _relaxation_plan(problem, method, relaxed, elapsed, tighten)
+    plan = dataclasses.replace(_relaxation_plan(problem, method, relaxed, elapsed, tighten), started=started)
     return blackbox_search(problem, plan=plan, **common)
 
 

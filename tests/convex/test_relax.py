@@ -244,6 +244,16 @@ def test_branch_and_bound_tightens_the_bound(machine_tool_branch):
     assert branched.bound < root.bound - 1e-4  # one split of the widest region already helps
 
 
+def test_branch_and_bound_keeps_its_time_limit(machine_tool_branch):
+    problem, root, _ = machine_tool_branch
+    timed = so.convex.branch_and_bound(problem, root=root, incumbent=-3.9642, time_limit=0.3, max_nodes=50)
+    info = timed.details["branch"]
+    # a split has several pieces; those left when the deadline passes keep their parent's
+    # bound unsolved, so at most the one relaxation running at the deadline overshoots it
+    assert info["nodes"] <= 1 and info["leaves"] >= 2, info
+    assert timed.bound <= root.bound + 1e-12 * abs(root.bound)
+
+
 def test_branch_and_bound_is_not_beaten_by_designs(machine_tool_branch):
     problem, _, branched = machine_tool_branch
     space, objective = objective_of(problem)

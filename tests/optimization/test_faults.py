@@ -201,3 +201,12 @@ def test_reading_a_storage_never_creates_one(storage, command, tmp_path, capsys,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "there is no storage file missing" in err, err
     assert not (tmp_path / "missing.journal").exists() and not (tmp_path / "missing.db").exists()
+
+
+def test_the_summary_times_the_whole_run_and_each_stage(tmp_path):
+    assert _run(tmp_path, 3)[0] == 0
+    summary = json.loads(next(tmp_path.rglob("summary.json")).read_text())
+    t = summary["timings"]
+    assert set(t) == {"relaxation_s", "trials_s", "branch_s", "total_s"}
+    assert t["relaxation_s"] == 0 and t["trials_s"] == summary["wall_time_s"]
+    assert t["total_s"] >= t["trials_s"] + t["branch_s"] > 0

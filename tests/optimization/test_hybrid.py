@@ -39,6 +39,9 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     assert s["gap"] == pytest.approx(expected, rel=1e-12)
     assert mu_min_squared("margin", s["best"], xi) == pytest.approx((s["best"] + 4) / xi**2, rel=1e-15)
     assert s["relaxation"]["rounded"] == 16 and s["relaxation"]["time_s"] > 0
+    t = s["timings"]  # the whole run and each stage, seconds
+    assert t["relaxation_s"] == s["relaxation"]["time_s"] and t["trials_s"] == s["wall_time_s"]
+    assert t["total_s"] >= t["relaxation_s"] + t["trials_s"] + t["branch_s"]
     stages = [row["stage"] for row in _rows(hybrid.run_dir)]
     assert stages[:16] == ["rounding"] * 16 and "search" in stages
     assert stages[-1] in ("sdp-refine", "smooth-refine", "search")

@@ -159,8 +159,9 @@ def branch_and_bound(
     nodes = _nodes_of(problem, space, root.poses_used, float(root.details["working_length_m"]), cuts, solver)
     target = _target(problem, name, incumbent, target_gap)
     tree = _Tree(heap=[(-float(root.t), 0, _top_regions(space, cuts))], history=[float(root.t)])
+    deadline = None if time_limit is None else clock + time_limit
     while tree.heap and not _stopping(tree, target, max_nodes, time_limit, clock, stop):
-        if not _split_top(nodes, tree):
+        if not _split_top(nodes, tree, deadline):
             break  # every joint fixed: nothing to split
         if progress is not None:
             progress(tree.nodes, _in_units(problem, name, tree.history[-1]))
@@ -246,8 +247,12 @@ def _stopping(
     return stop is not None and bool(stop())
 
 
-def _split_top(nodes: _Nodes, tree: _Tree) -> bool:
-    """Split the leaf with the largest bound and solve its pieces; False when it cannot be split."""
+def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None) -> bool:
+    """Split the leaf with the largest bound and solve its pieces; False when it cannot be split.
+
+    Pieces left when the ``deadline`` (a ``perf_counter`` time) passes keep their parent's
+    bound unsolved, which still bounds them: the time limit is kept to one relaxation.
+    """
     t_top = -tree.heap[0][0]
     _, _, regions = heapq.heappop(tree.heap)
     kids = _children(regions)
@@ -255,6 +260,10 @@ def _split_top(nodes: _Nodes, tree: _Tree) -> bool:
         heapq.heappush(tree.heap, (-t_top, tree.counter, regions))
         return False
     for child in kids:
+        if deadline is not None and time.perf_counter() > deadline:
+            heapq.heappush(tree.heap, (-t_top, tree.counter, child))
+            tree.counter += 1
+            continue
         t_child = _node_bound(nodes, child, t_top)
         tree.nodes += 1
         if t_child is None:
