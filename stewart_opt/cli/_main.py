@@ -292,22 +292,28 @@ def _render_per_leg(doc: dict[str, Any]) -> list[str]:
     ]
 
 
-def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, run: Any) -> tuple[Any, bool]:
-    """Call ``run(progress, stop)`` with a progress bar and Ctrl-C handling; (result, Ctrl-C seen)."""
+def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, run: Any) -> tuple[Any, int]:
+    """Call ``run(progress, stop)`` with a progress bar and Ctrl-C (or SIGTERM) handling.
+
+    Returns the result and the exit status the stop calls for: 130 after Ctrl-C, 143
+    after SIGTERM, 0 when neither came.
+    """
     import signal
 
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    stop = {"requested": False}
+    stop: dict[str, Any] = {"requested": False, "trials": False, "signal": 0}
 
     def on_sigint(signum: int, frame: Any) -> None:
-        if stop["requested"]:
+        if stop["requested"] or not stop["trials"]:
+            # a second Ctrl-C, or one before any trial (the relaxation): nothing to finish first
             raise KeyboardInterrupt
-        stop["requested"] = True
+        stop["requested"], stop["signal"] = True, signum
         print("\nstewart-opt: stopping after the running trial (Ctrl-C again to abort at once)", file=sys.stderr)
 
     previous = signal.signal(signal.SIGINT, on_sigint)
+    previous_term = signal.signal(signal.SIGTERM, on_sigint)  # a job scheduler's stop: the same clean stop
     bar = None
     try:
         from tqdm import tqdm
@@ -324,6 +330,7 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
         )
 
         def progress(done: int, total: int, best: float | None) -> None:
+            stop["trials"] = True
             if bar.total != total:
                 bar.total = total
             bar.set_postfix_str("best " + ("-" if best is None else f"{best:.6g}"), refresh=False)
@@ -334,10 +341,11 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
         if bar is not None:
             bar.close()
         signal.signal(signal.SIGINT, previous)
-    return result, stop["requested"]
+        signal.signal(signal.SIGTERM, previous_term)
+    return result, 128 + stop["signal"] if stop["requested"] else 0
 
 
-def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: bool) -> int:
+def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: int) -> int:
     if args.json:
         print(json.dumps(result.summary, indent=2))
     else:
@@ -379,8 +387,8 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: b
         ]
         lines.append(f"results in {result.run_dir}/ ({', '.join(written)})")
         print("\n".join(lines))
-    if interrupted and result.status == 1:
-        return 130  # stopped early by Ctrl-C: the same command resumes
+    if interrupted:
+        return interrupted  # stopped by Ctrl-C or SIGTERM (trials or branching): the same command resumes
     return 0 if result.status in (0, 1) else 3
 
 

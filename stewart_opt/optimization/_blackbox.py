@@ -358,7 +358,7 @@ def _conclude(
     # Without the search a converged refinement is the end of the run, not an interruption.
     stopped = session.done < settings.trials and (plan.search or session.over())
     branch_started = time.perf_counter()
-    plan, extra = _tightened(study, plan, best, stopped, settings.multi)
+    plan, extra = _tightened(study, plan, best, stopped, settings.multi, session.stop)
     timings = {
         "relaxation_s": plan.details.get("relaxation", {}).get("time_s", 0.0),
         "trials_s": wall,
@@ -523,14 +523,21 @@ class _Session:
 
 
 def _tightened(
-    study: Any, plan: RunPlan, best: Any | None, stopped: bool, multi: bool
+    study: Any, plan: RunPlan, best: Any | None, stopped: bool, multi: bool, stop: Callable[[], bool] | None = None
 ) -> tuple[RunPlan, dict[str, Any] | None]:
-    """Run the plan's ``tighten`` once per run (kept in the study); the plan with the tighter bound."""
+    """Run the plan's ``tighten`` once per run (kept in the study); the plan with the tighter bound.
+
+    A tightening cut short by ``stop`` is reported (``interrupted``) but not kept, so the
+    same command branches again.
+    """
     tightened = study.user_attrs.get("tightened")
     if plan.tighten is not None and tightened is None and best is not None and not stopped and not multi:
         bound, info = plan.tighten(float(best.value))
         tightened = {"bound": bound, **info}
-        study.set_user_attr("tightened", tightened)
+        if stop is not None and stop():
+            tightened["interrupted"] = True
+        else:
+            study.set_user_attr("tightened", tightened)
     extra = {"branch": tightened} if tightened is not None else None
     if tightened is not None and tightened.get("bound") is not None:
         plan = dataclasses.replace(plan, bound=float(tightened["bound"]))

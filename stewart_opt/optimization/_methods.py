@@ -82,7 +82,10 @@ def optimize(
         express; fixed ``xi`` and stiffness; the paper's model), ``blackbox`` elsewhere.
     trials, sampler, seed, timeout, storage, results_dir, run_id, progress, stop
         As for the black-box search (``method="blackbox"``). With
-        ``sdp`` the trials are the rounded layouts and the refinement steps.
+        ``sdp`` the trials are the rounded layouts and the refinement steps. ``stop()``
+        true when the relaxation returns raises :class:`KeyboardInterrupt` (no trial has
+        run); during branch and bound it ends the branching, whose bound is then
+        reported (``branch["interrupted"]``) but not kept, so a resumed run branches again.
     on_bound : callable, optional
         Called with the relaxation's result once it is solved (the CLI prints it).
     branch_time : float
@@ -129,6 +132,8 @@ def optimize(
     started = time.perf_counter()
     relaxed = geometry_bound(problem)
     elapsed = time.perf_counter() - started
+    if stop is not None and stop():
+        raise KeyboardInterrupt  # stopped during the relaxation: no trial has run, nothing to record
     if on_bound is not None:
         on_bound(relaxed)
     tighten = partial(_tighten, problem, relaxed, branch_time, on_branch, stop)

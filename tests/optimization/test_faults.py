@@ -210,3 +210,51 @@ def test_the_summary_times_the_whole_run_and_each_stage(tmp_path):
     assert set(t) == {"relaxation_s", "trials_s", "branch_s", "total_s"}
     assert t["relaxation_s"] == 0 and t["trials_s"] == summary["wall_time_s"]
     assert t["total_s"] >= t["trials_s"] + t["branch_s"] > 0
+
+
+def _start(argv: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "stewart_opt", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.sdp
+def test_ctrl_c_during_the_relaxation_stops_at_once(tmp_path):
+    import signal
+
+    proc = _start(["optimize", "problems/hydraulic-machine-tool.toml", "--results", str(tmp_path), "--quiet"])
+    time.sleep(6.0)  # imports done, the relaxation (about 10 s here) under way
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (out, err)
+    assert "interrupted" in err and "Traceback" not in err and "no feasible design" not in out + err
+    assert time.monotonic() - sent < 15  # at most the SDP solve that was running
+    assert not list(tmp_path.rglob("summary.json"))
+
+
+@pytest.mark.slow
+def test_sigterm_writes_the_outputs_as_ctrl_c_does_and_the_run_resumes(tmp_path):
+    import signal
+
+    argv = ["optimize", str(PROBLEM), "--trials", "300", "--results", str(tmp_path), "--quiet"]
+    proc = _start(argv)
+    journal = tmp_path / "vibration-isolator" / "auto-seed0" / "study.journal"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not journal.exists() or journal.stat().st_size < 40_000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, (out, err)
+    summary = json.loads((journal.parent / "summary.json").read_text())
+    assert summary["status"] == 1 and 0 < summary["evaluations"] < 300
+    kept = _complete(journal)
+    done = _start(argv)
+    done.communicate(timeout=600)
+    assert done.returncode == 0
+    assert kept <= _complete(journal) and len(_complete(journal)) == 300

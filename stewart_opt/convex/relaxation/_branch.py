@@ -161,7 +161,7 @@ def branch_and_bound(
     tree = _Tree(heap=[(-float(root.t), 0, _top_regions(space, cuts))], history=[float(root.t)])
     deadline = None if time_limit is None else clock + time_limit
     while tree.heap and not _stopping(tree, target, max_nodes, time_limit, clock, stop):
-        if not _split_top(nodes, tree, deadline):
+        if not _split_top(nodes, tree, deadline, stop):
             break  # every joint fixed: nothing to split
         if progress is not None:
             progress(tree.nodes, _in_units(problem, name, tree.history[-1]))
@@ -247,11 +247,12 @@ def _stopping(
     return stop is not None and bool(stop())
 
 
-def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None) -> bool:
+def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None, stop: Any = None) -> bool:
     """Split the leaf with the largest bound and solve its pieces; False when it cannot be split.
 
-    Pieces left when the ``deadline`` (a ``perf_counter`` time) passes keep their parent's
-    bound unsolved, which still bounds them: the time limit is kept to one relaxation.
+    Pieces left when the ``deadline`` (a ``perf_counter`` time) passes, or once ``stop()``
+    says so, keep their parent's bound unsolved, which still bounds them: the time limit
+    and an interrupt are kept to one relaxation.
     """
     t_top = -tree.heap[0][0]
     _, _, regions = heapq.heappop(tree.heap)
@@ -260,7 +261,7 @@ def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None) -> boo
         heapq.heappush(tree.heap, (-t_top, tree.counter, regions))
         return False
     for child in kids:
-        if deadline is not None and time.perf_counter() > deadline:
+        if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
             heapq.heappush(tree.heap, (-t_top, tree.counter, child))
             tree.counter += 1
             continue
