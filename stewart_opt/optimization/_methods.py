@@ -103,12 +103,7 @@ def optimize(
         ``summary.json`` holds ``method``, ``bound``, ``best`` and ``gap`` (null
         where no bound applies).
     """
-    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time < math.inf:
-        raise OptionError(
-            f"branch_time = {branch_time!r}: give a finite number of seconds >= 0 (0 keeps the relaxation's bound)"
-        )
-    if method not in METHODS:
-        raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")
+    _check_options(method, branch_time)
     common: dict[str, Any] = dict(
         trials=trials,
         sampler=sampler,
@@ -139,6 +134,16 @@ def optimize(
     tighten = partial(_tighten, problem, relaxed, branch_time, on_branch, stop)
     plan = dataclasses.replace(_relaxation_plan(problem, method, relaxed, elapsed, tighten), started=started)
     return blackbox_search(problem, plan=plan, **common)
+
+
+def _check_options(method: str, branch_time: float) -> None:
+    """The method is known and the branching time finite and at least 0."""
+    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time < math.inf:
+        raise OptionError(
+            f"branch_time = {branch_time!r}: give a finite number of seconds >= 0 (0 keeps the relaxation's bound)"
+        )
+    if method not in METHODS:
+        raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")
 
 
 def _relaxation_plan(
