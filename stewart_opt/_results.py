@@ -26,6 +26,8 @@ def jsonable(value: Any) -> Any:
     """``value`` as plain, JSON-ready Python (see the module docstring for the rules)."""
     if value is None or isinstance(value, bool | str):
         return value
+    if isinstance(value, np.bool_):
+        return bool(value)
     if isinstance(value, Enum):
         return jsonable(value.value)
     if isinstance(value, int | np.integer):

@@ -697,8 +697,11 @@ def test_non_symmetric_matrices_are_refused(model_at_home):
     ):
         with pytest.raises(ShapeError, match="not symmetric"):
             call()
-    # rounding-level asymmetry is accepted
+    # rounding-level asymmetry is accepted, in double precision and in single
     so.analysis.natural_frequencies(K + 1e-12 * np.abs(K).max() * np.triu(np.ones((6, 6)), 1), N)
+    lines = np.random.default_rng(0).normal(size=(6, 6)).astype(np.float32)
+    K32 = (lines.T * np.float32(2e7)) @ lines  # a K built in float32
+    assert so.analysis.natural_frequencies(K32, N).shape == (6,)
 
 
 def test_per_leg_damping_refuses_a_negative_ratio_or_stiffness(model_at_home):

@@ -37,8 +37,9 @@ SINGULAR_RTOL = 1e-12
 
 
 #: Largest asymmetry accepted in a model matrix, relative to its largest entry: rounding
-#: in a sum of symmetric terms stays far below it.
-SYMMETRY_RTOL = 1e-8
+#: in a sum of symmetric terms stays far below it, in double precision (about 1e-16) and in
+#: single (about 1e-7, a K built in float32); a mistake in building one is far above it.
+SYMMETRY_RTOL = 1e-6
 
 
 def _check_square(name: str, M: NDArray[np.float64], n: int = 6, *, symmetric: bool = False) -> None:

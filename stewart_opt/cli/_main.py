@@ -307,7 +307,10 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
 
     def on_sigint(signum: int, frame: Any) -> None:
         if stop["requested"] or not stop["trials"]:
-            # a second Ctrl-C, or one before any trial (the relaxation): nothing to finish first
+            # a second Ctrl-C, or one before the run polled for a stop (the relaxation): nothing to finish first
+            if signum == signal.SIGTERM:
+                print("stewart-opt: terminated", file=sys.stderr)
+                raise SystemExit(128 + signum)
             raise KeyboardInterrupt
         stop["requested"], stop["signal"] = True, signum
         print("\nstewart-opt: stopping after the running trial (Ctrl-C again to abort at once)", file=sys.stderr)
@@ -330,13 +333,16 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
         )
 
         def progress(done: int, total: int, best: float | None) -> None:
-            stop["trials"] = True
             if bar.total != total:
                 bar.total = total
             bar.set_postfix_str("best " + ("-" if best is None else f"{best:.6g}"), refresh=False)
             bar.update(done - bar.n)
 
-        result = run(progress, lambda: stop["requested"])
+        def polled() -> bool:
+            stop["trials"] = True  # the run asks between its steps: from now on a stop can be clean
+            return bool(stop["requested"])
+
+        result = run(progress, polled)
     finally:
         if bar is not None:
             bar.close()

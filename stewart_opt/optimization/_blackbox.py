@@ -8,6 +8,7 @@ evaluation takes about a millisecond), the problem file as used, ``best.toml``,
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import hashlib
@@ -29,14 +30,14 @@ from .._results import Result
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
-from ..errors import OptionError, StewartOptError, StewartOptWarning
+from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
 from ..model._poses import Poses
 from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
-from ._runs import _write, run_folder, write_error
+from ._runs import WRITE_FAILURES, _write, run_folder, write_error
 from ._storage import open_storage, redact, redact_url
 
 __all__ = [
@@ -163,7 +164,17 @@ def problem_digest(problem: Problem) -> str:
 
 
 def _storage(url: str | None, run_dir: Path) -> Any:
-    """A run's storage: ``url``, or the journal file in its run folder."""
+    """A run's storage: ``url``, or the journal file in its run folder.
+
+    A run folder's own journal serves one process at a time, so a lock file found there
+    when the run starts was left by a killed session: it is removed rather than waited
+    out (Optuna waits 30 s). Shared journals (``--storage``, ``--study``) keep Optuna's rule.
+    """
+    if url is None:
+        lock = run_dir / "study.journal.lock"
+        if lock.is_symlink() or lock.exists():
+            with contextlib.suppress(OSError):
+                lock.unlink()
     return open_storage(url or str(run_dir / "study.journal"), heartbeat_interval=None)
 
 
@@ -325,18 +336,21 @@ def blackbox_search(
         raise OptionError("run id '': give a name for the run folder, or leave --run-id out for the default")
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     run_dir = run_folder(results_dir, problem.name, run_id)
-    study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)
-    _write(run_dir / "problem.toml", problem.text)
-
-    session = _Session(study, objective, settings, progress, stop, timeout)
-    with warnings.catch_warnings():
-        # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
-        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-        try:
+    try:
+        study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)
+        _write(run_dir / "problem.toml", problem.text)
+        session = _Session(study, objective, settings, progress, stop, timeout)
+        with warnings.catch_warnings():
+            # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
+            warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
             _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
-        except OSError as exc:  # the journal could not be appended to: the trials told so far are in it
-            raise write_error(run_dir / "study.journal" if storage is None else redact_url(storage), exc) from None
-    return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
+        return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
+    except WriteError:
+        raise
+    except OSError as exc:  # a journal append that failed: the trials told before it are in the journal
+        if exc.errno not in WRITE_FAILURES:
+            raise
+        raise write_error(run_dir / "study.journal" if storage is None else redact_url(storage), exc) from None
 
 
 def _conclude(
@@ -426,9 +440,16 @@ def _open_run_study(
         )
     except StewartOptError:
         raise
+    except OSError as exc:
+        if exc.errno in WRITE_FAILURES:
+            raise  # a full disk while opening (creating, resuming) the study: see blackbox_search
+        where = redact_url(storage) if storage else run_dir / "study.journal"
+        raise OptionError(
+            f"cannot open the storage {where}: {' '.join(redact(str(exc), storage or '').split())}"
+        ) from None
     except Exception as exc:  # a storage that cannot be opened: a bad URL, a missing driver or folder
         where = redact_url(storage) if storage else run_dir / "study.journal"
-        reason = redact(" ".join(str(exc).split()), storage or "")
+        reason = " ".join(redact(str(exc), storage or "").split())
         raise OptionError(f"cannot open the storage {where}: {reason}") from None
     attrs = study.user_attrs
     digest = problem_digest(problem)

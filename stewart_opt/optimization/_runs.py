@@ -70,7 +70,11 @@ def _write(path: Path, text: str | bytes) -> None:
 
 
 #: errno values of a write that failed for want of room: a full disk, a file-size limit, a quota.
-NO_ROOM = {errno.ENOSPC, errno.EFBIG, errno.EDQUOT}
+NO_ROOM = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
+
+#: errno values of a failed write that end a run as a :class:`WriteError` (no room, a
+#: read-only file system, lost permission, an I/O error); any other OSError is a bug.
+WRITE_FAILURES = NO_ROOM | {errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO}
 
 
 def write_error(path: Path | str, exc: OSError) -> WriteError:

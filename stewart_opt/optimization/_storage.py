@@ -8,9 +8,7 @@ or using an RDB is retried with exponential backoff; messages never show a passw
 
 from __future__ import annotations
 
-import contextlib
 import json
-import re
 import time
 import warnings
 from collections.abc import Callable
@@ -39,49 +37,61 @@ DEFAULT_RETRY_TIMEOUT = 120.0
 _T = TypeVar("_T")
 
 
-#: Query parameters of a database URL that carry a password (``?password=...``).
-_SECRET_KEYS = ("password", "passwd", "pwd")
-
-
 def redact_url(url: str) -> str:
     """``url`` with its password replaced by ``***``: the one form of a storage URL in any
     message, file or log line.
 
     SQLAlchemy's own parser (``make_url(...).render_as_string(hide_password=True)``) reads
-    well-formed URLs; a password with a raw ``@`` (which the parser splits at the first
-    ``@``) or a string it cannot parse is masked by hand: everything between ``user:`` and
-    the last ``@`` before the query. Passwords in the query (``?password=...``) are masked
-    too. A journal path (no ``://``) is returned as it is.
+    well-formed URLs. Where it would misread the password (a raw ``@``, ``?`` or ``/`` in
+    it) or cannot parse the string, the URL is masked by hand: everything between
+    ``user:`` and the last ``@`` (over-masking a query that holds an ``@`` is safe).
+    Query parameters that carry a secret (``password``, ``sslpassword``, ``pwd``...) are
+    masked too. A journal path (no ``://``) is returned as it is.
     """
     if "://" not in url:
         return url
-    head, q, query = url.partition("?")
-    if head.count("@") <= 1:
+    scheme, userinfo, tail = _split_url(url)
+    if userinfo is not None and "?" not in userinfo and "/" not in userinfo:
         try:
+            from urllib.parse import unquote
+
             from sqlalchemy.engine import make_url
 
             parsed = make_url(url)
-            secret = {k: "***" for k in parsed.query if k.lower() in _SECRET_KEYS}
-            masked = parsed.update_query_dict(secret).render_as_string(hide_password=True)
-            return str(masked).replace("%2A%2A%2A", "***")  # the query's mask, percent-encoded by SQLAlchemy
-        except Exception:  # noqa: S110 - not a URL SQLAlchemy reads: masked by hand below
+            given = userinfo.partition(":")[2] if ":" in userinfo else None
+            if parsed.password == (None if given is None else unquote(given)):  # read as written
+                secret = {k: "***" for k in parsed.query if _is_secret_key(k)}
+                masked = parsed.update_query_dict(secret).render_as_string(hide_password=True)
+                return str(masked).replace("%2A%2A%2A", "***")  # the query's mask, percent-encoded
+        except Exception:  # noqa: S110 - not a URL SQLAlchemy reads as written: masked by hand below
             pass
-    scheme, _, rest = head.partition("://")
-    at = rest.rfind("@")
-    if at >= 0:
-        user, colon, _ = rest[:at].partition(":")
-        rest = f"{user}{':***' if colon else ''}{rest[at:]}"
+    user = "" if userinfo is None else userinfo.partition(":")[0] + (":***" if ":" in userinfo else "") + "@"
+    path, q, query = tail.partition("?")
     if q:
-        keys = "|".join(_SECRET_KEYS)
-        query = re.sub(rf"(?i)(^|&)({keys})=[^&]*", r"\1\2=***", query)
-    return f"{scheme}://{rest}{q}{query}"
+        pairs = [p.partition("=") for p in query.split("&")]
+        query = "&".join(k + eq + ("***" if eq and _is_secret_key(k) else v) for k, eq, v in pairs)
+    return f"{scheme}://{user}{path}{q}{query}"
+
+
+def _split_url(url: str) -> tuple[str, str | None, str]:
+    """``scheme``, the user info before the last ``@`` (None without one), and the rest."""
+    scheme, _, rest = url.partition("://")
+    at = rest.rfind("@")
+    return (scheme, None, rest) if at < 0 else (scheme, rest[:at], rest[at + 1 :])
+
+
+def _is_secret_key(key: str) -> bool:
+    """A query parameter that carries a secret: password, sslpassword, passwd, pwd, secret, token."""
+    key = key.lower()
+    return any(word in key for word in ("pass", "pwd", "secret", "token"))
 
 
 def redact(text: str, url: str) -> str:
     """``text`` (an error message from a database driver, say) without ``url``'s password.
 
     The URL becomes :func:`redact_url`'s form, and any other occurrence of the password,
-    as written or percent-decoded, becomes ``***``.
+    as written or percent-decoded, becomes ``***``. Mask before reformatting a message:
+    a password holding spaces no longer matches once its spaces are squeezed.
     """
     text = text.replace(url, redact_url(url))
     for secret in sorted(_secrets(url), key=len, reverse=True):
@@ -90,20 +100,18 @@ def redact(text: str, url: str) -> str:
 
 
 def _secrets(url: str) -> set[str]:
-    """The password of a database URL as written and percent-decoded, and any query password."""
+    """The password of a database URL as written and percent-decoded, and any query secret."""
     from urllib.parse import unquote
 
     if "://" not in url:
         return set()
-    head, _, query = url.partition("?")
-    rest = head.partition("://")[2]
+    _, userinfo, tail = _split_url(url)
     found = set()
-    at = rest.rfind("@")
-    if at >= 0 and ":" in rest[:at]:
-        found.add(rest[:at].partition(":")[2])
-    for pair in query.split("&"):
+    if userinfo is not None and ":" in userinfo:
+        found.add(userinfo.partition(":")[2])
+    for pair in tail.partition("?")[2].split("&"):
         key, eq, value = pair.partition("=")
-        if eq and key.lower() in _SECRET_KEYS:
+        if eq and _is_secret_key(key):
             found.add(value)
     found |= {unquote(s) for s in found}
     return {s for s in found if s and s != "***"}
@@ -114,22 +122,16 @@ def _is_journal(url: str) -> bool:
     return "://" not in url and url.endswith((".journal", ".log"))
 
 
-#: Seconds after which a journal's lock file is taken as left by a killed process: a
-#: writer holds it for the milliseconds of one append.
-STALE_LOCK_AGE = 5.0
-
-
-def check_journal(path: str | Path) -> None:
+def check_journal(path: str | Path, repair: bool = True) -> None:
     """Refuse a file that is not an Optuna journal; set aside a torn last record.
 
     A journal is one JSON record per line. A process killed while appending (or a full
     disk) can leave its last line incomplete; Optuna then appends the next record onto
     it and the study can no longer be read. Here such a tail is moved to a side file
     (``<journal>.torn-<n>``), with a :class:`~stewart_opt.errors.StewartOptWarning`, so
-    the study opens with every complete record. A lock file older than
-    :data:`STALE_LOCK_AGE` seconds was left by a killed process and is removed, so the
-    next run does not wait out Optuna's 30-second grace period. A missing or empty file
-    is a new journal.
+    the study opens with every complete record; ``repair=False`` (for commands that only
+    read) leaves the tail as it is, which Optuna reads past. A missing or empty file is a
+    new journal.
 
     Raises
     ------
@@ -138,7 +140,6 @@ def check_journal(path: str | Path) -> None:
         record (the file is something else, or was edited by hand).
     """
     path = Path(path)
-    _remove_stale_lock(path)
     if not path.exists():
         return
     if not path.is_file():
@@ -156,8 +157,8 @@ def check_journal(path: str | Path) -> None:
             raise NotAJournalError(
                 f"{path} {what}: it is not a study journal; give another --storage (or move the file away)"
             )
-    if tail:
-        _set_aside(path, len(data) - len(tail), tail, first=not lines)
+    if tail and (repair or not lines):
+        _set_aside(path, len(data) - len(tail), tail, first=not lines, repair=repair)
 
 
 def _is_record(line: bytes) -> bool:
@@ -168,7 +169,7 @@ def _is_record(line: bytes) -> bool:
     return isinstance(record, dict) and "op_code" in record
 
 
-def _set_aside(path: Path, keep: int, tail: bytes, first: bool) -> None:
+def _set_aside(path: Path, keep: int, tail: bytes, first: bool, repair: bool = True) -> None:
     """Cut the journal at byte ``keep`` and keep the torn ``tail`` in a side file."""
     from optuna.storages.journal import JournalFileSymlinkLock
 
@@ -178,7 +179,10 @@ def _set_aside(path: Path, keep: int, tail: bytes, first: bool) -> None:
                 f"{path} holds no Optuna journal: it is not a study journal; give another --storage "
                 "(or move the file away)"
             )
-    lock = JournalFileSymlinkLock(str(path), grace_period=int(STALE_LOCK_AGE))
+    if not repair:
+        return
+    # Optuna's own lock, with its own rule for a lock left by a killed process (30 s without change)
+    lock = JournalFileSymlinkLock(str(path))
     lock.acquire()  # a writer appending right now finishes its record first
     try:
         with path.open("rb") as f:
@@ -200,17 +204,6 @@ def _set_aside(path: Path, keep: int, tail: bytes, first: bool) -> None:
         StewartOptWarning,
         stacklevel=3,
     )
-
-
-def _remove_stale_lock(path: Path) -> None:
-    lock = path.with_name(path.name + ".lock")
-    try:
-        age = time.time() - lock.lstat().st_mtime
-    except OSError:
-        return
-    if age > STALE_LOCK_AGE:
-        with contextlib.suppress(OSError):
-            lock.unlink()
 
 
 def _check_storage_options(heartbeat_interval: int | None, grace_period: int | None, max_retry: int | None) -> None:
@@ -285,7 +278,7 @@ class _Retry:
                 if not _connection_error(exc):
                     raise
                 waited = time.monotonic() - start
-                first = redact(" ".join(str(exc).split()), self.raw)[:200]
+                first = " ".join(redact(str(exc), self.raw).split())[:200]
                 if waited + delay > self.timeout:
                     raise StorageUnavailableError(
                         f"cannot {what}: the database at {self.url} did not answer for {waited:.0f} s of retries "
@@ -341,7 +334,7 @@ def open_storage(
     if _is_journal(url):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 
-        check_journal(url)
+        check_journal(url, repair=not existing)
         try:
             return JournalStorage(JournalFileBackend(url))
         except OSError as exc:
@@ -367,7 +360,7 @@ def open_storage(
         except StewartOptError:
             raise
         except Exception as exc:  # a bad URL or a missing driver
-            reason = redact(" ".join(str(exc).split()), url)
+            reason = " ".join(redact(str(exc), url).split())
             raise OptionError(f"cannot open the storage {redact_url(url)}: {reason}") from None
 
 

@@ -147,6 +147,16 @@ def test_a_full_disk_ends_the_run_in_one_line_and_loses_no_trial(tmp_path):
     journal = next(tmp_path.rglob("study.journal"))
     kept = _complete(journal)
     assert 0 < len(kept) < 40
+    still_full = subprocess.run(  # resuming on a disk that is still full: the same one line
+        [sys.executable, "-c", FILL, str(limit), *argv, "--trials", "40"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
+    lines = still_full.stderr.splitlines()  # the torn record set aside (a note), then the one error
+    assert still_full.returncode == 5 and [line.split(":")[1] for line in lines] == [" note", " error"], lines
+    assert kept <= _complete(journal)
     resumed = subprocess.run(
         [sys.executable, "-m", "stewart_opt", *argv, "--trials", "40"], capture_output=True, text=True, cwd=ROOT
     )

@@ -49,6 +49,10 @@ HOSTILE = [
     ("postgresql://admin@db.example/studies?sslmode=require&PWD=hunter2", "hunter2", "PWD=***"),
     ("postgres+nodriver://admin:hunter2@db.example/studies", "hunter2", "admin:***@db.example/studies"),
     ("postgresql://admin:a:b:c@[::1]:5432/studies", "a:b:c", "admin:***@[::1]:5432/studies"),
+    ("postgresql://admin:se?cret@127.0.0.1:notaport/studies", "se?cret", "admin:***@127.0.0.1"),
+    ("postgresql://admin:p@ss?word@db.example/studies", "p@ss?word", "admin:***@db.example/studies"),
+    ("postgresql://admin:s3cr  et@db.example/studies", "s3cr  et", "admin:***@db.example/studies"),
+    ("postgresql://admin@db.example/studies?sslpassword=hunter2", "hunter2", "sslpassword=***"),
 ]
 
 
@@ -63,6 +67,8 @@ def test_every_form_of_password_is_masked(url, secret, kept):
     # a driver's message may quote the URL, or the password alone, decoded or not
     message = redact(f"could not connect to {url}: password {unquote(secret)!r} rejected ({secret})", url)
     assert secret not in message and unquote(secret) not in message and kept in message, message
+    squeezed = " ".join(message.split())  # masked first, then reformatted: as the messages are made
+    assert secret.split()[0] not in squeezed or len(secret.split()[0]) < 4, squeezed
     assert redact_url("results/run/study.journal") == "results/run/study.journal"
 
 
