@@ -474,12 +474,9 @@ def _shared_settings(problem: Problem, sampler: str | None, seed: int | None) ->
             f"{problem.path or problem.name}: shared studies run one objective; run a problem with [optimize] "
             "objectives (a Pareto front) as one process, without --study"
         )
-    settings = OptimizeSettings(
-        objective=base.objective,
-        xi_cost=base.xi_cost,
-        constraints=base.constraints,
-        workspace_samples=base.workspace_samples,
-        trials=base.trials,
+    settings = replace(
+        base,
+        objectives=(),
         sampler=base.sampler if sampler is None else sampler,
         seed=base.seed if seed is None else seed,
         polish=False,  # shared studies run sampler search only: the polish is sequential

@@ -401,12 +401,8 @@ def _run_settings(
 ) -> tuple[DesignSpace, OptimizeSettings]:
     """The design space and the problem's ``[optimize]`` settings with the call's overrides."""
     space, base = problem.require_design()
-    settings = OptimizeSettings(
-        objective=base.objective,
-        objectives=base.objectives,
-        xi_cost=base.xi_cost,
-        constraints=base.constraints,
-        workspace_samples=base.workspace_samples,
+    settings = dataclasses.replace(
+        base,
         trials=base.trials if trials is None else trials,
         sampler=base.sampler if sampler is None else sampler,
         seed=base.seed if seed is None else seed,
