@@ -76,6 +76,7 @@ def test_a_folder_as_journal_is_refused(tmp_path):
         check_journal(tmp_path / "x.journal")
 
 
+@pytest.mark.slow
 def test_a_torn_last_record_is_set_aside_and_the_run_resumes(tmp_path, capsys):
     assert _run(tmp_path, 6)[0] == 0
     journal = next(tmp_path.rglob("study.journal"))
@@ -92,6 +93,7 @@ def test_a_torn_last_record_is_set_aside_and_the_run_resumes(tmp_path, capsys):
     assert summary["evaluations"] == 9
 
 
+@pytest.mark.slow
 def test_a_stale_lock_does_not_stall_the_next_run(tmp_path):
     assert _run(tmp_path, 3)[0] == 0
     journal = next(tmp_path.rglob("study.journal"))
@@ -104,6 +106,7 @@ def test_a_stale_lock_does_not_stall_the_next_run(tmp_path):
     assert time.monotonic() - start < 20  # Optuna alone waits out a 30 s grace period
 
 
+@pytest.mark.slow
 def test_report_into_a_folder_named_like_its_file_is_one_line(tmp_path, capsys):
     assert _run(tmp_path, 3)[0] == 0
     run = next(tmp_path.rglob("summary.json")).parent
@@ -164,6 +167,7 @@ def test_a_full_disk_ends_the_run_in_one_line_and_loses_no_trial(tmp_path):
     assert kept <= _complete(journal) and len(_complete(journal)) == 40
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "bad", [b"[1, 2]", b"{not json", b'{"problem": "x", "evaluations": "many"}', b'{"problem": 3}', b"\xff\xfe"]
 )
@@ -213,6 +217,7 @@ def test_reading_a_storage_never_creates_one(storage, command, tmp_path, capsys,
     assert not (tmp_path / "missing.journal").exists() and not (tmp_path / "missing.db").exists()
 
 
+@pytest.mark.slow
 def test_the_summary_times_the_whole_run_and_each_stage(tmp_path):
     assert _run(tmp_path, 3)[0] == 0
     summary = json.loads(next(tmp_path.rglob("summary.json")).read_text())

@@ -74,6 +74,7 @@ def _analyse(path: Path) -> None:
         so.analyze_workspace(problem.platform, problem.workspace, problem.limits)
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=edited_problems())
 def test_any_edit_of_a_problem_file_is_an_analysis_or_one_clear_error(data, tmp_path):
@@ -95,6 +96,7 @@ def test_any_bytes_as_a_problem_file_are_one_clear_error(raw, tmp_path):
         _analyse(path)
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=edited_problems())
 def test_the_cli_prints_one_line_for_any_edit(data, tmp_path, capsys):
