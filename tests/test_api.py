@@ -116,3 +116,14 @@ def test_the_loose_0_1_form_warns_and_gives_the_same_numbers():
     margin = old(lambda: so.workspace_margin(g, body, legs, poses, struts=struts))
     new = so.workspace_margin(platform, poses)
     assert (margin.min_margin, margin.worst_index) == (new.min_margin, new.worst_index)
+
+
+def test_a_platform_function_given_something_else_says_so():
+    from stewart_opt.errors import OptionError
+
+    problem = so.load_problem("problems/vibration-isolator.toml")
+    for wrong in (problem.legs, problem, None, "platform"):
+        with pytest.raises(OptionError, match="give a stewart_opt.Platform"):
+            so.analyze_pose(wrong, problem.pose)
+    with pytest.raises(OptionError, match="give a stewart_opt.Platform"):
+        so.size_damping(problem.body, problem.require_workspace())

@@ -91,6 +91,12 @@ def takes_platform(*old: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
             if (args and isinstance(args[0], Geometry)) or "geometry" in kwargs:
                 platform, kwargs = _from_parts(function.__name__, old, args, kwargs)
                 return function(platform, **kwargs)  # type: ignore[arg-type]
+            first = args[0] if args else kwargs.get("platform")
+            if not isinstance(first, Platform):
+                raise OptionError(
+                    f"{function.__name__}: the first argument is {type(first).__name__}; give a stewart_opt.Platform "
+                    "(problem.platform, or Platform(geometry, body, legs))"
+                )
             return function(*args, **kwargs)
 
         return call  # type: ignore[return-value]
