@@ -140,4 +140,3 @@ class WriteError(StewartOptError, OSError):
 class StewartOptWarning(UserWarning):
     """Something was repaired or adjusted on the way, and the user should know (the CLI
     prints it as one ``note:`` line)."""
-

@@ -625,7 +625,9 @@ def test_numbers_must_be_numbers(make: Callable[[], object], expected: str) -> N
 def test_huge_integer_mass_is_an_inertia_error() -> None:
     with raises(InertiaError, ValueError, "mass = inf kg", "positive, finite"):
         RigidBody(10**400, np.eye(3))
-    assert RigidBody(10**20, np.eye(3)).mass == 1e20
+    assert RigidBody(10**11, np.eye(3)).mass == 1e11
+    with raises(InertiaError, ValueError, "mass = 1e+20 kg", "check the units"):
+        RigidBody(10**20, np.eye(3))
 
 
 def test_absurd_leg_stiffness_and_damping() -> None:

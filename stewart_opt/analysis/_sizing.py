@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -11,7 +12,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from .._results import Result
-from ..errors import OptionError
+from ..errors import OptionError, StewartOptWarning
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, damping_matrix
 from ..model._platform import Platform, takes_platform
@@ -107,9 +108,7 @@ def _check_safety_factor(safety_factor: float, what: str) -> None:
         or not isinstance(safety_factor, int | float | np.integer | np.floating)
         or not 1 <= safety_factor <= MAX_SAFETY_FACTOR
     ):
-        raise OptionError(
-            f"safety_factor = {safety_factor!r}: give a factor from 1 to {MAX_SAFETY_FACTOR:g} on {what}"
-        )
+        raise OptionError(f"safety_factor = {safety_factor!r}: give a factor from 1 to {MAX_SAFETY_FACTOR:g} on {what}")
 
 
 @takes_platform("geometry", "body", "legs", "workspace")
@@ -197,6 +196,13 @@ def _refine(
             return np.inf
         return f(pose)
 
+    if starts > len(values):
+        warnings.warn(
+            f"starts = {starts} is more than the {len(values)} workspace samples within the limits: "
+            f"refining from all {len(values)}",
+            StewartOptWarning,
+            stacklevel=3,
+        )
     order = np.argsort(values)
     best_u, best_f = unit_kept[int(order[0])], float(values[order[0]])
     converged = 0

@@ -13,6 +13,8 @@ import json
 import sys
 from typing import Any
 
+from ._text import emit
+
 #: Trials of the example's optimisation: enough for the default method to move well past the
 #: start design, short enough for the whole job to take well under a minute on two cores.
 EXAMPLE_TRIALS = 60
@@ -20,7 +22,7 @@ EXAMPLE_TRIALS = 60
 
 def _say(args: argparse.Namespace, text: str) -> None:
     if not args.json:
-        print(text, flush=True)
+        emit(text, flush=True)
 
 
 def _analysis(problem: Any) -> tuple[dict[str, Any], list[str]]:
@@ -115,6 +117,6 @@ def run_example(args: argparse.Namespace) -> int:
     _say(args, "\n".join(lines))
     _say(args, f"files: {result.run_dir}/ (summary.json, best.toml, trials.csv, study.journal, report.html)")
     if args.json:
-        print(json.dumps(doc, indent=2))
+        emit(json.dumps(doc, indent=2))
     sys.stdout.flush()
     return 0

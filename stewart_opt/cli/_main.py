@@ -24,6 +24,7 @@ from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
+from ._text import emit
 
 __all__ = ["main", "build_parser"]
 
@@ -164,12 +165,12 @@ def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
         ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
         doc["workspace"] = ws.cli_dict()
     if args.json:
-        print(json.dumps(doc, indent=2))
+        emit(json.dumps(doc, indent=2))
         return 0
     lines = _render_pose(problem.name, problem.description, doc)
     if workspace:
         lines += _render_workspace(doc["workspace"])
-    print("\n".join(lines))
+    emit("\n".join(lines))
     return 0
 
 
@@ -188,7 +189,7 @@ def _cmd_example(args: argparse.Namespace) -> int:
     from ._example import run_example
 
     if args.print:
-        print(Path(example_path()).read_text(encoding="utf-8"), end="")
+        emit(Path(example_path()).read_text(encoding="utf-8"), end="")
         return 0
     if args.analysis_only:
         return _analyze(example_problem(), args, workspace=True)
@@ -252,7 +253,7 @@ def _cmd_size(args: argparse.Namespace) -> int:
     if args.per_leg:
         doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), decisive)
         lines += _render_per_leg(doc["per_leg"])
-    print(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
+    emit(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
     return 0
 
 
@@ -309,11 +310,11 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
         if stop["requested"] or not stop["trials"]:
             # a second Ctrl-C, or one before the run polled for a stop (the relaxation): nothing to finish first
             if signum == signal.SIGTERM:
-                print("stewart-opt: terminated", file=sys.stderr)
+                emit("stewart-opt: terminated", file=sys.stderr)
                 raise SystemExit(128 + signum)
             raise KeyboardInterrupt
         stop["requested"], stop["signal"] = True, signum
-        print("\nstewart-opt: stopping after the running trial (Ctrl-C again to abort at once)", file=sys.stderr)
+        emit("\nstewart-opt: stopping after the running trial (Ctrl-C again to abort at once)", file=sys.stderr)
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     previous_term = signal.signal(signal.SIGTERM, on_sigint)  # a job scheduler's stop: the same clean stop
@@ -353,7 +354,7 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
 
 def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: int) -> int:
     if args.json:
-        print(json.dumps(result.summary, indent=2))
+        emit(json.dumps(result.summary, indent=2))
     else:
         s = result.summary
         head = f"{name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"
@@ -392,7 +393,7 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
             n for n in ("best.toml", "summary.json", "trials.csv", "study.journal") if (result.run_dir / n).exists()
         ]
         lines.append(f"results in {result.run_dir}/ ({', '.join(written)})")
-        print("\n".join(lines))
+        emit("\n".join(lines))
     if interrupted:
         return interrupted  # stopped by Ctrl-C or SIGTERM (trials or branching): the same command resumes
     return 0 if result.status in (0, 1) else 3
@@ -412,25 +413,25 @@ def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
         "grace_period": args.grace_period,
         "max_retry": DEFAULT_MAX_RETRY if args.max_retry is None else args.max_retry,
         "retry_timeout": DEFAULT_RETRY_TIMEOUT if args.db_retry_timeout is None else args.db_retry_timeout,
-        "notify": lambda message: print(f"stewart-opt: {message}", file=sys.stderr),
+        "notify": lambda message: emit(f"stewart-opt: {message}", file=sys.stderr),
     }
 
 
 def _print_bound(relaxed: Any) -> None:
     if relaxed.success:
         bare = "" if relaxed.bare is None else f" (without the cuts {relaxed.bare:.6g})"
-        print(
+        emit(
             f"stewart-opt: geometry relaxation: no design of this space beats {relaxed.objective} = "
             f"{relaxed.bound:.6g}{bare}",
             file=sys.stderr,
         )
     else:
-        print(f"stewart-opt: geometry relaxation: {relaxed.message}", file=sys.stderr)
+        emit(f"stewart-opt: geometry relaxation: {relaxed.message}", file=sys.stderr)
 
 
 def _print_branch(nodes: int, bound: float | None) -> None:
     if bound is not None:
-        print(f"stewart-opt: branch and bound: {nodes} pieces solved, bound {bound:.6g}", file=sys.stderr)
+        emit(f"stewart-opt: branch and bound: {nodes} pieces solved, bound {bound:.6g}", file=sys.stderr)
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
@@ -521,12 +522,12 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         return _studies(args)
     runs = list_runs(args.results)
     if args.json:
-        print(json.dumps(runs, indent=2))
+        emit(json.dumps(runs, indent=2))
         return 0
     if not runs:
-        print(f"no runs under {args.results}/")
+        emit(f"no runs under {args.results}/")
         return 0
-    print(f"{'problem':<28} {'run':<18} {'trials':>7} {'objective':<22} {'best':>12}  folder")
+    emit(f"{'problem':<28} {'run':<18} {'trials':>7} {'objective':<22} {'best':>12}  folder")
     for r in runs:
         best = "-" if r.get("best") is None else f"{r['best']:.6g}"
         if r.get("front"):
@@ -534,7 +535,7 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         objective = ",".join(r.get("objectives") or [r.get("objective") or ""])
         trials = f"{r.get('evaluations', 0)}/{r.get('trials_requested', '?')}"
         run = Path(r["_path"]).name
-        print(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
+        emit(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
     return 0
 
 
@@ -557,11 +558,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
         raise OptionError("report needs a run folder (results/<problem>/<run-id>) or --storage URL --study NAME")
     data = build_report(run, max_poses=args.poses)
     if args.json:
-        print(json.dumps(data.cli_dict(), indent=2))
+        emit(json.dumps(data.cli_dict(), indent=2))
         return 0
     path = render_report(data)
     chosen = [d for d in data.designs if d.figures is not None]
-    print(
+    emit(
         f"{data.problem}: report of {len(data.trial_numbers)} trials"
         + (f", {len(data.front)} designs on the front" if data.multi else "")
         + f", {len(chosen)} designs drawn: {path} (figures in {path.parent / 'report_figures'}/)"
@@ -574,16 +575,16 @@ def _studies(args: argparse.Namespace) -> int:
 
     rows = list_studies(args.storage)
     if args.json:
-        print(json.dumps(rows, indent=2))
+        emit(json.dumps(rows, indent=2))
         return 0
     if not rows:
-        print(f"no studies in {redact_url(args.storage)}")
+        emit(f"no studies in {redact_url(args.storage)}")
         return 0
-    print(f"{'study':<30} {'problem':<24} {'complete':>8} {'running':>7} {'failed':>6} {'objective':<22} {'best':>12}")
+    emit(f"{'study':<30} {'problem':<24} {'complete':>8} {'running':>7} {'failed':>6} {'objective':<22} {'best':>12}")
     for r in rows:
         best = "-" if r["best"] is None else f"{r['best']:.6g}"
         complete = f"{r['complete']}/{r['trials_requested'] or '?'}"
-        print(
+        emit(
             f"{r['study']:<30} {r['problem'] or '-':<24} {complete:>8} {r['running']:>7} {r['fail']:>6} "
             f"{r['objective'] or '-':<22} {best:>12}"
         )
@@ -772,7 +773,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _show_note(message: Warning | str, category: type[Warning], *args: Any, **kwargs: Any) -> None:
     """Print the package's own warnings (something repaired on the way) as one ``note:`` line."""
     if issubclass(category, StewartOptWarning):
-        print(f"stewart-opt: note: {' '.join(str(message).split())}", file=sys.stderr)
+        emit(f"stewart-opt: note: {' '.join(str(message).split())}", file=sys.stderr)
     else:
         _SHOW_WARNING(message, category, *args, **kwargs)
 
@@ -794,10 +795,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.showwarning = _show_note
             return int(args.func(args))
     except StorageUnavailableError as exc:
-        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 4  # the database is gone: the same command later rejoins
     except WriteError as exc:
-        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 5  # a full disk: the same command resumes once there is room
     except StewartOptError as exc:
         message = " ".join(str(exc).split())  # one line, always
@@ -805,16 +806,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         # Errors about the problem's content name its file; a bad command-line option does not.
         if path and not isinstance(exc, OptionError) and not message.startswith(str(path)):
             message = f"{path}: {message}"
-        print(f"stewart-opt: error: {message}", file=sys.stderr)
+        emit(f"stewart-opt: error: {message}", file=sys.stderr)
         return 2
     except ImportError as exc:  # an optional package a command needs (the message says how to install it)
-        print(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head: the reader has gone, nothing to report
         sys.stderr.close()
         return 0
     except KeyboardInterrupt:
-        print("stewart-opt: interrupted", file=sys.stderr)
+        emit("stewart-opt: interrupted", file=sys.stderr)
         return 130
 
 

@@ -23,6 +23,8 @@ __all__ = [
 
 #: Joints closer than this fraction of the layout size count as coincident.
 COINCIDENT_RTOL = 1e-9
+#: Joint coordinates beyond this (m) are a unit slip; the tolerances above would lose them.
+MAX_COORDINATE = 1e5
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +62,13 @@ class Geometry:
         b = as_float_array("platform_points", self.platform_points, (6, 3))
         if not isinstance(self.home, Poses) or len(self.home) != 1:
             raise GeometryError(f"home must be a single pose (Poses of length 1), got {self.home!r}")
+        for name, pts in (("base_points", a), ("platform_points", b)):
+            if np.abs(pts).max() > MAX_COORDINATE:
+                i, c = np.unravel_index(int(np.argmax(np.abs(pts))), pts.shape)
+                raise GeometryError(
+                    f"{name}[{i}][{c}] = {float(pts[i, c])!r} m: joint coordinates beyond {MAX_COORDINATE:.0e} m "
+                    "are no hexapod's: check the units (metres)"
+                )
         scale = max(np.abs(a).max(), np.abs(b).max(), 1e-300)
         tol = COINCIDENT_RTOL * scale
         for name, pts in (("base_points", a), ("platform_points", b)):

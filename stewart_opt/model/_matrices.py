@@ -41,6 +41,10 @@ PROPORTIONAL_RTOL = 1e-9
 #: no real leg comes near them, and the model matrices would overflow further on.
 MAX_LEG_STIFFNESS = 1e15
 MAX_LEG_DAMPING = 1e15
+#: A platform's mass (kg) and largest principal moment (kg m^2) outside these ranges is a
+#: unit slip: K N^-1 would overflow or lose every digit (a mass of 1e-300 kg gives NaN).
+MASS_RANGE = (1e-9, 1e12)
+INERTIA_RANGE = (1e-24, 1e20)
 
 
 def skew(x: ArrayLike) -> NDArray[np.float64]:
@@ -76,6 +80,11 @@ class RigidBody:
         mass = real_number("mass", self.mass, "kg", finite=False)
         if not np.isfinite(mass) or mass <= 0:
             raise InertiaError(f"mass = {mass!r} kg: must be a positive, finite number of kilograms")
+        if not MASS_RANGE[0] <= mass <= MASS_RANGE[1]:
+            raise InertiaError(
+                f"mass = {mass!r} kg: outside {MASS_RANGE[0]:.0e}..{MASS_RANGE[1]:.0e} kg, which no platform "
+                "reaches: check the units (kg)"
+            )
         I = as_float_array("inertia", self.inertia, (3, 3))
         com = as_float_array("com", self.com, (3,))
         scale = max(np.abs(I).max(), 1e-300)
@@ -89,6 +98,11 @@ class RigidBody:
             raise InertiaError(
                 f"inertia {I.tolist()} kg m^2 is not positive definite (principal moments {moments.tolist()}): "
                 "every principal moment about the centre of mass must be positive"
+            )
+        if not INERTIA_RANGE[0] <= moments[2] <= INERTIA_RANGE[1]:
+            raise InertiaError(
+                f"inertia principal moments {moments.tolist()} kg m^2: the largest is outside "
+                f"{INERTIA_RANGE[0]:.0e}..{INERTIA_RANGE[1]:.0e} kg m^2, which no platform reaches: check the units"
             )
         if moments[0] + moments[1] < moments[2] * (1 - 1e-9):
             raise InertiaError(

@@ -76,6 +76,13 @@ class Workspace:
             raise WorkspaceError(
                 f"workspace {AXES[i]} range {b[i].tolist()} has min > max: did you swap the lower and upper bounds?"
             )
+        turns = np.flatnonzero(np.any(np.abs(b[3:]) > 2 * np.pi, axis=1))
+        if turns.size:
+            i = 3 + int(turns[0])
+            raise WorkspaceError(
+                f"workspace {AXES[i]} range {b[i].tolist()} rad goes beyond one turn (2 pi): "
+                "rotation bounds are in radians here (degrees only in a problem file's *_deg keys)"
+            )
         if self.sampler not in SAMPLERS:
             raise WorkspaceError(f"workspace sampler {self.sampler!r} is unknown: choose one of {', '.join(SAMPLERS)}")
         samples = _whole_number("samples", self.samples, 1, "a positive whole number of poses")

@@ -29,6 +29,7 @@ from ..model._actuators import (
 )
 from ..model._geometry import Geometry, cubic, leg_lengths, semi_regular
 from ..model._matrices import (
+    MASS_RANGE,
     MAX_LEG_DAMPING,
     MAX_LEG_STIFFNESS,
     JointFriction,
@@ -235,6 +236,14 @@ _FRICTION = {"base", "platform"}
 _LOAD = {"gravity", "force", "force_point"}
 _STRUT = {"cylinder_mass", "cylinder_com", "cylinder_inertia", "rod_mass", "rod_com", "rod_inertia"}
 _POSE = {"position", "rpy_deg", "rotation_matrix"}
+#: Angle keys whose readers check a narrower range of their own, with a message to match.
+_OWN_ANGLE_CHECKS = {
+    "base_joint_max_angle_deg",
+    "platform_joint_max_angle_deg",
+    "angle_range_deg",
+    "base_pair_angle_deg",
+    "platform_pair_angle_deg",
+}
 _RANGES = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
 _WORKSPACE = {*_RANGES, "sampler", "samples", "seed", "poses", "corners"}
 
@@ -400,7 +409,13 @@ class _Section:
             raise self.error(key, f"has shape {arr.shape}, expected {_shape_words(shape)} in {unit}")
         if not np.all(np.isfinite(arr)):
             raise self.error(key, f"= {_toml(value)}: every entry must be a finite number")
+        self._check_turn(key, value, arr)
         return arr
+
+    def _check_turn(self, key: str, value: Any, arr: Any) -> None:
+        """Angles in degrees beyond one turn are a units slip (radians? an exponent?), not a design."""
+        if key.endswith("_deg") and key not in _OWN_ANGLE_CHECKS and np.any(np.abs(arr) > 360.0):
+            raise self.error(key, f"= {_toml(value)}: angles are in degrees and must lie within +-360")
 
     def number(
         self,
@@ -424,6 +439,7 @@ class _Section:
         number = self.numbers(key, value, expected)
         if not math.isfinite(number):
             raise self.error(key, f"= {_toml(value)}: expected {expected}")
+        self._check_turn(key, value, number)
         if positive and number <= 0:
             raise self.error(key, f"= {_toml(value)}: must be positive ({unit})")
         if minimum is not None and number < minimum:
@@ -571,7 +587,7 @@ def _pair_angle_deg(s: _Section, key: str) -> float:
 
 def _body(s: _Section) -> RigidBody:
     s.check_keys(_BODY)
-    mass = s.number("mass", "kg", positive=True)
+    mass = s.number("mass", "kg", positive=True, minimum=MASS_RANGE[0], maximum=MASS_RANGE[1])
     com = s.array("com", (3,), "m (platform frame)", default=[0.0, 0.0, 0.0])
     principal = [key for key in ("principal_inertia", "principal_axes_rpy_deg") if s.has(key)]
     if s.has("inertia") and principal:
@@ -930,6 +946,11 @@ def _optimize(s: _Section) -> OptimizeSettings:
         if s.has("objective"):
             raise s.error("objectives", "is given with objective: keep one (objectives = [...] for a front)")
         items = s.data["objectives"]
+        if isinstance(items, list) and len(items) < 2:
+            raise s.error(
+                "objectives",
+                f'= {_toml(items)}: give two or more measures for a front, or one as objective = "..."',
+            )
         if not isinstance(items, list) or not all(isinstance(x, str) for x in items):
             raise s.error("objectives", f'= {items!r}: give a list of measure names, e.g. ["min_xi", "footprint"]')
         for name in items:

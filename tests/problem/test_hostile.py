@@ -142,3 +142,67 @@ def test_a_pipe_as_a_problem_file_is_refused_not_waited_on(tmp_path, capsys):
         so.load_problem(fifo)
     assert main(["analyze", str(fifo)]) == 2
     assert capsys.readouterr().err.count("\n") == 1
+
+
+POSITIONER = ROOT / "problems" / "precision-positioner.toml"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("roll_deg = [-0.18, 0.18]", "roll_deg = [-1e300, 1e300]", r"roll_deg.*within \+-360"),
+        ("angle_range_deg = [-15.0, 15.0]", "angle_range_deg = [-15.0, 1500.0]", r"angle_range_deg = \[-15.0, 1500.0\]: give -180 <= low < high <= 180"),
+        ("mass = 3000.0 ", "mass = 1e-300 ", r"\[body\] mass: = 1e-300: must be >= 1e-09 \(kg\)"),
+        ("mass = 3000.0 ", "mass = 3e15 ", r"\[body\] mass: .*must be at most 1e\+12 kg"),
+        ("[ 0.2276,  0.6538, -0.5250]", "[ 1e299,  0.6538, -0.5250]", r"base_points\[0\]\[0\] = 1e\+299 m.*units"),
+        ('objective = "fundamental_frequency"', "objectives = []", r"objectives: = \[\]: give two or more measures"),
+        ('objective = "fundamental_frequency"', 'objectives = ["margin"]', r"objectives.*give two or more measures"),
+    ],
+)
+def test_physically_absurd_values_are_named_not_misdiagnosed(old, new, match, tmp_path, capsys):
+    text = POSITIONER.read_text()
+    assert old in text
+    path = tmp_path / "absurd.toml"
+    path.write_text(text.replace(old, new, 1))
+    with pytest.raises(StewartOptError, match=match):
+        so.load_problem(path)
+    assert main(["analyze", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "singular" not in err and "zero length" not in err
+
+
+def test_absurd_values_from_python_are_named():
+    from stewart_opt.errors import GeometryError, InertiaError, WorkspaceError
+
+    with pytest.raises(InertiaError, match="check the units"):
+        so.RigidBody(1e-300, np.eye(3))
+    with pytest.raises(InertiaError, match="largest is outside"):
+        so.RigidBody(1.0, 1e-300 * np.eye(3))
+    with pytest.raises(GeometryError, match="check the units"):
+        so.Geometry(np.eye(6, 3) * 1e299 + 0.1 * np.arange(18).reshape(6, 3), np.eye(6, 3))
+    bounds = np.zeros((6, 2))
+    bounds[5] = [-1e3, 1e3]
+    with pytest.raises(WorkspaceError, match="yaw range .* beyond one turn"):
+        so.Workspace(bounds)
+
+
+def test_control_characters_in_a_name_are_printed_as_escapes(tmp_path, capsys):
+    path = tmp_path / "evil.toml"
+    name = 'name = "evil\\u001b[2J\\u0007\\r\\u202eoops"'
+    path.write_text(POSITIONER.read_text().replace('name = "precision-positioner"', name, 1))
+    assert main(["analyze", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "evil\\x1b[2J\\x07\\x0d\\u202eoops" in out
+    assert not any(c in out for c in "\x1b\x07\r\u202e")
+    assert main(["analyze", str(path), "--json"]) == 0  # JSON escapes them itself
+    assert "\x1b" not in capsys.readouterr().out
+
+
+def test_more_starts_than_samples_says_it_is_capped(tmp_path):
+    from stewart_opt.errors import StewartOptWarning
+
+    path = tmp_path / "few.toml"
+    path.write_text(POSITIONER.read_text().replace("samples = 4096", "samples = 4", 1))
+    problem = so.load_problem(path)
+    with pytest.warns(StewartOptWarning, match="starts = 9 is more than the 4 workspace samples"):
+        so.size_damping(problem.platform, problem.require_workspace(), starts=9)

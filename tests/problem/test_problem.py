@@ -268,8 +268,8 @@ def test_rounded_proportional_damping_counts_as_proportional(tmp_path):
 
 
 def test_a_huge_integer_mass_is_read_as_a_float(tmp_path):
-    p = so.load_problem(write(tmp_path, GOOD.replace("mass = 60", "mass = 99999999999999999999")))
-    assert type(p.body.mass) is float and p.body.mass == 1e20
+    p = so.load_problem(write(tmp_path, GOOD.replace("mass = 60", "mass = 100000000000")))
+    assert type(p.body.mass) is float and p.body.mass == 1e11
 
 
 SEMI_REGULAR = GOOD[GOOD.index("family") : GOOD.index("[body]")].strip()
