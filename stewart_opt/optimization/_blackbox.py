@@ -507,6 +507,12 @@ class _Session:
         self.evaluations = 0
         previous = None if settings.multi else _best(study.get_trials(deepcopy=False), objective.measure.sense)
         self.best_value: float | None = previous.value if previous is not None else None
+        # Designs already evaluated, this session or before: asked again (an identical rounded
+        # layout, the polish's start, a resumed stage), they are answered without a new trial.
+        complete = study.get_trials(deepcopy=False, states=(state.COMPLETE,))
+        self.known: dict[tuple[tuple[str, float], ...], Outcome] = {
+            _point_key(t.params): _recorded(t) for t in complete
+        }
 
     def over(self) -> bool:
         """Whether ``stop`` says so or the timeout has passed."""
@@ -517,10 +523,14 @@ class _Session:
     def __call__(self, values: dict[str, float] | None, stage: str = "search") -> Outcome:
         study, objective, multi = self.study, self.objective, self.settings.multi
         if values is not None:
+            known = self.known.get(_point_key(values))
+            if known is not None:
+                return known
             study.enqueue_trial(values, skip_if_exists=False)
         trial = study.ask()
         point = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(point)
+        self.known[_point_key(point)] = outcome
         trial.set_user_attr("feasible", outcome.feasible)
         trial.set_user_attr("objective", list(outcome.objectives) if multi else outcome.objective)
         trial.set_user_attr("reason", outcome.reason)
@@ -537,6 +547,29 @@ class _Session:
         if self.progress is not None:
             self.progress(self.done, self.settings.trials, self.best_value)
         return outcome
+
+
+def _point_key(values: Any) -> tuple[tuple[str, float], ...]:
+    """A design's values to 12 significant digits: the same design however it was reached."""
+    return tuple(sorted((name, float(f"{float(v):.12g}")) for name, v in values.items()))
+
+
+def _recorded(trial: Any) -> Outcome:
+    """The outcome a complete trial recorded (its violations are kept by Optuna, not here)."""
+    attrs = trial.user_attrs
+    values = tuple(trial.values)
+    objective = attrs.get("objective")
+    objectives = tuple(objective) if isinstance(objective, list) else (objective,)
+    return Outcome(
+        value=values[0],
+        objective=objectives[0],
+        feasible=bool(attrs.get("feasible", False)),
+        violations={},
+        measures=dict(attrs.get("measures") or {}),
+        reason=str(attrs.get("reason", "")),
+        values=values,
+        objectives=objectives,
+    )
 
 
 def _tightened(
@@ -572,8 +605,7 @@ def _planned(
     done: Callable[[], int],
 ) -> None:
     """The plan's start points, the sampler's schedule, then the plan's refinement."""
-    stages = {t.user_attrs.get("stage") for t in study.get_trials(deepcopy=False)}
-    if plan.start_points and "rounding" not in stages:
+    if plan.start_points:  # a resumed run finishes them; those evaluated already cost no trial
         for values in plan.start_points:
             if done() >= settings.trials or over():
                 break
@@ -799,7 +831,9 @@ def _finish(
         else:
             _best_entries(summary, best, plan)
         summary.update(_design_entries(problem, design, margin, xi_star, worst_pose))
-    summary.update({"status": status, "message": message})
+    summary.update({"status": status, "message": message, "notes": _run_notes(trials, best, objective, settings)})
+    for note in summary["notes"]:
+        warnings.warn(note, StewartOptWarning, stacklevel=2)
     if timings is not None:
         stages = {k: v for k, v in timings.items() if k != "started"}
         summary["timings"] = {**stages, "total_s": time.perf_counter() - timings["started"]}
@@ -822,6 +856,40 @@ def _finish(
         bound=plan.bound,
         gap=summary["gap"],
     )
+
+
+#: A run whose best design gained more than this (relative) in its last tenth of trials was
+#: still improving when its budget ran out.
+STILL_IMPROVING = 1e-3
+
+
+def _run_notes(
+    trials: list[Any], best: Any | None, objective: DesignObjective, settings: OptimizeSettings
+) -> list[str]:
+    """What a reader of the run must know about its numbers: few feasible trials, a search still improving."""
+    complete = [t for t in trials if t.state.name == "COMPLETE"]
+    notes = []
+    feasible = sum(1 for t in complete if t.user_attrs.get("feasible"))
+    if len(complete) >= 10 and feasible < 0.1 * len(complete):
+        notes.append(
+            f"only {feasible} of {len(complete)} trials were feasible: the constraints leave little of the design "
+            "space, so the search saw few designs it could compare; loosen them or narrow the space around the "
+            "feasible ones"
+        )
+    if settings.multi or best is None or len(complete) < max(20, settings.trials):
+        return notes
+    cutoff = complete[int(0.9 * len(complete))].number
+    earlier = _best([t for t in complete if t.number < cutoff], objective.measure.sense)
+    if earlier is None:
+        return notes
+    gain = objective.sign * (float(best.value) - float(earlier.value)) / max(abs(float(earlier.value)), 1e-300)
+    if gain > STILL_IMPROVING:
+        notes.append(
+            f"the best design improved by {100 * gain:.1f} % in the last tenth of the trials (from "
+            f"{float(earlier.value):.6g} to {float(best.value):.6g}): the search had not settled; more trials "
+            f"(--trials {2 * settings.trials}) may find a better design"
+        )
+    return notes
 
 
 def _write_trials_csv(path: Path, trials: list[Any], objective: DesignObjective, settings: OptimizeSettings) -> None:

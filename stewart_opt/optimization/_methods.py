@@ -32,7 +32,7 @@ from ..convex.relaxation import (
 from ..errors import OptionError
 from ..problem._file import Problem
 from ..problem._objective import DesignObjective, Outcome
-from ._blackbox import OptimizeResult, RunPlan, blackbox_search
+from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search
 
 __all__ = ["METHODS", "optimize"]
 
@@ -156,12 +156,13 @@ def _relaxation_plan(
     """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound."""
     space, settings = problem.require_design()
     candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
+    distinct = tuple({_point_key(c): c for c in candidates}.values())  # often several round to one layout
     # margin and min_xi need one xi (relaxation_applies says so); the frequency has none
     xi = space.legs.xi if space.legs.xi is not None else 1.0
     return RunPlan(
         tighten=tighten,
         method=method,
-        start_points=candidates,
+        start_points=distinct,
         search=method == "hybrid",
         refine=_refine,
         refine_share=0.25,
@@ -178,6 +179,7 @@ def _relaxation_plan(
                 "poses": 0 if relaxed.poses_used is None else len(relaxed.poses_used),
                 "time_s": elapsed,
                 "rounded": len(candidates),
+                "rounded_distinct": len(distinct),
                 "gap_on": "mu_min^2",
             }
         },

@@ -42,8 +42,13 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     t = s["timings"]  # the whole run and each stage, seconds
     assert t["relaxation_s"] == s["relaxation"]["time_s"] and t["trials_s"] == s["wall_time_s"]
     assert t["total_s"] >= t["relaxation_s"] + t["trials_s"] + t["branch_s"]
-    stages = [row["stage"] for row in _rows(hybrid.run_dir)]
-    assert stages[:16] == ["rounding"] * 16 and "search" in stages
+    rows = _rows(hybrid.run_dir)
+    stages = [row["stage"] for row in rows]
+    rounded = stages.count("rounding")  # identical rounded layouts are one trial
+    assert 1 <= rounded <= 16 and stages[:rounded] == ["rounding"] * rounded and "search" in stages
+    names = [p.name for p in problem.require_design()[0].parameters]
+    assert len({tuple(row[n] for n in names) for row in rows[:rounded]}) == rounded
+    assert rounded == s["relaxation"]["rounded_distinct"]
     assert stages[-1] in ("sdp-refine", "smooth-refine", "search")
     assert len(stages) == 40
 
@@ -195,3 +200,24 @@ def test_the_refinements_work_on_the_papers_model_only():
     objective = so.problem.DesignObjective(plain, space, settings)
     r = sdp_refine(objective, space.initial(), max_steps=0)
     assert r.success and r.status == 0 and r.details["steps"] == 0
+
+
+def test_a_resumed_hybrid_run_finishes_its_rounding_stage(tmp_path):
+    problem = so.load_problem(DISC)
+    seen = []
+
+    def stop_at(n):
+        return lambda: bool(seen) and seen[-1] >= n
+
+    def progress(done, total, best):
+        seen.append(done)
+
+    first = so.optimize(problem, method="hybrid", trials=40, results_dir=tmp_path, progress=progress, stop=stop_at(3))
+    assert first.status == 1 and [r["stage"] for r in _rows(first.run_dir)] == ["rounding"] * 3
+    seen.clear()
+    second = so.optimize(problem, method="hybrid", trials=40, results_dir=tmp_path, progress=progress, stop=stop_at(20))
+    assert second.run_dir == first.run_dir
+    stages = [r["stage"] for r in _rows(second.run_dir)]
+    rounded = stages.count("rounding")
+    assert rounded == second.summary["relaxation"]["rounded_distinct"] > 3
+    assert stages[:rounded] == ["rounding"] * rounded and stages[rounded] != "rounding"
