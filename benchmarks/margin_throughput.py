@@ -5,9 +5,11 @@
 Prints poses/s for (1) the minimum margin of one design over P sampled poses, lines,
 K and N built from the poses included, by the default (numba-pruned) path and by the
 pure numpy path; (2) the yes/no check "is every pose over-damped?"; (3) Duffin's least
-damping factor per pose (the criterion beyond the paper, where D is not xi K: here with
-zero joint friction to force it, on a tenth of the poses), against a per-pose scipy
-scalar minimisation of the same quantity; and each one's ratio
+damping factor (the criterion beyond the paper, where D is not xi K): per pose by the
+numpy path (zero joint friction to force it, on a tenth of the poses), and its workspace
+maximum and yes/no test by the compiled, pruned path on three models (unequal damping
+ratios; joint friction; hydraulic oil columns with friction and gravity), against a
+per-pose scipy scalar minimisation of the same quantity; and each one's ratio
 to a per-pose ``scipy.linalg.eigh`` loop measured in the same run (that loop is given
 K and N ready-made, so the ratio is conservative). Runs on one core.
 """
@@ -106,6 +108,8 @@ def main() -> None:
     assert np.isclose(duffin_loop(), scale[:300].max(), rtol=1e-7)
     duffin_loop_rate = len(md.K) / best_time(duffin_loop, 2)
 
+    duffin_rows = _duffin_rows(platform, poses, args.repeat)
+
     print(f"design: {ex.name}, P = {P} poses, one core; min margin {fast.min_margin:+.6f} at pose {fast.worst_index}")
     print(f"exact eigenvalue evaluations on the fast path: {fast.exact_evaluations} of {P}")
     rows = [
@@ -117,11 +121,44 @@ def main() -> None:
     for name, rate in rows:
         print(f"{name:<46} {rate:>14,.0f} poses/s   {rate / loop_rate:7.1f}x")
     print("Duffin's least damping factor, the general criterion (D not xi K), against its own per-pose baseline:")
-    for name, rate in [
-        ("per-pose scipy minimize_scalar + eigh (baseline)", duffin_loop_rate),
-        ("batched golden section (workspace_damping_scale)", len(few) / t_duffin),
-    ]:
-        print(f"{name:<50} {rate:>10,.0f} poses/s   {rate / duffin_loop_rate:7.1f}x")
+    print(f"{'per-pose scipy minimize_scalar + eigh (baseline)':<62} {duffin_loop_rate:>12,.0f} poses/s")
+    print(f"{'batched golden section, every pose (numpy path)':<62} {len(few) / t_duffin:>12,.0f} poses/s   "
+          f"{len(few) / t_duffin / duffin_loop_rate:7.1f}x")
+    for name, rate, exact in duffin_rows:
+        print(f"{name:<62} {rate:>12,.0f} poses/s   {rate / duffin_loop_rate:7.1f}x   exact {exact} of {P}")
+
+
+def _duffin_rows(platform: so.Platform, poses: so.Poses, repeat: int) -> list[tuple[str, float, int]]:
+    """The compiled, pruned maximum of s* and the yes/no test on three models beyond the paper,
+    each checked against the numpy path on the same poses."""
+    from stewart_opt.analysis import Criterion
+
+    legs = platform.legs
+    unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.8, 1.2, 6))
+    cylinder = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.3, 1.5e9)
+    models = [
+        ("unequal ratios delta_i/k_i (legs only)", platform.replace(legs=unequal)),
+        ("joint friction 50 N m s/rad", platform.replace(
+            extensions=so.ModelExtensions(friction=so.model.JointFriction(50.0, 50.0)))),
+        ("oil columns, friction and gravity", platform.replace(extensions=so.ModelExtensions(
+            actuator=cylinder, friction=so.model.JointFriction(20.0, 20.0), load=so.model.StaticLoad()))),
+    ]  # fmt: skip
+    rows = []
+    for name, model in models:
+        criterion = Criterion(model)
+        criterion.evaluate(poses[:200])  # compile
+        check = criterion.evaluate(poses[: len(poses) // 20], method="numpy")
+        fast = criterion.evaluate(poses[: len(poses) // 20])
+        assert fast.worst_index == check.worst_index and fast.damping_scale == check.damping_scale
+        t = best_time(lambda c=criterion: c.evaluate(poses), repeat)
+        exact = criterion.evaluate(poses).evaluations
+        rows.append((f"max s*, compiled and pruned: {name}", len(poses) / t, exact))
+        worst = criterion.evaluate(poses).damping_scale
+        safe = Criterion(model.replace(legs=so.Legs(model.legs.stiffness, model.legs.damping * 1.01 * worst)))
+        assert safe.overdamped(poses)
+        t = best_time(lambda c=safe: c.overdamped(poses), repeat)
+        rows.append((f"yes/no over-damped at 1.01 s*: {name}", len(poses) / t, 0))
+    return rows
 
 
 if __name__ == "__main__":

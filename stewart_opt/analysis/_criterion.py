@@ -22,10 +22,12 @@ from ._criteria import (
     OverdampedCheck,
     _all_overdamped,
     _frequencies_over,
+    _use_numba,
     _workspace_damping_scale,
     _workspace_mu_min,
     equivalent_margin,
 )
+from ._duffin import compiled_applies, first_scale_at_or_above, workspace_max_scale
 
 __all__ = ["Criterion", "CriterionResult", "PAPER", "DUFFIN"]
 
@@ -149,8 +151,9 @@ class Criterion:
     def evaluate(self, poses: Poses, *, method: Literal["auto", "numba", "numpy"] = "auto") -> CriterionResult:
         """The worst pose over ``poses`` and the margin, ``s*`` and ``xi*`` there.
 
-        By the paper's test this is the compiled, pruned minimum of ``mu_min`` (``method``
-        chooses the path; both give the same numbers); by Duffin's, ``s*`` at every pose.
+        By the paper's test this is the compiled, pruned minimum of ``mu_min``; by Duffin's,
+        the compiled, pruned maximum of ``s*`` (``method`` chooses the path; both give the
+        same numbers).
         """
         p = self.platform
         if self.paper:
@@ -159,20 +162,41 @@ class Criterion:
             mu_min = float(np.sqrt(mu2))
             scale = 2.0 / (xi * mu_min) if xi > 0 else np.inf
             return CriterionResult("paper", xi**2 * mu2 - 4.0, scale, 2.0 / mu_min, i, poses[i], exact, len(poses))
-        scales = self.damping_scales(poses)
-        i = int(np.argmax(scales))
-        s = float(scales[i])
+        if _use_numba(method) and compiled_applies(p):
+            i, s, exact = _compiled_worst(p, poses)
+        else:
+            scales = self.damping_scales(poses)
+            i, s, exact = int(np.argmax(scales)), float(np.max(scales)), len(poses)
         xi_star = s * self.xi if self.xi is not None else None
-        return CriterionResult("Duffin", float(equivalent_margin(s)), s, xi_star, i, poses[i], len(poses), len(poses))
+        return CriterionResult("Duffin", float(equivalent_margin(s)), s, xi_star, i, poses[i], exact, len(poses))
+
+    def worst_damping_scale(self, poses: Poses, index: NDArray[np.intp] | None = None) -> tuple[int, float]:
+        """The pose needing the most damping and its ``s*``: the compiled, pruned path where it
+        applies (the same numbers as ``damping_scales(poses).max()``), the numpy path otherwise."""
+        p = self.platform
+        if self.paper or not compiled_applies(p):
+            scales = self.damping_scales(poses, index)
+            return int(np.argmax(scales)), float(np.max(scales))
+        i, s, _ = _compiled_worst(p, poses, index)
+        return i, s
 
     def overdamped(self, poses: Poses, *, method: Literal["auto", "numba", "numpy"] = "auto") -> OverdampedCheck:
         """Is the platform over-damped at every pose? ``ok`` and the first pose that is not.
 
         By the paper's test a Cholesky factorisation per pose that stops at the first
-        failure (compiled); by Duffin's, ``s* < 1`` at every pose.
+        failure (compiled); by Duffin's, ``s* < 1`` at every pose, certified by compiled
+        Cholesky factorisations where they can, computed where they cannot.
         """
         p = self.platform
         if self.paper:
             return _all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+        if _use_numba(method) and compiled_applies(p):
+            first, _ = first_scale_at_or_above(p, poses, 1.0)
+            return OverdampedCheck(first is None, first)
         bad = np.flatnonzero(self.damping_scales(poses) >= 1.0)
         return OverdampedCheck(bad.size == 0, int(bad[0]) if bad.size else None)
+
+
+def _compiled_worst(platform: Platform, poses: Poses, index: NDArray[np.intp] | None = None) -> tuple[int, float, int]:
+    found = workspace_max_scale(platform, poses, index)
+    return found.pose_index, found.scale, found.exact_evaluations

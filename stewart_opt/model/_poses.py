@@ -187,7 +187,16 @@ class Poses:
     def __getitem__(self, index: int | slice | NDArray[Any]) -> Poses:
         if isinstance(index, (int, np.integer)):
             index = slice(int(index), int(index) + 1 or None)
-        return Poses(self.position[index], self.rotation[index])
+        position, rotation = self.position[index], self.rotation[index]
+        if position.ndim != 2 or len(position) == 0:
+            return Poses(position, rotation)  # the checks say what is wrong
+        # a part of a checked batch is checked: skip the orthonormality test (microseconds a pose)
+        position.setflags(write=False)  # a view of a read-only array, or a fresh copy
+        rotation.setflags(write=False)
+        part = object.__new__(Poses)
+        object.__setattr__(part, "position", position)
+        object.__setattr__(part, "rotation", rotation)
+        return part
 
     def __repr__(self) -> str:
         if len(self) == 1:

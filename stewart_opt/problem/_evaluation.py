@@ -100,7 +100,7 @@ class DesignEvaluation:
         if self.proportional:
             xi = self._xi()
             return 2.0 / (xi * self.mu_min) if xi > 0 else np.inf
-        return float(self.criterion.damping_scales(self.poses).max())
+        return self.criterion.worst_damping_scale(self.poses)[1]
 
     @property
     def margin(self) -> float:
