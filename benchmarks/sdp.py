@@ -3,8 +3,8 @@
     python benchmarks/sdp.py
 
 Prints, for the minimum-damping LMI on the bundled example, the solve time (compile
-included) at 10, 100 and 1000 poses with one batched PSD constraint, and at 100,000
-poses by constraint generation, each with the eigenvalue verification's discrepancy and
+included) by constraint generation at 10, 100, 1000 and 100,000 poses, against one
+batched PSD constraint over every pose up to 1000 (time and relative difference), each with the eigenvalue verification's discrepancy and
 the time of the closed form ``(2 / min mu_min)`` over the same poses; then the
 stiffness-allocation gain over equal legs on each problem; then ``hybrid`` against
 black-box search given the same wall time, with the bound, the best and the gap. What
@@ -74,9 +74,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trials", type=int, default=200, help="trials of each hybrid run")
     parser.add_argument("--skip-lmi", action="store_true", help="only the bound/best/gap table")
+    parser.add_argument("--lmi-only", action="store_true", help="only the minimum-damping LMI table")
     args = parser.parse_args()
     if not args.skip_lmi:
         lmi_tables()
+    if args.lmi_only:
+        return
     hybrid_table(args.trials)
 
 
@@ -85,7 +88,10 @@ def lmi_tables() -> None:
     ws = p.require_workspace()
     so.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), p.geometry.home)  # imports, JIT
     print("minimum-damping LMI, example-hexapod")
-    print(f"{'poses':>8} {'SDP poses':>10} {'solves':>7} {'SDP time':>10} {'closed form':>12} {'discrepancy':>12}")
+    print(
+        f"{'poses':>8} {'SDP poses':>10} {'solves':>7} {'SDP time':>10} {'closed form':>12} {'discrepancy':>12}"
+        f" {'full SDP':>9} {'vs full':>8}"
+    )
     for P in (10, 100, 1000, 100_000):
         poses = so.Workspace(ws.bounds, "sobol", P, ws.seed).sample(p.geometry.home)
         t0 = time.perf_counter()
@@ -94,9 +100,14 @@ def lmi_tables() -> None:
         t0 = time.perf_counter()
         so.analysis.workspace_mu_min(p.platform, poses)
         t_closed = time.perf_counter() - t0
+        full = "", ""
+        if P <= 1000:  # the reference: one SDP over every pose
+            t0 = time.perf_counter()
+            f = so.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, generate=False)
+            full = f"{time.perf_counter() - t0:8.3f}s", f"{abs(r.fun / f.fun - 1):8.1e}"
         print(
             f"{P:>8} {r.poses_used:>10} {r.iterations:>7} {t_sdp:>9.3f}s {t_closed:>11.4f}s {r.discrepancy:>12.1e}"
-            f"   {r.message}"
+            f" {full[0]:>9} {full[1]:>8}   {r.message}"
         )
     print("\nstiffness allocation, budget = the problem's total stiffness, 200 poses")
     for path in [example_path(), *sorted((ROOT / "problems").glob("*.toml"))]:

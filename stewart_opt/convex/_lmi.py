@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from .._validate import per_leg
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
-from ..errors import OptionError
+from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import Geometry, leg_lines
 from ..model._matrices import (
     Legs,
@@ -50,6 +50,10 @@ def _model_forms(
     return scales.stiffness_form(m.K), scales.inertia_form(m.N)
 
 
+#: Poses of the first SDP of constraint generation: the worst pose and a strided few.
+FIRST_POSES = 8
+
+
 def _min_damping_lmi(
     geometry: Geometry,
     body: RigidBody,
@@ -59,6 +63,7 @@ def _min_damping_lmi(
     struts: StrutInertia | None = None,
     solver: str = "CLARABEL",
     max_poses: int = 1000,
+    generate: bool = True,
 ) -> SDPResult:
     """The loose form of :func:`min_damping_lmi` (the package's own callers)."""
     cp = _cvxpy()
@@ -68,11 +73,16 @@ def _min_damping_lmi(
     legs = Legs(k, np.zeros(6))
     scales = _scales(geometry, body, k)
     P = len(poses)
-    if P <= max_poses:
+    try:
+        check: Any = _workspace_mu_min(geometry, body, legs, poses, struts=struts)
+    except SingularConfigurationError:
+        check = None  # K singular somewhere: the SDP says it is infeasible
+    if not generate and P <= max_poses:
         active = np.arange(P)
     else:
-        stride = max(1, P // max_poses)
-        active = np.arange(0, P, stride)[:max_poses]
+        first = min(P, FIRST_POSES, max_poses)
+        worst = np.array([] if check is None else [check.pose_index], dtype=np.intp)
+        active = np.union1d(np.linspace(0, P - 1, first).astype(np.intp), worst)[:max_poses]
     iterations = 0
     while True:
         Kh, Nh = _model_forms(geometry, body, legs, poses[active], struts, scales)
@@ -83,7 +93,7 @@ def _min_damping_lmi(
         if status >= 2 or t.value is None:
             return SDPResult({}, None, False, status, message, solver, None, None, len(active), iterations)
         xi = float(np.sqrt(t.value)) * scales.time
-        if P <= max_poses:
+        if len(active) == P:
             break
         from ..analysis import _kernels
 
@@ -93,7 +103,8 @@ def _min_damping_lmi(
         if violated.size == 0:
             break
         active = np.union1d(active, violated[: max(1, max_poses // 2)])
-    check = _workspace_mu_min(geometry, body, legs, poses, struts=struts)
+    if check is None:
+        check = _workspace_mu_min(geometry, body, legs, poses, struts=struts)
     verified = 2.0 / float(np.sqrt(check.mu2))
     discrepancy = abs(xi - verified) / verified
     success, message = _verdict(status, message, discrepancy)
@@ -404,15 +415,22 @@ def _size_damping_per_leg(
 
 
 @takes_platform("geometry", "body", "stiffness", "poses")
-def min_damping_lmi(platform: Platform, poses: Poses, *, solver: str = "CLARABEL", max_poses: int = 1000) -> SDPResult:
+def min_damping_lmi(
+    platform: Platform,
+    poses: Poses,
+    *,
+    solver: str = "CLARABEL",
+    max_poses: int = 1000,
+    generate: bool = True,
+) -> SDPResult:
     """The least ``xi`` with ``xi^2 K_p - 4 N_p`` positive semidefinite at every pose.
 
-    Minimises ``t = xi^2`` subject to ``t K_p - 4 N_p >= 0`` (one batched ``(P, 6, 6)``
-    PSD constraint). Up to ``max_poses`` poses are solved at once; beyond, by constraint
-    generation: solve on a strided subset, find every pose the answer violates with the
-    compiled Cholesky test, add up to ``max_poses // 2`` of them, repeat until none is
-    violated. The answer
-    is verified against ``2 / min mu_min`` over every pose.
+    Minimises ``t = xi^2`` subject to ``t K_p - 4 N_p >= 0`` (a batched ``(P, 6, 6)`` PSD
+    constraint) by constraint generation: the first SDP holds the worst pose (the
+    compiled, pruned minimum of ``mu_min``) and a strided few; the compiled Cholesky test
+    then finds every pose the answer violates, up to ``max_poses // 2`` of them are
+    added, and the SDP is solved again until none is violated. The answer is verified
+    against ``2 / min mu_min`` over every pose.
 
     Parameters
     ----------
@@ -424,7 +442,10 @@ def min_damping_lmi(platform: Platform, poses: Poses, *, solver: str = "CLARABEL
     solver : str
         ``CLARABEL`` (default) or ``SCS``.
     max_poses : int
-        Poses per SDP; beyond, constraint generation.
+        Poses added per round at most; without generation, the most one SDP holds.
+    generate : bool
+        False solves one SDP over every pose (up to ``max_poses`` of them): the reference
+        that constraint generation is tested against.
     """
     if platform.extensions is not None:
         raise OptionError(
@@ -433,8 +454,9 @@ def min_damping_lmi(platform: Platform, poses: Poses, *, solver: str = "CLARABEL
         )
     p = platform
     return _min_damping_lmi(
-        p.geometry, p.body, p.legs.stiffness, poses, struts=p.struts, solver=solver, max_poses=max_poses
-    )
+        p.geometry, p.body, p.legs.stiffness, poses, struts=p.struts, solver=solver, max_poses=max_poses,
+        generate=generate,
+    )  # fmt: skip
 
 
 @takes_platform("geometry", "body", "stiffness", "poses")

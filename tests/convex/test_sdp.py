@@ -40,11 +40,22 @@ def test_min_damping_lmi_equals_the_closed_form(path):
 def test_constraint_generation_matches_the_full_sdp():
     p = so.load_problem(example_path())
     poses = feasible_poses(p, 3000)
-    full = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=5000)
+    full = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=5000, generate=False)
     generated = _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=200)
-    assert generated.poses_used < len(poses) and generated.iterations >= 1
+    assert full.poses_used == len(poses) and generated.poses_used < 20 and generated.iterations >= 1
     assert_allclose(generated.fun, full.fun, rtol=1e-6)
     assert_allclose(generated.fun, generated.verified, rtol=1e-6)
+
+
+def test_constraint_generation_at_1000_poses_equals_the_full_sdp():
+    p = so.load_problem(example_path())
+    poses = feasible_poses(p, 1000)
+    platform = so.Platform(p.geometry, p.body, p.legs)
+    full = _sdp.min_damping_lmi(platform, poses, generate=False)
+    generated = _sdp.min_damping_lmi(platform, poses)
+    assert full.poses_used == len(poses) == 1000 and generated.poses_used <= 9
+    assert_allclose(generated.fun, full.fun, rtol=1e-8)
+    assert generated.success and generated.discrepancy < 1e-8
 
 
 def test_clarabel_and_scs_agree():
