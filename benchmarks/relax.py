@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 import stewart_opt as so
+from stewart_opt.convex.relaxation import mu_min_squared
 from stewart_opt.examples import example_path
-from stewart_opt.optimization._methods import mu_min_squared
 from stewart_opt.problem import DesignObjective
 
 ROOT = Path(__file__).resolve().parent.parent

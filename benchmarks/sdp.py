@@ -4,7 +4,8 @@
 
 Prints, for the minimum-damping LMI on the bundled example, the solve time (compile
 included) by constraint generation at 10, 100, 1000 and 100,000 poses, against one
-batched PSD constraint over every pose up to 1000 (time and relative difference), each with the eigenvalue verification's discrepancy and
+batched PSD constraint over every pose up to 1000 (time and relative difference),
+each with the eigenvalue verification's discrepancy and
 the time of the closed form ``(2 / min mu_min)`` over the same poses; then the
 stiffness-allocation gain over equal legs on each problem; then ``hybrid`` against
 black-box search given the same wall time, with the bound, the best and the gap. What
@@ -34,7 +35,7 @@ def hybrid_table(trials: int) -> None:
     the wall time is the hybrid's whole run, relaxation and branching included."""
     import optuna
 
-    from stewart_opt.optimization._methods import mu_min_squared
+    from stewart_opt.convex.relaxation import bound_mu_min_squared
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     print(f"\nbound / best / gap: hybrid ({trials} trials) against black-box search in the same wall time")
@@ -53,13 +54,16 @@ def hybrid_table(trials: int) -> None:
             wall = time.perf_counter() - t0
             black = so.optimize(problem, method="blackbox", trials=1_000_000, timeout=wall, results_dir=tmp)
         s, b = hybrid.summary, black.summary
-        name, xi = s["objective"], problem.legs.xi
-        assert xi is not None and s["bound"] is not None
-        t_bound = mu_min_squared(name, s["bound"], xi)
-        gap_b = t_bound / mu_min_squared(name, b["best"], xi) - 1
+        name = s["objective"]
+        assert s["bound"] is not None
+
+        def mu2(value: float, name: str = name, problem: so.Problem = problem) -> float:
+            return bound_mu_min_squared(problem, name, value)
+
+        gap_b = mu2(s["bound"]) / mu2(b["best"]) - 1
         # compared on mu_min^2; within 1e-4 the two found the same optimum to the accuracy
         # of their last local steps
-        lead = mu_min_squared(name, s["best"], xi) / mu_min_squared(name, b["best"], xi) - 1
+        lead = mu2(s["best"]) / mu2(b["best"]) - 1
         side = "ahead of" if lead > LEVEL else ("level with" if lead >= -LEVEL else "behind")
         verdict = ("within 5 %" if s["gap"] <= 0.05 else "gap above 5 %") + f", {side} black-box ({lead:+.1e})"
         print(

@@ -19,18 +19,22 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .._imports import available
 from ..convex._refine import sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
+    best_xi,
+    bound_mu_min_squared,
     branch_and_bound,
     geometry_bound,
-    mu_min_squared,
     relaxation_applies,
     round_relaxation,
 )
-from ..errors import OptionError
+from ..errors import OptionError, StewartOptError
 from ..problem._file import Problem
+from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
 from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search
 
@@ -77,9 +81,11 @@ def optimize(
     problem : Problem
         With ``[design]``, ``[workspace]`` and (optionally) ``[optimize]``.
     method : {"auto", "blackbox", "sdp", "hybrid"}
-        ``auto`` is ``hybrid`` where the geometry relaxation applies (objective
-        ``margin``, ``min_xi`` or ``fundamental_frequency``; joint regions it can
-        express; fixed ``xi`` and stiffness; the paper's model), ``blackbox`` elsewhere.
+        ``auto`` is ``hybrid`` where the geometry relaxation applies to an objective
+        monotone in ``mu_min`` (``margin``, ``min_xi`` or ``fundamental_frequency``; joint
+        regions it can express; a fixed stiffness, ``xi`` fixed or free; the paper's
+        model), ``blackbox`` elsewhere; ``settling_rate`` has a bound, loose, by
+        ``hybrid`` or ``sdp`` on request.
     trials, sampler, seed, timeout, storage, results_dir, run_id, progress, stop
         As for the black-box search (``method="blackbox"``). With
         ``sdp`` the trials are the rounded layouts and the refinement steps. ``stop()``
@@ -119,7 +125,9 @@ def optimize(
     if reason is None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
     if method == "auto":
-        method = "blackbox" if reason is not None else "hybrid"
+        # the settling rate's bound through mu_min is loose and cannot be tightened: ask for it
+        loose = problem.optimize is not None and problem.optimize.objective not in MU_MIN_MEASURES
+        method = "blackbox" if reason is not None or loose else "hybrid"
     if method == "blackbox":
         return blackbox_search(problem, **common)
     if reason is not None:
@@ -156,19 +164,21 @@ def _relaxation_plan(
     """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound."""
     space, settings = problem.require_design()
     candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
+    if space.xi is not None:
+        evaluator = DesignObjective(problem, space, settings)
+        candidates = tuple(_with_best_xi(problem, evaluator, c) for c in candidates)
     distinct = tuple({_point_key(c): c for c in candidates}.values())  # often several round to one layout
-    # margin and min_xi need one xi (relaxation_applies says so); the frequency has none
-    xi = space.legs.xi if space.legs.xi is not None else 1.0
     return RunPlan(
         tighten=tighten,
         method=method,
         start_points=distinct,
         search=method == "hybrid",
-        refine=_refine,
+        # the refinements raise mu_min; the settling rate is bounded by it but not monotone in it
+        refine=_refine if settings.objective in MU_MIN_MEASURES else None,
         refine_share=0.25,
         refine_starts=SMOOTHED,
         bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
-        gap_of=partial(_gap_on_mu2, settings.objective, xi),
+        gap_of=partial(_gap_on_mu2, problem, settings.objective),
         details={
             "relaxation": {
                 "bound": relaxed.bound,
@@ -213,9 +223,23 @@ def _refine(
         budget -= int(steps.details.get("steps", 0))
 
 
-def _gap_on_mu2(measure: str, xi: float, bound: float, best: float) -> float:
-    """The gap between the bound and the best design, measured on ``mu_min^2``."""
-    return mu_min_squared(measure, bound, xi) / mu_min_squared(measure, best, xi) - 1.0
+def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str, float]) -> dict[str, float]:
+    """A rounded layout with its free ``xi`` set where the bound says it pays most for the
+    layout's own worst ``mu_min^2`` (the rounding itself keeps the start's ``xi``)."""
+    space, settings = objective.space, objective.settings
+    assert space.xi is not None
+    try:
+        mu = objective.evaluation(space.build(values)).mu_min
+    except StewartOptError:
+        return values
+    xi = best_xi(problem, settings.objective, float(mu) ** 2)
+    return values if xi is None else {**values, "xi": float(np.clip(xi, *space.xi))}
+
+
+def _gap_on_mu2(problem: Problem, measure: str, bound: float, best: float) -> float:
+    """The gap between the bound and the best design, measured on ``mu_min^2``: each
+    objective value as the least ``mu_min^2`` whose bound reaches it."""
+    return bound_mu_min_squared(problem, measure, bound) / bound_mu_min_squared(problem, measure, best) - 1.0
 
 
 def _tighten(
@@ -227,10 +251,15 @@ def _tighten(
     best: float,
 ) -> tuple[float | None, dict[str, Any]]:
     """Branch and bound from the relaxation's root given the best design: the tighter bound and its numbers."""
-    space, _ = problem.require_design()
+    space, settings = problem.require_design()
     coordinates = len([p for p in space.parameters if p.name != "xi"])
     if branch_time <= 0 or not relaxed.success:
         return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
+    if settings.objective not in MU_MIN_MEASURES:
+        return None, {
+            "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
+            "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
+        }
     if coordinates > BRANCH_MAX_COORDINATES:
         return None, {
             "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"

@@ -149,7 +149,6 @@ def test_clarabel_and_scs_agree_on_the_bound(disc):
 def test_relaxation_applies_says_why_not():
     assert so.convex.relaxation_applies(so.load_problem(DISC)) is None
     reasons = {
-        "vibration-isolator": "xi is free",
         "flight-simulator": "semi_regular",
         "flight-simulator-tradeoff": "multi-objective",
         "hydraulic-hexapod-cylinders": "hydraulic",
@@ -157,11 +156,10 @@ def test_relaxation_applies_says_why_not():
     for name, words in reasons.items():
         reason = so.convex.relaxation_applies(so.load_problem(ROOT / "problems" / f"{name}.toml"))
         assert reason is not None and words in reason, (name, reason)
-    with pytest.raises(OptionError, match="xi is free"):
-        so.geometry_bound(so.load_problem(ROOT / "problems" / "vibration-isolator.toml"))
+    assert so.convex.relaxation_applies(so.load_problem(ROOT / "problems" / "vibration-isolator.toml")) is None
     problem = so.load_problem(DISC)
     other = dataclasses.replace(problem, optimize=OptimizeSettings(objective="stroke"))
-    assert "not monotone in mu_min" in (so.convex.relaxation_applies(other) or "")
+    assert "has no bound by mu_min" in (so.convex.relaxation_applies(other) or "")
     space = dataclasses.replace(problem.design, stiffness=(1e7, 3e7))
     assert "stiffness is free" in (so.convex.relaxation_applies(dataclasses.replace(problem, design=space)) or "")
     with pytest.raises(OptionError, match="unknown"):
@@ -283,9 +281,9 @@ def test_branch_and_bound_options_are_checked():
         so.convex.branch_and_bound(problem, time_limit=-1)
     with pytest.raises(OptionError, match="target_gap = None: give a finite number"):
         so.convex.branch_and_bound(problem, target_gap=None)
-    vertical = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
-    with pytest.raises(OptionError, match="xi is free"):
-        so.convex.branch_and_bound(vertical, max_nodes=1)
+    seat = so.load_problem(ROOT / "problems" / "flight-simulator.toml")  # semi_regular: no bound
+    with pytest.raises(OptionError, match="semi_regular"):
+        so.convex.branch_and_bound(seat, max_nodes=1)
 
 
 def test_branch_and_bound_takes_numpy_numbers(disc):

@@ -9,8 +9,8 @@ import pytest
 
 import stewart_opt as so
 from stewart_opt.cli import main
+from stewart_opt.convex.relaxation import mu_min_squared
 from stewart_opt.errors import OptionError
-from stewart_opt.optimization._methods import mu_min_squared
 
 pytestmark = [pytest.mark.sdp, pytest.mark.optuna, pytest.mark.slow]
 ROOT = Path(__file__).resolve().parents[2]
@@ -78,11 +78,11 @@ def test_resume_with_another_method_is_refused(disc_runs):
 
 
 def test_auto_picks_the_method_the_problem_allows():
-    isolator = so.load_problem(ROOT / "problems" / "vibration-isolator.toml")  # free xi: no bound
-    with pytest.raises(OptionError, match="needs the geometry relaxation, which does not apply: xi is free"):
-        so.optimize(isolator, method="sdp", trials=5)
+    seat = so.load_problem(ROOT / "problems" / "flight-simulator.toml")  # semi_regular: no bound
+    with pytest.raises(OptionError, match="needs the geometry relaxation, which does not apply: family semi_regular"):
+        so.optimize(seat, method="sdp", trials=5)
     with pytest.raises(OptionError, match="method 'fast' is unknown"):
-        so.optimize(isolator, method="fast")
+        so.optimize(seat, method="fast")
 
 
 def test_blackbox_runs_report_no_bound(tmp_path):

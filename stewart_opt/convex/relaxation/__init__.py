@@ -5,7 +5,16 @@ from __future__ import annotations
 
 from ._bound import geometry_bound
 from ._branch import branch_and_bound
-from ._lifting import ALL_CUTS, RelaxationResult, mu_min_squared, relaxation_applies
+from ._lifting import (
+    ALL_CUTS,
+    RELAXED_MEASURES,
+    RelaxationResult,
+    best_xi,
+    bound_mu_min_squared,
+    mu_min_squared,
+    objective_bound,
+    relaxation_applies,
+)
 from ._rounding import round_relaxation
 
 __all__ = [
@@ -16,4 +25,8 @@ __all__ = [
     "round_relaxation",
     "branch_and_bound",
     "mu_min_squared",
+    "objective_bound",
+    "best_xi",
+    "bound_mu_min_squared",
+    "RELAXED_MEASURES",
 ]

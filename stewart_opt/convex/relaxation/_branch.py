@@ -30,7 +30,7 @@ from ._lifting import (
     _objective,
     _raised,
     _relax,
-    mu_min_squared,
+    bound_mu_min_squared,
 )
 
 __all__ = ["branch_and_bound"]
@@ -214,8 +214,7 @@ def _target(problem: Problem, name: str, incumbent: float | None, target_gap: fl
     """The ``mu_min^2`` (1/s^2) at which the bound is close enough to the incumbent; None without one."""
     if incumbent is None:
         return None
-    xi = problem.legs.xi if problem.legs.xi is not None else 1.0
-    return mu_min_squared(name, incumbent, xi) * (1 + target_gap)
+    return bound_mu_min_squared(problem, name, incumbent) * (1 + target_gap)
 
 
 def _top_regions(space: DesignSpace, cuts: tuple[str, ...]) -> list[dict[str, _Joint]]:

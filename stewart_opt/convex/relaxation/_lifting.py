@@ -36,7 +36,16 @@ from ...problem._space import DesignSpace, Region
 from .._solve import Scales, _cvxpy
 from .._solve import _solve as _solve_sdp
 
-__all__ = ["RelaxationResult", "ALL_CUTS", "relaxation_applies", "mu_min_squared"]
+__all__ = [
+    "RelaxationResult",
+    "ALL_CUTS",
+    "RELAXED_MEASURES",
+    "relaxation_applies",
+    "mu_min_squared",
+    "objective_bound",
+    "best_xi",
+    "bound_mu_min_squared",
+]
 
 
 #: The families of valid cuts, each optional (``cuts=``); the bare relaxation has none.
@@ -136,6 +145,98 @@ def mu_min_squared(measure: str, value: float, xi: float) -> float:
     raise OptionError(f"no bound applies to objective {measure!r}")
 
 
+#: Objectives the geometry relaxation bounds: those monotone in ``mu_min^2`` and the
+#: settling rate (see :func:`objective_bound`).
+RELAXED_MEASURES = (*MU_MIN_MEASURES, "settling_rate")
+
+
+def _xi_range(problem: Problem) -> tuple[tuple[float, ...], float]:
+    """The ratios ``xi`` (s) the design space allows — its ends when free, else the legs' one —
+    and the cost per second of ``xi`` in the objective."""
+    space, settings = problem.design, problem.optimize or OptimizeSettings()
+    if space is not None and space.xi is not None:
+        return (float(space.xi[0]), float(space.xi[1])), float(settings.xi_cost)
+    xi = problem.legs.xi
+    return ((float(xi),) if xi is not None else ()), 0.0
+
+
+def objective_bound(problem: Problem, measure: str, t: float) -> float:
+    """The best objective any design whose worst ``mu_min^2`` is at most ``t`` (1/s^2) can
+    reach, over the ratios ``xi`` the design space allows, with the ``xi`` cost.
+
+    Each measure is monotone in ``mu_min^2`` at a given ``xi``, so the largest ``mu_min^2``
+    bounds it; a free ``xi`` is then chosen at its best:
+
+    - ``margin = xi^2 mu^2 - 4 - c xi`` is convex in ``xi``: its maximum over ``[lo, hi]``
+      is at an end;
+    - ``min_xi = 2/mu + c xi`` does not depend on the design's ``xi`` but through the cost:
+      ``xi = lo``; ``fundamental_frequency = mu / 2 pi - c xi`` the same;
+    - ``settling_rate``, the slowest decay rate over poses and modes, is at most the lowest
+      mode's, and a mode of frequency ``mu`` with ``D = xi K`` decays at ``xi mu^2 / 2``
+      below critical damping (``xi mu < 2``) and at ``mu^2 / (a + sqrt(a^2 - mu^2))``,
+      ``a = xi mu^2 / 2``, above it: rising to ``2 / xi`` at critical, falling beyond. So
+      the rate is at most ``min(xi t / 2, 2 / xi)``, and ``min(xi t / 2, 2 / xi) - c xi``
+      rises then falls in ``xi``: its maximum is at ``lo``, ``hi`` or ``2 / sqrt(t)``
+      within them.
+    """
+    return _objective_and_xi(problem, measure, t)[0]
+
+
+def best_xi(problem: Problem, measure: str, t: float) -> float | None:
+    """The ``xi`` (s) at which :func:`objective_bound` is reached for ``mu_min^2 = t``: the
+    ratio to give a layout whose worst ``mu_min^2`` is ``t``; None without a ratio."""
+    return _objective_and_xi(problem, measure, t)[1]
+
+
+def _objective_and_xi(problem: Problem, measure: str, t: float) -> tuple[float, float | None]:
+    xis, cost = _xi_range(problem)
+    low = min(xis, default=None)
+    if measure == "min_xi":
+        return (float(2.0 / np.sqrt(t) + cost * (low or 0.0)) if t > 0 else float("inf")), low
+    if measure == "fundamental_frequency":
+        return float(np.sqrt(max(t, 0.0)) / (2 * np.pi) - cost * (low or 0.0)), low
+    if not xis:
+        raise OptionError(f"{measure} needs legs with one ratio xi = delta/k")
+    candidates = list(xis)
+    if measure == "settling_rate" and len(xis) == 2 and t > 0:
+        candidates.append(float(np.clip(2.0 / np.sqrt(t), xis[0], xis[1])))
+    if measure == "margin":
+        values = [x**2 * t - 4.0 - cost * x for x in candidates]
+    elif measure == "settling_rate":
+        values = [min(x * t / 2.0, 2.0 / x) - cost * x for x in candidates]
+    else:
+        raise OptionError(f"no bound applies to objective {measure!r}")
+    i = int(np.argmax(values))
+    return float(values[i]), float(candidates[i])
+
+
+def bound_mu_min_squared(problem: Problem, measure: str, value: float) -> float:
+    """The least ``mu_min^2`` (1/s^2) at which :func:`objective_bound` reaches ``value``: the
+    quantity the gap is measured on. With a fixed ``xi`` and a ``mu_min`` measure this is
+    :func:`mu_min_squared`; otherwise the bound, nondecreasing in ``mu_min^2``, is inverted
+    by bisection (to 1e-12 relative)."""
+    xis, cost = _xi_range(problem)
+    if measure in MU_MIN_MEASURES and cost == 0 and len(xis) <= 1:
+        return mu_min_squared(measure, value, xis[0] if xis else 1.0)
+    if measure == "min_xi":  # decreasing in mu: 2/mu = value - c lo
+        rest = value - cost * min(xis, default=0.0)
+        return 4.0 / rest**2 if rest > 0 else float("inf")
+    lo, hi = 1e-12, 1.0
+    while objective_bound(problem, measure, hi) < value:
+        hi *= 4.0
+        if hi > 1e30:
+            return float("inf")
+    for _ in range(200):
+        mid = np.sqrt(lo * hi)
+        if objective_bound(problem, measure, mid) >= value:
+            hi = mid
+        else:
+            lo = mid
+        if hi / lo - 1 < 1e-12:
+            break
+    return float(hi)
+
+
 def relaxation_applies(problem: Problem) -> str | None:
     """None when :func:`geometry_bound` gives a bound for ``problem``, else why not."""
     if problem.design is None:
@@ -151,18 +252,14 @@ def relaxation_applies(problem: Problem) -> str | None:
         )
     if problem.struts is not None:
         return "strut inertia makes N depend on the layout: the relaxation needs N fixed"
-    if space.xi is not None:
-        return (
-            "xi is free: the bound is for a fixed xi (a bound on mu_min^2 does not bound xi^2 mu_min^2 - 4 for any xi)"
-        )
     if space.stiffness is not None:
         return "the leg stiffness is free: the relaxation is linear in the lines only for fixed k_i"
-    if settings.objective not in MU_MIN_MEASURES:
+    if settings.objective not in RELAXED_MEASURES:
         return (
-            f"objective {settings.objective!r} is not monotone in mu_min: the relaxation bounds "
-            f"{', '.join(MU_MIN_MEASURES)}"
+            f"objective {settings.objective!r} has no bound by mu_min: the relaxation bounds "
+            f"{', '.join(RELAXED_MEASURES)}"
         )
-    if settings.objective in ("margin", "min_xi") and problem.legs.xi is None:
+    if settings.objective in ("margin", "min_xi", "settling_rate") and problem.legs.xi is None and space.xi is None:
         return f"{settings.objective} needs legs with one ratio xi = delta/k (the legs' damping is not proportional)"
     if space.family != "layout":
         return "family semi_regular moves the platform plane with its height: give the design as family layout"
@@ -607,15 +704,7 @@ def _objective(problem: Problem) -> tuple[DesignSpace, OptimizeSettings, DesignO
 
 
 def _in_units(problem: Problem, objective: str, t: float | None) -> float | None:
-    if t is None:
-        return None
-    if objective == "margin":
-        xi = problem.legs.xi
-        assert xi is not None
-        return float(xi**2 * t - 4.0)
-    if objective == "min_xi":
-        return float(2.0 / np.sqrt(t)) if t > 0 else float("inf")
-    return float(np.sqrt(max(t, 0.0)) / (2 * np.pi))
+    return None if t is None else objective_bound(problem, objective, t)
 
 
 def _per_pose_mu2(space: DesignSpace, problem: Problem, values: dict[str, float], poses: Poses) -> NDArray[np.float64]:
