@@ -83,7 +83,7 @@ def optimize(
     method : {"auto", "blackbox", "sdp", "hybrid"}
         ``auto`` is ``hybrid`` where the geometry relaxation applies to an objective
         monotone in ``mu_min`` (``margin``, ``min_xi`` or ``fundamental_frequency``; joint
-        regions it can express; a fixed stiffness, ``xi`` fixed or free; the paper's
+        regions it can express; ``xi`` and the stiffness fixed or free; the paper's
         model), ``blackbox`` elsewhere; ``settling_rate`` has a bound, loose, by
         ``hybrid`` or ``sdp`` on request.
     trials, sampler, seed, timeout, storage, results_dir, run_id, progress, stop

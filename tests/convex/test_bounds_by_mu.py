@@ -84,3 +84,37 @@ def test_the_isolator_runs_hybrid_with_a_bound_no_trial_beats(tmp_path):
     assert len(values) >= 5 and max(values) <= result.bound
     rounded = [r for r in rows if r["stage"] == "rounding"]
     assert rounded and all(problem.design.xi[0] <= float(r["xi"]) <= problem.design.xi[1] for r in rounded)
+
+
+DISC = ROOT / "tests" / "data" / "relax-disc.toml"
+
+
+@pytest.mark.slow
+@pytest.mark.sdp
+@pytest.mark.parametrize("per_leg", [False, True])
+def test_a_free_stiffness_is_bounded_at_its_largest(per_leg):
+    from stewart_opt.problem import DesignObjective
+
+    problem = so.load_problem(DISC)
+    k = float(np.max(problem.legs.stiffness))
+    space = dataclasses.replace(problem.design, stiffness=(0.5 * k, 2.0 * k), per_leg_stiffness=per_leg)
+    problem = dataclasses.replace(problem, design=space)
+    assert so.convex.relaxation_applies(problem) is None
+    bound = so.geometry_bound(problem)
+    unfree = dataclasses.replace(space, stiffness=None, per_leg_stiffness=False)
+    fixed = so.geometry_bound(dataclasses.replace(problem, design=unfree))
+    assert bound.success and bound.t > fixed.t  # stiffer legs, higher frequencies
+    space, settings = problem.require_design()
+    objective = DesignObjective(problem, space, settings)
+    rng = np.random.default_rng(1)
+    found = []
+    for _ in range(2000):
+        outcome = objective.evaluate(objective.from_unit(rng.uniform(size=len(objective.parameters))))
+        if outcome.feasible:
+            found.append(outcome.objective)
+        if len(found) == 40:
+            break
+    assert len(found) == 40 and max(found) <= bound.bound
+    for values in so.convex.round_relaxation(problem, bound, count=4):
+        outcome = objective.evaluate(values)
+        assert not outcome.feasible or outcome.objective <= bound.bound

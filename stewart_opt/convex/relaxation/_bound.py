@@ -29,6 +29,7 @@ from ._lifting import (
     _raised,
     _relax,
     _Solved,
+    at_stiffest,
 )
 from ._rounding import _round
 
@@ -89,6 +90,7 @@ def geometry_bound(
     at), so stopping short of the optimum cannot make the bound optimistic.
     """
     _check_options(cuts, solver, max_poses)
+    problem = at_stiffest(problem)  # a free stiffness: bounded at its largest
     space, settings, objective = _objective(problem)
     cuts = tuple(c for c in ALL_CUTS if c in cuts)
     scales, frame, candidates = _frame_and_candidates(problem, space, objective)

@@ -30,6 +30,7 @@ from ._lifting import (
     _objective,
     _raised,
     _relax,
+    at_stiffest,
     bound_mu_min_squared,
 )
 
@@ -150,6 +151,7 @@ def branch_and_bound(
     """
     _check_options(max_nodes, time_limit, target_gap, incumbent)
     clock = time.perf_counter()
+    problem = at_stiffest(problem)  # a free stiffness: bounded at its largest
     space, settings, _objective_ = _objective(problem)
     root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
     if not root.success or root.t is None or root.poses_used is None:

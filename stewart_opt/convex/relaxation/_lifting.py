@@ -19,6 +19,7 @@ cone constraints in ``z`` and, multiplied by each other, linear ones in ``Y``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -237,6 +238,22 @@ def bound_mu_min_squared(problem: Problem, measure: str, value: float) -> float:
     return float(hi)
 
 
+def at_stiffest(problem: Problem) -> Problem:
+    """``problem`` with every leg at the largest stiffness its design space allows.
+
+    K is monotone in each ``k_i`` (``sum k_i w_i w_i^T``), so a bound on the worst
+    ``mu_min^2`` at the stiffest legs bounds every design of a space with a free stiffness,
+    common or per leg. A problem without a free stiffness is returned as it is.
+    """
+    space = problem.design
+    if space is None or space.stiffness is None:
+        return problem
+    k = np.full(6, float(space.stiffness[1]))
+    xi = problem.legs.xi
+    legs = Legs.proportional(k, xi) if xi is not None else Legs(k, np.zeros(6))
+    return dataclasses.replace(problem, legs=legs)
+
+
 def relaxation_applies(problem: Problem) -> str | None:
     """None when :func:`geometry_bound` gives a bound for ``problem``, else why not."""
     if problem.design is None:
@@ -252,8 +269,6 @@ def relaxation_applies(problem: Problem) -> str | None:
         )
     if problem.struts is not None:
         return "strut inertia makes N depend on the layout: the relaxation needs N fixed"
-    if space.stiffness is not None:
-        return "the leg stiffness is free: the relaxation is linear in the lines only for fixed k_i"
     if settings.objective not in RELAXED_MEASURES:
         return (
             f"objective {settings.objective!r} has no bound by mu_min: the relaxation bounds "

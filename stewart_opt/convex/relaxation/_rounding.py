@@ -22,6 +22,7 @@ from ._lifting import (
     _plate_forms,
     _separations,
     _to_frame,
+    at_stiffest,
 )
 
 __all__ = ["round_relaxation"]
@@ -265,6 +266,7 @@ def round_relaxation(
     """
     if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
         raise OptionError(f"count = {count!r}: give a whole number >= 1 of candidates")
+    problem = at_stiffest(problem)  # the relaxation's stiffness; the layouts keep the start's
     space, _settings, objective = _objective(problem)
     if not result.moments:
         return [space.initial()]
