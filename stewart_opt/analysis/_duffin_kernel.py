@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
-from ._kernels import AVAILABLE, _scan, _scan_rigid, numba
+from ._kernels import AVAILABLE, _add_strut_inertia, _scan, _scan_rigid, numba
 
 __all__ = ["AVAILABLE", "uncertified"]
 
@@ -165,33 +165,7 @@ def _py_uncertified(
                             H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
                         )
             if has_struts:
-                m1 = struts[0, leg]
-                r1 = struts[1, leg]
-                J1 = struts[2, leg]
-                m2 = struts[3, leg]
-                r2 = struts[4, leg]
-                J2 = struts[5, leg]
-                tt = m2 * (1.0 - r2 * inv) ** 2 + (m1 * r1 * r1 + J1 + J2) * inv * inv
-                u3 = (ux, uy, uz)
-                b3 = (bx, by, bz)
-                for i in range(3):
-                    for j in range(3):
-                        Mb[i, j] = (m2 - tt) * u3[i] * u3[j]
-                    Mb[i, i] += tt
-                for j in range(3):
-                    BM[0, j] = b3[1] * Mb[2, j] - b3[2] * Mb[1, j]
-                    BM[1, j] = b3[2] * Mb[0, j] - b3[0] * Mb[2, j]
-                    BM[2, j] = b3[0] * Mb[1, j] - b3[1] * Mb[0, j]
-                for i in range(3):
-                    top0 = b3[1] * BM[i, 2] - b3[2] * BM[i, 1]
-                    top1 = b3[2] * BM[i, 0] - b3[0] * BM[i, 2]
-                    top2 = b3[0] * BM[i, 1] - b3[1] * BM[i, 0]
-                    tops = (top0, top1, top2)
-                    for j in range(3):
-                        if j >= i:
-                            Nt[i, j] += tops[j]
-                            Nt[3 + i, 3 + j] += Mb[i, j]
-                        Nt[i, 3 + j] += BM[i, j]
+                _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
         if bad:
             flags[p] = True
             count += 1

@@ -26,6 +26,58 @@ AVAILABLE = numba is not None
 __all__ = ["AVAILABLE", "below_bound", "first_at_or_below"]
 
 
+def _py_add_strut_inertia(
+    M: NDArray[np.float64],
+    factor: float,
+    struts: NDArray[np.float64],
+    leg: int,
+    ux: float,
+    uy: float,
+    uz: float,
+    bx: float,
+    by: float,
+    bz: float,
+    inv: float,
+    Mb: NDArray[np.float64],
+    BM: NDArray[np.float64],
+) -> None:
+    """Add ``factor`` times leg ``leg``'s inertia to the upper triangle of ``M`` (body frame
+    at the centre of mass; ``u`` the unit leg vector, ``b`` the platform joint, ``inv = 1/L``).
+
+    ``struts`` is ``(6, 6)``: rows cylinder mass, cylinder com, cylinder inertia, rod mass,
+    rod com, rod inertia; columns the legs. ``Mb`` and ``BM`` are ``(3, 3)`` scratch.
+    """
+    m1 = struts[0, leg]
+    r1 = struts[1, leg]
+    J1 = struts[2, leg]
+    m2 = struts[3, leg]
+    r2 = struts[4, leg]
+    J2 = struts[5, leg]
+    t = m2 * (1.0 - r2 * inv) ** 2 + (m1 * r1 * r1 + J1 + J2) * inv * inv
+    u3 = (ux, uy, uz)
+    b3 = (bx, by, bz)
+    for i in range(3):
+        for j in range(3):
+            Mb[i, j] = (m2 - t) * u3[i] * u3[j]
+        Mb[i, i] += t
+    # BM = [b]x Mb, then the leg's inertia [[BM B^T, BM], [.., Mb]]
+    for j in range(3):
+        BM[0, j] = b3[1] * Mb[2, j] - b3[2] * Mb[1, j]
+        BM[1, j] = b3[2] * Mb[0, j] - b3[0] * Mb[2, j]
+        BM[2, j] = b3[0] * Mb[1, j] - b3[1] * Mb[0, j]
+    for i in range(3):
+        # (BM B^T)[i, j] = -(BM [b]x)[i, j] = (b x BM[i, :])_j
+        top0 = b3[1] * BM[i, 2] - b3[2] * BM[i, 1]
+        top1 = b3[2] * BM[i, 0] - b3[0] * BM[i, 2]
+        top2 = b3[0] * BM[i, 1] - b3[1] * BM[i, 0]
+        tops = (top0, top1, top2)
+        for j in range(3):
+            if j >= i:
+                M[i, j] += factor * tops[j]
+                M[3 + i, 3 + j] += factor * Mb[i, j]
+            M[i, 3 + j] += factor * BM[i, j]
+
+
 def _py_scan(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -97,35 +149,7 @@ def _py_scan(
                 for j in range(i, 6):
                     M[i, j] += wi * w[j]
             if has_struts:
-                m1 = struts[0, leg]
-                r1 = struts[1, leg]
-                J1 = struts[2, leg]
-                m2 = struts[3, leg]
-                r2 = struts[4, leg]
-                J2 = struts[5, leg]
-                t = m2 * (1.0 - r2 * inv) ** 2 + (m1 * r1 * r1 + J1 + J2) * inv * inv
-                u3 = (ux, uy, uz)
-                b3 = (bx, by, bz)
-                for i in range(3):
-                    for j in range(3):
-                        Mb[i, j] = (m2 - t) * u3[i] * u3[j]
-                    Mb[i, i] += t
-                # BM = [b]x Mb, then the leg's inertia [[BM B^T, BM], [.., Mb]]
-                for j in range(3):
-                    BM[0, j] = b3[1] * Mb[2, j] - b3[2] * Mb[1, j]
-                    BM[1, j] = b3[2] * Mb[0, j] - b3[0] * Mb[2, j]
-                    BM[2, j] = b3[0] * Mb[1, j] - b3[1] * Mb[0, j]
-                for i in range(3):
-                    # (BM B^T)[i, j] = -(BM [b]x)[i, j] = (b x BM[i, :])_j
-                    top0 = b3[1] * BM[i, 2] - b3[2] * BM[i, 1]
-                    top1 = b3[2] * BM[i, 0] - b3[0] * BM[i, 2]
-                    top2 = b3[0] * BM[i, 1] - b3[1] * BM[i, 0]
-                    tops = (top0, top1, top2)
-                    for j in range(3):
-                        if j >= i:
-                            M[i, j] -= bound * tops[j]
-                            M[3 + i, 3 + j] -= bound * Mb[i, j]
-                        M[i, 3 + j] -= bound * BM[i, j]
+                _add_strut_inertia(M, -bound, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
         # In-place Cholesky of the upper triangle: fails exactly when not positive definite.
         pd = True
         for j in range(6):
@@ -307,11 +331,12 @@ def _py_scan_rigid(
 
 
 if AVAILABLE:
+    _add_strut_inertia = numba.njit(cache=True, nogil=True)(_py_add_strut_inertia)
     _scan = numba.njit(cache=True, nogil=True)(_py_scan)
     # fastmath only reorders rounding here; the pivots' signs are what is returned.
     _scan_rigid = numba.njit(cache=True, nogil=True, fastmath=True)(_py_scan_rigid)
 else:  # pragma: no cover
-    _scan, _scan_rigid = _py_scan, _py_scan_rigid  # type: ignore[assignment]
+    _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
 
 
 def _run(
