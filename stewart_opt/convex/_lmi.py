@@ -69,6 +69,8 @@ def _min_damping_lmi(
     cp = _cvxpy()
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1 of poses per SDP")
+    if not isinstance(generate, bool):
+        raise OptionError(f"generate = {generate!r}: give True (constraint generation) or False (one SDP)")
     k = per_leg("stiffness", stiffness)
     legs = Legs(k, np.zeros(6))
     scales = _scales(geometry, body, k)

@@ -122,6 +122,8 @@ def test_constraint_generation_with_tiny_batches_terminates():
     assert_allclose(one.fun, full.fun, rtol=1e-6)
     with pytest.raises(so.errors.OptionError, match="max_poses"):
         _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, max_poses=0)
+    with pytest.raises(so.errors.OptionError, match="generate = 'no'"):
+        _sdp.min_damping_lmi(so.Platform(p.geometry, p.body, p.legs), poses, generate="no")
 
 
 @pytest.mark.slow
