@@ -28,8 +28,8 @@ def as_float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDAr
         kind = raw.dtype.kind
         if kind == "O" and any(isinstance(x, str | bytes | bool | np.bool_) for x in raw.flat):
             kind = "U"
-        if kind in "bUS":
-            what = "booleans" if kind == "b" else "text"
+        if kind in "bUSc":
+            what = {"b": "booleans", "c": "complex numbers"}.get(kind, "text")
             raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, got {what}: {value!r}")
         arr = np.array(raw, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:

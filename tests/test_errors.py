@@ -732,3 +732,23 @@ def test_float32_rotations_are_accepted_and_made_orthonormal():
     assert_allclose(p32.rotation[0].T @ p32.rotation[0], np.eye(3), rtol=0, atol=1e-14)
     with pytest.raises(PoseError):  # a float32 matrix that is no rotation is still refused
         Poses(np.zeros(3), (1.01 * R).astype(np.float32))
+
+
+@pytest.mark.parametrize(
+    ("make", "words"),
+    [
+        (lambda K, N: so.analysis.natural_frequencies(np.eye(6, dtype=bool), N), "booleans"),
+        (lambda K, N: so.analysis.natural_frequencies(K.astype(str), N), "text"),
+        (lambda K, N: so.analysis.natural_frequencies(K + 1j, N), "complex numbers"),
+        (lambda K, N: so.analysis.harmonic_screws(K + np.triu(K, 1) * 0.01, N), "not symmetric"),
+        (lambda K, N: so.analysis.damped_spectrum(K, np.triu(K, 1) * 1e-3, N), "not symmetric"),
+        (lambda K, N: so.Poses([0.0, 0.0, 0.45 + 1j]), "complex numbers"),
+    ],
+)
+def test_matrices_of_the_wrong_kind_are_refused(make, words):
+    from stewart_opt.examples import example_platform
+
+    ex = example_platform(samples=1, seed=0)
+    m = so.assemble(ex.geometry, ex.body, ex.legs, ex.geometry.home)
+    with pytest.raises(ShapeError, match=words):
+        make(m.K[0], m.N[0])

@@ -30,6 +30,8 @@ EXACT_BATCH = 256
 FEW = 8
 #: The most recent incumbents' lambdas the kernel tries at each pose.
 LAMBDAS = 4
+#: The kernel certifies below ``s (1 - TIE)``: poses within rounding of a tie are evaluated.
+TIE = 1e-9
 
 
 class ScaleMax(NamedTuple):
@@ -118,10 +120,12 @@ def workspace_max_scale(platform: Platform, poses: Poses, index: NDArray[np.intp
 
 
 def _still(platform: Platform, poses: Poses, todo: NDArray[np.intp], s: float, lams: list[float]) -> NDArray[np.intp]:
-    """The poses of ``todo`` that the kernel cannot certify below ``s``."""
+    """The poses of ``todo`` that the kernel cannot certify below ``s``, ties kept: a pose whose
+    ``s*`` equals the incumbent's (a duplicated pose, a symmetric layout) is evaluated, so
+    that the first of equal maxima is reported, as by the numpy path."""
     if not todo.size:
         return todo
-    return todo[_duffin_kernel.uncertified(platform, poses.position[todo], poses.rotation[todo], s, lams)]
+    return todo[_duffin_kernel.uncertified(platform, poses.position[todo], poses.rotation[todo], s * (1 - TIE), lams)]
 
 
 def _top(platform: Platform, poses: Poses, todo: NDArray[np.intp], s: float, lams: list[float]) -> NDArray[np.intp]:
@@ -158,9 +162,12 @@ def first_scale_at_or_above(
     The kernel tries the lambdas (1/s) of :func:`_lambdas`; the poses it cannot certify
     are evaluated exactly, in order, until one fails.
     """
-    P = len(poses)
     lams = _lambdas(platform, poses, s, index)
-    todo = np.arange(P) if not lams.size else _still(platform, poses, np.arange(P), s, list(lams))
+    todo, broken = _duffin_kernel.uncertified_and_broken(
+        platform, poses.position, poses.rotation, s * (1 - TIE), list(lams)
+    )
+    if broken.size:  # the numpy path raises there, whatever the other poses do
+        scales_and_nu(platform, poses[broken], _sub(index, broken))
     exact = 0
     for start in range(0, len(todo), EXACT_BATCH):
         batch = todo[start : start + EXACT_BATCH]
@@ -191,5 +198,6 @@ def _lambdas(platform: Platform, poses: Poses, s: float, index: NDArray[np.intp]
     return grid[order[counts[order] > 0][:LAMBDAS]]
 
 
-def _sub(index: NDArray[np.intp] | None, where: NDArray[np.intp]) -> NDArray[np.intp] | None:
-    return None if index is None else index[where]
+def _sub(index: NDArray[np.intp] | None, where: NDArray[np.intp]) -> NDArray[np.intp]:
+    """Where the poses ``where`` sit in the caller's batch (errors name that index)."""
+    return where if index is None else index[where]

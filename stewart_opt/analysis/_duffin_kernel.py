@@ -26,7 +26,7 @@ from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
 from ._kernels import AVAILABLE, _add_strut_inertia, _scan, _scan_rigid, numba
 
-__all__ = ["AVAILABLE", "uncertified"]
+__all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
 
 
 def _py_uncertified(
@@ -47,6 +47,7 @@ def _py_uncertified(
     s: float,
     lams: NDArray[np.float64],
     flags: NDArray[np.bool_],
+    broken: NDArray[np.bool_],
     tiny2: float,
 ) -> int:
     """Flag the poses where ``M(lambda)`` is positive definite at none of ``lams``; count them.
@@ -166,16 +167,33 @@ def _py_uncertified(
                         )
             if has_struts:
                 _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
+        if has_load and not bad:
+            bad = not _add_load_stiffness(W, U, B, Ls, R, c, mass, load, Kt, A, t)
+        if not bad:
+            # K itself must be positive definite (the numpy path refuses a pose where it is
+            # singular or, under load, indefinite); friction could otherwise carry M alone
+            trace_k = 0.0
+            trace_n = 0.0
+            for i in range(6):
+                trace_n += Nt[i, i]
+                for leg in range(6):
+                    trace_k += kk[leg] * W[leg, i] * W[leg, i]
+                trace_k += Kt[i, i]
+            eta = 1e-12 * trace_k / trace_n
+            for i in range(6):
+                for j in range(i, 6):
+                    M[i, j] = Kt[i, j] - eta * Nt[i, j]
+            for leg in range(6):
+                for i in range(6):
+                    wi = kk[leg] * W[leg, i]
+                    for j in range(i, 6):
+                        M[i, j] += wi * W[leg, j]
+            bad = not _cholesky_upper(M)
         if bad:
             flags[p] = True
+            broken[p] = True
             count += 1
             continue
-        if has_load:
-            bad = not _add_load_stiffness(W, U, B, Ls, R, c, mass, load, Kt, A, t)
-            if bad:
-                flags[p] = True
-                count += 1
-                continue
         certified = False
         for q in range(lams.shape[0]):
             lam = lams[q]
@@ -404,21 +422,35 @@ def uncertified(
     ``(P, 3)`` and ``rotations`` ``(P, 3, 3)`` are a checked batch's (``Poses.position``,
     ``Poses.rotation``). Where the legs alone make K and D (no actuator, load or joint
     friction) ``M`` is ``sum_i (s delta_i - k_i / lambda) w_i w_i^T - lambda N``: the paper's
-    kernels test it, with those coefficients for the stiffnesses and ``lambda`` for the bound.
+    kernels test it, with those coefficients for the stiffnesses and ``lambda`` for the bound
+    (M positive definite there needs the lines to span, so K is positive definite too).
     """
+    return uncertified_and_broken(platform, positions, rotations, s, lams)[0]
+
+
+def uncertified_and_broken(
+    platform: Platform, positions: NDArray[np.float64], rotations: NDArray[np.float64], s: float, lams: ArrayLike
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """:func:`uncertified`, and among those the poses where the model cannot be built or K is
+    not positive definite (the numpy path raises there, naming what is wrong)."""
     args = _arguments(platform)
     a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, options, tiny2 = args
     positions = np.ascontiguousarray(positions, dtype=float)
     rotations = np.ascontiguousarray(rotations, dtype=float)
     lams = np.atleast_1d(np.asarray(lams, dtype=float))
     flags = np.zeros(len(positions), dtype=np.bool_)
+    broken = np.zeros(len(positions), dtype=np.bool_)
     if options[0] or options[1] or options[2]:
         _uncertified(
             a, b, k, delta, c, inertia, mass, positions, rotations, actuator, friction, load, struts, options,
-            float(s), lams, flags, float(tiny2),
+            float(s), lams, flags, broken, float(tiny2),
         )  # fmt: skip
-        return np.flatnonzero(flags)
+        return np.flatnonzero(flags), np.flatnonzero(broken)
     todo = np.arange(len(positions))
+    if not lams.size:  # nothing to certify with: only the zero-length test of the kernel
+        part = np.zeros(len(todo), dtype=np.bool_)
+        code = _scan_rigid(a, b, k, c, inertia, mass, positions, rotations, 0.0, False, part, tiny2)
+        return todo, (todo if code <= -2 else np.zeros(0, dtype=np.intp))
     for n, lam in enumerate(lams):
         if not todo.size:
             break
@@ -430,6 +462,6 @@ def uncertified(
         else:
             code = _scan_rigid(a, b, coefficients, c, inertia, mass, pos, rot, float(lam), False, part, tiny2)
         if code <= -2:  # a leg of zero length: the numpy path names it
-            return todo
+            return todo, todo
         todo = todo[part]
-    return todo
+    return todo, np.zeros(0, dtype=np.intp)

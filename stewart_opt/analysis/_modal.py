@@ -42,6 +42,15 @@ SINGULAR_RTOL = 1e-12
 SYMMETRY_RTOL = 1e-6
 
 
+def _matrices(*named: tuple[str, ArrayLike]) -> tuple[NDArray[np.float64], ...]:
+    """Each ``(name, value)`` as a float array: booleans, text and complex numbers refused by name."""
+    out = []
+    for name, value in named:
+        raw = np.asarray(value)
+        out.append(as_float_array(name, raw, (None,) * raw.ndim) if raw.ndim else as_float_array(name, raw, ()))
+    return tuple(out)
+
+
 def _check_square(name: str, M: NDArray[np.float64], n: int = 6, *, symmetric: bool = False) -> None:
     if M.ndim < 2 or M.shape[-2:] != (n, n):
         raise ShapeError(f"{name}: expected shape (..., {n}, {n}), got {M.shape}")
@@ -105,10 +114,10 @@ def natural_frequencies(K: ArrayLike, N: ArrayLike, *, check_singular: bool = Tr
     K raises :class:`SingularConfigurationError` unless ``check_singular=False`` (then
     the frequencies of null screws come out as 0).
     """
-    K = np.asarray(K, dtype=float)
+    K, N = _matrices(("K", K), ("N", N))
     _check_square("K", K, symmetric=True)
-    _check_square("N", np.asarray(N, dtype=float), symmetric=True)
-    A, _ = _reduced(K, np.asarray(N, dtype=float))
+    _check_square("N", N, symmetric=True)
+    A, _ = _reduced(K, N)
     mu2 = np.asarray(np.linalg.eigvalsh(A), dtype=float)
     if check_singular:
         _check_singular(mu2)
@@ -152,9 +161,9 @@ def harmonic_screws(K: ArrayLike, N: ArrayLike, *, check_singular: bool = True) 
     SingularConfigurationError
         K is singular at some pose (``check_singular=True``).
     """
-    K = np.asarray(K, dtype=float)
-    _check_square("K", K)
-    A, Linv = _reduced(K, np.asarray(N, dtype=float))
+    K, N = _matrices(("K", K), ("N", N))
+    _check_square("K", K, symmetric=True)
+    A, Linv = _reduced(K, N)
     mu2, Y = np.linalg.eigh(A)
     if check_singular:
         _check_singular(mu2)
@@ -280,9 +289,9 @@ def damped_spectrum(K: ArrayLike, D: ArrayLike, N: ArrayLike) -> DampedSpectrum:
     With ``q = (z, z')`` the system is ``q' = A q``, ``A = [[0, I], [-N^-1 K, -N^-1 D]]``;
     its eigenvectors are ``(z_j, lambda_j z_j)``.
     """
-    K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
+    K, D, N = _matrices(("K", K), ("D", D), ("N", N))
     for name, M in (("K", K), ("D", D)):
-        _check_square(name, M)
+        _check_square(name, M, symmetric=True)
     inertia_cholesky(N)
     A = _state_matrix(K, D, N)
     lam, V = np.linalg.eig(A)

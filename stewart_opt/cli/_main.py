@@ -24,7 +24,7 @@ from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
-from ._text import emit
+from ._text import emit, printable
 
 __all__ = ["main", "build_parser"]
 
@@ -325,7 +325,7 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
         # disable=None: a bar on a terminal, none in a pipe or a log file
         bar = tqdm(
             total=total,
-            desc=label,
+            desc=printable(label),
             unit="trial",
             file=sys.stderr,
             disable=True if args.quiet else None,

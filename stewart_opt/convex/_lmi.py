@@ -71,6 +71,10 @@ def _min_damping_lmi(
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1 of poses per SDP")
     if not isinstance(generate, bool):
         raise OptionError(f"generate = {generate!r}: give True (constraint generation) or False (one SDP)")
+    if not generate and len(poses) > max_poses:
+        raise OptionError(
+            f"generate = False solves one SDP over all {len(poses)} poses: give max_poses >= {len(poses)}"
+        )
     k = per_leg("stiffness", stiffness)
     legs = Legs(k, np.zeros(6))
     scales = _scales(geometry, body, k)

@@ -40,6 +40,8 @@ PROPORTIONAL_RTOL = 1e-9
 #: Leg stiffness (N/m) and damping (N s/m) at or above these are taken for a unit slip:
 #: no real leg comes near them, and the model matrices would overflow further on.
 MAX_LEG_STIFFNESS = 1e15
+#: Leg stiffness (N/m) below this is a unit slip too: xi = delta / k would overflow.
+MIN_LEG_STIFFNESS = 1e-3
 MAX_LEG_DAMPING = 1e15
 #: A platform's mass (kg) and largest principal moment (kg m^2) outside these ranges is a
 #: unit slip: K N^-1 would overflow or lose every digit (a mass of 1e-300 kg gives NaN).
@@ -154,6 +156,12 @@ class Legs:
         if np.any(k <= 0):
             i = int(np.argmax(k <= 0))
             raise LegParameterError(f"stiffness[{i}] = {float(k[i])!r} N/m: leg stiffness must be positive")
+        if np.any(k < MIN_LEG_STIFFNESS):
+            i = int(np.argmax(k < MIN_LEG_STIFFNESS))
+            raise LegParameterError(
+                f"stiffness[{i}] = {float(k[i])!r} N/m: leg stiffness must be at least {MIN_LEG_STIFFNESS:g} N/m; "
+                "check the units (N/m)"
+            )
         if np.any(k >= MAX_LEG_STIFFNESS):
             i = int(np.argmax(k >= MAX_LEG_STIFFNESS))
             raise LegParameterError(

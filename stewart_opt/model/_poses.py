@@ -187,8 +187,11 @@ class Poses:
     def __getitem__(self, index: int | slice | NDArray[Any]) -> Poses:
         if isinstance(index, (int, np.integer)):
             index = slice(int(index), int(index) + 1 or None)
+        as_array = np.asarray(index) if isinstance(index, np.ndarray | list) else None
+        listed = as_array is not None and as_array.ndim == 1 and as_array.dtype.kind in "iub"
+        simple = isinstance(index, slice) or listed
         position, rotation = self.position[index], self.rotation[index]
-        if position.ndim != 2 or len(position) == 0:
+        if not simple or position.ndim != 2 or len(position) == 0:
             return Poses(position, rotation)  # the checks say what is wrong
         # a part of a checked batch is checked: skip the orthonormality test (microseconds a pose)
         position.setflags(write=False)  # a view of a read-only array, or a fresh copy

@@ -882,10 +882,14 @@ def _run_notes(
     earlier = _best([t for t in complete if t.number < cutoff], objective.measure.sense)
     if earlier is None:
         return notes
-    gain = objective.sign * (float(best.value) - float(earlier.value)) / max(abs(float(earlier.value)), 1e-300)
+    # relative to the values' own scale: a margin near 0 gaining 1e-4 is not "100 %"
+    values = [float(t.value) for t in complete if t.user_attrs.get("feasible")]
+    scale = max(abs(float(earlier.value)), max(values) - min(values), 1e-300)
+    gain = objective.sign * (float(best.value) - float(earlier.value)) / scale
     if gain > STILL_IMPROVING:
         notes.append(
-            f"the best design improved by {100 * gain:.1f} % in the last tenth of the trials (from "
+            f"the best design improved by {100 * gain:.1f} % (of the feasible values' range or size) in the "
+            "last tenth of the trials (from "
             f"{float(earlier.value):.6g} to {float(best.value):.6g}): the search had not settled; more trials "
             f"(--trials {2 * settings.trials}) may find a better design"
         )

@@ -12,7 +12,6 @@ enqueued as its first trials. ``auto`` is ``hybrid`` where the relaxation applie
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable
 from functools import partial
@@ -146,9 +145,10 @@ def optimize(
 
 def _check_options(method: str, branch_time: float) -> None:
     """The method is known and the branching time finite and at least 0."""
-    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time < math.inf:
+    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time <= 86400:
         raise OptionError(
-            f"branch_time = {branch_time!r}: give a finite number of seconds >= 0 (0 keeps the relaxation's bound)"
+            f"branch_time = {branch_time!r}: give a number of seconds from 0 (keep the relaxation's bound) to "
+            "86400 (a day)"
         )
     if method not in METHODS:
         raise OptionError(f"method {method!r} is unknown: choose one of {', '.join(METHODS)}")

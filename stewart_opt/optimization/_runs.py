@@ -16,8 +16,14 @@ __all__ = ["run_folder"]
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
 
 
+#: The longest run id or problem name: a folder name (255 bytes on most file systems) with room.
+MAX_NAME = 120
+
+
 def check_name(label: str, value: str) -> None:
     """Refuse a run id or problem name that cannot name a folder (no '/', no leading '.')."""
+    if len(value) > MAX_NAME:
+        raise OptionError(f"{label} {value[:40]!r}... is {len(value)} characters long: give at most {MAX_NAME}")
     if not _SAFE_NAME.fullmatch(value):
         raise OptionError(
             f"{label} {value!r} cannot name a folder: use letters, digits, '.', '_' and '-' (not starting with '.')"

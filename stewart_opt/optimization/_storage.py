@@ -9,6 +9,7 @@ or using an RDB is retried with exponential backoff; messages never show a passw
 from __future__ import annotations
 
 import json
+import re
 import time
 import warnings
 from collections.abc import Callable
@@ -49,6 +50,11 @@ def redact_url(url: str) -> str:
     masked too. A journal path (no ``://``) is returned as it is.
     """
     if "://" not in url:
+        # not a URL: a journal path, or a URL without its scheme ("user:password@host/db")
+        at = url.rfind("@")
+        head = url[:at]
+        if at > 0 and ":" in head and "/" not in head:
+            return head.partition(":")[0] + ":***" + url[at:]
         return url
     scheme, userinfo, tail = _split_url(url)
     if userinfo is not None and "?" not in userinfo and "/" not in userinfo:
@@ -60,7 +66,7 @@ def redact_url(url: str) -> str:
             parsed = make_url(url)
             given = userinfo.partition(":")[2] if ":" in userinfo else None
             if parsed.password == (None if given is None else unquote(given)):  # read as written
-                secret = {k: "***" for k in parsed.query if _is_secret_key(k)}
+                secret = {k: "***" for k, v in parsed.query.items() if _is_secret_key(k) or _holds_secret(str(v))}
                 masked = parsed.update_query_dict(secret).render_as_string(hide_password=True)
                 return str(masked).replace("%2A%2A%2A", "***")  # the query's mask, percent-encoded
         except Exception:  # noqa: S110 - not a URL SQLAlchemy reads as written: masked by hand below
@@ -69,7 +75,8 @@ def redact_url(url: str) -> str:
     path, q, query = tail.partition("?")
     if q:
         pairs = [p.partition("=") for p in query.split("&")]
-        query = "&".join(k + eq + ("***" if eq and _is_secret_key(k) else v) for k, eq, v in pairs)
+        hidden = [eq and (_is_secret_key(k) or _holds_secret(v)) for k, eq, v in pairs]
+        query = "&".join(k + eq + ("***" if h else v) for (k, eq, v), h in zip(pairs, hidden, strict=True))
     return f"{scheme}://{user}{path}{q}{query}"
 
 
@@ -104,17 +111,33 @@ def _secrets(url: str) -> set[str]:
     from urllib.parse import unquote
 
     if "://" not in url:
-        return set()
-    _, userinfo, tail = _split_url(url)
+        at = url.rfind("@")
+        head = url[:at]
+        userinfo, tail = (head, "") if at > 0 and ":" in head and "/" not in head else (None, "")
+    else:
+        _, userinfo, tail = _split_url(url)
     found = set()
     if userinfo is not None and ":" in userinfo:
         found.add(userinfo.partition(":")[2])
     for pair in tail.partition("?")[2].split("&"):
         key, eq, value = pair.partition("=")
-        if eq and _is_secret_key(key):
+        if eq and (_is_secret_key(key) or _holds_secret(value)):
             found.add(value)
-    found |= {unquote(s) for s in found}
+            found |= set(_SECRET_IN_TEXT.findall(unquote(value.replace("+", " "))))
+    found |= {unquote(s) for s in found} | {unquote(s.replace("+", " ")) for s in found}
+    # a driver may quote a password's parts: a raw "@" in it makes the rest look like a host
+    found |= {part for s in list(found) for part in s.split("@") if len(part) >= 3}
     return {s for s in found if s and s != "***"}
+
+
+_SECRET_IN_TEXT = re.compile(r"(?i)(?:password|passwd|pwd)\s*[=:]\s*([^\s&]+)")
+
+
+def _holds_secret(value: str) -> bool:
+    """A query value that carries a password inside it (``options=-c password=...``)."""
+    from urllib.parse import unquote
+
+    return bool(_SECRET_IN_TEXT.search(unquote(value.replace("+", " "))))
 
 
 def _is_journal(url: str) -> bool:
@@ -325,8 +348,8 @@ def open_storage(
     optuna = optional("optuna")
     if "://" not in url and not _is_journal(url):
         raise OptionError(
-            f"storage {url!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file path "
-            "ending in .journal"
+            f"storage {redact_url(url)!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file "
+            "path ending in .journal"
         )
     _check_storage_options(heartbeat_interval, grace_period, max_retry)
     if existing:

@@ -1061,11 +1061,14 @@ MAX_PROBLEM_BYTES = 16 * 2**20
 
 def _read_problem_text(path: Path) -> str:
     """The file's text (UTF-8, a byte-order mark allowed), at most :data:`MAX_PROBLEM_BYTES`."""
-    if path.is_dir():
-        raise ProblemFileError(f"{path}: is a folder, not a problem file: give the path of a .toml file")
-    if path.exists() and not path.is_file() and not path.is_char_device():
-        # a FIFO or socket would block the read until someone writes to it
-        raise ProblemFileError(f"{path}: is not a regular file (a pipe or socket): give the path of a .toml file")
+    try:
+        if path.is_dir():
+            raise ProblemFileError(f"{path}: is a folder, not a problem file: give the path of a .toml file")
+        if path.exists() and not path.is_file() and not path.is_char_device():
+            # a FIFO or socket would block the read until someone writes to it
+            raise ProblemFileError(f"{path}: is not a regular file (a pipe or socket): give the path of a .toml file")
+    except OSError as exc:  # a name too long, a path through a file
+        raise ProblemFileError(f"{str(path)[:80]}...: cannot be read ({exc.strerror or exc})") from None
     try:
         with path.open("rb") as f:
             raw = f.read(MAX_PROBLEM_BYTES + 1)
@@ -1100,4 +1103,6 @@ def load_problem(path: str | Path) -> Problem:
         raise ProblemFileError(f"{path}: is not valid TOML ({exc}): check the syntax") from None
     except RecursionError:  # tomllib recurses per level of nested arrays and inline tables
         raise ProblemFileError(f"{path}: nests arrays or tables too deeply to be a problem file") from None
+    except ValueError as exc:  # an integer of thousands of digits: Python refuses to convert it
+        raise ProblemFileError(f"{path}: holds a number no problem file has ({exc}): check the values") from None
     return parse_problem(data, str(path), text, path)

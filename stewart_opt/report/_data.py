@@ -313,9 +313,11 @@ def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Prob
             rows = list(csv.DictReader(fh))
         text = (run_dir / "problem.toml").read_text(encoding="utf-8")
         problem = parse_problem(tomllib.loads(text), str(run_dir / "problem.toml"), text, run_dir / "problem.toml")
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise RunFolderError(f"{run_dir}: a file of the run cannot be read ({exc}): run the optimiser again") from None
-    if not isinstance(summary, dict) or "status" not in summary:
+    except (OSError, UnicodeDecodeError, ValueError, tomllib.TOMLDecodeError, RecursionError) as exc:
+        why = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+        raise RunFolderError(f"{run_dir}: a file of the run cannot be read ({why}): run the optimiser again") from None
+    status = summary.get("status") if isinstance(summary, dict) else None
+    if not isinstance(status, int) or isinstance(status, bool):
         raise RunFolderError(f"{run_dir}/summary.json: not a stewart-opt summary: run the optimiser again")
     return summary, rows, problem
 

@@ -102,3 +102,52 @@ def test_an_undamped_leg_takes_the_numpy_path(asymmetric):
     platform = so.Platform(geometry, body, so.Legs(legs.stiffness, damping))
     result = Criterion(platform).evaluate(poses)
     assert result.damping_scale == np.inf and result.evaluations == len(poses)
+
+
+def test_ties_report_the_first_pose_as_the_numpy_path(asymmetric):
+    geometry, body, legs, _ = asymmetric
+    unequal = so.Legs(legs.stiffness, legs.damping * np.random.default_rng(5).uniform(0.5, 1.5, 6))
+    # a grid with the box's corners added: every corner pose appears twice
+    poses = so.Workspace([[-0.02, 0.02]] * 3 + [[-0.1, 0.1]] * 3, sampler="grid", samples=64, corners=True).sample(
+        geometry.home
+    )
+    criterion = Criterion(so.Platform(geometry, body, unequal))
+    assert criterion.evaluate(poses).worst_index == criterion.evaluate(poses, method="numpy").worst_index
+
+
+def test_an_unstable_pose_under_load_is_refused_as_by_the_numpy_path(asymmetric):
+    geometry, body, _, _ = asymmetric
+    poses = so.Workspace([[-0.05, 0.05]] * 3 + [[-0.3, 0.3]] * 3, sampler="random", samples=300, seed=3).sample(
+        geometry.home
+    )
+    load = so.model.StaticLoad(force=[0, 0, -5e4], force_point=[0, 0, 1.5])  # an inverted pendulum: K_g < 0
+    k = np.full(6, 1.54e6)  # K indefinite at pose 268 only
+    platform = so.Platform(geometry, body, so.Legs(k, 5e-2 * k * np.linspace(0.7, 1.3, 6)), None)
+    criterion = Criterion(platform.replace(extensions=so.ModelExtensions(load=load)))
+    for method in ("numpy", "auto"):
+        with pytest.raises(so.errors.SingularConfigurationError, match="pose 268"):
+            criterion.overdamped(poses, method=method)
+        with pytest.raises(so.errors.SingularConfigurationError, match="pose 268"):
+            criterion.evaluate(poses, method=method)
+
+
+def test_a_pose_beyond_the_cylinder_is_refused_even_after_a_failing_one(asymmetric):
+    geometry, body, legs, _ = asymmetric
+    poses = so.Workspace([[-0.02, 0.02]] * 3 + [[-0.1, 0.1]] * 3, sampler="random", samples=600, seed=3).sample(
+        geometry.home
+    )
+    position = poses.position.copy()
+    position[500, 2] += 1.0  # pose 500: legs beyond the stroke
+    poses = so.Poses(position, poses.rotation)
+    cylinder = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.55, 1.5e9)
+    criterion = Criterion(so.Platform(geometry, body, legs, None, so.ModelExtensions(actuator=cylinder)))
+    for method in ("numpy", "auto"):
+        with pytest.raises(so.errors.LegParameterError, match="outside the cylinder's travel"):
+            criterion.overdamped(poses, method=method)
+
+
+def test_a_part_of_a_batch_by_a_tuple_index_is_checked(asymmetric):
+    poses = asymmetric[3]
+    with pytest.raises(so.errors.StewartOptError):
+        poses[:, [0, 0, 0]]
+    assert len(poses[np.array([3, 1])]) == 2 and len(poses[poses.position[:, 0] > 0]) > 0

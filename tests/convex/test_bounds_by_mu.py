@@ -118,3 +118,14 @@ def test_a_free_stiffness_is_bounded_at_its_largest(per_leg):
     for values in so.convex.round_relaxation(problem, bound, count=4):
         outcome = objective.evaluate(values)
         assert not outcome.feasible or outcome.objective <= bound.bound
+
+
+def test_a_free_stiffness_keeps_unequal_ratios_refused():
+    problem = so.load_problem(DISC)
+    k = problem.legs.stiffness
+    legs = so.Legs(k, 2e-3 * k * np.linspace(0.7, 1.3, 6))
+    space = dataclasses.replace(problem.design, stiffness=(0.5 * k.max(), 2.0 * k.max()))
+    problem = dataclasses.replace(problem, legs=legs, design=space)
+    assert "not proportional" in so.convex.relaxation_applies(problem)
+    with pytest.raises(so.errors.OptionError, match="not proportional"):
+        so.geometry_bound(problem)

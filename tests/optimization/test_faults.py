@@ -122,6 +122,18 @@ def test_report_into_a_folder_named_like_its_file_is_one_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "report_figures" in err, err
 
 
+@pytest.mark.slow
+def test_a_run_with_a_broken_summary_is_one_line_in_report(tmp_path, capsys):
+    assert _run(tmp_path, 3)[0] == 0
+    run = next(tmp_path.rglob("summary.json")).parent
+    summary = json.loads((run / "summary.json").read_text())
+    for broken in (json.dumps({k: None for k in summary}), "[" * 100_000 + "]" * 100_000):
+        (run / "summary.json").write_text(broken)
+        assert main(["report", "--json", str(run)]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "summary" in err or "nested too deeply" in err, err
+
+
 FILL = """
 import resource, signal, sys
 signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the limit fails with EFBIG instead
@@ -190,7 +202,8 @@ def test_one_malformed_summary_does_not_hide_the_other_runs(bad, tmp_path, capsy
     [
         (["--run-id", ""], "run id ''"),
         (["--results", ""], "results folder ''"),
-        (["--branch-time", "inf"], "finite number of seconds"),
+        (["--branch-time", "inf"], "number of seconds from 0"),
+        (["--branch-time", "1e300"], "to 86400"),
         (["--study", "s", "--heartbeat-interval", "0"], "heartbeat interval = 0"),
         (["--study", "s", "--grace-period", "-5"], "grace period = -5"),
         (["--study", "s", "--max-retry", "-1"], "max retry = -1"),

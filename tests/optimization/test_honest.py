@@ -70,7 +70,8 @@ def test_a_search_still_improving_at_the_end_says_so(isolator):
     trials = _numbered(_trials(values, [True] * 50))
     best = max(trials, key=lambda t: t.value)
     (note,) = _run_notes(trials, best, objective, settings)
-    assert "improved by 100.0 % in the last tenth" in note and "--trials 100" in note
+    assert "improved by 100.0 % (of the feasible values' range or size) in the last tenth" in note
+    assert "--trials 100" in note
     settled = _numbered(_trials([1.0] * 10 + [2.0] * 40, [True] * 50))
     assert _run_notes(settled, settled[10], objective, settings) == []
 

@@ -53,6 +53,9 @@ HOSTILE = [
     ("postgresql://admin:p@ss?word@db.example/studies", "p@ss?word", "admin:***@db.example/studies"),
     ("postgresql://admin:s3cr  et@db.example/studies", "s3cr  et", "admin:***@db.example/studies"),
     ("postgresql://admin@db.example/studies?sslpassword=hunter2", "hunter2", "sslpassword=***"),
+    # a raw "@" the driver then reads as part of the host, and a password inside another parameter
+    ("postgresql://u:p@S3cr3t-Pw@127.0.0.1:1/db", "S3cr3t-Pw", "u:***@127.0.0.1:1/db"),
+    ("postgresql://u@127.0.0.1:1/db?options=-c%20password%3DS3cr3t-Pw", "S3cr3t-Pw", "options=***"),
 ]
 
 
@@ -93,3 +96,11 @@ def test_no_command_prints_a_password(url, secret, how, command, tmp_path, capsy
         assert secret not in text and unquote(secret) not in text, text
     assert status == 2 and captured.err.count("\n") == 1, captured.err
     assert not list(tmp_path.rglob("summary.json"))
+
+
+def test_a_url_without_its_scheme_is_masked_in_the_refusal(capsys):
+    from stewart_opt.cli import main
+
+    assert main(["runs", "--storage", "u:S3cr3t-Pw@127.0.0.1:1/db"]) == 2
+    err = capsys.readouterr().err
+    assert "S3cr3t-Pw" not in err and "u:***@127.0.0.1:1/db" in err

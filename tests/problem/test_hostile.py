@@ -206,3 +206,31 @@ def test_more_starts_than_samples_says_it_is_capped(tmp_path):
     problem = so.load_problem(path)
     with pytest.warns(StewartOptWarning, match="starts = 9 is more than the 4 workspace samples"):
         so.size_damping(problem.platform, problem.require_workspace(), starts=9)
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (("stiffness = 1.0e8", "stiffness = 1e-300"), "at least 0.001 N/m"),
+        (("mass = 3000.0 ", "mass = " + "9" * 5000 + " "), "holds a number no problem file has"),
+        (('name = "precision-positioner"', 'name = "' + "n" * 5000 + '"'), None),
+    ],
+)
+def test_numbers_and_names_beyond_any_machine_are_one_line(edit, match, tmp_path, capsys):
+    path = tmp_path / "p.toml"
+    path.write_text(POSITIONER.read_text().replace(*edit, 1))
+    if match is not None:
+        with pytest.raises(StewartOptError, match=match):
+            so.load_problem(path)
+    args = ["optimize", str(path), "--method", "blackbox", "--trials", "2", "--results", str(tmp_path / "r")]
+    args = args if match is None else []
+    assert main(args or ["analyze", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and ("characters long" in err or match in err)
+
+
+def test_a_path_too_long_for_the_system_is_one_line(tmp_path, capsys):
+    path = tmp_path / ("a" * 5000 + ".toml")
+    with pytest.raises(StewartOptError, match="cannot be read"):
+        so.load_problem(path)
+    assert main(["analyze", str(path)]) == 2 and capsys.readouterr().err.count("\n") == 1

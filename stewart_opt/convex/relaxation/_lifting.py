@@ -249,9 +249,8 @@ def at_stiffest(problem: Problem) -> Problem:
     if space is None or space.stiffness is None:
         return problem
     k = np.full(6, float(space.stiffness[1]))
-    xi = problem.legs.xi
-    legs = Legs.proportional(k, xi) if xi is not None else Legs(k, np.zeros(6))
-    return dataclasses.replace(problem, legs=legs)
+    ratios = problem.legs.damping / problem.legs.stiffness  # kept, unequal ones included
+    return dataclasses.replace(problem, legs=Legs(k, ratios * k))
 
 
 def relaxation_applies(problem: Problem) -> str | None:
