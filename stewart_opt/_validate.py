@@ -90,3 +90,13 @@ def frozen(arr: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _shape_text(shape: tuple[int | None, ...]) -> str:
     return "(" + ", ".join("n" if s is None else str(s) for s in shape) + (",)" if len(shape) == 1 else ")")
+
+
+def require(name: str, value: Any, kind: type | tuple[type, ...], how: str) -> None:
+    """Refuse ``value`` unless it is a ``kind``: an :class:`OptionError` naming it and ``how`` to make one."""
+    from .errors import OptionError
+
+    if not isinstance(value, kind):
+        text = repr(value)
+        text = text if len(text) <= 60 else text[:57] + "..."
+        raise OptionError(f"{name} = {text} ({type(value).__name__}): give {how}")

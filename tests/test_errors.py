@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -752,3 +753,28 @@ def test_matrices_of_the_wrong_kind_are_refused(make, words):
     m = so.assemble(ex.geometry, ex.body, ex.legs, ex.geometry.home)
     with pytest.raises(ShapeError, match=words):
         make(m.K[0], m.N[0])
+
+
+def _wrong_types():
+    p = so.load_problem(Path(__file__).resolve().parents[1] / "problems" / "precision-positioner.toml")
+    m = so.assemble(p.geometry, p.body, p.legs, p.geometry.home)
+    return {
+        "a pose given as text": lambda: so.analyze_pose(p.platform, "home"),
+        "a workspace given as a dict": lambda: so.analyze_workspace(p.platform, {"samples": 5}),
+        "poses where a workspace goes": lambda: so.analyze_workspace(p.platform, p.geometry.home),
+        "limits given as text": lambda: so.analyze_workspace(p.platform, p.require_workspace(), "x"),
+        "legs given as a dict": lambda: so.assemble(p.geometry, p.body, {"stiffness": 1e7}, p.geometry.home),
+        "a path given as a number": lambda: so.load_problem(123),
+        "a problem given as a dict": lambda: so.optimize({"a": 1}),
+        "fractional iterations": lambda: so.analysis.duffin_test(m.K, m.D, m.N, iterations=2.5),
+        "no iterations": lambda: so.analysis.duffin_test(m.K, m.D, m.N, iterations=0),
+        "a negative tolerance": lambda: so.analysis.eigenstiffnesses(m.K, rtol=-1.0),
+        "a negative ratio": lambda: so.analysis.damping_ratios(np.ones(6), -1.0),
+    }
+
+
+@pytest.mark.parametrize("case", list(_wrong_types()))
+def test_wrong_types_and_values_are_one_clear_error(case):
+    with pytest.raises(so.errors.StewartOptError) as info:
+        _wrong_types()[case]()
+    assert "\n" not in str(info.value) and "give" in str(info.value)

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result
+from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, damping_matrix
@@ -198,6 +199,7 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
     test ``xi^2 K - 4N > 0`` and the eigenvalues are the closed form of §6; otherwise the
     verdict is Duffin's test and the eigenvalues come from the first-order form of §5.
     """
+    require("pose", pose, Poses, "a Poses, e.g. problem.pose or so.Poses(position, rotation)")
     geometry, legs = platform.geometry, platform.legs
     pose = pose[:1]
     m = platform.assemble(pose)
@@ -384,6 +386,8 @@ def feasible_poses(geometry: Geometry, workspace: Workspace, limits: Limits) -> 
     EmptyWorkspaceError
         No pose is left.
     """
+    require("workspace", workspace, Workspace, "a Workspace (for given poses: so.Workspace(poses=poses))")
+    require("limits", limits, Limits, "a Limits, or None for no limits")
     poses = workspace.sample(geometry.home)
     feas = check_limits(geometry, poses, limits)
     if not feas.ok.any():

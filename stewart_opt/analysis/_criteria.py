@@ -479,6 +479,8 @@ def eigenstiffnesses(M: ArrayLike, *, rtol: float = 1e-9) -> Eigenstiffnesses:
     an independent test of positive definiteness. Eigenvalues with ``|Im| <= rtol
     max|gamma|`` count as real.
     """
+    if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 <= rtol < 1:
+        raise OptionError(f"rtol = {rtol!r}: give a tolerance in [0, 1), e.g. 1e-9")
     Ma = np.asarray(M, dtype=float)
     _check_square("M", Ma, symmetric=True)
     Ma = 0.5 * (Ma + np.swapaxes(Ma, -1, -2))
@@ -590,6 +592,8 @@ def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 6
     section, and accepts only when the eigenvalue check of ``Q(nu)`` confirms
     definiteness. With ``D = xi K`` the certificate ``nu = -2/xi`` is the paper's test.
     """
+    if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer) or iterations < 1:
+        raise OptionError(f"iterations = {iterations!r}: give a whole number >= 1 of golden-section steps")
     K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
     for name, M in (("K", K), ("D", D), ("N", N)):
         _check_square(name, M, symmetric=True)

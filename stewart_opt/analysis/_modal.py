@@ -10,7 +10,14 @@ from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
 from .._validate import as_float_array
-from ..errors import InertiaError, NonFiniteError, OptionError, ShapeError, SingularConfigurationError
+from ..errors import (
+    InertiaError,
+    LegParameterError,
+    NonFiniteError,
+    OptionError,
+    ShapeError,
+    SingularConfigurationError,
+)
 from ..model._matrices import PROPORTIONAL_RTOL
 
 __all__ = [
@@ -330,7 +337,10 @@ def proportional_spectrum(modes: HarmonicScrews, xi: float | ArrayLike) -> Dampe
 
 def damping_ratios(mu: ArrayLike, xi: float | ArrayLike) -> NDArray[np.float64]:
     """Modal damping ratios ``zeta_j = xi mu_j / 2`` for ``D = xi K``: ``(..., 6)``, unitless."""
-    return 0.5 * np.asarray(xi, dtype=float)[..., None] * np.asarray(mu, dtype=float)
+    (x,) = _matrices(("xi", xi))
+    if np.any(x < 0):
+        raise LegParameterError(f"xi = {float(x.min())!r} s is negative: give delta/k >= 0 (s)")
+    return 0.5 * x[..., None] * _matrices(("mu", mu))[0]
 
 
 def modal_damping_ratios(modes: HarmonicScrews, D: ArrayLike) -> NDArray[np.float64]:

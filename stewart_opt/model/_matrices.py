@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import as_float_array, frozen, per_leg, real_number
+from .._validate import as_float_array, frozen, per_leg, real_number, require
 from ..errors import InertiaError, LegParameterError, SingularConfigurationError
 from ._actuators import Actuator
 from ._geometry import Geometry, leg_lines, leg_vectors, platform_joints
@@ -635,6 +635,9 @@ def assemble(
         ``K``, ``D``, ``N`` ``(P, 6, 6)`` about the world origin, {F}, order (omega; v),
         with the leg lines ``(P, 6, 6)`` and lengths ``(P, 6)`` (m).
     """
+    for name, value, kind in (("geometry", geometry, Geometry), ("body", body, RigidBody), ("legs", legs, Legs)):
+        require(name, value, kind, f"a {kind.__name__}")
+    require("poses", poses, Poses, "a Poses")
     lines = leg_lines(geometry, poses)
     lengths = np.linalg.norm(leg_vectors(geometry, poses), axis=-1)
     N = inertia_matrix(body, poses)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._imports import available
+from .._validate import require
 from ..convex._refine import sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
@@ -109,6 +110,7 @@ def optimize(
         where no bound applies).
     """
     _check_options(method, branch_time)
+    require("problem", problem, Problem, "a Problem, e.g. so.load_problem(path)")
     common: dict[str, Any] = dict(
         trials=trials,
         sampler=sampler,

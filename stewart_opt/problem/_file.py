@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import json
 import math
+import os
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -1095,6 +1096,8 @@ def load_problem(path: str | Path) -> Problem:
         The file is missing, is not TOML, or has a wrong, missing or unknown key; the
         message names the file, the key and the fix.
     """
+    if not isinstance(path, str | os.PathLike):
+        raise ProblemFileError(f"path = {path!r} ({type(path).__name__}): give the problem file's path, a str or Path")
     path = Path(path)
     text = _read_problem_text(path)
     try:
