@@ -160,8 +160,8 @@ def test_relaxation_applies_says_why_not():
     problem = so.load_problem(DISC)
     other = dataclasses.replace(problem, optimize=OptimizeSettings(objective="stroke"))
     assert "has no bound by mu_min" in (so.convex.relaxation_applies(other) or "")
-    space = dataclasses.replace(problem.design, stiffness=(1e7, 3e7))
-    assert "stiffness is free" in (so.convex.relaxation_applies(dataclasses.replace(problem, design=space)) or "")
+    space = dataclasses.replace(problem.design, stiffness=(1e7, 3e7))  # bounded at the stiffest legs
+    assert so.convex.relaxation_applies(dataclasses.replace(problem, design=space)) is None
     with pytest.raises(OptionError, match="unknown"):
         so.geometry_bound(problem, cuts=("disc", "magic"))
     with pytest.raises(OptionError, match="unknown"):
