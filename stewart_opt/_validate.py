@@ -26,6 +26,9 @@ def as_float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDAr
     try:
         raw = np.asarray(value)
         kind = raw.dtype.kind
+        if kind == "O" and any(x is None for x in raw.flat):
+            got = f"got None among them: {_fmt(raw)}"
+            raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, {got}")
         if kind == "O" and any(isinstance(x, str | bytes | bool | np.bool_) for x in raw.flat):
             kind = "U"
         if kind in "bUSc":

@@ -29,6 +29,7 @@ from ._modal import (
     _state_matrix,
     inertia_cholesky,
     natural_frequencies,
+    same_batch,
     screw_axis,
     sort_eigenvalues,
 )
@@ -597,6 +598,7 @@ def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 6
     K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
     for name, M in (("K", K), ("D", D), ("N", N)):
         _check_square(name, M, symmetric=True)
+    same_batch(("K", K), ("D", D), ("N", N))
     K, D, N = (M.reshape(-1, 6, 6) for M in np.broadcast_arrays(K, D, N))
     inertia_cholesky(N)
     lam = sort_eigenvalues(np.linalg.eigvals(_state_matrix(K, D, N)))

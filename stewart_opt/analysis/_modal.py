@@ -55,7 +55,21 @@ def _matrices(*named: tuple[str, ArrayLike]) -> tuple[NDArray[np.float64], ...]:
     for name, value in named:
         raw = np.asarray(value)
         out.append(as_float_array(name, raw, (None,) * raw.ndim) if raw.ndim else as_float_array(name, raw, ()))
+    same_batch(*((name, M) for (name, _), M in zip(named, out, strict=True)))
     return tuple(out)
+
+
+def same_batch(*named: tuple[str, NDArray[np.float64]]) -> tuple[int, ...]:
+    """The common pose batch of matrices ``(..., n, n)``; :class:`ShapeError` when their batches differ."""
+    batches = [(name, M.shape[:-2]) for name, M in named if M.ndim >= 2]
+    try:
+        return tuple(np.broadcast_shapes(*(b for _, b in batches)))
+    except ValueError:
+        shapes = ", ".join(f"{name} {b}" for name, b in batches)
+        raise ShapeError(
+            f"the matrices are given at different numbers of poses ({shapes}): give each one matrix per pose, "
+            "the same poses for all, or one (6, 6) matrix for every pose"
+        ) from None
 
 
 def _check_square(name: str, M: NDArray[np.float64], n: int = 6, *, symmetric: bool = False) -> None:

@@ -31,6 +31,7 @@ SOLVER_STATUS: dict[str, tuple[int, str]] = {
     "unbounded": (3, "unbounded: the problem needs a bound (a budget)"),
     "unbounded_inaccurate": (3, "unbounded (inaccurately): the problem needs a bound"),
     "solver_error": (4, "the solver failed"),
+    "user_limit": (5, "stopped at the time limit before an answer"),
 }
 SOLVERS = ("CLARABEL", "SCS")
 
@@ -155,17 +156,24 @@ class SDPResult:
     details: dict[str, Any] = field(default_factory=dict)
 
 
-def _solve(problem: Any, solver: str, clarabel: tuple[dict[str, Any], ...] = ({},)) -> tuple[int, str]:
+def _solve(
+    problem: Any, solver: str, clarabel: tuple[dict[str, Any], ...] = ({},), time_limit: float | None = None
+) -> tuple[int, str]:
     """Solve ``problem``, mapping cvxpy's status through :data:`SOLVER_STATUS`.
 
     ``clarabel`` lists Clarabel's option sets to try in turn while it fails (status 4), for
     the degenerate SDPs that need more regularisation than its default; SCS runs once, to a
-    tight tolerance.
+    tight tolerance. ``time_limit`` (s) stops the solver (status 5, no answer).
     """
     cp = _cvxpy()
     if solver not in SOLVERS:
         raise OptionError(f"solver {solver!r} is unknown: choose one of {', '.join(SOLVERS)}")
     tries = ({"eps": 1e-8, "max_iters": 100_000},) if solver == "SCS" else clarabel
+    # always set for Clarabel: a warm-started re-solve keeps the settings it is not given
+    if time_limit is not None or solver == "CLARABEL":
+        key = "time_limit_secs" if solver == "SCS" else "time_limit"
+        limit = float("inf") if time_limit is None else max(float(time_limit), 0.01)
+        tries = tuple({**options, key: limit} for options in tries)
     result: tuple[int, str] = (4, "the solver failed")
     for options in tries:
         try:

@@ -76,7 +76,7 @@ from ..optimization._blackbox import (
     make_sampler,
     problem_digest,
 )
-from ..optimization._runs import _write, make_folder, run_folder
+from ..optimization._runs import MAX_NAME, _write, make_folder, run_folder
 from ..optimization._storage import (
     DEFAULT_HEARTBEAT_INTERVAL,
     DEFAULT_MAX_RETRY,
@@ -84,6 +84,7 @@ from ..optimization._storage import (
     _is_journal,
     _Retry,
     _retry_callback,
+    check_retry_timeout,
     open_storage,
     redact_url,
 )
@@ -235,9 +236,15 @@ def _quiet_optuna() -> Iterator[None]:
 
 
 def _folder_name(study: str) -> str:
-    """A folder name for a study name (which may hold '/', spaces...)."""
-    name = re.sub(r"[^A-Za-z0-9._-]+", "-", study).strip("-.")
-    return name or "study"
+    """A folder name for a study name (which may hold '/', spaces...).
+
+    A name that had to be changed gains a short checksum of the name, so that two
+    studies (``a/b`` and ``a-b``) never share a folder.
+    """
+    name = re.sub(r"[^A-Za-z0-9._-]+", "-", study).strip("-.")[:MAX_NAME]
+    if name and name == study:
+        return name
+    return f"{name or 'study'}-{zlib.crc32(study.encode('utf-8', 'surrogatepass')):08x}"
 
 
 def _problem_from_attrs(attrs: dict[str, Any], study: str) -> Problem:
@@ -375,8 +382,7 @@ def _check_worker_options(
         storage = str(_run_folder(results_dir, problem.name, study) / "study.journal")
     if timeout is not None and not (math.isfinite(timeout) and timeout > 0):
         raise OptionError(f"timeout = {timeout!r} s: give a positive number of seconds")
-    if not (math.isfinite(retry_timeout) and retry_timeout >= 0):
-        raise OptionError(f"retry timeout = {retry_timeout!r} s: give a number of seconds, at least 0")
+    check_retry_timeout(retry_timeout)
     if not create and _is_journal(storage) and not Path(storage).is_file():
         raise StudyError(f"there is no journal file {storage}: give the study's --storage (a URL or journal file)")
     return storage

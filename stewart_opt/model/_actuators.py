@@ -10,6 +10,7 @@ longer proportional to K, and the over-damping test is Duffin's.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,10 +28,19 @@ __all__ = [
 ]
 
 
+#: The largest value of a cylinder or fluid parameter, by unit: beyond, no real cylinder
+#: (a 100 m bore) and the chamber stiffness overflows. Generous: limit tests go far.
+_MAXIMA = {"m": 100.0, "m^2": 1e4, "m^3": 1e9, "Pa": 1e20, "": 2.0, "m^3/s": 1e6, "m^3/(s Pa)": 1e6}
+
+
 def _positive(name: str, value: float, unit: str, *, zero: bool = False) -> float:
     x = real_number(name, value, unit)
     if x < 0 or (x == 0 and not zero):
         raise LegParameterError(f"{name} = {x!r} {unit}: must be {'>= 0' if zero else 'positive'}")
+    if x > _MAXIMA.get(unit, math.inf):
+        raise LegParameterError(
+            f"{name} = {x!r} {unit}: beyond {_MAXIMA[unit]:g} {unit}, which no real cylinder has: check the units"
+        )
     return x
 
 

@@ -8,9 +8,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import as_float_array, frozen, per_leg, real_number, require
-from ..errors import InertiaError, LegParameterError, SingularConfigurationError
+from ..errors import InertiaError, LegParameterError, OptionError, SingularConfigurationError
 from ._actuators import Actuator
-from ._geometry import Geometry, leg_lines, leg_vectors, platform_joints
+from ._geometry import MAX_COORDINATE, Geometry, leg_lines, leg_vectors, platform_joints
 from ._poses import Poses, rpy_to_matrix
 
 __all__ = [
@@ -89,6 +89,11 @@ class RigidBody:
             )
         I = as_float_array("inertia", self.inertia, (3, 3))
         com = as_float_array("com", self.com, (3,))
+        if np.abs(com).max() > MAX_COORDINATE:
+            raise InertiaError(
+                f"com = {com.tolist()} m: a centre of mass beyond {MAX_COORDINATE:.0e} m of the platform origin is "
+                "a slip of units: give it in metres, platform frame"
+            )
         scale = max(np.abs(I).max(), 1e-300)
         if np.abs(I - I.T).max() > 1e-9 * scale:
             raise InertiaError(
@@ -242,6 +247,14 @@ class StrutInertia:
             if np.any(values < 0):
                 i = int(np.argmax(values < 0))
                 raise LegParameterError(f"{name}[{i}] = {float(values[i])!r}: strut parameters must be >= 0")
+            kind = name.split("_")[1]
+            limit = {"mass": MASS_RANGE[1], "com": MAX_COORDINATE, "inertia": INERTIA_RANGE[1]}[kind]
+            if np.any(values > limit):
+                i = int(np.argmax(values > limit))
+                raise LegParameterError(
+                    f"{name}[{i}] = {float(values[i])!r} {units[kind]}: beyond {limit:.0e} {units[kind]}, which no "
+                    f"strut reaches: check the units ({units[kind]})"
+                )
             object.__setattr__(self, name, frozen(values))
 
 
@@ -537,6 +550,12 @@ class JointFriction:
             object.__setattr__(self, name, frozen(values))
 
 
+#: The largest acceleration of a static load, m/s^2 (about 1000 g: a centrifuge's).
+MAX_GRAVITY = 1e4
+#: The largest dead-load force component, N.
+MAX_FORCE = 1e12
+
+
 @dataclass(frozen=True, eq=False)
 class StaticLoad:
     """Gravity and a constant external force (see :func:`load_stiffness`).
@@ -556,8 +575,15 @@ class StaticLoad:
     force_point: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
 
     def __post_init__(self) -> None:
-        for name in ("gravity", "force", "force_point"):
-            object.__setattr__(self, name, frozen(as_float_array(name, getattr(self, name), (3,))))
+        limits = {"gravity": (MAX_GRAVITY, "m/s^2"), "force": (MAX_FORCE, "N"), "force_point": (MAX_COORDINATE, "m")}
+        for name, (limit, unit) in limits.items():
+            value = as_float_array(name, getattr(self, name), (3,))
+            if np.abs(value).max() > limit:
+                raise OptionError(
+                    f"load {name} = {value.tolist()} {unit}: beyond {limit:.0e} {unit}, which no hexapod carries: "
+                    f"check the units ({unit})"
+                )
+            object.__setattr__(self, name, frozen(value))
 
 
 @dataclass(frozen=True, eq=False)

@@ -37,8 +37,8 @@ from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
 from ._pareto import knee_point, non_dominated
-from ._runs import WRITE_FAILURES, _write, run_folder, write_error
-from ._storage import open_storage, redact, redact_url
+from ._runs import WRITE_FAILURES, _write, check_name, run_folder, write_error
+from ._storage import check_storage_url, open_storage, redact, redact_url
 
 __all__ = [
     "OptimizeResult",
@@ -143,6 +143,31 @@ class _Stop(Exception):
 
 #: Upper limit on ``trials``.
 MAX_TRIALS = 1_000_000
+
+
+def check_run_inputs(
+    problem: Problem,
+    trials: int | None,
+    sampler: str | None,
+    seed: int | None,
+    timeout: float | None,
+    results_dir: str | Path,
+    run_id: str | None,
+    storage: str | None,
+) -> tuple[DesignSpace, OptimizeSettings]:
+    """Every option of a run checked before any work (a relaxation takes tens of seconds)."""
+    space, settings = _run_settings(problem, trials, sampler, seed)
+    _check_run_options(settings, timeout)
+    if run_id is not None and (not isinstance(run_id, str) or not run_id.strip()):
+        raise OptionError(f"run id {run_id!r}: give a name for the run folder, or leave --run-id out for the default")
+    if isinstance(results_dir, str) and not results_dir.strip():
+        raise OptionError("results folder '': give a folder for the runs (default results)")
+    check_name("problem name", problem.name)
+    if run_id is not None:
+        check_name("run id", run_id)
+    if storage is not None:
+        check_storage_url(storage)
+    return space, settings
 
 
 def _check_run_options(settings: OptimizeSettings, timeout: float | None) -> None:
@@ -328,12 +353,9 @@ def blackbox_search(
     """
     plan = plan or RunPlan()
     started = plan.started if plan.started is not None else time.perf_counter()
-    space, settings = _run_settings(problem, trials, sampler, seed)
-    _check_run_options(settings, timeout)
+    space, settings = check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
     objective = DesignObjective(problem, space, settings)
     prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
-    if run_id is not None and not run_id.strip():
-        raise OptionError("run id '': give a name for the run folder, or leave --run-id out for the default")
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     run_dir = run_folder(results_dir, problem.name, run_id)
     try:

@@ -36,7 +36,7 @@ from ..errors import OptionError, StewartOptError
 from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
-from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search
+from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search, check_run_inputs
 
 __all__ = ["METHODS", "optimize"]
 
@@ -122,6 +122,7 @@ def optimize(
         progress=progress,
         stop=stop,
     )
+    check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
     reason = relaxation_applies(problem)
     if reason is None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"

@@ -9,8 +9,10 @@ or using an RDB is retried with exponential backoff; messages never show a passw
 from __future__ import annotations
 
 import json
+import math
 import re
 import time
+import urllib.parse
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -34,6 +36,10 @@ DEFAULT_HEARTBEAT_INTERVAL = 10
 DEFAULT_MAX_RETRY = 3
 #: Seconds a worker keeps retrying a lost database before it gives up.
 DEFAULT_RETRY_TIMEOUT = 120.0
+#: The longest heartbeat interval, grace period or database retry (s): a day.
+MAX_WAIT = 86400
+#: The most retries of a failed trial.
+MAX_RETRIES = 1000
 
 _T = TypeVar("_T")
 
@@ -234,6 +240,8 @@ def _check_storage_options(heartbeat_interval: int | None, grace_period: int | N
     for name, value in (("heartbeat interval", heartbeat_interval), ("grace period", grace_period)):
         if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
             raise OptionError(f"{name} = {value!r} s: give a whole number of seconds, at least 1")
+        if value is not None and value > MAX_WAIT:
+            raise OptionError(f"{name} = {value!r} s is more than a day: give at most {MAX_WAIT} s")
     if heartbeat_interval is not None and grace_period is not None and grace_period <= heartbeat_interval:
         raise OptionError(
             f"grace period {grace_period} s must exceed the heartbeat interval {heartbeat_interval} s "
@@ -241,6 +249,20 @@ def _check_storage_options(heartbeat_interval: int | None, grace_period: int | N
         )
     if max_retry is not None and (isinstance(max_retry, bool) or not isinstance(max_retry, int) or max_retry < 0):
         raise OptionError(f"max retry = {max_retry!r}: give a whole number, at least 0")
+    if max_retry is not None and max_retry > MAX_RETRIES:
+        raise OptionError(
+            f"max retry = {max_retry!r}: a trial failed more than {MAX_RETRIES} times is broken, not unlucky: "
+            f"give at most {MAX_RETRIES}"
+        )
+
+
+def check_retry_timeout(retry_timeout: Any) -> float:
+    """The seconds to retry a lost database: a number from 0 to a day."""
+    if isinstance(retry_timeout, bool) or not isinstance(retry_timeout, int | float):
+        raise OptionError(f"retry timeout = {retry_timeout!r}: give a number of seconds, at least 0")
+    if not (math.isfinite(retry_timeout) and 0 <= retry_timeout <= MAX_WAIT):
+        raise OptionError(f"retry timeout = {retry_timeout!r} s: give a number of seconds from 0 to {MAX_WAIT} (a day)")
+    return float(retry_timeout)
 
 
 def _check_exists(url: str) -> None:
@@ -250,6 +272,40 @@ def _check_exists(url: str) -> None:
         path = url[len("sqlite:///") :].split("?")[0]
     if path is not None and not Path(path).is_file():
         raise StudyError(f"there is no storage file {path}: give the study's --storage (a journal or sqlite:/// file)")
+
+
+def check_storage_url(url: Any) -> None:
+    """A storage is an RDB URL or a journal file path (checked before a run starts its work)."""
+    if not isinstance(url, str) or ("://" not in url and not _is_journal(url)):
+        shown = redact_url(url) if isinstance(url, str) else url
+        raise OptionError(
+            f"storage {shown!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file "
+            "path ending in .journal"
+        )
+
+
+#: The query arguments SQLAlchemy's pysqlite driver understands.
+_SQLITE_QUERY = {"timeout", "uri", "mode", "cache", "check_same_thread", "isolation_level", "detect_types", "nolock"}
+
+
+def _check_sqlite_folder(url: str) -> None:
+    """A SQLite file in a folder that is not there is a typo, not a database server that is down."""
+    if not url.startswith("sqlite:///"):
+        return
+    path, _, query = url[len("sqlite:///") :].partition("?")
+    unknown = sorted(set(urllib.parse.parse_qs(query, keep_blank_values=True)) - _SQLITE_QUERY)
+    if unknown:
+        raise OptionError(
+            f"storage 'sqlite:///{path}?...': a SQLite URL takes only the arguments {', '.join(sorted(_SQLITE_QUERY))} "
+            f"(a SQLite file has no user or password): remove the others"
+        )
+    if path in ("", ":memory:"):
+        return
+    folder = Path(path).parent
+    if not folder.is_dir():
+        raise StudyError(
+            f"storage {redact_url(url)!r}: there is no folder {folder} for the SQLite file: create it or fix the path"
+        )
 
 
 def _sqlalchemy_url(url: str) -> str:
@@ -346,14 +402,12 @@ def open_storage(
         instead of a new, empty storage.
     """
     optuna = optional("optuna")
-    if "://" not in url and not _is_journal(url):
-        raise OptionError(
-            f"storage {redact_url(url)!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file "
-            "path ending in .journal"
-        )
+    check_storage_url(url)
     _check_storage_options(heartbeat_interval, grace_period, max_retry)
+    retry_timeout = check_retry_timeout(retry_timeout)
     if existing:
         _check_exists(url)
+    _check_sqlite_folder(url)
     if _is_journal(url):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 

@@ -318,6 +318,12 @@ class Problem:
 #: The largest cylinder dimension (bore, rod, travel, length), m: beyond, a value is a slip
 #: of units, and the chamber areas and volumes computed from it overflow.
 MAX_CYLINDER_SIZE = 100.0
+#: Every number of a problem file is 0 or has a magnitude in this range: beyond it a value
+#: is a slip of units or an exponent (no hexapod quantity in SI units comes near), and
+#: products of such numbers overflow or vanish in the matrices.
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e20
+#: Keys whose readers check their own, tighter range (with a message that says more).
+_OWN_LIMITS = {"stiffness", "damping", "xi", "base_points", "platform_points"}
 
 
 def _printable(name: str) -> str:
@@ -373,7 +379,7 @@ class _Section:
             raise self.error(key, f"= {value!r}: expected a string")
         return value
 
-    def numbers(self, key: str, value: Any, expected: str) -> Any:
+    def numbers(self, key: str, value: Any, expected: str, unit: str = "") -> Any:
         """``value`` with every number, at any depth of nesting, as a float.
 
         Only TOML integers and floats are numbers: a boolean, a string (even ``"2e7"``), a
@@ -389,9 +395,10 @@ class _Section:
                 hint = "; write the number without quotes" if isinstance(item, str) and _is_float(item) else ""
                 raise self.error(key, f"{entry}{_toml(item)} is {_kind(item)}: expected {expected}{hint}")
             try:
-                return float(item)
+                number = float(item)
             except OverflowError:
                 return math.inf if item > 0 else -math.inf
+            return number
 
         return walk(value, ())
 
@@ -401,7 +408,7 @@ class _Section:
                 raise self.error(key, f"is missing: give {_shape_words(shape)} in {unit}")
             return np.array(default, dtype=float)
         value = self.data[key]
-        numbers = self.numbers(key, value, f"{_shape_words(shape)} in {unit}")
+        numbers = self.numbers(key, value, f"{_shape_words(shape)} in {unit}", unit)
         try:
             arr = np.array(numbers, dtype=float)
         except (TypeError, ValueError):
@@ -411,7 +418,24 @@ class _Section:
         if not np.all(np.isfinite(arr)):
             raise self.error(key, f"= {_toml(value)}: every entry must be a finite number")
         self._check_turn(key, value, arr)
+        self._check_magnitude(key, value, arr, unit)
         return arr
+
+    def _check_magnitude(self, key: str, value: Any, arr: Any, unit: str) -> None:
+        """Numbers of absurd magnitude are a slip of units, named before they overflow the matrices."""
+        if key in _OWN_LIMITS:
+            return
+        a = np.abs(np.asarray(arr, dtype=float))
+        bad = (a > MAX_MAGNITUDE) | ((a > 0) & (a < MIN_MAGNITUDE))
+        if np.any(bad):
+            index = np.unravel_index(int(np.argmax(bad)), a.shape) if a.ndim else ()
+            entry = f"entry {''.join(f'[{i}]' for i in index)} = " if index else "= "
+            shown = float(np.asarray(arr, dtype=float)[index]) if index else value
+            raise self.error(
+                key,
+                f"{entry}{_toml(shown)} {unit.split(' (')[0]} is beyond any hexapod in SI units (magnitudes from "
+                f"{MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}, or 0): check the units",
+            )
 
     def _check_turn(self, key: str, value: Any, arr: Any) -> None:
         """Angles in degrees beyond one turn are a units slip (radians? an exponent?), not a design."""
@@ -437,7 +461,7 @@ class _Section:
         expected = expected or f"a finite number in {unit}"
         if isinstance(value, list):
             raise self.error(key, f"= {_toml(value)} is an array: expected {expected}")
-        number = self.numbers(key, value, expected)
+        number = self.numbers(key, value, expected, unit)
         if not math.isfinite(number):
             raise self.error(key, f"= {_toml(value)}: expected {expected}")
         self._check_turn(key, value, number)
@@ -447,6 +471,8 @@ class _Section:
             raise self.error(key, f"= {_toml(value)}: must be >= {minimum} ({unit})")
         if maximum is not None and number > maximum:
             raise self.error(key, f"= {_toml(value)}: must be at most {maximum:g} {unit}: check the units")
+        if maximum is None:
+            self._check_magnitude(key, value, number, unit)
         return float(number)
 
     def per_leg(self, key: str, unit: str, default: float | None = None) -> NDArray[np.float64]:

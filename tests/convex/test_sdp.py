@@ -159,3 +159,18 @@ def test_sdp_refine_refuses_measures_it_cannot_target():
     space, settings = p.require_design()
     with pytest.raises(so.errors.OptionError, match="targets mu_min"):
         _sdp.sdp_refine(DesignObjective(p, space, settings), space.initial())
+
+
+def test_a_solve_stopped_at_its_time_limit_is_no_answer():
+    """Branch and bound gives each piece the time left: a stopped solve is status 5, never a bound."""
+    import cvxpy as cp
+
+    from stewart_opt.convex._solve import _solve
+
+    rng = np.random.default_rng(0)
+    C = rng.standard_normal((80, 80))
+    X = cp.Variable((80, 80), PSD=True)
+    problem = cp.Problem(cp.Minimize(cp.trace((C + C.T) @ X)), [cp.trace(X) == 1, X[0, 1] >= 0.01])
+    status, message = _solve(problem, "CLARABEL", time_limit=1e-6)
+    assert status == 5 and "time limit" in message
+    assert _solve(problem, "CLARABEL")[0] == 0

@@ -207,6 +207,11 @@ def test_one_malformed_summary_does_not_hide_the_other_runs(bad, tmp_path, capsy
         (["--study", "s", "--heartbeat-interval", "0"], "heartbeat interval = 0"),
         (["--study", "s", "--grace-period", "-5"], "grace period = -5"),
         (["--study", "s", "--max-retry", "-1"], "max retry = -1"),
+        (["--study", "s", "--max-retry", "1000000000000"], "give at most 1000"),
+        (["--study", "s", "--heartbeat-interval", "100000"], "more than a day"),
+        (["--study", "s", "--db-retry-timeout", "1e300"], "from 0 to 86400"),
+        (["--storage", "sqlite:////nonexistent/dir/x.db"], "there is no folder /nonexistent/dir"),
+        (["--storage", "sqlite:///x.db?password=S3cr3t"], "takes only the arguments"),
     ],
 )
 def test_silently_accepted_options_are_refused(extra, needle, tmp_path, capsys, monkeypatch):
@@ -216,8 +221,27 @@ def test_silently_accepted_options_are_refused(extra, needle, tmp_path, capsys, 
         argv += ["--results", str(tmp_path / "r")]
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and needle in err, err
-    assert not list(tmp_path.rglob("summary.json"))
+    assert err.count("\n") == 1 and needle in err and "S3cr3t" not in err, err
+    assert not list(tmp_path.rglob("summary.json")) and not list(tmp_path.rglob("*.db"))
+
+
+@pytest.mark.parametrize("extra", [["--run-id", "../up"], ["--results", ""], ["--storage", "nowhere"]])
+def test_a_bad_name_is_refused_before_the_relaxation_runs(extra, tmp_path, capsys):
+    machine = ROOT / "problems" / "hydraulic-machine-tool.toml"  # a relaxation of some 20 s
+    argv = ["optimize", str(machine), "--method", "hybrid", "--trials", "2", *extra]
+    assert main(argv if "--results" in extra else [*argv, "--results", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "relaxation" not in err, err
+
+
+def test_study_names_that_differ_get_different_folders():
+    from stewart_opt.distributed._worker import _folder_name
+
+    names = ["a/b", "a-b", "a b", "a\\b", "a-b-", "", "..", "x" * 300, "x" * 301]
+    folders = [_folder_name(n) for n in names]
+    assert len(set(folders)) == len(names), folders
+    assert _folder_name("plain-name_1.2") == "plain-name_1.2"  # a name that can be a folder is kept
+    assert all(len(f) <= 130 and f[0] not in ".-" for f in folders), folders
 
 
 @pytest.mark.parametrize("storage", ["missing.journal", "sqlite:///missing.db"])

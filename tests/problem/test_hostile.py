@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tomllib
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -234,3 +235,59 @@ def test_a_path_too_long_for_the_system_is_one_line(tmp_path, capsys):
     with pytest.raises(StewartOptError, match="cannot be read"):
         so.load_problem(path)
     assert main(["analyze", str(path)]) == 2 and capsys.readouterr().err.count("\n") == 1
+
+
+CYLINDERS = ROOT / "problems" / "hydraulic-hexapod-cylinders.toml"
+ISOLATOR = ROOT / "problems" / "vibration-isolator.toml"
+
+
+@pytest.mark.parametrize(
+    ("source", "old", "new", "match"),
+    [
+        (CYLINDERS, "gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, 0.0, -1e300]", r"\[load\] gravity: entry \[2\]"),
+        (CYLINDERS, "cap_dead_volume = 2.0e-4", "cap_dead_volume = 1e300", r"cap_dead_volume: = 1e\+300 m\^3"),
+        (CYLINDERS, "cap_dead_volume = 2.0e-4", "cap_dead_volume = 1e-300", r"cap_dead_volume: = 1e-300 m\^3"),
+        (ISOLATOR, "xi_cost = 2000.0", "xi_cost = 1e300", r"xi_cost: = 1e\+300"),
+        (POSITIONER, "com = [0.0, 0.0, -1.2]", "com = [1e300, 0.0, -1.2]", r"\[body\] com: entry \[0\] = 1e\+300 m "),
+        (POSITIONER, "x = [-0.0057, 0.0057]", "x = [-1e300, 0.0057]", r"\[workspace\] x: entry \[0\] = -1e\+300 m "),
+    ],
+)
+def test_numbers_of_absurd_magnitude_are_named_before_they_overflow(source, old, new, match, tmp_path, capsys):
+    text = source.read_text()
+    assert old in text
+    path = tmp_path / "absurd.toml"
+    path.write_text(text.replace(old, new, 1))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no overflow warning on the way to the error
+        with pytest.raises(StewartOptError, match=match + ".*check the units"):
+            so.load_problem(path)
+    assert main(["analyze", str(path)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_absurd_model_parts_from_python_are_named():
+    from stewart_opt.errors import InertiaError, LegParameterError, OptionError
+
+    with pytest.raises(OptionError, match="load gravity .* check the units"):
+        so.model.StaticLoad(gravity=[0.0, 0.0, -1e300])
+    with pytest.raises(OptionError, match="load force_point"):
+        so.model.StaticLoad(force_point=[1e6, 0.0, 0.0])
+    with pytest.raises(LegParameterError, match=r"rod_mass\[0\] = 1e\+300 kg"):
+        so.model.StrutInertia(1.0, 0.1, 0.01, 1e300, 0.1, 0.01)
+    with pytest.raises(InertiaError, match="centre of mass beyond"):
+        so.RigidBody(1.0, np.eye(3), [1e300, 0.0, 0.0])
+    with pytest.raises(LegParameterError, match="cap_dead_volume = 1e\\+300"):
+        so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e300, 0.0, 0.5, 1.5e9)
+
+
+def test_matrices_at_different_numbers_of_poses_or_holding_none_are_refused():
+    from stewart_opt.analysis import damped_spectrum, duffin_test, natural_frequencies
+    from stewart_opt.errors import ShapeError
+
+    K3, N2 = np.repeat(np.eye(6)[None], 3, axis=0), np.repeat(np.eye(6)[None], 2, axis=0)
+    for call in (lambda: natural_frequencies(K3, N2), lambda: duffin_test(K3, K3, N2), lambda: damped_spectrum(K3, K3, N2)):
+        with pytest.raises(ShapeError, match=r"different numbers of poses \(K \(3,\), .*N \(2,\)\)"):
+            call()
+    assert natural_frequencies(K3, np.eye(6)).shape == (3, 6)  # one N for every pose still broadcasts
+    with pytest.raises(ShapeError, match="got None among them"):
+        natural_frequencies(np.full((6, 6), None), np.eye(6))

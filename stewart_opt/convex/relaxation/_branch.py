@@ -266,7 +266,8 @@ def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None, stop: 
             heapq.heappush(tree.heap, (-t_top, tree.counter, child))
             tree.counter += 1
             continue
-        t_child = _node_bound(nodes, child, t_top)
+        left = None if deadline is None else deadline - time.perf_counter()
+        t_child = _node_bound(nodes, child, t_top, left)
         tree.nodes += 1
         if t_child is None:
             tree.infeasible += 1
@@ -277,11 +278,14 @@ def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None, stop: 
     return True
 
 
-def _node_bound(nodes: _Nodes, regions: list[dict[str, _Joint]], t_parent: float) -> float | None:
-    """The bound (1/s^2) on the piece ``regions``, at most its parent's; None when it certainly holds no layout."""
-    solved = _relax(
-        nodes.problem, nodes.space, nodes.poses, nodes.scales, nodes.frame, nodes.cuts, nodes.solver, regions
-    )
+def _node_bound(
+    nodes: _Nodes, regions: list[dict[str, _Joint]], t_parent: float, time_limit: float | None = None
+) -> float | None:
+    """The bound (1/s^2) on the piece ``regions``, at most its parent's; None when it certainly holds no layout.
+
+    A solve stopped at ``time_limit`` (s) keeps the parent's bound, which still holds."""
+    n = nodes
+    solved = _relax(n.problem, n.space, n.poses, n.scales, n.frame, n.cuts, n.solver, regions, time_limit)
     if solved.status == 2 and solved.message.startswith("infeasible:"):
         return None  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
     if solved.t is not None and solved.K is not None and solved.status <= 1:

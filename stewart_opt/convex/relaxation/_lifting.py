@@ -435,9 +435,10 @@ def _raised(t: float, status: int) -> float:
     return t + GAP_SLACK[min(status, 1)] * max(abs(t), 1.0)
 
 
-def _solve(problem: Any, solver: str) -> tuple[int, str]:
+def _solve(problem: Any, solver: str, time_limit: float | None = None) -> tuple[int, str]:
     """Clarabel with more regularisation than its default, then more again if it fails."""
-    return _solve_sdp(problem, solver, tuple({"static_regularization_constant": r} for r in CLARABEL_REGULARISATION))
+    options = tuple({"static_regularization_constant": r} for r in CLARABEL_REGULARISATION)
+    return _solve_sdp(problem, solver, options, time_limit)
 
 
 @dataclass
@@ -658,6 +659,7 @@ def _relax(
     cuts: tuple[str, ...],
     solver: str,
     regions: list[dict[str, _Joint]] | None = None,
+    time_limit: float | None = None,
 ) -> _Solved:
     cp = _cvxpy()
     symmetric = space.symmetry == "3-fold"
@@ -689,7 +691,7 @@ def _relax(
     stacked = cp.reshape(cp.hstack([cp.vec(e, order="C") for e in Kh]), (P, 6, 6), order="C")
     cons.append(stacked - t * Nh >> 0)  # one batched (P, 6, 6) constraint
     problem_ = cp.Problem(cp.Maximize(t), cons)
-    status, message = _solve(problem_, solver)
+    status, message = _solve(problem_, solver, time_limit)
     if status >= 2 or t.value is None:
         return _Solved(status, message, None, [], None, 0)
     Yv = [np.asarray(Y.value) for Y in Ys]
