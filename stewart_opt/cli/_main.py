@@ -389,6 +389,8 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
                 f"method {s['method']}: certified bound {s['objective']} = {s['bound']:.6g} {s['unit']} over the "
                 f"design space (geometry relaxation{_branch_text(s)}){gap}"
             )
+        elif (s.get("relaxation") or {}).get("skipped"):
+            lines.append(f"method {s['method']}: no certified bound: {s['relaxation']['skipped']}")
         written = [
             n for n in ("best.toml", "summary.json", "trials.csv", "study.journal") if (result.run_dir / n).exists()
         ]

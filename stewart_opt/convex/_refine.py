@@ -12,10 +12,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..analysis._modal import _reduced
+from ..analysis._criterion import Criterion
+from ..analysis._modal import _reduced, natural_frequencies
 from ..errors import OptionError, StewartOptError
 from ..model._geometry import leg_lines
 from ..model._matrices import assemble, stiffness_matrix
+from ..model._platform import Platform
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
 from ._solve import SDPResult, _cvxpy, _scales, _solve
@@ -287,6 +289,10 @@ class SmoothResult:
     evaluations: int
 
 
+#: Beyond the paper's model each stage of :func:`smooth_refine` on a damping measure works on
+#: this many poses, the lowest ``1/s*^2`` at the stage's start.
+DUFFIN_POSES = 16
+
 #: Sharpness of the soft minimum, in units of the start's worst ``mu_min^2``, and the
 #: penalty weight on broken constraints, raised together stage by stage.
 SMOOTH_STAGES: tuple[tuple[float, float], ...] = ((5.0, 1e2), (20.0, 1e3), (100.0, 1e4), (500.0, 1e5), (2000.0, 1e6))
@@ -302,7 +308,7 @@ def _require_refinable(objective: DesignObjective, which: str) -> None:
             f"{', '.join(MU_MIN_MEASURES)}"
         )
     extensions = objective.problem.extensions
-    if extensions is not None and not extensions.empty:
+    if which != "smooth" and extensions is not None and not extensions.empty:
         raise OptionError(
             f"the {which} refinement works on the paper's model: this problem has {', '.join(extensions.describe())}"
         )
@@ -358,6 +364,7 @@ def smooth_refine(
     scale = max(float(first[0][:, 0].min()), 1e-12 * float(np.abs(first[0]).max()))
     soft = _SoftMinimum(spectra, u0, free, scale, interior)
     x = _polish(soft, stages, max_iter)
+    spectra.focus(None)  # the result is judged on every pose
     return _blend_back(objective, values, soft, x, float(first[0][:, 0].min()))
 
 
@@ -369,6 +376,20 @@ class _Spectra:
         self.objective = objective
         self.count = 0
         self._cache: dict[str, Any] = {}
+        ext = objective.problem.extensions
+        #: Duffin's factor per pose (beyond the paper, for the damping measures): slow enough
+        #: per pose that a stage works on the lowest few poses only (:meth:`focus`).
+        self.duffin = ext is not None and not ext.empty and objective.settings.objective != "fundamental_frequency"
+        self.subset: NDArray[np.intp] | None = None
+
+    def focus(self, u: NDArray[np.float64] | None, count: int = DUFFIN_POSES) -> None:
+        """Work on the ``count`` poses with the lowest values at ``u`` (None: on every pose again)."""
+        if not self.duffin:
+            return
+        self.subset = None
+        got = None if u is None else self(u)
+        if got is not None and len(got[0]) > count:
+            self.subset = np.sort(np.argsort(got[0][:, 0], kind="stable")[:count])
 
     def __call__(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], dict[str, float]] | None:
         """``(lambda (P, 6), violations)`` at ``u``; None for a degenerate layout."""
@@ -382,14 +403,29 @@ class _Spectra:
                 # N depends on the layout only through strut inertia: factor it once otherwise
                 m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts)
                 cache.update(key=key, Linv=_reduced(m.K, m.N)[1])
+            violations = objective.limit_violations(design, objective.evaluation(design))
+            if problem.extensions is not None and not problem.extensions.empty:
+                return self._beyond(design, poses if self.subset is None else poses[self.subset]), violations
             w = leg_lines(design.geometry, poses)
             K = stiffness_matrix(w, design.legs.stiffness)
             Linv = cache["Linv"]
-            violations = objective.limit_violations(design, objective.evaluation(design))
             lam = np.linalg.eigvalsh(Linv @ K @ np.swapaxes(Linv, -1, -2))
         except (StewartOptError, np.linalg.LinAlgError):
             return None
         return lam, violations
+
+    def _beyond(self, design: Any, poses: Any) -> NDArray[np.float64]:
+        """Beyond the paper's model: the squared frequencies of the whole K (actuators, load)
+        for the fundamental frequency, else ``1/s*^2`` per pose, ``(P, 1)``, which is
+        ``xi^2 mu_min^2 / 4`` when D = xi K and which the margin and min_xi are monotone in."""
+        problem = self.objective.problem
+        if self.objective.settings.objective == "fundamental_frequency":
+            m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts, problem.extensions)
+            return np.asarray(natural_frequencies(m.K, m.N) ** 2)
+        platform = Platform(design.geometry, problem.body, design.legs, problem.struts, problem.extensions)
+        scale = Criterion(platform).damping_scales(poses)
+        with np.errstate(divide="ignore"):
+            return np.asarray(1.0 / scale**2)[:, None]
 
 
 @dataclass(frozen=True, eq=False)
@@ -427,6 +463,7 @@ def _polish(soft: _SoftMinimum, stages: tuple[tuple[float, float], ...], max_ite
     x = soft.u0[soft.free].copy()
     bounds = [(0.0, 1.0)] * len(soft.free)
     for beta, rho in stages:
+        soft.spectra.focus(soft.full(x))
         x = np.clip(
             minimize(
                 soft.cost,

@@ -885,6 +885,10 @@ def _finish(
 STILL_IMPROVING = 1e-3
 
 
+#: The stages that refine the best designs found (their gains say nothing about the search).
+REFINE_STAGES = ("smooth-refine", "sdp-refine")
+
+
 def _run_notes(
     trials: list[Any], best: Any | None, objective: DesignObjective, settings: OptimizeSettings
 ) -> list[str]:
@@ -902,8 +906,11 @@ def _run_notes(
         return notes
     cutoff = complete[int(0.9 * len(complete))].number
     earlier = _best([t for t in complete if t.number < cutoff], objective.measure.sense)
-    if earlier is None:
+    # a refinement at the end is meant to improve the best: judge the search by its own trials
+    searched = _best([t for t in complete if t.user_attrs.get("stage") not in REFINE_STAGES], objective.measure.sense)
+    if earlier is None or searched is None:
         return notes
+    best = searched
     # relative to the values' own scale: a margin near 0 gaining 1e-4 is not "100 %"
     values = [float(t.value) for t in complete if t.user_attrs.get("feasible")]
     scale = max(abs(float(earlier.value)), max(values) - min(values), 1e-300)

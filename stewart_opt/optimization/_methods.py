@@ -132,6 +132,9 @@ def optimize(
         method = "blackbox" if reason is not None or loose else "hybrid"
     if method == "blackbox":
         return blackbox_search(problem, **common)
+    if reason is not None and method == "hybrid" and _refinable(problem):
+        # no bound, but the search and its refinement (beyond the paper: smoothed on Duffin's factor)
+        return blackbox_search(problem, plan=_unbounded_plan(reason), **common)
     if reason is not None:
         raise OptionError(f"method {method!r} needs the geometry relaxation, which does not apply: {reason}")
     started = time.perf_counter()
@@ -199,6 +202,24 @@ def _relaxation_plan(
     )
 
 
+def _refinable(problem: Problem) -> bool:
+    """The refinement raises ``mu_min`` (or, beyond the paper, lowers Duffin's factor): one such measure only."""
+    settings = problem.optimize
+    return settings is not None and not settings.multi and settings.objective in MU_MIN_MEASURES
+
+
+def _unbounded_plan(reason: str) -> RunPlan:
+    """``hybrid`` where no relaxation applies: the search, then the refinement of its best designs."""
+    return RunPlan(
+        method="hybrid",
+        search=True,
+        refine=_refine,
+        refine_share=0.05,  # a smoothed polish is one trial; what the refinement leaves goes back to the search
+        refine_starts=SMOOTHED,
+        details={"relaxation": {"skipped": reason}},
+    )
+
+
 def _refine(
     objective: DesignObjective,
     starts: list[tuple[dict[str, float], float]],
@@ -222,8 +243,15 @@ def _refine(
             budget -= 1
             if outcome.feasible and outcome.objective is not None and objective.sign * (outcome.objective - value) > 0:
                 values, value = polished.x, float(outcome.objective)
+        if not _paper_model(objective):
+            continue  # the SDP steps linearise the paper's K >= t N; beyond it the polish is the refinement
         steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
         budget -= int(steps.details.get("steps", 0))
+
+
+def _paper_model(objective: DesignObjective) -> bool:
+    extensions = objective.problem.extensions
+    return extensions is None or extensions.empty
 
 
 def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str, float]) -> dict[str, float]:

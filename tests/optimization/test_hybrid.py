@@ -181,16 +181,15 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
     assert r.summary["best"] <= r.summary["bound"] * (1 + 1e-6) and r.summary["gap"] >= 0
 
 
-def test_the_refinements_work_on_the_papers_model_only():
-    from stewart_opt.convex._refine import sdp_refine, smooth_refine
+def test_the_sdp_steps_work_on_the_papers_model_only():
+    from stewart_opt.convex._refine import sdp_refine
     from stewart_opt.model._matrices import ModelExtensions
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")
     space, settings = problem.require_design()
     objective = so.problem.DesignObjective(problem, space, settings)
-    for refine in (smooth_refine, sdp_refine):
-        with pytest.raises(OptionError, match="paper's model: this problem has hydraulic actuators"):
-            refine(objective, space.initial())
+    with pytest.raises(OptionError, match="paper's model: this problem has hydraulic actuators"):
+        sdp_refine(objective, space.initial())
     # an empty set of extensions is the paper's model
     import dataclasses
 
@@ -221,3 +220,58 @@ def test_a_resumed_hybrid_run_finishes_its_rounding_stage(tmp_path):
     rounded = stages.count("rounding")
     assert rounded == second.summary["relaxation"]["rounded_distinct"] > 3
     assert stages[:rounded] == ["rounding"] * rounded and stages[rounded] != "rounding"
+
+
+CYLINDERS = ROOT / "problems" / "hydraulic-hexapod-cylinders.toml"
+
+
+def test_smooth_refine_lowers_duffins_factor_beyond_the_papers_model():
+    """Oil columns, friction and gravity: the polish works on 1/s*^2 per pose and never returns worse."""
+    import numpy as np
+
+    from stewart_opt.convex._refine import smooth_refine
+
+    problem = so.load_problem(CYLINDERS)
+    space, settings = problem.require_design()
+    objective = so.problem.DesignObjective(problem, space, settings)
+    start = objective.from_unit(np.full(len(objective.parameters), 0.3))
+    before = objective.evaluate(start)
+    r = smooth_refine(objective, start)
+    after = objective.evaluate(r.x)
+    assert before.feasible and after.feasible and r.feasible
+    assert after.objective > before.objective + 1e-3  # margin 4 (1/s*^2 - 1): maximised
+    # what it reports is Duffin's factor over every evaluation pose: margin = 4 (mu2 - 1)
+    assert after.objective == pytest.approx(4 * (r.mu2 - 1), rel=1e-9, abs=1e-9)
+
+
+def test_the_polish_per_pose_is_the_papers_when_nothing_is_added():
+    """With zero joint friction (the general path) 1/s*^2 at each pose is xi^2 mu_min^2 / 4."""
+    import dataclasses
+
+    import numpy as np
+
+    from stewart_opt.convex._refine import _Spectra
+    from stewart_opt.model._matrices import JointFriction, ModelExtensions
+
+    plain = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
+    general = dataclasses.replace(plain, extensions=ModelExtensions(friction=JointFriction(0.0, 0.0)))
+    u = np.full(len(plain.require_design()[0].parameters), 0.4)
+    got = []
+    for problem in (plain, general):
+        space, settings = problem.require_design()
+        got.append(_Spectra(so.problem.DesignObjective(problem, space, settings))(u)[0])
+    xi = plain.legs.xi
+    np.testing.assert_allclose(got[1][:, 0], xi**2 * got[0][:, 0] / 4, rtol=1e-7)
+
+
+def test_hybrid_without_a_relaxation_searches_and_polishes(tmp_path, capsys):
+    args = ["optimize", str(CYLINDERS), "--method", "hybrid", "--trials", "30", "--results", str(tmp_path)]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "method hybrid: no certified bound: the model has hydraulic actuators" in out
+    run = tmp_path / "hydraulic-hexapod-cylinders" / "hybrid-auto-seed0"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["bound"] is None and "hydraulic actuators" in summary["relaxation"]["skipped"]
+    stages = [row["stage"] for row in _rows(run)]
+    assert len(stages) == 30 and "smooth-refine" in stages and "rounding" not in stages
+    assert not any("had not settled" in note for note in summary["notes"])  # the polish's gain is no warning
