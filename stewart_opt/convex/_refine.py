@@ -16,7 +16,7 @@ from ..analysis._criterion import Criterion
 from ..analysis._modal import _reduced, natural_frequencies
 from ..errors import OptionError, StewartOptError
 from ..model._geometry import leg_lines
-from ..model._matrices import assemble, stiffness_matrix
+from ..model._matrices import assemble, damping_matrix, stiffness_matrix
 from ..model._platform import Platform
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
@@ -28,7 +28,8 @@ __all__ = ["sdp_refine", "smooth_refine", "SmoothResult"]
 def _model_at(objective: DesignObjective, u: NDArray[np.float64]) -> tuple[Any, Any]:
     design = objective.space.build(objective.from_unit(u))
     problem = objective.problem
-    return design, assemble(design.geometry, problem.body, design.legs, objective.poses(design), problem.struts)
+    poses = objective.poses(design)
+    return design, assemble(design.geometry, problem.body, design.legs, poses, problem.struts, problem.extensions)
 
 
 #: :func:`sdp_refine` linearises the constraints within this fraction of their limits,
@@ -186,6 +187,115 @@ def _step_sdp(
     return status, message, d.value, t.value
 
 
+def _duffin(objective: DesignObjective) -> bool:
+    """Whether the objective is scored by Duffin's factor (a damping measure beyond the paper's model)."""
+    ext = objective.problem.extensions
+    return ext is not None and not ext.empty and objective.settings.objective != "fundamental_frequency"
+
+
+#: Poses in each SDP step on Duffin's factor: those with the largest factors.
+DUFFIN_STEP_POSES = 16
+
+
+@dataclass(frozen=True, eq=False)
+class _DuffinLinearised:
+    """``Q_p(s, d) = lam_p^2 N_p - lam_p (s D_p + F_p) + K_p``, scaled, linearised in the free parameters.
+
+    ``lam_p`` (scaled) is Duffin's certificate of the design at pose ``p``; ``D`` is the
+    legs' damping (scaled by the factor ``s``), ``F`` the rest (joint friction)."""
+
+    s0: float  # the workspace factor at the design
+    lam: NDArray[np.float64]  # (P,) scaled certificates
+    Q0: NDArray[np.float64]  # (P, 6, 6) Q_p at s0 and the design
+    D0: NDArray[np.float64]  # (P, 6, 6) the legs' damping there
+    grads: list[NDArray[np.float64]]  # dQ_p/du_j at s0
+    limits: NDArray[np.float64] | None
+    slopes: list[NDArray[np.float64]] | None
+    poses: int
+
+
+def _duffin_parts(objective: DesignObjective, u: NDArray[np.float64], keep: Any, sc: Any) -> tuple[Any, ...]:
+    """Scaled ``(K, D_legs, F, N)`` at the poses ``keep`` of the design ``u``."""
+    design, m = _model_at(objective, u)
+    D_legs = damping_matrix(m.lines, design.legs.damping)
+    # lambda^2 N - lambda D + K over the stiffness scale, lambda in units of 1/time: N over the
+    # mass scale, the damping over the stiffness scale times the time scale
+    K, D, F = (sc.stiffness_form(M[keep]) for M in (m.K, D_legs, m.D - D_legs))
+    return design, K, D / sc.time, F / sc.time, sc.inertia_form(m.N[keep])
+
+
+def _linearise_duffin(
+    objective: DesignObjective, u: NDArray[np.float64], free: list[int], max_poses: int
+) -> _DuffinLinearised | None:
+    """Duffin's factor and certificates at ``u`` over the ``max_poses`` poses with the largest
+    factors, and central differences of ``Q_p`` in the free parameters; None without a certificate."""
+    from ..analysis._duffin import scales_and_nu
+
+    problem = objective.problem
+    design = objective.space.build(objective.from_unit(u))
+    poses = objective.poses(design)
+    platform = Platform(design.geometry, problem.body, design.legs, problem.struts, problem.extensions)
+    scale, nu = scales_and_nu(platform, poses)
+    keep = np.argsort(-scale, kind="stable")[:max_poses]
+    keep = keep[np.isfinite(nu[keep]) & (nu[keep] < 0)]
+    if not len(keep) or not np.isfinite(scale.max()):
+        return None
+    s0 = float(scale.max())
+    sc = _scales(design.geometry, problem.body, design.legs.stiffness)
+    lam = -nu[keep] * sc.time
+
+    def q(v: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
+        d, K, D, F, N = _duffin_parts(objective, v, keep, sc)
+        L = lam[:, None, None]
+        return d, L**2 * N - L * (s0 * D + F) + K
+
+    _, Q0 = q(u)
+    D0 = _duffin_parts(objective, u, keep, sc)[2]
+    limits = _limits_at(objective, design)
+    grads: list[NDArray[np.float64]] = []
+    slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
+    for j in free:
+        e = np.zeros_like(u)
+        e[j] = _DIFFERENCE_STEP
+        hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
+        (d_hi, Q_hi), (d_lo, Q_lo) = q(hi), q(lo)
+        grads.append((Q_hi - Q_lo) / (hi[j] - lo[j]))
+        l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
+        if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
+            slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
+        else:
+            slopes = None
+    return _DuffinLinearised(s0, lam, Q0, D0, grads, limits, slopes, len(keep))
+
+
+def _duffin_step_sdp(
+    cp: Any, lin: _DuffinLinearised, u: NDArray[np.float64], free: list[int], r: float, solver: str
+) -> tuple[int, str, Any, Any]:
+    """The trust-region SDP on Duffin's factor: ``(status, message, d, gain)``.
+
+    Lowers the factor by ``g`` (its share of ``s0``): ``Q_p + sum d_j dQ_p/du_j + g s0 lam_p D_p <= 0``
+    at the kept poses, ``Q_p`` taken at ``s0`` with the design's certificates ``lam_p`` (a product
+    ``g d`` of second order is left out; the step is judged by evaluating it)."""
+    d = cp.Variable(len(free))
+    g = cp.Variable()
+    L = lin.lam[:, None, None]
+    Q = lin.Q0 + sum(d[i] * lin.grads[i] for i in range(len(free)))
+    lowered = Q + cp.multiply(g * lin.s0, L * lin.D0)
+    scale = float(np.abs(lin.Q0).max())
+    # the design itself (d = 0, g = 0) is feasible: its own certificate's rounding is allowed
+    level = max(float(np.linalg.eigvalsh(lin.Q0).max()), 0.0) / scale
+    eye = np.broadcast_to(np.eye(6), lin.Q0.shape)
+    cons = [level * eye - lowered / scale >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1, g <= 0.5]
+    if lin.limits is not None and lin.slopes:
+        G = np.column_stack(lin.slopes)
+        near = (lin.limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
+        if near.any():
+            cons.append(lin.limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
+    problem = cp.Problem(cp.Maximize(g), cons)
+    status, message = _solve(problem, solver)
+    return status, message, d.value, g.value
+
+
 def _backtrack(
     objective: DesignObjective, u: NDArray[np.float64], free: list[int], d: NDArray[np.float64], best: float
 ) -> NDArray[np.float64]:
@@ -216,15 +326,25 @@ def _trust_region_step(
     """
     best = region.best
     assert best is not None  # the search runs from a feasible design only
-    lin = _linearise(objective, region.u, free, max_poses)
-    region.used = lin.poses
-    status, region.message, d, t = _step_sdp(cp, lin, region.u, free, region.r, solver)
-    region.iterations += 1
-    if status >= 2 or d is None:
-        return False
-    t_now = float(np.min(np.linalg.eigvalsh(_reduced(lin.Kh, lin.Nh)[0])[:, 0]))
-    if float(t) <= t_now * (1 + 1e-9):
-        return False  # the linear model sees no gain: a (local) optimum of mu_min
+    if _duffin(objective):
+        duffin = _linearise_duffin(objective, region.u, free, min(max_poses, DUFFIN_STEP_POSES))
+        if duffin is None:
+            return False
+        region.used = duffin.poses
+        status, region.message, d, gain = _duffin_step_sdp(cp, duffin, region.u, free, region.r, solver)
+        region.iterations += 1
+        if status >= 2 or d is None or gain is None or float(gain) <= 1e-9:
+            return False  # the linear model sees no lower factor: a (local) optimum
+    else:
+        lin = _linearise(objective, region.u, free, max_poses)
+        region.used = lin.poses
+        status, region.message, d, t = _step_sdp(cp, lin, region.u, free, region.r, solver)
+        region.iterations += 1
+        if status >= 2 or d is None:
+            return False
+        t_now = float(np.min(np.linalg.eigvalsh(_reduced(lin.Kh, lin.Nh)[0])[:, 0]))
+        if float(t) <= t_now * (1 + 1e-9):
+            return False  # the linear model sees no gain: a (local) optimum of mu_min
     # the point kept along the step is evaluated, and recorded, once
     trial = _backtrack(objective, region.u, free, d, best)
     outcome = evaluate(objective.from_unit(trial))
@@ -306,11 +426,6 @@ def _require_refinable(objective: DesignObjective, which: str) -> None:
         raise OptionError(
             f"the {which} refinement targets mu_min: objective {', '.join(names)} is not one of "
             f"{', '.join(MU_MIN_MEASURES)}"
-        )
-    extensions = objective.problem.extensions
-    if which != "smooth" and extensions is not None and not extensions.empty:
-        raise OptionError(
-            f"the {which} refinement works on the paper's model: this problem has {', '.join(extensions.describe())}"
         )
 
 

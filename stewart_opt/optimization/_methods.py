@@ -214,7 +214,7 @@ def _unbounded_plan(reason: str) -> RunPlan:
         method="hybrid",
         search=True,
         refine=_refine,
-        refine_share=0.05,  # a smoothed polish is one trial; what the refinement leaves goes back to the search
+        refine_share=0.25,  # as with a bound; what the refinement leaves goes back to the search
         refine_starts=SMOOTHED,
         details={"relaxation": {"skipped": reason}},
     )
@@ -243,15 +243,9 @@ def _refine(
             budget -= 1
             if outcome.feasible and outcome.objective is not None and objective.sign * (outcome.objective - value) > 0:
                 values, value = polished.x, float(outcome.objective)
-        if not _paper_model(objective):
-            continue  # the SDP steps linearise the paper's K >= t N; beyond it the polish is the refinement
         steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
         budget -= int(steps.details.get("steps", 0))
 
-
-def _paper_model(objective: DesignObjective) -> bool:
-    extensions = objective.problem.extensions
-    return extensions is None or extensions.empty
 
 
 def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str, float]) -> dict[str, float]:

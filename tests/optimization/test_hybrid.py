@@ -181,15 +181,24 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
     assert r.summary["best"] <= r.summary["bound"] * (1 + 1e-6) and r.summary["gap"] >= 0
 
 
-def test_the_sdp_steps_work_on_the_papers_model_only():
+def test_sdp_steps_lower_duffins_factor_beyond_the_papers_model():
+    """Oil columns, friction, gravity: each step lowers s* with Duffin's certificates held, and is kept
+    only when the evaluated margin improves."""
+    import numpy as np
+
     from stewart_opt.convex._refine import sdp_refine
     from stewart_opt.model._matrices import ModelExtensions
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")
     space, settings = problem.require_design()
     objective = so.problem.DesignObjective(problem, space, settings)
-    with pytest.raises(OptionError, match="paper's model: this problem has hydraulic actuators"):
-        sdp_refine(objective, space.initial())
+    start = objective.from_unit(np.full(len(objective.parameters), 0.3))
+    r = sdp_refine(objective, start, max_steps=6)
+    history = [h for h in r.details["history"] if h is not None]
+    assert r.success and r.details["accepted"] >= 3, r.message
+    assert all(b >= a for a, b in zip(history, history[1:], strict=False))  # never worse
+    assert r.fun == pytest.approx(objective.evaluate(r.x).objective, rel=1e-12)
+    assert r.fun > history[0] + 1e-2  # from -3.9957: the steps climb fast
     # an empty set of extensions is the paper's model
     import dataclasses
 
