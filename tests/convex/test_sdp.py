@@ -168,8 +168,8 @@ def test_a_solve_stopped_at_its_time_limit_is_no_answer():
     from stewart_opt.convex._solve import _solve
 
     rng = np.random.default_rng(0)
-    C = rng.standard_normal((80, 80))
-    X = cp.Variable((80, 80), PSD=True)
+    C = rng.standard_normal((40, 40))
+    X = cp.Variable((40, 40), PSD=True)
     problem = cp.Problem(cp.Minimize(cp.trace((C + C.T) @ X)), [cp.trace(X) == 1, X[0, 1] >= 0.01])
     status, message = _solve(problem, "CLARABEL", time_limit=1e-6)
     assert status == 5 and "time limit" in message

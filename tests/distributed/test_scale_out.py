@@ -334,7 +334,8 @@ def test_runs_storage_lists_studies_and_cli_options(tmp_path, capsys):
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert code.returncode == 0, code.stderr
-    url = str(tmp_path / "example-hexapod" / "a-b" / "study.journal")
+    (folder,) = (tmp_path / "example-hexapod").glob("a-b-*")  # 'a b' is not a folder name: a checksum is added
+    url = str(folder / "study.journal")
     assert main(["runs", "--storage", url, "--json"]) == 0
     row = json.loads(capsys.readouterr().out)[0]
     assert row["study"] == "a b" and row["complete"] == 5 and row["problem"] == "example-hexapod"

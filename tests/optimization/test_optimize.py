@@ -270,7 +270,8 @@ angle_range_deg = [-10.0, 10.0]
 
 """
     problem_file.write_text(text.replace(design, layout))
-    r = so.optimize(so.load_problem(problem_file), trials=40, results_dir=tmp_path)
+    # the black-box search alone: the relaxation and branch and bound are not what this checks
+    r = so.optimize(so.load_problem(problem_file), method="blackbox", trials=40, results_dir=tmp_path)
     assert r.design is not None
     best = so.load_problem(r.run_dir / "best.toml")
     assert_allclose(best.geometry.base_points, r.design.geometry.base_points, rtol=0, atol=1e-15)
