@@ -374,6 +374,7 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
                 values = ", ".join(f"{n} = {v:.6g} {u}" for n, v, u in zip(names, d["values"], s["units"], strict=True))
                 lines.append(f"  trial {d['trial']:>5}: {values}{knee}")
             lines.append("knee parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["knee_params"].items()))
+            lines.extend(_outer_front_lines(s))
         elif result.design is not None:
             lines.append(f"best {s['objective']} = {s['best']:.6g} {s['unit']} (trial {s['best_trial']})")
             lines.append("parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["best_params"].items()))
@@ -401,6 +402,22 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
     return 0 if result.status in (0, 1) else 3
 
 
+def _outer_front_lines(summary: dict[str, Any]) -> list[str]:
+    """The certified outer front of a hybrid two-objective run, one line per footprint level."""
+    front = summary.get("outer_front")
+    if not front:
+        return []
+    lines = [f"certified outer front of {front['measure']} (no design of that footprint beats the bound):"]
+    for row in summary.get("outer_front_gaps") or []:
+        bound = f"bound {row['bound']:.6g}" if row["bound"] is not None else "no bound (the solver failed)"
+        if row.get("no_layout"):
+            bound = "no layout of the design space is this small"
+        best = "none found" if row["best"] is None else f"best found {row['best']:.6g}"
+        gap = "" if row["gap"] is None else f", gap {100 * row['gap']:.1f} % on mu_min^2"
+        lines.append(f"  footprint <= {row['footprint_m']:.4g} m: {bound}, {best}{gap}")
+    return lines
+
+
 def _branch_text(summary: dict[str, Any]) -> str:
     branch = summary.get("branch") or {}
     if not branch.get("nodes"):
@@ -420,6 +437,10 @@ def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _print_bound(relaxed: Any) -> None:
+    if hasattr(relaxed, "footprint"):  # one level of a certified outer front
+        shown = relaxed.message if relaxed.bound is None else f"bound {relaxed.bound:.6g}"
+        emit(f"stewart-opt: outer front: footprint <= {relaxed.footprint:.4g} m: {shown}", file=sys.stderr)
+        return
     if relaxed.success:
         bare = "" if relaxed.bare is None else f" (without the cuts {relaxed.bare:.6g})"
         emit(

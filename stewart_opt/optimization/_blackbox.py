@@ -294,6 +294,10 @@ class RunPlan:
         ``(bound, best) -> gap``; ``bound / best - 1`` by default.
     details : dict
         Written into ``summary.json`` as they are (the relaxation's numbers and time).
+    front_gaps : callable, optional
+        ``feasible objective values -> rows``: a two-objective run's certified outer front
+        with the best found design and the gap at each level (``summary.json``'s
+        ``outer_front_gaps``).
     started : float, optional
         ``time.perf_counter()`` when the run began (before the relaxation), for the
         whole run's time in ``summary.json`` (``timings``); the search's start by default.
@@ -309,6 +313,7 @@ class RunPlan:
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
     details: dict[str, Any] = field(default_factory=dict)
+    front_gaps: Callable[[list[tuple[float, ...]]], list[dict[str, Any]]] | None = None
     started: float | None = None
 
 
@@ -849,7 +854,7 @@ def _finish(
             else f"finished {complete} trials"
         )
         if settings.multi:
-            message += _front_entries(summary, trials, best, objective)
+            message += _front_entries(summary, trials, best, objective, plan)
         else:
             _best_entries(summary, best, plan)
         summary.update(_design_entries(problem, design, margin, xi_star, worst_pose))
@@ -1005,7 +1010,9 @@ def _write_best_toml(path: Path, problem: Problem, design: Design, multi: bool) 
     )
 
 
-def _front_entries(summary: dict[str, Any], trials: list[Any], knee: Any, objective: DesignObjective) -> str:
+def _front_entries(
+    summary: dict[str, Any], trials: list[Any], knee: Any, objective: DesignObjective, plan: RunPlan
+) -> str:
     """Put the Pareto front and its knee into ``summary``; the sentence for the message."""
     front, _ = pareto_front(trials, objective)
     summary["front"] = [
@@ -1020,6 +1027,9 @@ def _front_entries(summary: dict[str, Any], trials: list[Any], knee: Any, object
     summary["knee_trial"] = knee.number
     summary["knee_params"] = dict(knee.params)
     summary["knee_measures"] = knee.user_attrs.get("measures", {})
+    if plan.front_gaps is not None:
+        feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+        summary["outer_front_gaps"] = plan.front_gaps([tuple(float(v) for v in values) for values in feasible])
     return f"; {len(front)} designs on the Pareto front, the knee is trial {knee.number}"
 
 

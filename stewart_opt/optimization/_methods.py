@@ -32,6 +32,7 @@ from ..convex.relaxation import (
     relaxation_applies,
     round_relaxation,
 )
+from ..convex.relaxation._front import front_gaps, outer_front, outer_front_applies
 from ..errors import OptionError, StewartOptError
 from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
@@ -132,6 +133,8 @@ def optimize(
         method = "blackbox" if reason is not None or loose else "hybrid"
     if method == "blackbox":
         return blackbox_search(problem, **common)
+    if method == "hybrid" and outer_front_applies(problem) is None:
+        return _with_outer_front(problem, on_bound, stop, common)
     if reason is not None and method == "hybrid" and _refinable(problem):
         # no bound, but the search and its refinement (beyond the paper: smoothed on Duffin's factor)
         return blackbox_search(problem, plan=_unbounded_plan(reason), **common)
@@ -200,6 +203,33 @@ def _relaxation_plan(
             }
         },
     )
+
+
+def _with_outer_front(problem: Problem, on_bound: Any, stop: Any, common: dict[str, Any]) -> OptimizeResult:
+    """``hybrid`` on footprint against a bounded measure: the certified outer front, then the search."""
+    started = time.perf_counter()
+    shown = None if on_bound is None else lambda *level: on_bound(_FrontLevel(*level))
+    front = outer_front(problem, progress=shown, stop=stop)
+    if stop is not None and stop():
+        raise KeyboardInterrupt  # stopped during the relaxations: no trial has run, nothing to record
+    details = {"outer_front": front.as_dict(), "relaxation": {"time_s": front.time_s}}
+    names = list(problem.optimize.names)  # type: ignore[union-attr]
+    i, j = names.index("footprint"), 1 - names.index("footprint")
+
+    def gaps(found: list[tuple[float, ...]]) -> list[dict[str, Any]]:
+        return front_gaps(problem, details["outer_front"], [(v[i], v[j]) for v in found])
+
+    plan = RunPlan(method="hybrid", search=True, details=details, front_gaps=gaps, started=started)
+    return blackbox_search(problem, plan=plan, **common)
+
+
+@dataclasses.dataclass(frozen=True)
+class _FrontLevel:
+    """One level of the outer front, as ``on_bound`` receives it (the CLI prints it)."""
+
+    footprint: float
+    bound: float | None
+    message: str
 
 
 def _refinable(problem: Problem) -> bool:

@@ -214,6 +214,10 @@ class ReportData(Result):
         The front's designs (or the best one), full sections first.
     bound, gap : float or None
         From SDP or hybrid runs.
+    outer_front : tuple of dict
+        A hybrid two-objective run's certified outer front (footprint against the other
+        measure): per level ``footprint_m``, ``bound``, ``best`` (the best found design within
+        that footprint) and ``gap`` (on ``mu_min^2``); empty otherwise.
     provenance : dict
         ``problem_text``, ``sampler``, ``seed``, ``versions``, ``evaluations``,
         ``feasible_evaluations``, ``trials_requested``, ``wall_time_total_s``,
@@ -238,6 +242,7 @@ class ReportData(Result):
     bound: float | None = None
     gap: float | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
+    outer_front: tuple[dict[str, Any], ...] = ()
 
     @property
     def multi(self) -> bool:
@@ -386,7 +391,28 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         bound=summary.get("bound"),
         gap=summary.get("gap"),
         provenance=_provenance(summary, problem, run_dir),
+        outer_front=_outer_front(summary),
     )
+
+
+def _outer_front(summary: dict[str, Any]) -> tuple[dict[str, Any], ...]:
+    """The outer front's rows of ``summary.json``; rows that are not numbers (a hand-edited file) are left out."""
+    rows = summary.get("outer_front_gaps")
+    if not isinstance(rows, list):
+        return ()
+
+    def number(x: Any) -> float | None:
+        ok = isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+        return float(x) if ok else None
+
+    out = []
+    for row in rows:
+        if not isinstance(row, dict) or number(row.get("footprint_m")) is None:
+            continue
+        entry: dict[str, Any] = {k: number(row.get(k)) for k in ("footprint_m", "bound", "best", "gap")}
+        entry["no_layout"] = row.get("no_layout") is True
+        out.append(entry)
+    return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)

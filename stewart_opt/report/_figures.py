@@ -48,6 +48,23 @@ def _label(data: ReportData, k: int) -> str:
     return f"{data.objectives[k]} ({unit}, {'lower' if data.senses[k] == 'min' else 'higher'} is better)"
 
 
+def _outer_staircase(data: ReportData, i: int, j: int) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """The outer front as a staircase in the panel of objectives ``(i, j)``: over footprints
+    between two levels the bound is the upper level's (every layout within it is bounded)."""
+    rows = [r for r in data.outer_front if r["bound"] is not None]
+    if not rows or "footprint" not in (data.objectives[i], data.objectives[j]):
+        return None
+    fp = [float(r["footprint_m"]) for r in rows]  # type: ignore[arg-type]
+    b = [float(r["bound"]) for r in rows]  # type: ignore[arg-type]
+    first = fp[0] - (fp[1] - fp[0] if len(fp) > 1 else 0.05 * abs(fp[0]))
+    xs, ys = [first], [b[0]]
+    for k in range(len(fp)):
+        xs += [fp[k], fp[k]] if k + 1 < len(fp) else [fp[k]]
+        ys += [b[k], b[k + 1]] if k + 1 < len(fp) else [b[k]]
+    f, v = np.array(xs), np.array(ys)
+    return (f, v) if data.objectives[i] == "footprint" else (v, f)
+
+
 def _front_figure(plt: Any, data: ReportData) -> _Figure:
     m = len(data.objectives)
     values = data.trial_values
@@ -76,9 +93,13 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
         ax.scatter(values[knee, i], values[knee, j], marker="*", s=260, c="#e8a317", ec="k", zorder=4, label="knee")
         for t, x, y in zip(data.trial_numbers[on_front], fv[:, i], fv[:, j], strict=True):
             ax.annotate(str(t), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, color="#123d6b")
-        # the view holds the feasible trials; far-off infeasible ones fall outside it
+        stair = _outer_staircase(data, i, j)
+        if stair is not None:
+            ax.plot(*stair, c="#b5312a", lw=1.4, ls="--", zorder=2, label="certified outer front")
+        # the view holds the feasible trials (and the outer front); far-off infeasible ones fall outside it
         for k, setter in ((i, ax.set_xlim), (j, ax.set_ylim)):
-            lo, hi = float(values[ok, k].min()), float(values[ok, k].max())
+            seen = values[ok, k] if stair is None else np.concatenate([values[ok, k], stair[0 if k == i else 1]])
+            lo, hi = float(seen.min()), float(seen.max())
             pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-12)
             setter(lo - pad, hi + pad)
         if m == 2:
@@ -101,6 +122,12 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
     caption = (
         "Every feasible trial: the non-dominated ones in blue, labelled by trial number, dominated ones grey, "
         "infeasible ones as light crosses; the star is the knee."
+        + (
+            " The dashed red staircase is the certified outer front: no layout of the design space with a "
+            "footprint up to a level beats the bound there (the geometry relaxation at that level)."
+            if data.outer_front
+            else ""
+        )
         + (" Off-diagonal panels pair the objectives, the diagonal shows each one's spread." if m > 2 else "")
     )
     return _save(plt, fig, "pareto.png", alt, caption)

@@ -199,6 +199,18 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
     out.append(_run_table(data))
     out += _overview_html(data, figures)
     out += _designs_html(data)
+    if data.outer_front:
+        out.append("<h2>Certified outer front</h2>")
+        out.append(
+            "<p>At each footprint level no layout of the design space within that footprint beats the bound "
+            "(the geometry relaxation of the space cut down to it); the gap is on mu_min^2.</p>"
+        )
+        missing = {True: "no layout", False: "none"}
+        rows = [
+            [r["footprint_m"], missing[r["no_layout"]] if r["bound"] is None else r["bound"], r["best"], r["gap"]]
+            for r in data.outer_front
+        ]
+        out.append(_table(["footprint at most (m)", "bound", "best found", "gap"], rows, text_columns=0))
     if data.bound is not None:
         out.append("<h2>Bound and gap</h2>")
         out.append(_table(["certificate", "value"], [["bound", data.bound], ["gap", data.gap]]))

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from ._bound import geometry_bound
 from ._branch import branch_and_bound
+from ._front import OuterFront, front_gaps, outer_front, outer_front_applies
 from ._lifting import (
     ALL_CUTS,
     RELAXED_MEASURES,
@@ -29,4 +30,8 @@ __all__ = [
     "best_xi",
     "bound_mu_min_squared",
     "RELAXED_MEASURES",
+    "OuterFront",
+    "outer_front",
+    "outer_front_applies",
+    "front_gaps",
 ]
