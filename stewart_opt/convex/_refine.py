@@ -150,22 +150,47 @@ def _linearise(objective: DesignObjective, u: NDArray[np.float64], free: list[in
     mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
     keep = np.argsort(mu2)[:max_poses]
     Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
+    def stiffness(v: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
+        d, m = _model_at(objective, v)
+        return d, scales.stiffness_form(m.K[keep])
+
     limits = _limits_at(objective, design)
+    grads, slopes = _differences(objective, stiffness, u, free, limits)
+    return _Linearised(Kh, Nh, grads, limits, slopes, len(keep))
+
+
+def _differences(
+    objective: DesignObjective,
+    f: Callable[[NDArray[np.float64]], tuple[Any, NDArray[np.float64]]],
+    u: NDArray[np.float64],
+    free: list[int],
+    limits: NDArray[np.float64] | None,
+) -> tuple[list[NDArray[np.float64]], list[NDArray[np.float64]] | None]:
+    """Central differences at ``u`` of ``f`` (``v -> (design, matrices)``) and of the layout's
+    limits in each free parameter; the slopes are None when a neighbour is degenerate."""
     grads: list[NDArray[np.float64]] = []
     slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
     for j in free:
         e = np.zeros_like(u)
         e[j] = _DIFFERENCE_STEP
         hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
-        (d_hi, m_hi), (d_lo, m_lo) = _model_at(objective, hi), _model_at(objective, lo)
-        dK = (m_hi.K[keep] - m_lo.K[keep]) / (hi[j] - lo[j])
-        grads.append(scales.stiffness_form(dK))
+        (d_hi, f_hi), (d_lo, f_lo) = f(hi), f(lo)
+        grads.append((f_hi - f_lo) / (hi[j] - lo[j]))
         l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
         if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
             slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
         else:
             slopes = None
-    return _Linearised(Kh, Nh, grads, limits, slopes, len(keep))
+    return grads, slopes
+
+
+def _near_limits(limits: NDArray[np.float64] | None, slopes: list[NDArray[np.float64]] | None, d: Any) -> list[Any]:
+    """The layout's constraints near their limits, linearised in the step ``d``: steps slide along them."""
+    if limits is None or not slopes:
+        return []
+    G = np.column_stack(slopes)
+    near = (limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
+    return [limits[near] + G[near] @ d <= -CONSTRAINT_SLACK] if near.any() else []
 
 
 def _step_sdp(
@@ -176,12 +201,7 @@ def _step_sdp(
     t = cp.Variable()
     stiffness = lin.Kh + sum(d[i] * lin.grads[i] for i in range(len(free)))
     cons = [stiffness - cp.multiply(t, lin.Nh) >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1]
-    # the layout's constraints near their limits, linearised: steps slide along them
-    if lin.limits is not None and lin.slopes:
-        G = np.column_stack(lin.slopes)
-        near = (lin.limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
-        if near.any():
-            cons.append(lin.limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
+    cons += _near_limits(lin.limits, lin.slopes, d)
     problem = cp.Problem(cp.Maximize(t), cons)
     status, message = _solve(problem, solver)
     return status, message, d.value, t.value
@@ -252,19 +272,7 @@ def _linearise_duffin(
     _, Q0 = q(u)
     D0 = _duffin_parts(objective, u, keep, sc)[2]
     limits = _limits_at(objective, design)
-    grads: list[NDArray[np.float64]] = []
-    slopes: list[NDArray[np.float64]] | None = [] if limits is not None else None
-    for j in free:
-        e = np.zeros_like(u)
-        e[j] = _DIFFERENCE_STEP
-        hi, lo = np.clip(u + e, 0, 1), np.clip(u - e, 0, 1)
-        (d_hi, Q_hi), (d_lo, Q_lo) = q(hi), q(lo)
-        grads.append((Q_hi - Q_lo) / (hi[j] - lo[j]))
-        l_hi, l_lo = _limits_at(objective, d_hi), _limits_at(objective, d_lo)
-        if slopes is not None and limits is not None and l_hi is not None and l_lo is not None:
-            slopes.append((l_hi - l_lo) / (hi[j] - lo[j]))
-        else:
-            slopes = None
+    grads, slopes = _differences(objective, q, u, free, limits)
     return _DuffinLinearised(s0, lam, Q0, D0, grads, limits, slopes, len(keep))
 
 
@@ -286,11 +294,7 @@ def _duffin_step_sdp(
     level = max(float(np.linalg.eigvalsh(lin.Q0).max()), 0.0) / scale
     eye = np.broadcast_to(np.eye(6), lin.Q0.shape)
     cons = [level * eye - lowered / scale >> 0, cp.abs(d) <= r, u[free] + d >= 0, u[free] + d <= 1, g <= 0.5]
-    if lin.limits is not None and lin.slopes:
-        G = np.column_stack(lin.slopes)
-        near = (lin.limits > -CONSTRAINT_WINDOW) & np.isfinite(G).all(axis=1) & (np.abs(G).sum(axis=1) > 0)
-        if near.any():
-            cons.append(lin.limits[near] + G[near] @ d <= -CONSTRAINT_SLACK)
+    cons += _near_limits(lin.limits, lin.slopes, d)
     problem = cp.Problem(cp.Maximize(g), cons)
     status, message = _solve(problem, solver)
     return status, message, d.value, g.value
