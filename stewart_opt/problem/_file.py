@@ -318,6 +318,11 @@ class Problem:
 #: The largest cylinder dimension (bore, rod, travel, length), m: beyond, a value is a slip
 #: of units, and the chamber areas and volumes computed from it overflow.
 MAX_CYLINDER_SIZE = 100.0
+#: The most poses a ``[[workspace.poses]]`` list may hold (each is a table read one by one).
+MAX_LISTED_POSES = 100_000
+#: The most workspace poses each trial of an optimisation evaluates: the best design's
+#: decisive pose is refined over the whole workspace anyway, so more only slows every trial.
+MAX_OPTIMIZE_SAMPLES = 1_000_000
 #: Every number of a problem file is 0 or has a magnitude in this range: beyond it a value
 #: is a slip of units or an exponent (no hexapod quantity in SI units comes near), and
 #: products of such numbers overflow or vanish in the matrices.
@@ -831,6 +836,12 @@ def _workspace(s: _Section, geometry: Geometry) -> Workspace:
         items = s.data["poses"]
         if not isinstance(items, list) or not items:
             raise s.error("poses", "must be a non-empty array of tables ([[workspace.poses]])")
+        if len(items) > MAX_LISTED_POSES:
+            raise s.error(
+                "poses",
+                f"lists {len(items):,} poses: give at most {MAX_LISTED_POSES:,} in the file, or ranges with "
+                "samples = N for a sampled workspace",
+            )
         positions, rotations = [], []
         for n, item in enumerate(items):
             t = _Section(item, f"workspace.poses[{n}]", s.source)
@@ -992,7 +1003,7 @@ def _optimize(s: _Section) -> OptimizeSettings:
             objectives=objectives,
             xi_cost=s.number("xi_cost", "the objective's unit per second", 0.0, minimum=0.0),
             constraints=tuple(constraints),
-            workspace_samples=s.integer("workspace_samples", 256, minimum=1, maximum=MAX_SAMPLES),
+            workspace_samples=s.integer("workspace_samples", 256, minimum=1, maximum=MAX_OPTIMIZE_SAMPLES),
             trials=s.integer("trials", 200, minimum=1),
             sampler=s.text("sampler", "nsga2" if objectives else "auto"),
             seed=s.integer("seed", 0, minimum=0),

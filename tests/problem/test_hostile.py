@@ -291,3 +291,20 @@ def test_matrices_at_different_numbers_of_poses_or_holding_none_are_refused():
     assert natural_frequencies(K3, np.eye(6)).shape == (3, 6)  # one N for every pose still broadcasts
     with pytest.raises(ShapeError, match="got None among them"):
         natural_frequencies(np.full((6, 6), None), np.eye(6))
+
+
+def test_sizes_that_would_make_every_trial_or_the_parse_crawl_are_refused(tmp_path, monkeypatch):
+    from stewart_opt.problem import _file
+
+    monkeypatch.setattr(_file, "MAX_LISTED_POSES", 10)  # 100,000 in use: the test lists 11
+    text = POSITIONER.read_text()
+    path = tmp_path / "big.toml"
+    path.write_text(text.replace("workspace_samples = 256", "workspace_samples = 5000000", 1))
+    with pytest.raises(StewartOptError, match=r"workspace_samples: = 5000000: expected a whole number <= 1_000_000"):
+        so.load_problem(path)
+    start = text.index("[workspace]")
+    end = text.index("\n[", start + 1) + 1
+    listed = "[workspace]\n" + "poses = [" + ", ".join(["{ position = [0.0, 0.0, 0.4929] }"] * 11) + "]\n\n"
+    path.write_text(text[:start] + listed + text[end:])
+    with pytest.raises(StewartOptError, match=r"poses: lists 11 poses: give at most 10 in the file"):
+        so.load_problem(path)
