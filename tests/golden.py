@@ -39,6 +39,7 @@ VOLATILE = {
     "datetime_start",
     "datetime_complete",
     "path",
+    "timings",
 }
 
 
