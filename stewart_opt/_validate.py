@@ -9,6 +9,9 @@ from numpy.typing import NDArray
 
 from .errors import NonFiniteError, ShapeError
 
+#: The most frequencies of one frequency response (problem file or API): beyond, a grid
+#: crawls and no plot shows more.
+MAX_FREQUENCIES = 100_000
 
 def _fmt(value: Any) -> str:
     text = np.array2string(np.asarray(value), precision=6, threshold=20, separator=", ")

@@ -12,19 +12,20 @@ frequencies (pose axis first). See ``docs/frequency-response.md`` for the deriva
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from .._validate import as_float_array, require
+from .._validate import MAX_FREQUENCIES, as_float_array, require
 from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import Geometry, platform_joints
 from ..model._matrices import ModelMatrices, load_stiffness, skew, stiffness_matrix
 from ..model._platform import Platform
 from ..model._poses import Poses
-from ._modal import natural_frequencies
+from ._modal import harmonic_screws, natural_frequencies
 
 __all__ = [
     "FrequencyResponse",
@@ -38,14 +39,16 @@ __all__ = [
     "default_band",
     "frequency_response",
     "DEFAULT_FREQUENCIES",
+    "FrequencyMeasures",
+    "frequency_measures",
+    "frequency_grid",
+    "isolation_crossing",
 ]
 
 #: Frequencies of the default grid (log-spaced over :func:`default_band`).
 DEFAULT_FREQUENCIES = 400
 #: The most ``6 x 6`` complex systems solved at once (about 40 MB of workspace).
 CHUNK = 65536
-#: The most frequencies a user may ask for: beyond, a grid crawls and no plot shows more.
-MAX_FREQUENCIES = 100_000
 
 
 def _omega(omega: ArrayLike, poses: int) -> NDArray[np.float64]:
@@ -482,4 +485,189 @@ def frequency_response(
         static_compliance=G0,
         static_stiffness=stiffness,
         plant=plant,
+    )
+
+
+#: Frequencies of the coarse grid that brackets each pose's peaks and isolation crossing.
+COARSE_FREQUENCIES = 48
+#: Golden-section steps on each peak's bracket (its width shrinks by 0.618 each) and
+#: bisection steps on the isolation crossing: both reach ~1e-6 of the bracket.
+REFINE_STEPS = 28
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencyMeasures(Result):
+    """The catalogue's frequency-domain measures at P poses (see :func:`frequency_measures`).
+
+    Attributes
+    ----------
+    band_hz : (float, float)
+        The band searched, Hz.
+    peak_transmissibility : (P,) ndarray
+        The largest transmissibility gain over the band (unit-free, see
+        :class:`FrequencyResponse`), and
+    peak_transmissibility_hz : (P,) ndarray
+        where it is, Hz.
+    isolation_frequency_hz : (P,) ndarray
+        The lowest frequency above which the gain stays below 1 over the band, Hz; NaN
+        when the band ends above 1.
+    peak_compliance : (P,) ndarray
+        The largest dynamic compliance at the point in any direction, m/N, and
+    peak_compliance_hz : (P,) ndarray
+        where it is, Hz.
+    static_stiffness : (P,) ndarray
+        The least static stiffness at the point in any direction, N/m.
+    """
+
+    band_hz: tuple[float, float]
+    peak_transmissibility: NDArray[np.float64]
+    peak_transmissibility_hz: NDArray[np.float64]
+    isolation_frequency_hz: NDArray[np.float64]
+    peak_compliance: NDArray[np.float64]
+    peak_compliance_hz: NDArray[np.float64]
+    static_stiffness: NDArray[np.float64]
+
+
+_Gain = Callable[[NDArray[np.float64], NDArray[np.intp]], NDArray[np.float64]]
+
+
+class _Gains:
+    """The transmissibility and compliance gains of P poses at per-pose frequencies."""
+
+    def __init__(self, platform: Platform, poses: Poses, point: NDArray[np.float64], ell: float) -> None:
+        m = platform.assemble(poses)
+        self.K, self.D, self.N = m.K, m.D, m.N
+        self.Kc, self.Nc = base_coupling(platform, poses, m)
+        world = poses.position + np.einsum("pij,j->pi", poses.rotation, point)
+        A = point_transform(world)
+        S = np.diag([ell] * 3 + [1.0] * 3)
+        self.SA = S @ A
+        self.SA_inv = np.linalg.inv(self.SA)
+        self.At = np.swapaxes(A[:, 3:, :], -1, -2).astype(complex)  # wrench of a force at the point
+        modes = harmonic_screws(m.K, m.N)
+        self.mu = modes.mu
+        # modal damping ratios s^T D s / (2 mu): a lightly damped peak is ~2 zeta mu wide
+        s = modes.screws
+        self.zeta = np.einsum("pja,pab,pjb->pj", s, m.D, s) / (2 * np.maximum(self.mu, 1e-300))
+
+    def grid(self, band: tuple[float, float], coarse: int) -> NDArray[np.float64]:
+        """Each pose's grid ``(P, F)``, Hz: ``coarse`` log-spaced frequencies over the band, and
+        seven around each natural frequency, spread by its damping ratio, so no resonance
+        peak falls between grid points however light its damping."""
+        shared = np.broadcast_to(frequency_grid(band, coarse), (len(self.mu), coarse))
+        zeta = np.clip(self.zeta, 1e-7, 0.5)[..., None]
+        near = self.mu[..., None] / (2 * np.pi) * (1 + zeta * np.array([-3, -1.5, -0.5, 0, 0.5, 1.5, 3]))
+        near = np.clip(near.reshape(len(self.mu), -1), band[0], band[1])
+        return np.sort(np.concatenate([shared, near], axis=1), axis=1)
+
+    def transmissibility(self, f: NDArray[np.float64], rows: slice | NDArray[np.intp]) -> NDArray[np.float64]:
+        w = 2 * np.pi * f
+        T = transmissibility(self.K[rows], self.D[rows], self.N[rows], w, (self.Kc[rows], self.Nc[rows]))
+        return largest_gain(self.SA[rows, None] @ T @ self.SA_inv[rows, None])
+
+    def compliance(self, f: NDArray[np.float64], rows: slice | NDArray[np.intp]) -> NDArray[np.float64]:
+        w = _omega(2 * np.pi * f, len(self.K[rows]))
+        rhs = np.broadcast_to(self.At[rows, None], w.shape + (6, 3))
+        X = _solve(self.K[rows], self.D[rows], self.N[rows], w, np.ascontiguousarray(rhs))
+        return largest_gain(np.swapaxes(self.At[rows, None], -1, -2) @ X)
+
+
+def _peak(gain: _Gain, f: NDArray[np.float64], g: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """Per row, the maximum of ``gain`` (log-frequency golden section on the grid's bracket).
+
+    ``f`` ``(P, F)``: each row's ascending grid (Hz); ``g`` the gains there.
+    """
+    P = len(g)
+    rows = np.arange(P)
+    k = np.argmax(g, axis=1)
+    lo = np.log(f[rows, np.maximum(k - 1, 0)])
+    hi = np.log(f[rows, np.minimum(k + 1, f.shape[1] - 1)])
+    r = (np.sqrt(5.0) - 1) / 2
+    x1, x2 = hi - r * (hi - lo), lo + r * (hi - lo)
+    g1, g2 = gain(np.exp(x1)[:, None], rows)[:, 0], gain(np.exp(x2)[:, None], rows)[:, 0]
+    for _ in range(REFINE_STEPS):
+        left = g1 >= g2  # the maximum lies in [lo, x2]: x1 becomes the new x2
+        hi, lo = np.where(left, x2, hi), np.where(left, lo, x1)
+        x1, x2 = np.where(left, hi - r * (hi - lo), x2), np.where(left, x1, lo + r * (hi - lo))
+        gn = gain(np.exp(np.where(left, x1, x2))[:, None], rows)[:, 0]
+        g1, g2 = np.where(left, gn, g2), np.where(left, g1, gn)
+    best = np.where(g1 >= g2, g1, g2)
+    at = np.exp(np.where(g1 >= g2, x1, x2))
+    grid_best = g[rows, k]
+    keep = grid_best > best  # the grid's own point, if the bracket's interior is lower
+    return np.where(keep, grid_best, best), np.where(keep, f[rows, k], at)
+
+
+def _crossing(gain: _Gain, f: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per row, where the gain last falls through 1 (bisection in log frequency)."""
+    out = np.full(len(g), np.nan)
+    above = g >= 1.0
+    last = np.where(above.any(axis=1), g.shape[1] - 1 - np.argmax(above[:, ::-1], axis=1), -1)
+    out[last < 0] = f[last < 0, 0]
+    inside = np.flatnonzero((last >= 0) & (last < g.shape[1] - 1))
+    if inside.size:
+        lo, hi = np.log(f[inside, last[inside]]), np.log(f[inside, last[inside] + 1])
+        for _ in range(REFINE_STEPS):
+            mid = 0.5 * (lo + hi)
+            up = gain(np.exp(mid)[:, None], inside)[:, 0] >= 1.0
+            lo, hi = np.where(up, mid, lo), np.where(up, hi, mid)
+        out[inside] = np.exp(0.5 * (lo + hi))
+    return out
+
+
+def frequency_measures(
+    platform: Platform,
+    poses: Poses,
+    *,
+    point: ArrayLike | None = None,
+    band_hz: tuple[float, float] | None = None,
+    length_scale: float | None = None,
+    coarse: int = COARSE_FREQUENCIES,
+) -> FrequencyMeasures:
+    """Peak transmissibility, isolation frequency, peak compliance and static stiffness per pose.
+
+    Each pose's peaks are bracketed on a coarse log grid over the band (``coarse``
+    frequencies) and refined by golden section; the isolation crossing is bracketed on the
+    same grid and refined by bisection, both to about 1e-6 of the bracket. Memory and time
+    grow with P (chunked), not with the band.
+
+    Parameters
+    ----------
+    platform : Platform
+    poses : Poses
+        P poses.
+    point, band_hz, length_scale
+        As in :func:`frequency_response`; the band defaults to a decade below the lowest
+        natural frequency at any pose to a decade above the highest.
+
+    Returns
+    -------
+    FrequencyMeasures
+        ``(P,)`` arrays.
+    """
+    require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
+    require("poses", poses, Poses, "a Poses")
+    p_local = np.zeros(3) if point is None else as_float_array("point", point, (3,))
+    ell = _joint_radius(platform.geometry) if length_scale is None else float(length_scale)
+    if not np.isfinite(ell) or ell <= 0:
+        raise OptionError(f"length_scale = {length_scale!r} m: give a positive length, e.g. the platform radius")
+    gains = _Gains(platform, poses, p_local, ell)
+    band = band_hz or default_band(gains.mu)
+    f = gains.grid(band, coarse)
+    P = len(poses)
+    every = np.arange(P)
+    tg = gains.transmissibility(f, every)
+    cg = gains.compliance(f, every)
+    t_peak, t_at = _peak(gains.transmissibility, f, tg)
+    c_peak, c_at = _peak(gains.compliance, f, cg)
+    isolation = _crossing(gains.transmissibility, f, tg)
+    G0 = gains.compliance(np.zeros((P, 1)), every)[:, 0]  # largest singular value of the static compliance
+    return FrequencyMeasures(
+        band_hz=(float(band[0]), float(band[1])),
+        peak_transmissibility=t_peak,
+        peak_transmissibility_hz=t_at,
+        isolation_frequency_hz=isolation,
+        peak_compliance=c_peak,
+        peak_compliance_hz=c_at,
+        static_stiffness=1.0 / G0,
     )

@@ -13,13 +13,14 @@ import math
 import os
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import MAX_FREQUENCIES
 from ..errors import OptionError, ProblemFileError, StewartOptError
 from ..model._actuators import (
     Actuator,
@@ -28,7 +29,7 @@ from ..model._actuators import (
     orifice_damping,
     turbulent_flow_pressure_coefficient,
 )
-from ..model._geometry import Geometry, cubic, leg_lengths, semi_regular
+from ..model._geometry import MAX_COORDINATE, Geometry, cubic, leg_lengths, semi_regular
 from ..model._matrices import (
     MASS_RANGE,
     MAX_LEG_DAMPING,
@@ -167,14 +168,54 @@ class ReportSettings:
             )
 
 
+@dataclass(frozen=True, eq=False)
+class AnalysisSettings:
+    """The ``[analysis]`` section: where and over which band the frequency responses look.
+
+    Attributes
+    ----------
+    point : (3,) ndarray
+        The point of interest (a tool tip, an optic), m, platform frame {M}: where the
+        compliance and static stiffness are taken and the transmissibility is referred
+        to. The platform origin by default.
+    band_hz : (float, float) or None
+        The frequency band, Hz; None: a decade below the lowest natural frequency to a
+        decade above the highest.
+    frequencies : int
+        Log-spaced frequencies over the band.
+    length_scale : float or None
+        m: how rotations weigh against translations in the transmissibility gain; None:
+        the largest platform-joint distance from the platform origin.
+    """
+
+    point: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    band_hz: tuple[float, float] | None = None
+    frequencies: int = 400
+    length_scale: float | None = None
+
+
 FAMILIES = ("semi_regular", "cubic")
 
 #: Rotation matrices in files are usually rounded: within this of orthonormal they are
 #: projected onto the nearest rotation; further off they are an error.
 FILE_ROTATION_TOL = 1e-5
 
-_TOP = {"name", "description", "geometry", "body", "legs", "load", "pose", "workspace", "design", "optimize", "report"}
+_TOP = {
+    "name",
+    "description",
+    "geometry",
+    "body",
+    "legs",
+    "load",
+    "pose",
+    "workspace",
+    "design",
+    "optimize",
+    "report",
+    "analysis",
+}
 _REPORT = {"heatmap_axes"}
+_ANALYSIS = {"point", "band_hz", "frequencies", "length_scale"}
 _DESIGN = {
     "family",
     *(name for name in SEMI_REGULAR_PARAMETERS),
@@ -289,6 +330,7 @@ class Problem:
     data: dict[str, Any] | None = None
     extensions: ModelExtensions | None = None
     report: ReportSettings = ReportSettings()
+    analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
 
     @property
     def platform(self) -> Platform:
@@ -1027,6 +1069,22 @@ def _report(s: _Section) -> ReportSettings:
     return s.build("heatmap_axes", lambda: ReportSettings(axes))  # type: ignore[no-any-return]
 
 
+def _analysis(s: _Section) -> AnalysisSettings:
+    s.check_keys(_ANALYSIS)
+    point = s.array("point", (3,), "m (platform frame)", default=[0.0, 0.0, 0.0])
+    if np.abs(point).max() > MAX_COORDINATE:
+        raise s.error("point", f"= {point.tolist()} m: beyond {MAX_COORDINATE:.0e} m of the platform: check the units")
+    band: tuple[float, float] | None = None
+    if s.has("band_hz"):
+        lo, hi = s.array("band_hz", (2,), "Hz")
+        if lo <= 0 or hi <= lo:
+            raise s.error("band_hz", f"= {[lo, hi]}: give [low, high] with 0 < low < high (Hz), e.g. [0.5, 500]")
+        band = (float(lo), float(hi))
+    count = s.integer("frequencies", 400, minimum=2, maximum=MAX_FREQUENCIES)
+    scale = s.number("length_scale", "m", positive=True) if s.has("length_scale") else None
+    return AnalysisSettings(point, band, count, scale)
+
+
 def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, what: str) -> None:
     if limits.stroke is None:
         return
@@ -1089,6 +1147,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
         data=data,
         extensions=extensions,
         report=_report(top.table("report")) if top.has("report") else ReportSettings(),
+        analysis=_analysis(top.table("analysis")) if top.has("analysis") else AnalysisSettings(),
     )
 
 

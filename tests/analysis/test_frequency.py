@@ -15,6 +15,7 @@ import stewart_opt as so
 from stewart_opt.analysis import natural_frequencies
 from stewart_opt.analysis._frequency import (
     base_coupling,
+    frequency_measures,
     frequency_response,
     isolation_crossing,
     leg_plant,
@@ -246,3 +247,22 @@ def test_bad_frequencies_are_named():
         frequency_response(problem.platform, problem.pose, [5.0, 1.0])
     with pytest.raises(OptionError, match="length_scale"):
         frequency_response(problem.platform, problem.pose, length_scale=-1.0)
+
+
+@pytest.mark.parametrize("name", ["vibration-isolator", "hydraulic-machine-tool", "pneumatic-motion-seat"])
+def test_frequency_measures_agree_with_a_dense_grid(name):
+    problem = load_problem(PROBLEMS / f"{name}.toml")
+    poses = problem.require_workspace().sample(problem.geometry.home)[:4]
+    fm = frequency_measures(problem.platform, poses, point=[0.0, 0.05, 0.1])
+    dense = frequency_response(problem.platform, poses, count=20000, band_hz=fm.band_hz, point=[0.0, 0.05, 0.1])
+    # the refined peaks are at least the dense grid's, and close to it where the peaks are wide
+    assert np.all(fm.peak_transmissibility >= dense.peak_transmissibility * (1 - 1e-9))
+    assert np.all(fm.peak_compliance >= dense.peak_compliance * (1 - 1e-9))
+    if name != "vibration-isolator":  # 0.1 % damping: peaks narrower than the dense grid's spacing
+        assert_allclose(fm.peak_transmissibility, dense.peak_transmissibility, rtol=1e-5)
+        assert_allclose(fm.peak_compliance, dense.peak_compliance, rtol=1e-5)
+    assert_allclose(fm.isolation_frequency_hz, dense.isolation_frequency_hz, rtol=1e-5)
+    assert_allclose(fm.static_stiffness, dense.static_stiffness, rtol=1e-10)
+    # each reported peak is the gain there
+    check = frequency_response(problem.platform, poses[:1], [fm.peak_compliance_hz[0]], point=[0.0, 0.05, 0.1])
+    assert_allclose(check.compliance_gain[0, 0], fm.peak_compliance[0], rtol=1e-10)
