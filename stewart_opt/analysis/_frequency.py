@@ -490,6 +490,8 @@ def frequency_response(
 
 #: Frequencies of the coarse grid that brackets each pose's peaks and isolation crossing.
 COARSE_FREQUENCIES = 48
+#: A mode with modal damping ratio below this is undamped: its resonance peak is infinite.
+UNDAMPED = 1e-9
 #: Golden-section steps on each peak's bracket (its width shrinks by 0.618 each) and
 #: bisection steps on the isolation crossing: both reach ~1e-6 of the bracket.
 REFINE_STEPS = 28
@@ -505,7 +507,7 @@ class FrequencyMeasures(Result):
         The band searched, Hz.
     peak_transmissibility : (P,) ndarray
         The largest transmissibility gain over the band (unit-free, see
-        :class:`FrequencyResponse`), and
+        :class:`FrequencyResponse`; infinite at a pose with an undamped mode), and
     peak_transmissibility_hz : (P,) ndarray
         where it is, Hz.
     isolation_frequency_hz : (P,) ndarray
@@ -662,6 +664,9 @@ def frequency_measures(
     c_peak, c_at = _peak(gains.compliance, f, cg)
     isolation = _crossing(gains.transmissibility, f, tg)
     G0 = gains.compliance(np.zeros((P, 1)), every)[:, 0]  # largest singular value of the static compliance
+    # an undamped mode has an unbounded resonance: the grid's huge finite number would be noise
+    undamped = gains.zeta.min(axis=1) < UNDAMPED
+    t_peak, c_peak = np.where(undamped, np.inf, t_peak), np.where(undamped, np.inf, c_peak)
     return FrequencyMeasures(
         band_hz=(float(band[0]), float(band[1])),
         peak_transmissibility=t_peak,

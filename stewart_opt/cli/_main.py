@@ -24,6 +24,7 @@ from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
+from ._frf import add_frf
 from ._text import emit, printable
 
 __all__ = ["main", "build_parser"]
@@ -790,6 +791,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_runs(sub)
     _add_report(sub)
     _add_example(sub)
+    add_frf(sub)
     return parser
 
 
