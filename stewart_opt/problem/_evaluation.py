@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 from ..analysis._analyze import slowest_decay_rate
 from ..analysis._criteria import _workspace_mu_min, equivalent_margin
 from ..analysis._criterion import Criterion
+from ..analysis._frequency import FrequencyMeasures, frequency_measures
 from ..analysis._modal import natural_frequencies, slowest_decay
 from ..errors import OptionError
 from ..model._geometry import Geometry
@@ -17,8 +18,13 @@ from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, as
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, limit_excess
+from ._file import AnalysisSettings
 
-__all__ = ["DesignEvaluation"]
+__all__ = ["DesignEvaluation", "FREQUENCY_POSES"]
+
+#: The most poses of a set at which the frequency-domain measures are evaluated (each pose
+#: costs about 4 ms, against microseconds for the damping measures); spread over the set.
+FREQUENCY_POSES = 256
 
 
 class DesignEvaluation:
@@ -37,6 +43,10 @@ class DesignEvaluation:
         the damping measures come from Duffin's criterion (:func:`damping_scale`): the
         margin is ``4 (1/s^2 - 1)`` with ``s`` the least factor on the legs' damping, which
         is the paper's margin when ``D = xi K``.
+    analysis : AnalysisSettings, optional
+        The ``[analysis]`` point, band and length scale of the frequency-domain measures
+        (peak transmissibility, isolation frequency, peak compliance, static stiffness),
+        which are evaluated at up to :data:`FREQUENCY_POSES` poses spread over the set.
     """
 
     def __init__(
@@ -48,8 +58,11 @@ class DesignEvaluation:
         limits: Limits | None = None,
         struts: StrutInertia | None = None,
         extensions: ModelExtensions | None = None,
+        analysis: AnalysisSettings | None = None,
     ) -> None:
         self.geometry, self.body, self.legs, self.poses = geometry, body, legs, poses
+        #: Where the frequency-domain measures look (point, band, length scale).
+        self.analysis = analysis or AnalysisSettings()
         self.limits = limits or Limits()
         self.struts = struts
         self.extensions = extensions
@@ -59,6 +72,17 @@ class DesignEvaluation:
         self._paper_stiffness = self.criterion.constant_stiffness
         #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
         self.xi: float | None = legs.xi
+
+    @cached_property
+    def frequency(self) -> FrequencyMeasures:
+        """The frequency-domain measures at up to :data:`FREQUENCY_POSES` poses spread over the set."""
+        P = len(self.poses)
+        keep = np.unique(np.linspace(0, P - 1, min(P, FREQUENCY_POSES)).round().astype(int))
+        a = self.analysis
+        platform = Platform(self.geometry, self.body, self.legs, self.struts, self.extensions)
+        return frequency_measures(
+            platform, self.poses[keep], point=a.point, band_hz=a.band_hz, length_scale=a.length_scale
+        )
 
     @cached_property
     def excess(self) -> dict[str, NDArray[np.float64]]:

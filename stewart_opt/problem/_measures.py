@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import leg_lines
@@ -67,6 +68,12 @@ def _actuator_force(e: DesignEvaluation) -> float:
     return float(np.linalg.norm(scaled, axis=-1).max())
 
 
+def _worst(values: NDArray[np.float64], *, largest: bool) -> float:
+    # NaN (no isolation within the band) is the worst an isolation frequency can be
+    v = np.where(np.isnan(values), np.inf, values)
+    return float(v.max() if largest else v.min())
+
+
 def _footprint(e: DesignEvaluation) -> float:
     a = e.geometry.base_points[:, :2]
     return float(np.linalg.norm(a - a.mean(axis=0), axis=1).max())
@@ -119,6 +126,34 @@ MEASURES: dict[str, Measure] = {
             _actuator_force,
         ),
         Measure("footprint", "min", "m", "radius of the base joints about their centroid", _footprint),
+        Measure(
+            "peak_transmissibility",
+            "min",
+            "1",
+            "largest transmissibility gain from base motion over the band and the poses ([analysis])",
+            lambda e: _worst(e.frequency.peak_transmissibility, largest=True),
+        ),
+        Measure(
+            "isolation_frequency",
+            "min",
+            "Hz",
+            "frequency above which the transmissibility gain stays below 1, highest over the poses",
+            lambda e: _worst(e.frequency.isolation_frequency_hz, largest=True),
+        ),
+        Measure(
+            "peak_compliance",
+            "min",
+            "m/N",
+            "largest dynamic compliance at the [analysis] point over the band and the poses",
+            lambda e: _worst(e.frequency.peak_compliance, largest=True),
+        ),
+        Measure(
+            "static_stiffness",
+            "max",
+            "N/m",
+            "least static stiffness at the [analysis] point in any direction over the poses",
+            lambda e: float(np.min(e.frequency.static_stiffness)),
+        ),
     )
 }
 

@@ -128,6 +128,7 @@ class DesignObjective:
             self.problem.limits,
             self.problem.struts,
             self.problem.extensions,
+            self.problem.analysis,
         )
 
     def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:

@@ -21,15 +21,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result
+from .._results import Result, jsonable
 from ..analysis._analyze import feasible_poses, slowest_decay_rate
 from ..analysis._criteria import equivalent_margin, frequencies_over
 from ..analysis._criterion import Criterion
+from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
 from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
 from ..model._matrices import assemble
 from ..model._platform import Platform
+from ..model._poses import Poses
 from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._pareto import knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
@@ -120,6 +122,11 @@ class DesignFigures(Result):
         ``"paper"`` (``D = xi K``) or ``"Duffin"``.
     model : tuple of str
         What the model adds to the paper's (actuators, joint friction, static load).
+    bode : FrequencyResponse or None
+        Transmissibility and compliance at the ``[analysis]`` point, at the home pose and
+        the decisive pose (in that order), over the ``[analysis]`` band.
+    bode_measures : FrequencyMeasures or None
+        Their peaks, isolation frequency and static stiffness (refined off the grid).
     """
 
     xi: float
@@ -153,6 +160,8 @@ class DesignFigures(Result):
     slowest_decay_rate: float
     criterion: str = "paper"
     model: tuple[str, ...] = ()
+    bode: FrequencyResponse | None = None
+    bode_measures: FrequencyMeasures | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -297,7 +306,18 @@ def _jsonable(x: Any) -> Any:
 
 
 def _figures_dict(f: DesignFigures) -> dict[str, Any]:
-    return {name: _jsonable(getattr(f, name)) for name in DesignFigures.__dataclass_fields__}
+    out = {name: _jsonable(getattr(f, name)) for name in DesignFigures.__dataclass_fields__ if "bode" not in name}
+    r = f.bode
+    # the gains that are drawn, not the complex matrices (the frf command's --json --full has those)
+    out["bode"] = None if r is None else {
+        "frequencies_hz": _jsonable(r.frequencies_hz),
+        "point": _jsonable(r.point),
+        "length_scale": r.length_scale,
+        "transmissibility_gain": _jsonable(r.transmissibility_gain),
+        "compliance_gain": _jsonable(r.compliance_gain),
+    }
+    out["bode_measures"] = None if f.bode_measures is None else jsonable(f.bode_measures)
+    return out
 
 
 # --- reading a run ----------------------------------------------------------------------
@@ -637,6 +657,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
     knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)
     home = geometry.home
+    bode, bode_measures = _bode(problem, design, Poses.concatenate([home, worst.pose]))
     return DesignFigures(
         xi=float(xi),
         stiffness=np.asarray(legs.stiffness, dtype=float),
@@ -669,7 +690,30 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         slowest_decay_rate=knock.decay_rate,
         criterion="paper" if proportional else "Duffin",
         model=tuple(ext.describe()) if ext is not None else (),
+        bode=bode,
+        bode_measures=bode_measures,
     )
+
+
+#: Frequencies of a design's Bode figure (the [analysis] count, at most this).
+BODE_FREQUENCIES = 400
+
+
+def _bode(problem: Problem, design: Design, poses: Poses) -> tuple[FrequencyResponse, FrequencyMeasures]:
+    """The design's frequency responses at ``poses`` over the ``[analysis]`` band."""
+    a = problem.analysis
+    platform = _platform(problem, design)
+    response = frequency_response(
+        platform,
+        poses,
+        point=a.point,
+        band_hz=a.band_hz,
+        count=min(a.frequencies, BODE_FREQUENCIES),
+        length_scale=a.length_scale,
+    )
+    band = (float(response.frequencies_hz[0]), float(response.frequencies_hz[-1]))
+    measures = frequency_measures(platform, poses, point=a.point, band_hz=band, length_scale=a.length_scale)
+    return response, measures
 
 
 def _sampled_workspace(full: Workspace, max_poses: int) -> Workspace:

@@ -212,6 +212,8 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     out.append(_screws_figure(plt, f, title, prefix))
     out.append(_margin_figure(plt, f, title, prefix))
     out.append(_impulse_figure(plt, f, title, prefix))
+    if f.bode is not None:
+        out.append(_bode_figure(plt, f, title, prefix))
     return out
 
 
@@ -410,4 +412,51 @@ def _impulse_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Fig
         f"{peak * scale:.3g} {unit}, slowest decay rate {f.slowest_decay_rate:.3g} 1/s",
         "Displacement of the platform joints' centroid (world x, y, z) after a knock along its motion in the "
         "lowest mode.",
+    )
+
+
+def _bode_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the Bode magnitudes: transmissibility from the floor and compliance at the point.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>bode.png``: two log-log panels over the ``[analysis]`` band, at the home
+        pose and the decisive pose, with the natural frequencies at home marked.
+    """
+    r, m = f.bode, f.bode_measures
+    assert r is not None and m is not None
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 6.5), sharex=True, layout="constrained")
+    labels = ("home pose", "decisive pose")
+    for k, label in enumerate(labels):
+        style = "-" if k == 0 else "--"
+        if r.transmissibility_gain is not None:
+            top.loglog(r.frequencies_hz, r.transmissibility_gain[k], style, label=label)
+        bottom.loglog(r.frequencies_hz, r.compliance_gain[k], style, label=label)
+    top.axhline(1.0, color="0.5", linewidth=0.8)
+    iso = m.isolation_frequency_hz[0]
+    if np.isfinite(iso):
+        top.axvline(iso, color="0.5", linestyle=":", linewidth=0.8)
+        top.annotate(f"isolation above {iso:.3g} Hz", (iso, 1.0), textcoords="offset points", xytext=(4, 6), fontsize=8)
+    for ax in (top, bottom):
+        for mu in r.natural_frequencies_hz[0]:
+            ax.axvline(mu, color="0.85", linewidth=0.6, zorder=0)
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    top.set_ylabel("transmissibility gain (1)")
+    bottom.set_ylabel("compliance at the point (m/N)")
+    bottom.set_xlabel("frequency (Hz)")
+    point = ", ".join(f"{x:+.3f}" for x in r.point)
+    top.set_title(f"{title}: floor to platform, and compliance at ({point}) m")
+    peak = m.peak_transmissibility[0]
+    return _save(
+        plt,
+        fig,
+        prefix + "bode.png",
+        f"Bode magnitudes of {title}: transmissibility from the floor (peak {peak:.3g} at "
+        f"{m.peak_transmissibility_hz[0]:.3g} Hz at home) and compliance at the point ({point}) m (peak "
+        f"{m.peak_compliance[0]:.3g} m/N), at the home and the decisive pose",
+        "Largest singular values over frequency: transmissibility of rigid floor motion to the platform (rotations "
+        f"weighed by {r.length_scale:.3g} m; 1 is no isolation), and displacement per force at the point. Grey "
+        "lines: natural frequencies at home.",
     )

@@ -102,6 +102,10 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
     parts.append("<h3>A knock at the decisive pose</h3>")
     parts.append(_knock_table(f))
     parts.append(_design_img(figures, d, "impulse"))
+    if f.bode is not None:
+        parts.append("<h3>Frequency response</h3>")
+        parts.append(_bode_table(f))
+        parts.append(_design_img(figures, d, "bode"))
     parts.append("</section>")
     return "".join(parts)
 
@@ -130,6 +134,22 @@ def _damping_table(f: DesignFigures) -> str:
             ["workspace poses used (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],
         ],
     )
+
+
+def _bode_table(f: DesignFigures) -> str:
+    """Peak transmissibility, isolation frequency, static stiffness and peak compliance, home and decisive pose."""
+    m = f.bode_measures
+    assert m is not None and f.bode is not None
+    rows = [
+        ["peak transmissibility (1)", *m.peak_transmissibility],
+        ["at (Hz)", *m.peak_transmissibility_hz],
+        ["isolation frequency (Hz)", *m.isolation_frequency_hz],
+        ["static stiffness at the point (N/m)", *m.static_stiffness],
+        ["peak compliance at the point (m/N)", *m.peak_compliance],
+        ["at (Hz)", *m.peak_compliance_hz],
+    ]
+    band = f"{m.band_hz[0]:.4g}-{m.band_hz[1]:.4g} Hz"
+    return _table([f"frequency response ({band})", "home pose", "decisive pose"], rows)
 
 
 def _modes_table(f: DesignFigures) -> str:

@@ -266,3 +266,20 @@ def test_frequency_measures_agree_with_a_dense_grid(name):
     # each reported peak is the gain there
     check = frequency_response(problem.platform, poses[:1], [fm.peak_compliance_hz[0]], point=[0.0, 0.05, 0.1])
     assert_allclose(check.compliance_gain[0, 0], fm.peak_compliance[0], rtol=1e-10)
+
+
+def test_the_catalogue_measures_are_the_worst_over_the_poses():
+    from stewart_opt.problem import DesignEvaluation, measure
+    from stewart_opt.problem._file import AnalysisSettings
+
+    problem = load_problem(PROBLEMS / "vibration-isolator-transmissibility.toml")
+    poses = problem.require_workspace().sample(problem.geometry.home)[:40]
+    a = problem.analysis
+    assert isinstance(a, AnalysisSettings) and a.point.tolist() == [0.0, 0.0, 0.13]
+    e = DesignEvaluation(problem.geometry, problem.body, problem.legs, poses, problem.limits, analysis=a)
+    fm = frequency_measures(problem.platform, poses, point=a.point, band_hz=a.band_hz)
+    assert_allclose(measure("peak_transmissibility").evaluate(e), fm.peak_transmissibility.max(), rtol=1e-12)
+    assert_allclose(measure("isolation_frequency").evaluate(e), fm.isolation_frequency_hz.max(), rtol=1e-12)
+    assert_allclose(measure("peak_compliance").evaluate(e), fm.peak_compliance.max(), rtol=1e-12)
+    assert_allclose(measure("static_stiffness").evaluate(e), fm.static_stiffness.min(), rtol=1e-12)
+    assert measure("static_stiffness").sense == "max" and measure("peak_transmissibility").sense == "min"

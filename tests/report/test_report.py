@@ -92,7 +92,10 @@ def test_rendered_html_is_self_contained(rendered, multi_report):
     images = re.findall(r"<img [^>]*>", text)
     figures = sorted((rendered.parent / "report_figures").glob("*.png"))
     chosen = sum(d.figures is not None for d in multi_report.designs)
-    assert len(images) == len(figures) == 1 + 6 * chosen
+    # per chosen design: geometry, workspace, screws, margin, impulse, Bode and (here) the heat map
+    assert len(images) == len(figures) == 1 + 7 * chosen
+    assert len(list((rendered.parent / "report_figures").glob("*-bode.png"))) == chosen
+    assert text.count("Bode magnitudes of") == chosen and "isolation frequency (Hz)" in text
     for tag in images:
         assert 'src="data:image/png;base64,' in tag
         alt = re.search(r'alt="([^"]*)"', tag)
