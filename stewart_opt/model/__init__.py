@@ -34,6 +34,7 @@ from ._matrices import (
     inertia_matrix,
     is_proportional,
     joint_friction_matrix,
+    leg_stiffness,
     load_stiffness,
     skew,
     stiffness_matrix,
@@ -98,6 +99,7 @@ __all__ = [
     "StaticLoad",
     "ModelExtensions",
     "is_proportional",
+    "leg_stiffness",
     "assemble",
     "Platform",
 ]

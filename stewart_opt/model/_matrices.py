@@ -30,6 +30,7 @@ __all__ = [
     "StaticLoad",
     "ModelExtensions",
     "is_proportional",
+    "leg_stiffness",
     "assemble",
 ]
 
@@ -632,6 +633,29 @@ def is_proportional(legs: Legs, extensions: ModelExtensions | None = None) -> bo
     return legs.xi is not None and (extensions is None or extensions.empty)
 
 
+def leg_stiffness(legs: Legs, lengths: ArrayLike, extensions: ModelExtensions | None = None) -> NDArray[np.float64]:
+    """The legs' spring constants ``k_i`` at each pose, as :func:`assemble` puts them in K.
+
+    Parameters
+    ----------
+    legs : Legs
+    lengths : (P, 6) array_like
+        Leg lengths at the poses, m (``ModelMatrices.lengths``).
+    extensions : ModelExtensions, optional
+        With an actuator model ``k_i = k(L_i)`` at every pose; otherwise ``Legs.stiffness``.
+
+    Returns
+    -------
+    k : (P, 6) ndarray
+        N/m. Without a static load ``K = sum_i k_i w_i w_i^T`` with these; a load adds its
+        geometric stiffness to K, not to them.
+    """
+    L = np.asarray(lengths, dtype=float)
+    actuator = None if extensions is None else extensions.actuator
+    k = legs.stiffness if actuator is None else actuator.stiffness(L)
+    return np.array(np.broadcast_to(k, L.shape), dtype=float)
+
+
 def assemble(
     geometry: Geometry,
     body: RigidBody,
@@ -670,8 +694,7 @@ def assemble(
     if struts is not None:
         N = N + strut_inertia_matrix(geometry, poses, struts)
     ext = extensions or ModelExtensions()
-    k = legs.stiffness if ext.actuator is None else ext.actuator.stiffness(lengths)
-    K = stiffness_matrix(lines, k)
+    K = stiffness_matrix(lines, leg_stiffness(legs, lengths, ext))
     D = damping_matrix(lines, legs.damping)
     if ext.load is not None:
         L = ext.load
