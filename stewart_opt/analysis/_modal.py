@@ -18,7 +18,7 @@ from ..errors import (
     ShapeError,
     SingularConfigurationError,
 )
-from ..model._matrices import PROPORTIONAL_RTOL
+from ..model._matrices import PROPORTIONAL_RTOL, skew
 
 __all__ = [
     "HarmonicScrews",
@@ -37,6 +37,10 @@ __all__ = [
     "eigenvalue_damping_ratios",
     "proportional_xi",
     "impulse_response",
+    "PARTICIPATION_DIRECTIONS",
+    "ModalParticipation",
+    "rigid_body_motions",
+    "modal_participation",
 ]
 
 #: ``mu_min^2 / mu_max^2`` below this is a singular configuration (K has a null screw).
@@ -511,3 +515,201 @@ def impulse_response(
     point_disp = np.cross(z[:, None, :3], pts[None]) + z[:, None, 3:]
     point_vel = np.cross(zd[:, None, :3], pts[None]) + zd[:, None, 3:]
     return ImpulseResponse(t, z, zd, point_disp, point_vel, method)
+
+
+#: The rigid-body motions of the effective modal mass, in the order of its columns:
+#: translations along the world axes x, y, z, then rotations about axes through the
+#: reference point parallel to them.
+PARTICIPATION_DIRECTIONS = ("x", "y", "z", "rx", "ry", "rz")
+
+
+def rigid_body_motions(point: ArrayLike) -> NDArray[np.float64]:
+    """Unit rigid-body twists about a reference point, as the columns of a matrix.
+
+    Parameters
+    ----------
+    point : (..., 3) array_like
+        The reference point ``c``, m, world frame {F}.
+
+    Returns
+    -------
+    R : (..., 6, 6) ndarray
+        Twists in {F}, order (omega; v) about the world origin; column ``k`` is the unit
+        motion ``r_k`` of :data:`PARTICIPATION_DIRECTIONS`: ``(0; e_k)`` for a translation
+        (m/s) along ``e_k``, and for a rotation (rad/s) about the axis through ``c``
+        parallel to ``e_k`` ``(e_k; -e_k x c) = (e_k; [c]x e_k)``, since the body point at
+        the origin then moves at ``e_k x (0 - c)``. So ``R = [[0, I], [I, [c]x]]``: the
+        columns of ``[[I, 0], [-[c]x, I]]^-1 = [[I, 0], [[c]x, I]]``, the map from twists
+        about ``c`` to twists about the origin, with translations put first.
+    """
+    c = np.asarray(point, dtype=float)
+    R = np.zeros(c.shape[:-1] + (6, 6))
+    R[..., 3:, :3] = np.eye(3)
+    R[..., :3, 3:] = np.eye(3)
+    R[..., 3:, 3:] = skew(c)
+    return R
+
+
+@dataclass(frozen=True, eq=False)
+class ModalParticipation(Result):
+    """How much of the platform's mass each harmonic screw moves, and which legs store its energy.
+
+    Attributes
+    ----------
+    reference_point : (..., 3) ndarray
+        The point ``c`` the rotations are about, m, world frame {F}.
+    participation_factors : (..., 6, 6) ndarray
+        ``Gamma_jk = s_j^T N r_k``, ``[..., mode j, direction k]``, modes ascending in
+        frequency, directions :data:`PARTICIPATION_DIRECTIONS`; kg^(1/2) for the
+        translations, kg^(1/2) m for the rotations. Their signs follow the screws' signs,
+        which are arbitrary.
+    effective_mass : (..., 6, 6) ndarray
+        ``Gamma_jk^2``, same indices: kg for the translations, kg m^2 for the rotations.
+    direction_totals : (..., 6) ndarray
+        ``r_k^T N r_k``, what ``effective_mass`` sums to over the modes: the mass that
+        moves with each translation (the platform's, plus the struts' effective mass in
+        that direction when N has them), kg, and the moment of inertia about each axis
+        through ``c``, kg m^2.
+    leg_energy_share : (..., 6, 6) ndarray
+        ``e_ij = k_i (w_i^T s_j)^2 / (s_j^T K s_j)``, ``[..., mode j, leg i]``: the share of
+        mode ``j``'s strain energy stored in leg ``i``'s spring, unitless.
+    load_energy_share : (..., 6) ndarray
+        ``1 - sum_i e_ij`` per mode: the share of what K holds beyond the legs' springs, a
+        static load's geometric stiffness (zero to rounding in the paper's model, where
+        ``K = sum k_i w_i w_i^T``; negative when the load softens the mode).
+    directions : tuple of str
+        The column names of the effective mass, :data:`PARTICIPATION_DIRECTIONS`.
+    """
+
+    reference_point: NDArray[np.float64]
+    participation_factors: NDArray[np.float64]
+    effective_mass: NDArray[np.float64]
+    direction_totals: NDArray[np.float64]
+    leg_energy_share: NDArray[np.float64]
+    load_energy_share: NDArray[np.float64]
+    directions: tuple[str, ...] = PARTICIPATION_DIRECTIONS
+
+    @property
+    def effective_mass_fraction(self) -> NDArray[np.float64]:
+        """``Gamma_jk^2 / r_k^T N r_k``, ``(..., 6, 6)`` ``[mode, direction]``: each column sums to 1."""
+        return self.effective_mass / self.direction_totals[..., None, :]
+
+
+def _batched(name: str, value: ArrayLike, tail: tuple[int, ...], expected: str) -> NDArray[np.float64]:
+    """``value`` as a finite float array whose last axes are ``tail``; :class:`ShapeError` otherwise."""
+    raw = np.asarray(value)
+    arr = as_float_array(name, raw, (None,) * raw.ndim)
+    if arr.shape[arr.ndim - len(tail) :] != tail or arr.ndim < len(tail):
+        raise ShapeError(f"{name}: expected shape {expected}, got {arr.shape}")
+    return arr
+
+
+def modal_participation(
+    K: ArrayLike,
+    N: ArrayLike,
+    lines: ArrayLike,
+    stiffness: ArrayLike,
+    point: ArrayLike,
+    *,
+    modes: HarmonicScrews | None = None,
+) -> ModalParticipation:
+    """Effective modal masses about a point and per-leg strain-energy shares of the six modes.
+
+    Parameters
+    ----------
+    K, N : (..., 6, 6) array_like
+        Stiffness and spatial inertia about the world origin, {F}, order (omega; v), as
+        :func:`~stewart_opt.assemble` gives them (K may hold a load's geometric stiffness, N
+        the struts' inertia).
+    lines : (..., 6, 6) array_like
+        Unit leg lines ``w_i``, one row per leg, {F} (``ModelMatrices.lines``): leg ``i``
+        stretches by ``w_i^T z`` under a small displacement screw ``z``.
+    stiffness : (6,) or (..., 6) array_like
+        The legs' spring constants ``k_i`` at each pose, N/m (with an actuator model the
+        per-pose ``k(L_i)``: :func:`~stewart_opt.model.leg_stiffness`).
+    point : (3,) or (..., 3) array_like
+        The reference point ``c`` of the rotations, m, {F}; usually the platform's centre
+        of mass at the pose, ``p + R com``.
+    modes : HarmonicScrews, optional
+        The harmonic screws of ``(K, N)``, when already computed.
+
+    Returns
+    -------
+    ModalParticipation
+        Batched over the poses of ``K`` and ``N``.
+
+    Raises
+    ------
+    ShapeError
+        An argument of the wrong shape, or batches that do not match.
+    NonFiniteError
+        NaN or infinity in an argument.
+    LegParameterError
+        A leg stiffness that is not positive.
+    InertiaError, SingularConfigurationError
+        As :func:`harmonic_screws`.
+
+    Notes
+    -----
+    With ``s_j`` the harmonic screws normalised to ``s_j^T N s_k = delta_jk`` and ``r_k``
+    the unit rigid-body motions of :func:`rigid_body_motions`, the participation factor
+    is ``Gamma_jk = s_j^T N r_k`` and the effective mass ``Gamma_jk^2``. The six screws are
+    complete, ``sum_j s_j s_j^T = N^-1`` (from ``S N S^T = I`` with ``S`` the screws as rows),
+    so over the modes ``sum_j Gamma_jk^2 = r_k^T N N^-1 N r_k = r_k^T N r_k``: the total
+    mass in each translation and the moment of inertia about each axis through ``c``.
+    Translations do not depend on ``c``; rotations do. Changing the world frame turns
+    the directions with it; the energy shares do not depend on it at all.
+
+    The strain energy of mode ``j`` at unit amplitude is ``s_j^T K s_j / 2 = mu_j^2 / 2``,
+    and leg ``i``'s spring holds ``k_i (w_i^T s_j)^2 / 2`` of it. With
+    ``K = sum_i k_i w_i w_i^T`` the shares ``e_ij`` sum to 1 over the legs; what a static
+    load adds to K takes the rest, ``load_energy_share``.
+
+    Modes of one frequency (a symmetric layout's pairs) can be mixed by any rotation and
+    stay modes: their single effective masses and shares follow the basis ``eigh`` picks,
+    and only their sums over the group are defined.
+    """
+    K, N = _matrices(("K", K), ("N", N))
+    _check_square("K", K, symmetric=True)
+    _check_square("N", N, symmetric=True)
+    W = _batched("lines", lines, (6, 6), "(..., 6, 6), one unit leg line per row")
+    k = _batched("stiffness", stiffness, (6,), "(6,) or (..., 6), one k_i per leg in N/m")
+    if np.any(k <= 0):
+        bad = tuple(int(i) for i in np.argwhere(k <= 0)[0])
+        raise LegParameterError(f"stiffness{list(bad)} = {float(k[bad])!r} N/m: leg stiffness must be positive")
+    c = _batched("point", point, (3,), "(3,) or (..., 3), a point in m in the world frame")
+    try:
+        batch = np.broadcast_shapes(K.shape[:-2], N.shape[:-2], W.shape[:-2], k.shape[:-1], c.shape[:-1])
+    except ValueError:
+        raise ShapeError(
+            f"the arguments are given at different numbers of poses (K {K.shape}, N {N.shape}, lines {W.shape}, "
+            f"stiffness {k.shape}, point {c.shape}): give each per pose, the same poses for all, or one for every pose"
+        ) from None
+    if modes is None:
+        modes = harmonic_screws(K, N)
+    elif not isinstance(modes, HarmonicScrews):
+        raise OptionError(f"modes = {type(modes).__name__}: give the HarmonicScrews of (K, N), or None")
+    try:
+        S = np.broadcast_to(modes.screws, batch + (6, 6))
+    except ValueError:
+        raise ShapeError(
+            f"modes: screws of shape {modes.screws.shape} do not fit the poses of the arguments, {batch}"
+        ) from None
+    c = np.array(np.broadcast_to(c, batch + (3,)))
+    R = rigid_body_motions(c)
+    gamma = S @ N @ R
+    totals = np.einsum("...ak,...ab,...bk->...k", R, N, R)
+    # Leg i stretches by w_i^T s_j in mode j: [..., mode, leg].
+    stretch = np.einsum("...ia,...ja->...ji", W, S)
+    strain = k[..., None, :] * stretch**2
+    # s_j^T K s_j itself rather than mu_j^2: the shares then add up to 1 to rounding.
+    energy = np.einsum("...ja,...ab,...jb->...j", S, K, S)
+    shares = strain / energy[..., None]
+    return ModalParticipation(
+        reference_point=c,
+        participation_factors=gamma,
+        effective_mass=gamma**2,
+        direction_totals=totals,
+        leg_energy_share=shares,
+        load_energy_share=1.0 - shares.sum(axis=-1),
+    )
