@@ -12,17 +12,19 @@ from .._results import Result
 from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, damping_matrix
+from ..model._matrices import Legs, damping_matrix, leg_stiffness
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
 from ._criteria import _frequencies_over, damping_scale, duffin_test, eigenstiffnesses
 from ._criterion import DUFFIN, PAPER, Criterion
 from ._modal import (
+    ModalParticipation,
     ScrewAxis,
     damped_spectrum,
     harmonic_screws,
     modal_damping_ratios,
+    modal_participation,
     proportional_eigenvalues,
     screw_axis,
     sort_eigenvalues,
@@ -38,6 +40,9 @@ __all__ = [
     "pose_dict",
     "slowest_decay_rate",
 ]
+
+#: How ``Platform.model`` names a static load (``ModelExtensions.describe``).
+_LOAD = "static load"
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,6 +94,11 @@ class PoseAnalysis(Result):
         What the model adds to the paper's (actuators, joint friction, static load).
     criterion_description : str
         What that test checks, one line.
+    participation : ModalParticipation or None
+        Effective modal masses about the platform's centre of mass at the pose (``p + R
+        com``, {F}) and the legs' shares of each mode's strain energy (see
+        :func:`modal_participation`; arrays without a pose axis), modes in the order of
+        ``mu``; None only for a report built without it.
     """
 
     pose: Poses
@@ -110,6 +120,7 @@ class PoseAnalysis(Result):
     damping_scale: float = float("nan")
     model: tuple[str, ...] = ()
     criterion_description: str = ""
+    participation: ModalParticipation | None = None
 
     @property
     def xi_star(self) -> float | None:
@@ -154,6 +165,24 @@ class PoseAnalysis(Result):
             "duffin_reason": self.duffin_reason,
             "damping_scale": _finite_or_none(self.damping_scale),
             "model": list(self.model),
+            "modal_participation": self._participation_dict(),
+        }
+
+    def _participation_dict(self) -> dict[str, Any] | None:
+        """The ``modal_participation`` key of :meth:`cli_dict` (see docs/cli.md)."""
+        p = self.participation
+        if p is None:
+            return None
+        return {
+            "reference_point": p.reference_point.tolist(),
+            "directions": list(p.directions),
+            "effective_mass": p.effective_mass.tolist(),
+            "effective_mass_fraction": p.effective_mass_fraction.tolist(),
+            "direction_totals": p.direction_totals.tolist(),
+            "leg_energy_share": p.leg_energy_share.tolist(),
+            # Only a static load puts a part of K outside the legs' springs; without one
+            # the remainder is rounding.
+            "load_energy_share": p.load_energy_share.tolist() if _LOAD in self.model else None,
         }
 
 
@@ -241,6 +270,9 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
         certificate = eigenstiffnesses(-(at**2 * N + at * D + K) if np.isfinite(at) else -N)
         criterion = "Duffin"
     signature = certificate.signature
+    centre = pose.position[0] + pose.rotation[0] @ platform.body.com
+    k = leg_stiffness(legs, m.lengths, platform.extensions)[0]
+    participation = modal_participation(K, N, m.lines[0], k, centre, modes=modes)
     return PoseAnalysis(
         pose=pose,
         leg_lengths=m.lengths[0],
@@ -261,6 +293,7 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
         duffin_reason=reason,
         damping_scale=float(scale),
         model=platform.model,
+        participation=participation,
     )
 
 

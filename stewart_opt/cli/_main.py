@@ -87,7 +87,50 @@ def _render_pose(name: str, description: str, doc: dict[str, Any]) -> list[str]:
         f"eigenstiffnesses, {definite}"
     )
     out.append(_verdict(doc["overdamped"], "at this pose", doc["margin"]))
+    if doc.get("modal_participation") is not None:
+        out += _render_participation(doc["modal_participation"], doc["natural_frequencies_rad_s"])
     return out
+
+
+def _render_participation(doc: dict[str, Any], mu: list[float]) -> list[str]:
+    """Per mode: the effective masses in % of each direction's total, and the legs' (and the
+    load's) shares of the strain energy in %."""
+    load = doc["load_energy_share"]
+    out = [
+        "modal participation (%): effective mass, rotations about the centre of mass "
+        f"{_vec(doc['reference_point'], '+.3f')} m | strain energy"
+    ]
+    legs = [f"leg {i}" for i in range(1, 7)] + (["load"] if load is not None else [])
+    out.append("mode" + "".join(f"{d:>7}" for d in doc["directions"]) + "  |" + "".join(f"{x:>7}" for x in legs))
+    for j, (fraction, shares) in enumerate(zip(doc["effective_mass_fraction"], doc["leg_energy_share"], strict=True)):
+        energy = [*shares, load[j]] if load is not None else shares
+        mass = "".join(f"{100 * x:7.1f}" for x in fraction)
+        out.append(f"{j + 1:>4}{mass}  |" + "".join(f"{100 * e:7.1f}" for e in energy))
+    totals = doc["direction_totals"]
+    out.append(
+        "  totals: mass "
+        + ", ".join(f"{m:.4g}" for m in totals[:3])
+        + " kg (x, y, z); inertia about the centre of mass "
+        + ", ".join(f"{i:.4g}" for i in totals[3:])
+        + " kg m^2 (rx, ry, rz)"
+    )
+    # Within modes of one frequency any orthonormal mix is a mode too: only their sums are defined.
+    groups = _equal_frequency_groups(mu)
+    if groups:
+        names = ", ".join(f"{a}-{b}" for a, b in groups)
+        out.append(f"  modes {names} share a frequency: only the sums over each group are defined, not the split")
+    return out
+
+
+def _equal_frequency_groups(mu: list[float], rtol: float = 1e-6) -> list[tuple[int, int]]:
+    """Runs of modes (first, last, counted from 1) whose frequencies agree to ``rtol``."""
+    groups, start = [], 0
+    for j in range(1, len(mu) + 1):
+        if j == len(mu) or abs(mu[j] - mu[j - 1]) > rtol * abs(mu[j]):
+            if j - start > 1:
+                groups.append((start + 1, j))
+            start = j
+    return groups
 
 
 def _render_workspace(doc: dict[str, Any]) -> list[str]:

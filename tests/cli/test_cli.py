@@ -96,6 +96,54 @@ def test_analyze_json_matches_the_api(capsys, path):
     assert set(ws["worst_pose"]) >= {"position", "rotation_matrix"}
 
 
+PARTICIPATION_KEYS = {
+    "reference_point",
+    "directions",
+    "effective_mass",
+    "effective_mass_fraction",
+    "direction_totals",
+    "leg_energy_share",
+    "load_energy_share",
+}
+
+
+@pytest.mark.parametrize("path", PROBLEMS, ids=[p.stem for p in PROBLEMS])
+def test_analyze_json_has_the_modal_participation(capsys, path):
+    doc = json_of(capsys, "analyze", str(path), "--json")["modal_participation"]
+    assert set(doc) == PARTICIPATION_KEYS
+    p = so.load_problem(path)
+    report = so.analyze_pose(p.platform, p.pose).participation
+    assert report is not None
+    assert doc["directions"] == ["x", "y", "z", "rx", "ry", "rz"]
+    assert_allclose(doc["reference_point"], p.pose.position[0] + p.pose.rotation[0] @ p.body.com, rtol=0, atol=1e-15)
+    for key in ("effective_mass", "effective_mass_fraction", "leg_energy_share"):
+        assert np.shape(doc[key]) == (6, 6), key
+        assert_allclose(doc[key], getattr(report, key), rtol=1e-14, atol=0, err_msg=key)
+    assert_allclose(np.sum(doc["effective_mass"], axis=0), doc["direction_totals"], rtol=1e-10, atol=0)
+    assert_allclose(np.sum(doc["effective_mass_fraction"], axis=0), 1.0, rtol=0, atol=1e-10)
+    assert_allclose(doc["direction_totals"][:3], p.body.mass, rtol=1e-12, atol=0)  # no struts in these files
+    loaded = p.extensions is not None and p.extensions.load is not None
+    assert (doc["load_energy_share"] is None) == (not loaded)
+    leftover = 1.0 - np.asarray(doc["load_energy_share"]) if loaded else 1.0
+    assert_allclose(np.sum(doc["leg_energy_share"], axis=1), leftover, rtol=0, atol=1e-12)
+
+
+def test_analyze_text_has_the_participation_table(capsys):
+    assert main(["analyze", str(CUBIC)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    head = out.index("mode      x      y      z     rx     ry     rz  |  leg 1  leg 2  leg 3  leg 4  leg 5  leg 6")
+    assert out[head - 1].startswith("modal participation (%)")
+    rows = [line.split() for line in out[head + 1 : head + 7]]
+    assert [r[0] for r in rows] == ["1", "2", "3", "4", "5", "6"]
+    assert rows[5][1:7] == ["0.0"] * 5 + ["100.0"]  # the turn about z, as in docs/theory.md
+    assert rows[5][8:] == ["16.7"] * 6
+    assert "modes 1-3 share a frequency" in out[head + 8]
+    assert max(len(line) for line in out[head - 1 : head + 9]) <= 120
+    path = next(p for p in PROBLEMS if p.stem == "hydraulic-hexapod-cylinders")
+    assert main(["analyze", str(path)]) == 0
+    assert "leg 6   load" in capsys.readouterr().out
+
+
 def test_analyze_known_answer_file(capsys):
     doc = json_of(capsys, "analyze", str(CUBIC), "--json")
     k, a, m = 4.0e6, 0.5, 12.0
