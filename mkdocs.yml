@@ -15,6 +15,7 @@ nav:
   - Command line: cli.md
   - Python API: python-api.md
   - Models beyond the paper: models.md
+  - Frequency responses: frequency-response.md
   - Optimising a design: optimization.md
   - Convex formulations: convex.md
   - Scaling out: scaling-out.md

@@ -20,6 +20,7 @@ def test_the_manual_has_its_pages():
     names = {p.name for p in PAGES}
     expected = {"problem-file.md", "cli.md", "python-api.md", "optimization.md", "convex.md"}
     expected |= {"scaling-out.md", "theory.md", "benchmarks.md", "development.md", "reference.md", "models.md"}
+    expected |= {"frequency-response.md"}
     assert expected <= names
 
 

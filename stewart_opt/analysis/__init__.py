@@ -43,6 +43,17 @@ from ._criterion import (
     Criterion,
     CriterionResult,
 )
+from ._frequency import (
+    FrequencyMeasures,
+    FrequencyResponse,
+    base_coupling,
+    frequency_measures,
+    frequency_response,
+    leg_plant,
+    point_compliance,
+    receptance,
+    transmissibility,
+)
 from ._kernels import (
     AVAILABLE,
     below_bound,
@@ -82,6 +93,15 @@ from ._sizing import (
 )
 
 __all__ = [
+    "FrequencyResponse",
+    "FrequencyMeasures",
+    "frequency_response",
+    "frequency_measures",
+    "receptance",
+    "transmissibility",
+    "base_coupling",
+    "point_compliance",
+    "leg_plant",
     "HarmonicScrews",
     "ScrewAxis",
     "DampedSpectrum",
