@@ -22,11 +22,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, jsonable
-from ..analysis._analyze import feasible_poses, slowest_decay_rate
+from ..analysis._analyze import analyze_pose, feasible_poses, slowest_decay_rate
 from ..analysis._criteria import equivalent_margin, frequencies_over
 from ..analysis._criterion import Criterion
 from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
-from ..analysis._modal import harmonic_screws, impulse_response, modal_damping_ratios, screw_axis, slowest_decay
+from ..analysis._modal import (
+    ModalParticipation,
+    harmonic_screws,
+    impulse_response,
+    modal_damping_ratios,
+    screw_axis,
+    slowest_decay,
+)
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
 from ..model._matrices import assemble
@@ -127,6 +134,9 @@ class DesignFigures(Result):
         the decisive pose (in that order), over the ``[analysis]`` band.
     bode_measures : FrequencyMeasures or None
         Their peaks, isolation frequency and static stiffness (refined off the grid).
+    participation : ModalParticipation or None
+        Effective modal masses (about the centre of mass) and the legs' strain-energy
+        shares at the home pose.
     """
 
     xi: float
@@ -162,6 +172,7 @@ class DesignFigures(Result):
     model: tuple[str, ...] = ()
     bode: FrequencyResponse | None = None
     bode_measures: FrequencyMeasures | None = None
+    participation: ModalParticipation | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -306,7 +317,9 @@ def _jsonable(x: Any) -> Any:
 
 
 def _figures_dict(f: DesignFigures) -> dict[str, Any]:
-    out = {name: _jsonable(getattr(f, name)) for name in DesignFigures.__dataclass_fields__ if "bode" not in name}
+    own = {"bode", "bode_measures", "participation"}
+    out = {name: _jsonable(getattr(f, name)) for name in DesignFigures.__dataclass_fields__ if name not in own}
+    out["participation"] = None if f.participation is None else jsonable(f.participation)
     r = f.bode
     # the gains that are drawn, not the complex matrices (the frf command's --json --full has those)
     out["bode"] = None if r is None else {
@@ -692,6 +705,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         model=tuple(ext.describe()) if ext is not None else (),
         bode=bode,
         bode_measures=bode_measures,
+        participation=analyze_pose(_platform(problem, design), home).participation,
     )
 
 

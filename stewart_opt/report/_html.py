@@ -96,6 +96,8 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
     parts.append(_design_img(figures, d, "heatmap"))
     parts.append("<h3>Harmonic screws at the home pose</h3>")
     parts.append(_screws_table(f))
+    if f.participation is not None:
+        parts.append(_participation_table(f))
     parts.append(_design_img(figures, d, "screws"))
     parts.append("<h3>Margin against xi</h3>")
     parts.append(_design_img(figures, d, "margin"))
@@ -184,6 +186,22 @@ def _screws_table(f: DesignFigures) -> str:
             for j in range(6)
         ],
     )
+
+
+def _participation_table(f: DesignFigures) -> str:
+    """Per mode at home: effective mass in % of each direction's total, and each leg's share of the strain energy."""
+    p = f.participation
+    assert p is not None
+    frac, legs = 100 * p.effective_mass_fraction, 100 * p.leg_energy_share
+    header = ["mode", *(f"{d} (% mass)" for d in p.directions), *(f"leg {i + 1} (% energy)" for i in range(6))]
+    rows = [[str(j + 1), *(f"{x:.1f}" for x in frac[j]), *(f"{x:.1f}" for x in legs[j])] for j in range(6)]
+    c = ", ".join(f"{x:+.3f}" for x in p.reference_point)
+    note = (
+        f"<p>Modal participation at the home pose: effective mass per direction (rotations about the centre of mass "
+        f"({c}) m; each column sums to 100 %), and each leg's share of the mode's strain energy. Modes that share a "
+        "frequency have no defined split between them, only its sums.</p>"
+    )
+    return note + _table(header, rows)
 
 
 def _knock_table(f: DesignFigures) -> str:

@@ -96,6 +96,7 @@ def test_rendered_html_is_self_contained(rendered, multi_report):
     assert len(images) == len(figures) == 1 + 7 * chosen
     assert len(list((rendered.parent / "report_figures").glob("*-bode.png"))) == chosen
     assert text.count("Bode magnitudes of") == chosen and "isolation frequency (Hz)" in text
+    assert text.count("Modal participation at the home pose") == chosen and "leg 6 (% energy)" in text
     for tag in images:
         assert 'src="data:image/png;base64,' in tag
         alt = re.search(r'alt="([^"]*)"', tag)
