@@ -19,9 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from .._validate import MAX_FREQUENCIES, as_float_array, require
+from .._validate import MAX_FREQUENCIES, as_float_array, real_number, require
 from ..errors import OptionError, SingularConfigurationError
-from ..model._geometry import Geometry, platform_joints
+from ..model._geometry import MAX_COORDINATE, Geometry, platform_joints
 from ..model._matrices import ModelMatrices, load_stiffness, skew, stiffness_matrix
 from ..model._platform import Platform
 from ..model._poses import Poses
@@ -47,6 +47,9 @@ __all__ = [
 
 #: Frequencies of the default grid (log-spaced over :func:`default_band`).
 DEFAULT_FREQUENCIES = 400
+#: The most (pose, frequency) points of one :func:`frequency_response`: it keeps three
+#: complex 6 x 6 matrices per point (about 1.7 GB at this limit).
+MAX_RESPONSE_POINTS = 2_000_000
 #: The most ``6 x 6`` complex systems solved at once (about 40 MB of workspace).
 CHUNK = 65536
 
@@ -388,6 +391,25 @@ def _joint_radius(geometry: Geometry) -> float:
     return max(float(np.linalg.norm(geometry.platform_points, axis=1).max()), 1e-12)
 
 
+def _inputs(
+    platform: Platform, poses: Poses, point: ArrayLike | None, length_scale: float | None
+) -> tuple[NDArray[np.float64], float]:
+    """The checked point (m, {M}) and length scale (m) of a frequency response."""
+    require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
+    require("poses", poses, Poses, "a Poses")
+    p_local = np.zeros(3) if point is None else as_float_array("point", point, (3,))
+    if np.abs(p_local).max() > MAX_COORDINATE:
+        raise OptionError(
+            f"point = {p_local.tolist()} m: beyond {MAX_COORDINATE:.0e} m of the platform: check the units"
+        )
+    if length_scale is None:
+        return p_local, _joint_radius(platform.geometry)
+    ell = real_number("length_scale", length_scale, "m")
+    if ell <= 0 or ell > MAX_COORDINATE:
+        raise OptionError(f"length_scale = {length_scale!r} m: give a positive length, e.g. the platform radius")
+    return p_local, ell
+
+
 def frequency_grid(band_hz: tuple[float, float], count: int = DEFAULT_FREQUENCIES) -> NDArray[np.float64]:
     """``count`` log-spaced frequencies (Hz) over ``band_hz``, checked."""
     f0, f1 = (float(x) for x in band_hz)
@@ -442,12 +464,7 @@ def frequency_response(
     -------
     FrequencyResponse
     """
-    require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
-    require("poses", poses, Poses, "a Poses")
-    p_local = np.zeros(3) if point is None else as_float_array("point", point, (3,))
-    ell = _joint_radius(platform.geometry) if length_scale is None else float(length_scale)
-    if not np.isfinite(ell) or ell <= 0:
-        raise OptionError(f"length_scale = {length_scale!r} m: give a positive length, e.g. the platform radius")
+    p_local, ell = _inputs(platform, poses, point, length_scale)
     m = platform.assemble(poses)
     mu = natural_frequencies(m.K, m.N)
     if frequencies_hz is None:
@@ -458,6 +475,12 @@ def frequency_response(
             raise OptionError(
                 f"frequencies_hz: give 1 to {MAX_FREQUENCIES} ascending frequencies >= 0 Hz ({f.size} given)"
             )
+    if len(poses) * f.size > MAX_RESPONSE_POINTS:
+        raise OptionError(
+            f"{len(poses)} poses x {f.size} frequencies: the full responses would hold {len(poses) * f.size:,} "
+            f"complex 6 x 6 matrices each (at most {MAX_RESPONSE_POINTS:,}); ask for fewer poses or frequencies, or "
+            "use frequency_measures for the per-pose peaks, isolation frequency and stiffness"
+        )
     w = 2 * np.pi * f
     world_point = poses.position + np.einsum("pij,j->pi", poses.rotation, p_local)
     A = point_transform(world_point)
@@ -647,12 +670,7 @@ def frequency_measures(
     FrequencyMeasures
         ``(P,)`` arrays.
     """
-    require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
-    require("poses", poses, Poses, "a Poses")
-    p_local = np.zeros(3) if point is None else as_float_array("point", point, (3,))
-    ell = _joint_radius(platform.geometry) if length_scale is None else float(length_scale)
-    if not np.isfinite(ell) or ell <= 0:
-        raise OptionError(f"length_scale = {length_scale!r} m: give a positive length, e.g. the platform radius")
+    p_local, ell = _inputs(platform, poses, point, length_scale)
     gains = _Gains(platform, poses, p_local, ell)
     band = band_hz or default_band(gains.mu)
     f = gains.grid(band, coarse)

@@ -17,6 +17,8 @@ __all__ = ["add_frf"]
 
 #: Rows of the text table (the JSON has every frequency).
 TABLE_ROWS = 24
+#: The most frequencies ``--full`` prints (three complex 6 x 6 matrices each, ~7 kB of JSON).
+FULL_FREQUENCIES = 5000
 #: Workspace poses ``--workspace`` evaluates by default (each costs about 4 ms).
 WORKSPACE_POSES = 500
 
@@ -181,6 +183,11 @@ def _cmd_frf(args: argparse.Namespace) -> int:
 
     problem = load_problem(args.problem)
     s = _settings(problem, args)
+    if args.full and s["count"] > FULL_FREQUENCIES:
+        raise OptionError(
+            f"--full with {s['count']} frequencies would print about {s['count'] * 7 // 1000} MB of JSON: "
+            f"give --frequencies {FULL_FREQUENCIES} or fewer"
+        )
     doc: dict[str, Any] = {
         "name": problem.name,
         "description": problem.description,

@@ -283,3 +283,14 @@ def test_the_catalogue_measures_are_the_worst_over_the_poses():
     assert_allclose(measure("peak_compliance").evaluate(e), fm.peak_compliance.max(), rtol=1e-12)
     assert_allclose(measure("static_stiffness").evaluate(e), fm.static_stiffness.min(), rtol=1e-12)
     assert measure("static_stiffness").sense == "max" and measure("peak_transmissibility").sense == "min"
+
+
+def test_hostile_points_scales_and_sizes_are_named():
+    problem = example_problem()
+    with pytest.raises(OptionError, match="point"):
+        frequency_measures(problem.platform, problem.pose, point=[1e9, 0.0, 0.0])
+    with pytest.raises(so.errors.StewartOptError, match="length_scale"):
+        frequency_response(problem.platform, problem.pose, length_scale="a")
+    poses = problem.require_workspace().sample(problem.geometry.home)
+    with pytest.raises(OptionError, match="frequency_measures"):
+        frequency_response(problem.platform, poses, count=400)  # 8 million points: GBs of matrices
