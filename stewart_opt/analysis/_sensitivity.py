@@ -238,8 +238,8 @@ def sensitivities(platform: Platform, pose: Poses) -> Sensitivities:
     mu2, S = modes.mu**2, modes.screws
     d_mu2 = np.einsum("ja,pab,jb->pj", S, dK, S) - mu2 * np.einsum("ja,pab,jb->pj", S, dN, S)
     groups = _groups(mu2)
-    for g in groups:
-        d_mu2[:, g] = d_mu2[:, g].mean(axis=1, keepdims=True)
+    for group in groups:
+        d_mu2[:, group] = d_mu2[:, group].mean(axis=1, keepdims=True)
     ds = damping_scale(K, D_legs, N, D_fixed)
     s, lam = float(ds.scale[0]), float(-ds.nu[0])
     d_s = np.full(len(dK), np.nan)

@@ -202,18 +202,29 @@ def _render_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 
 def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
     from ..analysis._analyze import analyze_pose, analyze_workspace
+    from ._tolerances import render_sensitivities, render_tolerances, sensitivity_document, tolerance_document
 
     pose = analyze_pose(problem.platform, problem.pose)
     doc: dict[str, Any] = {"name": problem.name, "description": problem.description, **pose.cli_dict()}
+    ws = None
     if workspace:
         ws = analyze_workspace(problem.platform, problem.require_workspace(), problem.limits)
         doc["workspace"] = ws.cli_dict()
+    if getattr(args, "sensitivities", False):
+        at, where = (ws.worst_pose, "the workspace's decisive pose") if ws is not None else (problem.pose, "the pose")
+        doc["sensitivities"] = sensitivity_document(problem.platform, at, where)
+    if getattr(args, "tolerances", False):
+        doc["tolerance_analysis"] = tolerance_document(problem, problem.platform, quiet=args.json)
     if args.json:
         emit(json.dumps(doc, indent=2))
         return 0
     lines = _render_pose(problem.name, problem.description, doc)
     if workspace:
         lines += _render_workspace(doc["workspace"])
+    if "sensitivities" in doc:
+        lines += render_sensitivities(doc["sensitivities"])
+    if "tolerance_analysis" in doc:
+        lines += render_tolerances(doc["tolerance_analysis"])
     emit("\n".join(lines))
     return 0
 
@@ -297,8 +308,44 @@ def _cmd_size(args: argparse.Namespace) -> int:
     if args.per_leg:
         doc["per_leg"] = _per_leg(problem, float(np.sum(result.damping_per_leg)), decisive)
         lines += _render_per_leg(doc["per_leg"])
+    if args.tolerances:
+        doc["tolerances"] = _size_for_tolerances(problem, result, decisive, args)
+        lines += _render_size_tolerances(doc["tolerances"])
     emit(json.dumps(doc, indent=2) if args.json else "\n".join(lines))
     return 0
+
+
+def _size_for_tolerances(problem: Any, result: Any, decisive: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """The Monte Carlo of builds around the sized design (dampers at the least damping, no
+    safety factor), and the damping that over-damps the worst build drawn, with the factor."""
+    from ..model._matrices import Legs
+    from ._tolerances import tolerance_document
+
+    # the least dampers (before the safety factor): each build's errors are relative to them
+    sized = Legs(problem.legs.stiffness, np.asarray(result.damping_per_leg, dtype=float))
+    # the refined decisive pose joins the workspace sample: the design is exactly critical there
+    doc = tolerance_document(problem, problem.platform.replace(legs=sized), quiet=args.json, extra_pose=decisive)
+    factor = float(result.safety_factor)
+    worst = doc["worst_build_scale"]
+    doc["damping_per_leg_for_the_worst_build"] = (sized.damping * worst * factor).tolist()
+    doc["xi_for_the_worst_build"] = None if sized.xi is None else sized.xi * worst * factor
+    doc["safety_factor"] = factor
+    return doc
+
+
+def _render_size_tolerances(doc: dict[str, Any]) -> list[str]:
+    from ._tolerances import render_tolerances
+
+    out = render_tolerances(doc)
+    per_leg = doc["damping_per_leg_for_the_worst_build"]
+    same = max(per_leg) - min(per_leg) <= 1e-9 * max(per_leg)
+    out.append(
+        f"sized for the worst build (factor {doc['safety_factor']:g}): "
+        + (f"xi = {doc['xi_for_the_worst_build']:.5g} s, " if doc["xi_for_the_worst_build"] is not None else "")
+        + "damping per leg "
+        + (f"{per_leg[0]:.4g} N s/m" if same else "[" + ", ".join(f"{d:.4g}" for d in per_leg) + "] N s/m")
+    )
+    return out
 
 
 def _per_leg(problem: Any, common_total: float, decisive: Any) -> dict[str, Any]:
@@ -695,6 +742,17 @@ def _add_analyze(sub: Any) -> None:
     an = sub.add_parser("analyze", help="frequencies, mode screws, damped eigenvalues and the margin of a problem file")
     an.add_argument("problem", help="problem file (TOML)")
     an.add_argument("--workspace", action="store_true", help="also analyse every pose of the [workspace]")
+    an.add_argument(
+        "--sensitivities",
+        action="store_true",
+        help="derivatives of the frequencies, xi* and the margin with respect to every parameter (at the decisive "
+        "pose with --workspace)",
+    )
+    an.add_argument(
+        "--tolerances",
+        action="store_true",
+        help="the [tolerances] worst case and a seeded Monte Carlo of builds over the workspace",
+    )
     an.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     an.set_defaults(func=_cmd_analyze)
 
@@ -713,6 +771,11 @@ def _add_size(sub: Any) -> None:
     sz.add_argument("--no-refine", action="store_true", help="report the worst sample, without local refinement")
     sz.add_argument(
         "--per-leg", action="store_true", help="also the per-leg damping of least total, by an SDP (needs [sdp])"
+    )
+    sz.add_argument(
+        "--tolerances",
+        action="store_true",
+        help="also the damping that over-damps the worst of the [tolerances] Monte Carlo builds",
     )
     sz.add_argument("--json", action="store_true", help="print one JSON document instead of the report")
     sz.set_defaults(func=_cmd_size)

@@ -43,6 +43,7 @@ from ..model._matrices import (
 )
 from ..model._platform import Platform
 from ..model._poses import ROTATION_TOL, Poses, rpy_to_matrix
+from ..model._tolerances import MAX_BUILDS, Tolerances
 from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
 from ._measures import Bound, measure
 from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
@@ -213,6 +214,19 @@ _TOP = {
     "optimize",
     "report",
     "analysis",
+    "tolerances",
+}
+_TOLERANCES = {
+    "joint_position",
+    "stiffness",
+    "damping",
+    "mass",
+    "inertia",
+    "distribution",
+    "builds",
+    "seed",
+    "coverage",
+    "poses",
 }
 _REPORT = {"heatmap_axes"}
 _ANALYSIS = {"point", "band_hz", "frequencies", "length_scale"}
@@ -331,6 +345,8 @@ class Problem:
     extensions: ModelExtensions | None = None
     report: ReportSettings = ReportSettings()
     analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
+    tolerances: Tolerances | None = None
+    tolerance_poses: int = 2000
 
     @property
     def platform(self) -> Platform:
@@ -1085,6 +1101,24 @@ def _analysis(s: _Section) -> AnalysisSettings:
     return AnalysisSettings(point, band, count, scale)
 
 
+def _tolerances(s: _Section) -> tuple[Tolerances, int]:
+    s.check_keys(_TOLERANCES)
+    values: dict[str, Any] = {}
+    for key in ("stiffness", "damping", "mass", "inertia"):
+        if s.has(key):
+            values[key] = s.number(key, "fraction", minimum=0.0, maximum=0.999)
+    if s.has("joint_position"):
+        values["joint_position"] = s.number("joint_position", "m", minimum=0.0, maximum=1.0)
+    if s.has("coverage"):
+        values["coverage"] = s.number("coverage", "fraction", positive=True, maximum=0.999999)
+    if s.has("distribution"):
+        values["distribution"] = s.text("distribution")
+    values["builds"] = s.integer("builds", 1000, minimum=1, maximum=MAX_BUILDS)
+    values["seed"] = s.integer("seed", 0, minimum=0, maximum=2**63 - 1)
+    poses = s.integer("poses", 2000, minimum=1, maximum=MAX_OPTIMIZE_SAMPLES)
+    return s.build(None, lambda: Tolerances(**values)), poses
+
+
 def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, what: str) -> None:
     if limits.stroke is None:
         return
@@ -1148,7 +1182,15 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
         extensions=extensions,
         report=_report(top.table("report")) if top.has("report") else ReportSettings(),
         analysis=_analysis(top.table("analysis")) if top.has("analysis") else AnalysisSettings(),
+        **_tolerance_fields(top),
     )
+
+
+def _tolerance_fields(top: _Section) -> dict[str, Any]:
+    if not top.has("tolerances"):
+        return {}
+    tolerances, poses = _tolerances(top.table("tolerances"))
+    return {"tolerances": tolerances, "tolerance_poses": poses}
 
 
 #: The largest problem file read, bytes: a problem file is a few kB; a path such as
