@@ -16,6 +16,7 @@ nav:
   - Python API: python-api.md
   - Models beyond the paper: models.md
   - Frequency responses: frequency-response.md
+  - Sensitivities and tolerances: tolerances.md
   - Optimising a design: optimization.md
   - Convex formulations: convex.md
   - Scaling out: scaling-out.md

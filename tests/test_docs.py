@@ -13,14 +13,14 @@ PAGES = sorted(DOCS.glob("*.md"))
 PYTHON_PAGES = [p for p in PAGES if blocks(p, "python") and p.name != "index.md"]
 SHELL_PAGES = [p for p in PAGES if blocks(p, "bash") and p.name != "index.md"]
 # Slower examples (SDPs, workspace sizing); the rest run in the quick selection.
-SLOW_PAGES = {"convex.md", "models.md", "cli.md"}
+SLOW_PAGES = {"convex.md", "models.md", "cli.md", "tolerances.md"}
 
 
 def test_the_manual_has_its_pages():
     names = {p.name for p in PAGES}
     expected = {"problem-file.md", "cli.md", "python-api.md", "optimization.md", "convex.md"}
     expected |= {"scaling-out.md", "theory.md", "benchmarks.md", "development.md", "reference.md", "models.md"}
-    expected |= {"frequency-response.md"}
+    expected |= {"frequency-response.md", "tolerances.md"}
     assert expected <= names
 
 

@@ -81,6 +81,7 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
+from ._sensitivity import Sensitivities, parameter_names, sensitivities
 from ._sizing import (
     DEFAULT_SAFETY_FACTORS,
     RefinedWorkspace,
@@ -91,8 +92,14 @@ from ._sizing import (
     size_damping,
     size_damping_scale,
 )
+from ._tolerance import ToleranceAnalysis, tolerance_analysis
 
 __all__ = [
+    "Sensitivities",
+    "sensitivities",
+    "parameter_names",
+    "ToleranceAnalysis",
+    "tolerance_analysis",
     "FrequencyResponse",
     "FrequencyMeasures",
     "frequency_response",

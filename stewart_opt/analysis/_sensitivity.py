@@ -259,7 +259,7 @@ def sensitivities(platform: Platform, pose: Poses) -> Sensitivities:
     mu_min2 = float(mu2[0])
     if crit.paper:
         xi_star: float | None = 2.0 / np.sqrt(mu_min2)
-        d_xi: NDArray[np.float64] | None = -(mu_min2**-1.5) * d_mu2[:, 0]
+        d_xi: NDArray[np.float64] | None = -(mu_min2**-1.5) * d_mu2[:, 0] + 0.0  # no -0.0 in reports
     elif xi is not None:
         xi_star, d_xi = s * xi, xi * d_s
     else:

@@ -49,6 +49,7 @@ from ._poses import (
     quaternion_to_matrix,
     rpy_to_matrix,
 )
+from ._tolerances import Tolerances, draw_builds
 from ._workspace import (
     AXES,
     SAMPLERS,
@@ -102,4 +103,6 @@ __all__ = [
     "leg_stiffness",
     "assemble",
     "Platform",
+    "Tolerances",
+    "draw_builds",
 ]
