@@ -16,7 +16,7 @@ from ..model._matrices import Legs, damping_matrix, leg_stiffness
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
-from ._criteria import _frequencies_over, damping_scale, duffin_test, eigenstiffnesses
+from ._criteria import _frequencies_over, damping_scale, duffin_test, eigenstiffnesses, equivalent_margin
 from ._criterion import DUFFIN, PAPER, Criterion
 from ._modal import (
     ModalParticipation,
@@ -340,6 +340,10 @@ class WorkspaceAnalysis(Result):
         by the paper's, ``max s* xi`` by Duffin's (None when the legs have no one ratio).
     criterion_description : str
         What the test checks, one line.
+    times : (P,) ndarray or None
+        Along a trajectory, the instant of each evaluated pose, s.
+    xi : float or None
+        The legs' common ratio when the paper's criterion decides, s.
     """
 
     poses_evaluated: int
@@ -357,6 +361,16 @@ class WorkspaceAnalysis(Result):
     model: tuple[str, ...] = ()
     xi_star: float | None = None
     criterion_description: str = ""
+    times: NDArray[np.float64] | None = None
+    xi: float | None = None
+
+    @property
+    def margins(self) -> NDArray[np.float64] | None:
+        """The margin at every evaluated pose, ``(P,)``: ``xi^2 mu_min^2 - 4``, or ``4 (1/s*^2 - 1)``
+        by Duffin's criterion (None for the paper's criterion without a damping ratio)."""
+        if self.damping_scale is not None:
+            return equivalent_margin(self.damping_scale)
+        return None if self.xi is None else self.xi**2 * self.mu[:, 0] ** 2 - 4.0
 
     @property
     def max_damping_scale(self) -> float | None:
@@ -390,6 +404,19 @@ class WorkspaceAnalysis(Result):
             else None,
             "frequency_range_hz": [[float(lo), float(hi)] for lo, hi in self.frequency_range_hz],
             "sampling": _sampling(self.workspace),
+            "trajectory": self._trajectory_dict(),
+        }
+
+    def _trajectory_dict(self) -> dict[str, Any] | None:
+        """Along a trajectory: the instants, the lowest frequency and the margin at each, the worst instant."""
+        if self.times is None:
+            return None
+        margins = self.margins
+        return {
+            "times_s": self.times.tolist(),
+            "lowest_frequency_hz": (self.mu[:, 0] / (2 * np.pi)).tolist(),
+            "margin": None if margins is None else [_finite_or_none(m) for m in margins],
+            "worst_time_s": float(self.times[self.worst_index]),
         }
 
     @property
@@ -485,4 +512,6 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
         workspace=workspace,
         damping_scale=scale,
         model=platform.model,
+        times=None if workspace.times is None else workspace.times[feasible.indices],
+        xi=xi,
     )

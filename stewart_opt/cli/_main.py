@@ -156,6 +156,13 @@ def _render_workspace(doc: dict[str, Any]) -> list[str]:
             f"  least factor on the leg damping over the workspace = {need}; over-damped at "
             f"{100 * doc['overdamped_fraction']:.1f} % of the poses"
         )
+    trajectory = doc.get("trajectory")
+    if trajectory is not None:
+        times = trajectory["times_s"]
+        out.append(
+            f"  along the trajectory ({times[0]:g}-{times[-1]:g} s, {len(times)} instants): the worst instant is "
+            f"t = {trajectory['worst_time_s']:.4g} s"
+        )
     everywhere = doc["overdamped_fraction"] == 1.0
     out.append(_verdict(everywhere, "over the whole workspace", doc["min_margin"]))
     return out

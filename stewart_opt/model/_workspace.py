@@ -8,6 +8,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from .._results import Result
 from .._validate import as_float_array, real_number
@@ -15,7 +16,17 @@ from ..errors import WorkspaceError
 from ._geometry import Geometry, leg_vectors
 from ._poses import Poses, rpy_to_matrix
 
-__all__ = ["Workspace", "Limits", "Feasibility", "SAMPLERS", "AXES", "check_limits", "limit_excess"]
+__all__ = [
+    "Workspace",
+    "Limits",
+    "Feasibility",
+    "SAMPLERS",
+    "AXES",
+    "check_limits",
+    "limit_excess",
+    "interpolate_trajectory",
+    "MAX_TRAJECTORY_POSES",
+]
 
 #: Workspace coordinates, in this order: offsets of x, y, z (m) and roll, pitch, yaw (rad).
 AXES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -59,6 +70,9 @@ class Workspace:
         Explicit poses: then the box is not sampled (and there is nothing to refine in).
     corners : bool
         Add the box's ``2^d`` corners to the samples (``d`` the axes with a range).
+    times : (P,) array_like, optional
+        With ``poses``: the instant of each pose along a trajectory, s, strictly increasing
+        (see :func:`interpolate_trajectory`); reports then say when, not only where.
     """
 
     bounds: NDArray[np.float64] = field(default_factory=lambda: np.zeros((6, 2)))
@@ -67,6 +81,7 @@ class Workspace:
     seed: int = 0
     poses: Poses | None = None
     corners: bool = False
+    times: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         b = as_float_array("workspace bounds", self.bounds, (6, 2))
@@ -96,6 +111,18 @@ class Workspace:
                 f"workspace poses = {self.poses!r}: give a Poses batch, e.g. Poses(positions, rotations) "
                 "or Poses.from_rpy(positions, rpy)"
             )
+        if self.times is not None:
+            if self.poses is None:
+                raise WorkspaceError("workspace times need the poses they belong to: give poses= with times=")
+            t = as_float_array("workspace times", self.times, (len(self.poses),))
+            if np.any(np.diff(t) <= 0):
+                i = int(np.argmax(np.diff(t) <= 0))
+                raise WorkspaceError(
+                    f"workspace times[{i + 1}] = {t[i + 1]!r} s is not after times[{i}] = {t[i]!r} s: a trajectory's "
+                    "instants must increase"
+                )
+            t.setflags(write=False)
+            object.__setattr__(self, "times", t)
         b.setflags(write=False)
         object.__setattr__(self, "bounds", b)
         object.__setattr__(self, "samples", samples)
@@ -286,3 +313,60 @@ def check_limits(geometry: Geometry, poses: Poses, limits: Limits) -> Feasibilit
         counts[name] = int(bad.sum())
         ok &= ~bad
     return Feasibility(ok, counts, lengths)
+
+
+#: The most poses an interpolated trajectory may have (as many as a sampled workspace).
+MAX_TRAJECTORY_POSES = MAX_SAMPLES
+
+
+def interpolate_trajectory(
+    times: ArrayLike, waypoints: Poses, step: float | None = None
+) -> tuple[NDArray[np.float64], Poses]:
+    """Poses along a path through waypoints: positions linearly, orientations by slerp.
+
+    Parameters
+    ----------
+    times : (W,) array_like
+        s, strictly increasing: when the platform is at each waypoint.
+    waypoints : Poses
+        W poses (world frame).
+    step : float, optional
+        s: the path is sampled every ``step`` from the first instant to the last (which is
+        always included); None keeps the waypoints themselves.
+
+    Returns
+    -------
+    times : (P,) ndarray
+        s.
+    poses : Poses
+        P poses. Between waypoints ``k`` and ``k + 1`` at fraction ``f``: position
+        ``(1 - f) p_k + f p_k+1`` and rotation ``R_k exp(f log(R_k^T R_k+1))``, the
+        shortest rotation between them at constant rate (slerp).
+    """
+    t = as_float_array("trajectory times", times, (len(waypoints),))
+    if len(t) < 1 or np.any(np.diff(t) <= 0):
+        raise WorkspaceError("trajectory times must increase strictly from one waypoint to the next (s)")
+    if step is None:
+        return t, waypoints
+    step = float(step)
+    if not np.isfinite(step) or step <= 0:
+        raise WorkspaceError(f"trajectory step = {step!r} s: give a positive time step in seconds")
+    count = int(np.floor((t[-1] - t[0]) / step + 1e-9)) + 1
+    if count > MAX_TRAJECTORY_POSES:
+        raise WorkspaceError(
+            f"trajectory step = {step!r} s over {t[-1] - t[0]:g} s gives {count:,} poses, more than "
+            f"{MAX_TRAJECTORY_POSES:,}: give a larger step"
+        )
+    grid = t[0] + step * np.arange(count)
+    if grid[-1] < t[-1] - 1e-9 * max(step, abs(t[-1])):
+        grid = np.append(grid, t[-1])
+    if len(t) == 1:
+        return t, waypoints
+    k = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 2)
+    f = ((grid - t[k]) / (t[k + 1] - t[k]))[:, None]
+    p = waypoints.position
+    position = (1 - f) * p[k] + f * p[k + 1]
+    R = waypoints.rotation
+    relative = Rotation.from_matrix(np.swapaxes(R[k], -1, -2) @ R[k + 1]).as_rotvec()
+    rotation = R[k] @ Rotation.from_rotvec(f * relative).as_matrix()
+    return grid, Poses(position, rotation)

@@ -7,6 +7,7 @@ file, the section and key, what is wrong and how to fix it.
 
 from __future__ import annotations
 
+import copy
 import functools
 import json
 import math
@@ -44,7 +45,8 @@ from ..model._matrices import (
 from ..model._platform import Platform
 from ..model._poses import ROTATION_TOL, Poses, rpy_to_matrix
 from ..model._tolerances import MAX_BUILDS, Tolerances
-from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits
+from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits, interpolate_trajectory
+from ._csv import read_joints_csv, read_trajectory_csv
 from ._measures import Bound, measure
 from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
 
@@ -256,7 +258,15 @@ _OPTIMIZE = {
 }
 _CONSTRAINT = {"name", "min", "max"}
 _GEOMETRY = {
-    None: {"base_points", "platform_points", "home_position", "home_rpy_deg", "home_rotation_matrix", "shared_joints"},
+    None: {
+        "base_points",
+        "platform_points",
+        "home_position",
+        "home_rpy_deg",
+        "home_rotation_matrix",
+        "shared_joints",
+        "joints_csv",
+    },
     "semi_regular": {
         "family",
         "base_radius",
@@ -301,7 +311,8 @@ _OWN_ANGLE_CHECKS = {
     "platform_pair_angle_deg",
 }
 _RANGES = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
-_WORKSPACE = {*_RANGES, "sampler", "samples", "seed", "poses", "corners"}
+_WORKSPACE = {*_RANGES, "sampler", "samples", "seed", "poses", "corners", "trajectory", "trajectory_step"}
+_WAYPOINT = {"time", "position", "rpy_deg", "rotation_matrix", "quaternion"}
 
 
 @dataclass(frozen=True, eq=False)
@@ -885,8 +896,48 @@ def _pose(s: _Section, geometry: Geometry) -> Poses:
     return s.build(None, lambda: Poses(position, R))  # type: ignore[no-any-return]
 
 
+def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
+    """``trajectory`` waypoints (a list of tables, or the CSV read into one), interpolated."""
+    extra = [k for k in (*_RANGES, "sampler", "samples", "corners", "poses") if s.has(k)]
+    if extra:
+        raise s.error("trajectory", f"and {', '.join(extra)} are both given: give a trajectory, ranges or poses")
+    items = s.data["trajectory"]
+    if not isinstance(items, list) or not items:
+        raise s.error(
+            "trajectory",
+            "must be a CSV file name or a non-empty array of waypoints "
+            "{ time = 0.0, position = [...], rpy_deg = [...] }",
+        )
+    if len(items) > MAX_LISTED_POSES:
+        raise s.error("trajectory", f"lists {len(items):,} waypoints: give at most {MAX_LISTED_POSES:,}")
+    times, positions, rotations = [], [], []
+    for n, item in enumerate(items):
+        t = _Section(item, f"workspace.trajectory[{n}]", s.source)
+        t.check_keys(_WAYPOINT)
+        times.append(t.number("time", "s"))
+        if t.has("quaternion") and (t.has("rpy_deg") or t.has("rotation_matrix")):
+            raise t.error("quaternion", "and another orientation are both given: give one")
+        if t.has("quaternion"):
+            q = t.array("quaternion", (4,), "(w, x, y, z)")
+            position = t.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
+            pose: Poses = t.build("quaternion", functools.partial(Poses.from_quaternion, position, q))
+        else:
+            rest = _Section({k: v for k, v in item.items() if k != "time"}, t.name, s.source)
+            pose = _pose(rest, geometry)
+        positions.append(pose.position[0])
+        rotations.append(pose.rotation[0])
+    step = s.number("trajectory_step", "s", positive=True) if s.has("trajectory_step") else None
+    waypoints = s.build("trajectory", lambda: Poses(np.array(positions), np.array(rotations)))
+    grid, poses = s.build("trajectory", lambda: interpolate_trajectory(np.array(times), waypoints, step))
+    return s.build("trajectory", lambda: Workspace(poses=poses, times=grid))  # type: ignore[no-any-return]
+
+
 def _workspace(s: _Section, geometry: Geometry) -> Workspace:
     s.check_keys(_WORKSPACE)
+    if s.has("trajectory_step") and not s.has("trajectory"):
+        raise s.error("trajectory_step", "needs a trajectory: give trajectory = [...] or a CSV file name")
+    if s.has("trajectory"):
+        return _trajectory(s, geometry)
     if s.has("poses"):
         extra = [k for k in (*_RANGES, "sampler", "samples", "corners") if s.has(k)]
         if extra:
@@ -1131,8 +1182,54 @@ def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, 
         )
 
 
+def _resolve_tables(data: dict[str, Any], source: str, path: Path | None) -> tuple[dict[str, Any], list[str]]:
+    """The document with ``[geometry] joints_csv`` and a ``[workspace] trajectory`` file read
+    into it (paths relative to the problem file's folder), and the files read."""
+    geometry, workspace = data.get("geometry"), data.get("workspace")
+    wants_joints = isinstance(geometry, dict) and "joints_csv" in geometry
+    wants_path = isinstance(workspace, dict) and isinstance(workspace.get("trajectory"), str)
+    if not (wants_joints or wants_path):
+        return data, []
+    folder = path.parent if path is not None else Path.cwd()
+    resolved = copy.deepcopy(data)
+    used: list[str] = []
+    if wants_joints:
+        g = resolved["geometry"]
+        name = g.pop("joints_csv")
+        where = f"{source}: [geometry] joints_csv"
+        if not isinstance(name, str) or not name:
+            raise ProblemFileError(f"{where} = {name!r}: give the CSV file's name, e.g. \"joints.csv\"")
+        clash = [k for k in ("base_points", "platform_points", "family") if k in g]
+        if clash:
+            raise ProblemFileError(f"{where} and {', '.join(clash)} are both given: give the joints one way")
+        try:
+            g.update(read_joints_csv(folder / name))
+        except ProblemFileError as exc:
+            raise ProblemFileError(f"{where} = {name!r}: {exc}") from None
+        used.append(name)
+    if wants_path:
+        w = resolved["workspace"]
+        name = w["trajectory"]
+        try:
+            w["trajectory"] = read_trajectory_csv(folder / name)
+        except ProblemFileError as exc:
+            raise ProblemFileError(f"{source}: [workspace] trajectory = {name!r}: {exc}") from None
+        used.append(name)
+    return resolved, used
+
+
 def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "", path: Path | None = None) -> Problem:
-    """Build a :class:`Problem` from a parsed TOML document; errors name ``source``."""
+    """Build a :class:`Problem` from a parsed TOML document; errors name ``source``.
+
+    ``[geometry] joints_csv`` and a ``[workspace] trajectory`` file name are read (relative
+    to ``path``'s folder) into the document; the problem's ``text`` and ``data`` are then
+    that self-contained document, so a run's copy of the file needs nothing beside it.
+    """
+    data, used = _resolve_tables(data, source, path) if isinstance(data, dict) else (data, [])
+    if used:
+        import tomli_w
+
+        text = f"# {source}, with {', '.join(used)} read into it by stewart-opt\n" + tomli_w.dumps(data)
     top = _Section(data, "", source)
     top.check_keys(_TOP)
     for required in ("geometry", "body", "legs"):

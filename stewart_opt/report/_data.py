@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, jsonable
-from ..analysis._analyze import analyze_pose, feasible_poses, slowest_decay_rate
+from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses, slowest_decay_rate
 from ..analysis._criteria import equivalent_margin, frequencies_over
 from ..analysis._criterion import Criterion
 from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
@@ -137,6 +137,12 @@ class DesignFigures(Result):
     participation : ModalParticipation or None
         Effective modal masses (about the centre of mass) and the legs' strain-energy
         shares at the home pose.
+    trajectory_times : (T,) ndarray or None
+        Along a ``[workspace] trajectory``: the instants within the limits, s, and at each
+    trajectory_frequency_hz : (T,) ndarray or None
+        the lowest frequency, Hz, and
+    trajectory_margin : (T,) ndarray or None
+        the margin (``4 (1/s*^2 - 1)`` when D is not ``xi K``).
     """
 
     xi: float
@@ -173,6 +179,9 @@ class DesignFigures(Result):
     bode: FrequencyResponse | None = None
     bode_measures: FrequencyMeasures | None = None
     participation: ModalParticipation | None = None
+    trajectory_times: NDArray[np.float64] | None = None
+    trajectory_frequency_hz: NDArray[np.float64] | None = None
+    trajectory_margin: NDArray[np.float64] | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -706,7 +715,21 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         bode=bode,
         bode_measures=bode_measures,
         participation=analyze_pose(_platform(problem, design), home).participation,
+        **_along_trajectory(problem, design, full),
     )
+
+
+def _along_trajectory(problem: Problem, design: Design, full: Workspace) -> dict[str, Any]:
+    """The lowest frequency and the margin at every instant of a trajectory (nothing for a box)."""
+    if full.times is None:
+        return {}
+    ws = analyze_workspace(_platform(problem, design), full, problem.limits)
+    assert ws.times is not None
+    return {
+        "trajectory_times": ws.times,
+        "trajectory_frequency_hz": ws.mu[:, 0] / (2 * np.pi),
+        "trajectory_margin": ws.margins,
+    }
 
 
 #: Frequencies of a design's Bode figure (the [analysis] count, at most this).

@@ -214,6 +214,8 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
     out.append(_impulse_figure(plt, f, title, prefix))
     if f.bode is not None:
         out.append(_bode_figure(plt, f, title, prefix))
+    if f.trajectory_times is not None:
+        out.append(_trajectory_figure(plt, f, title, prefix))
     return out
 
 
@@ -459,4 +461,38 @@ def _bode_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure
         "Largest singular values over frequency: transmissibility of rigid floor motion to the platform (rotations "
         f"weighed by {r.length_scale:.3g} m; 1 is no isolation), and displacement per force at the point. Grey "
         "lines: natural frequencies at home.",
+    )
+
+
+def _trajectory_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figure:
+    """Draw the lowest frequency and the margin along the trajectory.
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>trajectory.png``: two panels against time, the worst instant marked.
+    """
+    t, fr, margin = f.trajectory_times, f.trajectory_frequency_hz, f.trajectory_margin
+    assert t is not None and fr is not None
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7.5, 5.5), sharex=True, layout="constrained")
+    top.plot(t, fr)
+    top.set_ylabel("lowest frequency (Hz)")
+    worst = int(np.argmin(fr))
+    if margin is not None:
+        bottom.plot(t, margin)
+        bottom.axhline(0.0, color="0.5", linewidth=0.8)
+        worst = int(np.argmin(margin))
+        bottom.plot([t[worst]], [margin[worst]], "o", color="C3", label=f"worst instant, t = {t[worst]:.3g} s")
+        bottom.legend(fontsize=8)
+    bottom.set_ylabel("over-damping margin (1)")
+    bottom.set_xlabel("time along the trajectory (s)")
+    top.set_title(f"{title}: along the trajectory")
+    low = float(np.min(margin)) if margin is not None else float("nan")
+    return _save(
+        plt,
+        fig,
+        prefix + "trajectory.png",
+        f"Lowest natural frequency and over-damping margin of {title} along the trajectory, "
+        f"{t[0]:.3g} to {t[-1]:.3g} s: lowest margin {low:.3g} at t = {t[worst]:.3g} s",
+        "The margin is positive where no mode rings after a knock; instants outside the limits are left out.",
     )

@@ -108,6 +108,9 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
         parts.append("<h3>Frequency response</h3>")
         parts.append(_bode_table(f))
         parts.append(_design_img(figures, d, "bode"))
+    if f.trajectory_times is not None:
+        parts.append("<h3>Along the trajectory</h3>")
+        parts.append(_design_img(figures, d, "trajectory"))
     parts.append("</section>")
     return "".join(parts)
 

@@ -1,0 +1,194 @@
+"""Tables a problem file may point at: joint coordinates from CAD, and trajectories.
+
+Both are CSV with a header row whose column names carry their units, ``base_x (mm)``,
+``base_x [mm]`` or ``base_x_mm``; blank lines and lines starting with ``#`` are skipped.
+Every error is a :class:`~stewart_opt.errors.ProblemFileError` naming the file, the line
+and the fix.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+from ..errors import ProblemFileError
+
+__all__ = ["read_joints_csv", "read_trajectory_csv", "LENGTH_UNITS", "ANGLE_UNITS", "MAX_TABLE_BYTES"]
+
+#: Length units a column may carry, in metres.
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "µm": 1e-6, "in": 0.0254}
+#: Angle units, in degrees.
+ANGLE_UNITS = {"deg": 1.0, "rad": 180.0 / math.pi}
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+#: The largest table read: a trajectory of a million rows is ~100 MB.
+MAX_TABLE_BYTES = 256 * 2**20
+_JOINT_COLUMNS = tuple(f"{side}_{axis}" for side in ("base", "platform") for axis in "xyz")
+_NAME = re.compile(
+    r"^\s*([A-Za-z_][A-Za-z0-9_]*?)\s*(?:[\[(]\s*([^\])]+?)\s*[\])]|_(m|mm|cm|um|µm|in|deg|rad|s|ms))?\s*$"
+)
+
+
+def _read(path: Path, what: str) -> list[tuple[int, list[str]]]:
+    """The file's non-blank, non-comment rows with their line numbers."""
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise ProblemFileError(f"{path}: the {what} file cannot be read ({exc.strerror}): check the path") from None
+    if not path.is_file():
+        raise ProblemFileError(f"{path}: the {what} file is not a regular file: give a CSV file")
+    if size > MAX_TABLE_BYTES:
+        raise ProblemFileError(
+            f"{path}: {size:,} bytes is no {what} table (at most {MAX_TABLE_BYTES:,}): check the path"
+        )
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProblemFileError(
+            f"{path}: the {what} file is not readable UTF-8 text ({exc}): export it as CSV"
+        ) from None
+    rows = []
+    for n, row in enumerate(csv.reader(io.StringIO(text)), start=1):
+        if not row or all(not c.strip() for c in row) or row[0].lstrip().startswith("#"):
+            continue
+        rows.append((n, [c.strip() for c in row]))
+    if not rows:
+        raise ProblemFileError(f"{path}: the {what} file is empty: give a header row and the data")
+    return rows
+
+
+def _header(path: Path, line: int, cells: list[str]) -> list[tuple[str, str | None]]:
+    out = []
+    for cell in cells:
+        m = _NAME.match(cell)
+        if m is None:
+            raise ProblemFileError(
+                f"{path}:{line}: column {cell!r} is not a name with a unit, e.g. 'base_x (mm)' or 'time (s)'"
+            )
+        out.append((m.group(1).lower(), m.group(2) or m.group(3)))
+    names = [n for n, _ in out]
+    for name in names:
+        if names.count(name) > 1:
+            raise ProblemFileError(f"{path}:{line}: column {name!r} appears twice: keep one")
+    return out
+
+
+def _factor(path: Path, line: int, name: str, unit: str | None, units: dict[str, float], kind: str) -> float:
+    if unit is None:
+        raise ProblemFileError(
+            f"{path}:{line}: column {name!r} has no unit: write it in the header, e.g. '{name} "
+            f"({next(iter(units))})' ({kind}: {', '.join(units)})"
+        )
+    if unit not in units:
+        raise ProblemFileError(f"{path}:{line}: column {name!r} is in {unit!r}: give {kind} in {', '.join(units)}")
+    return units[unit]
+
+
+def _number(path: Path, line: int, name: str, cell: str) -> float:
+    try:
+        value = float(cell)
+    except ValueError:
+        raise ProblemFileError(f"{path}:{line}: {name} = {cell!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ProblemFileError(f"{path}:{line}: {name} = {cell!r}: every entry must be a finite number")
+    return value
+
+
+def read_joints_csv(path: Path) -> dict[str, Any]:
+    """``base_points`` and ``platform_points`` (m) from a CSV of six joints, one row per leg.
+
+    Columns ``base_x``, ``base_y``, ``base_z`` (world frame) and ``platform_x``,
+    ``platform_y``, ``platform_z`` (platform frame), each with its unit, and optionally
+    ``leg`` (1 to 6, or 0 to 5, each once), which orders the rows.
+    """
+    rows = _read(path, "joints")
+    (line, cells), data = rows[0], rows[1:]
+    header = _header(path, line, cells)
+    names = [n for n, _ in header]
+    missing = [c for c in _JOINT_COLUMNS if c not in names]
+    if missing:
+        raise ProblemFileError(
+            f"{path}:{line}: missing column(s) {', '.join(missing)}: the header needs "
+            f"{', '.join(c + ' (mm)' for c in _JOINT_COLUMNS)} (and optionally leg)"
+        )
+    unknown = [n for n in names if n not in (*_JOINT_COLUMNS, "leg")]
+    if unknown:
+        raise ProblemFileError(f"{path}:{line}: unknown column(s) {', '.join(unknown)}: give only the joints and leg")
+    factors = {n: _factor(path, line, n, u, LENGTH_UNITS, "lengths") for n, u in header if n != "leg"}
+    if len(data) != 6:
+        raise ProblemFileError(f"{path}: {len(data)} joint rows: a Stewart platform has six legs, one row each")
+    legs: list[int] = []
+    points = []
+    for n, row in data:
+        if len(row) != len(header):
+            raise ProblemFileError(f"{path}:{n}: {len(row)} entries, but the header has {len(header)} columns")
+        values = dict(zip(names, row, strict=True))
+        if "leg" in values:
+            try:
+                legs.append(int(values["leg"]))
+            except ValueError:
+                raise ProblemFileError(f"{path}:{n}: leg = {values['leg']!r} is not a whole number") from None
+        points.append([_number(path, n, c, values[c]) * factors[c] for c in _JOINT_COLUMNS])
+    if legs:
+        base = 1 if min(legs) == 1 else 0
+        if sorted(legs) != list(range(base, base + 6)):
+            raise ProblemFileError(f"{path}: leg numbers {legs}: give each of 1 to 6 (or 0 to 5) once")
+        points = [p for _, p in sorted(zip(legs, points, strict=True))]
+    for i in range(6):
+        for j in range(i):
+            if points[i] == points[j]:
+                raise ProblemFileError(
+                    f"{path}: legs {j + 1} and {i + 1} have the same base and platform joints (a duplicated row): "
+                    "each leg needs its own line"
+                )
+    return {"base_points": [p[:3] for p in points], "platform_points": [p[3:] for p in points]}
+
+
+def read_trajectory_csv(path: Path) -> list[dict[str, Any]]:
+    """Waypoints ``{time, position, rpy_deg}`` (or ``quaternion``) from a CSV, one row per instant.
+
+    Columns ``time`` (s or ms), ``x``, ``y``, ``z`` (a length unit, world frame), and the
+    orientation as ``roll``, ``pitch``, ``yaw`` (deg or rad) or ``qw``, ``qx``, ``qy``,
+    ``qz`` (no unit).
+    """
+    rows = _read(path, "trajectory")
+    (line, cells), data = rows[0], rows[1:]
+    header = _header(path, line, cells)
+    names = [n for n, _ in header]
+    units = dict(header)
+    need = ["time", "x", "y", "z"]
+    quaternion = all(q in names for q in ("qw", "qx", "qy", "qz"))
+    need += ["qw", "qx", "qy", "qz"] if quaternion else ["roll", "pitch", "yaw"]
+    missing = [c for c in need if c not in names]
+    if missing:
+        raise ProblemFileError(
+            f"{path}:{line}: missing column(s) {', '.join(missing)}: give time (s), x, y, z (m or mm) and roll, "
+            "pitch, yaw (deg) or qw, qx, qy, qz"
+        )
+    unknown = [n for n in names if n not in need]
+    if unknown:
+        raise ProblemFileError(f"{path}:{line}: unknown column(s) {', '.join(unknown)}: give only {', '.join(need)}")
+    ft = _factor(path, line, "time", units["time"], TIME_UNITS, "times")
+    fl = {c: _factor(path, line, c, units[c], LENGTH_UNITS, "lengths") for c in "xyz"}
+    fa = (
+        {}
+        if quaternion
+        else {c: _factor(path, line, c, units[c], ANGLE_UNITS, "angles") for c in ("roll", "pitch", "yaw")}
+    )
+    if not data:
+        raise ProblemFileError(f"{path}: no rows after the header: give one row per instant")
+    out = []
+    for n, row in data:
+        if len(row) != len(header):
+            raise ProblemFileError(f"{path}:{n}: {len(row)} entries, but the header has {len(header)} columns")
+        v = {c: _number(path, n, c, cell) for c, cell in zip(names, row, strict=True)}
+        point: dict[str, Any] = {"time": v["time"] * ft, "position": [v[c] * fl[c] for c in "xyz"]}
+        if quaternion:
+            point["quaternion"] = [v["qw"], v["qx"], v["qy"], v["qz"]]
+        else:
+            point["rpy_deg"] = [v[c] * fa[c] for c in ("roll", "pitch", "yaw")]
+        out.append(point)
+    return out
