@@ -472,6 +472,20 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
                 values = ", ".join(f"{n} = {v:.6g} {u}" for n, v, u in zip(names, d["values"], s["units"], strict=True))
                 lines.append(f"  trial {d['trial']:>5}: {values}{knee}")
             lines.append("knee parameters: " + ", ".join(f"{k} = {v:.6g}" for k, v in s["knee_params"].items()))
+            ends = s.get("front_ends") or []
+            if ends:
+                lines.append(
+                    "front ends, each objective alone: "
+                    + ", ".join(
+                        f"{e['objective']} = {e['best']:.6g} ({e['trials']} trials)"
+                        for e in ends
+                        if e["best"] is not None
+                    )
+                )
+            hv = s.get("hypervolume")
+            if hv is not None:
+                ref = ", ".join(f"{x:.6g}" for x in hv["reference_point"])
+                lines.append(f"hypervolume {hv['value']:.6g} (reference point {ref}: {hv['reference']})")
             lines.extend(_outer_front_lines(s))
         elif result.design is not None:
             lines.append(f"best {s['objective']} = {s['best']:.6g} {s['unit']} (trial {s['best_trial']})")

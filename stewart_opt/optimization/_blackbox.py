@@ -36,7 +36,7 @@ from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
-from ._pareto import knee_point, non_dominated
+from ._pareto import hypervolume, knee_point, non_dominated
 from ._runs import WRITE_FAILURES, _write, check_name, run_folder, write_error
 from ._storage import check_storage_url, open_storage, redact, redact_url
 
@@ -366,18 +366,80 @@ def blackbox_search(
     try:
         study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)
         _write(run_dir / "problem.toml", problem.text)
-        session = _Session(study, objective, settings, progress, stop, timeout)
+        # the ends come on top of the front's own trials: taken from them, they thin its middle
+        ends_trials = _ends_budget(settings) if plan.search and storage is None else 0
+        main = settings
+        session = _Session(study, objective, main, progress, stop, timeout)
         with warnings.catch_warnings():
             # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
             warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-            _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
-        return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
+            _planned(study, objective, main, space, plan, session, session.over, lambda: session.done)
+        if ends_trials and not session.over():
+            ends = _front_ends(problem, objective, settings, run_dir, session, stop, ends_trials)
+            plan = dataclasses.replace(plan, details={**plan.details, "front_ends": ends})
+        return _conclude(problem, objective, main, study, run_dir, session, plan, started)
     except WriteError:
         raise
     except OSError as exc:  # a journal append that failed: the trials told before it are in the journal
         if exc.errno not in WRITE_FAILURES:
             raise
         raise write_error(run_dir / "study.journal" if storage is None else redact_url(storage), exc) from None
+
+
+#: Trials a multi-objective run adds, as a share of its own, to optimise each objective alone
+#: (split evenly between them, with the single-objective search: TPE and Nelder-Mead polish,
+#: started from the front's best design in that objective), so the front reaches its ends;
+#: runs of fewer than ENDS_MIN_TRIALS trials have none.
+ENDS_SHARE = 0.5
+ENDS_MIN_TRIALS = 40
+
+
+def _ends_budget(settings: OptimizeSettings) -> int:
+    """Trials of a run's front ends, in all (0 for a single objective or a short run)."""
+    if not settings.multi or settings.trials < ENDS_MIN_TRIALS:
+        return 0
+    return len(settings.names) * int(ENDS_SHARE * settings.trials / len(settings.names))
+
+
+def _front_ends(
+    problem: Problem,
+    objective: DesignObjective,
+    settings: OptimizeSettings,
+    run_dir: Path,
+    session: _Session,
+    stop: Callable[[], bool] | None,
+    budget: int,
+) -> list[dict[str, Any]]:
+    """Optimise each objective alone (a run of its own under ``run_dir/ends``, started from the
+    front's best design in it) and evaluate its optimum in the front's study, so the front
+    reaches its ends."""
+    out: list[dict[str, Any]] = []
+    each = budget // len(settings.names)
+    front, _ = pareto_front(session.study.get_trials(deepcopy=False), objective)
+    for k, name in enumerate(settings.names):
+        if session.over():
+            break
+        alone = dataclasses.replace(
+            settings, objectives=(), objective=name, sampler="auto", polish=True, trials=each, xi_cost=0.0
+        )
+        sign = 1.0 if objective.measures[k].sense == "max" else -1.0
+        seed = max(front, key=lambda t: sign * t.values[k]) if front else None
+        starts = () if seed is None else (dict(seed.params),)
+        with warnings.catch_warnings():  # its notes are about a stage of this run, not a run to act on
+            warnings.simplefilter("ignore", StewartOptWarning)
+            result = blackbox_search(
+                dataclasses.replace(problem, optimize=alone),
+                results_dir=run_dir / "ends",
+                run_id=name,
+                stop=stop,
+                plan=RunPlan(start_points=starts, search=True),
+            )
+        entry = {"objective": name, "trials": each, "best": result.fun, "params": dict(result.x)}
+        entry["run_dir"] = str(result.run_dir.relative_to(run_dir)) if result.run_dir is not None else None
+        if result.x and not session.over():
+            session(dict(result.x), "front-end")
+        out.append(entry)
+    return out
 
 
 def _conclude(
@@ -1024,6 +1086,17 @@ def _front_entries(
         }
         for t in front
     ]
+    feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    senses = [m.sense for m in objective.measures]
+    if feasible:
+        f = np.asarray(feasible, dtype=float)
+        # the worst feasible value of each objective over the run: every front design counts
+        reference = np.where(np.array(senses) == "min", f.max(axis=0), f.min(axis=0))
+        summary["hypervolume"] = {
+            "value": hypervolume(np.asarray([t.values for t in front], dtype=float), reference, senses),
+            "reference_point": reference.tolist(),
+            "reference": "the worst feasible value of each objective over the run's trials",
+        }
     summary["knee_trial"] = knee.number
     summary["knee_params"] = dict(knee.params)
     summary["knee_measures"] = knee.user_attrs.get("measures", {})

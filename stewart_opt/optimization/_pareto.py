@@ -13,7 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import NonFiniteError, OptionError, ShapeError
 
-__all__ = ["non_dominated", "knee_point", "to_minimisation"]
+__all__ = ["non_dominated", "knee_point", "to_minimisation", "hypervolume"]
 
 #: Rows compared at once by :func:`non_dominated`: bounds its memory to about
 #: ``_CHUNK * n * m`` booleans.
@@ -118,3 +118,37 @@ def knee_point(values: ArrayLike, senses: Sequence[str] | None = None) -> int:
             c = solved
     distance = (1.0 - g @ c) / np.linalg.norm(c)
     return int(np.argmax(distance))
+
+
+def hypervolume(values: ArrayLike, reference: ArrayLike, senses: Sequence[str] | None = None) -> float:
+    """The volume the designs dominate up to a reference point (larger is a better front).
+
+    Parameters
+    ----------
+    values : (n, m) array_like
+        Objective values, finite; minimised unless ``senses`` says otherwise.
+    reference : (m,) array_like
+        The reference point, in the objectives' own units and senses: no better than any
+        design in every objective (designs beyond it add nothing).
+    senses : sequence of {"min", "max"}, optional
+
+    Returns
+    -------
+    float
+        In the product of the objectives' units. Two objectives: an exact sweep; more:
+        Optuna's exact algorithm.
+    """
+    f = to_minimisation(values, senses)
+    r = to_minimisation(np.asarray(reference, dtype=float)[None, :], senses)[0]
+    f = f[np.all(f < r, axis=1)]
+    if len(f) == 0:
+        return 0.0
+    if f.shape[1] == 2:
+        f = f[non_dominated(f)]
+        f = f[np.argsort(f[:, 0])]
+        # the staircase: each point adds the strip between it and the next worse second value
+        upper = np.concatenate([[r[1]], f[:-1, 1]])
+        return float(np.sum((r[0] - f[:, 0]) * (upper - f[:, 1])))
+    from optuna._hypervolume import compute_hypervolume
+
+    return float(compute_hypervolume(f, r))
