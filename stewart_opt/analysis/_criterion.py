@@ -2,7 +2,7 @@
 
 With ``D = xi K`` (one ratio ``delta_i / k_i`` and the paper's model) the paper's test
 ``xi^2 K - 4N > 0`` decides, through the lowest frequency and its compiled fast path. With
-any other damping (unequal ratios, actuators, joint friction, a static load) Duffin's test
+any other damping (unequal ratios, actuators, joint friction, a static load, flexure joints) Duffin's test
 decides, through the least factor ``s*`` on the legs' damping. Every caller that needs to
 know which one applies asks :class:`Criterion`; nothing else decides.
 """
@@ -115,10 +115,10 @@ class Criterion:
 
     @property
     def constant_stiffness(self) -> bool:
-        """Whether K is the springs' own (no actuator, no load): the compiled frequency kernels
-        apply; joint friction changes D only."""
+        """Whether K is the springs' own (no actuator, load or flexure joints): the compiled
+        frequency kernels apply; joint friction changes D only."""
         ext = self.platform.extensions
-        return ext is None or (ext.actuator is None and ext.load is None)
+        return ext is None or (ext.actuator is None and ext.load is None and ext.joints is None)
 
     @property
     def xi(self) -> float | None:

@@ -21,6 +21,7 @@ from ._geometry import (
     semi_regular,
 )
 from ._matrices import (
+    FlexureJoints,
     JointFriction,
     Legs,
     LoadStiffness,
@@ -31,6 +32,7 @@ from ._matrices import (
     StrutInertia,
     assemble,
     damping_matrix,
+    flexure_matrices,
     inertia_matrix,
     is_proportional,
     joint_friction_matrix,
@@ -96,6 +98,8 @@ __all__ = [
     "LoadStiffness",
     "load_stiffness",
     "JointFriction",
+    "FlexureJoints",
+    "flexure_matrices",
     "StaticLoad",
     "ModelExtensions",
     "is_proportional",
