@@ -41,8 +41,10 @@ __all__ = [
     "slowest_decay_rate",
 ]
 
-#: How ``Platform.model`` names a static load (``ModelExtensions.describe``).
+#: How ``Platform.model`` names a static load and flexure joints (``ModelExtensions.describe``):
+#: the parts of K beyond the legs' springs.
 _LOAD = "static load"
+_JOINTS = "flexure joints"
 
 
 @dataclass(frozen=True, eq=False)
@@ -180,9 +182,11 @@ class PoseAnalysis(Result):
             "effective_mass_fraction": p.effective_mass_fraction.tolist(),
             "direction_totals": p.direction_totals.tolist(),
             "leg_energy_share": p.leg_energy_share.tolist(),
-            # Only a static load puts a part of K outside the legs' springs; without one
-            # the remainder is rounding.
-            "load_energy_share": p.load_energy_share.tolist() if _LOAD in self.model else None,
+            # Only a static load and flexure joints put a part of K outside the legs' springs;
+            # without them the remainder is rounding. The key keeps its first name.
+            "load_energy_share": (
+                p.load_energy_share.tolist() if _LOAD in self.model or _JOINTS in self.model else None
+            ),
         }
 
 

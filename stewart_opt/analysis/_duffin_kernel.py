@@ -6,9 +6,10 @@ A pose is over-damped at factor ``s`` on the legs' dampers iff, for some ``lambd
 
 (Duffin's ``lambda^2 N - lambda D + K < 0`` divided by ``lambda``). One Cholesky
 factorisation of ``M`` at a good ``lambda`` therefore proves ``s*(pose) < s``. The kernel
-builds the three parts of ``M`` — the damping ``s D_legs + D_fixed`` (leg dampers and
-joint friction), the stiffness ``K`` (the springs' or the actuators' ``k(L)`` and the
-geometric stiffness of a static load) and the inertia ``N`` (the body's and the struts')
+builds the three parts of ``M`` — the damping ``s D_legs + D_fixed`` (leg dampers, joint
+friction and the flexure joints' dampers), the stiffness ``K`` (the springs' or the
+actuators' ``k(L)``, the geometric stiffness of a static load and the flexure joints') and
+the inertia ``N`` (the body's and the struts')
 — per pose in the body frame at the centre of mass, as the paper's kernels do; a change
 of frame is a congruence, which keeps definiteness. It answers only *which poses it
 cannot certify*: every number a user sees comes from the numpy path, on those poses.
@@ -43,6 +44,7 @@ def _py_uncertified(
     friction: NDArray[np.float64],
     load: NDArray[np.float64],
     struts: NDArray[np.float64],
+    flexure: NDArray[np.float64],
     options: NDArray[np.bool_],
     s: float,
     lams: NDArray[np.float64],
@@ -52,15 +54,19 @@ def _py_uncertified(
 ) -> int:
     """Flag the poses where ``M(lambda)`` is positive definite at none of ``lams``; count them.
 
-    ``options``: has actuator, friction, load, struts. ``actuator``: cap area, rod area,
-    travel, cap and rod dead volumes, retracted length, cap and rod moduli (Pa).
-    ``friction``: ``(2, 6)`` base and platform coefficients. ``load``: gravity (3), force
-    (3), force point (3, platform frame). ``struts``: ``(6, 6)`` as in ``_kernels._py_scan``.
+    ``options``: has actuator, friction, load, struts, flexure joints. ``actuator``: cap
+    area, rod area, travel, cap and rod dead volumes, retracted length, cap and rod moduli
+    (Pa). ``friction``: ``(2, 6)`` base and platform coefficients. ``load``: gravity (3),
+    force (3), force point (3, platform frame). ``struts``: ``(6, 6)`` as in
+    ``_kernels._py_scan``. ``flexure``: ``(6, 6)``, per leg the base and platform bending
+    stiffness, the torsion in series, the base and platform bending damping and the
+    torsion damping (``model.flexure_matrices``).
     Path for any model; :func:`uncertified` takes the paper's kernels where the legs alone
     make K and D. A pose the model cannot be built at (a leg of zero length or out of its cylinder's
     travel, a singular pose under load) is flagged: the numpy path says what is wrong.
     """
     has_actuator, has_friction, has_load, has_struts = options[0], options[1], options[2], options[3]
+    has_flexure = options[4]
     S = np.empty((6, 6))
     Kt = np.empty((6, 6))
     Nt = np.empty((6, 6))
@@ -139,7 +145,7 @@ def _py_uncertified(
                     break
                 kl = actuator[6] * actuator[0] ** 2 / V1 + actuator[7] * actuator[1] ** 2 / V2
             kk[leg] = kl
-            if has_friction:
+            if has_friction or has_flexure:
                 # G = [u]x [-[b]x, I] / L: the leg's angular velocity per unit twist (3 x 6)
                 for j in range(3):
                     # column j of -[b]x is -(b x e_j) = e_j x b
@@ -158,6 +164,7 @@ def _py_uncertified(
                 for i in range(3):
                     for j in range(6):
                         H[i, j] = (1.0 if j == i else 0.0) - G[i, j]
+            if has_friction:
                 cb = friction[0, leg]
                 cp = friction[1, leg]
                 for i in range(6):
@@ -165,6 +172,20 @@ def _py_uncertified(
                         S[i, j] += cb * (G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]) + cp * (
                             H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
                         )
+            if has_flexure:
+                # the platform flexure bends by (P E - G) s = (E - G) s - u u^T E s: H less its spin
+                for i in range(3):
+                    for j in range(3):
+                        H[i, j] -= U[leg, i] * U[leg, j]
+                for i in range(6):
+                    ui = U[leg, i] if i < 3 else 0.0
+                    for j in range(i, 6):
+                        uj = U[leg, j] if j < 3 else 0.0
+                        gg = G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]
+                        hh = H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
+                        tt = ui * uj
+                        Kt[i, j] += flexure[0, leg] * gg + flexure[1, leg] * hh + flexure[2, leg] * tt
+                        S[i, j] += flexure[3, leg] * gg + flexure[4, leg] * hh + flexure[5, leg] * tt
             if has_struts:
                 _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
         if has_load and not bad:
@@ -198,7 +219,8 @@ def _py_uncertified(
         for q in range(lams.shape[0]):
             lam = lams[q]
             inv_lam = 1.0 / lam
-            # S holds the joint friction, Kt the load's geometric stiffness: both beside the legs'
+            # S holds the joint friction and the flexures' dampers, Kt the load's geometric stiffness
+            # and the flexures' springs: all beside the legs'
             for i in range(6):
                 for j in range(i, 6):
                     M[i, j] = S[i, j] - lam * Nt[i, j] - inv_lam * Kt[i, j]
@@ -369,7 +391,8 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
     friction = np.zeros((2, 6))
     load = np.zeros(9)
     struts = np.zeros((6, 6))
-    options = np.zeros(4, dtype=np.bool_)
+    flexure = np.zeros((6, 6))
+    options = np.zeros(5, dtype=np.bool_)
     if ext is not None and ext.actuator is not None:
         act = ext.actuator
         if hasattr(act, "bulk_modulus"):
@@ -396,6 +419,17 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
         st = platform.struts
         struts[:] = [st.cylinder_mass, st.cylinder_com, st.cylinder_inertia, st.rod_mass, st.rod_com, st.rod_inertia]
         options[3] = True
+    if ext is not None and ext.joints is not None:
+        j = ext.joints
+        flexure[:] = [
+            j.base_bending,
+            j.platform_bending,
+            j.torsion,
+            j.base_bending_damping,
+            j.platform_bending_damping,
+            j.torsion_damping,
+        ]
+        options[4] = bool(np.any(flexure > 0))  # free joints add nothing
     return (
         np.ascontiguousarray(g.base_points),
         np.ascontiguousarray(g.platform_points),
@@ -408,6 +442,7 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
         friction,
         load,
         struts,
+        flexure,
         options,
         (COINCIDENT_RTOL * g.scale) ** 2,
     )
@@ -420,9 +455,9 @@ def uncertified(
 
     Every other pose has ``s*(pose) < s`` (proved by a Cholesky factorisation). ``positions``
     ``(P, 3)`` and ``rotations`` ``(P, 3, 3)`` are a checked batch's (``Poses.position``,
-    ``Poses.rotation``). Where the legs alone make K and D (no actuator, load or joint
-    friction) ``M`` is ``sum_i (s delta_i - k_i / lambda) w_i w_i^T - lambda N``: the paper's
-    kernels test it, with those coefficients for the stiffnesses and ``lambda`` for the bound
+    ``Poses.rotation``). Where the legs alone make K and D (no actuator, load, joint friction
+    or flexure joints) ``M`` is ``sum_i (s delta_i - k_i / lambda) w_i w_i^T - lambda N``: the
+    paper's kernels test it, with those coefficients for the stiffnesses and ``lambda`` for the bound
     (M positive definite there needs the lines to span, so K is positive definite too).
     """
     return uncertified_and_broken(platform, positions, rotations, s, lams)[0]
@@ -434,16 +469,16 @@ def uncertified_and_broken(
     """:func:`uncertified`, and among those the poses where the model cannot be built or K is
     not positive definite (the numpy path raises there, naming what is wrong)."""
     args = _arguments(platform)
-    a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, options, tiny2 = args
+    a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, flexure, options, tiny2 = args
     positions = np.ascontiguousarray(positions, dtype=float)
     rotations = np.ascontiguousarray(rotations, dtype=float)
     lams = np.atleast_1d(np.asarray(lams, dtype=float))
     flags = np.zeros(len(positions), dtype=np.bool_)
     broken = np.zeros(len(positions), dtype=np.bool_)
-    if options[0] or options[1] or options[2]:
+    if options[0] or options[1] or options[2] or options[4]:
         _uncertified(
-            a, b, k, delta, c, inertia, mass, positions, rotations, actuator, friction, load, struts, options,
-            float(s), lams, flags, broken, float(tiny2),
+            a, b, k, delta, c, inertia, mass, positions, rotations, actuator, friction, load, struts, flexure,
+            options, float(s), lams, flags, broken, float(tiny2),
         )  # fmt: skip
         return np.flatnonzero(flags), np.flatnonzero(broken)
     todo = np.arange(len(positions))

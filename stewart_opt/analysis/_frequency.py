@@ -22,7 +22,7 @@ from .._results import Result
 from .._validate import MAX_FREQUENCIES, as_float_array, real_number, require
 from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import MAX_COORDINATE, Geometry, platform_joints
-from ..model._matrices import ModelMatrices, load_stiffness, skew, stiffness_matrix
+from ..model._matrices import ModelMatrices, flexure_matrices, load_stiffness, skew, stiffness_matrix
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ._modal import harmonic_screws, natural_frequencies
@@ -167,14 +167,16 @@ def base_coupling(platform: Platform, poses: Poses, model: ModelMatrices | None 
     platform obeys ``N z'' + D (z' - y') + K z = K_c y + ... - N_c y''``; so
     ``T = Z (K_c + i omega D + omega^2 N_c)``.
 
-    - Springs and dampers between the bodies, and the joint friction (each joint's
-      torque follows the relative angular velocity of its two bodies, which a common
-      rigid motion leaves at zero): ``K_c = K``, damping coupling ``D``.
+    - Springs and dampers between the bodies, the joint friction and the flexure joints
+      (each joint's torque follows the relative rotation or angular velocity of its two
+      bodies, which a common rigid motion leaves at zero): ``K_c = K``, damping coupling
+      ``D``.
     - A static load: the preloaded legs turn with the base, the load does not, so
       ``K_c = K_springs - sum_i t_i J_b,i^T P_i J_a,i / L_i`` (``t_i`` the preloads,
       ``J_a = [-[a]x, I]`` and ``J_b = [-[b]x, I]`` the joints' velocity maps,
-      ``P_i = I - u_i u_i^T``): the mixed second derivative of the legs' potential.
-      ``T(0)`` is then not the identity: tilting a loaded machine moves its platform.
+      ``P_i = I - u_i u_i^T``): the mixed second derivative of the legs' potential; the
+      flexures' ``K_flex`` is added to it whole (they are not preloaded). ``T(0)`` is then
+      not the identity: tilting a loaded machine moves its platform.
     - Strut inertia: the cylinder turns about the moving base joint, so
       ``N_c = sum_i J_b,i^T M_ba,i J_a,i`` with ``M_ba = [m1 c1 (1 - c1) + m2 c2 (1 - c2)
       - (J1 + J2) / L^2] P``, ``c1 = r1 / L``, ``c2 = r2 / L`` (from the legs' kinetic
@@ -199,6 +201,8 @@ def base_coupling(platform: Platform, poses: Poses, model: ModelMatrices | None 
         t = load_stiffness(geometry, platform.body, poses, load.gravity, load.force, load.force_point).forces
         cross = np.swapaxes(Jb, -1, -2) @ proj @ Ja / L[..., None, None]
         Kc = stiffness_matrix(m.lines, k) - np.einsum("pl,plij->pij", t, cross)
+        if ext.joints is not None:  # between the bodies, at rest: they couple through themselves
+            Kc = Kc + flexure_matrices(geometry, poses, ext.joints)[0]
     Nc = np.zeros_like(m.K)
     s = platform.struts
     if s is not None:
@@ -426,6 +430,8 @@ def transmissibility_scope(platform: Platform) -> str:
     ext = platform.extensions
     if ext is not None and ext.friction is not None:
         parts.append("joint friction (relative to each joint's two bodies)")
+    if ext is not None and ext.joints is not None:
+        parts.append("flexure joints (bending and torsion relative to each joint's two bodies)")
     if ext is not None and ext.load is not None:
         parts.append("the static load (the preloaded legs turn with the base, the load does not: T(0) is not I)")
     if platform.struts is not None:

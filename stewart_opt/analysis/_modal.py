@@ -575,8 +575,10 @@ class ModalParticipation(Result):
         mode ``j``'s strain energy stored in leg ``i``'s spring, unitless.
     load_energy_share : (..., 6) ndarray
         ``1 - sum_i e_ij`` per mode: the share of what K holds beyond the legs' springs, a
-        static load's geometric stiffness (zero to rounding in the paper's model, where
-        ``K = sum k_i w_i w_i^T``; negative when the load softens the mode).
+        static load's geometric stiffness and the flexure joints' stiffness (zero to
+        rounding in the paper's model, where ``K = sum k_i w_i w_i^T``; negative when a load
+        softens the mode more than the flexures stiffen it). Named for the load, the first
+        such part of K.
     directions : tuple of str
         The column names of the effective mass, :data:`PARTICIPATION_DIRECTIONS`.
     """
@@ -619,8 +621,8 @@ def modal_participation(
     ----------
     K, N : (..., 6, 6) array_like
         Stiffness and spatial inertia about the world origin, {F}, order (omega; v), as
-        :func:`~stewart_opt.assemble` gives them (K may hold a load's geometric stiffness, N
-        the struts' inertia).
+        :func:`~stewart_opt.assemble` gives them (K may hold a load's geometric stiffness and
+        the flexure joints', N the struts' inertia).
     lines : (..., 6, 6) array_like
         Unit leg lines ``w_i``, one row per leg, {F} (``ModelMatrices.lines``): leg ``i``
         stretches by ``w_i^T z`` under a small displacement screw ``z``.
@@ -663,7 +665,7 @@ def modal_participation(
     The strain energy of mode ``j`` at unit amplitude is ``s_j^T K s_j / 2 = mu_j^2 / 2``,
     and leg ``i``'s spring holds ``k_i (w_i^T s_j)^2 / 2`` of it. With
     ``K = sum_i k_i w_i w_i^T`` the shares ``e_ij`` sum to 1 over the legs; what a static
-    load adds to K takes the rest, ``load_energy_share``.
+    load or flexure joints add to K takes the rest, ``load_energy_share``.
 
     Modes of one frequency (a symmetric layout's pairs) can be mixed by any rotation and
     stay modes: their single effective masses and shares follow the basis ``eigh`` picks,

@@ -89,19 +89,22 @@ def _render_pose(name: str, description: str, doc: dict[str, Any]) -> list[str]:
     )
     out.append(_verdict(doc["overdamped"], "at this pose", doc["margin"]))
     if doc.get("modal_participation") is not None:
-        out += _render_participation(doc["modal_participation"], doc["natural_frequencies_rad_s"])
+        out += _render_participation(doc["modal_participation"], doc["natural_frequencies_rad_s"], doc["model"])
     return out
 
 
-def _render_participation(doc: dict[str, Any], mu: list[float]) -> list[str]:
-    """Per mode: the effective masses in % of each direction's total, and the legs' (and the
-    load's) shares of the strain energy in %."""
+def _render_participation(doc: dict[str, Any], mu: list[float], model: list[str] | None = None) -> list[str]:
+    """Per mode: the effective masses in % of each direction's total, and the legs' shares of
+    the strain energy in % (and what K holds beyond the leg springs: a load's, the joints')."""
     load = doc["load_energy_share"]
+    beyond = [part for part in ("static load", "flexure joints") if part in (model or ())]
+    labels: dict[tuple[str, ...], str] = {("static load",): "load", ("flexure joints",): "joints"}
+    label = labels.get(tuple(beyond), "other")
     out = [
         "modal participation (%): effective mass, rotations about the centre of mass "
         f"{_vec(doc['reference_point'], '+.3f')} m | strain energy"
     ]
-    legs = [f"leg {i}" for i in range(1, 7)] + (["load"] if load is not None else [])
+    legs = [f"leg {i}" for i in range(1, 7)] + ([label] if load is not None else [])
     out.append("mode" + "".join(f"{d:>7}" for d in doc["directions"]) + "  |" + "".join(f"{x:>7}" for x in legs))
     for j, (fraction, shares) in enumerate(zip(doc["effective_mass_fraction"], doc["leg_energy_share"], strict=True)):
         energy = [*shares, load[j]] if load is not None else shares
@@ -115,6 +118,8 @@ def _render_participation(doc: dict[str, Any], mu: list[float]) -> list[str]:
         + ", ".join(f"{i:.4g}" for i in totals[3:])
         + " kg m^2 (rx, ry, rz)"
     )
+    if load is not None and label == "other":
+        out.append(f"  other: the strain energy beyond the leg springs ({', '.join(beyond or ['the rest of K'])})")
     # Within modes of one frequency any orthonormal mix is a mode too: only their sums are defined.
     groups = _equal_frequency_groups(mu)
     if groups:

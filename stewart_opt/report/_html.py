@@ -195,6 +195,11 @@ def _participation_table(f: DesignFigures) -> str:
     frac, legs = 100 * p.effective_mass_fraction, 100 * p.leg_energy_share
     header = ["mode", *(f"{d} (% mass)" for d in p.directions), *(f"leg {i + 1} (% energy)" for i in range(6))]
     rows = [[str(j + 1), *(f"{x:.1f}" for x in frac[j]), *(f"{x:.1f}" for x in legs[j])] for j in range(6)]
+    # a load's geometric stiffness and flexure joints hold the rest of K, beyond the leg springs
+    if {"static load", "flexure joints"} & set(f.model):
+        header.append("beyond the leg springs (% energy)")
+        for j, row in enumerate(rows):
+            row.append(f"{100 * p.load_energy_share[j]:.1f}")
     c = ", ".join(f"{x:+.3f}" for x in p.reference_point)
     note = (
         f"<p>Modal participation at the home pose: effective mass per direction (rotations about the centre of mass "

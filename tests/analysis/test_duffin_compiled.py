@@ -40,8 +40,20 @@ def models(draw: st.DrawFn, asymmetric: tuple) -> tuple[so.Platform, so.Poses]:
         load = so.model.StaticLoad(
             gravity=[0, 0, -9.81], force=rng.normal(scale=200, size=3), force_point=rng.normal(scale=0.1, size=3)
         )
+    joints = None
+    if draw(st.booleans()):
+        joints = so.model.FlexureJoints(
+            base_bending=rng.uniform(0, 2e3, 6),
+            base_torsion=rng.uniform(0, 2e3, 6) * draw(st.sampled_from([0.0, 1.0])),
+            platform_bending=rng.uniform(0, 2e3, 6),
+            platform_torsion=rng.uniform(0, 2e3, 6),
+            base_bending_damping=rng.uniform(0, 30, 6),
+            base_torsion_damping=rng.uniform(0, 30, 6),
+            platform_bending_damping=rng.uniform(0, 30, 6),
+            platform_torsion_damping=rng.uniform(0, 30, 6),
+        )
     struts = STRUTS if draw(st.booleans()) else None
-    extensions = so.ModelExtensions(actuator=actuator, friction=friction, load=load)
+    extensions = so.ModelExtensions(actuator=actuator, friction=friction, load=load, joints=joints)
     subset = np.sort(rng.choice(len(poses), size=draw(st.integers(20, len(poses))), replace=False))
     return so.Platform(geometry, body, legs, struts, extensions), poses[subset]
 
@@ -70,7 +82,7 @@ def test_the_compiled_maximum_and_yes_no_equal_the_numpy_path(data, asymmetric):
         assert above.size == 0 and below.size == 1, (p, scales[p])
 
 
-@pytest.mark.parametrize("model", ["unequal", "friction", "load", "struts", "hydraulic"])
+@pytest.mark.parametrize("model", ["unequal", "friction", "load", "struts", "hydraulic", "flexure"])
 def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetric):
     geometry, body, legs, poses = asymmetric
     unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6))
@@ -80,6 +92,17 @@ def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetri
         "load": so.ModelExtensions(load=so.model.StaticLoad(force=[50.0, 0.0, -300.0], force_point=[0.1, 0, 0])),
         "struts": None,
         "hydraulic": so.ModelExtensions(actuator=so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9)),
+        "flexure": so.ModelExtensions(
+            joints=so.model.FlexureJoints(
+                base_bending=800.0,
+                platform_bending=500.0,
+                base_torsion=300.0,
+                platform_torsion=900.0,
+                base_bending_damping=20.0,
+                platform_bending_damping=5.0,
+                platform_torsion_damping=10.0,
+            )
+        ),
     }[model]
     platform = so.Platform(geometry, body, unequal, STRUTS if model == "struts" else None, extensions)
     criterion = Criterion(platform)

@@ -173,6 +173,29 @@ def test_the_load_coupling_is_the_mixed_hessian_of_the_legs_potential():
     assert np.abs(r.transmissibility[0, 0] - np.eye(6)).max() > 1e-9
 
 
+def test_flexure_joints_couple_the_base_through_themselves():
+    """Flexures act between the bodies: with no load T(0) = I (a common rigid motion bends
+    nothing); under a load K_c gains K_flex whole, beside the loaded legs' coupling."""
+    joints = so.model.FlexureJoints(
+        base_bending=400.0, platform_bending=250.0, base_torsion=300.0, platform_torsion=600.0,
+        base_bending_damping=2.0, platform_torsion_damping=1.0,
+    )  # fmt: skip
+    problem = load_problem(PROBLEMS / "vibration-isolator.toml")
+    platform = problem.platform.replace(extensions=so.ModelExtensions(joints=joints))
+    r = frequency_response(platform, problem.pose, [0.0, 30.0])
+    assert_allclose(r.transmissibility[0, 0], np.eye(6), rtol=0, atol=1e-12)
+    m = platform.assemble(problem.pose)
+    Kc, Nc = base_coupling(platform, problem.pose, m)
+    assert_allclose(Kc, m.K, rtol=0, atol=0)
+    loaded = load_problem(PROBLEMS / "pneumatic-motion-seat.toml")
+    ext = loaded.platform.extensions
+    flexed = loaded.platform.replace(extensions=dataclasses.replace(ext, joints=joints))
+    K_flex = so.model.flexure_matrices(loaded.geometry, loaded.pose, joints)[0]
+    with_joints = base_coupling(flexed, loaded.pose)[0]
+    without = base_coupling(loaded.platform, loaded.pose)[0]
+    assert_allclose(with_joints - without, K_flex, rtol=0, atol=1e-12 * np.abs(without).max())
+
+
 def test_the_strut_coupling_is_the_mixed_block_of_the_legs_kinetic_energy():
     problem = load_problem(PROBLEMS / "hydraulic-hexapod-cylinders.toml")
     s = so.StrutInertia(

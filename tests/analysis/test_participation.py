@@ -199,6 +199,23 @@ def test_a_static_load_on_the_example():
     assert np.abs(p.load_energy_share).max() > 1e-5
 
 
+def test_flexure_joints_take_the_rest_of_the_strain_energy():
+    """The flexures' K_flex is part of K beyond the leg springs: the remainder is s^T K_flex s,
+    positive in every mode, and the CLI labels it for the joints."""
+    problem = example_problem()
+    joints = so.model.FlexureJoints(base_bending=3e4, platform_bending=2e4, base_torsion=1e4, platform_torsion=1e4)
+    platform = problem.platform.replace(extensions=so.ModelExtensions(joints=joints))
+    p = participation(platform, problem.pose)
+    m = platform.assemble(problem.pose)
+    K_flex = so.model.flexure_matrices(problem.geometry, problem.pose, joints)[0]
+    S = so.harmonic_screws(m.K, m.N).screws
+    expected = np.einsum("pja,pab,pjb->pj", S, K_flex, S) / np.einsum("pja,pab,pjb->pj", S, m.K, S)
+    assert expected.min() > 1e-5
+    assert_allclose(p.load_energy_share, expected, rtol=0.0, atol=1e-12)
+    doc = so.analyze_pose(platform, problem.pose).cli_dict()["modal_participation"]
+    assert_allclose(doc["load_energy_share"], expected[0], rtol=0.0, atol=1e-12)
+
+
 # --------------------------------------------------------------------------- frames
 
 

@@ -122,7 +122,7 @@ def test_analyze_json_has_the_modal_participation(capsys, path):
     assert_allclose(np.sum(doc["effective_mass"], axis=0), doc["direction_totals"], rtol=1e-10, atol=0)
     assert_allclose(np.sum(doc["effective_mass_fraction"], axis=0), 1.0, rtol=0, atol=1e-10)
     assert_allclose(doc["direction_totals"][:3], p.body.mass, rtol=1e-12, atol=0)  # no struts in these files
-    loaded = p.extensions is not None and p.extensions.load is not None
+    loaded = p.extensions is not None and (p.extensions.load is not None or p.extensions.joints is not None)
     assert (doc["load_energy_share"] is None) == (not loaded)
     leftover = 1.0 - np.asarray(doc["load_energy_share"]) if loaded else 1.0
     assert_allclose(np.sum(doc["leg_energy_share"], axis=1), leftover, rtol=0, atol=1e-12)
