@@ -32,8 +32,11 @@ from ..model._actuators import (
 from ..model._geometry import MAX_COORDINATE, Geometry, cubic, leg_lengths, semi_regular
 from ..model._matrices import (
     MASS_RANGE,
+    MAX_JOINT_DAMPING,
+    MAX_JOINT_STIFFNESS,
     MAX_LEG_DAMPING,
     MAX_LEG_STIFFNESS,
+    FlexureJoints,
     JointFriction,
     Legs,
     ModelExtensions,
@@ -267,6 +270,7 @@ _LEGS = {
     "pneumatic",
     "friction",
     "damper",
+    "joints",
 }
 #: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
 ACTUATORS = ("spring", "hydraulic", "pneumatic")
@@ -275,6 +279,17 @@ _HYDRAULIC = {*_CYLINDER, "bulk_modulus"}
 _PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure"}
 _DAMPER = {"bore", "rod_diameter", "flow_pressure_coefficient", "flow", "pressure_drop"}
 _FRICTION = {"base", "platform"}
+#: ``[legs.joints]``: flexure joints, each key one number or six (N m/rad, N m s/rad).
+_JOINTS = {
+    "base_bending": "N m/rad",
+    "base_torsion": "N m/rad",
+    "platform_bending": "N m/rad",
+    "platform_torsion": "N m/rad",
+    "base_bending_damping": "N m s/rad",
+    "base_torsion_damping": "N m s/rad",
+    "platform_bending_damping": "N m s/rad",
+    "platform_torsion_damping": "N m s/rad",
+}
 _LOAD = {"gravity", "force", "force_point"}
 _STRUT = {"cylinder_mass", "cylinder_com", "cylinder_inertia", "rod_mass", "rod_com", "rod_inertia"}
 _POSE = {"position", "rpy_deg", "rotation_matrix"}
@@ -302,8 +317,8 @@ class Problem:
     legs : Legs
     struts : StrutInertia or None
     extensions : ModelExtensions or None
-        Actuators, joint friction and static load (``[legs] actuator``,
-        ``[legs.friction]``, ``[load]``); None for the paper's model.
+        Actuators, joint friction, static load and flexure joints (``[legs] actuator``,
+        ``[legs.friction]``, ``[load]``, ``[legs.joints]``); None for the paper's model.
     limits : Limits
     pose : Poses
         The analysis pose (the home pose unless ``[pose]`` says otherwise).
@@ -759,8 +774,34 @@ def _damper(s: _Section) -> float:
     return orifice_damping(math.pi * (bore**2 - rod**2) / 4, c)
 
 
+def _joints(s: _Section) -> FlexureJoints:
+    """The ``[legs.joints]`` table: flexure joints' stiffness and damping, each >= 0, zero if not given."""
+    t = s.table("joints")
+    t.check_keys(set(_JOINTS))
+    if not t.data:
+        raise t.error(None, f"is empty: give at least one of {', '.join(_JOINTS)} (N m/rad, N m s/rad)")
+    values = {}
+    for key, unit in _JOINTS.items():
+        v = t.per_leg(key, unit, 0.0)
+        scalar = not isinstance(t.data.get(key), list)
+        limit = MAX_JOINT_DAMPING if unit == "N m s/rad" else MAX_JOINT_STIFFNESS
+        for bad, why in ((v < 0, "must be >= 0 (0 is a free rotation)"), (v >= limit, None)):
+            if np.any(bad):
+                i = int(np.argmax(bad))
+                where = key if scalar else f"{key}[{i}]"
+                why = why or (
+                    f"is far beyond any flexure: give less than {limit:.0e} {unit} (check the units: {unit}; "
+                    "real flexures are about 1 to 1e4)"
+                )
+                raise t.error(where, f"= {float(v[i])!r} {unit}: {why}")
+        values[key] = v
+    return t.build(None, lambda: FlexureJoints(**values))  # type: ignore[no-any-return]
+
+
 def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> ModelExtensions | None:
-    friction = load = None
+    friction = load = joints = None
+    if legs.has("joints"):
+        joints = _joints(legs)
     if legs.has("friction"):
         t = legs.table("friction")
         t.check_keys(_FRICTION)
@@ -774,7 +815,7 @@ def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> Mod
             t.array("force", (3,), "N (world frame)", default=[0.0, 0.0, 0.0]),
             t.array("force_point", (3,), "m (platform frame)", default=[0.0, 0.0, 0.0]),
         )
-    ext = ModelExtensions(actuator, friction, load)
+    ext = ModelExtensions(actuator, friction, load, joints)
     return None if ext.empty else ext
 
 

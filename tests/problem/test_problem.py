@@ -533,3 +533,36 @@ def test_report_section_and_single_objective_still_parse(tmp_path):
     assert problem.optimize.objective == "min_xi" and problem.optimize.multi
     single = so.problem.OptimizeSettings(objective="stroke")
     assert single.names == ("stroke",) and not single.multi
+
+
+def test_flexure_joints_table(tmp_path):
+    """[legs.joints]: one number or six per key, zero when not given, into ModelExtensions(joints=)."""
+    text = GOOD + (
+        "[legs.joints]\nbase_bending = 40.0\nplatform_bending = [40, 41, 42, 43, 44, 45]\nplatform_torsion = 250\n"
+        "base_torsion = 250\nplatform_torsion_damping = 0.02\n"
+    )
+    problem = so.load_problem(write(tmp_path, text))
+    joints = problem.extensions.joints
+    assert problem.extensions.describe() == ["flexure joints"]
+    assert_allclose(joints.base_bending, 40.0, rtol=0, atol=0)
+    assert_allclose(joints.platform_bending, [40, 41, 42, 43, 44, 45], rtol=0, atol=0)
+    assert_allclose(joints.torsion, 125.0, rtol=1e-15, atol=0)
+    assert_allclose(joints.base_bending_damping, 0.0, rtol=0, atol=0)
+    assert so.analyze_pose(problem.platform, problem.pose).criterion == "Duffin"
+
+
+@pytest.mark.parametrize(
+    ("table", "expected"),
+    [
+        ("base_bending = -1.0", r"\[legs.joints\] base_bending: = -1.0 N m/rad: must be >= 0"),
+        ("platform_torsion_damping = [0, 0, 0, 0, 0, -2]", r"\[legs.joints\] platform_torsion_damping\[5\]: = -2.0 N m s/rad: must be >= 0"),
+        ("base_torsion = 1e13", r"base_torsion: = 10000000000000.0 N m/rad: is far beyond any flexure: give less than 1e\+12"),
+        ("platform_bending = [1, 2, 3]", r"platform_bending: has shape \(3,\), expected a list of 6 numbers in N m/rad"),
+        ("base_bendng = 2.0", r"base_bendng: unknown key; did you mean base_bending"),
+        ('platform_bending = "5"', r"platform_bending: = \"5\" is text.*write the number without quotes"),
+        ("", r"\[legs.joints\]: is empty: give at least one of base_bending"),
+    ],
+)
+def test_bad_flexure_joints_name_file_key_and_fix(tmp_path, table, expected):
+    with pytest.raises(ProblemFileError, match=r"p\.toml: .*" + expected):
+        so.load_problem(write(tmp_path, GOOD + f"[legs.joints]\n{table}\n"))
