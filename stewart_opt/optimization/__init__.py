@@ -15,6 +15,7 @@ from ._methods import (
     optimize,
 )
 from ._pareto import (
+    hypervolume,
     knee_point,
     non_dominated,
     to_minimisation,
@@ -31,6 +32,7 @@ from ._storage import (
 )
 
 __all__ = [
+    "hypervolume",
     "non_dominated",
     "knee_point",
     "to_minimisation",

@@ -272,6 +272,8 @@ class ReportData(Result):
     gap: float | None = None
     provenance: dict[str, Any] = field(default_factory=dict)
     outer_front: tuple[dict[str, Any], ...] = ()
+    hypervolume: dict[str, Any] | None = None
+    front_ends: tuple[dict[str, Any], ...] = ()
 
     @property
     def multi(self) -> bool:
@@ -434,6 +436,8 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         gap=summary.get("gap"),
         provenance=_provenance(summary, problem, run_dir),
         outer_front=_outer_front(summary),
+        hypervolume=summary.get("hypervolume"),
+        front_ends=tuple(summary.get("front_ends") or ()),
     )
 
 

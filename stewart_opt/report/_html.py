@@ -278,9 +278,29 @@ def _run_table(data: ReportData) -> str:
                 ", ".join(f"{n} ({s}, {u})" for n, s, u in zip(data.objectives, data.senses, data.units, strict=True)),
             ],
             ["evaluations (feasible)", f"{p.get('evaluations')} ({p.get('feasible_evaluations')})"],
+            *_front_rows(data),
             ["run folder", data.run_dir],
         ],
     )
+
+
+def _front_rows(data: ReportData) -> list[list[Any]]:
+    """The front's ends (each objective optimised alone) and its hypervolume, when the run has them."""
+    rows: list[list[Any]] = []
+    units = dict(zip(data.objectives, data.units, strict=True))
+    for e in data.front_ends:
+        if e.get("best") is not None:
+            rows.append(
+                [f"{e['objective']} alone ({e['trials']} trials)", f"{_fmt(e['best'])} {units.get(e['objective'], '')}"]
+            )
+    hv = data.hypervolume
+    if hv is not None:
+        ref = ", ".join(_fmt(x) for x in hv["reference_point"])
+        unit = " × ".join(data.units)
+        rows.append(
+            ["hypervolume of the front", f"{_fmt(hv['value'])} {unit} (reference point {ref}: {hv['reference']})"]
+        )
+    return rows
 
 
 def _overview_html(data: ReportData, figures: dict[str, _Figure]) -> list[str]:
