@@ -27,6 +27,7 @@ __all__ = [
     "StorageUnavailableError",
     "NotAJournalError",
     "WriteError",
+    "UnsupportedModelError",
     "StewartOptWarning",
 ]
 
@@ -99,6 +100,10 @@ class SingularConfigurationError(StewartOptError, ValueError):
 
 class OptionError(StewartOptError, ValueError):
     """An option that is not one of the valid choices, or does not fit the other arguments."""
+
+
+class UnsupportedModelError(OptionError):
+    """A part of the model that an output cannot express (an MJCF export of strut inertia...)."""
 
 
 class WorkspaceError(StewartOptError, ValueError):

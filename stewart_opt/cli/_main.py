@@ -24,6 +24,7 @@ from ..optimization._methods import BRANCH_TIME
 from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
+from ._export import add_export
 from ._frf import add_frf
 from ._text import emit, printable
 
@@ -924,6 +925,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_report(sub)
     _add_example(sub)
     add_frf(sub)
+    add_export(sub)
     return parser
 
 

@@ -42,6 +42,7 @@ from ._matrices import (
     stiffness_matrix,
     strut_inertia_matrix,
 )
+from ._mjcf import to_mjcf
 from ._platform import (
     Platform,
 )
@@ -109,4 +110,5 @@ __all__ = [
     "Platform",
     "Tolerances",
     "draw_builds",
+    "to_mjcf",
 ]
