@@ -701,12 +701,13 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.json:
         emit(json.dumps(data.cli_dict(), indent=2))
         return 0
-    path = render_report(data)
+    path = render_report(data, pdf=args.pdf)
     chosen = [d for d in data.designs if d.figures is not None]
     emit(
         f"{data.problem}: report of {len(data.trial_numbers)} trials"
         + (f", {len(data.front)} designs on the front" if data.multi else "")
         + f", {len(chosen)} designs drawn: {path} (figures in {path.parent / 'report_figures'}/)"
+        + (f"; PDF {path.parent / 'report.pdf'}" if args.pdf else "")
     )
     return 0
 
@@ -888,6 +889,7 @@ def _add_report(sub: Any) -> None:
         help=f"workspace poses per design for the histograms (default {MAX_POSES})",
     )
     rp.add_argument("--json", action="store_true", help="print the report's data as one JSON document, write nothing")
+    rp.add_argument("--pdf", action="store_true", help="also write report.pdf (build sheets and figures) for a review")
     rp.set_defaults(func=_cmd_report)
 
 

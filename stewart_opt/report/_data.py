@@ -36,6 +36,7 @@ from ..analysis._modal import (
 )
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError
+from ..model._geometry import leg_lengths
 from ..model._matrices import assemble
 from ..model._platform import Platform
 from ..model._poses import Poses
@@ -143,6 +144,17 @@ class DesignFigures(Result):
         the lowest frequency, Hz, and
     trajectory_margin : (T,) ndarray or None
         the margin (``4 (1/s*^2 - 1)`` when D is not ``xi K``).
+    damping : (6,) ndarray or None
+        The design's dampers ``delta_i``, N s/m.
+    needed_damping : (6,) ndarray or None
+        The least dampers that over-damp the workspace, N s/m: ``delta_i xi*/xi`` (``xi* k_i``
+        without dampers on the paper's model); None when no factor suffices.
+    leg_lengths_home : (6,) ndarray or None
+        m, at the home pose.
+    leg_lengths_range : (6, 2) ndarray or None
+        Shortest and longest length of each leg over the workspace poses used, m.
+    platform_joints_local : (6, 3) ndarray or None
+        Platform joints in the platform frame {M}, m (what a drawing of the plate gives).
     """
 
     xi: float
@@ -182,6 +194,15 @@ class DesignFigures(Result):
     trajectory_times: NDArray[np.float64] | None = None
     trajectory_frequency_hz: NDArray[np.float64] | None = None
     trajectory_margin: NDArray[np.float64] | None = None
+    damping: NDArray[np.float64] | None = None
+    needed_damping: NDArray[np.float64] | None = None
+    leg_lengths_home: NDArray[np.float64] | None = None
+    leg_lengths_range: NDArray[np.float64] | None = None
+    platform_joints_local: NDArray[np.float64] | None = None
+
+
+#: The safety factor on the least damping that the build sheet also lists.
+BUILD_SAFETY_FACTOR = 1.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -720,7 +741,25 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         bode_measures=bode_measures,
         participation=analyze_pose(_platform(problem, design), home).participation,
         **_along_trajectory(problem, design, full),
+        **_build_sheet(problem, design, ws, float(xi), float(worst.xi_star)),
     )
+
+
+def _build_sheet(problem: Problem, design: Design, ws: Workspace, xi: float, xi_star: float) -> dict[str, Any]:
+    """What a builder needs beyond the joints: leg lengths over the workspace and the dampers."""
+    geometry, legs = design.geometry, design.legs
+    poses = feasible_poses(geometry, ws, problem.limits).poses
+    lengths = leg_lengths(geometry, poses)
+    needed: NDArray[np.float64] | None = None
+    if np.isfinite(xi_star):
+        needed = legs.damping * (xi_star / xi) if xi > 0 else xi_star * np.asarray(legs.stiffness, dtype=float)
+    return {
+        "damping": np.asarray(legs.damping, dtype=float),
+        "needed_damping": needed,
+        "leg_lengths_home": leg_lengths(geometry, geometry.home)[0],
+        "leg_lengths_range": np.column_stack([lengths.min(axis=0), lengths.max(axis=0)]),
+        "platform_joints_local": np.asarray(geometry.platform_points, dtype=float).copy(),
+    }
 
 
 def _along_trajectory(problem: Problem, design: Design, full: Workspace) -> dict[str, Any]:

@@ -65,6 +65,27 @@ def _outer_staircase(data: ReportData, i: int, j: int) -> tuple[NDArray[np.float
     return (f, v) if data.objectives[i] == "footprint" else (v, f)
 
 
+def _label_front(fig: Any, ax: Any, trials: Any, x: Any, y: Any, knee: int | None) -> None:
+    """Label the knee, the front's two ends and as many others as fit without overlapping
+    (their text boxes, as drawn); the designs table lists every trial of the front."""
+    if len(trials) == 0:
+        return
+    order = np.argsort(x)
+    first = [int(k) for k in np.flatnonzero(trials == knee)] + [int(order[0]), int(order[-1])]
+    rest = [int(k) for k in order[np.linspace(0, len(order) - 1, min(len(order), 12)).round().astype(int)]]
+    renderer = fig.canvas.get_renderer()
+    placed: list[Any] = []
+    for k in dict.fromkeys(first + rest):  # in that order, each once
+        text = ax.annotate(
+            str(trials[k]), (x[k], y[k]), xytext=(4, 4), textcoords="offset points", fontsize=7, color="#123d6b"
+        )
+        box = text.get_window_extent(renderer).expanded(1.15, 1.3)
+        if any(box.overlaps(other) for other in placed):
+            text.remove()
+        else:
+            placed.append(box)
+
+
 def _front_figure(plt: Any, data: ReportData) -> _Figure:
     m = len(data.objectives)
     values = data.trial_values
@@ -91,8 +112,6 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
         if m == 2:
             ax.plot(fv[order, i], fv[order, j], c="#1f5fa8", lw=0.8, alpha=0.6, zorder=2)
         ax.scatter(values[knee, i], values[knee, j], marker="*", s=260, c="#e8a317", ec="k", zorder=4, label="knee")
-        for t, x, y in zip(data.trial_numbers[on_front], fv[:, i], fv[:, j], strict=True):
-            ax.annotate(str(t), (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7, color="#123d6b")
         stair = _outer_staircase(data, i, j)
         if stair is not None:
             ax.plot(*stair, c="#b5312a", lw=1.4, ls="--", zorder=2, label="certified outer front")
@@ -102,6 +121,7 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
             lo, hi = float(seen.min()), float(seen.max())
             pad = 0.08 * (hi - lo) if hi > lo else 0.05 * max(abs(hi), 1e-12)
             setter(lo - pad, hi + pad)
+        _label_front(fig, ax, data.trial_numbers[on_front], fv[:, i], fv[:, j], data.knee)
         if m == 2:
             ax.set_xlabel(_label(data, i))
             ax.set_ylabel(_label(data, j))
@@ -120,7 +140,8 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
         f"{len(data.front)} on the front (trials {', '.join(map(str, data.front))}), knee trial {data.knee}"
     )
     caption = (
-        "Every feasible trial: the non-dominated ones in blue, labelled by trial number, dominated ones grey, "
+        "Every feasible trial: the non-dominated ones in blue (the knee, the ends and others that fit labelled by "
+        "trial number; the designs table lists them all), dominated ones grey, "
         "infeasible ones as light crosses; the star is the knee."
         + (
             " The dashed red staircase is the certified outer front: no layout of the design space with a "
@@ -151,6 +172,9 @@ def _convergence_figure(plt: Any, data: ReportData) -> _Figure:
     if data.front:
         t = data.front[0]
         ax.scatter([t], v[data.trial_numbers == t], marker="*", s=220, c="#e8a317", ec="k", zorder=4, label="best")
+    if data.bound is not None and np.isfinite(data.bound):
+        gap = "" if data.gap is None else f", gap {100 * data.gap:.2f} % on mu_min^2"
+        ax.axhline(data.bound, c="#b5312a", ls="--", lw=1.2, label=f"certified bound {data.bound:.4g}{gap}")
     ax.set_xlabel("trial")
     ax.set_ylabel(_label(data, 0))
     ax.legend(fontsize=8)
@@ -260,7 +284,22 @@ def _workspace_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _F
     a1.legend(fontsize=7, ncol=2)
     zmin = f.damping_ratios[:, 0]
     a2.hist(zmin, bins=30, color="#1f5fa8")
-    a2.axvline(1.0, c="k", ls="--", lw=1)
+    lo, hi = float(zmin.min()), float(zmin.max())
+    if hi - lo < 1e-9 * max(abs(hi), 1e-12):  # one value: a window around it, not 0 to 1
+        a2.set_xlim(lo * 0.95 - 1e-12, hi * 1.05 + 1e-12)
+    if lo * 0.5 <= 1.0 <= hi * 1.5 + 1e-12:  # critical damping drawn only where the data are
+        a2.axvline(1.0, c="k", ls="--", lw=1)
+    else:
+        side = "above" if hi < 1.0 else "below"
+        a2.text(
+            0.98,
+            0.95,
+            f"critical damping (1) lies far {side}",
+            transform=a2.transAxes,
+            ha="right",
+            va="top",
+            fontsize=8,
+        )
     a2.set_xlabel(
         "lowest modal damping ratio zeta_min (1 = critical)"
         if f.criterion == "paper"

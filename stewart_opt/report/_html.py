@@ -12,7 +12,7 @@ import numpy as np
 
 from ..optimization._runs import _write, make_folder
 from ..problem._measures import measure
-from ._data import MAX_POSES, DesignFigures, DesignReport, ReportData, build_report
+from ._data import BUILD_SAFETY_FACTOR, MAX_POSES, DesignFigures, DesignReport, ReportData, build_report
 from ._figures import _convergence_figure, _design_figures_png, _design_title, _Figure, _front_figure, _pyplot
 
 __all__ = ["render_report", "write_report"]
@@ -80,12 +80,17 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
     """One design's ``<section>``: its values and parameters, and for a chosen design its
     damping, workspace, screws, margin and knock, each table followed by its figure."""
     parts = [f'<section id="{d.anchor}"><h2>{html.escape(_design_title(d).capitalize())}</h2>']
-    parts.append(_measures_table(data, d))
-    parts.append(_table(["parameter", "value"], [[k, v] for k, v in d.params.items()]))
     f = d.figures
+    if f is not None:
+        parts.append(f"<p><strong>Verdict.</strong> {html.escape(verdict(f))}</p>")
+    parts.append(_measures_table(data, d))
+    parts.append(_table(["parameter", "value", "unit"], [[k, v, parameter_unit(k)] for k, v in d.params.items()]))
     if f is None:
         parts.append("<p>On the front; not among the chosen designs, so drawn only in the front figure.</p></section>")
         return "".join(parts)
+    parts.append("<h3>Build sheet</h3>")
+    parts.append(_joints_table(f))
+    parts.append(_dampers_table(f))
     parts.append(_damping_table(f))
     parts.append(_design_img(figures, d, "geometry"))
     parts.append("<h3>Frequencies and damping over the workspace</h3>")
@@ -113,6 +118,97 @@ def _design_html(data: ReportData, d: DesignReport, figures: dict[str, _Figure])
         parts.append(_design_img(figures, d, "trajectory"))
     parts.append("</section>")
     return "".join(parts)
+
+
+def parameter_unit(name: str) -> str:
+    """The unit of a design parameter, from its name."""
+    if name.endswith("_deg"):
+        return "deg"
+    if name == "xi":
+        return "s"
+    if name.startswith("stiffness") or name.endswith("stiffness"):
+        return "N/m"
+    if name.endswith(("radius", "height", "_x", "_y", "_z", "_r", "offset")):
+        return "m"
+    return "1"
+
+
+def verdict(f: DesignFigures) -> str:
+    """One sentence: over-damped everywhere with its margin, or where it rings and what it needs."""
+    where = (
+        f"({', '.join(f'{x:+.4f}' for x in f.decisive_position)}) m, roll, pitch, yaw "
+        f"({', '.join(f'{x:+.2f}' for x in f.decisive_rpy_deg)}) deg"
+    )
+    if f.xi > 0 and np.isfinite(f.xi_star):
+        factor = f.xi_star / f.xi
+    else:
+        factor = np.inf
+    if f.margin > 0:
+        return (
+            f"Over-damped everywhere in the {f.poses_used} workspace poses, with margin {f.margin:.3g}: its dampers "
+            f"are {1 / factor:.3g} times the least that stops every ring (decisive pose {where})."
+        )
+    if not np.isfinite(factor):
+        need = (
+            f"dampers of at least {f.xi_star:.4g} s times each leg's stiffness"
+            if np.isfinite(f.xi_star)
+            else ("damping in every direction (some mode has none)")
+        )
+        return f"Rings after a knock at {where}: it needs {need}."
+    needed = "" if f.needed_damping is None else f" (about {np.mean(f.needed_damping):.3g} N s/m per leg)"
+    return (
+        f"Rings after a knock: at the decisive pose {where} its slowest mode oscillates (margin {f.margin:.3g}). "
+        f"It needs {factor:.3g} times its damping{needed} to be over-damped everywhere."
+    )
+
+
+def _joints_table(f: DesignFigures) -> str:
+    """Joint coordinates (mm) and each leg's length at home and over the workspace, with the stroke."""
+    rows = []
+    for i in range(6):
+        a = 1e3 * f.base_points[i]
+        row = [str(i + 1), *(f"{x:.2f}" for x in a)]
+        local = f.platform_joints_local
+        row += [f"{1e3 * x:.2f}" for x in local[i]] if local is not None else ["", "", ""]
+        if f.leg_lengths_home is not None and f.leg_lengths_range is not None:
+            lo, hi = 1e3 * f.leg_lengths_range[i]
+            row += [f"{1e3 * f.leg_lengths_home[i]:.2f}", f"{lo:.2f}", f"{hi:.2f}", f"{hi - lo:.2f}"]
+        rows.append(row)
+    header = [
+        "leg",
+        *(f"base {c} (mm)" for c in "xyz"),
+        *(f"platform {c} (mm)" for c in "xyz"),
+        "length at home (mm)",
+        "shortest (mm)",
+        "longest (mm)",
+        "stroke used (mm)",
+    ]
+    note = (
+        "<p>Joint centres: base in the world frame, platform in the platform frame; lengths joint to joint, "
+        "over the workspace poses used.</p>"
+    )
+    return note + _table(header, rows)
+
+
+def _dampers_table(f: DesignFigures) -> str:
+    """Each leg's damper as designed, the least that over-damps the workspace, and with the safety factor."""
+    if f.damping is None:
+        return ""
+    rows = []
+    for i in range(6):
+        need = None if f.needed_damping is None else f.needed_damping[i]
+        rows.append(
+            [
+                str(i + 1),
+                f"{f.stiffness[i]:.4g}",
+                f"{f.damping[i]:.4g}",
+                "none suffices" if need is None else f"{need:.4g}",
+                "" if need is None else f"{BUILD_SAFETY_FACTOR * need:.4g}",
+            ]
+        )
+    header = ["leg", "stiffness (N/m)", "damper as designed (N s/m)", "least over-damping (N s/m)",
+              f"with safety factor {BUILD_SAFETY_FACTOR:g} (N s/m)"]  # fmt: skip
+    return _table(header, rows)
 
 
 def _measures_table(data: ReportData, d: DesignReport) -> str:
@@ -259,7 +355,8 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
         out.append(_table(["footprint at most (m)", "bound", "best found", "gap"], rows, text_columns=0))
     if data.bound is not None:
         out.append("<h2>Bound and gap</h2>")
-        out.append(_table(["certificate", "value"], [["bound", data.bound], ["gap", data.gap]]))
+        gap = "" if data.gap is None else f"{100 * data.gap:.2f} % (bound / best - 1, measured on mu_min^2)"
+        out.append(_table(["certificate", "value"], [["bound", data.bound], ["gap", gap]]))
     for d in data.designs:
         out.append(_design_html(data, d, figures))
     out += _provenance_html(data)
@@ -282,6 +379,29 @@ def _run_table(data: ReportData) -> str:
             ["run folder", data.run_dir],
         ],
     )
+
+
+def knee_advice(data: ReportData) -> str:
+    """Which design of a front to build and why: the knee, and what it trades against its neighbours."""
+    if data.knee is None or not data.front:
+        return ""
+    rows = {int(t): i for i, t in enumerate(data.trial_numbers)}
+    values = {t: data.trial_values[rows[t]] for t in data.front if t in rows}
+    order = sorted(values, key=lambda t: values[t][0])
+    k = order.index(data.knee)
+    v = values[data.knee]
+    names = [f"{n} {x:.4g} {u}" for n, x, u in zip(data.objectives, v, data.units, strict=True)]
+    text = f"Build the knee, trial {data.knee} ({', '.join(names)}): the best compromise the front offers."
+    for j in (k - 1, k + 1):
+        if 0 <= j < len(order):
+            w = values[order[j]]
+            change = [
+                f"{data.objectives[i]} {100 * (w[i] - v[i]) / abs(v[i]):+.1f} %"
+                for i in range(len(v))
+                if v[i] != 0
+            ]
+            text += f" Trial {order[j]} beside it on the front changes {', '.join(change)}."
+    return text
 
 
 def _front_rows(data: ReportData) -> list[list[Any]]:
@@ -314,6 +434,9 @@ def _overview_html(data: ReportData, figures: dict[str, _Figure]) -> list[str]:
             "<p>The knee is the front's design farthest inside the hyperplane through its extremes, with each "
             "objective scaled to [0, 1] over the front.</p>"
         )
+        advice = knee_advice(data)
+        if advice:
+            out.append(f"<p><strong>Which to build.</strong> {html.escape(advice)}</p>")
     else:
         out.append("<h2>Convergence</h2>")
         if "convergence.png" in figures:
@@ -372,9 +495,10 @@ def _provenance_html(data: ReportData) -> list[str]:
     ]
 
 
-def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
+def render_report(data: ReportData, out_dir: str | Path | None = None, *, pdf: bool = False) -> Path:
     """Draw the figures of ``data`` and write ``report.html`` (figures embedded) and the
-    PNG figures into ``out_dir`` (the run folder by default). Returns the HTML path."""
+    PNG figures into ``out_dir`` (the run folder by default); with ``pdf``, also
+    ``report.pdf`` (the verdicts, build sheets and figures, one page each). Returns the HTML path."""
     plt = _pyplot()
     out = Path(out_dir) if out_dir is not None else Path(data.run_dir)
     figures: list[_Figure] = []
@@ -390,7 +514,61 @@ def render_report(data: ReportData, out_dir: str | Path | None = None) -> Path:
         _write(folder / fig.name, fig.png)
     path = out / "report.html"
     _write(path, _html(data, {f.name: f for f in figures}))
+    if pdf:
+        _write(out / "report.pdf", _pdf(plt, data, figures))
     return path
+
+
+def _sheet_lines(data: ReportData) -> list[str]:
+    """The PDF's first page: the run, and each chosen design's verdict, joints and dampers as text."""
+    lines = [f"{data.problem}: {data.description}", "", data.message, ""]
+    for d in data.designs:
+        f = d.figures
+        if f is None:
+            continue
+        lines += [f"{_design_title(d)}", "  " + verdict(f), ""]
+        lines.append(
+            "  leg   base x, y, z (mm)             platform x, y, z (mm)         stroke used (mm)  damper (N s/m)"
+        )
+        for i in range(6):
+            a = ", ".join(f"{1e3 * x:8.2f}" for x in f.base_points[i])
+            b = (
+                ", ".join(f"{1e3 * x:8.2f}" for x in f.platform_joints_local[i])
+                if f.platform_joints_local is not None
+                else ""
+            )
+            rng = f.leg_lengths_range
+            stroke = f"{1e3 * (rng[i, 1] - rng[i, 0]):8.2f}" if rng is not None else ""
+            need = "" if f.needed_damping is None else f"{BUILD_SAFETY_FACTOR * f.needed_damping[i]:.4g}"
+            lines.append(f"  {i + 1:>3}   {a}    {b}    {stroke}          {need}")
+        lines += [f"  (dampers: the least that over-damps the workspace times {BUILD_SAFETY_FACTOR:g})", ""]
+    return lines
+
+
+def _pdf(plt: Any, data: ReportData, figures: list[_Figure]) -> bytes:
+    """The report as a multipage PDF (matplotlib's backend): the build sheets, then each figure."""
+    import io
+
+    from matplotlib.backends.backend_pdf import PdfPages
+    from matplotlib.image import imread
+
+    buffer = io.BytesIO()
+    with PdfPages(buffer, metadata={"Title": f"stewart-opt report: {data.problem}", "Creator": "stewart-opt"}) as pages:
+        lines = _sheet_lines(data)
+        for start in range(0, max(len(lines), 1), 60):
+            page = plt.figure(figsize=(11.69, 8.27))  # A4 landscape
+            page.text(0.03, 0.97, "\n".join(lines[start : start + 60]), va="top", family="monospace", fontsize=7)
+            pages.savefig(page)
+            plt.close(page)
+        for fig in figures:
+            page = plt.figure(figsize=(11.69, 8.27))
+            ax = page.add_axes((0.03, 0.1, 0.94, 0.85))
+            ax.imshow(imread(io.BytesIO(fig.png), format="png"))
+            ax.set_axis_off()
+            page.text(0.03, 0.04, fig.caption, fontsize=8, wrap=True)
+            pages.savefig(page)
+            plt.close(page)
+    return buffer.getvalue()
 
 
 def write_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> tuple[ReportData, Path]:

@@ -119,7 +119,7 @@ def test_bound_and_gap_are_shown_when_present(tmp_path, multi_run):
     data = so.build_report(run, max_poses=16)
     assert (data.bound, data.gap) == (0.0512, 0.0123)
     text = so.report.render_report(data).read_text()
-    assert "Bound and gap" in text and "0.0512" in text and "0.0123" in text
+    assert "Bound and gap" in text and "0.0512" in text and "1.23 % (bound / best - 1, measured on mu_min^2)" in text
 
 
 def test_single_objective_run_gets_a_convergence_plot(tmp_path):
@@ -204,3 +204,50 @@ def test_a_run_without_a_feasible_design_still_reports(tmp_path):
     data = synthetic(("min_xi", "footprint"), np.full((5, 2), np.nan), np.zeros(5, dtype=bool))
     text = so.report.render_report(data, tmp_path).read_text()
     assert "No feasible design was found" in text and "<img" not in text
+
+
+def test_the_report_is_buildable(rendered, multi_report):
+    """Verdicts, joint coordinates in mm with the stroke used, dampers with units, which design to build."""
+    text = rendered.read_text()
+    chosen = [d for d in multi_report.designs if d.figures is not None]
+    assert text.count("<strong>Verdict.</strong>") == len(chosen)
+    assert text.count("Build sheet") == len(chosen) and "stroke used (mm)" in text and "platform z (mm)" in text
+    assert "with safety factor 1.25 (N s/m)" in text and "least over-damping (N s/m)" in text
+    assert "Which to build." in text and f"Build the knee, trial {multi_report.knee}" in text
+    for d in chosen:
+        f = d.figures
+        assert f.leg_lengths_range.shape == (6, 2) and np.all(f.leg_lengths_range[:, 0] <= f.leg_lengths_home)
+        assert np.all(f.leg_lengths_home <= f.leg_lengths_range[:, 1])
+        if f.needed_damping is not None and f.xi > 0:
+            assert_allclose(f.needed_damping, f.damping * f.xi_star / f.xi, rtol=1e-12)
+    # every parameter and measure row carries a unit column
+    assert text.count(">unit</th>") >= 2 * len(chosen)
+
+
+def test_front_labels_do_not_overlap(multi_report):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    from stewart_opt.report._figures import _label_front
+
+    rng = np.random.default_rng(0)
+    x = np.sort(rng.random(40))
+    y = 1 - x + 0.002 * rng.random(40)  # 40 designs crowded on a line
+    fig, ax = plt.subplots(figsize=(7.5, 5.2))
+    ax.scatter(x, y)
+    _label_front(fig, ax, np.arange(40), x, y, knee=17)
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in ax.texts]
+    labels = [t.get_text() for t in ax.texts]
+    assert "17" in labels and str(int(np.argmin(x))) in labels and str(int(np.argmax(x))) in labels
+    assert 3 <= len(boxes) < 40
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+    plt.close(fig)
+
+
+def test_a_pdf_of_the_report(multi_report, tmp_path):
+    so.report.render_report(multi_report, tmp_path, pdf=True)
+    pdf = (tmp_path / "report.pdf").read_bytes()
+    assert pdf.startswith(b"%PDF") and pdf.count(b"/Type /Page") >= 1 + 7
