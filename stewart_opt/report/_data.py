@@ -648,11 +648,22 @@ def _platform(problem: Problem, design: Design) -> Platform:
     return problem.platform.replace(geometry=design.geometry, legs=design.legs)
 
 
+def _offsets_of(pose: Poses, home: Poses, ws: Workspace) -> NDArray[np.float64]:
+    """A pose's workspace offsets from ``home`` (x, y, z in m; roll, pitch, yaw in rad), within the box."""
+    from ..model._poses import matrix_to_rpy
+
+    r = matrix_to_rpy(pose.rotation[0] @ home.rotation[0].T)
+    offsets = np.concatenate([pose.position[0] - home.position[0], r])
+    return np.clip(offsets, ws.bounds[:, 0], ws.bounds[:, 1])
+
+
 def _heatmap(
-    problem: Problem, design: Design, ws: Workspace, axes: tuple[str, str]
+    problem: Problem, design: Design, ws: Workspace, axes: tuple[str, str], through: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The lowest frequency and damping index over two axes; the other axes at ``through``
+    (the decisive pose's offsets), or at the workspace's centre."""
     i, j = AXES.index(axes[0]), AXES.index(axes[1])
-    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1])
+    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1]) if through is None else np.asarray(through, dtype=float)
     ti = np.linspace(ws.bounds[i, 0], ws.bounds[i, 1], HEATMAP_TICKS)
     tj = np.linspace(ws.bounds[j, 0], ws.bounds[j, 1], HEATMAP_TICKS)
     gi, gj = np.meshgrid(ti, tj)  # rows along the second axis
@@ -699,7 +710,8 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     axes = _chosen_heatmap_axes(problem, design, full)
     ticks = hf = hz = None
     if axes is not None:
-        ticks, hf, hz = _heatmap(problem, design, full, axes)
+        # through the decisive pose: that is where the design needs its damping, not the centre
+        ticks, hf, hz = _heatmap(problem, design, full, axes, _offsets_of(worst.pose, geometry.home, full))
     screws = _home_screws(problem, design)
     margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
     knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)

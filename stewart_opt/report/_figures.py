@@ -343,7 +343,7 @@ def _heatmap_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Fig
         fig.colorbar(im, ax=ax, label=label)
         ax.set_xlabel(f"{names[0]} offset ({units[0]})")
         ax.set_ylabel(f"{names[1]} offset ({units[1]})")
-    fig.suptitle(f"{title}: over {names[0]} and {names[1]}, the other axes at the centre of the workspace")
+    fig.suptitle(f"{title}: over {names[0]} and {names[1]}, the other axes at the decisive pose")
     finite = f.heatmap_frequency_hz[np.isfinite(f.heatmap_frequency_hz)]
     lo = f"{finite.min():.3g}" if finite.size else "none"
     hi = f"{finite.max():.3g}" if finite.size else "none"
