@@ -27,7 +27,9 @@ def test_the_isolator_optimises_reports_and_draws_its_bode_plot(tmp_path, capsys
     page = result.run_dir / "report.html"
     text = page.read_text()
     assert "Frequency response" in text and "isolation frequency (Hz)" in text
+    assert "Build sheet" in text and "stroke used (mm)" in text and "with safety factor 1.25 (N s/m)" in text
     opened = open_in_chromium(page, tmp_path / "shot.png")
     assert opened.problems == []
+    assert opened.tables >= 8  # the run, the designs, measures, parameters, joints, dampers, damping, modes...
     bode = [img for img in opened.images if "Bode magnitudes" in img["alt"]]
     assert len(bode) == 1 and bode[0]["complete"] and min(bode[0]["natural"]) > 0 and min(bode[0]["shown"]) > 0
