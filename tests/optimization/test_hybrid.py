@@ -19,12 +19,13 @@ DISC = ROOT / "tests" / "data" / "relax-disc.toml"
 
 @pytest.fixture(scope="module")
 def disc_runs(tmp_path_factory):
-    """One hybrid and one sdp run of the disc test case, shared by the tests below."""
+    """One hybrid run of the disc test case, shared by the tests below (the sdp method's
+    run is in test_sdp_method.py, so that the two run side by side)."""
     problem = so.load_problem(DISC)
     tmp = tmp_path_factory.mktemp("runs")
-    hybrid = so.optimize(problem, method="hybrid", trials=40, results_dir=tmp)
-    sdp = so.optimize(problem, method="sdp", trials=40, results_dir=tmp)
-    return problem, hybrid, sdp, tmp
+    # 24 trials: up to 16 rounded starts, a few of the search, the refinement's share
+    hybrid = so.optimize(problem, method="hybrid", trials=24, results_dir=tmp)
+    return problem, hybrid, None, tmp
 
 
 def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
@@ -50,15 +51,7 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     assert len({tuple(row[n] for n in names) for row in rows[:rounded]}) == rounded
     assert rounded == s["relaxation"]["rounded_distinct"]
     assert stages[-1] in ("sdp-refine", "smooth-refine", "search")
-    assert len(stages) == 40
-
-
-def test_sdp_method_is_rounding_and_refinement_only(disc_runs):
-    _, hybrid, sdp, _ = disc_runs
-    stages = {row["stage"] for row in _rows(sdp.run_dir)}
-    assert stages <= {"rounding", "smooth-refine", "sdp-refine"} and "rounding" in stages
-    assert sdp.success and sdp.status == 0 and sdp.summary["best"] <= sdp.summary["bound"] * (1 + 1e-6)
-    assert sdp.summary["bound"] == pytest.approx(hybrid.summary["bound"], rel=1e-9)  # the same relaxation
+    assert len(stages) == 24
 
 
 def test_rounded_start_points_beat_the_start_design(disc_runs):
@@ -74,7 +67,7 @@ def test_rounded_start_points_beat_the_start_design(disc_runs):
 def test_resume_with_another_method_is_refused(disc_runs):
     problem, hybrid, _, tmp = disc_runs
     with pytest.raises(OptionError, match="uses method 'hybrid'"):
-        so.optimize(problem, method="blackbox", trials=41, results_dir=tmp, run_id=hybrid.run_dir.name)
+        so.optimize(problem, method="blackbox", trials=25, results_dir=tmp, run_id=hybrid.run_dir.name)
 
 
 def test_auto_picks_the_method_the_problem_allows():
