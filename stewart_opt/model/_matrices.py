@@ -558,7 +558,8 @@ class JointFriction:
 MAX_JOINT_STIFFNESS = 1e12
 MAX_JOINT_DAMPING = 1e12
 
-_FLEXURE_UNITS = {
+#: The flexure keys and their units (``[legs.joints]`` reads the same names).
+FLEXURE_UNITS = {
     "base_bending": "N m/rad",
     "base_torsion": "N m/rad",
     "platform_bending": "N m/rad",
@@ -606,7 +607,7 @@ class FlexureJoints:
     platform_torsion_damping: NDArray[np.float64] = field(default_factory=_zeros6)
 
     def __post_init__(self) -> None:
-        for name, unit in _FLEXURE_UNITS.items():
+        for name, unit in FLEXURE_UNITS.items():
             values = per_leg(name, getattr(self, name), unit=unit)
             if np.any(values < 0):
                 i = int(np.argmax(values < 0))

@@ -32,6 +32,7 @@ from ..model._actuators import (
 )
 from ..model._geometry import MAX_COORDINATE, Geometry, cubic, leg_lengths, semi_regular
 from ..model._matrices import (
+    FLEXURE_UNITS,
     MASS_RANGE,
     MAX_JOINT_DAMPING,
     MAX_JOINT_STIFFNESS,
@@ -304,16 +305,7 @@ _PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure"}
 _DAMPER = {"bore", "rod_diameter", "flow_pressure_coefficient", "flow", "pressure_drop"}
 _FRICTION = {"base", "platform"}
 #: ``[legs.joints]``: flexure joints, each key one number or six (N m/rad, N m s/rad).
-_JOINTS = {
-    "base_bending": "N m/rad",
-    "base_torsion": "N m/rad",
-    "platform_bending": "N m/rad",
-    "platform_torsion": "N m/rad",
-    "base_bending_damping": "N m s/rad",
-    "base_torsion_damping": "N m s/rad",
-    "platform_bending_damping": "N m s/rad",
-    "platform_torsion_damping": "N m s/rad",
-}
+_JOINTS = FLEXURE_UNITS
 _LOAD = {"gravity", "force", "force_point"}
 _STRUT = {"cylinder_mass", "cylinder_com", "cylinder_inertia", "rod_mass", "rod_com", "rod_inertia"}
 _POSE = {"position", "rpy_deg", "rotation_matrix"}
