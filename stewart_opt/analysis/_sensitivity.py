@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from .._results import Result
 from .._validate import require
-from ..model._geometry import Geometry, platform_joints
+from ..model._geometry import Geometry, leg_lines, platform_joints
 from ..model._matrices import (
     ModelMatrices,
     RigidBody,
@@ -104,11 +104,12 @@ class Sensitivities(Result):
     repeated_lowest: bool
 
 
-def _lines(geometry: Geometry, pose: Poses) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+def _joints(geometry: Geometry, pose: Poses) -> tuple[NDArray, NDArray, NDArray]:
+    """Platform joints ``b_i`` (world), unit leg directions and lengths at one pose."""
     b = platform_joints(geometry, pose)[0]
     d = b - geometry.base_points
     L = np.linalg.norm(d, axis=1)
-    return b, d / L[:, None], L, np.concatenate([np.cross(b, d / L[:, None]), d / L[:, None]], axis=1)
+    return b, d / L[:, None], L
 
 
 def _leg_line_derivatives(geometry: Geometry, pose: Poses) -> NDArray[np.float64]:
@@ -117,7 +118,7 @@ def _leg_line_derivatives(geometry: Geometry, pose: Poses) -> NDArray[np.float64
     ``w = (b x u; u)``, ``u = (b - a)/L``: ``du = P (db - da) / L``, ``d(b x u) = db x u + b x du``,
     with ``db = R e_c`` for a platform coordinate and ``da = e_c`` for a base one.
     """
-    b, u, L, _ = _lines(geometry, pose)
+    b, u, L = _joints(geometry, pose)
     R = pose.rotation[0]
     out = np.zeros((36, 6, 6))
     for side in range(2):
@@ -135,7 +136,7 @@ def _paper_parts(platform: Platform, pose: Poses, k: NDArray, geometry: Geometry
                  body: RigidBody | None = None) -> tuple[NDArray, NDArray, NDArray]:
     """The springs', dampers' and rigid body's K, D, N with ``k`` held: what extensions add is the rest."""
     g = geometry or platform.geometry
-    _, _, _, w = _lines(g, pose)
+    w = leg_lines(g, pose)[0]
     return (
         stiffness_matrix(w, k),
         damping_matrix(w, platform.legs.damping),
@@ -148,7 +149,7 @@ def _matrix_derivatives(platform: Platform, pose: Poses) -> tuple[NDArray, ...]:
     geometry, body, legs = platform.geometry, platform.body, platform.legs
     m = platform.assemble(pose)
     k = leg_stiffness(legs, m.lengths, platform.extensions)[0]
-    _, _, _, w = _lines(geometry, pose)
+    w = leg_lines(geometry, pose)[0]
     n = len(parameter_names())
     dK, dDl, dDf, dN = (np.zeros((n, 6, 6)) for _ in range(4))
     dw = _leg_line_derivatives(geometry, pose)

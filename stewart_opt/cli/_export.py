@@ -35,12 +35,16 @@ def _pose(problem: Any, values: list[float] | None) -> Any:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
+    from ..analysis._modal import natural_frequencies
     from ..model._mjcf import to_mjcf
     from ..optimization._runs import _write, write_error
     from ..problem._file import load_problem
 
     problem = load_problem(args.problem)
-    text = to_mjcf(problem.platform, _pose(problem, args.pose), problem.name)
+    pose = _pose(problem, args.pose)
+    m = problem.platform.assemble(pose)
+    natural_frequencies(m.K, m.N)  # a singular layout (a free motion) is refused, as analyze refuses it
+    text = to_mjcf(problem.platform, pose, problem.name)
     if args.output is None:
         emit(text, end="")
         return 0

@@ -11,6 +11,7 @@ import numpy as np
 from .._results import jsonable
 from .._validate import MAX_FREQUENCIES
 from ..errors import OptionError
+from ..model._geometry import MAX_COORDINATE
 from ._text import emit
 
 __all__ = ["add_frf"]
@@ -23,10 +24,6 @@ FULL_FREQUENCIES = 5000
 WORKSPACE_POSES = 500
 
 
-def _gain(H: Any) -> Any:
-    return np.linalg.svd(H, compute_uv=False)[..., 0]
-
-
 def _pose_doc(poses: Any, i: int) -> dict[str, Any]:
     from ..analysis._analyze import pose_dict
 
@@ -37,7 +34,7 @@ def _settings(problem: Any, args: argparse.Namespace) -> dict[str, Any]:
     """The point, band and grid: the options over the file's ``[analysis]`` over the defaults."""
     a = problem.analysis
     point = np.asarray(args.point if args.point is not None else a.point, dtype=float)
-    if not np.all(np.isfinite(point)) or np.abs(point).max() > 1e5:
+    if not np.all(np.isfinite(point)) or np.abs(point).max() > MAX_COORDINATE:
         raise OptionError(f"--point {point.tolist()} m: give three finite coordinates in metres, platform frame")
     band = tuple(args.band) if args.band is not None else a.band_hz
     count = args.frequencies if args.frequencies is not None else a.frequencies
@@ -47,7 +44,7 @@ def _settings(problem: Any, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _pose_document(problem: Any, s: dict[str, Any], full: bool) -> dict[str, Any]:
-    from ..analysis._frequency import frequency_measures, frequency_response
+    from ..analysis._frequency import frequency_measures, frequency_response, largest_gain
 
     r = frequency_response(problem.platform, problem.pose, **s)
     band = (float(r.frequencies_hz[0]), float(r.frequencies_hz[-1]))  # peaks refined within the shown band
@@ -64,7 +61,7 @@ def _pose_document(problem: Any, s: dict[str, Any], full: bool) -> dict[str, Any
         "transmissibility_gain": r.transmissibility_gain[0].tolist() if r.transmissibility_gain is not None else None,
         "transmissibility_note": r.transmissibility_note,
         "compliance_gain": r.compliance_gain[0].tolist(),
-        "plant_gain": _gain(plant).tolist(),
+        "plant_gain": largest_gain(plant).tolist(),
         "plant_diagonal": np.abs(np.diagonal(plant, axis1=-2, axis2=-1)).tolist(),
         "static_compliance": r.static_compliance[0].tolist(),
         "static_stiffness": float(r.static_stiffness[0]),

@@ -368,16 +368,15 @@ def blackbox_search(
         _write(run_dir / "problem.toml", problem.text)
         # the ends come on top of the front's own trials: taken from them, they thin its middle
         ends_trials = _ends_budget(settings) if plan.search and storage is None else 0
-        main = settings
-        session = _Session(study, objective, main, progress, stop, timeout)
+        session = _Session(study, objective, settings, progress, stop, timeout)
         with warnings.catch_warnings():
             # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
             warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-            _planned(study, objective, main, space, plan, session, session.over, lambda: session.done)
+            _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
         if ends_trials and not session.over():
             ends = _front_ends(problem, objective, settings, run_dir, session, stop, ends_trials)
             plan = dataclasses.replace(plan, details={**plan.details, "front_ends": ends})
-        return _conclude(problem, objective, main, study, run_dir, session, plan, started)
+        return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
     except WriteError:
         raise
     except OSError as exc:  # a journal append that failed: the trials told before it are in the journal

@@ -16,6 +16,18 @@ from stewart_opt.examples import example_path
 from stewart_opt.model import to_mjcf
 
 mujoco = pytest.importorskip("mujoco")
+# a flat layout: base and platform joints in one plane, K singular (as in tests/cli/test_cli.py)
+SINGULAR = """
+[geometry]
+base_points = [[0.5, 0, 0], [0.25, 0.433, 0], [-0.25, 0.433, 0], [-0.5, 0, 0], [-0.25, -0.433, 0], [0.25, -0.433, 0]]
+platform_points = [[0.5, 0, 0], [0.25, 0.433, 0], [-0.25, 0.433, 0], [-0.5, 0, 0], [-0.25, -0.433, 0], [0.25, -0.433, 0]]
+home_position = [0.0, 0.0, 0.3]
+[body]
+mass = 10.0
+principal_inertia = [1, 1, 1.5]
+[legs]
+stiffness = 1e6
+"""
 ROOT = Path(__file__).resolve().parents[2]
 PROBLEMS = {
     "example": Path(example_path()),
@@ -95,3 +107,8 @@ def test_the_export_command_writes_a_model_mujoco_loads(tmp_path, capsys):
     assert "joint friction" in capsys.readouterr().err
     assert main(["export", str(example_path()), "--pose", "0", "0", "5", "0", "0", "0"]) == 2  # beyond the stroke
     assert "stroke" in capsys.readouterr().err
+    singular = tmp_path / "singular.toml"
+    singular.write_text(SINGULAR)
+    assert main(["export", str(singular)]) == 2
+    err = capsys.readouterr().err
+    assert "singular" in err and err.count("\n") == 1
