@@ -193,6 +193,8 @@ _MOVED: dict[str, str] = {
     "all_overdamped": "analysis",
     "allocate_damping": "convex",
     "allocate_stiffness": "convex",
+    "box_bound": "convex",
+    "box_bound_applies": "convex",
     "branch_and_bound": "convex",
     "check_limits": "model",
     "damping_matrix": "model",

@@ -506,7 +506,7 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
             gap = "" if s.get("gap") is None else f"; gap {100 * s['gap']:.2f} % on mu_min^2"
             lines.append(
                 f"method {s['method']}: certified bound {s['objective']} = {s['bound']:.6g} {s['unit']} over the "
-                f"design space (geometry relaxation{_branch_text(s)}){gap}"
+                f"design space ({_bound_source(s)}){gap}"
             )
         elif (s.get("relaxation") or {}).get("skipped"):
             lines.append(f"method {s['method']}: no certified bound: {s['relaxation']['skipped']}")
@@ -536,11 +536,19 @@ def _outer_front_lines(summary: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _branch_text(summary: dict[str, Any]) -> str:
+def _bound_source(summary: dict[str, Any]) -> str:
+    """Where the certified bound came from: the geometry relaxation or the box branch and bound."""
     branch = summary.get("branch") or {}
+    boxes = (summary.get("relaxation") or {}).get("solver") == "affine"
+    if branch.get("kind") == "boxes":
+        root = "geometry relaxation, then " if not boxes else ""
+        return f"{root}box branch and bound over the design parameters on {branch['nodes']} boxes"
+    if boxes:
+        return "box branch and bound over the design parameters"
     if not branch.get("nodes"):
-        return ""
-    return f", tightened by branch and bound on {branch['nodes']} pieces from {branch['root_bound']:.6g}"
+        return "geometry relaxation"
+    nodes, root = branch["nodes"], branch["root_bound"]
+    return f"geometry relaxation, tightened by branch and bound on {nodes} pieces from {root:.6g}"
 
 
 def _shared_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -559,20 +567,22 @@ def _print_bound(relaxed: Any) -> None:
         shown = relaxed.message if relaxed.bound is None else f"bound {relaxed.bound:.6g}"
         emit(f"stewart-opt: outer front: footprint <= {relaxed.footprint:.4g} m: {shown}", file=sys.stderr)
         return
+    source = "box branch and bound" if relaxed.solver == "affine" else "geometry relaxation"
     if relaxed.success:
         bare = "" if relaxed.bare is None else f" (without the cuts {relaxed.bare:.6g})"
+        boxes = f" ({relaxed.message})" if relaxed.solver == "affine" else ""
         emit(
-            f"stewart-opt: geometry relaxation: no design of this space beats {relaxed.objective} = "
-            f"{relaxed.bound:.6g}{bare}",
+            f"stewart-opt: {source}: no design of this space beats {relaxed.objective} = "
+            f"{relaxed.bound:.6g}{bare}{boxes}",
             file=sys.stderr,
         )
     else:
-        emit(f"stewart-opt: geometry relaxation: {relaxed.message}", file=sys.stderr)
+        emit(f"stewart-opt: {source}: {relaxed.message}", file=sys.stderr)
 
 
 def _print_branch(nodes: int, bound: float | None) -> None:
     if bound is not None:
-        emit(f"stewart-opt: branch and bound: {nodes} pieces solved, bound {bound:.6g}", file=sys.stderr)
+        emit(f"stewart-opt: branch and bound: {nodes} pieces, bound {bound:.6g}", file=sys.stderr)
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:

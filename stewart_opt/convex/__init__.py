@@ -22,6 +22,8 @@ from ._solve import (
 from .relaxation import (
     ALL_CUTS,
     RelaxationResult,
+    box_bound,
+    box_bound_applies,
     branch_and_bound,
     geometry_bound,
     mu_min_squared,
@@ -47,5 +49,7 @@ __all__ = [
     "geometry_bound",
     "round_relaxation",
     "branch_and_bound",
+    "box_bound",
+    "box_bound_applies",
     "mu_min_squared",
 ]

@@ -27,8 +27,11 @@ from ..convex.relaxation import (
     RelaxationResult,
     best_xi,
     bound_mu_min_squared,
+    box_bound,
+    box_bound_applies,
     branch_and_bound,
     geometry_bound,
+    objective_bound,
     relaxation_applies,
     round_relaxation,
 )
@@ -52,6 +55,12 @@ ROUNDED = 16
 BRANCH_TIME = 120.0
 BRANCH_GAP = 0.03
 BRANCH_MAX_COORDINATES = 8
+
+#: Seconds of box branch and bound before the trials where the SDP relaxation does not
+#: apply (family ``semi_regular``): the first bound and the best design, a start point. The
+#: target gap of the box branch and bound (on ``mu_min^2``), before and after the trials.
+BOX_ROOT_TIME = 10.0
+BOX_GAP = 0.01
 
 #: Designs the smoothed local search polishes before the SDP steps: the best of the run,
 #: the best rounded layout and the best of the search (see :func:`smooth_refine`).
@@ -127,6 +136,11 @@ def optimize(
     reason = relaxation_applies(problem)
     if reason is None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
+    boxes = box_bound_applies(problem)
+    if reason is not None and boxes is None:
+        reason = None  # no SDP relaxation, but the box branch and bound bounds the space
+    elif reason is not None and problem.design is not None and problem.design.family == "semi_regular":
+        reason = boxes
     if method == "auto":
         # the settling rate's bound through mu_min is loose and cannot be tightened: ask for it
         loose = problem.optimize is not None and problem.optimize.objective not in MU_MIN_MEASURES
@@ -139,9 +153,15 @@ def optimize(
         # no bound, but the search and its refinement (beyond the paper: smoothed on Duffin's factor)
         return blackbox_search(problem, plan=_unbounded_plan(reason), **common)
     if reason is not None:
-        raise OptionError(f"method {method!r} needs the geometry relaxation, which does not apply: {reason}")
+        raise OptionError(
+            f"method {method!r} needs a certified bound (the geometry relaxation or the box branch and bound), "
+            f"which does not apply: {reason}"
+        )
     started = time.perf_counter()
-    relaxed = geometry_bound(problem)
+    if relaxation_applies(problem) is None and available("cvxpy"):
+        relaxed = geometry_bound(problem)
+    else:
+        relaxed = box_bound(problem, time_limit=BOX_ROOT_TIME, target_gap=BOX_GAP, stop=stop)
     elapsed = time.perf_counter() - started
     if stop is not None and stop():
         raise KeyboardInterrupt  # stopped during the relaxation: no trial has run, nothing to record
@@ -172,7 +192,13 @@ def _relaxation_plan(
 ) -> RunPlan:
     """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound."""
     space, settings = problem.require_design()
-    candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed)) if relaxed.success else ()
+    if relaxed.solver == "affine":  # the box branch and bound's best design
+        best = relaxed.details["boxes"]["best"]
+        candidates: tuple[dict[str, float], ...] = (best,) if best is not None else ()
+    elif relaxed.success:
+        candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed))
+    else:
+        candidates = ()
     if space.xi is not None:
         evaluator = DesignObjective(problem, space, settings)
         candidates = tuple(_with_best_xi(problem, evaluator, c) for c in candidates)
@@ -200,6 +226,7 @@ def _relaxation_plan(
                 "rounded": len(candidates),
                 "rounded_distinct": len(distinct),
                 "gap_on": "mu_min^2",
+                "solver": relaxed.solver,
             }
         },
     )
@@ -305,9 +332,14 @@ def _tighten(
     stop: Callable[[], bool] | None,
     best: float,
 ) -> tuple[float | None, dict[str, Any]]:
-    """Branch and bound from the relaxation's root given the best design: the tighter bound and its numbers."""
+    """Branch and bound given the best design: the tighter bound and its numbers.
+
+    Where the box branch and bound applies (at most ``BOX_MAX_COORDINATES`` free joint
+    coordinates, either family) it splits the parameter box; otherwise the SDP branch and
+    bound splits the joint regions from the relaxation's root.
+    """
     space, settings = problem.require_design()
-    coordinates = len([p for p in space.parameters if p.name != "xi"])
+    coordinates = len([p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")])
     if branch_time <= 0 or not relaxed.success:
         return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
     if settings.objective not in MU_MIN_MEASURES:
@@ -315,6 +347,8 @@ def _tighten(
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
             "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
         }
+    if box_bound_applies(problem) is None:
+        return _tighten_boxes(problem, relaxed, branch_time, on_branch, stop, best)
     if coordinates > BRANCH_MAX_COORDINATES:
         return None, {
             "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
@@ -331,3 +365,51 @@ def _tighten(
     )
     info = result.details["branch"]
     return result.bound, {k: info[k] for k in ("nodes", "leaves", "infeasible", "time_s", "root_bound", "target_gap")}
+
+
+#: Seconds between two progress reports of the box branch and bound.
+BOX_PROGRESS_EVERY = 2.0
+
+
+def _tighten_boxes(
+    problem: Problem,
+    relaxed: RelaxationResult,
+    branch_time: float,
+    on_branch: Callable[[int, float | None], None] | None,
+    stop: Callable[[], bool] | None,
+    best: float,
+) -> tuple[float | None, dict[str, Any]]:
+    """The box branch and bound from the best design; the tighter of its bound and the root's."""
+    measure = problem.require_design()[1].objective
+    shown = [-np.inf]
+
+    def progress(boxes: int, t: float, _best: float | None) -> None:
+        now = time.perf_counter()
+        if on_branch is not None and now - shown[0] >= BOX_PROGRESS_EVERY:
+            shown[0] = now
+            on_branch(boxes, objective_bound(problem, measure, t))
+
+    result = box_bound(
+        problem, incumbent=best, time_limit=branch_time, target_gap=BOX_GAP, progress=progress, stop=stop
+    )
+    info = result.details["boxes"]
+    root = relaxed.bound
+    bound = result.bound
+    if root is not None and (bound is None or _tighter(problem, measure, float(root), float(bound))):
+        bound = root  # the SDP relaxation's root was tighter than what the boxes reached in time
+    return bound, {
+        "kind": "boxes",
+        "nodes": info["boxes"],
+        "leaves": info["open"],
+        "infeasible": info["dropped"],
+        "time_s": info["time_s"],
+        "root_bound": root,
+        "target_gap": BOX_GAP,
+        "stopped_by": info["stopped_by"],
+        "box_best": info["best"],
+    }
+
+
+def _tighter(problem: Problem, measure: str, a: float, b: float) -> bool:
+    """Bound ``a`` is tighter than ``b`` (a smaller ``mu_min^2`` behind it)."""
+    return bound_mu_min_squared(problem, measure, a) < bound_mu_min_squared(problem, measure, b)

@@ -71,8 +71,8 @@ def test_resume_with_another_method_is_refused(disc_runs):
 
 
 def test_auto_picks_the_method_the_problem_allows():
-    seat = so.load_problem(ROOT / "problems" / "flight-simulator.toml")  # semi_regular: no bound
-    with pytest.raises(OptionError, match="needs the geometry relaxation, which does not apply: family semi_regular"):
+    seat = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")  # oil columns: no bound
+    with pytest.raises(OptionError, match="needs a certified bound .* which does not apply: the model has hydraulic"):
         so.optimize(seat, method="sdp", trials=5)
     with pytest.raises(OptionError, match="method 'fast' is unknown"):
         so.optimize(seat, method="fast")

@@ -4,6 +4,7 @@ branch and bound, and the layouts rounded from it (see docs/convex.md)."""
 from __future__ import annotations
 
 from ._bound import geometry_bound
+from ._boxes import BOX_MAX_COORDINATES, box_bound, box_bound_applies
 from ._branch import branch_and_bound
 from ._front import OuterFront, front_gaps, outer_front, outer_front_applies
 from ._lifting import (
@@ -25,6 +26,9 @@ __all__ = [
     "geometry_bound",
     "round_relaxation",
     "branch_and_bound",
+    "box_bound",
+    "box_bound_applies",
+    "BOX_MAX_COORDINATES",
     "mu_min_squared",
     "objective_bound",
     "best_xi",

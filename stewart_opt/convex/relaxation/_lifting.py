@@ -276,7 +276,10 @@ def relaxation_applies(problem: Problem) -> str | None:
     if settings.objective in ("margin", "min_xi", "settling_rate") and problem.legs.xi is None and space.xi is None:
         return f"{settings.objective} needs legs with one ratio xi = delta/k (the legs' damping is not proportional)"
     if space.family != "layout":
-        return "family semi_regular moves the platform plane with its height: give the design as family layout"
+        return (
+            "family semi_regular moves the platform plane with its height: the SDP relaxation needs family layout "
+            "(so.convex.box_bound bounds family semi_regular)"
+        )
     for plate, region in (("base", space.base), ("platform", space.platform)):
         if region.kind == "box" and region.offset is not None and region.offset[2][1] > region.offset[2][0]:
             return f"the {plate} box region moves joints out of their plane (dz range): the relaxation needs dz fixed"

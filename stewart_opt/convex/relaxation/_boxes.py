@@ -1,0 +1,586 @@
+"""Box branch and bound: a certified bound over a design space's parameter box, by affine arithmetic.
+
+No SDP: the design space's geometric parameters (joint angles, radii, offsets; the five
+of family ``semi_regular``, the height included) span a box, and over a piece of it the
+worst ``mu_min^2`` of every design is bounded from above by Rayleigh quotients. For any
+pose ``p`` of the optimiser's evaluation set and any vector ``u`` with ``u^T N u = 1``,
+
+    mu_min^2(theta) <= lambda_min(K_p(theta), N_p) <= u^T K_p(theta) u = sum_i k_i s_i(theta)^2,
+
+``s_i = w_i^T u`` the twist ``u`` stretching leg ``i``. So over a box ``B``
+``max_B min_p mu_min^2 <= min_(p, u) max_B sum_i k_i s_i^2``, and the inner maximum is
+enclosed by affine arithmetic (:mod:`._affine`), whose excess over the true maximum is
+second order in the box's size. Each box takes the worst poses of its centre design and
+their lowest modes as ``(p, u)``; as boxes shrink the bound tends to the centre's own
+worst ``mu_min^2``, so best-first splitting closes the gap to the best design found
+(each box's centre is a design, evaluated when it may beat the best).
+
+A box is dropped when no design in it can be feasible: a leg's length enclosure at some
+evaluation pose is outside the stroke, two joints of a plate are closer than
+``min_joint_spacing`` all over it, or a leg leans beyond ``max_leg_inclination`` all over
+it. Dropping only what cannot be feasible keeps the bound valid.
+
+The lines are taken about the platform's centre of mass, in world axes, so ``N`` at a pose
+does not depend on the design (a free height moves the centre of mass with the platform).
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ...errors import OptionError, StewartOptError
+from ...model._poses import rpy_to_matrix
+from ...problem._file import OptimizeSettings, Problem
+from ...problem._objective import DesignObjective
+from ...problem._space import DesignSpace, _rot_z
+from ._affine import Affine, cos_sin, dot
+from ._lifting import RELAXED_MEASURES, RelaxationResult, at_stiffest, best_xi, bound_mu_min_squared, objective_bound
+
+__all__ = ["box_bound", "box_bound_applies", "BOX_MAX_COORDINATES"]
+
+#: Most free geometric parameters the box branch and bound splits (the pieces it needs
+#: grow with the dimension; the bundled problems have 2 to 5).
+BOX_MAX_COORDINATES = 6
+
+#: Relative slack on the final bound, far above the rounding of the affine arithmetic.
+SLACK = 1e-9
+
+#: Poses and modes of each box's centre that give its Rayleigh quotients.
+WORST_POSES = 4
+MODES = 2
+
+#: Poses a box hands to its children (its worst, in order), and new ones each child tries.
+KEPT_POSES = 24
+EXPLORED_POSES = 8
+
+#: Centres per round evaluated as the optimiser scores them (the most promising that reach the workspace).
+CONFIRMED = 2
+
+#: Boxes split per round (their children are evaluated in one batch).
+BATCH = 64
+
+
+def box_bound_applies(problem: Problem) -> str | None:
+    """None when :func:`box_bound` gives a bound for ``problem``, else why not."""
+    if problem.design is None:
+        return "the problem has no [design] section"
+    space, settings = problem.design, problem.optimize or OptimizeSettings()
+    names = tuple(getattr(settings, "names", (settings.objective,)))
+    if len(names) > 1:
+        return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
+    if problem.extensions is not None and not problem.extensions.empty:
+        return f"the model has {', '.join(problem.extensions.describe())}: K is not the sum of k_i w_i w_i^T"
+    if problem.struts is not None:
+        return "strut inertia makes N depend on the layout"
+    if settings.objective not in RELAXED_MEASURES:
+        return (
+            f"objective {settings.objective!r} has no bound by mu_min: the bound covers {', '.join(RELAXED_MEASURES)}"
+        )
+    if settings.objective in ("margin", "min_xi", "settling_rate") and problem.legs.xi is None and space.xi is None:
+        return f"{settings.objective} needs legs with one ratio xi = delta/k (the legs' damping is not proportional)"
+    count = len(_geometric(space))
+    if count == 0:
+        return "the design space has no free joint coordinate"
+    if count > BOX_MAX_COORDINATES:
+        return f"{count} free joint coordinates: the box branch and bound splits at most {BOX_MAX_COORDINATES}"
+    return None
+
+
+def _geometric(space: DesignSpace) -> list[Any]:
+    return [p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")]
+
+
+# ------------------------------------------------------------------------ the layout as forms
+
+
+@dataclass(frozen=True)
+class _Setting:
+    """What every box shares: the parameters, the poses, the body, the legs and the limits."""
+
+    problem: Problem
+    space: DesignSpace
+    objective: DesignObjective
+    names: tuple[str, ...]
+    low: NDArray[np.float64]
+    high: NDArray[np.float64]
+    offsets: NDArray[np.float64] | None  # (P, 6) workspace offsets from home, or None: explicit poses
+    positions: NDArray[np.float64]  # (P, 3) pose positions without the design's home
+    rotations: NDArray[np.float64]  # (P, 3, 3)
+    k: NDArray[np.float64]  # (6,) N/m
+    mass: float
+    inertia_half: NDArray[np.float64]  # (P, 6, 6) N^(-1/2) at each pose
+    rotations_t: NDArray[np.float64]  # (3, P * 3): [j, 3p + i] = R_p[i, j]
+    com: NDArray[np.float64]  # (3,) platform frame
+    stroke: tuple[float, float] | None
+
+
+def _setting(problem: Problem) -> _Setting:
+    reason = box_bound_applies(problem)
+    if reason is not None:
+        raise OptionError(f"the box bound does not apply: {reason}")
+    problem = at_stiffest(problem)
+    space, settings = problem.require_design()
+    objective = DesignObjective(problem, space, settings)
+    params = _geometric(space)
+    home = space.build(space.initial()).geometry.home
+    explicit = objective._explicit
+    if explicit is not None:
+        offsets, positions, rotations = None, explicit.position, explicit.rotation
+    else:
+        offsets = objective._offsets
+        rotations = rpy_to_matrix(offsets[:, 3:]) @ home.rotation
+        positions = offsets[:, :3] + (home.position if space.family == "layout" else 0.0)
+    w, V = np.linalg.eigh(problem.body.inertia)
+    rotations = np.asarray(rotations, dtype=float)
+    half = np.zeros((len(rotations), 6, 6))  # N^(-1/2) = diag(m^(-1/2) I, R I^(-1/2) R^T), about the centre of mass
+    half[:, :3, :3] = np.eye(3) / np.sqrt(problem.body.mass)
+    half[:, 3:, 3:] = rotations @ ((V / np.sqrt(w)) @ V.T) @ np.swapaxes(rotations, -1, -2)
+    stroke = problem.limits.stroke
+    return _Setting(
+        problem,
+        space,
+        objective,
+        tuple(p.name for p in params),
+        np.array([p.low for p in params], dtype=float),
+        np.array([p.high for p in params], dtype=float),
+        offsets,
+        np.asarray(positions, dtype=float),
+        rotations,
+        np.asarray(problem.legs.stiffness, dtype=float),
+        float(problem.body.mass),
+        half,
+        np.ascontiguousarray(rotations.transpose(2, 0, 1).reshape(3, -1)),
+        np.asarray(problem.body.com, dtype=float),
+        None if stroke is None else (float(stroke[0]), float(stroke[1])),
+    )
+
+
+def _forms(s: _Setting, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> tuple[list[Affine], list[Affine], Affine]:
+    """The joints over boxes ``(B, n)``: base (world) and platform ({M}) as ``[x, y, z]`` forms
+    of shape ``(B, 6)``, and the home height added to the poses' z (``(B,)``, zero for layouts
+    and explicit poses)."""
+    n = len(s.names)
+    B = len(lo)
+    centre, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    sym = {name: Affine.symbol(centre[:, j], half[:, j], j, n) for j, name in enumerate(s.names)}
+    zero = Affine.constant(np.zeros(B), n)
+    space = s.space
+    if space.family == "semi_regular":
+        v = {k: sym.get(k) for k in space.start_values}
+
+        def value(name: str) -> Affine:
+            got = v.get(name)
+            return got if got is not None else zero + space.start_values[name]
+
+        deg = np.pi / 180.0
+        half_b, half_p = value("base_pair_angle_deg").scale(deg / 2), value("platform_pair_angle_deg").scale(deg / 2)
+        base_angles, plat_angles = [], []
+        for k in range(3):
+            c = 2 * np.pi * k / 3
+            base_angles += [(-half_b) + c, half_b + c]
+            plat_angles += [half_p + (c - np.pi / 3), (-half_p) + (c + np.pi / 3)]
+        base = _on_circle(value("base_radius"), base_angles)
+        plat = _on_circle(value("platform_radius"), plat_angles)
+        height = value("height") if s.offsets is not None else zero
+        return base, plat, height
+    base = _plate_forms(s, "base", sym, B)
+    plat = _plate_forms(s, "platform", sym, B)
+    return base, plat, zero
+
+
+def _stack(items: list[Affine]) -> Affine:
+    """Forms of shape ``(B,)`` to one of shape ``(B, len(items))``."""
+    return Affine(
+        np.stack([a.x0 for a in items], axis=1),
+        np.stack([a.x for a in items], axis=1),
+        np.stack([a.e for a in items], axis=1),
+    )
+
+
+def _on_circle(radius: Affine, angles: list[Affine]) -> list[Affine]:
+    xs, ys = [], []
+    for angle in angles:
+        c, s_ = cos_sin(angle)
+        xs.append(radius * c)
+        ys.append(radius * s_)
+    z = Affine.constant(np.zeros(xs[0].x0.shape), radius.n)
+    return [_stack(xs), _stack(ys), _stack([z] * len(angles))]
+
+
+def _plate_forms(s: _Setting, plate: str, sym: dict[str, Affine], B: int) -> list[Affine]:
+    """One plate's joints as forms ``(B, 6)``, as :meth:`DesignSpace._plate` builds them."""
+    space, n = s.space, len(s.names)
+    region = space.base if plate == "base" else space.platform
+    if region.kind == "fixed":
+        fixed = space._plate(plate, region, {})  # symmetrised as the design space does
+        return [Affine.constant(np.broadcast_to(fixed[:, c], (B, 6)).copy(), n) for c in range(3)]
+    r, theta, z = space._start_polar(plate)
+    pts0 = space._start_points(plate)
+    joints: list[list[Affine]] = []
+    for j in space._free_joints():
+        if region.kind in ("circle", "annulus"):
+            radius = sym[f"{plate}_{j}_radius"] if region.kind == "annulus" else Affine.constant(np.full(B, r[j]), n)
+            c, s_ = cos_sin(sym[f"{plate}_{j}_angle_deg"].scale(np.pi / 180.0))
+            joints.append([radius * c, radius * s_, Affine.constant(np.full(B, z[j]), n)])
+        else:
+            assert region.offset is not None
+            xyz = []
+            for i, (axis, (lo, _hi)) in enumerate(zip("xyz", region.offset, strict=True)):
+                key = f"{plate}_{j}_{axis}"
+                xyz.append(sym[key] if key in sym else Affine.constant(np.full(B, pts0[j, i] + lo), n))
+            joints.append(xyz)
+    if space.symmetry == "3-fold":
+        for k in (1, 2):
+            R = _rot_z(np.deg2rad(120.0 * k))
+            for j in (0, 1):
+                p = joints[j]
+                joints.append([p[0].scale(R[c, 0]) + p[1].scale(R[c, 1]) + p[2].scale(R[c, 2]) for c in range(3)])
+        order = [0, 1, 2, 3, 4, 5]
+    else:
+        order = list(range(6))
+    return [_stack([joints[i][c] for i in order]) for c in range(3)]
+
+
+# ------------------------------------------------------------------------------ the bounds
+
+
+def _rotate(R: NDArray[np.float64], v: list[Affine]) -> list[Affine]:
+    """``R v`` with ``R`` of shape ``S + (3, 3)`` broadcast against the forms."""
+    return [v[0].scale(R[..., c, 0]) + v[1].scale(R[..., c, 1]) + v[2].scale(R[..., c, 2]) for c in range(3)]
+
+
+def _expand(v: list[Affine]) -> list[Affine]:
+    """Forms ``(B, 6)`` to ``(B, 1, 6)``, to broadcast against a pose axis."""
+    return [Affine(a.x0[:, None], a.x[:, None], a.e[:, None]) for a in v]
+
+
+def _legs(
+    s: _Setting, base: list[Affine], plat: list[Affine], height: Affine, pose: NDArray[np.int64]
+) -> tuple[list[Affine], list[Affine]]:
+    """Leg vectors ``l`` (world) and platform joints about the centre of mass ``b - c``
+    (world axes) at poses ``pose`` ``(B, Q)``: forms of shape ``(B, Q, 6)``."""
+    R = s.rotations[pose][:, :, None]  # (B, Q, 1, 3, 3)
+    t = s.positions[pose][:, :, None]  # (B, Q, 1, 3)
+    a, b = _expand(base), _expand(plat)
+    arm = _rotate(R, [b[c] - s.com[c] for c in range(3)])
+    h = Affine(height.x0[:, None, None], height.x[:, None, None], height.e[:, None, None])
+    world = [arm[c] + (t[..., c] + R[..., c, :] @ s.com) for c in range(3)]
+    world[2] = world[2] + h
+    return [world[c] - a[c] for c in range(3)], arm
+
+
+def _rayleigh(
+    s: _Setting, base: list[Affine], plat: list[Affine], height: Affine, pose: NDArray[np.int64], u: NDArray[np.float64]
+) -> Affine:
+    """``sum_i k_i (w_i^T u)^2`` over each box, at poses ``(B, Q)`` and twists ``u`` ``(B, Q, 6)``
+    (translation; rotation about the centre of mass, world axes): a form ``(B, Q)``."""
+    l, arm = _legs(s, base, plat, height, pose)
+    uv, uw = u[..., None, :3], u[..., None, 3:]
+    cross = [
+        arm[2].scale(uw[..., 1]) - arm[1].scale(uw[..., 2]),
+        arm[0].scale(uw[..., 2]) - arm[2].scale(uw[..., 0]),
+        arm[1].scale(uw[..., 0]) - arm[0].scale(uw[..., 1]),
+    ]
+    g = [cross[c] + uv[..., c] for c in range(3)]
+    num = dot(l, g)
+    q = l[0].square() + l[1].square() + l[2].square()
+    terms = (num.square() * q.reciprocal()).scale(s.k)
+    return terms.sum(axis=-1)
+
+
+def _infeasible(
+    s: _Setting, base: list[Affine], plat: list[Affine], height: Affine, length: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """Boxes no design of which is feasible (see the module's docstring).
+
+    The stroke is tested at the poses where the centre design's legs are longest and
+    shortest (``length`` ``(B, P, 6)``): any subset of the evaluation poses may drop a box.
+    """
+    B = base[0].x0.shape[0]
+    out = np.zeros(B, dtype=bool)
+    space = s.space
+    if s.stroke is not None:
+        lo, hi = s.stroke
+        pose = np.concatenate([length.argmin(axis=1), length.argmax(axis=1)], axis=1)  # (B, 12)
+        l, _ = _legs(s, base, plat, height, pose)
+        q = l[0].square() + l[1].square() + l[2].square()
+        out |= ((q.high < lo**2) | (q.low > hi**2)).any(axis=(1, 2))
+    if space.min_joint_spacing > 0:
+        for pts in (base, plat):
+            for i in range(6):
+                for j in range(i + 1, 6):
+                    diff = [pts[c][:, i] - pts[c][:, j] for c in range(3)]
+                    d2 = diff[0].square() + diff[1].square() + diff[2].square()
+                    out |= d2.high < space.min_joint_spacing**2
+    if space.max_leg_inclination is not None and s.offsets is not None:
+        l, _ = _home_legs(s, base, plat, height)
+        q = l[0].square() + l[1].square() + l[2].square()
+        lean = l[2].square() - q.scale(np.cos(space.max_leg_inclination) ** 2)
+        out |= (lean.high < 0).any(axis=-1)
+    return out
+
+
+def _home_legs(
+    s: _Setting, base: list[Affine], plat: list[Affine], height: Affine
+) -> tuple[list[Affine], list[Affine]]:
+    """Leg vectors at each box's home pose, forms ``(B, 6)``."""
+    home = s.space.start.home
+    R = home.rotation[0] if s.space.family == "layout" else np.eye(3)
+    t = home.position[0] if s.space.family == "layout" else np.zeros(3)
+    world = _rotate(R, plat)
+    world = [world[c] + t[c] for c in range(3)]
+    world[2] = world[2] + Affine(height.x0[:, None], height.x[:, None], height.e[:, None])
+    return [world[c] - base[c] for c in range(3)], world
+
+
+# ------------------------------------------------------------------------- centre designs
+
+
+def _centres(
+    s: _Setting, lo: NDArray[np.float64], hi: NDArray[np.float64], candidates: NDArray[np.int64]
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Each box's centre design at its candidate poses ``(B, C)`` (indices into the evaluation
+    poses): the lowest ``mu^2`` there ``(B, C)``, the candidates in ascending order of it, the
+    twists ``u`` of the lowest :data:`MODES` modes at the first :data:`WORST_POSES` of them
+    ``(B, W, 6, MODES)`` (columns, ``u^T N u = 1``), and the leg lengths at every pose ``(B, P, 6)``."""
+    c = 0.5 * (lo + hi)
+    base, plat, height = _forms(s, c, c)
+    a = np.stack([f.x0 for f in base], axis=-1)  # (B, 6, 3)
+    b = np.stack([f.x0 for f in plat], axis=-1)
+    R = s.rotations  # (P, 3, 3)
+    # R_p (b_k - com) for every pose at once, as one matrix product
+    arm = ((b - s.com).reshape(-1, 3) @ s.rotations_t).reshape(len(lo), 6, -1, 3).swapaxes(1, 2)  # (B, P, 6, 3)
+    com = s.positions + R @ s.com  # (P, 3)
+    centre = com[None] + height.x0[:, None, None] * np.array([0.0, 0.0, 1.0])
+    leg = centre[:, :, None] + arm - a[:, None]
+    length = np.linalg.norm(leg, axis=-1)
+    rows = np.arange(len(lo))[:, None]
+    leg, arm, ell = leg[rows, candidates], arm[rows, candidates], length[rows, candidates]
+    d = leg / ell[..., None]
+    w = np.concatenate([d, np.cross(arm, d)], axis=-1)  # (B, C, 6, 6): (direction; moment about c)
+    G = w @ s.inertia_half[candidates]  # rows w_i^T N^(-1/2), so A = G^T diag(k) G
+    A = np.swapaxes(G, -1, -2) @ (G * s.k[:, None])
+    lowest = np.asarray(np.linalg.eigvalsh(A)[..., 0], dtype=float)
+    order = np.argsort(lowest, axis=1)
+    first = order[:, :WORST_POSES]
+    _, V = np.linalg.eigh(A[rows, first])
+    U = s.inertia_half[candidates[rows, first]] @ V[..., :MODES]  # (B, W, 6, MODES), u^T N u = 1
+    return lowest, candidates[rows, order], np.asarray(U), np.asarray(length, dtype=float)
+
+
+# --------------------------------------------------------------------------- the search
+
+
+def box_bound(
+    problem: Problem,
+    *,
+    incumbent: float | None = None,
+    target_gap: float = 0.01,
+    time_limit: float | None = 60.0,
+    max_boxes: int = 1_000_000,
+    progress: Callable[[int, float, float | None], None] | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> RelaxationResult:
+    """A certified bound on the objective over a design space's parameter box, and its best design.
+
+    Parameters
+    ----------
+    problem : Problem
+        With ``[design]`` of at most :data:`BOX_MAX_COORDINATES` free joint coordinates
+        (family ``semi_regular`` or ``layout``), the paper's model and an objective the
+        bound covers (see :func:`box_bound_applies`).
+    incumbent : float, optional
+        The best objective known (say, of a search): boxes that cannot beat it are dropped.
+    target_gap : float
+        Stop once the bound is within this of the best design found, on ``mu_min^2``.
+    time_limit : float or None
+        Seconds; what is still open then bounds the space.
+    max_boxes : int
+        Most boxes evaluated.
+    progress : callable, optional
+        ``(boxes, t_bound, t_best)`` after each round (``mu_min^2``, 1/s^2).
+    stop : callable, optional
+        True ends the search; the bound then is that of the open boxes.
+
+    Returns
+    -------
+    RelaxationResult
+        ``bound`` and ``t`` as :func:`geometry_bound`'s (objective unit, and ``mu_min^2``),
+        ``solver = "affine"``, and ``details["boxes"]``: ``best`` (the best design's
+        parameter values, ready for ``optuna.Study.enqueue_trial``), ``best_t``,
+        ``boxes``, ``open``, ``dropped``, ``time_s``, ``history`` (``(boxes, t_bound)``).
+    """
+    _check(target_gap, time_limit, max_boxes, incumbent)
+    started = time.perf_counter()
+    s = _setting(problem)
+    settings = problem.optimize or OptimizeSettings()
+    measure = settings.objective
+    t_inc = -np.inf if incumbent is None else bound_mu_min_squared(problem, measure, float(incumbent))
+    best: dict[str, float] | None = None
+    best_t: float | None = None
+    heap: list[tuple[float, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]] = []
+    counter = 0
+    evaluated = dropped = 0
+    history: list[tuple[int, float]] = []
+
+    P = len(s.rotations)
+
+    def evaluate(
+        lo: NDArray[np.float64], hi: NDArray[np.float64], parent: NDArray[np.float64], candidates: NDArray[np.int64]
+    ) -> None:
+        nonlocal counter, evaluated, dropped, t_inc, best, best_t
+        evaluated += len(lo)
+        base, plat, height = _forms(s, lo, hi)
+        lowest, ranked, U, length = _centres(s, lo, hi, candidates)
+        bad = _infeasible(s, base, plat, height, length)
+        pose = np.repeat(ranked[:, :WORST_POSES], MODES, axis=1)  # (B, Q): each worst pose with its lowest modes
+        u = np.swapaxes(U, -1, -2).reshape(len(lo), -1, 6)  # (B, Q, 6)
+        R = _rayleigh(s, base, plat, height, pose, u)
+        up = np.nan_to_num(R.high, nan=np.inf)  # a leg that may pass through zero length: no bound from it
+        rows = np.arange(len(lo))
+        q = np.argmin(up, axis=1)
+        ub = np.minimum(up[rows, q], parent)
+        decisive, err = R.x[rows, q], R.e[rows, q]  # what the decisive quotient's enclosure owes to each side
+        # centres that may beat the best: confirm them as the optimiser scores them
+        f_c = lowest.min(axis=1)
+        hopeful = np.flatnonzero(~bad & _reaches(s, length) & (f_c > t_inc * (1 + 1e-9)))
+        for i in hopeful[np.argsort(-f_c[hopeful])][:CONFIRMED]:
+            got = _confirm(s, 0.5 * (lo[i] + hi[i]), problem, measure)
+            if got is not None and got[1] > t_inc:
+                best, t_inc = got[0], got[1]
+                best_t = t_inc
+        for i in rows:
+            if bad[i]:
+                dropped += 1
+                continue
+            if ub[i] <= t_inc:
+                continue
+            width = (hi[i] - lo[i]) / np.maximum(s.high - s.low, 1e-300)
+            score = np.abs(decisive[i]) + err[i] * width / max(width.max(), 1e-300)
+            counter += 1
+            heapq.heappush(heap, (-float(ub[i]), counter, lo[i], hi[i], score, np.resize(ranked[i], KEPT_POSES)))
+
+    evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(P)[None])
+    reason = "target gap reached"
+    while heap:
+        top = -heap[0][0]
+        history.append((evaluated, top))
+        if progress is not None:
+            progress(evaluated, top, best_t)
+        if np.isfinite(t_inc) and top <= max(t_inc, 0.0) * (1 + target_gap):
+            break
+        if time_limit is not None and time.perf_counter() - started > time_limit:
+            reason = "time limit"
+            break
+        if evaluated >= max_boxes:
+            reason = "box limit"
+            break
+        if stop is not None and stop():
+            reason = "stopped"
+            break
+        popped = [heapq.heappop(heap) for _ in range(min(BATCH, len(heap)))]
+        popped = [b for b in popped if -b[0] > t_inc]
+        if not popped:
+            continue
+        los, his, parents, cands = [], [], [], []
+        for neg, number, lo, hi, score, kept in popped:
+            j = int(np.argmax(score))
+            mid = 0.5 * (lo[j] + hi[j])
+            left_hi, right_lo = hi.copy(), lo.copy()
+            left_hi[j], right_lo[j] = mid, mid
+            # the parent's worst poses, and a few others in turn (a child's worst may be new)
+            fresh = (number * EXPLORED_POSES + np.arange(EXPLORED_POSES) * max(1, P // EXPLORED_POSES)) % P
+            pool = np.concatenate([kept, fresh])  # a pose twice only costs its repeat
+            los += [lo, right_lo]
+            his += [left_hi, hi]
+            parents += [-neg, -neg]
+            cands += [pool, pool]
+        evaluate(np.array(los), np.array(his), np.array(parents), np.array(cands))
+    open_top = max((-b[0] for b in heap), default=-np.inf)
+    t_bound = max(open_top, t_inc)
+    elapsed = time.perf_counter() - started
+    info = {
+        "best": best,
+        "best_t": best_t,
+        "boxes": evaluated,
+        "open": len(heap),
+        "dropped": dropped,
+        "time_s": elapsed,
+        "stopped_by": reason,
+        "history": history,
+        "coordinates": list(s.names),
+    }
+    if not np.isfinite(t_bound):
+        return RelaxationResult(
+            None,
+            None,
+            None,
+            None,
+            False,
+            2,
+            "no design of the space reaches the workspace within the stroke",
+            "affine",
+            measure,
+            None,
+            (),
+            None,
+            {"boxes": info},
+        )
+    t_bound = t_bound * (1 + SLACK) + SLACK * abs(t_bound)
+    bound = objective_bound(problem, measure, float(t_bound))
+    message = f"{evaluated} boxes, {len(heap)} open ({reason})"
+    return RelaxationResult(
+        float(bound), float(t_bound), None, None, True, 0, message, "affine", measure, None, (), None, {"boxes": info}
+    )
+
+
+def _reaches(s: _Setting, length: NDArray[np.float64]) -> NDArray[np.bool_]:
+    if s.stroke is None:
+        return np.ones(len(length), dtype=bool)
+    return np.asarray(((length >= s.stroke[0]) & (length <= s.stroke[1])).all(axis=(1, 2)))
+
+
+def _confirm(
+    s: _Setting, centre: NDArray[np.float64], problem: Problem, measure: str
+) -> tuple[dict[str, float], float] | None:
+    """A box centre as the optimiser scores it: its parameter values and worst ``mu_min^2``, or None if infeasible."""
+    values = dict(zip(s.names, (float(v) for v in centre), strict=True))
+    space = s.space
+    for p in space.parameters:
+        if p.name.startswith("stiffness"):
+            values[p.name] = float(p.high)  # the bound is at the stiffest legs
+    if space.xi is not None:
+        values["xi"] = float(np.sqrt(space.xi[0] * space.xi[1]))
+    try:
+        design = space.build(values)
+        evaluation = s.objective.evaluation(design)
+        mu = evaluation.mu_min
+    except StewartOptError:
+        return None
+    if space.xi is not None:
+        xi = best_xi(problem, measure, float(mu) ** 2)
+        values["xi"] = float(np.clip(xi if xi is not None else values["xi"], *space.xi))
+    outcome = s.objective.evaluate(values)
+    if not outcome.feasible or outcome.objective is None:
+        return None
+    return values, float(bound_mu_min_squared(problem, measure, float(outcome.objective)))
+
+
+def _check(target_gap: float, time_limit: float | None, max_boxes: int, incumbent: float | None) -> None:
+    if not isinstance(target_gap, int | float) or isinstance(target_gap, bool) or not 0 <= target_gap < 10:
+        raise OptionError(f"target_gap = {target_gap!r}: give a fraction >= 0, e.g. 0.01")
+    if time_limit is not None and (
+        isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not 0 <= time_limit < np.inf
+    ):
+        raise OptionError(f"time_limit = {time_limit!r}: give seconds >= 0, or None")
+    if isinstance(max_boxes, bool) or not isinstance(max_boxes, int | np.integer) or max_boxes < 1:
+        raise OptionError(f"max_boxes = {max_boxes!r}: give a whole number >= 1")
+    if incumbent is not None and (isinstance(incumbent, bool) or not np.isfinite(float(incumbent))):
+        raise OptionError(f"incumbent = {incumbent!r}: give a finite objective value, or None")
