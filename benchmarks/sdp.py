@@ -43,10 +43,14 @@ def hybrid_table(trials: int) -> None:
         f"{'problem':<24}{'objective':<23}{'relaxed':>11}{'pieces':>7}{'bound':>11}{'hybrid':>11}{'blackbox':>11}"
         f"{'gap hybrid':>12}{'gap bbox':>10}{'wall (s)':>10}  verdict"
     )
-    paths = [*sorted((ROOT / "problems").glob("*.toml")), ROOT / "tests" / "data" / "relax-disc.toml"]
+    paths = [*sorted((ROOT / "problems").glob("*.toml")), example_path(), ROOT / "tests" / "data" / "relax-disc.toml"]
     for path in paths:
         problem = so.load_problem(path)
-        if problem.design is None or so.convex.relaxation_applies(problem) is not None:
+        if problem.design is None or problem.optimize is None or problem.optimize.multi:
+            continue
+        reason = so.convex.relaxation.bound_applies(problem)
+        if reason is not None:
+            print(f"{problem.name:<24}{problem.optimize.objective:<23}no bound: {reason}")
             continue
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()

@@ -59,7 +59,7 @@ def _sizing(problem: Any) -> tuple[dict[str, Any], list[str]]:
 
 
 def _optimization(problem: Any, args: argparse.Namespace) -> tuple[Any, list[str]]:
-    from ..convex import relaxation_applies
+    from ..convex.relaxation import bound_applies
     from ..optimization import optimize
     from ._main import _run_with_progress
 
@@ -80,7 +80,7 @@ def _optimization(problem: Any, args: argparse.Namespace) -> tuple[Any, list[str
         lines.append(f"    certified bound {s['bound']:.6g}: no layout of the design space does better; gap "
                      f"{100 * s['gap']:.2f} % on mu_min^2")  # fmt: skip
     else:
-        lines.append(f"    no certified bound for this design space: {relaxation_applies(problem)}")
+        lines.append(f"    no certified bound for this design space: {bound_applies(problem)}")
     return result, lines
 
 

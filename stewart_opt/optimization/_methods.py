@@ -26,12 +26,12 @@ from ..convex._refine import sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
     best_xi,
+    bound_applies,
     bound_mu_min_squared,
     box_bound,
     box_bound_applies,
     branch_and_bound,
     geometry_bound,
-    objective_bound,
     relaxation_applies,
     round_relaxation,
 )
@@ -133,17 +133,16 @@ def optimize(
         stop=stop,
     )
     check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
-    reason = relaxation_applies(problem)
-    if reason is None and not available("cvxpy"):
+    reason = bound_applies(problem)
+    if reason is None and box_bound_applies(problem) is not None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
-    boxes = box_bound_applies(problem)
-    if reason is not None and boxes is None:
-        reason = None  # no SDP relaxation, but the box branch and bound bounds the space
-    elif reason is not None and problem.design is not None and problem.design.family == "semi_regular":
-        reason = boxes
     if method == "auto":
         # the settling rate's bound through mu_min is loose and cannot be tightened: ask for it
-        loose = problem.optimize is not None and problem.optimize.objective not in MU_MIN_MEASURES
+        loose = (
+            problem.optimize is not None
+            and problem.optimize.objective not in MU_MIN_MEASURES
+            and box_bound_applies(problem) is not None
+        )
         method = "blackbox" if reason is not None or loose else "hybrid"
     if method == "blackbox":
         return blackbox_search(problem, **common)
@@ -342,13 +341,13 @@ def _tighten(
     coordinates = len([p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")])
     if branch_time <= 0 or not relaxed.success:
         return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
+    if box_bound_applies(problem) is None:
+        return _tighten_boxes(problem, relaxed, branch_time, on_branch, stop, best)
     if settings.objective not in MU_MIN_MEASURES:
         return None, {
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
             "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
         }
-    if box_bound_applies(problem) is None:
-        return _tighten_boxes(problem, relaxed, branch_time, on_branch, stop, best)
     if coordinates > BRANCH_MAX_COORDINATES:
         return None, {
             "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
@@ -383,11 +382,11 @@ def _tighten_boxes(
     measure = problem.require_design()[1].objective
     shown = [-np.inf]
 
-    def progress(boxes: int, t: float, _best: float | None) -> None:
+    def progress(boxes: int, bound: float, _best: float | None) -> None:
         now = time.perf_counter()
         if on_branch is not None and now - shown[0] >= BOX_PROGRESS_EVERY:
             shown[0] = now
-            on_branch(boxes, objective_bound(problem, measure, t))
+            on_branch(boxes, bound)
 
     result = box_bound(
         problem, incumbent=best, time_limit=branch_time, target_gap=BOX_GAP, progress=progress, stop=stop

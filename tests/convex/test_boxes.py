@@ -236,3 +236,58 @@ def test_a_hybrid_run_of_the_flight_simulator_is_certified_within_two_percent(tm
     assert s["branch"]["kind"] == "boxes" and s["branch"]["nodes"] > 0
     trials = (r.run_dir / "trials.csv").read_text().splitlines()
     assert any(",rounding," in line for line in trials)  # the boxes' best design was a start point
+
+
+# ------------------------------------------------------------------------- the settling rate
+
+ISOLATOR = ROOT / "problems" / "vibration-isolator.toml"
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(1.0, 1e6), min_size=6, max_size=6), st.floats(1e-4, 1.0))
+def test_the_decay_rate_is_the_slow_root_of_each_mode(mu2_list, xi):
+    mu2 = np.sort(np.array(mu2_list))
+    lam = so.analysis.proportional_eigenvalues(np.sqrt(mu2), xi)
+    assert_allclose(boxes.decay_rate(mu2, np.full(6, xi)).min(), np.min(-lam.real), rtol=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.floats(1.0, 1e6),
+    st.floats(1.0, 1e6),
+    st.floats(1e-4, 0.5),
+    st.floats(1.0, 20.0),
+    st.floats(0.0, 1.0),
+    st.floats(0.0, 1.0),
+    st.floats(0.0, 1.0),
+)
+def test_the_settling_bound_holds_for_every_ratio_and_mode_in_range(mu1, spread, xa, factor, at, below, above):
+    """The slowest of the lowest and highest modes' rates, less the cost, never beats the bound."""
+    mu6 = mu1 + spread
+    xb = xa * factor
+    xi = xa + at * (xb - xa)
+    s = boxes._Setting(*([None] * 15), measure="settling_rate", xi_axis=0, xi=None, cost=50.0, min_t=0.0)
+    t1, m6 = mu1 * (1 + 3 * above), mu6 * (1 - below)  # an upper bound on mu_1^2, a lower one on mu_6^2
+    bound = boxes._settling_bound(s, np.array([[t1]]), np.array([[m6]]), np.log([[xa]]), np.log([[xb]]))[0]
+    rates = boxes.decay_rate(np.array([mu1, mu6]), np.full(2, xi))
+    assert rates.min() - 50.0 * xi <= bound + 1e-12 * (1 + abs(bound))
+
+
+def test_the_settling_rate_bound_is_tight_and_not_beaten_on_the_isolator():
+    problem = so.load_problem(ISOLATOR)
+    r = so.convex.box_bound(problem, time_limit=30.0, target_gap=0.01)
+    assert r.success and r.objective == "settling_rate"
+    info = r.details["boxes"]
+    assert info["best_value"] <= r.bound <= info["best_value"] * 1.011  # measured: 0.6 % after 683 boxes
+    space, objective = evaluator(problem)
+    assert objective.evaluate(info["best"]).objective == pytest.approx(info["best_value"], rel=1e-12)
+    # the stroke leaves a small feasible region (two in three uniform designs break it): sample around the best
+    rng = np.random.default_rng(4)
+    centre = objective.to_unit(info["best"])
+    found = []
+    for _ in range(300):
+        outcome = objective.evaluate(objective.from_unit(centre + rng.normal(0.0, 0.005, len(centre))))
+        if outcome.feasible:
+            found.append(outcome.objective)
+    assert len(found) >= 30
+    assert max(found) <= r.bound

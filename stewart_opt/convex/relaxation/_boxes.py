@@ -43,7 +43,7 @@ from ...problem._space import DesignSpace, _rot_z
 from ._affine import Affine, cos_sin, dot
 from ._lifting import RELAXED_MEASURES, RelaxationResult, at_stiffest, best_xi, bound_mu_min_squared, objective_bound
 
-__all__ = ["box_bound", "box_bound_applies", "BOX_MAX_COORDINATES"]
+__all__ = ["box_bound", "box_bound_applies", "bound_applies", "BOX_MAX_COORDINATES"]
 
 #: Most free geometric parameters the box branch and bound splits (the pieces it needs
 #: grow with the dimension; the bundled problems have 2 to 5).
@@ -93,6 +93,21 @@ def box_bound_applies(problem: Problem) -> str | None:
     return None
 
 
+def bound_applies(problem: Problem) -> str | None:
+    """None when a certified bound applies to ``problem`` (the geometry relaxation or the box
+    branch and bound), else why neither does (the box's reason for family ``semi_regular``,
+    whose platform plane the relaxation cannot lift, the relaxation's otherwise)."""
+    from ._lifting import relaxation_applies
+
+    reason = relaxation_applies(problem)
+    if reason is None:
+        return None
+    boxes = box_bound_applies(problem)
+    if boxes is None:
+        return None
+    return boxes if problem.design is not None and problem.design.family == "semi_regular" else reason
+
+
 def _geometric(space: DesignSpace) -> list[Any]:
     return [p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")]
 
@@ -119,6 +134,11 @@ class _Setting:
     rotations_t: NDArray[np.float64]  # (3, P * 3): [j, 3p + i] = R_p[i, j]
     com: NDArray[np.float64]  # (3,) platform frame
     stroke: tuple[float, float] | None
+    measure: str
+    xi_axis: int | None  # the coordinate log(xi) for the settling rate with a free xi, else None
+    xi: float | None  # the legs' ratio when it is not free, s
+    cost: float  # the objective's cost per second of xi
+    min_t: float  # mu_min^2 below which a design breaks a fundamental_frequency minimum, 1/s^2
 
 
 def _setting(problem: Problem) -> _Setting:
@@ -129,6 +149,19 @@ def _setting(problem: Problem) -> _Setting:
     space, settings = problem.require_design()
     objective = DesignObjective(problem, space, settings)
     params = _geometric(space)
+    names = [p.name for p in params]
+    low, high = [p.low for p in params], [p.high for p in params]
+    xi_axis = None
+    if settings.objective == "settling_rate" and space.xi is not None:
+        # the settling rate is not monotone in mu_min: the ratio is a coordinate of the box
+        xi_axis = len(names)
+        names.append("log_xi")
+        low.append(float(np.log(space.xi[0])))
+        high.append(float(np.log(space.xi[1])))
+    min_t = 0.0
+    for bound in settings.constraints:
+        if bound.name == "fundamental_frequency" and bound.low is not None:
+            min_t = max(min_t, (2 * np.pi * float(bound.low)) ** 2)
     home = space.build(space.initial()).geometry.home
     explicit = objective._explicit
     if explicit is not None:
@@ -147,9 +180,9 @@ def _setting(problem: Problem) -> _Setting:
         problem,
         space,
         objective,
-        tuple(p.name for p in params),
-        np.array([p.low for p in params], dtype=float),
-        np.array([p.high for p in params], dtype=float),
+        tuple(names),
+        np.array(low, dtype=float),
+        np.array(high, dtype=float),
         offsets,
         np.asarray(positions, dtype=float),
         rotations,
@@ -159,6 +192,11 @@ def _setting(problem: Problem) -> _Setting:
         np.ascontiguousarray(rotations.transpose(2, 0, 1).reshape(3, -1)),
         np.asarray(problem.body.com, dtype=float),
         None if stroke is None else (float(stroke[0]), float(stroke[1])),
+        settings.objective,
+        xi_axis,
+        problem.legs.xi,
+        float(settings.xi_cost) if space.xi is not None else 0.0,
+        min_t,
     )
 
 
@@ -347,9 +385,10 @@ def _centres(
     s: _Setting, lo: NDArray[np.float64], hi: NDArray[np.float64], candidates: NDArray[np.int64]
 ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
     """Each box's centre design at its candidate poses ``(B, C)`` (indices into the evaluation
-    poses): the lowest ``mu^2`` there ``(B, C)``, the candidates in ascending order of it, the
-    twists ``u`` of the lowest :data:`MODES` modes at the first :data:`WORST_POSES` of them
-    ``(B, W, 6, MODES)`` (columns, ``u^T N u = 1``), and the leg lengths at every pose ``(B, P, 6)``."""
+    poses): each pose's score there ``(B, C)`` (``mu_min^2``, or the slowest decay rate, see
+    :func:`_centre_values`), the candidates in ascending order of it, the twists ``u`` of the
+    modes :func:`_modes` at the first :data:`WORST_POSES` of them ``(B, W, 6, 2)`` (columns,
+    ``u^T N u = 1``), and the leg lengths at every pose ``(B, P, 6)``."""
     c = 0.5 * (lo + hi)
     base, plat, height = _forms(s, c, c)
     a = np.stack([f.x0 for f in base], axis=-1)  # (B, 6, 3)
@@ -367,12 +406,69 @@ def _centres(
     w = np.concatenate([d, np.cross(arm, d)], axis=-1)  # (B, C, 6, 6): (direction; moment about c)
     G = w @ s.inertia_half[candidates]  # rows w_i^T N^(-1/2), so A = G^T diag(k) G
     A = np.swapaxes(G, -1, -2) @ (G * s.k[:, None])
-    lowest = np.asarray(np.linalg.eigvalsh(A)[..., 0], dtype=float)
-    order = np.argsort(lowest, axis=1)
+    mu2 = np.asarray(np.linalg.eigvalsh(A), dtype=float)
+    value = _centre_values(s, mu2, c)  # (B, C), the worst first
+    order = np.argsort(value, axis=1)
     first = order[:, :WORST_POSES]
     _, V = np.linalg.eigh(A[rows, first])
-    U = s.inertia_half[candidates[rows, first]] @ V[..., :MODES]  # (B, W, 6, MODES), u^T N u = 1
-    return lowest, candidates[rows, order], np.asarray(U), np.asarray(length, dtype=float)
+    U = s.inertia_half[candidates[rows, first]] @ V[..., list(_modes(s))]  # (B, W, 6, MODES), u^T N u = 1
+    return value, candidates[rows, order], np.asarray(U), np.asarray(length, dtype=float)
+
+
+def _modes(s: _Setting) -> tuple[int, ...]:
+    """The modes whose twists give each pose's quotients: the two lowest, or for the settling
+    rate the lowest and the highest (the slowest decay is the one or the other, see
+    :func:`_settling_bound`)."""
+    return (0, 5) if s.measure == "settling_rate" else tuple(range(MODES))
+
+
+def _xi_of(s: _Setting, box: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The ratio ``xi`` (s) at coordinates ``box`` ``(B, n)``."""
+    if s.xi_axis is not None:
+        return np.exp(box[:, s.xi_axis])
+    return np.full(len(box), np.nan if s.xi is None else float(s.xi))
+
+
+def decay_rate(mu2: NDArray[np.float64], xi: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The decay rate ``|Re lambda|`` (1/s) of a mode of ``mu^2`` under ``D = xi K``: ``xi mu^2 / 2``
+    below critical damping (``xi mu < 2``), ``mu^2 / (a + sqrt(a^2 - mu^2))``, ``a = xi mu^2 / 2``,
+    above it (the slow root)."""
+    a = 0.5 * xi * mu2
+    over = xi * np.sqrt(np.maximum(mu2, 0.0)) >= 2.0
+    with np.errstate(divide="ignore", invalid="ignore"):  # the slow root only where over-damped
+        slow = mu2 / (a + np.sqrt(np.maximum(a * a - mu2, 0.0)))
+    return np.where(over, slow, a)
+
+
+def _centre_values(s: _Setting, mu2: NDArray[np.float64], centre: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Each candidate pose's score at the box centres, the worst lowest: ``mu_min^2`` there, or
+    for the settling rate the slowest decay rate (``mu2`` ``(B, C, 6)``)."""
+    if s.measure != "settling_rate":
+        return mu2[..., 0]
+    xi = _xi_of(s, centre)[:, None, None]
+    return np.asarray(decay_rate(mu2, xi).min(axis=-1))
+
+
+def _settling_bound(
+    s: _Setting, t1: NDArray[np.float64], m6: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """An upper bound on the settling rate (with the ``xi`` cost) over each box, from an upper
+    bound ``t1`` on ``mu_1^2`` and a lower bound ``m6`` on ``mu_6^2`` at each of its poses ``(B, W)``.
+
+    With ``D = xi K`` each mode decays at :func:`decay_rate`, which rises with ``mu`` to
+    ``2 / xi`` at critical damping and falls beyond: the slowest of the six is the lowest mode's
+    or the highest one's. The lowest decays at most at ``min(xi t1 / 2, 2 / xi)``, largest over
+    the box's ``xi`` at ``clip(2 / sqrt(t1))``; the highest, of ``mu_6 >= sqrt(m6)``, at most at
+    ``decay_rate(m6, xi)`` past critical (``xi sqrt(m6) >= 2``) and ``2 / xi`` before, which
+    falls with ``xi``: largest at the box's least ``xi``. The cost ``c xi`` is least there too.
+    """
+    xa, xb = _xi_of(s, lo)[:, None], _xi_of(s, hi)[:, None]
+    t1 = np.maximum(t1, 0.0)
+    with np.errstate(divide="ignore"):
+        peak = np.clip(2.0 / np.sqrt(t1), xa, xb)
+    lowest = np.minimum(peak * t1 / 2.0, 2.0 / peak)
+    highest = np.where(xa * np.sqrt(np.maximum(m6, 0.0)) >= 2.0, decay_rate(np.maximum(m6, 0.0), xa), 2.0 / xa)
+    return np.asarray((np.minimum(lowest, highest) - s.cost * xa).min(axis=1))
 
 
 # --------------------------------------------------------------------------- the search
@@ -405,24 +501,44 @@ def box_bound(
     max_boxes : int
         Most boxes evaluated.
     progress : callable, optional
-        ``(boxes, t_bound, t_best)`` after each round (``mu_min^2``, 1/s^2).
+        ``(boxes, bound, best)`` after each round, in the objective's unit (``best`` None
+        until the boxes found a feasible design).
     stop : callable, optional
         True ends the search; the bound then is that of the open boxes.
 
     Returns
     -------
     RelaxationResult
-        ``bound`` and ``t`` as :func:`geometry_bound`'s (objective unit, and ``mu_min^2``),
-        ``solver = "affine"``, and ``details["boxes"]``: ``best`` (the best design's
-        parameter values, ready for ``optuna.Study.enqueue_trial``), ``best_t``,
-        ``boxes``, ``open``, ``dropped``, ``time_s``, ``history`` (``(boxes, t_bound)``).
+        ``bound`` and ``t`` as :func:`geometry_bound`'s (objective unit, and ``mu_min^2``;
+        for the settling rate ``t`` is :func:`bound_mu_min_squared` of the bound, what the
+        gap is measured on), ``solver = "affine"``, and ``details["boxes"]``: ``best`` (the
+        best design's parameter values, ready for ``optuna.Study.enqueue_trial``),
+        ``best_value`` and ``best_t`` (its objective, and the same on ``mu_min^2``),
+        ``boxes``, ``open``, ``dropped``, ``time_s``, ``stopped_by``, ``history``
+        (``(boxes, bound)``), ``coordinates``.
+
+    Notes
+    -----
+    The settling rate is bounded through the lowest and the highest mode at each pose (see
+    :func:`_settling_bound`), with a free ``xi`` as one more coordinate of the box; a
+    ``fundamental_frequency`` minimum among the constraints drops the boxes none of whose
+    designs reach it.
     """
     _check(target_gap, time_limit, max_boxes, incumbent)
     started = time.perf_counter()
     s = _setting(problem)
     settings = problem.optimize or OptimizeSettings()
     measure = settings.objective
-    t_inc = -np.inf if incumbent is None else bound_mu_min_squared(problem, measure, float(incumbent))
+    settling = measure == "settling_rate"
+
+    def inner(value: float) -> float:
+        # what the boxes are ranked by: mu_min^2 for the measures monotone in it, the rate itself else
+        return float(value) if settling else bound_mu_min_squared(problem, measure, float(value))
+
+    def outer(t: float) -> float:
+        return float(t) if settling else objective_bound(problem, measure, float(t))
+
+    t_inc = -np.inf if incumbent is None else inner(float(incumbent))
     best: dict[str, float] | None = None
     best_t: float | None = None
     heap: list[tuple[float, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]] = []
@@ -438,23 +554,33 @@ def box_bound(
         nonlocal counter, evaluated, dropped, t_inc, best, best_t
         evaluated += len(lo)
         base, plat, height = _forms(s, lo, hi)
-        lowest, ranked, U, length = _centres(s, lo, hi, candidates)
+        score, ranked, U, length = _centres(s, lo, hi, candidates)
         bad = _infeasible(s, base, plat, height, length)
-        pose = np.repeat(ranked[:, :WORST_POSES], MODES, axis=1)  # (B, Q): each worst pose with its lowest modes
+        pose = np.repeat(ranked[:, :WORST_POSES], 2, axis=1)  # (B, Q): each worst pose with its two modes
         u = np.swapaxes(U, -1, -2).reshape(len(lo), -1, 6)  # (B, Q, 6)
         R = _rayleigh(s, base, plat, height, pose, u)
         up = np.nan_to_num(R.high, nan=np.inf)  # a leg that may pass through zero length: no bound from it
         rows = np.arange(len(lo))
-        q = np.argmin(up, axis=1)
-        ub = np.minimum(up[rows, q], parent)
+        if s.min_t > 0:  # every design of the box is below the least fundamental frequency allowed
+            bad |= up.min(axis=1) < s.min_t
+        if s.measure == "settling_rate":
+            lowest_mode = up[:, 0::2]
+            v = _settling_bound(s, lowest_mode, np.nan_to_num(R.low[:, 1::2], nan=0.0), lo, hi)
+            q = 2 * np.argmin(lowest_mode, axis=1)
+            ub = np.minimum(v, parent)
+            f_c = (score - s.cost * _xi_of(s, 0.5 * (lo + hi))[:, None]).min(axis=1)
+        else:
+            q = np.argmin(up, axis=1)
+            ub = np.minimum(up[rows, q], parent)
+            f_c = score.min(axis=1)
         decisive, err = R.x[rows, q], R.e[rows, q]  # what the decisive quotient's enclosure owes to each side
         # centres that may beat the best: confirm them as the optimiser scores them
-        f_c = lowest.min(axis=1)
-        hopeful = np.flatnonzero(~bad & _reaches(s, length) & (f_c > t_inc * (1 + 1e-9)))
+        beat = t_inc + 1e-9 * abs(t_inc) if np.isfinite(t_inc) else -np.inf
+        hopeful = np.flatnonzero(~bad & _reaches(s, length) & (f_c > beat))
         for i in hopeful[np.argsort(-f_c[hopeful])][:CONFIRMED]:
-            got = _confirm(s, 0.5 * (lo[i] + hi[i]), problem, measure)
-            if got is not None and got[1] > t_inc:
-                best, t_inc = got[0], got[1]
+            got = _confirm(s, 0.5 * (lo[i] + hi[i]), problem)
+            if got is not None and inner(got[1]) > t_inc:
+                best, t_inc = got[0], inner(got[1])
                 best_t = t_inc
         for i in rows:
             if bad[i]:
@@ -463,9 +589,12 @@ def box_bound(
             if ub[i] <= t_inc:
                 continue
             width = (hi[i] - lo[i]) / np.maximum(s.high - s.low, 1e-300)
-            score = np.abs(decisive[i]) + err[i] * width / max(width.max(), 1e-300)
+            split = np.abs(decisive[i]) + err[i] * width / max(width.max(), 1e-300)
+            if s.xi_axis is not None:  # the ratio, which no quotient depends on: split it when it is the widest
+                others = np.delete(width, s.xi_axis)
+                split[s.xi_axis] = np.inf if width[s.xi_axis] >= others.max(initial=0.0) else 0.0
             counter += 1
-            heapq.heappush(heap, (-float(ub[i]), counter, lo[i], hi[i], score, np.resize(ranked[i], KEPT_POSES)))
+            heapq.heappush(heap, (-float(ub[i]), counter, lo[i], hi[i], split, np.resize(ranked[i], KEPT_POSES)))
 
     evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(P)[None])
     reason = "target gap reached"
@@ -473,7 +602,7 @@ def box_bound(
         top = -heap[0][0]
         history.append((evaluated, top))
         if progress is not None:
-            progress(evaluated, top, best_t)
+            progress(evaluated, outer(top), None if best_t is None else outer(best_t))
         if np.isfinite(t_inc) and top <= max(t_inc, 0.0) * (1 + target_gap):
             break
         if time_limit is not None and time.perf_counter() - started > time_limit:
@@ -506,38 +635,30 @@ def box_bound(
     open_top = max((-b[0] for b in heap), default=-np.inf)
     t_bound = max(open_top, t_inc)
     elapsed = time.perf_counter() - started
+    best_value = None if best_t is None else outer(best_t)
     info = {
         "best": best,
-        "best_t": best_t,
+        "best_value": best_value,
+        "best_t": None if best_value is None else bound_mu_min_squared(problem, measure, best_value),
         "boxes": evaluated,
         "open": len(heap),
         "dropped": dropped,
         "time_s": elapsed,
         "stopped_by": reason,
-        "history": history,
+        "history": [(n, outer(t)) for n, t in history],
         "coordinates": list(s.names),
     }
     if not np.isfinite(t_bound):
+        message = "no design of the space reaches the workspace within the stroke and the limits"
         return RelaxationResult(
-            None,
-            None,
-            None,
-            None,
-            False,
-            2,
-            "no design of the space reaches the workspace within the stroke",
-            "affine",
-            measure,
-            None,
-            (),
-            None,
-            {"boxes": info},
+            None, None, None, None, False, 2, message, "affine", measure, None, (), None, {"boxes": info}
         )
     t_bound = t_bound * (1 + SLACK) + SLACK * abs(t_bound)
-    bound = objective_bound(problem, measure, float(t_bound))
+    bound = outer(t_bound)
     message = f"{evaluated} boxes, {len(heap)} open ({reason})"
+    t = bound_mu_min_squared(problem, measure, bound) if settling else t_bound
     return RelaxationResult(
-        float(bound), float(t_bound), None, None, True, 0, message, "affine", measure, None, (), None, {"boxes": info}
+        float(bound), float(t), None, None, True, 0, message, "affine", measure, None, (), None, {"boxes": info}
     )
 
 
@@ -547,30 +668,28 @@ def _reaches(s: _Setting, length: NDArray[np.float64]) -> NDArray[np.bool_]:
     return np.asarray(((length >= s.stroke[0]) & (length <= s.stroke[1])).all(axis=(1, 2)))
 
 
-def _confirm(
-    s: _Setting, centre: NDArray[np.float64], problem: Problem, measure: str
-) -> tuple[dict[str, float], float] | None:
-    """A box centre as the optimiser scores it: its parameter values and worst ``mu_min^2``, or None if infeasible."""
-    values = dict(zip(s.names, (float(v) for v in centre), strict=True))
+def _confirm(s: _Setting, centre: NDArray[np.float64], problem: Problem) -> tuple[dict[str, float], float] | None:
+    """A box centre as the optimiser scores it: its parameter values and objective (with the
+    ``xi`` cost), or None if it is infeasible."""
+    values = {name: float(v) for name, v in zip(s.names, centre, strict=True) if name != "log_xi"}
     space = s.space
     for p in space.parameters:
         if p.name.startswith("stiffness"):
             values[p.name] = float(p.high)  # the bound is at the stiffest legs
-    if space.xi is not None:
+    if s.xi_axis is not None:
+        values["xi"] = float(np.clip(np.exp(centre[s.xi_axis]), *space.xi))  # type: ignore[misc]
+    elif space.xi is not None:
         values["xi"] = float(np.sqrt(space.xi[0] * space.xi[1]))
-    try:
-        design = space.build(values)
-        evaluation = s.objective.evaluation(design)
-        mu = evaluation.mu_min
-    except StewartOptError:
-        return None
-    if space.xi is not None:
-        xi = best_xi(problem, measure, float(mu) ** 2)
+        try:
+            mu = s.objective.evaluation(space.build(values)).mu_min
+        except StewartOptError:
+            return None
+        xi = best_xi(problem, s.measure, float(mu) ** 2)  # where the bound says this layout pays most
         values["xi"] = float(np.clip(xi if xi is not None else values["xi"], *space.xi))
     outcome = s.objective.evaluate(values)
     if not outcome.feasible or outcome.objective is None:
         return None
-    return values, float(bound_mu_min_squared(problem, measure, float(outcome.objective)))
+    return values, float(outcome.objective)
 
 
 def _check(target_gap: float, time_limit: float | None, max_boxes: int, incumbent: float | None) -> None:
