@@ -157,18 +157,24 @@ def optimize(
             f"which does not apply: {reason}"
         )
     started = time.perf_counter()
+    relaxed = boxes_root = None
     if relaxation_applies(problem) is None and available("cvxpy"):
         relaxed = geometry_bound(problem)
-    else:
-        relaxed = box_bound(problem, time_limit=BOX_ROOT_TIME, target_gap=BOX_GAP, stop=stop)
+        if on_bound is not None:
+            on_bound(relaxed)
     elapsed = time.perf_counter() - started
+    if box_bound_applies(problem) is None and not (stop is not None and stop()):
+        # a few seconds of boxes: a bound of their own and their best design, a start point
+        boxes_root = box_bound(problem, time_limit=BOX_ROOT_TIME, target_gap=BOX_GAP, stop=stop)
+        if on_bound is not None:
+            on_bound(boxes_root)
     if stop is not None and stop():
         raise KeyboardInterrupt  # stopped during the relaxation: no trial has run, nothing to record
-    if on_bound is not None:
-        on_bound(relaxed)
-    tighten = partial(_tighten, problem, relaxed, branch_time, on_branch, stop)
-    plan = dataclasses.replace(_relaxation_plan(problem, method, relaxed, elapsed, tighten), started=started)
-    return blackbox_search(problem, plan=plan, **common)
+    root = relaxed if relaxed is not None else boxes_root
+    assert root is not None  # a bound applies, by the reason checked above
+    tighten = partial(_tighten, problem, root, branch_time, on_branch, stop)
+    plan = _relaxation_plan(problem, method, root, elapsed, tighten, boxes_root if relaxed is not None else None)
+    return blackbox_search(problem, plan=dataclasses.replace(plan, started=started), **common)
 
 
 def _check_options(method: str, branch_time: float) -> None:
@@ -188,19 +194,28 @@ def _relaxation_plan(
     relaxed: RelaxationResult,
     elapsed: float,
     tighten: Callable[[float], tuple[float | None, dict[str, Any]]],
+    boxes: RelaxationResult | None = None,
 ) -> RunPlan:
-    """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound."""
+    """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound.
+
+    ``relaxed`` is the root bound (the SDP relaxation's, or the box branch and bound's where
+    the relaxation does not apply); ``boxes``, when both ran, the box branch and bound's:
+    its best design is a start point too, and the tighter of the two bounds is the plan's.
+    """
     space, settings = problem.require_design()
-    if relaxed.solver == "affine":  # the box branch and bound's best design
-        best = relaxed.details["boxes"]["best"]
-        candidates: tuple[dict[str, float], ...] = (best,) if best is not None else ()
-    elif relaxed.success:
+    candidates: tuple[dict[str, float], ...] = ()
+    if relaxed.solver != "affine" and relaxed.success:
         candidates = tuple(round_relaxation(problem, relaxed, count=ROUNDED, seed=settings.seed))
-    else:
-        candidates = ()
     if space.xi is not None:
         evaluator = DesignObjective(problem, space, settings)
         candidates = tuple(_with_best_xi(problem, evaluator, c) for c in candidates)
+    bound = float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None
+    for result in (relaxed, boxes):
+        if result is not None and result.solver == "affine" and result.success:
+            best = result.details["boxes"]["best"]
+            candidates = ((best,) if best is not None else ()) + candidates  # the boxes' best design first
+            b = float(result.bound)  # type: ignore[arg-type]
+            bound = b if bound is None or _tighter(problem, settings.objective, b, bound) else bound
     distinct = tuple({_point_key(c): c for c in candidates}.values())  # often several round to one layout
     return RunPlan(
         tighten=tighten,
@@ -211,7 +226,7 @@ def _relaxation_plan(
         refine=_refine if settings.objective in MU_MIN_MEASURES else None,
         refine_share=0.25,
         refine_starts=SMOOTHED,
-        bound=float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None,
+        bound=bound,
         gap_of=partial(_gap_on_mu2, problem, settings.objective),
         details={
             "relaxation": {
@@ -226,9 +241,20 @@ def _relaxation_plan(
                 "rounded_distinct": len(distinct),
                 "gap_on": "mu_min^2",
                 "solver": relaxed.solver,
-            }
+            },
+            **({} if boxes is None else {"boxes_root": _box_numbers(boxes)}),
         },
     )
+
+
+def _box_numbers(result: RelaxationResult) -> dict[str, Any]:
+    """What ``summary.json`` keeps of a box branch and bound before the trials."""
+    info = result.details.get("boxes", {})
+    return {
+        "bound": result.bound,
+        "message": result.message,
+        **{k: info.get(k) for k in ("boxes", "open", "dropped", "time_s", "best_value", "stopped_by")},
+    }
 
 
 def _with_outer_front(problem: Problem, on_bound: Any, stop: Any, common: dict[str, Any]) -> OptimizeResult:

@@ -74,14 +74,15 @@ def test_the_gap_quantity_inverts_the_bound(ranges, t, measure):
 @pytest.mark.optuna
 def test_the_isolator_runs_hybrid_with_a_bound_no_trial_beats(tmp_path):
     problem = so.load_problem(ISOLATOR)
-    assert so.optimize(problem, trials=3, results_dir=tmp_path).summary["method"] == "blackbox"  # auto: loose
-    result = so.optimize(problem, method="hybrid", trials=120, results_dir=tmp_path)
+    result = so.optimize(problem, trials=60, results_dir=tmp_path)  # auto: the boxes bound the settling rate
     s = result.summary
-    assert s["method"] == "hybrid" and result.bound is not None and s["gap"] is not None and s["gap"] > 0
-    assert s["branch"]["skipped"].startswith("settling_rate is bounded through mu_min")
+    assert s["method"] == "hybrid" and result.bound is not None and s["gap"] is not None
+    # measured: 0.68 % (the relaxation's bound through mu_min alone left 42 %)
+    assert s["branch"]["kind"] == "boxes" and 0 <= s["gap"] <= 0.02
+    assert s["boxes_root"]["bound"] >= result.bound
     rows = list(csv.DictReader((result.run_dir / "trials.csv").open()))
     values = [float(r["objective"]) for r in rows if r["feasible"] == "True"]
-    assert len(values) >= 5 and max(values) <= result.bound
+    assert len(values) >= 2 and max(values) <= result.bound  # the stroke leaves few feasible designs
     rounded = [r for r in rows if r["stage"] == "rounding"]
     assert rounded and all(problem.design.xi[0] <= float(r["xi"]) <= problem.design.xi[1] for r in rounded)
 
