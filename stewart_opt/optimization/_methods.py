@@ -41,6 +41,7 @@ from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._objective import DesignObjective, Outcome
 from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search, check_run_inputs
+from ._storage import open_storage
 
 __all__ = ["METHODS", "optimize"]
 
@@ -156,6 +157,8 @@ def optimize(
             f"method {method!r} needs a certified bound (the geometry relaxation or the box branch and bound), "
             f"which does not apply: {reason}"
         )
+    if storage is not None:
+        open_storage(storage, heartbeat_interval=None)  # one that cannot be opened fails before the bounds' seconds
     started = time.perf_counter()
     relaxed = boxes_root = None
     if relaxation_applies(problem) is None and available("cvxpy"):

@@ -227,6 +227,8 @@ def test_box_bound_says_where_it_does_not_apply():
             so.convex.box_bound(flight, **kwargs)
 
 
+@pytest.mark.slow
+@pytest.mark.optuna
 def test_a_hybrid_run_of_the_flight_simulator_is_certified_within_two_percent(tmp_path):
     problem = so.load_problem(FLIGHT)
     r = so.optimize(problem, trials=30, results_dir=tmp_path, branch_time=30.0)
