@@ -161,34 +161,17 @@ def _py_uncertified(
                     G[0, 3 + j] = (uy * ez - uz * ey) * inv
                     G[1, 3 + j] = (uz * ex - ux * ez) * inv
                     G[2, 3 + j] = (ux * ey - uy * ex) * inv
-            if has_flexure:
                 for i in range(3):
                     for j in range(6):
                         H[i, j] = (1.0 if j == i else 0.0) - G[i, j]
             if has_friction:
-                # cb G^T G + cp H^T H with H = E - G, E = [I, 0]: (cb + cp) G^T G + cp (E^T E - E^T G - G^T E),
-                # and G^T G = X^T (I - u u^T) X / L^2 = (X^T X - w w^T) / L^2 for X = [-[b]x, I], whose
-                # X^T u is the leg's line w and X^T X = [[|b|^2 I - b b^T, [b]x], [-[b]x, I]]: no Gram sums
                 cb = friction[0, leg]
                 cp = friction[1, leg]
-                f = (cb + cp) * inv * inv
-                b2 = bx * bx + by * by + bz * bz
                 for i in range(6):
                     for j in range(i, 6):
-                        if j < 3:
-                            cij = (b2 if i == j else 0.0) - B[leg, i] * B[leg, j]
-                        elif i < 3:
-                            cij = _cross_entry(bx, by, bz, i, j - 3)
-                        else:
-                            cij = 1.0 if i == j else 0.0
-                        v = f * (cij - W[leg, i] * W[leg, j])
-                        if i < 3:
-                            v -= cp * G[i, j]
-                            if i == j:
-                                v += cp
-                        if j < 3:
-                            v -= cp * G[j, i]
-                        S[i, j] += v
+                        S[i, j] += cb * (G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]) + cp * (
+                            H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
+                        )
             if has_flexure:
                 # the platform flexure bends by (P E - G) s = (E - G) s - u u^T E s: H less its spin
                 for i in range(3):
@@ -254,17 +237,6 @@ def _py_uncertified(
             flags[p] = True
             count += 1
     return count
-
-
-def _py_cross_entry(x: float, y: float, z: float, i: int, j: int) -> float:
-    """Entry ``(i, j)`` of the cross-product matrix ``[x y z]x``."""
-    if i == j:
-        return 0.0
-    if i == 0:
-        return -z if j == 1 else y
-    if i == 1:
-        return z if j == 0 else -x
-    return -y if j == 0 else x
 
 
 def _py_cholesky_upper(M: NDArray[np.float64]) -> bool:
@@ -406,7 +378,6 @@ _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
 _screw_map: Any = _jit(_py_screw_map)
 _cross_matrix: Any = _jit(_py_cross_matrix)
 _cholesky_upper: Any = _jit(_py_cholesky_upper)
-_cross_entry: Any = _jit(_py_cross_entry)
 _add_load_stiffness: Any = _jit(_py_add_load_stiffness)
 _uncertified: Any = _jit(_py_uncertified)
 
