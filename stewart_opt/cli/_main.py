@@ -827,8 +827,8 @@ def _add_optimize(sub: Any) -> None:
     op.add_argument(
         "--method",
         default="auto",
-        help="blackbox (Optuna search), sdp (geometry relaxation, rounding, SDP steps), hybrid (all of them), or "
-        "auto (default: hybrid where the relaxation applies, else blackbox)",
+        help="blackbox (Optuna search), sdp (certified bound, its start designs, SDP steps), hybrid (all of them), "
+        "or auto (default: hybrid where a certified bound applies, else blackbox)",
     )
     op.add_argument(
         "--branch-time",

@@ -39,6 +39,7 @@ from ..convex.relaxation._front import front_gaps, outer_front, outer_front_appl
 from ..errors import OptionError, StewartOptError
 from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
+from ..problem._measures import measure as catalogue_measure
 from ..problem._objective import DesignObjective, Outcome
 from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search, check_run_inputs
 from ._storage import open_storage
@@ -439,5 +440,5 @@ def _tighten_boxes(
 
 
 def _tighter(problem: Problem, measure: str, a: float, b: float) -> bool:
-    """Bound ``a`` is tighter than ``b`` (a smaller ``mu_min^2`` behind it)."""
-    return bound_mu_min_squared(problem, measure, a) < bound_mu_min_squared(problem, measure, b)
+    """Bound ``a`` is tighter than ``b``: nearer to what designs reach, in the objective's own sense."""
+    return a < b if catalogue_measure(measure).sense == "max" else a > b

@@ -36,20 +36,22 @@ def test_the_first_command_shows_each_step_and_where_the_files_are(first_run):
     assert starts == sorted(starts) and len(lines) <= 14  # a few lines a step
     assert "Hz" in lines[starts[0]] and "workspace poses" in lines[starts[0] + 1]
     assert "xi* =" in lines[starts[1]] and "N s/m per leg" in lines[starts[1]]
-    assert "trials" in lines[starts[2]] and ("certified bound" in done.stdout or "no certified bound" in done.stdout)
-    run = folder / "results" / "example-hexapod" / "auto-seed0"
+    assert "trials" in lines[starts[2]] and "certified bound" in done.stdout and "no certified bound" not in done.stdout
+    run = folder / "results" / "example-hexapod" / "hybrid-auto-seed0"
     assert f"{run.relative_to(folder)}/" in lines[-1]
     for name in ("summary.json", "best.toml", "trials.csv", "study.journal", "report.html"):
         assert (run / name).is_file(), name
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["evaluations"] == 60 and summary["method"] == "blackbox"
+    # the example is family semi_regular: the box branch and bound certifies it (measured: 0.56 % gap)
+    assert summary["evaluations"] == 60 and summary["method"] == "hybrid" and 0 <= summary["gap"] <= 0.02
 
 
 @pytest.mark.slow
 @pytest.mark.browser
 def test_the_example_report_opens(first_run, tmp_path):
     folder, _ = first_run
-    opened = open_in_chromium(folder / "results" / "example-hexapod" / "auto-seed0" / "report.html", tmp_path / "r.png")
+    run = folder / "results" / "example-hexapod" / "hybrid-auto-seed0"
+    opened = open_in_chromium(run / "report.html", tmp_path / "r.png")
     assert opened.problems == [] and opened.images and opened.tables > 0
     assert all(min(img["natural"]) > 0 for img in opened.images)
 

@@ -293,3 +293,26 @@ def test_the_settling_rate_bound_is_tight_and_not_beaten_on_the_isolator():
             found.append(outcome.objective)
     assert len(found) >= 30
     assert max(found) <= r.bound
+
+
+def test_review_cases_softer_legs_and_a_negative_frequency_minimum_do_not_break_the_bound():
+    """Found in review: the highest mode's lower bound must hold for the softest legs too, and a
+    ``fundamental_frequency`` minimum below zero prunes nothing."""
+    data = tomllib.loads(ISOLATOR.read_text())
+    data["legs"].pop("damping", None)
+    data["legs"]["xi"] = 0.02
+    data["design"].pop("xi")
+    data["design"]["stiffness"] = [1e4, 1e6]
+    data["optimize"].pop("xi_cost")
+    data["optimize"].pop("constraints")
+    soft = so.problem.parse_problem(data, "soft-isolator")
+    r = so.convex.box_bound(soft, time_limit=5.0)
+    space, objective = evaluator(soft)
+    best = objective.evaluate({"platform_0_angle_deg": -60.0, "platform_1_angle_deg": 60.0, "stiffness": 2.29e5})
+    assert best.feasible and best.objective <= r.bound  # was beaten: 50.578 against 50.167
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["optimize"]["constraints"] = [{"name": "fundamental_frequency", "min": -200.0}]
+    negative = so.problem.parse_problem(data, "negative-minimum")
+    r = so.convex.box_bound(negative, time_limit=3.0)
+    space, objective = evaluator(negative)
+    assert r.success and objective.evaluate(space.initial()).objective <= r.bound

@@ -254,7 +254,7 @@ def test_worker_refuses_a_different_problem_and_takes_the_study_one(tmp_path):
     assert len(read_csv(tmp_path / "exported" / "trials.csv")) == len(run.trials)
     assert so.load_problem(tmp_path / "exported" / "best.toml").design is None
     # a single-process run folder reads back the same way
-    single = so.optimize(so.load_problem(path), trials=5, results_dir=tmp_path / "single")
+    single = so.optimize(so.load_problem(path), method="blackbox", trials=5, results_dir=tmp_path / "single")
     back = so.load_run(single.run_dir)
     assert back.name == "example-hexapod/auto-seed0" and back.best.value == single.fun
     header, rows = back.table()

@@ -37,7 +37,8 @@ def _complete(journal: Path) -> set[int]:
 
 
 def _run(tmp_path: Path, trials: int, *extra: str) -> tuple[int, str]:
-    code = main(["optimize", str(PROBLEM), "--trials", str(trials), "--results", str(tmp_path), "--quiet", *extra])
+    argv = ["optimize", str(PROBLEM), "--method", "blackbox", "--trials", str(trials), "--results", str(tmp_path)]
+    code = main([*argv, "--quiet", *extra])  # the search alone: these tests are about the run, not its bound
     return code, ""
 
 
@@ -294,7 +295,7 @@ def test_ctrl_c_during_the_relaxation_stops_at_once(tmp_path):
 def test_sigterm_writes_the_outputs_as_ctrl_c_does_and_the_run_resumes(tmp_path):
     import signal
 
-    argv = ["optimize", str(PROBLEM), "--trials", "300", "--results", str(tmp_path), "--quiet"]
+    argv = ["optimize", str(PROBLEM), "--method", "blackbox", "--trials", "300", "--results", str(tmp_path), "--quiet"]
     proc = _start(argv)
     journal = tmp_path / "vibration-isolator" / "auto-seed0" / "study.journal"
     deadline = time.monotonic() + 120

@@ -103,7 +103,7 @@ def test_infeasible_designs_are_never_reported_best(tmp_path, problem_file):
         'objective = "margin"', 'objective = "margin"\nconstraints = [{ name = "fundamental_frequency", min = 85.0 }]'
     )
     problem_file.write_text(text)
-    r = so.optimize(so.load_problem(problem_file), trials=120, results_dir=tmp_path)
+    r = so.optimize(so.load_problem(problem_file), method="blackbox", trials=120, results_dir=tmp_path)
     rows = read_csv(r.run_dir / "trials.csv")
     assert any(row["feasible"] == "False" and "fundamental_frequency" in row["reason"] for row in rows)
     assert r.design is not None
@@ -137,6 +137,8 @@ def test_sigint_stops_cleanly_and_the_same_command_resumes(tmp_path, problem_fil
         "stewart_opt",
         "optimize",
         str(problem_file),
+        "--method",
+        "blackbox",
         "--trials",
         "400",
         "--results",
@@ -287,15 +289,15 @@ def test_storage_stale_trials_and_run_identity(tmp_path, problem_file):
 
     url = f"sqlite:///{tmp_path / 'studies.db'}"
     problem = so.load_problem(problem_file)
-    a = so.optimize(problem, trials=12, storage=url, results_dir=tmp_path)
-    b = so.optimize(problem, trials=15, sampler="tpe", seed=5, storage=url, results_dir=tmp_path)
+    a = so.optimize(problem, method="blackbox", trials=12, storage=url, results_dir=tmp_path)
+    b = so.optimize(problem, method="blackbox", trials=15, sampler="tpe", seed=5, storage=url, results_dir=tmp_path)
     names = sorted(s.study_name for s in optuna.get_all_study_summaries(url))
     assert names == ["example-hexapod/auto-seed0", "example-hexapod/tpe-seed5"]
     assert a.nfev == 12 and b.nfev == 15
     # a trial left RUNNING (a killed process) is failed on resume, not counted
     study = optuna.load_study(study_name="example-hexapod/auto-seed0", storage=url)
     study.ask()
-    c = so.optimize(problem, trials=14, storage=url, results_dir=tmp_path)
+    c = so.optimize(problem, method="blackbox", trials=14, storage=url, results_dir=tmp_path)
     states = [t.state.name for t in optuna.load_study(study_name="example-hexapod/auto-seed0", storage=url).trials]
     assert states.count("FAIL") == 1 and states.count("COMPLETE") == 14 and "RUNNING" not in states
     assert c.nit == 2
@@ -306,8 +308,8 @@ def test_storage_stale_trials_and_run_identity(tmp_path, problem_file):
 
 def test_resumed_random_search_does_not_replay(tmp_path, problem_file):
     problem = so.load_problem(problem_file)
-    so.optimize(problem, trials=10, sampler="random", results_dir=tmp_path)
-    r = so.optimize(problem, trials=20, sampler="random", results_dir=tmp_path)
+    so.optimize(problem, method="blackbox", trials=10, sampler="random", results_dir=tmp_path)
+    r = so.optimize(problem, method="blackbox", trials=20, sampler="random", results_dir=tmp_path)
     rows = read_csv(r.run_dir / "trials.csv")
     first, second = ([row["base_radius"] for row in rows[s]] for s in (slice(0, 10), slice(10, 20)))
     assert not set(first) & set(second)

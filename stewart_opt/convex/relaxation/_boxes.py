@@ -160,7 +160,7 @@ def _setting(problem: Problem) -> _Setting:
         high.append(float(np.log(space.xi[1])))
     min_t = 0.0
     for bound in settings.constraints:
-        if bound.name == "fundamental_frequency" and bound.low is not None:
+        if bound.name == "fundamental_frequency" and bound.low is not None and bound.low > 0:
             min_t = max(min_t, (2 * np.pi * float(bound.low)) ** 2)
     home = space.build(space.initial()).geometry.home
     explicit = objective._explicit
@@ -565,7 +565,10 @@ def box_bound(
             bad |= up.min(axis=1) < s.min_t
         if s.measure == "settling_rate":
             lowest_mode = up[:, 0::2]
-            v = _settling_bound(s, lowest_mode, np.nan_to_num(R.low[:, 1::2], nan=0.0), lo, hi)
+            # R is at the stiffest legs: mu_6^2 of a design of softer legs is at least k_low/k_high of it
+            # (K(k) >= (k_low / k_high) K(k_high) for every k_i in [k_low, k_high])
+            soft = 1.0 if s.space.stiffness is None else float(s.space.stiffness[0]) / float(s.space.stiffness[1])
+            v = _settling_bound(s, lowest_mode, soft * np.nan_to_num(R.low[:, 1::2], nan=0.0), lo, hi)
             q = 2 * np.argmin(lowest_mode, axis=1)
             ub = np.minimum(v, parent)
             f_c = (score - s.cost * _xi_of(s, 0.5 * (lo + hi))[:, None]).min(axis=1)
