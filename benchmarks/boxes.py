@@ -27,7 +27,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"box branch and bound, at most {args.time:g} s and a {100 * args.gap:g} % gap per problem, one process")
     print(
-        f"{'problem':<24}{'objective':<23}{'coords':>7}{'boxes':>9}{'dropped':>9}{'time (s)':>10}"
+        f"{'problem':<36}{'objective':<23}{'coords':>7}{'boxes':>9}{'dropped':>9}{'time (s)':>10}"
         f"{'bound':>12}{'best found':>12}{'gap':>8}  stopped by"
     )
     for path in [*sorted((ROOT / "problems").glob("*.toml")), example_path()]:
@@ -37,18 +37,18 @@ def main() -> None:
         name = problem.optimize.objective
         reason = box_bound_applies(problem)
         if reason is not None:
-            print(f"{problem.name:<24}{name:<23}no box bound: {reason}")
+            print(f"{problem.name:<36}{name:<23}no box bound: {reason}")
             continue
         r = so.convex.box_bound(problem, time_limit=args.time, target_gap=args.gap)
         info = r.details["boxes"]
         best = info["best"]
         if best is None or r.t is None:
-            print(f"{problem.name:<24}{name:<23}{r.message}")
+            print(f"{problem.name:<36}{name:<23}{r.message}")
             continue
         value = so.convex.relaxation.objective_bound(problem, name, info["best_t"])
         gap = r.t / bound_mu_min_squared(problem, name, value) - 1
         print(
-            f"{problem.name:<24}{name:<23}{len(info['coordinates']):>7}{info['boxes']:>9}{info['dropped']:>9}"
+            f"{problem.name:<36}{name:<23}{len(info['coordinates']):>7}{info['boxes']:>9}{info['dropped']:>9}"
             f"{info['time_s']:>10.1f}{r.bound:>12.6g}{value:>12.6g}{100 * gap:>7.2f}%  {info['stopped_by']}"
         )
 

@@ -50,7 +50,7 @@ def hybrid_table(trials: int) -> None:
             continue
         reason = so.convex.relaxation.bound_applies(problem)
         if reason is not None:
-            print(f"{problem.name:<24}{problem.optimize.objective:<23}no bound: {reason}")
+            print(f"{problem.name} ({problem.optimize.objective}): no bound: {reason}")
             continue
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
