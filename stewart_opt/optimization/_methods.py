@@ -176,9 +176,10 @@ def optimize(
         raise KeyboardInterrupt  # stopped during the relaxation: no trial has run, nothing to record
     root = relaxed if relaxed is not None else boxes_root
     assert root is not None  # a bound applies, by the reason checked above
-    tighten = partial(_tighten, problem, root, branch_time, on_branch, stop)
-    plan = _relaxation_plan(problem, method, root, elapsed, tighten, boxes_root if relaxed is not None else None)
-    return blackbox_search(problem, plan=dataclasses.replace(plan, started=started), **common)
+    plan = _relaxation_plan(problem, method, root, elapsed, None, boxes_root if relaxed is not None else None)
+    # the branching keeps the tighter of its bound and the run's root bound (the SDP's or the boxes')
+    tighten = partial(_tighten, problem, root, branch_time, on_branch, stop, root_bound=plan.bound)
+    return blackbox_search(problem, plan=dataclasses.replace(plan, started=started, tighten=tighten), **common)
 
 
 def _check_options(method: str, branch_time: float) -> None:
@@ -197,7 +198,7 @@ def _relaxation_plan(
     method: str,
     relaxed: RelaxationResult,
     elapsed: float,
-    tighten: Callable[[float], tuple[float | None, dict[str, Any]]],
+    tighten: Callable[[float], tuple[float | None, dict[str, Any]]] | None,
     boxes: RelaxationResult | None = None,
 ) -> RunPlan:
     """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound.
@@ -360,6 +361,7 @@ def _tighten(
     on_branch: Callable[[int, float | None], None] | None,
     stop: Callable[[], bool] | None,
     best: float,
+    root_bound: float | None = None,
 ) -> tuple[float | None, dict[str, Any]]:
     """Branch and bound given the best design: the tighter bound and its numbers.
 
@@ -372,7 +374,8 @@ def _tighten(
     if branch_time <= 0 or not relaxed.success:
         return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
     if box_bound_applies(problem) is None:
-        return _tighten_boxes(problem, relaxed, branch_time, on_branch, stop, best)
+        root = relaxed.bound if root_bound is None else root_bound
+        return _tighten_boxes(problem, root, branch_time, on_branch, stop, best)
     if settings.objective not in MU_MIN_MEASURES:
         return None, {
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
@@ -402,13 +405,13 @@ BOX_PROGRESS_EVERY = 2.0
 
 def _tighten_boxes(
     problem: Problem,
-    relaxed: RelaxationResult,
+    root: float | None,
     branch_time: float,
     on_branch: Callable[[int, float | None], None] | None,
     stop: Callable[[], bool] | None,
     best: float,
 ) -> tuple[float | None, dict[str, Any]]:
-    """The box branch and bound from the best design; the tighter of its bound and the root's."""
+    """The box branch and bound from the best design; the tighter of its bound and ``root``."""
     measure = problem.require_design()[1].objective
     shown = [-np.inf]
 
@@ -422,7 +425,6 @@ def _tighten_boxes(
         problem, incumbent=best, time_limit=branch_time, target_gap=BOX_GAP, progress=progress, stop=stop
     )
     info = result.details["boxes"]
-    root = relaxed.bound
     bound = result.bound
     if root is not None and (bound is None or _tighter(problem, measure, float(root), float(bound))):
         bound = root  # the SDP relaxation's root was tighter than what the boxes reached in time
