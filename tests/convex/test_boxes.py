@@ -222,9 +222,12 @@ def test_box_bound_says_where_it_does_not_apply():
         ({"time_limit": float("nan")}, "time_limit = nan"),
         ({"max_boxes": 0}, "max_boxes = 0"),
         ({"incumbent": float("inf")}, "incumbent = inf"),
+        ({"incumbent": "abc"}, "incumbent = 'abc'"),
     ]:
         with pytest.raises(OptionError, match=words):
             so.convex.box_bound(flight, **kwargs)
+    with pytest.raises(OptionError, match="problem"):
+        so.convex.box_bound({"design": 1})
 
 
 @pytest.mark.slow

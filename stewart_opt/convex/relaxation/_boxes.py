@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._validate import require
 from ...errors import OptionError, StewartOptError
 from ...model._poses import rpy_to_matrix
 from ...problem._file import OptimizeSettings, Problem
@@ -524,6 +525,7 @@ def box_bound(
     ``fundamental_frequency`` minimum among the constraints drops the boxes none of whose
     designs reach it.
     """
+    require("problem", problem, Problem, "a Problem, e.g. so.load_problem(path)")
     _check(target_gap, time_limit, max_boxes, incumbent)
     started = time.perf_counter()
     s = _setting(problem)
@@ -704,5 +706,7 @@ def _check(target_gap: float, time_limit: float | None, max_boxes: int, incumben
         raise OptionError(f"time_limit = {time_limit!r}: give seconds >= 0, or None")
     if isinstance(max_boxes, bool) or not isinstance(max_boxes, int | np.integer) or max_boxes < 1:
         raise OptionError(f"max_boxes = {max_boxes!r}: give a whole number >= 1")
-    if incumbent is not None and (isinstance(incumbent, bool) or not np.isfinite(float(incumbent))):
+    if incumbent is not None and (
+        isinstance(incumbent, bool) or not isinstance(incumbent, int | float) or not np.isfinite(incumbent)
+    ):
         raise OptionError(f"incumbent = {incumbent!r}: give a finite objective value, or None")
