@@ -64,36 +64,101 @@ def _py_uncertified(
     Path for any model; :func:`uncertified` takes the paper's kernels where the legs alone
     make K and D. A pose the model cannot be built at (a leg of zero length or out of its cylinder's
     travel, a singular pose under load) is flagged: the numpy path says what is wrong.
+
+    Two matrices are summed per pose in scalars (registers), ``A = s D_legs + D_fixed`` and
+    ``B = K``, so that ``M(lambda) = A - lambda N - B / lambda``; ``K`` itself must be positive
+    definite too (the numpy path refuses a pose where it is singular or, under load,
+    indefinite; friction could otherwise carry ``M`` alone).
     """
     has_actuator, has_friction, has_load, has_struts = options[0], options[1], options[2], options[3]
     has_flexure = options[4]
-    S = np.empty((6, 6))
-    Kt = np.empty((6, 6))
-    Nt = np.empty((6, 6))
-    M = np.empty((6, 6))
+    Nt = np.zeros((6, 6))  # N, upper triangle: the body's, and the struts' where they have mass
+    for i in range(3):
+        for j in range(3):
+            Nt[i, j] = inertia[i, j]
+        Nt[3 + i, 3 + i] = mass
     W = np.empty((6, 6))  # rows: the legs' lines in the body frame at the centre of mass
     U = np.empty((6, 3))
     B = np.empty((6, 3))
     Ls = np.empty(6)
-    G = np.empty((3, 6))
-    H = np.empty((3, 6))
     Mb = np.empty((3, 3))
     BM = np.empty((3, 3))
     A = np.empty((6, 7))
     t = np.empty(6)
-    kk = np.empty(6)
+    n00 = Nt[0, 0]
+    n01 = Nt[0, 1]
+    n02 = Nt[0, 2]
+    n03 = Nt[0, 3]
+    n04 = Nt[0, 4]
+    n05 = Nt[0, 5]
+    n11 = Nt[1, 1]
+    n12 = Nt[1, 2]
+    n13 = Nt[1, 3]
+    n14 = Nt[1, 4]
+    n15 = Nt[1, 5]
+    n22 = Nt[2, 2]
+    n23 = Nt[2, 3]
+    n24 = Nt[2, 4]
+    n25 = Nt[2, 5]
+    n33 = Nt[3, 3]
+    n34 = Nt[3, 4]
+    n35 = Nt[3, 5]
+    n44 = Nt[4, 4]
+    n45 = Nt[4, 5]
+    n55 = Nt[5, 5]
     count = 0
     for p in range(positions.shape[0]):
         R = rotations[p]
-        for i in range(6):
-            for j in range(6):
-                S[i, j] = 0.0
-                Kt[i, j] = 0.0
-                Nt[i, j] = 0.0
-        for i in range(3):
-            for j in range(3):
-                Nt[i, j] = inertia[i, j]
-            Nt[3 + i, 3 + i] = mass
+        if has_struts:
+            for i in range(6):
+                for j in range(6):
+                    Nt[i, j] = 0.0
+            for i in range(3):
+                for j in range(3):
+                    Nt[i, j] = inertia[i, j]
+                Nt[3 + i, 3 + i] = mass
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a03 = 0.0
+        a04 = 0.0
+        a05 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a13 = 0.0
+        a14 = 0.0
+        a15 = 0.0
+        a22 = 0.0
+        a23 = 0.0
+        a24 = 0.0
+        a25 = 0.0
+        a33 = 0.0
+        a34 = 0.0
+        a35 = 0.0
+        a44 = 0.0
+        a45 = 0.0
+        a55 = 0.0
+        b00 = 0.0
+        b01 = 0.0
+        b02 = 0.0
+        b03 = 0.0
+        b04 = 0.0
+        b05 = 0.0
+        b11 = 0.0
+        b12 = 0.0
+        b13 = 0.0
+        b14 = 0.0
+        b15 = 0.0
+        b22 = 0.0
+        b23 = 0.0
+        b24 = 0.0
+        b25 = 0.0
+        b33 = 0.0
+        b34 = 0.0
+        b35 = 0.0
+        b44 = 0.0
+        b45 = 0.0
+        b55 = 0.0
         bad = False
         for leg in range(6):
             dx = a[leg, 0] - positions[p, 0]
@@ -114,12 +179,19 @@ def _py_uncertified(
                 break
             L = np.sqrt(L2)
             inv = 1.0 / L
+            inv2 = inv * inv
             ux *= inv
             uy *= inv
             uz *= inv
-            W[leg, 0] = by * uz - bz * uy
-            W[leg, 1] = bz * ux - bx * uz
-            W[leg, 2] = bx * uy - by * ux
+            w0 = by * uz - bz * uy
+            w1 = bz * ux - bx * uz
+            w2 = bx * uy - by * ux
+            w3 = ux
+            w4 = uy
+            w5 = uz
+            W[leg, 0] = w0
+            W[leg, 1] = w1
+            W[leg, 2] = w2
             W[leg, 3] = ux
             W[leg, 4] = uy
             W[leg, 5] = uz
@@ -130,7 +202,7 @@ def _py_uncertified(
             B[leg, 1] = by
             B[leg, 2] = bz
             Ls[leg] = L
-            kl = k[leg]
+            cb = k[leg]
             if has_actuator:
                 x = L - actuator[5]
                 travel = actuator[2]
@@ -143,94 +215,301 @@ def _py_uncertified(
                 if not (V1 > 0.0 and V2 > 0.0):
                     bad = True
                     break
-                kl = actuator[6] * actuator[0] ** 2 / V1 + actuator[7] * actuator[1] ** 2 / V2
-            kk[leg] = kl
-            if has_friction or has_flexure:
-                # G = [u]x [-[b]x, I] / L: the leg's angular velocity per unit twist (3 x 6)
-                for j in range(3):
-                    # column j of -[b]x is -(b x e_j) = e_j x b
-                    ex = 1.0 if j == 0 else 0.0
-                    ey = 1.0 if j == 1 else 0.0
-                    ez = 1.0 if j == 2 else 0.0
-                    cx = ey * bz - ez * by
-                    cy = ez * bx - ex * bz
-                    cz = ex * by - ey * bx
-                    G[0, j] = (uy * cz - uz * cy) * inv
-                    G[1, j] = (uz * cx - ux * cz) * inv
-                    G[2, j] = (ux * cy - uy * cx) * inv
-                    G[0, 3 + j] = (uy * ez - uz * ey) * inv
-                    G[1, 3 + j] = (uz * ex - ux * ez) * inv
-                    G[2, 3 + j] = (ux * ey - uy * ex) * inv
-                for i in range(3):
-                    for j in range(6):
-                        H[i, j] = (1.0 if j == i else 0.0) - G[i, j]
+                cb = actuator[6] * actuator[0] ** 2 / V1 + actuator[7] * actuator[1] ** 2 / V2
+            ca = s * delta[leg]
+            # Joint friction and flexures act on the leg's angular velocity G = [u]x J_b / L and
+            # on the platform joint's relative one E - G (J_b = [-[b]x, I], E = [I, 0]). Their
+            # Gram matrices are G^T G = (C - w w^T) / L^2 with C = J_b^T J_b fixed in the body,
+            # and (E - G)^T (E - G) = G^T G + E^T E + 2 Y / L with Y = sym(J_b^T [u]x E): the
+            # w w^T parts go to the leg's own coefficients ca and cb, the rest is _joint_terms'.
             if has_friction:
-                cb = friction[0, leg]
-                cp = friction[1, leg]
-                for i in range(6):
-                    for j in range(i, 6):
-                        S[i, j] += cb * (G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]) + cp * (
-                            H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
-                        )
+                fb = friction[0, leg]
+                fp = friction[1, leg]
+                q = (fb + fp) * inv2
+                ca -= q
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                    q, 2.0 * fp * inv, fp, 0.0, bx, by, bz, ux, uy, uz
+                )
+                a00 += q00
+                a01 += q01
+                a02 += q02
+                a11 += q11
+                a12 += q12
+                a22 += q22
+                a33 += qd
+                a44 += qd
+                a55 += qd
+                a04 -= qz
+                a05 += qy
+                a13 += qz
+                a15 -= qx
+                a23 -= qy
+                a24 += qx
             if has_flexure:
-                # the platform flexure bends by (P E - G) s = (E - G) s - u u^T E s: H less its spin
-                for i in range(3):
-                    for j in range(3):
-                        H[i, j] -= U[leg, i] * U[leg, j]
-                for i in range(6):
-                    ui = U[leg, i] if i < 3 else 0.0
-                    for j in range(i, 6):
-                        uj = U[leg, j] if j < 3 else 0.0
-                        gg = G[0, i] * G[0, j] + G[1, i] * G[1, j] + G[2, i] * G[2, j]
-                        hh = H[0, i] * H[0, j] + H[1, i] * H[1, j] + H[2, i] * H[2, j]
-                        tt = ui * uj
-                        Kt[i, j] += flexure[0, leg] * gg + flexure[1, leg] * hh + flexure[2, leg] * tt
-                        S[i, j] += flexure[3, leg] * gg + flexure[4, leg] * hh + flexure[5, leg] * tt
+                # the platform flexure bends by (P E - G) s, P = I - u u^T: (E - G) less its spin,
+                # whose Gram matrix is that of E - G less E^T u u^T E; the torsion adds E^T u u^T E
+                kb, kp, kt = flexure[0, leg], flexure[1, leg], flexure[2, leg]
+                q = (kb + kp) * inv2
+                cb -= q
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                    q, 2.0 * kp * inv, kp, kt - kp, bx, by, bz, ux, uy, uz
+                )
+                b00 += q00
+                b01 += q01
+                b02 += q02
+                b11 += q11
+                b12 += q12
+                b22 += q22
+                b33 += qd
+                b44 += qd
+                b55 += qd
+                b04 -= qz
+                b05 += qy
+                b13 += qz
+                b15 -= qx
+                b23 -= qy
+                b24 += qx
+                db, dp, dt = flexure[3, leg], flexure[4, leg], flexure[5, leg]
+                q = (db + dp) * inv2
+                ca -= q
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                    q, 2.0 * dp * inv, dp, dt - dp, bx, by, bz, ux, uy, uz
+                )
+                a00 += q00
+                a01 += q01
+                a02 += q02
+                a11 += q11
+                a12 += q12
+                a22 += q22
+                a33 += qd
+                a44 += qd
+                a55 += qd
+                a04 -= qz
+                a05 += qy
+                a13 += qz
+                a15 -= qx
+                a23 -= qy
+                a24 += qx
             if has_struts:
                 _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
+            pa0 = ca * w0
+            pa1 = ca * w1
+            pa2 = ca * w2
+            pa3 = ca * w3
+            pa4 = ca * w4
+            pa5 = ca * w5
+            pb0 = cb * w0
+            pb1 = cb * w1
+            pb2 = cb * w2
+            pb3 = cb * w3
+            pb4 = cb * w4
+            pb5 = cb * w5
+            a00 += pa0 * w0
+            a01 += pa0 * w1
+            a02 += pa0 * w2
+            a03 += pa0 * w3
+            a04 += pa0 * w4
+            a05 += pa0 * w5
+            a11 += pa1 * w1
+            a12 += pa1 * w2
+            a13 += pa1 * w3
+            a14 += pa1 * w4
+            a15 += pa1 * w5
+            a22 += pa2 * w2
+            a23 += pa2 * w3
+            a24 += pa2 * w4
+            a25 += pa2 * w5
+            a33 += pa3 * w3
+            a34 += pa3 * w4
+            a35 += pa3 * w5
+            a44 += pa4 * w4
+            a45 += pa4 * w5
+            a55 += pa5 * w5
+            b00 += pb0 * w0
+            b01 += pb0 * w1
+            b02 += pb0 * w2
+            b03 += pb0 * w3
+            b04 += pb0 * w4
+            b05 += pb0 * w5
+            b11 += pb1 * w1
+            b12 += pb1 * w2
+            b13 += pb1 * w3
+            b14 += pb1 * w4
+            b15 += pb1 * w5
+            b22 += pb2 * w2
+            b23 += pb2 * w3
+            b24 += pb2 * w4
+            b25 += pb2 * w5
+            b33 += pb3 * w3
+            b34 += pb3 * w4
+            b35 += pb3 * w5
+            b44 += pb4 * w4
+            b45 += pb4 * w5
+            b55 += pb5 * w5
         if has_load and not bad:
-            bad = not _add_load_stiffness(W, U, B, Ls, R, c, mass, load, Kt, A, t)
-        if not bad:
-            # K itself must be positive definite (the numpy path refuses a pose where it is
-            # singular or, under load, indefinite); friction could otherwise carry M alone
-            trace_k = 0.0
-            trace_n = 0.0
-            for i in range(6):
-                trace_n += Nt[i, i]
+            # the geometric stiffness of the static load (model.load_stiffness, in body axes at the
+            # centre of mass): with leg tensions t from sum_i t_i w_i = -wrench, each leg adds
+            # -t (Y + (C - w w^T) / L), and each load -Y(x, F) = -sym(J_x^T [F]x E), x its point
+            # of application (0 for gravity at the centre of mass)
+            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
+            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
+            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
+            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
+            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
+            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
+            r0 = load[6] - c[0]
+            r1 = load[7] - c[1]
+            r2 = load[8] - c[2]
+            bad = not _tensions(
+                W, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2, A, t
+            )
+            if not bad:
                 for leg in range(6):
-                    trace_k += kk[leg] * W[leg, i] * W[leg, i]
-                trace_k += Kt[i, i]
-            eta = 1e-12 * trace_k / trace_n
-            for i in range(6):
-                for j in range(i, 6):
-                    M[i, j] = Kt[i, j] - eta * Nt[i, j]
-            for leg in range(6):
-                for i in range(6):
-                    wi = kk[leg] * W[leg, i]
-                    for j in range(i, 6):
-                        M[i, j] += wi * W[leg, j]
-            bad = not _cholesky_upper(M)
+                    q = t[leg] / Ls[leg]
+                    w0 = W[leg, 0]
+                    w1 = W[leg, 1]
+                    w2 = W[leg, 2]
+                    w3 = W[leg, 3]
+                    w4 = W[leg, 4]
+                    w5 = W[leg, 5]
+                    pb0 = q * w0
+                    pb1 = q * w1
+                    pb2 = q * w2
+                    pb3 = q * w3
+                    pb4 = q * w4
+                    pb5 = q * w5
+                    b00 += pb0 * w0
+                    b01 += pb0 * w1
+                    b02 += pb0 * w2
+                    b03 += pb0 * w3
+                    b04 += pb0 * w4
+                    b05 += pb0 * w5
+                    b11 += pb1 * w1
+                    b12 += pb1 * w2
+                    b13 += pb1 * w3
+                    b14 += pb1 * w4
+                    b15 += pb1 * w5
+                    b22 += pb2 * w2
+                    b23 += pb2 * w3
+                    b24 += pb2 * w4
+                    b25 += pb2 * w5
+                    b33 += pb3 * w3
+                    b34 += pb3 * w4
+                    b35 += pb3 * w5
+                    b44 += pb4 * w4
+                    b45 += pb4 * w5
+                    b55 += pb5 * w5
+                    q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                        -q, -t[leg], 0.0, 0.0, B[leg, 0], B[leg, 1], B[leg, 2], U[leg, 0], U[leg, 1], U[leg, 2]
+                    )
+                    b00 += q00
+                    b01 += q01
+                    b02 += q02
+                    b11 += q11
+                    b12 += q12
+                    b22 += q22
+                    b33 += qd
+                    b44 += qd
+                    b55 += qd
+                    b04 -= qz
+                    b05 += qy
+                    b13 += qz
+                    b15 -= qx
+                    b23 -= qy
+                    b24 += qx
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                    0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, g0, g1, g2
+                )
+                b00 += q00
+                b01 += q01
+                b02 += q02
+                b11 += q11
+                b12 += q12
+                b22 += q22
+                b33 += qd
+                b44 += qd
+                b55 += qd
+                b04 -= qz
+                b05 += qy
+                b13 += qz
+                b15 -= qx
+                b23 -= qy
+                b24 += qx
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, r0, r1, r2, f0, f1, f2)
+                b00 += q00
+                b01 += q01
+                b02 += q02
+                b11 += q11
+                b12 += q12
+                b22 += q22
+                b33 += qd
+                b44 += qd
+                b55 += qd
+                b04 -= qz
+                b05 += qy
+                b13 += qz
+                b15 -= qx
+                b23 -= qy
+                b24 += qx
         if bad:
             flags[p] = True
             broken[p] = True
             count += 1
             continue
+        if has_struts:
+            n00 = Nt[0, 0]
+            n01 = Nt[0, 1]
+            n02 = Nt[0, 2]
+            n03 = Nt[0, 3]
+            n04 = Nt[0, 4]
+            n05 = Nt[0, 5]
+            n11 = Nt[1, 1]
+            n12 = Nt[1, 2]
+            n13 = Nt[1, 3]
+            n14 = Nt[1, 4]
+            n15 = Nt[1, 5]
+            n22 = Nt[2, 2]
+            n23 = Nt[2, 3]
+            n24 = Nt[2, 4]
+            n25 = Nt[2, 5]
+            n33 = Nt[3, 3]
+            n34 = Nt[3, 4]
+            n35 = Nt[3, 5]
+            n44 = Nt[4, 4]
+            n45 = Nt[4, 5]
+            n55 = Nt[5, 5]
+        eta = 1e-12 * (b00 + b11 + b22 + b33 + b44 + b55) / (n00 + n11 + n22 + n33 + n44 + n55)
+        # fmt: off
+        if not _positive_definite(
+            b00 - eta * n00, b01 - eta * n01, b02 - eta * n02, b03 - eta * n03, b04 - eta * n04, b05 - eta * n05,
+            b11 - eta * n11, b12 - eta * n12, b13 - eta * n13, b14 - eta * n14, b15 - eta * n15,
+            b22 - eta * n22, b23 - eta * n23, b24 - eta * n24, b25 - eta * n25,
+            b33 - eta * n33, b34 - eta * n34, b35 - eta * n35,
+            b44 - eta * n44, b45 - eta * n45,
+            b55 - eta * n55,
+        ):
+            # fmt: on
+            flags[p] = True
+            broken[p] = True
+            count += 1
+            continue
         certified = False
-        for q in range(lams.shape[0]):
-            lam = lams[q]
+        for n_lam in range(lams.shape[0]):
+            lam = lams[n_lam]
             inv_lam = 1.0 / lam
-            # S holds the joint friction and the flexures' dampers, Kt the load's geometric stiffness
-            # and the flexures' springs: all beside the legs'
-            for i in range(6):
-                for j in range(i, 6):
-                    M[i, j] = S[i, j] - lam * Nt[i, j] - inv_lam * Kt[i, j]
-            for leg in range(6):
-                cl = s * delta[leg] - inv_lam * kk[leg]
-                for i in range(6):
-                    wi = cl * W[leg, i]
-                    for j in range(i, 6):
-                        M[i, j] += wi * W[leg, j]
-            if _cholesky_upper(M):
+            # fmt: off
+            if _positive_definite(
+                a00 - lam * n00 - inv_lam * b00, a01 - lam * n01 - inv_lam * b01, a02 - lam * n02 - inv_lam * b02,
+                a03 - lam * n03 - inv_lam * b03, a04 - lam * n04 - inv_lam * b04, a05 - lam * n05 - inv_lam * b05,
+                a11 - lam * n11 - inv_lam * b11, a12 - lam * n12 - inv_lam * b12, a13 - lam * n13 - inv_lam * b13,
+                a14 - lam * n14 - inv_lam * b14, a15 - lam * n15 - inv_lam * b15,
+                a22 - lam * n22 - inv_lam * b22, a23 - lam * n23 - inv_lam * b23, a24 - lam * n24 - inv_lam * b24,
+                a25 - lam * n25 - inv_lam * b25,
+                a33 - lam * n33 - inv_lam * b33, a34 - lam * n34 - inv_lam * b34, a35 - lam * n35 - inv_lam * b35,
+                a44 - lam * n44 - inv_lam * b44, a45 - lam * n45 - inv_lam * b45,
+                a55 - lam * n55 - inv_lam * b55,
+            ):
+                # fmt: on
                 certified = True
                 break
         if not certified:
@@ -239,146 +518,158 @@ def _py_uncertified(
     return count
 
 
-def _py_cholesky_upper(M: NDArray[np.float64]) -> bool:
-    """In-place Cholesky of the upper triangle of a 6 x 6 matrix: whether it is positive definite."""
-    for j in range(6):
-        s = M[j, j]
-        for q in range(j):
-            s -= M[q, j] * M[q, j]
-        if not s > 0.0:
-            return False
-        d = np.sqrt(s)
-        M[j, j] = d
-        inv_d = 1.0 / d
-        for i in range(j + 1, 6):
-            s = M[j, i]
-            for q in range(j):
-                s -= M[q, j] * M[q, i]
-            M[j, i] = s * inv_d
-    return True
+# fmt: off
+def _py_positive_definite(
+    m00: float, m01: float, m02: float, m03: float, m04: float, m05: float,
+    m11: float, m12: float, m13: float, m14: float, m15: float,
+    m22: float, m23: float, m24: float, m25: float,
+    m33: float, m34: float, m35: float,
+    m44: float, m45: float,
+    m55: float,
+) -> bool:
+    # fmt: on
+    """Whether the symmetric 6 x 6 matrix of upper triangle ``m00 .. m55`` is positive definite:
+    LDL^T on scalars, every pivot positive (no square root)."""
+    d0 = m00
+    if d0 > 0.0:
+        i0 = 1.0 / d0
+        l10 = m01 * i0
+        l20 = m02 * i0
+        l30 = m03 * i0
+        l40 = m04 * i0
+        l50 = m05 * i0
+        d1 = m11 - l10 * m01
+        if d1 > 0.0:
+            i1 = 1.0 / d1
+            e21 = m12 - l20 * m01
+            e31 = m13 - l30 * m01
+            e41 = m14 - l40 * m01
+            e51 = m15 - l50 * m01
+            l21 = e21 * i1
+            l31 = e31 * i1
+            l41 = e41 * i1
+            l51 = e51 * i1
+            d2 = m22 - l20 * m02 - l21 * e21
+            if d2 > 0.0:
+                i2 = 1.0 / d2
+                e32 = m23 - l30 * m02 - l31 * e21
+                e42 = m24 - l40 * m02 - l41 * e21
+                e52 = m25 - l50 * m02 - l51 * e21
+                l32 = e32 * i2
+                l42 = e42 * i2
+                l52 = e52 * i2
+                d3 = m33 - l30 * m03 - l31 * e31 - l32 * e32
+                if d3 > 0.0:
+                    i3 = 1.0 / d3
+                    e43 = m34 - l40 * m03 - l41 * e31 - l42 * e32
+                    e53 = m35 - l50 * m03 - l51 * e31 - l52 * e32
+                    l43 = e43 * i3
+                    l53 = e53 * i3
+                    d4 = m44 - l40 * m04 - l41 * e41 - l42 * e42 - l43 * e43
+                    if d4 > 0.0:
+                        e54 = m45 - l50 * m04 - l51 * e41 - l52 * e42 - l53 * e43
+                        d5 = m55 - l50 * m05 - l51 * e51 - l52 * e52 - l53 * e53 - e54 * e54 / d4
+                        return d5 > 0.0
+    return False
 
 
-def _py_add_load_stiffness(
+def _py_tensions(
     W: NDArray[np.float64],
-    U: NDArray[np.float64],
-    B: NDArray[np.float64],
-    Ls: NDArray[np.float64],
-    R: NDArray[np.float64],
-    c: NDArray[np.float64],
-    mass: float,
-    load: NDArray[np.float64],
-    Kt: NDArray[np.float64],
+    wrench0: float,
+    wrench1: float,
+    wrench2: float,
+    wrench3: float,
+    wrench4: float,
+    wrench5: float,
     A: NDArray[np.float64],
     t: NDArray[np.float64],
 ) -> bool:
-    """Add the geometric stiffness of the static load to the upper triangle of ``Kt``.
-
-    The body-frame form of ``model.load_stiffness``: leg tensions from ``sum t_i w_i = -W``
-    (Gaussian elimination with partial pivoting; False at a singular pose), then
-    ``-sum t_i (sym(Jb^T [u]x E) + Jb^T (I - u u^T) Jb / L) - sum sym(Jx^T [F]x E)``.
-    """
-    # loads in body axes at the centre of mass: gravity on the mass at the origin, the force at r
-    g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
-    g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
-    g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
-    f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
-    f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
-    f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
-    r0 = load[6] - c[0]
-    r1 = load[7] - c[1]
-    r2 = load[8] - c[2]
-    wrench = (r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2)
-    # solve sum_i t_i W[i, :] = -wrench: the system W^T t = -wrench
-    for i in range(6):
-        for j in range(6):
-            A[i, j] = W[j, i]
-        A[i, 6] = -wrench[i]
+    """The legs' tensions ``t`` that carry a wrench (body axes at the centre of mass):
+    ``sum_i t_i W[i, :] = -wrench``. False at a singular pose. ``A`` is ``(6, 7)`` scratch."""
+    # solve sum_i t_i W[i, :] = -wrench: the system W^T t = -wrench, by Gaussian elimination
+    # with partial pivoting (as numpy's solve) on A = [W^T, -wrench]
     scale = 0.0
     for i in range(6):
         for j in range(6):
-            scale = max(scale, abs(A[i, j]))
+            v = W[j, i]
+            A[i, j] = v
+            scale = max(scale, abs(v))
+    A[0, 6] = -wrench0
+    A[1, 6] = -wrench1
+    A[2, 6] = -wrench2
+    A[3, 6] = -wrench3
+    A[4, 6] = -wrench4
+    A[5, 6] = -wrench5
+    tiny = 1e-13 * scale
     for col in range(6):
         piv = col
+        big = abs(A[col, col])
         for r in range(col + 1, 6):
-            if abs(A[r, col]) > abs(A[piv, col]):
-                piv = r
-        if not abs(A[piv, col]) > 1e-13 * scale:
+            v = abs(A[r, col])
+            if v > big:
+                piv, big = r, v
+        if not big > tiny:
             return False
         if piv != col:
-            for j in range(7):
-                A[col, j], A[piv, j] = A[piv, j], A[col, j]
-        for r in range(col + 1, 6):
-            f = A[r, col] / A[col, col]
             for j in range(col, 7):
+                A[col, j], A[piv, j] = A[piv, j], A[col, j]
+        inv_pivot = 1.0 / A[col, col]
+        A[col, col] = inv_pivot
+        for r in range(col + 1, 6):
+            f = A[r, col] * inv_pivot
+            for j in range(col + 1, 7):
                 A[r, j] -= f * A[col, j]
     for i in range(5, -1, -1):
         acc = A[i, 6]
         for j in range(i + 1, 6):
             acc -= A[i, j] * t[j]
-        t[i] = acc / A[i, i]
-    J = np.empty((3, 6))
-    X = np.empty((3, 3))
-    for leg in range(6):
-        _screw_map(B[leg, 0], B[leg, 1], B[leg, 2], J)
-        _cross_matrix(U[leg, 0], U[leg, 1], U[leg, 2], X)
-        inv = 1.0 / Ls[leg]
-        tl = t[leg]
-        for i in range(6):
-            for j in range(i, 6):
-                # sym(Jb^T [u]x E) + Jb^T (I - u u^T) Jb / L, E = [I, 0] keeping the first 3 columns
-                first = 0.0
-                for q in range(3):
-                    if j < 3:
-                        first += 0.5 * J[q, i] * X[q, j]
-                    if i < 3:
-                        first += 0.5 * J[q, j] * X[q, i]
-                ui = U[leg, 0] * J[0, i] + U[leg, 1] * J[1, i] + U[leg, 2] * J[2, i]
-                uj = U[leg, 0] * J[0, j] + U[leg, 1] * J[1, j] + U[leg, 2] * J[2, j]
-                second = (J[0, i] * J[0, j] + J[1, i] * J[1, j] + J[2, i] * J[2, j] - ui * uj) * inv
-                Kt[i, j] -= tl * (first + second)
-    # the loads: -sym(Jx^T [F]x E), x the point of application (0 for gravity at the com)
-    for which in range(2):
-        if which == 0:
-            _screw_map(0.0, 0.0, 0.0, J)
-            _cross_matrix(g0, g1, g2, X)
-        else:
-            _screw_map(r0, r1, r2, J)
-            _cross_matrix(f0, f1, f2, X)
-        for i in range(6):
-            for j in range(i, 6):
-                e = 0.0
-                for q in range(3):
-                    if j < 3:
-                        e += 0.5 * J[q, i] * X[q, j]
-                    if i < 3:
-                        e += 0.5 * J[q, j] * X[q, i]
-                Kt[i, j] -= e
+        t[i] = acc * A[i, i]
     return True
 
 
-def _py_screw_map(bx: float, by: float, bz: float, J: NDArray[np.float64]) -> None:
-    """``J = [-[b]x, I]`` (3 x 6): the velocity of the point ``b`` per unit twist."""
-    for i in range(3):
-        for j in range(6):
-            J[i, j] = 0.0
-        J[i, 3 + i] = 1.0
-    J[0, 1], J[0, 2] = bz, -by
-    J[1, 0], J[1, 2] = -bz, bx
-    J[2, 0], J[2, 1] = by, -bx
+def _py_joint_terms(
+    cC: float,
+    cY: float,
+    cE: float,
+    cU: float,
+    bx: float,
+    by: float,
+    bz: float,
+    ux: float,
+    uy: float,
+    uz: float,
+) -> tuple[float, float, float, float, float, float, float, float, float, float]:
+    """The blocks of ``cC C + cY Y + cE E^T E + cU E^T u u^T E`` (6 x 6), of which every joint
+    term (friction, flexures, a static load) is made.
 
-
-def _py_cross_matrix(x: float, y: float, z: float, X: NDArray[np.float64]) -> None:
-    """``X = [v]x``, so that ``X w = v x w``."""
-    X[0, 0], X[0, 1], X[0, 2] = 0.0, -z, y
-    X[1, 0], X[1, 1], X[1, 2] = z, 0.0, -x
-    X[2, 0], X[2, 1], X[2, 2] = -y, x, 0.0
+    ``C = J_b^T J_b = [[|b|^2 I - b b^T, [b]x], [-[b]x, I]]`` with ``J_b = [-[b]x, I]``, and
+    ``Y = sym(J_b^T [u]x E) = [[sym(u b^T) - (u.b) I, -[u]x / 2], [[u]x / 2, 0]]``, ``E = [I, 0]``.
+    Returns the upper left block's upper triangle (00, 01, 02, 11, 12, 22), the lower right
+    block's diagonal ``cC`` and the ``v`` of the upper right block ``[v]x``, ``v = cC b - cY u / 2``.
+    """
+    h = 0.5 * cY
+    d = cC * (bx * bx + by * by + bz * bz) - cY * (ux * bx + uy * by + uz * bz) + cE
+    # the upper left block, d I + h (u b^T + b u^T) + cU u u^T - cC b b^T
+    return (
+        d + 2.0 * h * ux * bx + cU * ux * ux - cC * bx * bx,
+        h * (ux * by + bx * uy) + cU * ux * uy - cC * bx * by,
+        h * (ux * bz + bx * uz) + cU * ux * uz - cC * bx * bz,
+        d + 2.0 * h * uy * by + cU * uy * uy - cC * by * by,
+        h * (uy * bz + by * uz) + cU * uy * uz - cC * by * bz,
+        d + 2.0 * h * uz * bz + cU * uz * uz - cC * bz * bz,
+        cC,
+        cC * bx - h * ux,
+        cC * by - h * uy,
+        cC * bz - h * uz,
+    )
 
 
 _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
-_screw_map: Any = _jit(_py_screw_map)
-_cross_matrix: Any = _jit(_py_cross_matrix)
-_cholesky_upper: Any = _jit(_py_cholesky_upper)
-_add_load_stiffness: Any = _jit(_py_add_load_stiffness)
+# the small parts inlined at numba's level: a call passes each array as a dozen arguments
+_inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
+_positive_definite: Any = _inline(_py_positive_definite)
+_joint_terms: Any = _inline(_py_joint_terms)
+_tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
 
 
