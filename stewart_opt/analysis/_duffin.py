@@ -109,7 +109,9 @@ def workspace_max_scale(platform: Platform, poses: Poses, index: NDArray[np.intp
     if not np.isfinite(inc.scale) or not inc.lams:  # no certificate to prune with: the numpy path decides
         inc.update(todo, *scales_and_nu(platform, poses[todo], _sub(index, todo)))
         return ScaleMax(inc.scale, inc.index, inc.exact)
-    todo = _still(platform, poses, todo, inc.scale, inc.lams)
+    # the first pass over every pose, on the caller's arrays (no copy); the seeds are done
+    todo = _duffin_kernel.uncertified(platform, poses.position, poses.rotation, inc.scale * (1 - TIE), inc.lams)
+    todo = todo[rest[todo]]
     while todo.size:
         top = _top(platform, poses, todo, inc.scale, inc.lams) if todo.size > FEW else todo
         inc.update(top, *scales_and_nu(platform, poses[top], _sub(index, top)))

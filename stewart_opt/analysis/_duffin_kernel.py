@@ -72,6 +72,18 @@ def _py_uncertified(
     """
     has_actuator, has_friction, has_load, has_struts = options[0], options[1], options[2], options[3]
     has_flexure = options[4]
+    # Without a load or flexure springs, everything beside the legs adds a positive
+    # semidefinite damping to M: the legs alone, M0 = sum_i (s delta_i - k_i / lambda) w_i w_i^T
+    # - lambda N > 0 at the first lambda, prove M > 0, and K > 0 with it (the lines span).
+    # Most poses are settled by that one factorisation, without the joints' terms.
+    legs_first = not has_load and lams.shape[0] > 0
+    if has_flexure:
+        for leg in range(6):
+            if flexure[0, leg] != 0.0 or flexure[1, leg] != 0.0 or flexure[2, leg] != 0.0:
+                legs_first = False
+    lam0 = lams[0] if lams.shape[0] > 0 else 1.0
+    inv_lam0 = 1.0 / lam0
+    kk = np.empty(6)
     Nt = np.zeros((6, 6))  # N, upper triangle: the body's, and the struts' where they have mass
     for i in range(3):
         for j in range(3):
@@ -216,7 +228,184 @@ def _py_uncertified(
                     bad = True
                     break
                 cb = actuator[6] * actuator[0] ** 2 / V1 + actuator[7] * actuator[1] ** 2 / V2
+            kk[leg] = cb
+            if has_struts:
+                _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
+            if legs_first:
+                cm = s * delta[leg] - cb * inv_lam0
+                pa0 = cm * w0
+                pa1 = cm * w1
+                pa2 = cm * w2
+                pa3 = cm * w3
+                pa4 = cm * w4
+                pa5 = cm * w5
+                a00 += pa0 * w0
+                a01 += pa0 * w1
+                a02 += pa0 * w2
+                a03 += pa0 * w3
+                a04 += pa0 * w4
+                a05 += pa0 * w5
+                a11 += pa1 * w1
+                a12 += pa1 * w2
+                a13 += pa1 * w3
+                a14 += pa1 * w4
+                a15 += pa1 * w5
+                a22 += pa2 * w2
+                a23 += pa2 * w3
+                a24 += pa2 * w4
+                a25 += pa2 * w5
+                a33 += pa3 * w3
+                a34 += pa3 * w4
+                a35 += pa3 * w5
+                a44 += pa4 * w4
+                a45 += pa4 * w5
+                a55 += pa5 * w5
+        if bad:
+            flags[p] = True
+            broken[p] = True
+            count += 1
+            continue
+        if has_struts:
+            n00 = Nt[0, 0]
+            n01 = Nt[0, 1]
+            n02 = Nt[0, 2]
+            n03 = Nt[0, 3]
+            n04 = Nt[0, 4]
+            n05 = Nt[0, 5]
+            n11 = Nt[1, 1]
+            n12 = Nt[1, 2]
+            n13 = Nt[1, 3]
+            n14 = Nt[1, 4]
+            n15 = Nt[1, 5]
+            n22 = Nt[2, 2]
+            n23 = Nt[2, 3]
+            n24 = Nt[2, 4]
+            n25 = Nt[2, 5]
+            n33 = Nt[3, 3]
+            n34 = Nt[3, 4]
+            n35 = Nt[3, 5]
+            n44 = Nt[4, 4]
+            n45 = Nt[4, 5]
+            n55 = Nt[5, 5]
+        # fmt: off
+        if legs_first and _positive_definite(
+            a00 - lam0 * n00, a01 - lam0 * n01, a02 - lam0 * n02, a03 - lam0 * n03, a04 - lam0 * n04, a05 - lam0 * n05,
+            a11 - lam0 * n11, a12 - lam0 * n12, a13 - lam0 * n13, a14 - lam0 * n14, a15 - lam0 * n15,
+            a22 - lam0 * n22, a23 - lam0 * n23, a24 - lam0 * n24, a25 - lam0 * n25,
+            a33 - lam0 * n33, a34 - lam0 * n34, a35 - lam0 * n35,
+            a44 - lam0 * n44, a45 - lam0 * n45,
+            a55 - lam0 * n55,
+        ):
+            # fmt: on
+            continue
+        a00 = 0.0
+        a01 = 0.0
+        a02 = 0.0
+        a03 = 0.0
+        a04 = 0.0
+        a05 = 0.0
+        a11 = 0.0
+        a12 = 0.0
+        a13 = 0.0
+        a14 = 0.0
+        a15 = 0.0
+        a22 = 0.0
+        a23 = 0.0
+        a24 = 0.0
+        a25 = 0.0
+        a33 = 0.0
+        a34 = 0.0
+        a35 = 0.0
+        a44 = 0.0
+        a45 = 0.0
+        a55 = 0.0
+        if has_load:
+            # the geometric stiffness of the static load (model.load_stiffness, in body axes at the
+            # centre of mass): with leg tensions t from sum_i t_i w_i = -wrench, each leg adds
+            # -t (Y + (C - w w^T) / L) (below, with the leg's other terms), and each load
+            # -Y(x, F) = -sym(J_x^T [F]x E), x its point of application (0 for gravity at the com)
+            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
+            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
+            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
+            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
+            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
+            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
+            r0 = load[6] - c[0]
+            r1 = load[7] - c[1]
+            r2 = load[8] - c[2]
+            if not _tensions(
+                W, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2, A, t
+            ):
+                flags[p] = True
+                broken[p] = True
+                count += 1
+                continue
+            q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, g0, g1, g2)
+            b00 += q00
+            b01 += q01
+            b02 += q02
+            b11 += q11
+            b12 += q12
+            b22 += q22
+            b33 += qd
+            b44 += qd
+            b55 += qd
+            b04 -= qz
+            b05 += qy
+            b13 += qz
+            b15 -= qx
+            b23 -= qy
+            b24 += qx
+            q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, r0, r1, r2, f0, f1, f2)
+            b00 += q00
+            b01 += q01
+            b02 += q02
+            b11 += q11
+            b12 += q12
+            b22 += q22
+            b33 += qd
+            b44 += qd
+            b55 += qd
+            b04 -= qz
+            b05 += qy
+            b13 += qz
+            b15 -= qx
+            b23 -= qy
+            b24 += qx
+        for leg in range(6):
+            w0 = W[leg, 0]
+            w1 = W[leg, 1]
+            w2 = W[leg, 2]
+            w3 = W[leg, 3]
+            w4 = W[leg, 4]
+            w5 = W[leg, 5]
+            ux, uy, uz = U[leg, 0], U[leg, 1], U[leg, 2]
+            bx, by, bz = B[leg, 0], B[leg, 1], B[leg, 2]
+            inv = 1.0 / Ls[leg]
+            inv2 = inv * inv
             ca = s * delta[leg]
+            cb = kk[leg]
+            if has_load:
+                q = t[leg] * inv
+                cb += q
+                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
+                    -q, -t[leg], 0.0, 0.0, bx, by, bz, ux, uy, uz
+                )
+                b00 += q00
+                b01 += q01
+                b02 += q02
+                b11 += q11
+                b12 += q12
+                b22 += q22
+                b33 += qd
+                b44 += qd
+                b55 += qd
+                b04 -= qz
+                b05 += qy
+                b13 += qz
+                b15 -= qx
+                b23 -= qy
+                b24 += qx
             # Joint friction and flexures act on the leg's angular velocity G = [u]x J_b / L and
             # on the platform joint's relative one E - G (J_b = [-[b]x, I], E = [I, 0]). Their
             # Gram matrices are G^T G = (C - w w^T) / L^2 with C = J_b^T J_b fixed in the body,
@@ -290,8 +479,6 @@ def _py_uncertified(
                 a15 -= qx
                 a23 -= qy
                 a24 += qx
-            if has_struts:
-                _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
             pa0 = ca * w0
             pa1 = ca * w1
             pa2 = ca * w2
@@ -346,138 +533,6 @@ def _py_uncertified(
             b44 += pb4 * w4
             b45 += pb4 * w5
             b55 += pb5 * w5
-        if has_load and not bad:
-            # the geometric stiffness of the static load (model.load_stiffness, in body axes at the
-            # centre of mass): with leg tensions t from sum_i t_i w_i = -wrench, each leg adds
-            # -t (Y + (C - w w^T) / L), and each load -Y(x, F) = -sym(J_x^T [F]x E), x its point
-            # of application (0 for gravity at the centre of mass)
-            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
-            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
-            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
-            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
-            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
-            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
-            r0 = load[6] - c[0]
-            r1 = load[7] - c[1]
-            r2 = load[8] - c[2]
-            bad = not _tensions(
-                W, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2, A, t
-            )
-            if not bad:
-                for leg in range(6):
-                    q = t[leg] / Ls[leg]
-                    w0 = W[leg, 0]
-                    w1 = W[leg, 1]
-                    w2 = W[leg, 2]
-                    w3 = W[leg, 3]
-                    w4 = W[leg, 4]
-                    w5 = W[leg, 5]
-                    pb0 = q * w0
-                    pb1 = q * w1
-                    pb2 = q * w2
-                    pb3 = q * w3
-                    pb4 = q * w4
-                    pb5 = q * w5
-                    b00 += pb0 * w0
-                    b01 += pb0 * w1
-                    b02 += pb0 * w2
-                    b03 += pb0 * w3
-                    b04 += pb0 * w4
-                    b05 += pb0 * w5
-                    b11 += pb1 * w1
-                    b12 += pb1 * w2
-                    b13 += pb1 * w3
-                    b14 += pb1 * w4
-                    b15 += pb1 * w5
-                    b22 += pb2 * w2
-                    b23 += pb2 * w3
-                    b24 += pb2 * w4
-                    b25 += pb2 * w5
-                    b33 += pb3 * w3
-                    b34 += pb3 * w4
-                    b35 += pb3 * w5
-                    b44 += pb4 * w4
-                    b45 += pb4 * w5
-                    b55 += pb5 * w5
-                    q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                        -q, -t[leg], 0.0, 0.0, B[leg, 0], B[leg, 1], B[leg, 2], U[leg, 0], U[leg, 1], U[leg, 2]
-                    )
-                    b00 += q00
-                    b01 += q01
-                    b02 += q02
-                    b11 += q11
-                    b12 += q12
-                    b22 += q22
-                    b33 += qd
-                    b44 += qd
-                    b55 += qd
-                    b04 -= qz
-                    b05 += qy
-                    b13 += qz
-                    b15 -= qx
-                    b23 -= qy
-                    b24 += qx
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                    0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, g0, g1, g2
-                )
-                b00 += q00
-                b01 += q01
-                b02 += q02
-                b11 += q11
-                b12 += q12
-                b22 += q22
-                b33 += qd
-                b44 += qd
-                b55 += qd
-                b04 -= qz
-                b05 += qy
-                b13 += qz
-                b15 -= qx
-                b23 -= qy
-                b24 += qx
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, r0, r1, r2, f0, f1, f2)
-                b00 += q00
-                b01 += q01
-                b02 += q02
-                b11 += q11
-                b12 += q12
-                b22 += q22
-                b33 += qd
-                b44 += qd
-                b55 += qd
-                b04 -= qz
-                b05 += qy
-                b13 += qz
-                b15 -= qx
-                b23 -= qy
-                b24 += qx
-        if bad:
-            flags[p] = True
-            broken[p] = True
-            count += 1
-            continue
-        if has_struts:
-            n00 = Nt[0, 0]
-            n01 = Nt[0, 1]
-            n02 = Nt[0, 2]
-            n03 = Nt[0, 3]
-            n04 = Nt[0, 4]
-            n05 = Nt[0, 5]
-            n11 = Nt[1, 1]
-            n12 = Nt[1, 2]
-            n13 = Nt[1, 3]
-            n14 = Nt[1, 4]
-            n15 = Nt[1, 5]
-            n22 = Nt[2, 2]
-            n23 = Nt[2, 3]
-            n24 = Nt[2, 4]
-            n25 = Nt[2, 5]
-            n33 = Nt[3, 3]
-            n34 = Nt[3, 4]
-            n35 = Nt[3, 5]
-            n44 = Nt[4, 4]
-            n45 = Nt[4, 5]
-            n55 = Nt[5, 5]
         eta = 1e-12 * (b00 + b11 + b22 + b33 + b44 + b55) / (n00 + n11 + n22 + n33 + n44 + n55)
         # fmt: off
         if not _positive_definite(

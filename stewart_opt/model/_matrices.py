@@ -302,7 +302,8 @@ def stiffness_matrix(lines: NDArray[np.float64], stiffness: ArrayLike) -> NDArra
         {F}, order (omega; v).
     """
     weights = np.broadcast_to(np.asarray(stiffness, dtype=float), lines.shape[:-1])
-    return np.einsum("...ia,...i,...ib->...ab", lines, weights, lines, optimize=True)
+    # W^T diag(k) W by matmul: the same sums as the einsum, without its path search per call
+    return np.swapaxes(lines * weights[..., None], -1, -2) @ lines
 
 
 def damping_matrix(lines: NDArray[np.float64], damping: ArrayLike) -> NDArray[np.float64]:

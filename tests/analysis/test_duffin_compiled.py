@@ -82,7 +82,10 @@ def test_the_compiled_maximum_and_yes_no_equal_the_numpy_path(data, asymmetric):
         assert above.size == 0 and below.size == 1, (p, scales[p])
 
 
-@pytest.mark.parametrize("model", ["unequal", "friction", "load", "struts", "hydraulic", "flexure"])
+@pytest.mark.parametrize(
+    "model",
+    ["unequal", "friction", "load", "struts", "hydraulic", "flexure", "flexure-dampers", "friction-struts", "all"],
+)
 def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetric):
     geometry, body, legs, poses = asymmetric
     unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6))
@@ -103,8 +106,20 @@ def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetri
                 platform_torsion_damping=10.0,
             )
         ),
+        # flexures without springs and friction with strut inertia: the legs alone settle most poses
+        "flexure-dampers": so.ModelExtensions(
+            joints=so.model.FlexureJoints(base_bending_damping=20.0, platform_torsion_damping=10.0)
+        ),
+        "friction-struts": so.ModelExtensions(friction=so.model.JointFriction(20.0, 10.0)),
+        "all": so.ModelExtensions(
+            actuator=so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9),
+            friction=so.model.JointFriction(20.0, 10.0),
+            load=so.model.StaticLoad(force=[50.0, 0.0, -300.0], force_point=[0.1, 0, 0]),
+            joints=so.model.FlexureJoints(base_bending=800.0, platform_bending_damping=5.0),
+        ),
     }[model]
-    platform = so.Platform(geometry, body, unequal, STRUTS if model == "struts" else None, extensions)
+    struts = STRUTS if model in ("struts", "friction-struts", "all") else None
+    platform = so.Platform(geometry, body, unequal, struts, extensions)
     criterion = Criterion(platform)
     assert criterion.name == "Duffin"
     fast, slow = criterion.evaluate(poses), criterion.evaluate(poses, method="numpy")
@@ -174,3 +189,40 @@ def test_a_part_of_a_batch_by_a_tuple_index_is_checked(asymmetric):
     with pytest.raises(so.errors.StewartOptError):
         poses[:, [0, 0, 0]]
     assert len(poses[np.array([3, 1])]) == 2 and len(poses[poses.position[:, 0] > 0]) > 0
+
+
+def _cross(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+vectors = st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3).map(np.array)
+coefficients = st.floats(-1e3, 1e3)
+
+
+@settings(deadline=None)  # the first call compiles
+@given(b=vectors, u=vectors, cC=coefficients, cY=coefficients, cE=coefficients, cU=coefficients)
+def test_the_kernels_joint_blocks_are_those_of_the_joint_jacobians(b, u, cC, cY, cE, cU):
+    # C = J_b^T J_b and Y = sym(J_b^T [u]x E), J_b = [-[b]x, I], E = [I, 0]: the kernel's sums
+    J = np.hstack([-_cross(b), np.eye(3)])
+    E = np.hstack([np.eye(3), np.zeros((3, 3))])
+    X = J.T @ _cross(u) @ E
+    expected = cC * J.T @ J + cY * 0.5 * (X + X.T) + cE * E.T @ E + cU * E.T @ np.outer(u, u) @ E
+    q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = kernel._joint_terms(cC, cY, cE, cU, *b, *u)
+    got = np.zeros((6, 6))
+    got[:3, :3] = [[q00, q01, q02], [q01, q11, q12], [q02, q12, q22]]
+    got[3:, 3:] = qd * np.eye(3)
+    got[:3, 3:] = _cross([qx, qy, qz])
+    got[3:, :3] = got[:3, 3:].T
+    assert_allclose(got, expected, rtol=0, atol=1e-9 * (1 + np.abs(expected).max()))
+
+
+def test_the_kernels_leg_tensions_solve_the_equilibrium(asymmetric):
+    geometry, body, legs, poses = asymmetric
+    W = so.assemble(geometry, body, legs, poses[:1]).lines[0]
+    wrench = np.array([3.0, -1.0, 2.0, 10.0, -20.0, -300.0])
+    A, t = np.empty((6, 7)), np.empty(6)
+    assert kernel._tensions(np.ascontiguousarray(W), *wrench, A, t)
+    assert_allclose(t, np.linalg.solve(W.T, -wrench), rtol=1e-12, atol=1e-12 * np.abs(wrench).max())
+    singular = np.ascontiguousarray(W.copy())
+    singular[5] = singular[4]  # two legs on one line
+    assert not kernel._tensions(singular, *wrench, A, t)
