@@ -134,16 +134,19 @@ def _top(platform: Platform, poses: Poses, todo: NDArray[np.intp], s: float, lam
     """At most :data:`FEW` poses of ``todo`` not certified at the highest level found: the
     likeliest worst. The uncertified set shrinks as the level rises (more damping only
     helps), so doubling and then bisection find that level, each step on the set the
-    level below it left."""
-    pool, lo, hi = todo, s, 2.0 * s
+    level below it left; any choice is valid, this one only saves exact evaluations."""
+    # the levels climb from just above s in doubling steps: the poses left are those nearest
+    # the incumbent, so the pool shrinks at once and the bisection runs on a few poses
+    pool, lo, step = todo, s, s / 128.0
     for _ in range(60):
+        hi = lo + step
         found = _still(platform, poses, pool, hi, lams)
         if len(found) <= FEW:
             break
-        pool, lo, hi = found, hi, 2.0 * hi
+        pool, lo, step = found, hi, 2.0 * step
     else:
         return pool[:FEW]  # poses no lambda of the list suits: take them in order
-    for _ in range(12):
+    for _ in range(6):
         mid = 0.5 * (lo + hi)
         at_mid = _still(platform, poses, pool, mid, lams)
         if len(at_mid) <= FEW:

@@ -72,15 +72,26 @@ def _py_uncertified(
     """
     has_actuator, has_friction, has_load, has_struts = options[0], options[1], options[2], options[3]
     has_flexure = options[4]
-    # Without a load or flexure springs, everything beside the legs adds a positive
-    # semidefinite damping to M: the legs alone, M0 = sum_i (s delta_i - k_i / lambda) w_i w_i^T
-    # - lambda N > 0 at the first lambda, prove M > 0, and K > 0 with it (the lines span).
-    # Most poses are settled by that one factorisation, without the joints' terms.
-    legs_first = not has_load and lams.shape[0] > 0
+    # The legs alone first. Without flexure springs everything beside the legs adds a positive
+    # semidefinite damping to M, and a static load's geometric stiffness is at most beta in norm
+    # (below), so M0 = sum_i (s delta_i - k_i / lambda) w_i w_i^T - lambda N - (beta / lambda) I
+    # > 0 at the first lambda proves M > 0; and K > 0 with it: K >= K_legs - beta I > 0 under a
+    # load, and without one M0 > 0 makes the lines span. Most poses are settled by one or two
+    # factorisations so, without the joints' terms.
+    legs_first = lams.shape[0] > 0
     if has_flexure:
         for leg in range(6):
             if flexure[0, leg] != 0.0 or flexure[1, leg] != 0.0 or flexure[2, leg] != 0.0:
                 legs_first = False
+    # the norms beta is made of: |Y_i| <= sqrt(1 + |b_i|^2) and |C_i - w w^T| <= 1 + |b_i|^2
+    # (|J_b|^2 = 1 + |b|^2), and each load's |Y(x, F)| <= sqrt(1 + |x|^2) |F|
+    reach = np.empty(6)
+    for leg in range(6):
+        reach[leg] = 1.0 + (b[leg, 0] - c[0]) ** 2 + (b[leg, 1] - c[1]) ** 2 + (b[leg, 2] - c[2]) ** 2
+    arm = 1.0 + (load[6] - c[0]) ** 2 + (load[7] - c[1]) ** 2 + (load[8] - c[2]) ** 2
+    loads_norm = mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
+        load[3] ** 2 + load[4] ** 2 + load[5] ** 2
+    )
     lam0 = lams[0] if lams.shape[0] > 0 else 1.0
     inv_lam0 = 1.0 / lam0
     kk = np.empty(6)
@@ -121,6 +132,23 @@ def _py_uncertified(
     count = 0
     for p in range(positions.shape[0]):
         R = rotations[p]
+        if has_load:
+            # the loads in body axes at the centre of mass: gravity on the mass there, the force at r
+            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
+            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
+            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
+            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
+            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
+            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
+            r0 = load[6] - c[0]
+            r1 = load[7] - c[1]
+            r2 = load[8] - c[2]
+            wrench0 = r1 * f2 - r2 * f1
+            wrench1 = r2 * f0 - r0 * f2
+            wrench2 = r0 * f1 - r1 * f0
+            wrench3 = g0 + f0
+            wrench4 = g1 + f1
+            wrench5 = g2 + f2
         if has_struts:
             for i in range(6):
                 for j in range(6):
@@ -260,6 +288,34 @@ def _py_uncertified(
                 a44 += pa4 * w4
                 a45 += pa4 * w5
                 a55 += pa5 * w5
+                if has_load:  # K_legs, for the tensions
+                    pb0 = cb * w0
+                    pb1 = cb * w1
+                    pb2 = cb * w2
+                    pb3 = cb * w3
+                    pb4 = cb * w4
+                    pb5 = cb * w5
+                    b00 += pb0 * w0
+                    b01 += pb0 * w1
+                    b02 += pb0 * w2
+                    b03 += pb0 * w3
+                    b04 += pb0 * w4
+                    b05 += pb0 * w5
+                    b11 += pb1 * w1
+                    b12 += pb1 * w2
+                    b13 += pb1 * w3
+                    b14 += pb1 * w4
+                    b15 += pb1 * w5
+                    b22 += pb2 * w2
+                    b23 += pb2 * w3
+                    b24 += pb2 * w4
+                    b25 += pb2 * w5
+                    b33 += pb3 * w3
+                    b34 += pb3 * w4
+                    b35 += pb3 * w5
+                    b44 += pb4 * w4
+                    b45 += pb4 * w5
+                    b55 += pb5 * w5
         if bad:
             flags[p] = True
             broken[p] = True
@@ -287,17 +343,79 @@ def _py_uncertified(
             n44 = Nt[4, 4]
             n45 = Nt[4, 5]
             n55 = Nt[5, 5]
-        # fmt: off
-        if legs_first and _positive_definite(
-            a00 - lam0 * n00, a01 - lam0 * n01, a02 - lam0 * n02, a03 - lam0 * n03, a04 - lam0 * n04, a05 - lam0 * n05,
-            a11 - lam0 * n11, a12 - lam0 * n12, a13 - lam0 * n13, a14 - lam0 * n14, a15 - lam0 * n15,
-            a22 - lam0 * n22, a23 - lam0 * n23, a24 - lam0 * n24, a25 - lam0 * n25,
-            a33 - lam0 * n33, a34 - lam0 * n34, a35 - lam0 * n35,
-            a44 - lam0 * n44, a45 - lam0 * n45,
-            a55 - lam0 * n55,
-        ):
-            # fmt: on
-            continue
+        if legs_first:
+            beta = 0.0
+            settled = True
+            if has_load:
+                # the tensions t = diag(k) W z with K_legs z = -wrench, and their stiffness's bound
+                settled, z0, z1, z2, z3, z4, z5 = _spd_solve(
+                    b00,
+                    b01,
+                    b02,
+                    b03,
+                    b04,
+                    b05,
+                    b11,
+                    b12,
+                    b13,
+                    b14,
+                    b15,
+                    b22,
+                    b23,
+                    b24,
+                    b25,
+                    b33,
+                    b34,
+                    b35,
+                    b44,
+                    b45,
+                    b55,
+                    -wrench0,
+                    -wrench1,
+                    -wrench2,
+                    -wrench3,
+                    -wrench4,
+                    -wrench5,
+                )
+                if settled:
+                    for leg in range(6):
+                        tl = kk[leg] * (
+                            W[leg, 0] * z0
+                            + W[leg, 1] * z1
+                            + W[leg, 2] * z2
+                            + W[leg, 3] * z3
+                            + W[leg, 4] * z4
+                            + W[leg, 5] * z5
+                        )
+                        beta += abs(tl) * (np.sqrt(reach[leg]) + reach[leg] / Ls[leg])
+                    beta = (beta + loads_norm) * (1.0 + 1e-6)
+                    # K >= K_legs - beta I, held clear of singular: cond(K_legs) < 1e7 keeps the
+                    # tensions of these normal equations exact to far below the 1e-6 on beta
+                    shift = beta + 1e-7 * (b00 + b11 + b22 + b33 + b44 + b55)
+                    # fmt: off
+                    settled = _positive_definite(
+                        b00 - shift, b01, b02, b03, b04, b05,
+                        b11 - shift, b12, b13, b14, b15,
+                        b22 - shift, b23, b24, b25,
+                        b33 - shift, b34, b35,
+                        b44 - shift, b45,
+                        b55 - shift,
+                    )
+                    # fmt: on
+            # fmt: off
+            if settled and _positive_definite(
+                a00 - lam0 * n00 - beta * inv_lam0, a01 - lam0 * n01, a02 - lam0 * n02,
+                a03 - lam0 * n03, a04 - lam0 * n04, a05 - lam0 * n05,
+                a11 - lam0 * n11 - beta * inv_lam0, a12 - lam0 * n12, a13 - lam0 * n13,
+                a14 - lam0 * n14, a15 - lam0 * n15,
+                a22 - lam0 * n22 - beta * inv_lam0, a23 - lam0 * n23, a24 - lam0 * n24,
+                a25 - lam0 * n25,
+                a33 - lam0 * n33 - beta * inv_lam0, a34 - lam0 * n34, a35 - lam0 * n35,
+                a44 - lam0 * n44 - beta * inv_lam0, a45 - lam0 * n45,
+                a55 - lam0 * n55 - beta * inv_lam0,
+            ):
+                # fmt: on
+                continue
         a00 = 0.0
         a01 = 0.0
         a02 = 0.0
@@ -319,23 +437,34 @@ def _py_uncertified(
         a44 = 0.0
         a45 = 0.0
         a55 = 0.0
+        b00 = 0.0
+        b01 = 0.0
+        b02 = 0.0
+        b03 = 0.0
+        b04 = 0.0
+        b05 = 0.0
+        b11 = 0.0
+        b12 = 0.0
+        b13 = 0.0
+        b14 = 0.0
+        b15 = 0.0
+        b22 = 0.0
+        b23 = 0.0
+        b24 = 0.0
+        b25 = 0.0
+        b33 = 0.0
+        b34 = 0.0
+        b35 = 0.0
+        b44 = 0.0
+        b45 = 0.0
+        b55 = 0.0
         if has_load:
             # the geometric stiffness of the static load (model.load_stiffness, in body axes at the
             # centre of mass): with leg tensions t from sum_i t_i w_i = -wrench, each leg adds
             # -t (Y + (C - w w^T) / L) (below, with the leg's other terms), and each load
-            # -Y(x, F) = -sym(J_x^T [F]x E), x its point of application (0 for gravity at the com)
-            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
-            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
-            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
-            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
-            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
-            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
-            r0 = load[6] - c[0]
-            r1 = load[7] - c[1]
-            r2 = load[8] - c[2]
-            if not _tensions(
-                W, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2, A, t
-            ):
+            # -Y(x, F) = -sym(J_x^T [F]x E), x its point of application (0 for gravity at the com);
+            # the tensions by Gaussian elimination with partial pivoting, as numpy's solve
+            if not _tensions(W, wrench0, wrench1, wrench2, wrench3, wrench4, wrench5, A, t):
                 flags[p] = True
                 broken[p] = True
                 count += 1
@@ -628,6 +757,78 @@ def _py_positive_definite(
     return False
 
 
+# fmt: off
+def _py_spd_solve(
+    g00: float, g01: float, g02: float, g03: float, g04: float, g05: float,
+    g11: float, g12: float, g13: float, g14: float, g15: float,
+    g22: float, g23: float, g24: float, g25: float,
+    g33: float, g34: float, g35: float,
+    g44: float, g45: float,
+    g55: float,
+    r0: float, r1: float, r2: float, r3: float, r4: float, r5: float,
+) -> tuple[bool, float, float, float, float, float, float]:
+    # fmt: on
+    """``(ok, z)`` with ``G z = r`` by ``LDL^T`` on scalars (G symmetric, upper triangle ``g00 .. g55``);
+    ``ok`` False, and ``z`` zero, where a pivot is not positive (G not positive definite)."""
+    d0 = g00
+    if not d0 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i0 = 1.0 / d0
+    l10 = g01 * i0
+    l20 = g02 * i0
+    l30 = g03 * i0
+    l40 = g04 * i0
+    l50 = g05 * i0
+    d1 = g11 - l10 * l10 * d0
+    if not d1 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i1 = 1.0 / d1
+    l21 = (g12 - l20 * l10 * d0) * i1
+    l31 = (g13 - l30 * l10 * d0) * i1
+    l41 = (g14 - l40 * l10 * d0) * i1
+    l51 = (g15 - l50 * l10 * d0) * i1
+    d2 = g22 - l20 * l20 * d0 - l21 * l21 * d1
+    if not d2 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i2 = 1.0 / d2
+    l32 = (g23 - l30 * l20 * d0 - l31 * l21 * d1) * i2
+    l42 = (g24 - l40 * l20 * d0 - l41 * l21 * d1) * i2
+    l52 = (g25 - l50 * l20 * d0 - l51 * l21 * d1) * i2
+    d3 = g33 - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2
+    if not d3 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i3 = 1.0 / d3
+    l43 = (g34 - l40 * l30 * d0 - l41 * l31 * d1 - l42 * l32 * d2) * i3
+    l53 = (g35 - l50 * l30 * d0 - l51 * l31 * d1 - l52 * l32 * d2) * i3
+    d4 = g44 - l40 * l40 * d0 - l41 * l41 * d1 - l42 * l42 * d2 - l43 * l43 * d3
+    if not d4 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    i4 = 1.0 / d4
+    l54 = (g45 - l50 * l40 * d0 - l51 * l41 * d1 - l52 * l42 * d2 - l53 * l43 * d3) * i4
+    d5 = g55 - l50 * l50 * d0 - l51 * l51 * d1 - l52 * l52 * d2 - l53 * l53 * d3 - l54 * l54 * d4
+    if not d5 > 0.0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    y0 = r0
+    y1 = r1 - l10 * y0
+    y2 = r2 - l20 * y0 - l21 * y1
+    y3 = r3 - l30 * y0 - l31 * y1 - l32 * y2
+    y4 = r4 - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3
+    y5 = r5 - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4
+    y0 /= d0
+    y1 /= d1
+    y2 /= d2
+    y3 /= d3
+    y4 /= d4
+    y5 /= d5
+    z5 = y5
+    z4 = y4 - l54 * z5
+    z3 = y3 - l43 * z4 - l53 * z5
+    z2 = y2 - l32 * z3 - l42 * z4 - l52 * z5
+    z1 = y1 - l21 * z2 - l31 * z3 - l41 * z4 - l51 * z5
+    z0 = y0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4 - l50 * z5
+    return True, z0, z1, z2, z3, z4, z5
+
+
 def _py_tensions(
     W: NDArray[np.float64],
     wrench0: float,
@@ -723,6 +924,7 @@ _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
 # the small parts inlined at numba's level: a call passes each array as a dozen arguments
 _inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
 _positive_definite: Any = _inline(_py_positive_definite)
+_spd_solve: Any = _inline(_py_spd_solve)
 _joint_terms: Any = _inline(_py_joint_terms)
 _tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
