@@ -226,3 +226,23 @@ def test_the_kernels_leg_tensions_solve_the_equilibrium(asymmetric):
     singular = np.ascontiguousarray(W.copy())
     singular[5] = singular[4]  # two legs on one line
     assert not kernel._tensions(singular, *wrench, A, t)
+
+
+@pytest.mark.parametrize("force", [-2e3, -2e4, 2e4])
+def test_a_heavy_load_is_never_certified_below_its_least_factor(force, asymmetric):
+    # the legs-first test bounds the load's geometric stiffness by a norm: under a heavy load
+    # (tensions of 1e4 N and more) it must still certify nothing below a pose's own s*
+    geometry, body, legs, poses = asymmetric
+    load = so.model.StaticLoad(force=[0.2 * force, 0.0, force], force_point=[0.05, -0.03, 0.3])
+    cylinder = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9)
+    unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6))
+    for actuator in (None, cylinder):
+        platform = so.Platform(geometry, body, unequal, STRUTS, so.ModelExtensions(actuator=actuator, load=load))
+        scales, nu = scales_and_nu(platform, poses)
+        for p in range(0, len(poses), 5):
+            one = poses[p : p + 1]
+            below = kernel.uncertified(platform, one.position, one.rotation, scales[p] * (1 - 1e-6), [-nu[p]])
+            above = kernel.uncertified(platform, one.position, one.rotation, scales[p] * (1 + 1e-6), [-nu[p]])
+            assert below.size == 1 and above.size == 0, (p, scales[p])
+        found = workspace_max_scale(platform, poses)
+        assert found.scale == scales.max() and found.pose_index == int(np.argmax(scales))
