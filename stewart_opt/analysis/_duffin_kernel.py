@@ -13,6 +13,13 @@ the inertia ``N`` (the body's and the struts')
 — per pose in the body frame at the centre of mass, as the paper's kernels do; a change
 of frame is a congruence, which keeps definiteness. It answers only *which poses it
 cannot certify*: every number a user sees comes from the numpy path, on those poses.
+
+Speed. Each joint term is a combination of four fixed blocks per leg (``_py_joint_terms``),
+so friction, flexures and a load cost a few dozen products per leg; the two sums ``s D_legs
++ D_fixed`` and ``K`` live in scalars (registers) and are tested by ``LDL^T`` on scalars.
+Where nothing but the legs can make ``M`` smaller (no flexure springs), the legs alone are
+tested first — with a static load's geometric stiffness bounded in norm — and most poses are
+settled by that, without the joints' terms (``docs/benchmarks.md`` has the rates).
 """
 
 from __future__ import annotations
