@@ -32,7 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
-from ._kernels import AVAILABLE, _add_strut_inertia, _scan, _scan_rigid, numba
+from ._kernels import AVAILABLE, _add_strut_inertia, _positive_definite, _scan, _scan_rigid, numba
 
 __all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
 
@@ -710,61 +710,6 @@ def _py_uncertified(
 
 
 # fmt: off
-def _py_positive_definite(
-    m00: float, m01: float, m02: float, m03: float, m04: float, m05: float,
-    m11: float, m12: float, m13: float, m14: float, m15: float,
-    m22: float, m23: float, m24: float, m25: float,
-    m33: float, m34: float, m35: float,
-    m44: float, m45: float,
-    m55: float,
-) -> bool:
-    # fmt: on
-    """Whether the symmetric 6 x 6 matrix of upper triangle ``m00 .. m55`` is positive definite:
-    LDL^T on scalars, every pivot positive (no square root)."""
-    d0 = m00
-    if d0 > 0.0:
-        i0 = 1.0 / d0
-        l10 = m01 * i0
-        l20 = m02 * i0
-        l30 = m03 * i0
-        l40 = m04 * i0
-        l50 = m05 * i0
-        d1 = m11 - l10 * m01
-        if d1 > 0.0:
-            i1 = 1.0 / d1
-            e21 = m12 - l20 * m01
-            e31 = m13 - l30 * m01
-            e41 = m14 - l40 * m01
-            e51 = m15 - l50 * m01
-            l21 = e21 * i1
-            l31 = e31 * i1
-            l41 = e41 * i1
-            l51 = e51 * i1
-            d2 = m22 - l20 * m02 - l21 * e21
-            if d2 > 0.0:
-                i2 = 1.0 / d2
-                e32 = m23 - l30 * m02 - l31 * e21
-                e42 = m24 - l40 * m02 - l41 * e21
-                e52 = m25 - l50 * m02 - l51 * e21
-                l32 = e32 * i2
-                l42 = e42 * i2
-                l52 = e52 * i2
-                d3 = m33 - l30 * m03 - l31 * e31 - l32 * e32
-                if d3 > 0.0:
-                    i3 = 1.0 / d3
-                    e43 = m34 - l40 * m03 - l41 * e31 - l42 * e32
-                    e53 = m35 - l50 * m03 - l51 * e31 - l52 * e32
-                    l43 = e43 * i3
-                    l53 = e53 * i3
-                    d4 = m44 - l40 * m04 - l41 * e41 - l42 * e42 - l43 * e43
-                    if d4 > 0.0:
-                        e54 = m45 - l50 * m04 - l51 * e41 - l52 * e42 - l53 * e43
-                        d5 = m55 - l50 * m05 - l51 * e51 - l52 * e52 - l53 * e53 - e54 * e54 / d4
-                        return d5 > 0.0
-    return False
-
-
-# fmt: off
 def _py_spd_solve(
     g00: float, g01: float, g02: float, g03: float, g04: float, g05: float,
     g11: float, g12: float, g13: float, g14: float, g15: float,
@@ -930,7 +875,6 @@ def _py_joint_terms(
 _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
 # the small parts inlined at numba's level: a call passes each array as a dozen arguments
 _inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
-_positive_definite: Any = _inline(_py_positive_definite)
 _spd_solve: Any = _inline(_py_spd_solve)
 _joint_terms: Any = _inline(_py_joint_terms)
 _tensions: Any = _jit(_py_tensions)
