@@ -36,6 +36,66 @@ from ._kernels import AVAILABLE, _add_strut_inertia, _positive_definite, _scan, 
 
 __all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
 
+Sym = tuple[float, ...]  # a symmetric 6 x 6 as its upper triangle, 21 floats (ZERO below)
+
+
+#: The zero and the identity 6 x 6 as the kernel holds a symmetric matrix: its upper triangle,
+#: row by row (00, 01, .., 05, 11, .., 55), in a tuple of 21 floats that numba keeps in registers.
+ZERO = (0.0,) * 21
+EYE = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
+
+
+def _py_upper(X: NDArray[np.float64]) -> Sym:
+    """The upper triangle of a 6 x 6 array as a 21-tuple."""
+    # fmt: off
+    return (
+        X[0, 0], X[0, 1], X[0, 2], X[0, 3], X[0, 4], X[0, 5], X[1, 1], X[1, 2], X[1, 3], X[1, 4], X[1, 5], X[2, 2],
+        X[2, 3], X[2, 4], X[2, 5], X[3, 3], X[3, 4], X[3, 5], X[4, 4], X[4, 5], X[5, 5],
+    )
+    # fmt: on
+
+
+def _py_rank1(M: Sym, c: float, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float) -> Sym:
+    """``M + c w w^T``."""
+    p0, p1, p2, p3, p4, p5 = c * w0, c * w1, c * w2, c * w3, c * w4, c * w5
+    # fmt: off
+    return (
+        M[0] + p0 * w0, M[1] + p0 * w1, M[2] + p0 * w2, M[3] + p0 * w3, M[4] + p0 * w4, M[5] + p0 * w5,
+        M[6] + p1 * w1, M[7] + p1 * w2, M[8] + p1 * w3, M[9] + p1 * w4, M[10] + p1 * w5, M[11] + p2 * w2,
+        M[12] + p2 * w3, M[13] + p2 * w4, M[14] + p2 * w5, M[15] + p3 * w3, M[16] + p3 * w4, M[17] + p3 * w5,
+        M[18] + p4 * w4, M[19] + p4 * w5, M[20] + p5 * w5,
+    )
+    # fmt: on
+
+
+def _py_lincomb(x: float, X: Sym, y: float, Y: Sym, z: float, Z: Sym) -> Sym:
+    """``x X + y Y + z Z``."""
+    # fmt: off
+    return (
+        x * X[0] + y * Y[0] + z * Z[0], x * X[1] + y * Y[1] + z * Z[1], x * X[2] + y * Y[2] + z * Z[2],
+        x * X[3] + y * Y[3] + z * Z[3], x * X[4] + y * Y[4] + z * Z[4], x * X[5] + y * Y[5] + z * Z[5],
+        x * X[6] + y * Y[6] + z * Z[6], x * X[7] + y * Y[7] + z * Z[7], x * X[8] + y * Y[8] + z * Z[8],
+        x * X[9] + y * Y[9] + z * Z[9], x * X[10] + y * Y[10] + z * Z[10], x * X[11] + y * Y[11] + z * Z[11],
+        x * X[12] + y * Y[12] + z * Z[12], x * X[13] + y * Y[13] + z * Z[13], x * X[14] + y * Y[14] + z * Z[14],
+        x * X[15] + y * Y[15] + z * Z[15], x * X[16] + y * Y[16] + z * Z[16], x * X[17] + y * Y[17] + z * Z[17],
+        x * X[18] + y * Y[18] + z * Z[18], x * X[19] + y * Y[19] + z * Z[19], x * X[20] + y * Y[20] + z * Z[20],
+    )
+    # fmt: on
+
+
+def _py_trace(M: Sym) -> float:
+    return M[0] + M[6] + M[11] + M[15] + M[18] + M[20]
+
+
+def _py_pd(M: Sym) -> bool:
+    """Whether the symmetric matrix ``M`` (a 21-tuple) is positive definite."""
+    # fmt: off
+    return _positive_definite(
+        M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9], M[10], M[11], M[12], M[13], M[14], M[15],
+        M[16], M[17], M[18], M[19], M[20],
+    )
+    # fmt: on
+
 
 def _py_uncertified(
     a: NDArray[np.float64],
@@ -72,7 +132,7 @@ def _py_uncertified(
     make K and D. A pose the model cannot be built at (a leg of zero length or out of its cylinder's
     travel, a singular pose under load) is flagged: the numpy path says what is wrong.
 
-    Two matrices are summed per pose in scalars (registers), ``A = s D_legs + D_fixed`` and
+    Two matrices are summed per pose in registers (21-tuples), ``A = s D_legs + D_fixed`` and
     ``B = K``, so that ``M(lambda) = A - lambda N - B / lambda``; ``K`` itself must be positive
     definite too (the numpy path refuses a pose where it is singular or, under load,
     indefinite; friction could otherwise carry ``M`` alone).
@@ -101,41 +161,23 @@ def _py_uncertified(
     )
     lam0 = lams[0] if lams.shape[0] > 0 else 1.0
     inv_lam0 = 1.0 / lam0
-    kk = np.empty(6)
     Nt = np.zeros((6, 6))  # N, upper triangle: the body's, and the struts' where they have mass
     for i in range(3):
         for j in range(3):
             Nt[i, j] = inertia[i, j]
         Nt[3 + i, 3 + i] = mass
+    rigid = _upper(Nt)
     W = np.empty((6, 6))  # rows: the legs' lines in the body frame at the centre of mass
     U = np.empty((6, 3))
     B = np.empty((6, 3))
     Ls = np.empty(6)
+    kk = np.empty(6)
     Mb = np.empty((3, 3))
     BM = np.empty((3, 3))
     A = np.empty((6, 7))
     t = np.empty(6)
-    n00 = Nt[0, 0]
-    n01 = Nt[0, 1]
-    n02 = Nt[0, 2]
-    n03 = Nt[0, 3]
-    n04 = Nt[0, 4]
-    n05 = Nt[0, 5]
-    n11 = Nt[1, 1]
-    n12 = Nt[1, 2]
-    n13 = Nt[1, 3]
-    n14 = Nt[1, 4]
-    n15 = Nt[1, 5]
-    n22 = Nt[2, 2]
-    n23 = Nt[2, 3]
-    n24 = Nt[2, 4]
-    n25 = Nt[2, 5]
-    n33 = Nt[3, 3]
-    n34 = Nt[3, 4]
-    n35 = Nt[3, 5]
-    n44 = Nt[4, 4]
-    n45 = Nt[4, 5]
-    n55 = Nt[5, 5]
+    wrench0 = wrench1 = wrench2 = wrench3 = wrench4 = wrench5 = 0.0
+    g0 = g1 = g2 = f0 = f1 = f2 = r0 = r1 = r2 = 0.0
     count = 0
     for p in range(positions.shape[0]):
         R = rotations[p]
@@ -164,48 +206,8 @@ def _py_uncertified(
                 for j in range(3):
                     Nt[i, j] = inertia[i, j]
                 Nt[3 + i, 3 + i] = mass
-        a00 = 0.0
-        a01 = 0.0
-        a02 = 0.0
-        a03 = 0.0
-        a04 = 0.0
-        a05 = 0.0
-        a11 = 0.0
-        a12 = 0.0
-        a13 = 0.0
-        a14 = 0.0
-        a15 = 0.0
-        a22 = 0.0
-        a23 = 0.0
-        a24 = 0.0
-        a25 = 0.0
-        a33 = 0.0
-        a34 = 0.0
-        a35 = 0.0
-        a44 = 0.0
-        a45 = 0.0
-        a55 = 0.0
-        b00 = 0.0
-        b01 = 0.0
-        b02 = 0.0
-        b03 = 0.0
-        b04 = 0.0
-        b05 = 0.0
-        b11 = 0.0
-        b12 = 0.0
-        b13 = 0.0
-        b14 = 0.0
-        b15 = 0.0
-        b22 = 0.0
-        b23 = 0.0
-        b24 = 0.0
-        b25 = 0.0
-        b33 = 0.0
-        b34 = 0.0
-        b35 = 0.0
-        b44 = 0.0
-        b45 = 0.0
-        b55 = 0.0
+        Am = ZERO  # the legs-first M0 (with lambda0 N still to come)
+        Bm = ZERO  # K_legs, for the tensions of a load
         bad = False
         for leg in range(6):
             dx = a[leg, 0] - positions[p, 0]
@@ -226,16 +228,12 @@ def _py_uncertified(
                 break
             L = np.sqrt(L2)
             inv = 1.0 / L
-            inv2 = inv * inv
             ux *= inv
             uy *= inv
             uz *= inv
             w0 = by * uz - bz * uy
             w1 = bz * ux - bx * uz
             w2 = bx * uy - by * ux
-            w3 = ux
-            w4 = uy
-            w5 = uz
             W[leg, 0] = w0
             W[leg, 1] = w1
             W[leg, 2] = w2
@@ -267,204 +265,39 @@ def _py_uncertified(
             if has_struts:
                 _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
             if legs_first:
-                cm = s * delta[leg] - cb * inv_lam0
-                pa0 = cm * w0
-                pa1 = cm * w1
-                pa2 = cm * w2
-                pa3 = cm * w3
-                pa4 = cm * w4
-                pa5 = cm * w5
-                a00 += pa0 * w0
-                a01 += pa0 * w1
-                a02 += pa0 * w2
-                a03 += pa0 * w3
-                a04 += pa0 * w4
-                a05 += pa0 * w5
-                a11 += pa1 * w1
-                a12 += pa1 * w2
-                a13 += pa1 * w3
-                a14 += pa1 * w4
-                a15 += pa1 * w5
-                a22 += pa2 * w2
-                a23 += pa2 * w3
-                a24 += pa2 * w4
-                a25 += pa2 * w5
-                a33 += pa3 * w3
-                a34 += pa3 * w4
-                a35 += pa3 * w5
-                a44 += pa4 * w4
-                a45 += pa4 * w5
-                a55 += pa5 * w5
-                if has_load:  # K_legs, for the tensions
-                    pb0 = cb * w0
-                    pb1 = cb * w1
-                    pb2 = cb * w2
-                    pb3 = cb * w3
-                    pb4 = cb * w4
-                    pb5 = cb * w5
-                    b00 += pb0 * w0
-                    b01 += pb0 * w1
-                    b02 += pb0 * w2
-                    b03 += pb0 * w3
-                    b04 += pb0 * w4
-                    b05 += pb0 * w5
-                    b11 += pb1 * w1
-                    b12 += pb1 * w2
-                    b13 += pb1 * w3
-                    b14 += pb1 * w4
-                    b15 += pb1 * w5
-                    b22 += pb2 * w2
-                    b23 += pb2 * w3
-                    b24 += pb2 * w4
-                    b25 += pb2 * w5
-                    b33 += pb3 * w3
-                    b34 += pb3 * w4
-                    b35 += pb3 * w5
-                    b44 += pb4 * w4
-                    b45 += pb4 * w5
-                    b55 += pb5 * w5
+                Am = _rank1(Am, s * delta[leg] - cb * inv_lam0, w0, w1, w2, ux, uy, uz)
+                if has_load:
+                    Bm = _rank1(Bm, cb, w0, w1, w2, ux, uy, uz)
         if bad:
             flags[p] = True
             broken[p] = True
             count += 1
             continue
-        if has_struts:
-            n00 = Nt[0, 0]
-            n01 = Nt[0, 1]
-            n02 = Nt[0, 2]
-            n03 = Nt[0, 3]
-            n04 = Nt[0, 4]
-            n05 = Nt[0, 5]
-            n11 = Nt[1, 1]
-            n12 = Nt[1, 2]
-            n13 = Nt[1, 3]
-            n14 = Nt[1, 4]
-            n15 = Nt[1, 5]
-            n22 = Nt[2, 2]
-            n23 = Nt[2, 3]
-            n24 = Nt[2, 4]
-            n25 = Nt[2, 5]
-            n33 = Nt[3, 3]
-            n34 = Nt[3, 4]
-            n35 = Nt[3, 5]
-            n44 = Nt[4, 4]
-            n45 = Nt[4, 5]
-            n55 = Nt[5, 5]
+        Nm = _upper(Nt) if has_struts else rigid
         if legs_first:
             beta = 0.0
             settled = True
             if has_load:
                 # the tensions t = diag(k) W z with K_legs z = -wrench, and their stiffness's bound
                 settled, z0, z1, z2, z3, z4, z5 = _spd_solve(
-                    b00,
-                    b01,
-                    b02,
-                    b03,
-                    b04,
-                    b05,
-                    b11,
-                    b12,
-                    b13,
-                    b14,
-                    b15,
-                    b22,
-                    b23,
-                    b24,
-                    b25,
-                    b33,
-                    b34,
-                    b35,
-                    b44,
-                    b45,
-                    b55,
-                    -wrench0,
-                    -wrench1,
-                    -wrench2,
-                    -wrench3,
-                    -wrench4,
-                    -wrench5,
+                    Bm, -wrench0, -wrench1, -wrench2, -wrench3, -wrench4, -wrench5
                 )
                 if settled:
                     for leg in range(6):
                         tl = kk[leg] * (
-                            W[leg, 0] * z0
-                            + W[leg, 1] * z1
-                            + W[leg, 2] * z2
-                            + W[leg, 3] * z3
-                            + W[leg, 4] * z4
-                            + W[leg, 5] * z5
-                        )
+                            W[leg, 0] * z0 + W[leg, 1] * z1 + W[leg, 2] * z2
+                            + W[leg, 3] * z3 + W[leg, 4] * z4 + W[leg, 5] * z5
+                        )  # fmt: skip
                         beta += abs(tl) * (np.sqrt(reach[leg]) + reach[leg] / Ls[leg])
                     beta = (beta + loads_norm) * (1.0 + 1e-6)
                     # K >= K_legs - beta I, held clear of singular: cond(K_legs) < 1e7 keeps the
                     # tensions of these normal equations exact to far below the 1e-6 on beta
-                    shift = beta + 1e-7 * (b00 + b11 + b22 + b33 + b44 + b55)
-                    # fmt: off
-                    settled = _positive_definite(
-                        b00 - shift, b01, b02, b03, b04, b05,
-                        b11 - shift, b12, b13, b14, b15,
-                        b22 - shift, b23, b24, b25,
-                        b33 - shift, b34, b35,
-                        b44 - shift, b45,
-                        b55 - shift,
-                    )
-                    # fmt: on
-            # fmt: off
-            if settled and _positive_definite(
-                a00 - lam0 * n00 - beta * inv_lam0, a01 - lam0 * n01, a02 - lam0 * n02,
-                a03 - lam0 * n03, a04 - lam0 * n04, a05 - lam0 * n05,
-                a11 - lam0 * n11 - beta * inv_lam0, a12 - lam0 * n12, a13 - lam0 * n13,
-                a14 - lam0 * n14, a15 - lam0 * n15,
-                a22 - lam0 * n22 - beta * inv_lam0, a23 - lam0 * n23, a24 - lam0 * n24,
-                a25 - lam0 * n25,
-                a33 - lam0 * n33 - beta * inv_lam0, a34 - lam0 * n34, a35 - lam0 * n35,
-                a44 - lam0 * n44 - beta * inv_lam0, a45 - lam0 * n45,
-                a55 - lam0 * n55 - beta * inv_lam0,
-            ):
-                # fmt: on
+                    shift = beta + 1e-7 * _trace(Bm)
+                    settled = _pd(_lincomb(1.0, Bm, -shift, EYE, 0.0, ZERO))
+            if settled and _pd(_lincomb(1.0, Am, -lam0, Nm, -beta * inv_lam0, EYE)):
                 continue
-        a00 = 0.0
-        a01 = 0.0
-        a02 = 0.0
-        a03 = 0.0
-        a04 = 0.0
-        a05 = 0.0
-        a11 = 0.0
-        a12 = 0.0
-        a13 = 0.0
-        a14 = 0.0
-        a15 = 0.0
-        a22 = 0.0
-        a23 = 0.0
-        a24 = 0.0
-        a25 = 0.0
-        a33 = 0.0
-        a34 = 0.0
-        a35 = 0.0
-        a44 = 0.0
-        a45 = 0.0
-        a55 = 0.0
-        b00 = 0.0
-        b01 = 0.0
-        b02 = 0.0
-        b03 = 0.0
-        b04 = 0.0
-        b05 = 0.0
-        b11 = 0.0
-        b12 = 0.0
-        b13 = 0.0
-        b14 = 0.0
-        b15 = 0.0
-        b22 = 0.0
-        b23 = 0.0
-        b24 = 0.0
-        b25 = 0.0
-        b33 = 0.0
-        b34 = 0.0
-        b35 = 0.0
-        b44 = 0.0
-        b45 = 0.0
-        b55 = 0.0
+        Am = ZERO  # s D_legs + D_fixed
+        Bm = ZERO  # K
         if has_load:
             # the geometric stiffness of the static load (model.load_stiffness, in body axes at the
             # centre of mass): with leg tensions t from sum_i t_i w_i = -wrench, each leg adds
@@ -476,45 +309,9 @@ def _py_uncertified(
                 broken[p] = True
                 count += 1
                 continue
-            q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, g0, g1, g2)
-            b00 += q00
-            b01 += q01
-            b02 += q02
-            b11 += q11
-            b12 += q12
-            b22 += q22
-            b33 += qd
-            b44 += qd
-            b55 += qd
-            b04 -= qz
-            b05 += qy
-            b13 += qz
-            b15 -= qx
-            b23 -= qy
-            b24 += qx
-            q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(0.0, -1.0, 0.0, 0.0, r0, r1, r2, f0, f1, f2)
-            b00 += q00
-            b01 += q01
-            b02 += q02
-            b11 += q11
-            b12 += q12
-            b22 += q22
-            b33 += qd
-            b44 += qd
-            b55 += qd
-            b04 -= qz
-            b05 += qy
-            b13 += qz
-            b15 -= qx
-            b23 -= qy
-            b24 += qx
+            Bm = _add_joint(Bm, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, g0, g1, g2)
+            Bm = _add_joint(Bm, 0.0, -1.0, 0.0, 0.0, r0, r1, r2, f0, f1, f2)
         for leg in range(6):
-            w0 = W[leg, 0]
-            w1 = W[leg, 1]
-            w2 = W[leg, 2]
-            w3 = W[leg, 3]
-            w4 = W[leg, 4]
-            w5 = W[leg, 5]
             ux, uy, uz = U[leg, 0], U[leg, 1], U[leg, 2]
             bx, by, bz = B[leg, 0], B[leg, 1], B[leg, 2]
             inv = 1.0 / Ls[leg]
@@ -524,162 +321,34 @@ def _py_uncertified(
             if has_load:
                 q = t[leg] * inv
                 cb += q
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                    -q, -t[leg], 0.0, 0.0, bx, by, bz, ux, uy, uz
-                )
-                b00 += q00
-                b01 += q01
-                b02 += q02
-                b11 += q11
-                b12 += q12
-                b22 += q22
-                b33 += qd
-                b44 += qd
-                b55 += qd
-                b04 -= qz
-                b05 += qy
-                b13 += qz
-                b15 -= qx
-                b23 -= qy
-                b24 += qx
+                Bm = _add_joint(Bm, -q, -t[leg], 0.0, 0.0, bx, by, bz, ux, uy, uz)
             # Joint friction and flexures act on the leg's angular velocity G = [u]x J_b / L and
             # on the platform joint's relative one E - G (J_b = [-[b]x, I], E = [I, 0]). Their
             # Gram matrices are G^T G = (C - w w^T) / L^2 with C = J_b^T J_b fixed in the body,
             # and (E - G)^T (E - G) = G^T G + E^T E + 2 Y / L with Y = sym(J_b^T [u]x E): the
-            # w w^T parts go to the leg's own coefficients ca and cb, the rest is _joint_terms'.
+            # w w^T parts go to the leg's own coefficients ca and cb, the rest is _add_joint's.
             if has_friction:
                 fb = friction[0, leg]
                 fp = friction[1, leg]
                 q = (fb + fp) * inv2
                 ca -= q
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                    q, 2.0 * fp * inv, fp, 0.0, bx, by, bz, ux, uy, uz
-                )
-                a00 += q00
-                a01 += q01
-                a02 += q02
-                a11 += q11
-                a12 += q12
-                a22 += q22
-                a33 += qd
-                a44 += qd
-                a55 += qd
-                a04 -= qz
-                a05 += qy
-                a13 += qz
-                a15 -= qx
-                a23 -= qy
-                a24 += qx
+                Am = _add_joint(Am, q, 2.0 * fp * inv, fp, 0.0, bx, by, bz, ux, uy, uz)
             if has_flexure:
                 # the platform flexure bends by (P E - G) s, P = I - u u^T: (E - G) less its spin,
                 # whose Gram matrix is that of E - G less E^T u u^T E; the torsion adds E^T u u^T E
                 kb, kp, kt = flexure[0, leg], flexure[1, leg], flexure[2, leg]
                 q = (kb + kp) * inv2
                 cb -= q
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                    q, 2.0 * kp * inv, kp, kt - kp, bx, by, bz, ux, uy, uz
-                )
-                b00 += q00
-                b01 += q01
-                b02 += q02
-                b11 += q11
-                b12 += q12
-                b22 += q22
-                b33 += qd
-                b44 += qd
-                b55 += qd
-                b04 -= qz
-                b05 += qy
-                b13 += qz
-                b15 -= qx
-                b23 -= qy
-                b24 += qx
+                Bm = _add_joint(Bm, q, 2.0 * kp * inv, kp, kt - kp, bx, by, bz, ux, uy, uz)
                 db, dp, dt = flexure[3, leg], flexure[4, leg], flexure[5, leg]
                 q = (db + dp) * inv2
                 ca -= q
-                q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = _joint_terms(
-                    q, 2.0 * dp * inv, dp, dt - dp, bx, by, bz, ux, uy, uz
-                )
-                a00 += q00
-                a01 += q01
-                a02 += q02
-                a11 += q11
-                a12 += q12
-                a22 += q22
-                a33 += qd
-                a44 += qd
-                a55 += qd
-                a04 -= qz
-                a05 += qy
-                a13 += qz
-                a15 -= qx
-                a23 -= qy
-                a24 += qx
-            pa0 = ca * w0
-            pa1 = ca * w1
-            pa2 = ca * w2
-            pa3 = ca * w3
-            pa4 = ca * w4
-            pa5 = ca * w5
-            pb0 = cb * w0
-            pb1 = cb * w1
-            pb2 = cb * w2
-            pb3 = cb * w3
-            pb4 = cb * w4
-            pb5 = cb * w5
-            a00 += pa0 * w0
-            a01 += pa0 * w1
-            a02 += pa0 * w2
-            a03 += pa0 * w3
-            a04 += pa0 * w4
-            a05 += pa0 * w5
-            a11 += pa1 * w1
-            a12 += pa1 * w2
-            a13 += pa1 * w3
-            a14 += pa1 * w4
-            a15 += pa1 * w5
-            a22 += pa2 * w2
-            a23 += pa2 * w3
-            a24 += pa2 * w4
-            a25 += pa2 * w5
-            a33 += pa3 * w3
-            a34 += pa3 * w4
-            a35 += pa3 * w5
-            a44 += pa4 * w4
-            a45 += pa4 * w5
-            a55 += pa5 * w5
-            b00 += pb0 * w0
-            b01 += pb0 * w1
-            b02 += pb0 * w2
-            b03 += pb0 * w3
-            b04 += pb0 * w4
-            b05 += pb0 * w5
-            b11 += pb1 * w1
-            b12 += pb1 * w2
-            b13 += pb1 * w3
-            b14 += pb1 * w4
-            b15 += pb1 * w5
-            b22 += pb2 * w2
-            b23 += pb2 * w3
-            b24 += pb2 * w4
-            b25 += pb2 * w5
-            b33 += pb3 * w3
-            b34 += pb3 * w4
-            b35 += pb3 * w5
-            b44 += pb4 * w4
-            b45 += pb4 * w5
-            b55 += pb5 * w5
-        eta = 1e-12 * (b00 + b11 + b22 + b33 + b44 + b55) / (n00 + n11 + n22 + n33 + n44 + n55)
-        # fmt: off
-        if not _positive_definite(
-            b00 - eta * n00, b01 - eta * n01, b02 - eta * n02, b03 - eta * n03, b04 - eta * n04, b05 - eta * n05,
-            b11 - eta * n11, b12 - eta * n12, b13 - eta * n13, b14 - eta * n14, b15 - eta * n15,
-            b22 - eta * n22, b23 - eta * n23, b24 - eta * n24, b25 - eta * n25,
-            b33 - eta * n33, b34 - eta * n34, b35 - eta * n35,
-            b44 - eta * n44, b45 - eta * n45,
-            b55 - eta * n55,
-        ):
-            # fmt: on
+                Am = _add_joint(Am, q, 2.0 * dp * inv, dp, dt - dp, bx, by, bz, ux, uy, uz)
+            Am = _rank1(Am, ca, W[leg, 0], W[leg, 1], W[leg, 2], ux, uy, uz)
+            Bm = _rank1(Bm, cb, W[leg, 0], W[leg, 1], W[leg, 2], ux, uy, uz)
+        # K itself: positive definite beyond the numpy path's threshold for singular
+        eta = 1e-12 * _trace(Bm) / _trace(Nm)
+        if not _pd(_lincomb(1.0, Bm, -eta, Nm, 0.0, ZERO)):
             flags[p] = True
             broken[p] = True
             count += 1
@@ -687,20 +356,7 @@ def _py_uncertified(
         certified = False
         for n_lam in range(lams.shape[0]):
             lam = lams[n_lam]
-            inv_lam = 1.0 / lam
-            # fmt: off
-            if _positive_definite(
-                a00 - lam * n00 - inv_lam * b00, a01 - lam * n01 - inv_lam * b01, a02 - lam * n02 - inv_lam * b02,
-                a03 - lam * n03 - inv_lam * b03, a04 - lam * n04 - inv_lam * b04, a05 - lam * n05 - inv_lam * b05,
-                a11 - lam * n11 - inv_lam * b11, a12 - lam * n12 - inv_lam * b12, a13 - lam * n13 - inv_lam * b13,
-                a14 - lam * n14 - inv_lam * b14, a15 - lam * n15 - inv_lam * b15,
-                a22 - lam * n22 - inv_lam * b22, a23 - lam * n23 - inv_lam * b23, a24 - lam * n24 - inv_lam * b24,
-                a25 - lam * n25 - inv_lam * b25,
-                a33 - lam * n33 - inv_lam * b33, a34 - lam * n34 - inv_lam * b34, a35 - lam * n35 - inv_lam * b35,
-                a44 - lam * n44 - inv_lam * b44, a45 - lam * n45 - inv_lam * b45,
-                a55 - lam * n55 - inv_lam * b55,
-            ):
-                # fmt: on
+            if _pd(_lincomb(1.0, Am, -lam, Nm, -1.0 / lam, Bm)):
                 certified = True
                 break
         if not certified:
@@ -709,19 +365,12 @@ def _py_uncertified(
     return count
 
 
-# fmt: off
 def _py_spd_solve(
-    g00: float, g01: float, g02: float, g03: float, g04: float, g05: float,
-    g11: float, g12: float, g13: float, g14: float, g15: float,
-    g22: float, g23: float, g24: float, g25: float,
-    g33: float, g34: float, g35: float,
-    g44: float, g45: float,
-    g55: float,
-    r0: float, r1: float, r2: float, r3: float, r4: float, r5: float,
+    G: Sym, r0: float, r1: float, r2: float, r3: float, r4: float, r5: float
 ) -> tuple[bool, float, float, float, float, float, float]:
-    # fmt: on
-    """``(ok, z)`` with ``G z = r`` by ``LDL^T`` on scalars (G symmetric, upper triangle ``g00 .. g55``);
+    """``(ok, z)`` with ``G z = r`` by ``LDL^T`` on scalars (G symmetric, a 21-tuple as :data:`ZERO`);
     ``ok`` False, and ``z`` zero, where a pivot is not positive (G not positive definite)."""
+    g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15, g22, g23, g24, g25, g33, g34, g35, g44, g45, g55 = G
     d0 = g00
     if not d0 > 0.0:
         return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
@@ -835,7 +484,8 @@ def _py_tensions(
     return True
 
 
-def _py_joint_terms(
+def _py_add_joint(
+    M: Sym,
     cC: float,
     cY: float,
     cE: float,
@@ -846,37 +496,48 @@ def _py_joint_terms(
     ux: float,
     uy: float,
     uz: float,
-) -> tuple[float, float, float, float, float, float, float, float, float, float]:
-    """The blocks of ``cC C + cY Y + cE E^T E + cU E^T u u^T E`` (6 x 6), of which every joint
-    term (friction, flexures, a static load) is made.
+) -> Sym:
+    """``M + cC C + cY Y + cE E^T E + cU E^T u u^T E``: the blocks every joint term (friction,
+    flexures, a static load) is made of.
 
     ``C = J_b^T J_b = [[|b|^2 I - b b^T, [b]x], [-[b]x, I]]`` with ``J_b = [-[b]x, I]``, and
-    ``Y = sym(J_b^T [u]x E) = [[sym(u b^T) - (u.b) I, -[u]x / 2], [[u]x / 2, 0]]``, ``E = [I, 0]``.
-    Returns the upper left block's upper triangle (00, 01, 02, 11, 12, 22), the lower right
-    block's diagonal ``cC`` and the ``v`` of the upper right block ``[v]x``, ``v = cC b - cY u / 2``.
+    ``Y = sym(J_b^T [u]x E) = [[sym(u b^T) - (u.b) I, -[u]x / 2], [[u]x / 2, 0]]``, ``E = [I, 0]``:
+    the upper left block ``d I + h (u b^T + b u^T) + cU u u^T - cC b b^T`` (``h = cY / 2``), the
+    upper right ``[v]x`` with ``v = cC b - h u``, the lower right ``cC I``.
     """
     h = 0.5 * cY
     d = cC * (bx * bx + by * by + bz * bz) - cY * (ux * bx + uy * by + uz * bz) + cE
-    # the upper left block, d I + h (u b^T + b u^T) + cU u u^T - cC b b^T
+    vx = cC * bx - h * ux
+    vy = cC * by - h * uy
+    vz = cC * bz - h * uz
+    # fmt: off
     return (
-        d + 2.0 * h * ux * bx + cU * ux * ux - cC * bx * bx,
-        h * (ux * by + bx * uy) + cU * ux * uy - cC * bx * by,
-        h * (ux * bz + bx * uz) + cU * ux * uz - cC * bx * bz,
-        d + 2.0 * h * uy * by + cU * uy * uy - cC * by * by,
-        h * (uy * bz + by * uz) + cU * uy * uz - cC * by * bz,
-        d + 2.0 * h * uz * bz + cU * uz * uz - cC * bz * bz,
-        cC,
-        cC * bx - h * ux,
-        cC * by - h * uy,
-        cC * bz - h * uz,
+        M[0] + d + 2.0 * h * ux * bx + cU * ux * ux - cC * bx * bx,
+        M[1] + h * (ux * by + bx * uy) + cU * ux * uy - cC * bx * by,
+        M[2] + h * (ux * bz + bx * uz) + cU * ux * uz - cC * bx * bz,
+        M[3], M[4] - vz, M[5] + vy,
+        M[6] + d + 2.0 * h * uy * by + cU * uy * uy - cC * by * by,
+        M[7] + h * (uy * bz + by * uz) + cU * uy * uz - cC * by * bz,
+        M[8] + vz, M[9], M[10] - vx,
+        M[11] + d + 2.0 * h * uz * bz + cU * uz * uz - cC * bz * bz,
+        M[12] - vy, M[13] + vx, M[14],
+        M[15] + cC, M[16], M[17],
+        M[18] + cC, M[19],
+        M[20] + cC,
     )
+    # fmt: on
 
 
 _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
 # the small parts inlined at numba's level: a call passes each array as a dozen arguments
 _inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
+_upper: Any = _inline(_py_upper)
+_rank1: Any = _inline(_py_rank1)
+_lincomb: Any = _inline(_py_lincomb)
+_trace: Any = _inline(_py_trace)
+_pd: Any = _inline(_py_pd)
 _spd_solve: Any = _inline(_py_spd_solve)
-_joint_terms: Any = _inline(_py_joint_terms)
+_add_joint: Any = _inline(_py_add_joint)
 _tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
 

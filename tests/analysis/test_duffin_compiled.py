@@ -207,12 +207,10 @@ def test_the_kernels_joint_blocks_are_those_of_the_joint_jacobians(b, u, cC, cY,
     E = np.hstack([np.eye(3), np.zeros((3, 3))])
     X = J.T @ _cross(u) @ E
     expected = cC * J.T @ J + cY * 0.5 * (X + X.T) + cE * E.T @ E + cU * E.T @ np.outer(u, u) @ E
-    q00, q01, q02, q11, q12, q22, qd, qx, qy, qz = kernel._joint_terms(cC, cY, cE, cU, *b, *u)
+    upper = kernel._add_joint(kernel.ZERO, cC, cY, cE, cU, *b, *u)  # the upper triangle, row by row
     got = np.zeros((6, 6))
-    got[:3, :3] = [[q00, q01, q02], [q01, q11, q12], [q02, q12, q22]]
-    got[3:, 3:] = qd * np.eye(3)
-    got[:3, 3:] = _cross([qx, qy, qz])
-    got[3:, :3] = got[:3, 3:].T
+    got[np.triu_indices(6)] = upper
+    got = got + np.triu(got, 1).T
     assert_allclose(got, expected, rtol=0, atol=1e-9 * (1 + np.abs(expected).max()))
 
 
