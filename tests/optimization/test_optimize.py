@@ -20,6 +20,10 @@ from stewart_opt.examples import example_path
 from stewart_opt.problem import DesignObjective
 
 pytestmark = [pytest.mark.optuna, pytest.mark.slow]
+# These tests are about the search and its runs (samplers, resume, outputs, storage), not a bound:
+# method="blackbox" spares them the box branch and bound that `auto` (hybrid on the example) runs
+# for seconds before and after the trials; hybrid runs are tested in test_hybrid.py and
+# tests/convex, and the example's default (auto) run end to end in tests/cli/test_example.py.
 
 
 @pytest.fixture
@@ -41,7 +45,9 @@ def test_contract_every_sampler(tmp_path, problem_file, sampler):
     problem = so.load_problem(problem_file)
     runs = []
     for repeat in range(2):
-        r = so.optimize(problem, trials=40, sampler=sampler, seed=3, results_dir=tmp_path / f"r{repeat}")
+        r = so.optimize(
+            problem, method="blackbox", trials=40, sampler=sampler, seed=3, results_dir=tmp_path / f"r{repeat}"
+        )
         runs.append(r)
         assert r.nfev == 40 and r.nit == 40
         rows = read_csv(r.run_dir / "trials.csv")
@@ -73,12 +79,12 @@ def test_short_run_beats_the_best_of_200_random_designs(tmp_path, problem_file):
         outcome = objective.evaluate(objective.from_unit(rng.random(len(objective.parameters))))
         if outcome.feasible:
             random_best = max(random_best, outcome.objective)
-    result = so.optimize(problem, trials=200, results_dir=tmp_path)
+    result = so.optimize(problem, method="blackbox", trials=200, results_dir=tmp_path)
     assert result.success and result.fun > random_best
 
 
 def test_outputs_and_best_toml_round_trip(tmp_path, problem_file, capsys):
-    r = so.optimize(so.load_problem(problem_file), trials=60, results_dir=tmp_path)
+    r = so.optimize(so.load_problem(problem_file), method="blackbox", trials=60, results_dir=tmp_path)
     files = {p.name for p in r.run_dir.iterdir()}
     assert {"study.journal", "problem.toml", "best.toml", "trials.csv", "summary.json"} <= files
     summary = json.loads((r.run_dir / "summary.json").read_text())
@@ -116,16 +122,16 @@ def test_infeasible_designs_are_never_reported_best(tmp_path, problem_file):
 
 def test_resume_continues_the_same_study(tmp_path, problem_file):
     problem = so.load_problem(problem_file)
-    first = so.optimize(problem, trials=30, results_dir=tmp_path)
+    first = so.optimize(problem, method="blackbox", trials=30, results_dir=tmp_path)
     rows1 = read_csv(first.run_dir / "trials.csv")
-    second = so.optimize(problem, trials=50, results_dir=tmp_path)
+    second = so.optimize(problem, method="blackbox", trials=50, results_dir=tmp_path)
     rows2 = read_csv(second.run_dir / "trials.csv")
     assert len(rows2) == 50 and second.nit == 20
     assert rows2[:30] == [dict(r, duration_s=r2["duration_s"]) for r, r2 in zip(rows1, rows2, strict=False)]
     # a changed problem file does not silently join the old study
     problem_file.write_text(problem_file.read_text().replace("mass = 60.0", "mass = 61.0"))
     with pytest.raises(so.errors.OptionError, match="different problem"):
-        so.optimize(so.load_problem(problem_file), trials=60, results_dir=tmp_path)
+        so.optimize(so.load_problem(problem_file), method="blackbox", trials=60, results_dir=tmp_path)
 
 
 @pytest.mark.slow
@@ -219,7 +225,7 @@ def test_minimised_objective_and_duplicate_bounds(tmp_path, problem_file):
         '{ name = "fundamental_frequency", max = 90.0 }]',
     )
     problem_file.write_text(text)
-    r = so.optimize(so.load_problem(problem_file), trials=80, results_dir=tmp_path)
+    r = so.optimize(so.load_problem(problem_file), method="blackbox", trials=80, results_dir=tmp_path)
     rows = read_csv(r.run_dir / "trials.csv")
     feasible = [row for row in rows if row["feasible"] == "True"]
     assert r.design is not None and feasible
@@ -303,7 +309,15 @@ def test_storage_stale_trials_and_run_identity(tmp_path, problem_file):
     assert c.nit == 2
     # the same run id with another sampler is refused
     with pytest.raises(so.errors.OptionError, match="another --run-id"):
-        so.optimize(problem, trials=20, sampler="random", storage=url, results_dir=tmp_path, run_id="auto-seed0")
+        so.optimize(
+            problem,
+            method="blackbox",
+            trials=20,
+            sampler="random",
+            storage=url,
+            results_dir=tmp_path,
+            run_id="auto-seed0",
+        )
 
 
 def test_resumed_random_search_does_not_replay(tmp_path, problem_file):
