@@ -148,7 +148,8 @@ sys.exit(main(sys.argv[2:]))
 @pytest.mark.slow
 def test_a_full_disk_ends_the_run_in_one_line_and_loses_no_trial(tmp_path):
     """A file-size limit stands for the full disk: the journal's append fails part-way."""
-    argv = ["optimize", str(PROBLEM), "--results", str(tmp_path), "--quiet"]
+    # the search alone: the journal's writes are the test, not the hybrid's bound (seconds each session)
+    argv = ["optimize", str(PROBLEM), "--method", "blackbox", "--results", str(tmp_path), "--quiet"]
     limit = 30_000  # bytes: the journal passes it after a dozen trials
     full = subprocess.run(
         [sys.executable, "-c", FILL, str(limit), *argv, "--trials", "40"],

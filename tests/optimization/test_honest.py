@@ -89,7 +89,9 @@ def test_the_notes_reach_the_summary_and_the_terminal(tmp_path, capsys):
     from stewart_opt.cli import main
 
     problem = ROOT / "problems" / "vibration-isolator.toml"
-    assert main(["optimize", str(problem), "--trials", "60", "--results", str(tmp_path), "--quiet", "--json"]) == 0
+    # the search alone: the notes are about its trials, not the hybrid's bound
+    argv = ["optimize", str(problem), "--method", "blackbox", "--trials", "60", "--results", str(tmp_path)]
+    assert main([*argv, "--quiet", "--json"]) == 0
     captured = capsys.readouterr()
     notes = json.loads(captured.out)["notes"]
     assert any(n.startswith("only 3 of 60 trials were feasible") for n in notes)

@@ -126,7 +126,10 @@ def test_single_objective_run_gets_a_convergence_plot(tmp_path):
     text = example_path().read_text().replace("workspace_samples = 256", "workspace_samples = 16")
     path = tmp_path / "single.toml"
     path.write_text(text)
-    result = so.optimize(so.load_problem(path), trials=20, sampler="random", results_dir=tmp_path / "results")
+    # the search alone: this is about the trials' convergence plot; the bound and gap are tested
+    # above, and a hybrid run's report (its bound on this plot) in tests/cli/test_example.py
+    problem = so.load_problem(path)
+    result = so.optimize(problem, method="blackbox", trials=20, sampler="random", results_dir=tmp_path / "results")
     data, html_path = so.write_report(result.run_dir, max_poses=32)
     assert not data.multi and data.front == (result.summary["best_trial"],) and data.knee is None
     assert [d.roles for d in data.designs] == [("best margin",)]
