@@ -74,15 +74,8 @@ def test_disc_case_bound_is_not_beaten_by_random_designs(disc):
     print(f"\nrelax-disc: bare {r.bare:.4g}, with cuts {r.bound:.4g}, best of 300 random {best:.4g}")
 
 
-@pytest.mark.optuna
-def test_disc_case_bound_is_not_beaten_by_search(disc, tmp_path):
-    problem, r = disc
-    result = so.optimize(problem, trials=60, results_dir=tmp_path)
-    assert result.fun is not None and not_beaten(result.fun, r.bound, "max")
-    # the default (hybrid) search with its smoothed polish ends within 5 % of the bound on
-    # mu_min^2 (measured 2-3 %), where black-box search alone stays near margin 10
-    assert result.summary["method"] == "hybrid" and result.gap < 0.05
-    print(f"\nrelax-disc: 60 trials of the default search {result.fun:.4g}, bound {r.bound:.4g}")
+# The default search's result under this bound: test_disc_case_bound_is_not_beaten_by_search in
+# tests/optimization/test_hybrid.py, on the disc run its tests share (its polish takes minutes).
 
 
 def test_rounding_yields_buildable_designs_in_bounds_and_a_feasible_one(disc):

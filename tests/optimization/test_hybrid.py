@@ -19,12 +19,13 @@ DISC = ROOT / "tests" / "data" / "relax-disc.toml"
 
 @pytest.fixture(scope="module")
 def disc_runs(tmp_path_factory):
-    """One hybrid run of the disc test case, shared by the tests below (the sdp method's
-    run is in test_sdp_method.py, so that the two run side by side)."""
+    """One run of the disc test case by the default method (auto: hybrid here), shared by the
+    tests below (the sdp method's run is in test_sdp_method.py, so that the two run side by
+    side). Its smoothed polish takes most of its minutes: one run serves every test of it."""
     problem = so.load_problem(DISC)
     tmp = tmp_path_factory.mktemp("runs")
     # 24 trials: up to 16 rounded starts, a few of the search, the refinement's share
-    hybrid = so.optimize(problem, method="hybrid", trials=24, results_dir=tmp)
+    hybrid = so.optimize(problem, trials=24, results_dir=tmp)
     return problem, hybrid, None, tmp
 
 
@@ -52,6 +53,18 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     assert rounded == s["relaxation"]["rounded_distinct"]
     assert stages[-1] in ("sdp-refine", "smooth-refine", "search")
     assert len(stages) == 24
+
+
+def test_disc_case_bound_is_not_beaten_by_search(disc_runs):
+    """The default search on the disc case, under the relaxation's bound solved apart from the run
+    (in tests/convex/test_relax.py until it shared this run: a second run cost its polish again)."""
+    problem, result, _, _ = disc_runs
+    r = so.geometry_bound(problem)
+    assert result.fun is not None and result.fun <= r.bound + 1e-6 * max(abs(r.bound), 1.0)
+    # the default (hybrid) search with its smoothed polish ends within 5 % of the bound on
+    # mu_min^2 (measured 2.1 % in 24 trials, 2-3 % in 60), where black-box search alone stays near margin 10
+    assert result.summary["method"] == "hybrid" and result.gap < 0.05
+    print(f"\nrelax-disc: {result.nfev} trials of the default search {result.fun:.4g}, bound {r.bound:.4g}")
 
 
 def test_rounded_start_points_beat_the_start_design(disc_runs):
