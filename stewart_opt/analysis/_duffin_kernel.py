@@ -14,9 +14,10 @@ the inertia ``N`` (the body's and the struts')
 of frame is a congruence, which keeps definiteness. It answers only *which poses it
 cannot certify*: every number a user sees comes from the numpy path, on those poses.
 
-Speed. Each joint term is a combination of four fixed blocks per leg (``_py_joint_terms``),
+Speed. Each joint term is a combination of four fixed blocks per leg (``_py_add_joint``),
 so friction, flexures and a load cost a few dozen products per leg; the two sums ``s D_legs
-+ D_fixed`` and ``K`` live in scalars (registers) and are tested by ``LDL^T`` on scalars.
++ D_fixed`` and ``K`` are 21-tuples that numba keeps in registers, tested by ``LDL^T`` on
+scalars.
 Where nothing but the legs can make ``M`` smaller (no flexure springs), the legs alone are
 tested first — with a static load's geometric stiffness bounded in norm — and most poses are
 settled by that, without the joints' terms (``docs/benchmarks.md`` has the rates).
