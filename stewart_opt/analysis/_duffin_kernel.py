@@ -154,8 +154,10 @@ def _py_uncertified(
     # the norms beta is made of: |Y_i| <= sqrt(1 + |b_i|^2) and |C_i - w w^T| <= 1 + |b_i|^2
     # (|J_b|^2 = 1 + |b|^2), and each load's |Y(x, F)| <= sqrt(1 + |x|^2) |F|
     reach = np.empty(6)
+    root = np.empty(6)
     for leg in range(6):
         reach[leg] = 1.0 + (b[leg, 0] - c[0]) ** 2 + (b[leg, 1] - c[1]) ** 2 + (b[leg, 2] - c[2]) ** 2
+        root[leg] = np.sqrt(reach[leg])
     arm = 1.0 + (load[6] - c[0]) ** 2 + (load[7] - c[1]) ** 2 + (load[8] - c[2]) ** 2
     loads_norm = mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
         load[3] ** 2 + load[4] ** 2 + load[5] ** 2
@@ -171,7 +173,7 @@ def _py_uncertified(
     W = np.empty((6, 6))  # rows: the legs' lines in the body frame at the centre of mass
     U = np.empty((6, 3))
     B = np.empty((6, 3))
-    Ls = np.empty(6)
+    Li = np.empty(6)  # 1 / L
     kk = np.empty(6)
     Mb = np.empty((3, 3))
     BM = np.empty((3, 3))
@@ -247,7 +249,7 @@ def _py_uncertified(
             B[leg, 0] = bx
             B[leg, 1] = by
             B[leg, 2] = bz
-            Ls[leg] = L
+            Li[leg] = inv
             cb = k[leg]
             if has_actuator:
                 x = L - actuator[5]
@@ -289,7 +291,7 @@ def _py_uncertified(
                             W[leg, 0] * z0 + W[leg, 1] * z1 + W[leg, 2] * z2
                             + W[leg, 3] * z3 + W[leg, 4] * z4 + W[leg, 5] * z5
                         )  # fmt: skip
-                        beta += abs(tl) * (np.sqrt(reach[leg]) + reach[leg] / Ls[leg])
+                        beta += abs(tl) * (root[leg] + reach[leg] * Li[leg])
                     beta = (beta + loads_norm) * (1.0 + 1e-6)
                     # K >= K_legs - beta I, held clear of singular: cond(K_legs) < 1e7 keeps the
                     # tensions of these normal equations exact to far below the 1e-6 on beta
@@ -315,7 +317,7 @@ def _py_uncertified(
         for leg in range(6):
             ux, uy, uz = U[leg, 0], U[leg, 1], U[leg, 2]
             bx, by, bz = B[leg, 0], B[leg, 1], B[leg, 2]
-            inv = 1.0 / Ls[leg]
+            inv = Li[leg]
             inv2 = inv * inv
             ca = s * delta[leg]
             cb = kk[leg]
