@@ -33,69 +33,23 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
-from ._kernels import AVAILABLE, _add_strut_inertia, _positive_definite, _scan, _scan_rigid, numba
+from ._kernels import (
+    AVAILABLE,
+    EYE,
+    ZERO,
+    Sym,
+    _add_strut_inertia,
+    _lincomb,
+    _pd,
+    _rank1,
+    _scan,
+    _scan_rigid,
+    _trace,
+    _upper,
+    numba,
+)
 
 __all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
-
-Sym = tuple[float, ...]  # a symmetric 6 x 6 as its upper triangle, 21 floats (ZERO below)
-
-
-#: The zero and the identity 6 x 6 as the kernel holds a symmetric matrix: its upper triangle,
-#: row by row (00, 01, .., 05, 11, .., 55), in a tuple of 21 floats that numba keeps in registers.
-ZERO = (0.0,) * 21
-EYE = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
-
-
-def _py_upper(X: NDArray[np.float64]) -> Sym:
-    """The upper triangle of a 6 x 6 array as a 21-tuple."""
-    # fmt: off
-    return (
-        X[0, 0], X[0, 1], X[0, 2], X[0, 3], X[0, 4], X[0, 5], X[1, 1], X[1, 2], X[1, 3], X[1, 4], X[1, 5], X[2, 2],
-        X[2, 3], X[2, 4], X[2, 5], X[3, 3], X[3, 4], X[3, 5], X[4, 4], X[4, 5], X[5, 5],
-    )
-    # fmt: on
-
-
-def _py_rank1(M: Sym, c: float, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float) -> Sym:
-    """``M + c w w^T``."""
-    p0, p1, p2, p3, p4, p5 = c * w0, c * w1, c * w2, c * w3, c * w4, c * w5
-    # fmt: off
-    return (
-        M[0] + p0 * w0, M[1] + p0 * w1, M[2] + p0 * w2, M[3] + p0 * w3, M[4] + p0 * w4, M[5] + p0 * w5,
-        M[6] + p1 * w1, M[7] + p1 * w2, M[8] + p1 * w3, M[9] + p1 * w4, M[10] + p1 * w5, M[11] + p2 * w2,
-        M[12] + p2 * w3, M[13] + p2 * w4, M[14] + p2 * w5, M[15] + p3 * w3, M[16] + p3 * w4, M[17] + p3 * w5,
-        M[18] + p4 * w4, M[19] + p4 * w5, M[20] + p5 * w5,
-    )
-    # fmt: on
-
-
-def _py_lincomb(x: float, X: Sym, y: float, Y: Sym, z: float, Z: Sym) -> Sym:
-    """``x X + y Y + z Z``."""
-    # fmt: off
-    return (
-        x * X[0] + y * Y[0] + z * Z[0], x * X[1] + y * Y[1] + z * Z[1], x * X[2] + y * Y[2] + z * Z[2],
-        x * X[3] + y * Y[3] + z * Z[3], x * X[4] + y * Y[4] + z * Z[4], x * X[5] + y * Y[5] + z * Z[5],
-        x * X[6] + y * Y[6] + z * Z[6], x * X[7] + y * Y[7] + z * Z[7], x * X[8] + y * Y[8] + z * Z[8],
-        x * X[9] + y * Y[9] + z * Z[9], x * X[10] + y * Y[10] + z * Z[10], x * X[11] + y * Y[11] + z * Z[11],
-        x * X[12] + y * Y[12] + z * Z[12], x * X[13] + y * Y[13] + z * Z[13], x * X[14] + y * Y[14] + z * Z[14],
-        x * X[15] + y * Y[15] + z * Z[15], x * X[16] + y * Y[16] + z * Z[16], x * X[17] + y * Y[17] + z * Z[17],
-        x * X[18] + y * Y[18] + z * Z[18], x * X[19] + y * Y[19] + z * Z[19], x * X[20] + y * Y[20] + z * Z[20],
-    )
-    # fmt: on
-
-
-def _py_trace(M: Sym) -> float:
-    return M[0] + M[6] + M[11] + M[15] + M[18] + M[20]
-
-
-def _py_pd(M: Sym) -> bool:
-    """Whether the symmetric matrix ``M`` (a 21-tuple) is positive definite."""
-    # fmt: off
-    return _positive_definite(
-        M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9], M[10], M[11], M[12], M[13], M[14], M[15],
-        M[16], M[17], M[18], M[19], M[20],
-    )
-    # fmt: on
 
 
 def _py_uncertified(
@@ -119,6 +73,7 @@ def _py_uncertified(
     flags: NDArray[np.bool_],
     broken: NDArray[np.bool_],
     tiny2: float,
+    legs_first: bool,
 ) -> int:
     """Flag the poses where ``M(lambda)`` is positive definite at none of ``lams``; count them.
 
@@ -146,7 +101,7 @@ def _py_uncertified(
     # > 0 at the first lambda proves M > 0; and K > 0 with it: K >= K_legs - beta I > 0 under a
     # load, and without one M0 > 0 makes the lines span. Most poses are settled by one or two
     # factorisations so, without the joints' terms.
-    legs_first = lams.shape[0] > 0
+    legs_first = legs_first and lams.shape[0] > 0  # False: the caller has tested the legs alone
     if has_flexure:
         for leg in range(6):
             if flexure[0, leg] != 0.0 or flexure[1, leg] != 0.0 or flexure[2, leg] != 0.0:
@@ -534,11 +489,6 @@ def _py_add_joint(
 _jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
 # the small parts inlined at numba's level: a call passes each array as a dozen arguments
 _inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
-_upper: Any = _inline(_py_upper)
-_rank1: Any = _inline(_py_rank1)
-_lincomb: Any = _inline(_py_lincomb)
-_trace: Any = _inline(_py_trace)
-_pd: Any = _inline(_py_pd)
 _spd_solve: Any = _inline(_py_spd_solve)
 _add_joint: Any = _inline(_py_add_joint)
 _tensions: Any = _jit(_py_tensions)
@@ -639,11 +589,31 @@ def uncertified_and_broken(
     flags = np.zeros(len(positions), dtype=np.bool_)
     broken = np.zeros(len(positions), dtype=np.bool_)
     if options[0] or options[1] or options[2] or options[4]:
+        where, legs_first = np.arange(len(positions)), True
+        springs = options[4] and bool(np.any(flexure[:3] != 0))
+        if lams.size and not (options[0] or options[2] or springs):
+            # the legs alone first, by the paper's kernel (four poses at a time): with constant
+            # springs and nothing but damping beside them, sum_i (s delta_i - k_i / lambda) w_i w_i^T
+            # - lambda N > 0 proves M > 0 and K > 0 (the general kernel's own first test)
+            part = np.zeros(len(positions), dtype=np.bool_)
+            coefficients = np.ascontiguousarray(s * delta - k / lams[0])
+            lam = float(lams[0])
+            if options[3]:
+                code = _scan(
+                    a, b, coefficients, c, inertia, mass, positions, rotations, struts, True, lam, False, part, tiny2
+                )
+            else:
+                code = _scan_rigid(a, b, coefficients, c, inertia, mass, positions, rotations, lam, False, part, tiny2)
+            if code > -2:  # else a leg of zero length: the general kernel flags it below
+                where = np.flatnonzero(part)
+                positions, rotations = positions[where], rotations[where]
+                flags, broken = flags[: len(where)], broken[: len(where)]
+                legs_first = False
         _uncertified(
             a, b, k, delta, c, inertia, mass, positions, rotations, actuator, friction, load, struts, flexure,
-            options, float(s), lams, flags, broken, float(tiny2),
+            options, float(s), lams, flags, broken, float(tiny2), legs_first,
         )  # fmt: skip
-        return np.flatnonzero(flags), np.flatnonzero(broken)
+        return where[flags], where[broken]
     todo = np.arange(len(positions))
     if not lams.size:  # nothing to certify with: only the zero-length test of the kernel
         part = np.zeros(len(todo), dtype=np.bool_)

@@ -1,0 +1,54 @@
+"""The paper's compiled kernel, four poses at a time, gives the one-pose-at-a-time answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import stewart_opt as so
+from stewart_opt.analysis import _kernels as kernels
+from stewart_opt.analysis._modal import natural_frequencies
+from stewart_opt.examples import example_platform
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is not installed")
+
+
+@pytest.fixture(scope="module")
+def case():
+    ex = example_platform(samples=2003, seed=1)  # not a multiple of four: a tail of three
+    g, body, legs, poses = ex.geometry, ex.body, ex.legs, ex.workspace
+    fixed = tuple(
+        np.ascontiguousarray(x) for x in (g.base_points, g.platform_points, legs.stiffness, body.com, body.inertia)
+    )
+    m = so.assemble(g, body, legs, poses)
+    mu2 = natural_frequencies(m.K, m.N)[:, 0] ** 2
+    return (
+        g,
+        (*fixed, float(body.mass)),
+        np.ascontiguousarray(poses.position),
+        np.ascontiguousarray(poses.rotation),
+        mu2,
+    )
+
+
+@pytest.mark.parametrize("quantile", [0.0, 0.01, 0.3, 0.7, 1.0])
+def test_four_pose_blocks_flag_the_poses_and_the_first_as_one_at_a_time(case, quantile):
+    _, platform, positions, rotations, mu2 = case
+    bound = float(np.quantile(mu2, quantile)) * (0.999 if quantile == 0.0 else 1.001 if quantile == 1.0 else 1.0)
+    flags = np.zeros(len(positions), dtype=np.bool_)
+    first = kernels._scan_rigid(*platform, positions, rotations, bound, False, flags, 1e-12)
+    tie = np.abs(mu2 - bound) <= 1e-9 * bound  # rounding decides a tie either way
+    assert np.all((flags == (mu2 <= bound)) | tie)
+    assert first == (int(np.flatnonzero(flags)[0]) if flags.any() else -1)
+    # stopping at the first failure finds the same pose, whichever block or the tail holds it
+    assert kernels._scan_rigid(*platform, positions, rotations, bound, True, np.zeros_like(flags), 1e-12) == first
+
+
+@pytest.mark.parametrize("pose", [1001, 2001])  # inside a block, and in the tail
+def test_a_zero_length_leg_is_named_by_pose_and_leg(case, pose):
+    g, platform, positions, rotations, mu2 = case
+    positions = positions.copy()
+    positions[pose] = g.base_points[3] - rotations[pose] @ g.platform_points[3]  # leg 3 of length zero
+    flags = np.zeros(len(positions), dtype=np.bool_)
+    code = kernels._scan_rigid(*platform, positions, rotations, float(np.median(mu2)), False, flags, 1e-12)
+    assert code == -2 - (6 * pose + 3)
