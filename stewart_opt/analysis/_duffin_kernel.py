@@ -561,6 +561,16 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
     )
 
 
+def _readonly(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A contiguous, read-only view: the kernels see one type of array whether a batch is the
+    caller's (read-only poses) or a part of it (a copy), so numba compiles them once."""
+    x = np.ascontiguousarray(x, dtype=float)
+    if x.flags.writeable:
+        x = x.view()
+        x.flags.writeable = False
+    return x
+
+
 def uncertified(
     platform: Platform, positions: NDArray[np.float64], rotations: NDArray[np.float64], s: float, lams: ArrayLike
 ) -> NDArray[np.intp]:
@@ -583,8 +593,7 @@ def uncertified_and_broken(
     not positive definite (the numpy path raises there, naming what is wrong)."""
     args = _arguments(platform)
     a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, flexure, options, tiny2 = args
-    positions = np.ascontiguousarray(positions, dtype=float)
-    rotations = np.ascontiguousarray(rotations, dtype=float)
+    positions, rotations = _readonly(positions), _readonly(rotations)
     lams = np.atleast_1d(np.asarray(lams, dtype=float))
     flags = np.zeros(len(positions), dtype=np.bool_)
     broken = np.zeros(len(positions), dtype=np.bool_)
@@ -606,7 +615,7 @@ def uncertified_and_broken(
                 code = _scan_rigid(a, b, coefficients, c, inertia, mass, positions, rotations, lam, False, part, tiny2)
             if code > -2:  # else a leg of zero length: the general kernel flags it below
                 where = np.flatnonzero(part)
-                positions, rotations = positions[where], rotations[where]
+                positions, rotations = _readonly(positions[where]), _readonly(rotations[where])
                 flags, broken = flags[: len(where)], broken[: len(where)]
                 legs_first = False
         _uncertified(

@@ -291,33 +291,6 @@ def _py_pd(M: Sym) -> bool:
     # fmt: on
 
 
-def _py_rigid_line(
-    a: NDArray[np.float64],
-    b: NDArray[np.float64],
-    k: NDArray[np.float64],
-    c: NDArray[np.float64],
-    positions: NDArray[np.float64],
-    rotations: NDArray[np.float64],
-    p: int,
-    leg: int,
-) -> tuple[float, float, float, float, float, float, float, float]:
-    """Leg ``leg`` at pose ``p`` in the body frame at the centre of mass: ``|d|^2``,
-    ``k / |d|^2`` and the line ``(b x d, d)`` of the leg vector ``d`` (not normalised, so no
-    square root: ``k w w^T = (k / |d|^2) d' d'^T``)."""
-    dx = a[leg, 0] - positions[p, 0]
-    dy = a[leg, 1] - positions[p, 1]
-    dz = a[leg, 2] - positions[p, 2]
-    bx = b[leg, 0] - c[0]
-    by = b[leg, 1] - c[1]
-    bz = b[leg, 2] - c[2]
-    # leg vector in body axes: b' - (R^T (a - p) - c)
-    ux = bx - (rotations[p, 0, 0] * dx + rotations[p, 1, 0] * dy + rotations[p, 2, 0] * dz - c[0])
-    uy = by - (rotations[p, 0, 1] * dx + rotations[p, 1, 1] * dy + rotations[p, 2, 1] * dz - c[1])
-    uz = bz - (rotations[p, 0, 2] * dx + rotations[p, 1, 2] * dy + rotations[p, 2, 2] * dz - c[2])
-    L2 = ux * ux + uy * uy + uz * uz
-    return L2, k[leg] / L2, by * uz - bz * uy, bz * ux - bx * uz, bx * uy - by * ux, ux, uy, uz
-
-
 def _py_scan_rigid(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -333,67 +306,105 @@ def _py_scan_rigid(
     tiny2: float,
 ) -> int:
     """Massless legs: N is constant in the body frame at the centre of mass, and the
-    whole test runs on scalars (no sqrt per leg: w w^T = d' d'^T / |d|^2).
-
-    Four poses at a time: their sums and factorisations are independent, so the processor
-    overlaps them (about 30 % faster than one at a time). A block with a leg of (nearly) zero
-    length, and the last poses, go one at a time, so that the first such leg is the one named.
-    """
+    whole test runs on scalars (no sqrt per leg: w w^T = d' d'^T / |d|^2)."""
     first = -1
-    # fmt: off
-    n: Sym = (
-        -bound * inertia[0, 0], -bound * inertia[0, 1], -bound * inertia[0, 2], 0.0, 0.0, 0.0,
-        -bound * inertia[1, 1], -bound * inertia[1, 2], 0.0, 0.0, 0.0,
-        -bound * inertia[2, 2], 0.0, 0.0, 0.0,
-        -bound * mass, 0.0, 0.0,
-        -bound * mass, 0.0,
-        -bound * mass,
-    )
-    # fmt: on
-    P = positions.shape[0]
-    p = 0
-    while p < P:
-        if p + 4 <= P:
-            m1, m2, m3, m4 = n, n, n, n
-            short = False
-            for leg in range(6):
-                L2, s, w0, w1, w2, w3, w4, w5 = _rigid_line(a, b, k, c, positions, rotations, p, leg)
-                short = short or not L2 > tiny2
-                m1 = _rank1(m1, s, w0, w1, w2, w3, w4, w5)
-                L2, s, w0, w1, w2, w3, w4, w5 = _rigid_line(a, b, k, c, positions, rotations, p + 1, leg)
-                short = short or not L2 > tiny2
-                m2 = _rank1(m2, s, w0, w1, w2, w3, w4, w5)
-                L2, s, w0, w1, w2, w3, w4, w5 = _rigid_line(a, b, k, c, positions, rotations, p + 2, leg)
-                short = short or not L2 > tiny2
-                m3 = _rank1(m3, s, w0, w1, w2, w3, w4, w5)
-                L2, s, w0, w1, w2, w3, w4, w5 = _rigid_line(a, b, k, c, positions, rotations, p + 3, leg)
-                short = short or not L2 > tiny2
-                m4 = _rank1(m4, s, w0, w1, w2, w3, w4, w5)
-            if not short:
-                pd1, pd2, pd3, pd4 = _pd(m1), _pd(m2), _pd(m3), _pd(m4)
-                for q in range(4):
-                    if not (pd1 if q == 0 else pd2 if q == 1 else pd3 if q == 2 else pd4):
-                        flags[p + q] = True
-                        if first < 0:
-                            first = p + q
-                            if stop_at_first:
-                                return first
-                p += 4
-                continue
-        for q in range(p, min(p + 4, P)):  # one pose at a time
-            m = n
-            for leg in range(6):
-                L2, s, w0, w1, w2, w3, w4, w5 = _rigid_line(a, b, k, c, positions, rotations, q, leg)
-                if not L2 > tiny2:
-                    return -2 - (6 * q + leg)
-                m = _rank1(m, s, w0, w1, w2, w3, w4, w5)
-            if not _pd(m):
-                flags[q] = True
-                if first < 0:
-                    first = q
-                    if stop_at_first:
-                        return first
-        p += 4
+    n00 = -bound * inertia[0, 0]
+    n01 = -bound * inertia[0, 1]
+    n02 = -bound * inertia[0, 2]
+    n11 = -bound * inertia[1, 1]
+    n12 = -bound * inertia[1, 2]
+    n22 = -bound * inertia[2, 2]
+    nm = -bound * mass
+    for p in range(positions.shape[0]):
+        r00 = rotations[p, 0, 0]
+        r01 = rotations[p, 0, 1]
+        r02 = rotations[p, 0, 2]
+        r10 = rotations[p, 1, 0]
+        r11 = rotations[p, 1, 1]
+        r12 = rotations[p, 1, 2]
+        r20 = rotations[p, 2, 0]
+        r21 = rotations[p, 2, 1]
+        r22 = rotations[p, 2, 2]
+        px = positions[p, 0]
+        py = positions[p, 1]
+        pz = positions[p, 2]
+        m00 = n00
+        m01 = n01
+        m02 = n02
+        m03 = 0.0
+        m04 = 0.0
+        m05 = 0.0
+        m11 = n11
+        m12 = n12
+        m13 = 0.0
+        m14 = 0.0
+        m15 = 0.0
+        m22 = n22
+        m23 = 0.0
+        m24 = 0.0
+        m25 = 0.0
+        m33 = nm
+        m34 = 0.0
+        m35 = 0.0
+        m44 = nm
+        m45 = 0.0
+        m55 = nm
+        for leg in range(6):
+            dx = a[leg, 0] - px
+            dy = a[leg, 1] - py
+            dz = a[leg, 2] - pz
+            bx = b[leg, 0] - c[0]
+            by = b[leg, 1] - c[1]
+            bz = b[leg, 2] - c[2]
+            # leg vector in body axes: b' - (R^T (a - p) - c)
+            ux = bx - (r00 * dx + r10 * dy + r20 * dz - c[0])
+            uy = by - (r01 * dx + r11 * dy + r21 * dz - c[1])
+            uz = bz - (r02 * dx + r12 * dy + r22 * dz - c[2])
+            L2 = ux * ux + uy * uy + uz * uz
+            if not L2 > tiny2:
+                return -2 - (6 * p + leg)
+            s = k[leg] / L2
+            w0 = by * uz - bz * uy
+            w1 = bz * ux - bx * uz
+            w2 = bx * uy - by * ux
+            s0 = s * w0
+            s1 = s * w1
+            s2 = s * w2
+            s3 = s * ux
+            s4 = s * uy
+            s5 = s * uz
+            m00 += s0 * w0
+            m01 += s0 * w1
+            m02 += s0 * w2
+            m03 += s0 * ux
+            m04 += s0 * uy
+            m05 += s0 * uz
+            m11 += s1 * w1
+            m12 += s1 * w2
+            m13 += s1 * ux
+            m14 += s1 * uy
+            m15 += s1 * uz
+            m22 += s2 * w2
+            m23 += s2 * ux
+            m24 += s2 * uy
+            m25 += s2 * uz
+            m33 += s3 * ux
+            m34 += s3 * uy
+            m35 += s3 * uz
+            m44 += s4 * uy
+            m45 += s4 * uz
+            m55 += s5 * uz
+        # fmt: off
+        pd = _positive_definite(
+            m00, m01, m02, m03, m04, m05, m11, m12, m13, m14, m15, m22, m23, m24, m25, m33, m34, m35, m44, m45, m55
+        )
+        # fmt: on
+        if not pd:
+            flags[p] = True
+            if first < 0:
+                first = p
+                if stop_at_first:
+                    return first
     return first
 
 
@@ -407,7 +418,6 @@ if AVAILABLE:
     _lincomb = _inline(_py_lincomb)
     _trace = _inline(_py_trace)
     _pd = _inline(_py_pd)
-    _rigid_line = _inline(_py_rigid_line)
     _add_strut_inertia = numba.njit(cache=True, nogil=True)(_py_add_strut_inertia)
     _scan = numba.njit(cache=True, nogil=True)(_py_scan)
     # fastmath only reorders rounding here; the pivots' signs are what is returned.
@@ -416,7 +426,6 @@ else:  # pragma: no cover
     _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
     _positive_definite = _py_positive_definite  # type: ignore[assignment]
     _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]
-    _rigid_line = _py_rigid_line  # type: ignore[assignment]
 
 
 def _run(

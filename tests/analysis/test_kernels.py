@@ -1,4 +1,4 @@
-"""The paper's compiled kernel, four poses at a time, gives the one-pose-at-a-time answers."""
+"""The paper's compiled kernel: the poses it flags, the first failure, and the zero-length leg it names."""
 
 from __future__ import annotations
 
