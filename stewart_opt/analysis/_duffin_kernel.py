@@ -601,7 +601,7 @@ def uncertified_and_broken(
         where, legs_first = np.arange(len(positions)), True
         springs = options[4] and bool(np.any(flexure[:3] != 0))
         if lams.size and not (options[0] or options[2] or springs):
-            # the legs alone first, by the paper's kernel (four poses at a time): with constant
+            # the legs alone first, by the paper's kernel: with constant
             # springs and nothing but damping beside them, sum_i (s delta_i - k_i / lambda) w_i w_i^T
             # - lambda N > 0 proves M > 0 and K > 0 (the general kernel's own first test)
             part = np.zeros(len(positions), dtype=np.bool_)
