@@ -291,6 +291,11 @@ def _py_pd(M: Sym) -> bool:
     # fmt: on
 
 
+#: Poses per block of the vectorised kernels: the lines and sums of a block are held as arrays
+#: with the pose last, so that each step is a loop over poses the compiler turns into SIMD.
+BLOCK = 64
+
+
 def _py_scan_rigid(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -305,8 +310,15 @@ def _py_scan_rigid(
     flags: NDArray[np.bool_],
     tiny2: float,
 ) -> int:
-    """Massless legs: N is constant in the body frame at the centre of mass, and the
-    whole test runs on scalars (no sqrt per leg: w w^T = d' d'^T / |d|^2)."""
+    """Massless legs: N is constant in the body frame at the centre of mass, and the test
+    needs no square root per leg (``w w^T = d' d'^T / |d|^2``).
+
+    :data:`BLOCK` poses at a time, in three loops over the block's poses, each without
+    branches so that it runs four poses per instruction: the poses' frames copied pose-last;
+    each leg's ``k w w^T`` added to the 21 sums; ``LDL^T`` of the sums with every pivot's sign
+    kept (a pivot after a non-positive one is meaningless, and ignored). A fourth, ordinary loop
+    then reads the block's answers in pose order, so the result is that of a pose-by-pose scan.
+    """
     first = -1
     n00 = -bound * inertia[0, 0]
     n01 = -bound * inertia[0, 1]
@@ -315,97 +327,173 @@ def _py_scan_rigid(
     n12 = -bound * inertia[1, 2]
     n22 = -bound * inertia[2, 2]
     nm = -bound * mass
-    for p in range(positions.shape[0]):
-        r00 = rotations[p, 0, 0]
-        r01 = rotations[p, 0, 1]
-        r02 = rotations[p, 0, 2]
-        r10 = rotations[p, 1, 0]
-        r11 = rotations[p, 1, 1]
-        r12 = rotations[p, 1, 2]
-        r20 = rotations[p, 2, 0]
-        r21 = rotations[p, 2, 1]
-        r22 = rotations[p, 2, 2]
-        px = positions[p, 0]
-        py = positions[p, 1]
-        pz = positions[p, 2]
-        m00 = n00
-        m01 = n01
-        m02 = n02
-        m03 = 0.0
-        m04 = 0.0
-        m05 = 0.0
-        m11 = n11
-        m12 = n12
-        m13 = 0.0
-        m14 = 0.0
-        m15 = 0.0
-        m22 = n22
-        m23 = 0.0
-        m24 = 0.0
-        m25 = 0.0
-        m33 = nm
-        m34 = 0.0
-        m35 = 0.0
-        m44 = nm
-        m45 = 0.0
-        m55 = nm
+    c0, c1, c2 = c[0], c[1], c[2]
+    X = np.empty((12, BLOCK))  # the block's R (row by row) and position, pose last
+    S = np.empty((22, BLOCK))  # the 21 sums of K - bound N, and the count of too-short legs
+    ok = np.empty(BLOCK, dtype=np.bool_)
+    for start in range(0, positions.shape[0], BLOCK):
+        n = min(BLOCK, positions.shape[0] - start)
+        for j in range(n):
+            p = start + j
+            X[0, j] = rotations[p, 0, 0]
+            X[1, j] = rotations[p, 0, 1]
+            X[2, j] = rotations[p, 0, 2]
+            X[3, j] = rotations[p, 1, 0]
+            X[4, j] = rotations[p, 1, 1]
+            X[5, j] = rotations[p, 1, 2]
+            X[6, j] = rotations[p, 2, 0]
+            X[7, j] = rotations[p, 2, 1]
+            X[8, j] = rotations[p, 2, 2]
+            X[9, j] = positions[p, 0]
+            X[10, j] = positions[p, 1]
+            X[11, j] = positions[p, 2]
+            S[0, j] = n00
+            S[1, j] = n01
+            S[2, j] = n02
+            S[3, j] = 0.0
+            S[4, j] = 0.0
+            S[5, j] = 0.0
+            S[6, j] = n11
+            S[7, j] = n12
+            S[8, j] = 0.0
+            S[9, j] = 0.0
+            S[10, j] = 0.0
+            S[11, j] = n22
+            S[12, j] = 0.0
+            S[13, j] = 0.0
+            S[14, j] = 0.0
+            S[15, j] = nm
+            S[16, j] = 0.0
+            S[17, j] = 0.0
+            S[18, j] = nm
+            S[19, j] = 0.0
+            S[20, j] = nm
+            S[21, j] = 0.0
         for leg in range(6):
-            dx = a[leg, 0] - px
-            dy = a[leg, 1] - py
-            dz = a[leg, 2] - pz
-            bx = b[leg, 0] - c[0]
-            by = b[leg, 1] - c[1]
-            bz = b[leg, 2] - c[2]
-            # leg vector in body axes: b' - (R^T (a - p) - c)
-            ux = bx - (r00 * dx + r10 * dy + r20 * dz - c[0])
-            uy = by - (r01 * dx + r11 * dy + r21 * dz - c[1])
-            uz = bz - (r02 * dx + r12 * dy + r22 * dz - c[2])
-            L2 = ux * ux + uy * uy + uz * uz
-            if not L2 > tiny2:
-                return -2 - (6 * p + leg)
-            s = k[leg] / L2
-            w0 = by * uz - bz * uy
-            w1 = bz * ux - bx * uz
-            w2 = bx * uy - by * ux
-            s0 = s * w0
-            s1 = s * w1
-            s2 = s * w2
-            s3 = s * ux
-            s4 = s * uy
-            s5 = s * uz
-            m00 += s0 * w0
-            m01 += s0 * w1
-            m02 += s0 * w2
-            m03 += s0 * ux
-            m04 += s0 * uy
-            m05 += s0 * uz
-            m11 += s1 * w1
-            m12 += s1 * w2
-            m13 += s1 * ux
-            m14 += s1 * uy
-            m15 += s1 * uz
-            m22 += s2 * w2
-            m23 += s2 * ux
-            m24 += s2 * uy
-            m25 += s2 * uz
-            m33 += s3 * ux
-            m34 += s3 * uy
-            m35 += s3 * uz
-            m44 += s4 * uy
-            m45 += s4 * uz
-            m55 += s5 * uz
-        # fmt: off
-        pd = _positive_definite(
-            m00, m01, m02, m03, m04, m05, m11, m12, m13, m14, m15, m22, m23, m24, m25, m33, m34, m35, m44, m45, m55
-        )
-        # fmt: on
-        if not pd:
-            flags[p] = True
-            if first < 0:
-                first = p
-                if stop_at_first:
-                    return first
+            ax, ay, az = a[leg, 0], a[leg, 1], a[leg, 2]
+            bx = b[leg, 0] - c0
+            by = b[leg, 1] - c1
+            bz = b[leg, 2] - c2
+            kl = k[leg]
+            for j in range(n):
+                dx = ax - X[9, j]
+                dy = ay - X[10, j]
+                dz = az - X[11, j]
+                # leg vector in body axes: b' - (R^T (a - p) - c)
+                ux = bx - (X[0, j] * dx + X[3, j] * dy + X[6, j] * dz - c0)
+                uy = by - (X[1, j] * dx + X[4, j] * dy + X[7, j] * dz - c1)
+                uz = bz - (X[2, j] * dx + X[5, j] * dy + X[8, j] * dz - c2)
+                L2 = ux * ux + uy * uy + uz * uz
+                S[21, j] += 0.0 if L2 > tiny2 else 1.0  # NaN counts as too short
+                sl = kl / L2
+                w0 = by * uz - bz * uy
+                w1 = bz * ux - bx * uz
+                w2 = bx * uy - by * ux
+                s0 = sl * w0
+                s1 = sl * w1
+                s2 = sl * w2
+                s3 = sl * ux
+                s4 = sl * uy
+                s5 = sl * uz
+                S[0, j] += s0 * w0
+                S[1, j] += s0 * w1
+                S[2, j] += s0 * w2
+                S[3, j] += s0 * ux
+                S[4, j] += s0 * uy
+                S[5, j] += s0 * uz
+                S[6, j] += s1 * w1
+                S[7, j] += s1 * w2
+                S[8, j] += s1 * ux
+                S[9, j] += s1 * uy
+                S[10, j] += s1 * uz
+                S[11, j] += s2 * w2
+                S[12, j] += s2 * ux
+                S[13, j] += s2 * uy
+                S[14, j] += s2 * uz
+                S[15, j] += s3 * ux
+                S[16, j] += s3 * uy
+                S[17, j] += s3 * uz
+                S[18, j] += s4 * uy
+                S[19, j] += s4 * uz
+                S[20, j] += s5 * uz
+        _ldl_signs(S, n, ok)
+        for j in range(n):
+            p = start + j
+            if S[21, j] != 0.0:
+                return -2 - (6 * p + _short_leg(a, b, c, positions, rotations, p, tiny2))
+            if not ok[j]:
+                flags[p] = True
+                if first < 0:
+                    first = p
+                    if stop_at_first:
+                        return first
     return first
+
+
+def _py_ldl_signs(S: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
+    """``ok[j]``: whether the symmetric 6 x 6 of upper triangle ``S[:21, j]`` is positive
+    definite, for ``j < n``: :func:`_py_positive_definite`'s ``LDL^T`` without its branches
+    (past a non-positive pivot the rest is not used)."""
+    for j in range(n):
+        d0 = S[0, j]
+        i0 = 1.0 / d0
+        l10 = S[1, j] * i0
+        l20 = S[2, j] * i0
+        l30 = S[3, j] * i0
+        l40 = S[4, j] * i0
+        l50 = S[5, j] * i0
+        d1 = S[6, j] - l10 * S[1, j]
+        i1 = 1.0 / d1
+        e21 = S[7, j] - l20 * S[1, j]
+        e31 = S[8, j] - l30 * S[1, j]
+        e41 = S[9, j] - l40 * S[1, j]
+        e51 = S[10, j] - l50 * S[1, j]
+        l21 = e21 * i1
+        l31 = e31 * i1
+        l41 = e41 * i1
+        l51 = e51 * i1
+        d2 = S[11, j] - l20 * S[2, j] - l21 * e21
+        i2 = 1.0 / d2
+        e32 = S[12, j] - l30 * S[2, j] - l31 * e21
+        e42 = S[13, j] - l40 * S[2, j] - l41 * e21
+        e52 = S[14, j] - l50 * S[2, j] - l51 * e21
+        l32 = e32 * i2
+        l42 = e42 * i2
+        l52 = e52 * i2
+        d3 = S[15, j] - l30 * S[3, j] - l31 * e31 - l32 * e32
+        i3 = 1.0 / d3
+        e43 = S[16, j] - l40 * S[3, j] - l41 * e31 - l42 * e32
+        e53 = S[17, j] - l50 * S[3, j] - l51 * e31 - l52 * e32
+        l43 = e43 * i3
+        l53 = e53 * i3
+        d4 = S[18, j] - l40 * S[4, j] - l41 * e41 - l42 * e42 - l43 * e43
+        e54 = S[19, j] - l50 * S[4, j] - l51 * e41 - l52 * e42 - l53 * e43
+        d5 = S[20, j] - l50 * S[5, j] - l51 * e51 - l52 * e52 - l53 * e53 - e54 * e54 / d4
+        ok[j] = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
+
+
+def _py_short_leg(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    c: NDArray[np.float64],
+    positions: NDArray[np.float64],
+    rotations: NDArray[np.float64],
+    p: int,
+    tiny2: float,
+) -> int:
+    """The first leg of pose ``p`` shorter than ``sqrt(tiny2)`` (or of undefined length)."""
+    for leg in range(6):
+        L2 = 0.0
+        for i in range(3):
+            d = b[leg, i] - (
+                rotations[p, 0, i] * (a[leg, 0] - positions[p, 0])
+                + rotations[p, 1, i] * (a[leg, 1] - positions[p, 1])
+                + rotations[p, 2, i] * (a[leg, 2] - positions[p, 2])
+            )
+            L2 += d * d
+        if not L2 > tiny2:
+            return leg
+    return 0
 
 
 if AVAILABLE:
@@ -420,10 +508,18 @@ if AVAILABLE:
     _pd = _inline(_py_pd)
     _add_strut_inertia = numba.njit(cache=True, nogil=True)(_py_add_strut_inertia)
     _scan = numba.njit(cache=True, nogil=True)(_py_scan)
-    # fastmath only reorders rounding here; the pivots' signs are what is returned.
-    _scan_rigid = numba.njit(cache=True, nogil=True, fastmath=True)(_py_scan_rigid)
+    # Fused multiply-adds and reciprocals only change rounding; no flag that assumes finite
+    # values (the block's loops rely on inf and NaN failing the pivots' tests).
+    # error_model="numpy": a division by zero gives inf, as in numpy, not an exception.
+    _vector = numba.njit(
+        cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath={"contract", "arcp", "nsz"}
+    )
+    _ldl_signs = _inline(_py_ldl_signs)
+    _short_leg = numba.njit(cache=True, nogil=True)(_py_short_leg)
+    _scan_rigid = _vector(_py_scan_rigid)
 else:  # pragma: no cover
     _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
+    _ldl_signs, _short_leg = _py_ldl_signs, _py_short_leg  # type: ignore[assignment]
     _positive_definite = _py_positive_definite  # type: ignore[assignment]
     _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]
 

@@ -305,7 +305,7 @@ def _damping_step(
     nuh = search.nu * lmi.time  # dimensionless certificates
     dh = cp.Variable(6, nonneg=True)
     fixed = np.broadcast_to(nuh[:, None, None] ** 2, lmi.Nh.shape) * lmi.Nh + nuh[:, None, None] * lmi.Fh + lmi.Kh
-    linear = sum(dh[i] * (nuh[:, None, None] * lmi.outer[i]) for i in range(6))
+    linear: Any = sum(dh[i] * (nuh[:, None, None] * lmi.outer[i]) for i in range(6))  # a cvxpy expression
     constraint = -(fixed + linear) - margin * lmi.Nh >> 0
     problem = cp.Problem(cp.Minimize(cp.sum(dh)), [constraint])
     search.status, search.message = _solve(problem, solver)

@@ -159,7 +159,7 @@ def _select(
     for _ in range(rounds):
         changed = False
         for j in range(len(pools)):
-            rest = sum(contrib[i][choice[i]] for i in range(len(pools)) if i != j)
+            rest: NDArray[np.float64] = sum(contrib[i][choice[i]] for i in range(len(pools)) if i != j)  # type: ignore[assignment]
             score = np.linalg.eigvalsh(rest[None] + contrib[j])[..., 0].min(axis=1)
             if spacing > 0:
                 for plate in (0, 1):
