@@ -39,6 +39,7 @@ from ._kernels import (
     ZERO,
     Sym,
     _add_strut_inertia,
+    _ldl_signs,
     _lincomb,
     _pd,
     _rank1,
@@ -46,6 +47,7 @@ from ._kernels import (
     _scan_rigid,
     _trace,
     _upper,
+    _vector,
     numba,
 )
 
@@ -323,6 +325,296 @@ def _py_uncertified(
     return count
 
 
+#: Poses per block of :func:`_py_legs_first`: its arrays (about 130 rows of a block) stay in
+#: the first-level cache.
+LEGS_BLOCK = 32
+
+
+def _py_legs_first(
+    a: NDArray[np.float64],
+    b: NDArray[np.float64],
+    k: NDArray[np.float64],
+    delta: NDArray[np.float64],
+    c: NDArray[np.float64],
+    inertia: NDArray[np.float64],
+    mass: float,
+    positions: NDArray[np.float64],
+    rotations: NDArray[np.float64],
+    actuator: NDArray[np.float64],
+    load: NDArray[np.float64],
+    has_actuator: bool,
+    has_load: bool,
+    s: float,
+    lam: float,
+    part: NDArray[np.bool_],
+    tiny2: float,
+) -> None:
+    """The general kernel's legs-first test (:func:`_py_uncertified`) at one ``lambda``, for
+    massless legs and no flexure springs, vectorised across blocks of :data:`LEGS_BLOCK` poses.
+
+    ``part[p]`` is set where the test does not settle pose ``p``: the general kernel decides
+    there, and names a pose the model cannot be built at. The legs' stiffness is the
+    actuator's ``k(L)`` where ``has_actuator``; under a load (``has_load``) the tensions come
+    from ``K_legs``'s own ``LDL^T`` and bound the load's geometric stiffness by ``beta``, as in
+    the general kernel; the same inputs as there (``actuator``, ``load`` the same arrays).
+    Each step is a loop over the block's poses without branches, as in ``_kernels._py_scan_rigid``.
+    """
+    B = LEGS_BLOCK
+    c0, c1, c2 = c[0], c[1], c[2]
+    reach = np.empty(6)
+    root = np.empty(6)
+    for leg in range(6):
+        reach[leg] = 1.0 + (b[leg, 0] - c0) ** 2 + (b[leg, 1] - c1) ** 2 + (b[leg, 2] - c2) ** 2
+        root[leg] = np.sqrt(reach[leg])
+    arm = 1.0 + (load[6] - c0) ** 2 + (load[7] - c1) ** 2 + (load[8] - c2) ** 2
+    loads_norm = mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
+        load[3] ** 2 + load[4] ** 2 + load[5] ** 2
+    )
+    inv_lam = 1.0 / lam
+    # -lambda N, constant in the body frame at the centre of mass (massless legs)
+    n00, n01, n02 = -lam * inertia[0, 0], -lam * inertia[0, 1], -lam * inertia[0, 2]
+    n11, n12, n22 = -lam * inertia[1, 1], -lam * inertia[1, 2], -lam * inertia[2, 2]
+    nm = -lam * mass
+    r0, r1, r2 = load[6] - c0, load[7] - c1, load[8] - c2
+    area1, area2, travel = actuator[0], actuator[1], actuator[2]
+    dead1, dead2, retracted = actuator[3], actuator[4], actuator[5]
+    stiff1, stiff2 = actuator[6] * area1 * area1, actuator[7] * area2 * area2
+    X = np.empty((12, B))  # R row by row and the position, pose last
+    A = np.empty((21, B))  # sum_i (s delta_i - k_i / lambda) w_i w_i^T
+    K = np.empty((21, B))  # K_legs
+    T = np.empty((21, B))  # the matrix tested
+    W = np.empty((6, 6, B))  # the legs' lines
+    kl = np.empty((6, B))  # the legs' stiffness
+    il = np.empty((6, B))  # 1 / L
+    Q = np.empty((6, B))  # the wrench of the loads, then the solution z of K_legs z = -wrench
+    bad = np.empty(B)  # legs of zero length or out of travel, cylinders without oil
+    beta = np.zeros(B)
+    ok = np.empty(B, dtype=np.bool_)
+    ok_k = np.ones(B, dtype=np.bool_)  # K > 0 (tested under a load only: else M0 > 0 proves it)
+    for start in range(0, positions.shape[0], B):
+        n = min(B, positions.shape[0] - start)
+        for j in range(n):
+            p = start + j
+            for i in range(3):
+                X[3 * i, j] = rotations[p, i, 0]
+                X[3 * i + 1, j] = rotations[p, i, 1]
+                X[3 * i + 2, j] = rotations[p, i, 2]
+                X[9 + i, j] = positions[p, i]
+            bad[j] = 0.0
+        for e in range(21):  # e outside: each inner loop runs along the poses
+            for j in range(n):
+                A[e, j] = 0.0
+                K[e, j] = 0.0
+        for leg in range(6):
+            ax, ay, az = a[leg, 0], a[leg, 1], a[leg, 2]
+            bx, by, bz = b[leg, 0] - c0, b[leg, 1] - c1, b[leg, 2] - c2
+            k0 = k[leg]
+            for j in range(n):
+                dx = ax - X[9, j]
+                dy = ay - X[10, j]
+                dz = az - X[11, j]
+                ux = bx - (X[0, j] * dx + X[3, j] * dy + X[6, j] * dz - c0)
+                uy = by - (X[1, j] * dx + X[4, j] * dy + X[7, j] * dz - c1)
+                uz = bz - (X[2, j] * dx + X[5, j] * dy + X[8, j] * dz - c2)
+                L2 = ux * ux + uy * uy + uz * uz
+                off = 0.0 if L2 > tiny2 else 1.0  # NaN too
+                L = np.sqrt(L2)
+                inv = 1.0 / L
+                ux *= inv
+                uy *= inv
+                uz *= inv
+                w0 = by * uz - bz * uy
+                w1 = bz * ux - bx * uz
+                w2 = bx * uy - by * ux
+                cb = k0
+                if has_actuator:  # the oil columns' k(L), as the general kernel
+                    x = L - retracted
+                    off += 0.0 if (x >= -1e-12 * travel and x <= travel * (1.0 + 1e-12)) else 1.0
+                    x = min(max(x, 0.0), travel)
+                    V1 = dead1 + area1 * x
+                    V2 = dead2 + area2 * (travel - x)
+                    off += 0.0 if (V1 > 0.0 and V2 > 0.0) else 1.0
+                    cb = stiff1 / V1 + stiff2 / V2
+                bad[j] += off
+                W[leg, 0, j] = w0
+                W[leg, 1, j] = w1
+                W[leg, 2, j] = w2
+                W[leg, 3, j] = ux
+                W[leg, 4, j] = uy
+                W[leg, 5, j] = uz
+                kl[leg, j] = cb
+                il[leg, j] = inv
+        # the sums in loops of their own: a loop that writes fewer arrays is vectorised
+        for leg in range(6):
+            sd = s * delta[leg]
+            for j in range(n):
+                w0, w1, w2 = W[leg, 0, j], W[leg, 1, j], W[leg, 2, j]
+                ux, uy, uz = W[leg, 3, j], W[leg, 4, j], W[leg, 5, j]
+                ca = sd - kl[leg, j] * inv_lam
+                p0, p1, p2, p3, p4, p5 = ca * w0, ca * w1, ca * w2, ca * ux, ca * uy, ca * uz
+                A[0, j] += p0 * w0
+                A[1, j] += p0 * w1
+                A[2, j] += p0 * w2
+                A[3, j] += p0 * ux
+                A[4, j] += p0 * uy
+                A[5, j] += p0 * uz
+                A[6, j] += p1 * w1
+                A[7, j] += p1 * w2
+                A[8, j] += p1 * ux
+                A[9, j] += p1 * uy
+                A[10, j] += p1 * uz
+                A[11, j] += p2 * w2
+                A[12, j] += p2 * ux
+                A[13, j] += p2 * uy
+                A[14, j] += p2 * uz
+                A[15, j] += p3 * ux
+                A[16, j] += p3 * uy
+                A[17, j] += p3 * uz
+                A[18, j] += p4 * uy
+                A[19, j] += p4 * uz
+                A[20, j] += p5 * uz
+        if has_load:
+            for leg in range(6):
+                for j in range(n):
+                    w0, w1, w2 = W[leg, 0, j], W[leg, 1, j], W[leg, 2, j]
+                    ux, uy, uz = W[leg, 3, j], W[leg, 4, j], W[leg, 5, j]
+                    cb = kl[leg, j]
+                    q0, q1, q2, q3, q4, q5 = cb * w0, cb * w1, cb * w2, cb * ux, cb * uy, cb * uz
+                    K[0, j] += q0 * w0
+                    K[1, j] += q0 * w1
+                    K[2, j] += q0 * w2
+                    K[3, j] += q0 * ux
+                    K[4, j] += q0 * uy
+                    K[5, j] += q0 * uz
+                    K[6, j] += q1 * w1
+                    K[7, j] += q1 * w2
+                    K[8, j] += q1 * ux
+                    K[9, j] += q1 * uy
+                    K[10, j] += q1 * uz
+                    K[11, j] += q2 * w2
+                    K[12, j] += q2 * ux
+                    K[13, j] += q2 * uy
+                    K[14, j] += q2 * uz
+                    K[15, j] += q3 * ux
+                    K[16, j] += q3 * uy
+                    K[17, j] += q3 * uz
+                    K[18, j] += q4 * uy
+                    K[19, j] += q4 * uz
+                    K[20, j] += q5 * uz
+        if has_load:
+            for j in range(n):
+                # the loads' wrench in body axes at the centre of mass (gravity there, the force at r)
+                l0, l1, l2, l3, l4, l5 = load[0], load[1], load[2], load[3], load[4], load[5]
+                g0 = mass * (X[0, j] * l0 + X[3, j] * l1 + X[6, j] * l2)
+                g1 = mass * (X[1, j] * l0 + X[4, j] * l1 + X[7, j] * l2)
+                g2 = mass * (X[2, j] * l0 + X[5, j] * l1 + X[8, j] * l2)
+                f0 = X[0, j] * l3 + X[3, j] * l4 + X[6, j] * l5
+                f1 = X[1, j] * l3 + X[4, j] * l4 + X[7, j] * l5
+                f2 = X[2, j] * l3 + X[5, j] * l4 + X[8, j] * l5
+                Q[0, j] = -(r1 * f2 - r2 * f1)
+                Q[1, j] = -(r2 * f0 - r0 * f2)
+                Q[2, j] = -(r0 * f1 - r1 * f0)
+                Q[3, j] = -(g0 + f0)
+                Q[4, j] = -(g1 + f1)
+                Q[5, j] = -(g2 + f2)
+            _solve_signs(K, Q, n, ok_k)  # Q becomes z with K_legs z = -wrench
+            for j in range(n):
+                beta[j] = 0.0
+            for leg in range(6):
+                rl, el = root[leg], reach[leg]
+                for j in range(n):
+                    tl = kl[leg, j] * (
+                        W[leg, 0, j] * Q[0, j] + W[leg, 1, j] * Q[1, j] + W[leg, 2, j] * Q[2, j]
+                        + W[leg, 3, j] * Q[3, j] + W[leg, 4, j] * Q[4, j] + W[leg, 5, j] * Q[5, j]
+                    )  # fmt: skip
+                    beta[j] += abs(tl) * (rl + el * il[leg, j])
+            for e in range(21):
+                for j in range(n):
+                    T[e, j] = K[e, j]
+            for j in range(n):
+                bj = (beta[j] + loads_norm) * (1.0 + 1e-6)
+                beta[j] = bj
+                # K >= K_legs - beta I, held clear of singular (as the general kernel)
+                shift = bj + 1e-7 * (K[0, j] + K[6, j] + K[11, j] + K[15, j] + K[18, j] + K[20, j])
+                T[0, j] -= shift
+                T[6, j] -= shift
+                T[11, j] -= shift
+                T[15, j] -= shift
+                T[18, j] -= shift
+                T[20, j] -= shift
+            _ldl_signs(T, n, ok)
+            for j in range(n):
+                ok_k[j] = ok_k[j] & ok[j]
+        for e in range(21):
+            for j in range(n):
+                T[e, j] = A[e, j]
+        for j in range(n):
+            bl = beta[j] * inv_lam if has_load else 0.0
+            T[0, j] += n00 - bl
+            T[1, j] += n01
+            T[2, j] += n02
+            T[6, j] += n11 - bl
+            T[7, j] += n12
+            T[11, j] += n22 - bl
+            T[15, j] += nm - bl
+            T[18, j] += nm - bl
+            T[20, j] += nm - bl
+        _ldl_signs(T, n, ok)
+        for j in range(n):
+            part[start + j] = not (ok[j] & ok_k[j] & (bad[j] == 0.0))
+
+
+def _py_solve_signs(G: NDArray[np.float64], Q: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
+    """For ``j < n``: ``Q[:, j]`` overwritten by ``z`` with ``G z = Q[:, j]`` (``G`` the symmetric
+    6 x 6 of upper triangle ``G[:, j]``), by ``LDL^T`` as :func:`_py_spd_solve`; ``ok[j]`` whether
+    every pivot is positive (``z`` is meaningless where not). No branches: a loop over poses."""
+    for j in range(n):
+        g00, g01, g02, g03, g04, g05 = G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j]
+        g11, g12, g13, g14, g15 = G[6, j], G[7, j], G[8, j], G[9, j], G[10, j]
+        g22, g23, g24, g25 = G[11, j], G[12, j], G[13, j], G[14, j]
+        g33, g34, g35, g44, g45, g55 = G[15, j], G[16, j], G[17, j], G[18, j], G[19, j], G[20, j]
+        d0 = g00
+        i0 = 1.0 / d0
+        l10 = g01 * i0
+        l20 = g02 * i0
+        l30 = g03 * i0
+        l40 = g04 * i0
+        l50 = g05 * i0
+        d1 = g11 - l10 * l10 * d0
+        i1 = 1.0 / d1
+        l21 = (g12 - l20 * l10 * d0) * i1
+        l31 = (g13 - l30 * l10 * d0) * i1
+        l41 = (g14 - l40 * l10 * d0) * i1
+        l51 = (g15 - l50 * l10 * d0) * i1
+        d2 = g22 - l20 * l20 * d0 - l21 * l21 * d1
+        i2 = 1.0 / d2
+        l32 = (g23 - l30 * l20 * d0 - l31 * l21 * d1) * i2
+        l42 = (g24 - l40 * l20 * d0 - l41 * l21 * d1) * i2
+        l52 = (g25 - l50 * l20 * d0 - l51 * l21 * d1) * i2
+        d3 = g33 - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2
+        i3 = 1.0 / d3
+        l43 = (g34 - l40 * l30 * d0 - l41 * l31 * d1 - l42 * l32 * d2) * i3
+        l53 = (g35 - l50 * l30 * d0 - l51 * l31 * d1 - l52 * l32 * d2) * i3
+        d4 = g44 - l40 * l40 * d0 - l41 * l41 * d1 - l42 * l42 * d2 - l43 * l43 * d3
+        i4 = 1.0 / d4
+        l54 = (g45 - l50 * l40 * d0 - l51 * l41 * d1 - l52 * l42 * d2 - l53 * l43 * d3) * i4
+        d5 = g55 - l50 * l50 * d0 - l51 * l51 * d1 - l52 * l52 * d2 - l53 * l53 * d3 - l54 * l54 * d4
+        y0 = Q[0, j]
+        y1 = Q[1, j] - l10 * y0
+        y2 = Q[2, j] - l20 * y0 - l21 * y1
+        y3 = Q[3, j] - l30 * y0 - l31 * y1 - l32 * y2
+        y4 = Q[4, j] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3
+        y5 = Q[5, j] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4
+        z5 = y5 / d5
+        z4 = y4 * i4 - l54 * z5
+        z3 = y3 * i3 - l43 * z4 - l53 * z5
+        z2 = y2 * i2 - l32 * z3 - l42 * z4 - l52 * z5
+        z1 = y1 * i1 - l21 * z2 - l31 * z3 - l41 * z4 - l51 * z5
+        z0 = y0 * i0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4 - l50 * z5
+        Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j] = z0, z1, z2, z3, z4, z5
+        ok[j] = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
+
+
 def _py_spd_solve(
     G: Sym, r0: float, r1: float, r2: float, r3: float, r4: float, r5: float
 ) -> tuple[bool, float, float, float, float, float, float]:
@@ -493,6 +785,8 @@ _spd_solve: Any = _inline(_py_spd_solve)
 _add_joint: Any = _inline(_py_add_joint)
 _tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
+_solve_signs: Any = _inline(_py_solve_signs)
+_legs_first: Any = _vector(_py_legs_first) if AVAILABLE else _py_legs_first
 
 
 @functools.lru_cache(maxsize=16)  # one platform is tested many times in a row
@@ -600,7 +894,18 @@ def uncertified_and_broken(
     if options[0] or options[1] or options[2] or options[4]:
         where, legs_first = np.arange(len(positions)), True
         springs = options[4] and bool(np.any(flexure[:3] != 0))
-        if lams.size and not (options[0] or options[2] or springs):
+        if lams.size and (options[0] or options[2]) and not (options[3] or springs):
+            # the legs-first test on its own, vectorised: oil or gas columns, a load
+            part = np.zeros(len(positions), dtype=np.bool_)
+            _legs_first(
+                a, b, k, delta, c, inertia, mass, positions, rotations, actuator, load, bool(options[0]),
+                bool(options[2]), float(s), float(lams[0]), part, float(tiny2),
+            )  # fmt: skip
+            where = np.flatnonzero(part)
+            positions, rotations = _readonly(positions[where]), _readonly(rotations[where])
+            flags, broken = flags[: len(where)], broken[: len(where)]
+            legs_first = False
+        elif lams.size and not (options[0] or options[2] or springs):
             # the legs alone first, by the paper's kernel: with constant
             # springs and nothing but damping beside them, sum_i (s delta_i - k_i / lambda) w_i w_i^T
             # - lambda N > 0 proves M > 0 and K > 0 (the general kernel's own first test)

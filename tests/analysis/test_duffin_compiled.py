@@ -234,8 +234,9 @@ def test_a_heavy_load_is_never_certified_below_its_least_factor(force, asymmetri
     load = so.model.StaticLoad(force=[0.2 * force, 0.0, force], force_point=[0.05, -0.03, 0.3])
     cylinder = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9)
     unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6))
-    for actuator in (None, cylinder):
-        platform = so.Platform(geometry, body, unequal, STRUTS, so.ModelExtensions(actuator=actuator, load=load))
+    for actuator, struts in ((None, STRUTS), (cylinder, STRUTS), (None, None), (cylinder, None)):
+        # without struts the legs-first test runs vectorised (_legs_first), with them in the general kernel
+        platform = so.Platform(geometry, body, unequal, struts, so.ModelExtensions(actuator=actuator, load=load))
         scales, nu = scales_and_nu(platform, poses)
         for p in range(0, len(poses), 5):
             one = poses[p : p + 1]
@@ -244,3 +245,45 @@ def test_a_heavy_load_is_never_certified_below_its_least_factor(force, asymmetri
             assert below.size == 1 and above.size == 0, (p, scales[p])
         found = workspace_max_scale(platform, poses)
         assert found.scale == scales.max() and found.pose_index == int(np.argmax(scales))
+
+
+@pytest.mark.parametrize("model", ["hydraulic", "pneumatic", "load", "all"])
+def test_the_vectorised_legs_first_test_settles_what_the_general_kernel_does(model, asymmetric):
+    # uncertified_and_broken runs the legs-first test vectorised over blocks of 32 poses
+    # (200 poses: six blocks and a tail of eight), then the general kernel on the rest; the
+    # general kernel alone, with its own legs-first test, must flag the same poses
+    geometry, body, legs, poses = asymmetric
+    hydraulic = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9)
+    pneumatic = so.model.PneumaticActuator(2e-2, 1e-2, 0.4, 1e-4, 1e-4, 0.45, 1.4, 6e5, 4e5)
+    load = so.model.StaticLoad(force=[50.0, 0.0, -300.0], force_point=[0.1, 0, 0])
+    extensions = {
+        "hydraulic": so.ModelExtensions(actuator=hydraulic),
+        "pneumatic": so.ModelExtensions(actuator=pneumatic),
+        "load": so.ModelExtensions(load=load),
+        "all": so.ModelExtensions(actuator=hydraulic, friction=so.model.JointFriction(20.0, 10.0), load=load),
+    }[model]
+    unequal = so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6))
+    platform = so.Platform(geometry, body, unequal, None, extensions)
+    position = poses.position.copy()
+    position[37] = geometry.base_points[2] - poses.rotation[37] @ geometry.platform_points[2]  # leg 2: zero length
+    position[101, 2] += 1.0  # beyond the stroke: out of the cylinders' travel
+    poses = so.Poses(position, poses.rotation)
+    scales, nu = scales_and_nu(platform, poses[np.setdiff1d(np.arange(len(poses)), [37, 101])])
+    args = kernel._arguments(platform)
+    a, b, k, delta, c, inertia, mass, actuator, friction, load_, struts, flexure, options, tiny2 = args
+    for quantile in (0.1, 0.5, 0.9, 1.0):
+        s = float(np.quantile(scales, quantile)) * 1.001
+        lams = [float(np.median(-nu)), float(-nu.min())]
+        todo, broken = kernel.uncertified_and_broken(platform, poses.position, poses.rotation, s, lams)
+        flags, gone = np.zeros(len(poses), dtype=np.bool_), np.zeros(len(poses), dtype=np.bool_)
+        kernel._uncertified(
+            a, b, k, delta, c, inertia, mass, kernel._readonly(poses.position), kernel._readonly(poses.rotation),
+            actuator, friction, load_, struts, flexure, options, s, np.array(lams), flags, gone, float(tiny2), True,
+        )  # fmt: skip
+        assert np.array_equal(todo, np.flatnonzero(flags)) and np.array_equal(broken, np.flatnonzero(gone))
+        expected_broken = [37, 101] if options[0] else [37]
+        assert np.array_equal(broken, expected_broken), broken
+        # and nothing certified is at or above s (the numpy path's s* at every pose)
+        fine = np.setdiff1d(np.arange(len(poses)), todo)
+        kept = np.setdiff1d(np.arange(len(poses)), [37, 101])
+        assert np.all(scales[np.searchsorted(kept, fine)] < s)
