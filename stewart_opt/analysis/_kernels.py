@@ -520,7 +520,7 @@ if AVAILABLE:
 else:  # pragma: no cover
     _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
     _ldl_signs, _short_leg = _py_ldl_signs, _py_short_leg  # type: ignore[assignment]
-    _vector = None
+    _vector = None  # type: ignore[assignment]
     _positive_definite = _py_positive_definite  # type: ignore[assignment]
     _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]
 
