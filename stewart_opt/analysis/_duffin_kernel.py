@@ -79,7 +79,7 @@ def _py_uncertified(
 ) -> int:
     """Flag the poses where ``M(lambda)`` is positive definite at none of ``lams``; count them.
 
-    ``options``: has actuator, friction, load, struts, flexure joints. ``actuator``: cap
+    ``options``: has actuator, friction, load, struts, flexure joints, flexure springs. ``actuator``: cap
     area, rod area, travel, cap and rod dead volumes, retracted length, cap and rod moduli
     (Pa). ``friction``: ``(2, 6)`` base and platform coefficients. ``load``: gravity (3),
     force (3), force point (3, platform frame). ``struts``: ``(6, 6)`` as in
@@ -103,11 +103,8 @@ def _py_uncertified(
     # > 0 at the first lambda proves M > 0; and K > 0 with it: K >= K_legs - beta I > 0 under a
     # load, and without one M0 > 0 makes the lines span. Most poses are settled by one or two
     # factorisations so, without the joints' terms.
-    legs_first = legs_first and lams.shape[0] > 0  # False: the caller has tested the legs alone
-    if has_flexure:
-        for leg in range(6):
-            if flexure[0, leg] != 0.0 or flexure[1, leg] != 0.0 or flexure[2, leg] != 0.0:
-                legs_first = False
+    # False: the caller has tested the legs alone; or flexure springs (options[5]) subtract from M
+    legs_first = legs_first and lams.shape[0] > 0 and not options[5]
     # the norms beta is made of: |Y_i| <= sqrt(1 + |b_i|^2) and |C_i - w w^T| <= 1 + |b_i|^2
     # (|J_b|^2 = 1 + |b|^2), and each load's |Y(x, F)| <= sqrt(1 + |x|^2) |F|
     reach = np.empty(6)
@@ -799,7 +796,7 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
     load = np.zeros(9)
     struts = np.zeros((6, 6))
     flexure = np.zeros((6, 6))
-    options = np.zeros(5, dtype=np.bool_)
+    options = np.zeros(6, dtype=np.bool_)
     if ext is not None and ext.actuator is not None:
         act = ext.actuator
         if hasattr(act, "bulk_modulus"):
@@ -837,6 +834,7 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
             j.torsion_damping,
         ]
         options[4] = bool(np.any(flexure > 0))  # free joints add nothing
+        options[5] = bool(np.any(flexure[:3] != 0))  # springs: the legs-first test does not apply
     return (
         np.ascontiguousarray(g.base_points),
         np.ascontiguousarray(g.platform_points),
@@ -893,7 +891,7 @@ def uncertified_and_broken(
     broken = np.zeros(len(positions), dtype=np.bool_)
     if options[0] or options[1] or options[2] or options[4]:
         where, legs_first = np.arange(len(positions)), True
-        springs = options[4] and bool(np.any(flexure[:3] != 0))
+        springs = bool(options[5])
         if lams.size and (options[0] or options[2]) and not (options[3] or springs):
             # the legs-first test on its own, vectorised: oil or gas columns, a load
             part = np.zeros(len(positions), dtype=np.bool_)
