@@ -20,7 +20,10 @@ so friction, flexures and a load cost a few dozen products per leg; the two sums
 scalars.
 Where nothing but the legs can make ``M`` smaller (no flexure springs), the legs alone are
 tested first — with a static load's geometric stiffness bounded in norm — and most poses are
-settled by that, without the joints' terms (``docs/benchmarks.md`` has the rates).
+settled by that, without the joints' terms: for massless legs by kernels vectorised across
+poses (the paper's ``_scan_rigid`` where the springs are constant, :func:`_py_legs_first` for
+cylinders' ``k(L)`` and a load), and the general kernel takes only the poses they leave
+(``docs/benchmarks.md`` has the rates).
 """
 
 from __future__ import annotations

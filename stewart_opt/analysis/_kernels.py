@@ -4,6 +4,10 @@ Each pose's K and N are built in the platform's body frame at its centre of mass
 where massless legs leave N constant (paper §8), and ``K - U N`` is factorised in
 place: it is positive definite exactly when ``mu_min^2 > U``. The kernels decide
 *which* poses matter; every number a user sees is computed by the numpy path.
+
+The kernel for massless legs (``_scan_rigid``, the one most calls take) is vectorised across
+poses: blocks of :data:`BLOCK` poses held pose-last, each step a loop over the block's poses
+without branches; ``_scan`` (strut inertia) goes one pose at a time.
 """
 
 from __future__ import annotations
