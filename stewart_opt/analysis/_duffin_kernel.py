@@ -890,6 +890,7 @@ def uncertified_and_broken(
     a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, flexure, options, tiny2 = args
     positions, rotations = _readonly(positions), _readonly(rotations)
     lams = np.atleast_1d(np.asarray(lams, dtype=float))
+    lams = lams[np.isfinite(lams) & (lams > 0)]  # the certificate needs lambda > 0: -lambda N would help M
     flags = np.zeros(len(positions), dtype=np.bool_)
     broken = np.zeros(len(positions), dtype=np.bool_)
     if options[0] or options[1] or options[2] or options[4]:

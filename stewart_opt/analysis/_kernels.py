@@ -333,7 +333,7 @@ def _py_scan_rigid(
     nm = -bound * mass
     c0, c1, c2 = c[0], c[1], c[2]
     X = np.empty((12, BLOCK))  # the block's R (row by row) and position, pose last
-    S = np.empty((22, BLOCK))  # the 21 sums of K - bound N, and the count of too-short legs
+    S = np.empty((22, BLOCK))  # the 21 sums of K - bound N, and the first too-short leg (6: none)
     ok = np.empty(BLOCK, dtype=np.bool_)
     for start in range(0, positions.shape[0], BLOCK):
         n = min(BLOCK, positions.shape[0] - start)
@@ -372,7 +372,7 @@ def _py_scan_rigid(
             S[18, j] = nm
             S[19, j] = 0.0
             S[20, j] = nm
-            S[21, j] = 0.0
+            S[21, j] = 6.0
         for leg in range(6):
             ax, ay, az = a[leg, 0], a[leg, 1], a[leg, 2]
             bx = b[leg, 0] - c0
@@ -388,7 +388,8 @@ def _py_scan_rigid(
                 uy = by - (X[1, j] * dx + X[4, j] * dy + X[7, j] * dz - c1)
                 uz = bz - (X[2, j] * dx + X[5, j] * dy + X[8, j] * dz - c2)
                 L2 = ux * ux + uy * uy + uz * uz
-                S[21, j] += 0.0 if L2 > tiny2 else 1.0  # NaN counts as too short
+                # the first leg too short, as the test decided it here (NaN counts as too short)
+                S[21, j] = min(S[21, j], 6.0 if L2 > tiny2 else float(leg))
                 sl = kl / L2
                 w0 = by * uz - bz * uy
                 w1 = bz * ux - bx * uz
@@ -423,8 +424,8 @@ def _py_scan_rigid(
         _ldl_signs(S, n, ok)
         for j in range(n):
             p = start + j
-            if S[21, j] != 0.0:
-                return -2 - (6 * p + _short_leg(a, b, c, positions, rotations, p, tiny2))
+            if S[21, j] < 6.0:
+                return -2 - (6 * p + int(S[21, j]))
             if not ok[j]:
                 flags[p] = True
                 if first < 0:
@@ -476,30 +477,6 @@ def _py_ldl_signs(S: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None
         ok[j] = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
 
 
-def _py_short_leg(
-    a: NDArray[np.float64],
-    b: NDArray[np.float64],
-    c: NDArray[np.float64],
-    positions: NDArray[np.float64],
-    rotations: NDArray[np.float64],
-    p: int,
-    tiny2: float,
-) -> int:
-    """The first leg of pose ``p`` shorter than ``sqrt(tiny2)`` (or of undefined length)."""
-    for leg in range(6):
-        L2 = 0.0
-        for i in range(3):
-            d = b[leg, i] - (
-                rotations[p, 0, i] * (a[leg, 0] - positions[p, 0])
-                + rotations[p, 1, i] * (a[leg, 1] - positions[p, 1])
-                + rotations[p, 2, i] * (a[leg, 2] - positions[p, 2])
-            )
-            L2 += d * d
-        if not L2 > tiny2:
-            return leg
-    return 0
-
-
 if AVAILABLE:
     # the small parts inlined at numba's level into the kernels that call them (the paper's and
     # Duffin's): a call would pass each array as a dozen arguments
@@ -519,11 +496,10 @@ if AVAILABLE:
         cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath={"contract", "arcp", "nsz"}
     )
     _ldl_signs = _inline(_py_ldl_signs)
-    _short_leg = numba.njit(cache=True, nogil=True)(_py_short_leg)
     _scan_rigid = _vector(_py_scan_rigid)
 else:  # pragma: no cover
     _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
-    _ldl_signs, _short_leg = _py_ldl_signs, _py_short_leg  # type: ignore[assignment]
+    _ldl_signs = _py_ldl_signs  # type: ignore[assignment]
     _vector = None  # type: ignore[assignment]
     _positive_definite = _py_positive_definite  # type: ignore[assignment]
     _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]

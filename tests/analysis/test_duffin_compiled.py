@@ -287,3 +287,16 @@ def test_the_vectorised_legs_first_test_settles_what_the_general_kernel_does(mod
         fine = np.setdiff1d(np.arange(len(poses)), todo)
         kept = np.setdiff1d(np.arange(len(poses)), [37, 101])
         assert np.all(scales[np.searchsorted(kept, fine)] < s)
+
+
+def test_a_lambda_that_is_not_positive_certifies_nothing(asymmetric):
+    # M(lambda) = A - lambda N - K / lambda: a negative lambda would add to M and prove anything
+    geometry, body, legs, poses = asymmetric
+    load = so.model.StaticLoad(force=[50.0, 0.0, -300.0], force_point=[0.1, 0, 0])
+    for extensions in (None, so.ModelExtensions(load=load)):
+        platform = so.Platform(geometry, body, so.Legs(legs.stiffness, legs.damping * np.linspace(0.7, 1.3, 6)))
+        platform = platform.replace(extensions=extensions)
+        s = 1e3 * workspace_max_scale(platform, poses).scale  # damping enough for any positive lambda
+        assert len(kernel.uncertified(platform, poses.position, poses.rotation, s, [500.0])) == 0
+        for lams in ([-500.0], [0.0], [np.nan, -np.inf]):
+            assert len(kernel.uncertified(platform, poses.position, poses.rotation, s, lams)) == len(poses)

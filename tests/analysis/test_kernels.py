@@ -82,3 +82,21 @@ def test_a_zero_length_leg_is_named_by_pose_and_leg(case, pose):
     # and a leg of undefined length (a NaN in the pose) is named like a zero-length one
     positions[pose] = np.nan
     assert kernels._scan_rigid(*platform, positions, rotations, 0.0, False, flags, 1e-12) == -2 - 6 * pose
+
+
+def test_the_leg_named_is_the_one_the_kernel_found_short_at_the_threshold(case):
+    # a leg of length within rounding of sqrt(tiny2): whenever the blocks' sums count it as
+    # too short, the code must name that leg (not a leg the pose-by-pose recomputation misses)
+    g, platform, positions, rotations, mu2 = case
+    tiny2 = 1.6e-19
+    rot = np.ascontiguousarray(rotations[:1])
+    a, b = g.base_points, g.platform_points
+    rng = np.random.default_rng(0)
+    named = set()
+    for _ in range(3000):
+        u = rng.normal(size=3)
+        u *= np.sqrt(tiny2) * (1 + rng.uniform(-3e-15, 3e-15)) / np.linalg.norm(u)
+        pos = np.ascontiguousarray((a[3] - rot[0] @ b[3] - u)[None])  # leg 3 of length ~ sqrt(tiny2)
+        code = kernels._scan_rigid(*platform, pos, rot, 0.0, False, np.zeros(1, dtype=np.bool_), tiny2)
+        named.add(int(code))
+    assert named <= {-1, -2 - 3}, named
