@@ -41,6 +41,7 @@ from ._kernels import (
     EYE,
     ZERO,
     Sym,
+    _add_rank1,
     _add_strut_inertia,
     _ldl_signs,
     _lincomb,
@@ -450,57 +451,13 @@ def _py_legs_first(
             for j in range(n):
                 w0, w1, w2 = W[leg, 0, j], W[leg, 1, j], W[leg, 2, j]
                 ux, uy, uz = W[leg, 3, j], W[leg, 4, j], W[leg, 5, j]
-                ca = sd - kl[leg, j] * inv_lam
-                p0, p1, p2, p3, p4, p5 = ca * w0, ca * w1, ca * w2, ca * ux, ca * uy, ca * uz
-                A[0, j] += p0 * w0
-                A[1, j] += p0 * w1
-                A[2, j] += p0 * w2
-                A[3, j] += p0 * ux
-                A[4, j] += p0 * uy
-                A[5, j] += p0 * uz
-                A[6, j] += p1 * w1
-                A[7, j] += p1 * w2
-                A[8, j] += p1 * ux
-                A[9, j] += p1 * uy
-                A[10, j] += p1 * uz
-                A[11, j] += p2 * w2
-                A[12, j] += p2 * ux
-                A[13, j] += p2 * uy
-                A[14, j] += p2 * uz
-                A[15, j] += p3 * ux
-                A[16, j] += p3 * uy
-                A[17, j] += p3 * uz
-                A[18, j] += p4 * uy
-                A[19, j] += p4 * uz
-                A[20, j] += p5 * uz
+                _add_rank1(A, j, sd - kl[leg, j] * inv_lam, w0, w1, w2, ux, uy, uz)
         if has_load:
             for leg in range(6):
                 for j in range(n):
                     w0, w1, w2 = W[leg, 0, j], W[leg, 1, j], W[leg, 2, j]
                     ux, uy, uz = W[leg, 3, j], W[leg, 4, j], W[leg, 5, j]
-                    cb = kl[leg, j]
-                    q0, q1, q2, q3, q4, q5 = cb * w0, cb * w1, cb * w2, cb * ux, cb * uy, cb * uz
-                    K[0, j] += q0 * w0
-                    K[1, j] += q0 * w1
-                    K[2, j] += q0 * w2
-                    K[3, j] += q0 * ux
-                    K[4, j] += q0 * uy
-                    K[5, j] += q0 * uz
-                    K[6, j] += q1 * w1
-                    K[7, j] += q1 * w2
-                    K[8, j] += q1 * ux
-                    K[9, j] += q1 * uy
-                    K[10, j] += q1 * uz
-                    K[11, j] += q2 * w2
-                    K[12, j] += q2 * ux
-                    K[13, j] += q2 * uy
-                    K[14, j] += q2 * uz
-                    K[15, j] += q3 * ux
-                    K[16, j] += q3 * uy
-                    K[17, j] += q3 * uz
-                    K[18, j] += q4 * uy
-                    K[19, j] += q4 * uz
-                    K[20, j] += q5 * uz
+                    _add_rank1(K, j, kl[leg, j], w0, w1, w2, ux, uy, uz)
         if has_load:
             for j in range(n):
                 # the loads' wrench in body axes at the centre of mass (gravity there, the force at r)

@@ -390,37 +390,10 @@ def _py_scan_rigid(
                 L2 = ux * ux + uy * uy + uz * uz
                 # the first leg too short, as the test decided it here (NaN counts as too short)
                 S[21, j] = min(S[21, j], 6.0 if L2 > tiny2 else float(leg))
-                sl = kl / L2
                 w0 = by * uz - bz * uy
                 w1 = bz * ux - bx * uz
                 w2 = bx * uy - by * ux
-                s0 = sl * w0
-                s1 = sl * w1
-                s2 = sl * w2
-                s3 = sl * ux
-                s4 = sl * uy
-                s5 = sl * uz
-                S[0, j] += s0 * w0
-                S[1, j] += s0 * w1
-                S[2, j] += s0 * w2
-                S[3, j] += s0 * ux
-                S[4, j] += s0 * uy
-                S[5, j] += s0 * uz
-                S[6, j] += s1 * w1
-                S[7, j] += s1 * w2
-                S[8, j] += s1 * ux
-                S[9, j] += s1 * uy
-                S[10, j] += s1 * uz
-                S[11, j] += s2 * w2
-                S[12, j] += s2 * ux
-                S[13, j] += s2 * uy
-                S[14, j] += s2 * uz
-                S[15, j] += s3 * ux
-                S[16, j] += s3 * uy
-                S[17, j] += s3 * uz
-                S[18, j] += s4 * uy
-                S[19, j] += s4 * uz
-                S[20, j] += s5 * uz
+                _add_rank1(S, j, kl / L2, w0, w1, w2, ux, uy, uz)
         _ldl_signs(S, n, ok)
         for j in range(n):
             p = start + j
@@ -433,6 +406,33 @@ def _py_scan_rigid(
                     if stop_at_first:
                         return first
     return first
+
+
+def _py_add_rank1(S: NDArray[np.float64], j: int, coef: float, w0: float, w1: float, w2: float, w3: float,
+                  w4: float, w5: float) -> None:  # fmt: skip
+    """``S[:21, j] += coef w w^T`` (the upper triangle, row by row): pose ``j`` of a block's sums."""
+    p0, p1, p2, p3, p4, p5 = coef * w0, coef * w1, coef * w2, coef * w3, coef * w4, coef * w5
+    S[0, j] += p0 * w0
+    S[1, j] += p0 * w1
+    S[2, j] += p0 * w2
+    S[3, j] += p0 * w3
+    S[4, j] += p0 * w4
+    S[5, j] += p0 * w5
+    S[6, j] += p1 * w1
+    S[7, j] += p1 * w2
+    S[8, j] += p1 * w3
+    S[9, j] += p1 * w4
+    S[10, j] += p1 * w5
+    S[11, j] += p2 * w2
+    S[12, j] += p2 * w3
+    S[13, j] += p2 * w4
+    S[14, j] += p2 * w5
+    S[15, j] += p3 * w3
+    S[16, j] += p3 * w4
+    S[17, j] += p3 * w5
+    S[18, j] += p4 * w4
+    S[19, j] += p4 * w5
+    S[20, j] += p5 * w5
 
 
 def _py_ldl_signs(S: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
@@ -496,10 +496,11 @@ if AVAILABLE:
         cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath={"contract", "arcp", "nsz"}
     )
     _ldl_signs = _inline(_py_ldl_signs)
+    _add_rank1 = _inline(_py_add_rank1)
     _scan_rigid = _vector(_py_scan_rigid)
 else:  # pragma: no cover
     _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
-    _ldl_signs = _py_ldl_signs  # type: ignore[assignment]
+    _ldl_signs, _add_rank1 = _py_ldl_signs, _py_add_rank1  # type: ignore[assignment]
     _vector = None  # type: ignore[assignment]
     _positive_definite = _py_positive_definite  # type: ignore[assignment]
     _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]
