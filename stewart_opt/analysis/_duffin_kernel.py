@@ -58,6 +58,57 @@ from ._kernels import (
 __all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
 
 
+def _py_load_norms(
+    b: NDArray[np.float64],
+    c: NDArray[np.float64],
+    mass: float,
+    load: NDArray[np.float64],
+    reach: NDArray[np.float64],
+    root: NDArray[np.float64],
+) -> float:
+    """The norms the load's stiffness bound ``beta`` is made of: ``reach[i] = 1 + |b_i|^2`` and
+    ``root[i]`` its square root (``|C_i - w w^T| <= 1 + |b_i|^2``, ``|Y_i| <= sqrt(1 + |b_i|^2)``,
+    as ``|J_b|^2 = 1 + |b|^2``); returned, the loads' own ``m |g| + sqrt(1 + |x|^2) |F|``
+    (each load's ``|Y(x, F)| <= sqrt(1 + |x|^2) |F|``). ``b`` about the centre of mass ``c``."""
+    for leg in range(6):
+        reach[leg] = 1.0 + (b[leg, 0] - c[0]) ** 2 + (b[leg, 1] - c[1]) ** 2 + (b[leg, 2] - c[2]) ** 2
+        root[leg] = np.sqrt(reach[leg])
+    arm = 1.0 + (load[6] - c[0]) ** 2 + (load[7] - c[1]) ** 2 + (load[8] - c[2]) ** 2
+    return mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
+        load[3] ** 2 + load[4] ** 2 + load[5] ** 2
+    )
+
+
+def _py_cylinder(L: float, cylinder: tuple[float, ...]) -> tuple[bool, float]:
+    """A cylinder's oil (or gas) column stiffness at leg length ``L`` (m), as
+    ``model.HydraulicActuator.stiffness``, and whether ``L`` is within its travel with both
+    chambers holding oil (else the numpy path refuses the pose). ``cylinder`` is
+    :func:`_py_cylinder_constants`'. No branches: it runs inside loops over poses."""
+    retracted, travel, area1, area2, dead1, dead2, stiff1, stiff2 = cylinder
+    x = L - retracted
+    inside = (x >= -1e-12 * travel) & (x <= travel * (1.0 + 1e-12))  # False for NaN
+    x = min(max(x, 0.0), travel)
+    V1 = dead1 + area1 * x
+    V2 = dead2 + area2 * (travel - x)
+    inside = inside & (V1 > 0.0) & (V2 > 0.0)
+    return inside, stiff1 / V1 + stiff2 / V2
+
+
+def _py_cylinder_constants(actuator: NDArray[np.float64]) -> tuple[float, ...]:
+    """:func:`_py_cylinder`'s constants from ``actuator`` (as :func:`_py_uncertified`'s): held
+    in scalars, not read from the array inside the loops (which may not hoist them)."""
+    return (
+        actuator[5],
+        actuator[2],
+        actuator[0],
+        actuator[1],
+        actuator[3],
+        actuator[4],
+        actuator[6] * actuator[0] ** 2,
+        actuator[7] * actuator[1] ** 2,
+    )
+
+
 def _py_uncertified(
     a: NDArray[np.float64],
     b: NDArray[np.float64],
@@ -113,13 +164,8 @@ def _py_uncertified(
     # (|J_b|^2 = 1 + |b|^2), and each load's |Y(x, F)| <= sqrt(1 + |x|^2) |F|
     reach = np.empty(6)
     root = np.empty(6)
-    for leg in range(6):
-        reach[leg] = 1.0 + (b[leg, 0] - c[0]) ** 2 + (b[leg, 1] - c[1]) ** 2 + (b[leg, 2] - c[2]) ** 2
-        root[leg] = np.sqrt(reach[leg])
-    arm = 1.0 + (load[6] - c[0]) ** 2 + (load[7] - c[1]) ** 2 + (load[8] - c[2]) ** 2
-    loads_norm = mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
-        load[3] ** 2 + load[4] ** 2 + load[5] ** 2
-    )
+    loads_norm = _load_norms(b, c, mass, load, reach, root)
+    cylinder = _cylinder_constants(actuator)
     lam0 = lams[0] if lams.shape[0] > 0 else 1.0
     inv_lam0 = 1.0 / lam0
     Nt = np.zeros((6, 6))  # N, upper triangle: the body's, and the struts' where they have mass
@@ -210,18 +256,10 @@ def _py_uncertified(
             Li[leg] = inv
             cb = k[leg]
             if has_actuator:
-                x = L - actuator[5]
-                travel = actuator[2]
-                if x < -1e-12 * travel or x > travel * (1.0 + 1e-12):
+                inside, cb = _cylinder(L, cylinder)
+                if not inside:
                     bad = True
                     break
-                x = min(max(x, 0.0), travel)
-                V1 = actuator[3] + actuator[0] * x
-                V2 = actuator[4] + actuator[1] * (travel - x)
-                if not (V1 > 0.0 and V2 > 0.0):
-                    bad = True
-                    break
-                cb = actuator[6] * actuator[0] ** 2 / V1 + actuator[7] * actuator[1] ** 2 / V2
             kk[leg] = cb
             if has_struts:
                 _add_strut_inertia(Nt, 1.0, struts, leg, ux, uy, uz, bx, by, bz, inv, Mb, BM)
@@ -364,22 +402,14 @@ def _py_legs_first(
     c0, c1, c2 = c[0], c[1], c[2]
     reach = np.empty(6)
     root = np.empty(6)
-    for leg in range(6):
-        reach[leg] = 1.0 + (b[leg, 0] - c0) ** 2 + (b[leg, 1] - c1) ** 2 + (b[leg, 2] - c2) ** 2
-        root[leg] = np.sqrt(reach[leg])
-    arm = 1.0 + (load[6] - c0) ** 2 + (load[7] - c1) ** 2 + (load[8] - c2) ** 2
-    loads_norm = mass * np.sqrt(load[0] ** 2 + load[1] ** 2 + load[2] ** 2) + np.sqrt(arm) * np.sqrt(
-        load[3] ** 2 + load[4] ** 2 + load[5] ** 2
-    )
+    loads_norm = _load_norms(b, c, mass, load, reach, root)
+    cylinder = _cylinder_constants(actuator)
     inv_lam = 1.0 / lam
     # -lambda N, constant in the body frame at the centre of mass (massless legs)
     n00, n01, n02 = -lam * inertia[0, 0], -lam * inertia[0, 1], -lam * inertia[0, 2]
     n11, n12, n22 = -lam * inertia[1, 1], -lam * inertia[1, 2], -lam * inertia[2, 2]
     nm = -lam * mass
     r0, r1, r2 = load[6] - c0, load[7] - c1, load[8] - c2
-    area1, area2, travel = actuator[0], actuator[1], actuator[2]
-    dead1, dead2, retracted = actuator[3], actuator[4], actuator[5]
-    stiff1, stiff2 = actuator[6] * area1 * area1, actuator[7] * area2 * area2
     X = np.empty((12, B))  # R row by row and the position, pose last
     A = np.empty((21, B))  # sum_i (s delta_i - k_i / lambda) w_i w_i^T
     K = np.empty((21, B))  # K_legs
@@ -429,13 +459,8 @@ def _py_legs_first(
                 w2 = bx * uy - by * ux
                 cb = k0
                 if has_actuator:  # the oil columns' k(L), as the general kernel
-                    x = L - retracted
-                    off += 0.0 if (x >= -1e-12 * travel and x <= travel * (1.0 + 1e-12)) else 1.0
-                    x = min(max(x, 0.0), travel)
-                    V1 = dead1 + area1 * x
-                    V2 = dead2 + area2 * (travel - x)
-                    off += 0.0 if (V1 > 0.0 and V2 > 0.0) else 1.0
-                    cb = stiff1 / V1 + stiff2 / V2
+                    inside, cb = _cylinder(L, cylinder)
+                    off += 0.0 if inside else 1.0
                 bad[j] += off
                 W[leg, 0, j] = w0
                 W[leg, 1, j] = w1
@@ -523,64 +548,28 @@ def _py_legs_first(
 
 def _py_solve_signs(G: NDArray[np.float64], Q: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
     """For ``j < n``: ``Q[:, j]`` overwritten by ``z`` with ``G z = Q[:, j]`` (``G`` the symmetric
-    6 x 6 of upper triangle ``G[:, j]``), by ``LDL^T`` as :func:`_py_spd_solve`; ``ok[j]`` whether
-    every pivot is positive (``z`` is meaningless where not). No branches: a loop over poses."""
+    6 x 6 of upper triangle ``G[:, j]``) by :func:`_py_spd_solve`; ``ok[j]`` whether every pivot
+    is positive (``z`` is meaningless where not). A loop over poses."""
     for j in range(n):
-        g00, g01, g02, g03, g04, g05 = G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j]
-        g11, g12, g13, g14, g15 = G[6, j], G[7, j], G[8, j], G[9, j], G[10, j]
-        g22, g23, g24, g25 = G[11, j], G[12, j], G[13, j], G[14, j]
-        g33, g34, g35, g44, g45, g55 = G[15, j], G[16, j], G[17, j], G[18, j], G[19, j], G[20, j]
-        d0 = g00
-        i0 = 1.0 / d0
-        l10 = g01 * i0
-        l20 = g02 * i0
-        l30 = g03 * i0
-        l40 = g04 * i0
-        l50 = g05 * i0
-        d1 = g11 - l10 * l10 * d0
-        i1 = 1.0 / d1
-        l21 = (g12 - l20 * l10 * d0) * i1
-        l31 = (g13 - l30 * l10 * d0) * i1
-        l41 = (g14 - l40 * l10 * d0) * i1
-        l51 = (g15 - l50 * l10 * d0) * i1
-        d2 = g22 - l20 * l20 * d0 - l21 * l21 * d1
-        i2 = 1.0 / d2
-        l32 = (g23 - l30 * l20 * d0 - l31 * l21 * d1) * i2
-        l42 = (g24 - l40 * l20 * d0 - l41 * l21 * d1) * i2
-        l52 = (g25 - l50 * l20 * d0 - l51 * l21 * d1) * i2
-        d3 = g33 - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2
-        i3 = 1.0 / d3
-        l43 = (g34 - l40 * l30 * d0 - l41 * l31 * d1 - l42 * l32 * d2) * i3
-        l53 = (g35 - l50 * l30 * d0 - l51 * l31 * d1 - l52 * l32 * d2) * i3
-        d4 = g44 - l40 * l40 * d0 - l41 * l41 * d1 - l42 * l42 * d2 - l43 * l43 * d3
-        i4 = 1.0 / d4
-        l54 = (g45 - l50 * l40 * d0 - l51 * l41 * d1 - l52 * l42 * d2 - l53 * l43 * d3) * i4
-        d5 = g55 - l50 * l50 * d0 - l51 * l51 * d1 - l52 * l52 * d2 - l53 * l53 * d3 - l54 * l54 * d4
-        y0 = Q[0, j]
-        y1 = Q[1, j] - l10 * y0
-        y2 = Q[2, j] - l20 * y0 - l21 * y1
-        y3 = Q[3, j] - l30 * y0 - l31 * y1 - l32 * y2
-        y4 = Q[4, j] - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3
-        y5 = Q[5, j] - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4
-        z5 = y5 / d5
-        z4 = y4 * i4 - l54 * z5
-        z3 = y3 * i3 - l43 * z4 - l53 * z5
-        z2 = y2 * i2 - l32 * z3 - l42 * z4 - l52 * z5
-        z1 = y1 * i1 - l21 * z2 - l31 * z3 - l41 * z4 - l51 * z5
-        z0 = y0 * i0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4 - l50 * z5
-        Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j] = z0, z1, z2, z3, z4, z5
-        ok[j] = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
+        # fmt: off
+        Gj = (
+            G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j], G[6, j], G[7, j], G[8, j], G[9, j], G[10, j],
+            G[11, j], G[12, j], G[13, j], G[14, j], G[15, j], G[16, j], G[17, j], G[18, j], G[19, j], G[20, j],
+        )
+        # fmt: on
+        ok[j], Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j] = _spd_solve(
+            Gj, Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j]
+        )
 
 
 def _py_spd_solve(
     G: Sym, r0: float, r1: float, r2: float, r3: float, r4: float, r5: float
 ) -> tuple[bool, float, float, float, float, float, float]:
     """``(ok, z)`` with ``G z = r`` by ``LDL^T`` on scalars (G symmetric, a 21-tuple as :data:`ZERO`);
-    ``ok`` False, and ``z`` zero, where a pivot is not positive (G not positive definite)."""
+    ``ok`` False where a pivot is not positive (G not positive definite), and ``z`` then
+    meaningless. No branches, so that it also runs inside loops over poses (:func:`_py_solve_signs`)."""
     g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15, g22, g23, g24, g25, g33, g34, g35, g44, g45, g55 = G
     d0 = g00
-    if not d0 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     i0 = 1.0 / d0
     l10 = g01 * i0
     l20 = g02 * i0
@@ -588,34 +577,24 @@ def _py_spd_solve(
     l40 = g04 * i0
     l50 = g05 * i0
     d1 = g11 - l10 * l10 * d0
-    if not d1 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     i1 = 1.0 / d1
     l21 = (g12 - l20 * l10 * d0) * i1
     l31 = (g13 - l30 * l10 * d0) * i1
     l41 = (g14 - l40 * l10 * d0) * i1
     l51 = (g15 - l50 * l10 * d0) * i1
     d2 = g22 - l20 * l20 * d0 - l21 * l21 * d1
-    if not d2 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     i2 = 1.0 / d2
     l32 = (g23 - l30 * l20 * d0 - l31 * l21 * d1) * i2
     l42 = (g24 - l40 * l20 * d0 - l41 * l21 * d1) * i2
     l52 = (g25 - l50 * l20 * d0 - l51 * l21 * d1) * i2
     d3 = g33 - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2
-    if not d3 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     i3 = 1.0 / d3
     l43 = (g34 - l40 * l30 * d0 - l41 * l31 * d1 - l42 * l32 * d2) * i3
     l53 = (g35 - l50 * l30 * d0 - l51 * l31 * d1 - l52 * l32 * d2) * i3
     d4 = g44 - l40 * l40 * d0 - l41 * l41 * d1 - l42 * l42 * d2 - l43 * l43 * d3
-    if not d4 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     i4 = 1.0 / d4
     l54 = (g45 - l50 * l40 * d0 - l51 * l41 * d1 - l52 * l42 * d2 - l53 * l43 * d3) * i4
     d5 = g55 - l50 * l50 * d0 - l51 * l51 * d1 - l52 * l52 * d2 - l53 * l53 * d3 - l54 * l54 * d4
-    if not d5 > 0.0:
-        return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     y0 = r0
     y1 = r1 - l10 * y0
     y2 = r2 - l20 * y0 - l21 * y1
@@ -634,7 +613,8 @@ def _py_spd_solve(
     z2 = y2 - l32 * z3 - l42 * z4 - l52 * z5
     z1 = y1 - l21 * z2 - l31 * z3 - l41 * z4 - l51 * z5
     z0 = y0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4 - l50 * z5
-    return True, z0, z1, z2, z3, z4, z5
+    ok = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
+    return ok, z0, z1, z2, z3, z4, z5
 
 
 def _py_tensions(
@@ -735,7 +715,9 @@ def _py_add_joint(
     # fmt: on
 
 
-_jit: Any = numba.njit(cache=True, nogil=True) if AVAILABLE else (lambda f: f)
+# error_model="numpy": a division by zero gives inf, as in numpy (the branch-free helpers divide
+# before their pivots' and volumes' signs are read), not an exception
+_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy") if AVAILABLE else (lambda f: f)
 # the small parts inlined at numba's level: a call passes each array as a dozen arguments
 _inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
 _spd_solve: Any = _inline(_py_spd_solve)
@@ -743,6 +725,9 @@ _add_joint: Any = _inline(_py_add_joint)
 _tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
 _solve_signs: Any = _inline(_py_solve_signs)
+_load_norms: Any = _inline(_py_load_norms)
+_cylinder: Any = _inline(_py_cylinder)
+_cylinder_constants: Any = _inline(_py_cylinder_constants)
 _legs_first: Any = _vector(_py_legs_first) if AVAILABLE else _py_legs_first
 
 
