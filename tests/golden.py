@@ -24,6 +24,7 @@ VOLATILE = {
     "wall_time_s",
     "wall_time_total_s",
     "versions",
+    "environment",
     "storage",
     "created",
     "finished",

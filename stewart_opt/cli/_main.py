@@ -670,6 +670,11 @@ def _cmd_runs(args: argparse.Namespace) -> int:
     from ..optimization._blackbox import list_runs
 
     if args.storage is not None:
+        if args.environment:
+            raise OptionError(
+                "runs --environment reads each run folder's summary.json, which a study in --storage does not have: "
+                "leave out one of them"
+            )
         return _studies(args)
     runs = list_runs(args.results)
     if args.json:
@@ -687,7 +692,30 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         trials = f"{r.get('evaluations', 0)}/{r.get('trials_requested', '?')}"
         run = Path(r["_path"]).name
         emit(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
+        if args.environment:
+            emit(_environment_line(r))
     return 0
+
+
+def _environment_line(summary: dict[str, Any]) -> str:
+    """Where a run's numbers came from, one indented line (``runs --environment``)."""
+    env = summary.get("environment")
+    versions = summary.get("versions") if isinstance(summary.get("versions"), dict) else {}
+    packages = ", ".join(f"{k} {v}" for k, v in versions.items() if k in ("numpy", "scipy", "numba", "optuna"))
+    if not isinstance(env, dict):
+        return f"    no environment recorded (the run is older than the record); {packages or 'no versions'}"
+    blas = ", ".join(
+        f"{b.get('library')} {b.get('version')} {b.get('core_type')}"
+        for b in env.get("blas") or []
+        if isinstance(b, dict)
+    )
+    coretype = env.get("openblas_coretype")
+    target = env.get("numba_target") if isinstance(env.get("numba_target"), dict) else {}
+    return (
+        f"    cpu {env.get('cpu')} ({env.get('machine')}); BLAS {blas or 'unknown'}"
+        + (f" (OPENBLAS_CORETYPE={coretype})" if coretype else "")
+        + f"; numba target {target.get('cpu_name')}; {packages}"
+    )
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -882,6 +910,11 @@ def _add_runs(sub: Any) -> None:
     rn.add_argument("--results", default="results", help="folder of runs (default results/)")
     rn.add_argument("--storage", help="list the studies in this storage (postgresql://... URL or journal) instead")
     rn.add_argument("--json", action="store_true", help="print one JSON document")
+    rn.add_argument(
+        "--environment",
+        action="store_true",
+        help="under each run, the machine its numbers came from: CPU, BLAS and core type, numba's target, versions",
+    )
     rn.set_defaults(func=_cmd_runs)
 
 

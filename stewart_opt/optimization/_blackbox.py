@@ -14,7 +14,6 @@ import dataclasses
 import hashlib
 import io
 import json
-import platform
 import time
 import warnings
 from collections.abc import Callable
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._environment import environment, versions
 from .._imports import optional
 from .._results import Result
 from ..analysis._criteria import equivalent_margin
@@ -243,18 +243,6 @@ def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, f
         if all(t.params != p.params for p in picks):
             picks.append(t)
     return [(dict(t.params), float(t.value)) for t in picks[: max(count, 1)]]
-
-
-def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": platform.python_version()}
-    for name in ("stewart-opt", "numpy", "scipy", "numba", "optuna", "cmaes"):
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:
-            out[name] = "not installed"
-    return out
 
 
 #: ``(objective, starts, evaluate, budget) -> None``: see :attr:`RunPlan.refine`.
@@ -1031,7 +1019,8 @@ def _summary_head(
         "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
         "wall_time_s": wall,
         "wall_time_total_s": total_wall,
-        "versions": _versions(),
+        "versions": versions(),
+        "environment": environment(),
         "method": plan.method,
         **plan.details,
         "bound": plan.bound,
