@@ -36,7 +36,7 @@ from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
-from ._pareto import hypervolume, knee_point, non_dominated
+from ._pareto import first_of_each, hypervolume, knee_point, non_dominated
 from ._runs import WRITE_FAILURES, _write, check_name, run_folder, write_error
 from ._storage import check_storage_url, open_storage, redact, redact_url
 
@@ -206,8 +206,10 @@ def _storage(url: str | None, run_dir: Path) -> Any:
 def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[Any], Any | None]:
     """The feasible non-dominated trials of a multi-objective study, in order of the first
     objective, and the knee among them (see :func:`knee_point`); ``([], None)`` when no
-    trial is feasible."""
+    trial is feasible. A design evaluated twice is one entry: its first trial."""
     feasible = [t for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    first = first_of_each(design_key(t.params) for t in feasible)
+    feasible = [t for t, keep in zip(feasible, first, strict=True) if keep]
     if not feasible:
         return [], None
     senses = [m.sense for m in objective.measures]
@@ -217,6 +219,11 @@ def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[An
     knee = front[knee_point(values[on_front], senses)]
     order = np.lexsort((np.array([t.number for t in front]), values[on_front][:, 0] * objective.signs[0] * -1))
     return [front[i] for i in order], knee
+
+
+def design_key(params: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
+    """What makes two trials the same design: equal parameters, whatever their order."""
+    return tuple(sorted(params.items()))
 
 
 def _best(trials: list[Any], sense: str) -> Any | None:

@@ -6,18 +6,42 @@ maximised measure, or give ``senses``); rows are designs, columns objectives.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Iterable, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import NonFiniteError, OptionError, ShapeError
 
-__all__ = ["non_dominated", "knee_point", "to_minimisation", "hypervolume"]
+__all__ = ["non_dominated", "knee_point", "to_minimisation", "hypervolume", "first_of_each"]
 
 #: Rows compared at once by :func:`non_dominated`: bounds its memory to about
 #: ``_CHUNK * n * m`` booleans.
 _CHUNK = 512
+
+
+def first_of_each(keys: Iterable[Hashable]) -> NDArray[np.bool_]:
+    """True at the first occurrence of each key, False at its repeats.
+
+    A front lists each design once: a design evaluated twice (NSGA-II's crossover of equal
+    parents, a polish that ends where a trial already was, a seed enqueued again) gives two
+    trials with the same parameters, and both would be non-dominated.
+
+    Parameters
+    ----------
+    keys : iterable of hashable
+        One per trial, equal exactly for the same design (its parameters).
+
+    Returns
+    -------
+    (n,) bool ndarray
+    """
+    seen: set[Hashable] = set()
+    out = []
+    for key in keys:
+        out.append(key not in seen)
+        seen.add(key)
+    return np.array(out, dtype=bool)
 
 
 def to_minimisation(values: ArrayLike, senses: Sequence[str] | None = None) -> NDArray[np.float64]:

@@ -14,6 +14,7 @@ import json
 import math
 import tomllib
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -41,7 +42,7 @@ from ..model._matrices import assemble
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import AXES, Workspace, check_limits
-from ..optimization._pareto import knee_point, non_dominated
+from ..optimization._pareto import first_of_each, knee_point, non_dominated
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
 from ..problem._space import Design, DesignSpace
@@ -434,7 +435,7 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     objectives = tuple(summary.get("objectives") or [summary.get("objective") or settings.objective])
     measures = [measure(n) for n in objectives]
     senses = tuple(m.sense for m in measures)
-    trials = _read_trials(rows, objectives)
+    trials = _read_trials(rows, objectives, [p.name for p in space.parameters])
     best, front, knee = _best_and_front(trials, objectives, senses)
     designs = _design_reports(problem, space, trials, objectives, front, _roles(knee, best), max_poses)
     return ReportData(
@@ -492,6 +493,8 @@ class _Trials:
     feasible : (n,) bool ndarray
     values : (n, m) ndarray
         Each trial's objective values (NaN where not computed).
+    first : (n,) bool ndarray
+        False for a trial whose design (its parameters) an earlier trial already evaluated.
     rows : dict
         Trial number -> its row of ``trials.csv``.
     """
@@ -499,10 +502,11 @@ class _Trials:
     numbers: NDArray[np.int64]
     feasible: NDArray[np.bool_]
     values: NDArray[np.float64]
+    first: NDArray[np.bool_]
     rows: dict[int, dict[str, str]]
 
 
-def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...]) -> _Trials:
+def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...], names: Sequence[str]) -> _Trials:
     """The complete trials among the rows of ``trials.csv``, with their objective values.
 
     Returns
@@ -518,7 +522,8 @@ def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...]) -> _Tr
     else:  # one objective is recorded as "objective"
         values = np.array([[_number(r.get("objective"))] for r in complete], dtype=float)
     values = values.reshape(len(complete), len(objectives))
-    return _Trials(numbers, feasible, values, {int(r["number"]): r for r in complete})
+    first = first_of_each(tuple(r.get(n) for n in names) for r in complete)
+    return _Trials(numbers, feasible, values, first.reshape(len(complete)), {int(r["number"]): r for r in complete})
 
 
 def _best_and_front(
@@ -536,7 +541,7 @@ def _best_and_front(
         The knee of the front (several objectives).
     """
     numbers, values = trials.numbers, trials.values
-    ok = trials.feasible & np.all(np.isfinite(values), axis=1)
+    ok = trials.feasible & trials.first & np.all(np.isfinite(values), axis=1)
     best: dict[str, int] = {}
     if not ok.any():
         return best, (), None

@@ -117,3 +117,54 @@ def test_bad_input(args, error, match):
 def test_knee_of_an_empty_front():
     with pytest.raises(ShapeError, match="empty"):
         so.knee_point(np.zeros((0, 2)))
+
+
+def test_first_of_each_keeps_the_first_trial_of_a_design():
+    from stewart_opt.optimization._pareto import first_of_each
+
+    assert_array_equal(first_of_each([(1, 2), (3,), (1, 2), (3,), (4,)]), [True, True, False, False, True])
+    assert first_of_each([]).shape == (0,)
+
+
+@pytest.mark.slow
+@pytest.mark.optuna
+def test_a_design_evaluated_twice_is_one_entry_on_every_front(multi_problem_file, tmp_path, capsys):
+    """Trials with the same parameters (NSGA-II's children of equal parents, a polish ending at
+    a trial's design) are one design: summary.json, the CLI and the report list it once."""
+    import json
+
+    import optuna
+
+    from stewart_opt.cli import main
+    from stewart_opt.report import build_report
+
+    problem = so.load_problem(multi_problem_file)
+    first = so.optimize(problem, trials=12, results_dir=tmp_path)
+    storage = optuna.storages.JournalStorage(
+        optuna.storages.journal.JournalFileBackend(str(first.run_dir / "study.journal"))
+    )
+    (name,) = optuna.get_all_study_names(storage)
+    study = optuna.load_study(study_name=name, storage=storage)
+    on_front = [e["trial"] for e in json.loads((first.run_dir / "summary.json").read_text())["front"]]
+    for t in study.get_trials(deepcopy=False):
+        if t.number in on_front:  # each front design evaluated again, twice
+            for _ in range(2):
+                study.add_trial(
+                    optuna.trial.create_trial(
+                        params=t.params, distributions=t.distributions, values=t.values, user_attrs=t.user_attrs
+                    )
+                )
+    total = len(study.trials)
+    again = so.optimize(problem, trials=total, results_dir=tmp_path)  # resumes: nothing left to run
+    summary = json.loads((again.run_dir / "summary.json").read_text())
+    front = summary["front"]
+    assert [e["trial"] for e in front] == on_front  # the first trial of each design, nothing added
+    assert len({json.dumps(e["params"], sort_keys=True) for e in front}) == len(front)
+    assert len(again.front) == len(front)
+    report = build_report(again.run_dir)
+    assert sorted(report.front) == sorted(on_front)
+    assert main(["optimize", str(multi_problem_file), "--trials", str(total), "--results", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"{len(on_front)} designs on the Pareto front" in out
+    listed = [line.split(":")[0].split()[-1] for line in out.splitlines() if line.strip().startswith("trial ")]
+    assert sorted(int(n) for n in listed) == sorted(on_front)
