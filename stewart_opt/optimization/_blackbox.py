@@ -1052,6 +1052,11 @@ def _design_margin(problem: Problem, design: Design) -> tuple[float, float | Non
         worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=2)
         return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
     sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=2)
+    if not np.any(design.legs.damping > 0):
+        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own (joints' only)
+        own = Criterion(platform).worst_damping_scale(sized.pose)[1]
+        xi_star = float(np.mean(sized.damping_per_leg / design.legs.stiffness)) if xi is not None else None
+        return float(equivalent_margin(own)), xi_star, sized.pose
     xi_star = sized.scale_star * xi if xi is not None else None
     return float(equivalent_margin(sized.scale_star)), xi_star, sized.pose
 

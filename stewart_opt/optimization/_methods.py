@@ -40,7 +40,7 @@ from ..errors import OptionError, StewartOptError
 from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._measures import measure as catalogue_measure
-from ..problem._objective import DesignObjective, Outcome
+from ..problem._objective import DesignObjective, Outcome, check_damping
 from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search, check_run_inputs
 from ._storage import open_storage
 
@@ -134,7 +134,8 @@ def optimize(
         progress=progress,
         stop=stop,
     )
-    check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
+    space, settings = check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
+    check_damping(problem, space, settings)  # before the bounds, which divide by the legs' xi
     reason = bound_applies(problem)
     if reason is None and box_bound_applies(problem) is not None and not available("cvxpy"):
         reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
@@ -332,7 +333,6 @@ def _refine(
                 values, value = polished.x, float(outcome.objective)
         steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
         budget -= int(steps.details.get("steps", 0))
-
 
 
 def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str, float]) -> dict[str, float]:

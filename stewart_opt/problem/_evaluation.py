@@ -22,6 +22,10 @@ from ._file import AnalysisSettings
 
 __all__ = ["DesignEvaluation", "FREQUENCY_POSES"]
 
+#: The ratio ``delta/k`` (s) at which legs without damping are sized for ``min_xi`` beyond
+#: the paper (the answer does not depend on it: Duffin's factor scales as ``1/xi``).
+REFERENCE_XI = 1e-3
+
 #: The most poses of a set at which the frequency-domain measures are evaluated (each pose
 #: costs about 4 ms, against microseconds for the damping measures); spread over the set.
 FREQUENCY_POSES = 256
@@ -135,8 +139,20 @@ class DesignEvaluation:
 
     @property
     def min_xi(self) -> float:
-        """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s."""
-        return 2.0 / self.mu_min if self.proportional else self.damping_scale * self._xi()
+        """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s.
+
+        Beyond the paper it is Duffin's least factor on dampers ``delta_i = xi k_i`` times
+        their ``xi``, whatever that ``xi``: legs without damping are sized at a reference one
+        (as :func:`size_damping_scale` does), not read as ``inf * 0``.
+        """
+        if self.proportional:
+            return 2.0 / self.mu_min
+        xi = self._xi()
+        if xi > 0:
+            return self.damping_scale * xi
+        legs = Legs.proportional(self.legs.stiffness, REFERENCE_XI)
+        sized = Criterion(Platform(self.geometry, self.body, legs, self.struts, self.extensions))
+        return float(sized.worst_damping_scale(self.poses)[1]) * REFERENCE_XI
 
     @property
     def settling_rate(self) -> float:

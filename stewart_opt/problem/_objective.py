@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result
-from ..errors import OptionError, StewartOptError
+from ..errors import OptionError, ProblemFileError, StewartOptError
 from ..model._poses import Poses
 from ..model._workspace import Workspace
 from ._evaluation import DesignEvaluation
@@ -22,7 +22,7 @@ from ._file import OptimizeSettings, Problem
 from ._measures import Measure, measure
 from ._space import Design, DesignSpace, Parameter
 
-__all__ = ["Outcome", "DesignObjective", "PENALTY"]
+__all__ = ["Outcome", "DesignObjective", "PENALTY", "check_damping"]
 
 #: Added (in the study's bad direction) to the objective of an infeasible design, times
 #: one plus its total relative violation, so samplers without constraint support (CMA-ES)
@@ -101,6 +101,7 @@ class DesignObjective:
             keys.append("base_joint_angle")
         if limits.platform_joint_max_angle is not None:
             keys.append("platform_joint_angle")
+        check_damping(problem, space, settings)
         names = [settings.objective, *(bound.name for bound in settings.constraints)]
         if "min_xi" in names and space.xi is None and space.legs.xi is None:
             raise OptionError(
@@ -238,6 +239,44 @@ class DesignObjective:
             else:
                 out[p.name] = float(p.low + x * (p.high - p.low))
         return out
+
+
+#: The measures that read the damping the legs are given: with none, every layout scores the
+#: same (margin -4, settling rate 0). ``min_xi`` is the damping a layout needs and reads none.
+DAMPED_MEASURES = ("margin", "settling_rate")
+
+
+def check_damping(problem: Problem, space: DesignSpace, settings: OptimizeSettings) -> None:
+    """Refuse objectives and constraints that read the given damping when there is none.
+
+    Raises
+    ------
+    ProblemFileError
+        When ``margin`` or ``settling_rate`` is an objective or a constraint, ``xi`` is not
+        free and nothing damps the platform: no leg damping, joint friction or flexure damping.
+    """
+    used = [n for n in (*settings.names, *(b.name for b in settings.constraints)) if n in DAMPED_MEASURES]
+    if not used or space.xi is not None or np.any(space.legs.damping > 0):
+        return
+    ext = problem.extensions
+    if ext is not None and (ext.friction is not None or _flexure_damping(ext.joints)):
+        return  # the joints damp even without leg dampers: the measures still differ between layouts
+    name = used[0]
+    role = "objective" if name in settings.names else "constraint on"
+    flat = "margin = -4" if name == "margin" else "settling_rate = 0 1/s"
+    raise ProblemFileError(
+        f"[optimize] {role} {name} needs the legs' damping, but [legs] gives none (no xi or damping, or 0): "
+        f"every layout would score {flat}; give [legs] xi (s, delta/k) or damping (N s/m), a free xi = [low, high] "
+        "in [design], or optimise min_xi, the least xi a layout needs, which reads no damping"
+    )
+
+
+def _flexure_damping(joints: Any) -> bool:
+    """Flexure joints with any damping (they add to D whatever the legs' dampers)."""
+    if joints is None:
+        return False
+    names = ("base_bending_damping", "base_torsion_damping", "platform_bending_damping", "platform_torsion_damping")
+    return any(np.any(np.asarray(getattr(joints, n, 0.0)) > 0) for n in names)
 
 
 def _bound_keys(bounds: tuple[Any, ...]) -> list[str]:
