@@ -36,6 +36,11 @@ __all__ = [
 #: Worst samples refined by local search, by default.
 REFINE_STARTS = 4
 
+#: The most local searches one refinement runs: each costs up to ``max_evaluations`` model
+#: evaluations (a second or so under Duffin's criterion), and beyond a few dozen starts the
+#: worst pose no longer moves.
+MAX_REFINE_STARTS = 64
+
 #: The safety factors tabulated by :func:`size_damping`.
 DEFAULT_SAFETY_FACTORS = (1.0, 1.1, 1.25, 1.5, 2.0)
 
@@ -196,13 +201,20 @@ def _refine(
             return np.inf
         return f(pose)
 
-    if starts > len(values):
+    if starts > min(len(values), MAX_REFINE_STARTS):
+        cap = min(len(values), MAX_REFINE_STARTS)
+        why = (
+            f"more than the {len(values)} workspace samples within the limits"
+            if cap == len(values)
+            else f"more local searches than the {MAX_REFINE_STARTS} a refinement runs at most (each up to "
+            f"{max_evaluations} evaluations)"
+        )
         warnings.warn(
-            f"starts = {starts} is more than the {len(values)} workspace samples within the limits: "
-            f"refining from all {len(values)}",
+            f"starts = {starts} is {why}: refining from the {cap} worst samples",
             StewartOptWarning,
             stacklevel=3,
         )
+        starts = cap
     order = np.argsort(values)
     best_u, best_f = unit_kept[int(order[0])], float(values[order[0]])
     converged = 0
