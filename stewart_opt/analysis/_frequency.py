@@ -42,7 +42,11 @@ __all__ = [
     "FrequencyMeasures",
     "frequency_measures",
     "frequency_grid",
+    "check_band",
     "isolation_crossing",
+    "MIN_BAND_HZ",
+    "MAX_BAND_HZ",
+    "MAX_BAND_DECADES",
 ]
 
 #: Frequencies of the default grid (log-spaced over :func:`default_band`).
@@ -52,6 +56,13 @@ DEFAULT_FREQUENCIES = 400
 MAX_RESPONSE_POINTS = 2_000_000
 #: The most ``6 x 6`` complex systems solved at once (about 40 MB of workspace).
 CHUNK = 65536
+#: The frequencies (Hz) a band may hold: a day's period to a GHz, far beyond any platform's
+#: modes yet well inside floating point (``omega^2 N`` overflows near 1e150 Hz, and a
+#: subnormal frequency is no frequency at all).
+MIN_BAND_HZ = 1e-6
+MAX_BAND_HZ = 1e9
+#: The most decades a band may span (a grid of 400 over more shows no resonance).
+MAX_BAND_DECADES = 12
 
 
 def _omega(omega: ArrayLike, poses: int) -> NDArray[np.float64]:
@@ -65,6 +76,11 @@ def _omega(omega: ArrayLike, poses: int) -> NDArray[np.float64]:
         raise OptionError(f"omega of shape {w.shape}: give (F,) frequencies or (P, F) with P = {poses} poses")
     if not np.all(np.isfinite(w)) or np.any(w < 0):
         raise OptionError("omega: frequencies must be finite and >= 0 rad/s")
+    if np.any(w > 2 * np.pi * MAX_BAND_HZ):
+        raise OptionError(
+            f"omega up to {float(w.max()):.3g} rad/s: give frequencies up to {2 * np.pi * MAX_BAND_HZ:.3g} rad/s "
+            f"({MAX_BAND_HZ:.0e} Hz), where omega^2 N stays far from overflow"
+        )
     return w
 
 
@@ -288,8 +304,28 @@ def leg_plant(
 
 
 def largest_gain(H: ArrayLike) -> NDArray[np.float64]:
-    """The largest singular value of each matrix ``(..., m, n) -> (...)``."""
-    return np.linalg.svd(np.asarray(H), compute_uv=False)[..., 0]
+    """The largest singular value of each matrix ``(..., m, n) -> (...)``.
+
+    Raises
+    ------
+    SingularConfigurationError
+        When a response is not finite (it overflowed), rather than LAPACK's "SVD did not converge".
+    """
+    H = np.asarray(H)
+    if not np.all(np.isfinite(H)):
+        raise SingularConfigurationError(
+            "a frequency response is not finite (it overflowed): keep the frequencies within "
+            f"{MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz and the model's numbers physical",
+            pose_index=-1,
+        )
+    try:
+        return np.linalg.svd(H, compute_uv=False)[..., 0]
+    except np.linalg.LinAlgError:
+        raise SingularConfigurationError(
+            "the gain of a frequency response could not be computed (its singular values did not converge): "
+            "check the model's numbers, or leave that frequency out",
+            pose_index=-1,
+        ) from None
 
 
 def default_band(mu: ArrayLike) -> tuple[float, float]:
@@ -299,7 +335,9 @@ def default_band(mu: ArrayLike) -> tuple[float, float]:
     positive = mu[mu > 0]
     if positive.size == 0:
         raise SingularConfigurationError("every natural frequency is zero: no band to show", pose_index=-1)
-    return float(positive.min() / (2 * np.pi) / 10), float(positive.max() / (2 * np.pi) * 10)
+    lo, hi = float(positive.min() / (2 * np.pi) / 10), float(positive.max() / (2 * np.pi) * 10)
+    # within what check_band allows (it takes the band as given when the modes lie inside)
+    return max(lo, MIN_BAND_HZ, hi / 10.0**MAX_BAND_DECADES), min(hi, MAX_BAND_HZ)
 
 
 @dataclass(frozen=True, eq=False)
@@ -414,11 +452,34 @@ def _inputs(
     return p_local, ell
 
 
-def frequency_grid(band_hz: tuple[float, float], count: int = DEFAULT_FREQUENCIES) -> NDArray[np.float64]:
-    """``count`` log-spaced frequencies (Hz) over ``band_hz``, checked."""
+def check_band(
+    band_hz: tuple[float, float], name: str = "band", error: type[Exception] = OptionError
+) -> tuple[float, float]:
+    """A frequency band (Hz) as two floats, or ``error`` naming ``name``, the band and the fix.
+
+    The band must be finite and ascending, within :data:`MIN_BAND_HZ` to :data:`MAX_BAND_HZ`,
+    and span at most :data:`MAX_BAND_DECADES` decades.
+    """
     f0, f1 = (float(x) for x in band_hz)
+    given = f"{name} {f0:.6g} {f1:.6g} Hz"
     if not (np.isfinite(f0) and np.isfinite(f1)) or f0 <= 0 or f1 <= f0:
-        raise OptionError(f"band {f0!r}..{f1!r} Hz: give 0 < F0 < F1 (Hz), e.g. --band 0.5 500")
+        raise error(f"{given}: give 0 < F0 < F1 (Hz), e.g. 0.5 500")
+    if f0 < MIN_BAND_HZ or f1 > MAX_BAND_HZ:
+        raise error(
+            f"{given}: give frequencies from {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz (a decade either side of the "
+            "natural frequencies by default), e.g. 0.5 500"
+        )
+    if f1 > f0 * 10.0**MAX_BAND_DECADES:
+        raise error(
+            f"{given}: spans {np.log10(f1 / f0):.1f} decades; give a band of at most {MAX_BAND_DECADES} decades "
+            f"(within {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz), e.g. 0.5 500"
+        )
+    return f0, f1
+
+
+def frequency_grid(band_hz: tuple[float, float], count: int = DEFAULT_FREQUENCIES) -> NDArray[np.float64]:
+    """``count`` log-spaced frequencies (Hz) over ``band_hz``, checked (see :func:`check_band`)."""
+    f0, f1 = check_band(band_hz)
     if not 2 <= int(count) <= MAX_FREQUENCIES:
         raise OptionError(f"{count!r} frequencies: give 2 to {MAX_FREQUENCIES}")
     return np.geomspace(f0, f1, int(count))
@@ -481,6 +542,8 @@ def frequency_response(
             raise OptionError(
                 f"frequencies_hz: give 1 to {MAX_FREQUENCIES} ascending frequencies >= 0 Hz ({f.size} given)"
             )
+        if f[-1] > MAX_BAND_HZ:
+            raise OptionError(f"frequencies_hz up to {f[-1]:.3g} Hz: give frequencies up to {MAX_BAND_HZ:g} Hz")
     if len(poses) * f.size > MAX_RESPONSE_POINTS:
         raise OptionError(
             f"{len(poses)} poses x {f.size} frequencies: the full responses would hold {len(poses) * f.size:,} "
