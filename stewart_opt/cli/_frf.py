@@ -10,7 +10,7 @@ import numpy as np
 
 from .._results import jsonable
 from .._validate import MAX_FREQUENCIES
-from ..errors import OptionError
+from ..errors import OptionError, ProblemFileError
 from ..model._geometry import MAX_COORDINATE
 from ._text import emit
 
@@ -36,7 +36,13 @@ def _settings(problem: Any, args: argparse.Namespace) -> dict[str, Any]:
     point = np.asarray(args.point if args.point is not None else a.point, dtype=float)
     if not np.all(np.isfinite(point)) or np.abs(point).max() > MAX_COORDINATE:
         raise OptionError(f"--point {point.tolist()} m: give three finite coordinates in metres, platform frame")
+    from ..analysis._frequency import check_band
+
     band = tuple(args.band) if args.band is not None else a.band_hz
+    if args.band is not None:
+        band = check_band(band, "--band")
+    elif band is not None:  # the file's key: a ProblemFileError, which the CLI prefixes with the file
+        band = check_band(band, "[analysis] band_hz", ProblemFileError)
     count = args.frequencies if args.frequencies is not None else a.frequencies
     if not 2 <= count <= MAX_FREQUENCIES:
         raise OptionError(f"--frequencies {count}: give 2 to {MAX_FREQUENCIES}")
@@ -178,6 +184,10 @@ def _render_workspace(doc: dict[str, Any]) -> list[str]:
 def _cmd_frf(args: argparse.Namespace) -> int:
     from ..problem._file import load_problem
 
+    if args.full and not args.json:
+        raise OptionError("frf --full adds the complex responses to the JSON document: give it with --json")
+    if args.poses is not None and not args.workspace:
+        raise OptionError(f"frf --poses {args.poses} counts workspace poses: give it with --workspace, or leave it out")
     problem = load_problem(args.problem)
     s = _settings(problem, args)
     if args.full and s["count"] > FULL_FREQUENCIES:
@@ -191,9 +201,10 @@ def _cmd_frf(args: argparse.Namespace) -> int:
         **_pose_document(problem, s, args.full),
     }
     if args.workspace:
-        if args.poses < 1:
-            raise OptionError(f"--poses {args.poses}: give at least 1")
-        doc["workspace"] = _workspace_document(problem, s, args.poses)
+        poses = WORKSPACE_POSES if args.poses is None else args.poses
+        if poses < 1:
+            raise OptionError(f"--poses {poses}: give at least 1")
+        doc["workspace"] = _workspace_document(problem, s, poses)
     if args.json:
         emit(json.dumps(doc, indent=2))
         return 0
@@ -229,7 +240,6 @@ def add_frf(sub: Any) -> None:
     fr.add_argument(
         "--poses",
         type=int,
-        default=WORKSPACE_POSES,
         help=f"workspace poses to evaluate with --workspace (default {WORKSPACE_POSES})",
     )
     fr.add_argument("--json", action="store_true", help="print one JSON document instead of the report")

@@ -256,11 +256,30 @@ def _cmd_example(args: argparse.Namespace) -> int:
     from ..examples import example_path, example_problem
     from ._example import run_example
 
+    # Options the chosen mode cannot use are refused, not ignored (--print writes the file alone;
+    # --analysis-only runs no optimisation).
+    mode = "--print" if args.print else "--analysis-only" if args.analysis_only else None
+    unused = {
+        "--analysis-only": args.print and args.analysis_only,
+        "--json": args.print and args.json,
+        "--trials": mode is not None and args.trials is not None,
+        "--results": mode is not None and args.results is not None,
+        "--quiet": mode is not None and args.quiet,
+    }
+    given = [option for option, used in unused.items() if used]
+    if given:
+        what = "writes the problem file alone" if args.print else "runs the analysis alone, with no optimisation"
+        raise OptionError(
+            f"example {mode} {what}: {', '.join(given)} cannot apply; leave {'it' if len(given) == 1 else 'them'} "
+            f"out (or drop {mode} to run the whole job)"
+        )
     if args.print:
         emit(Path(example_path()).read_text(encoding="utf-8"), end="")
         return 0
     if args.analysis_only:
         return _analyze(example_problem(), args, workspace=True)
+    args.trials = EXAMPLE_TRIALS if args.trials is None else args.trials
+    args.results = "results" if args.results is None else args.results
     return run_example(args)
 
 
@@ -722,6 +741,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
     from ..report import build_report, render_report
 
     run = args.run
+    if args.pdf and args.json:
+        raise OptionError(
+            "report --pdf writes report.pdf, and --json prints the report's data and writes nothing: give one of them"
+        )
     if (args.storage is None) != (args.study is None):
         raise OptionError("report --storage URL and --study NAME go together: give both, or a run folder")
     if args.storage is not None:
@@ -731,10 +754,15 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
         study = load_run(storage=args.storage, study=args.study)
         # A run folder of the study (as a worker leaving it writes one), then its report.
-        run = Path(args.results) / study.problem.name / _folder_name(study.name)
+        run = Path(args.results or "results") / study.problem.name / _folder_name(study.name)
         study.export(run)
     elif run is None:
         raise OptionError("report needs a run folder (results/<problem>/<run-id>) or --storage URL --study NAME")
+    elif args.results is not None:
+        raise OptionError(
+            f"report --results {args.results} says where a study's run folder goes: give it with --storage and "
+            "--study, not with a run folder (the report is written into the folder)"
+        )
     data = build_report(run, max_poses=args.poses)
     if args.json:
         emit(json.dumps(data.cli_dict(), indent=2))
@@ -924,7 +952,7 @@ def _add_report(sub: Any) -> None:
     rp.add_argument("run", nargs="?", help="run folder, results/<problem>/<run-id> (see stewart-opt runs)")
     rp.add_argument("--storage", help="instead of a folder: the study's storage URL (PostgreSQL, SQLite, journal)")
     rp.add_argument("--study", help="with --storage: the study's name (see stewart-opt runs --storage URL)")
-    rp.add_argument("--results", default="results", help="with --storage: where its run folder goes (default results/)")
+    rp.add_argument("--results", help="with --storage: where its run folder goes (default results/)")
     rp.add_argument(
         "--poses",
         type=int,
@@ -944,10 +972,9 @@ def _add_example(sub: Any) -> None:
         "report",
     )
     ex.add_argument("--analysis-only", action="store_true", help="only the analysis at home and over the workspace")
-    ex.add_argument(
-        "--trials", type=int, default=EXAMPLE_TRIALS, help=f"trials of the optimisation (default {EXAMPLE_TRIALS})"
-    )
-    ex.add_argument("--results", default="results", help="folder of runs (default results/)")
+    # No defaults here: None tells an option left out from one given with --print or --analysis-only.
+    ex.add_argument("--trials", type=int, help=f"trials of the optimisation (default {EXAMPLE_TRIALS})")
+    ex.add_argument("--results", help="folder of runs (default results/)")
     ex.add_argument("--quiet", action="store_true", help="no progress bar")
     ex.add_argument("--json", action="store_true", help="print one JSON document (the four parts) instead")
     ex.add_argument("--print", action="store_true", help="print the example's problem file, to copy and edit")
