@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import numpy as np
@@ -12,6 +13,7 @@ from .errors import NonFiniteError, ShapeError
 #: The most frequencies of one frequency response (problem file or API): beyond, a grid
 #: crawls and no plot shows more.
 MAX_FREQUENCIES = 100_000
+
 
 def _fmt(value: Any) -> str:
     text = np.array2string(np.asarray(value), precision=6, threshold=20, separator=", ")
@@ -106,3 +108,41 @@ def require(name: str, value: Any, kind: type | tuple[type, ...], how: str) -> N
         text = repr(value)
         text = text if len(text) <= 60 else text[:57] + "..."
         raise OptionError(f"{name} = {text} ({type(value).__name__}): give {how}")
+
+
+def plain(value: Any) -> str:
+    """``value`` as a message quotes it: ``repr``, but with numpy scalars and small arrays as the
+    plain numbers they hold (numpy 2 writes ``np.float64(0.5)``), inside lists and tuples too."""
+    if isinstance(value, np.ndarray) and value.size > 20:
+        return _fmt(value)
+    return repr(_plain(value))
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, np.generic | np.ndarray):
+        return value.tolist()
+    if isinstance(value, list | tuple):
+        return type(value)(_plain(v) for v in value)
+    return value
+
+
+#: Every number of a problem file or table is 0 or has a magnitude in this range: beyond it a
+#: value is a slip of units or an exponent (no hexapod quantity in SI units comes near), and
+#: products of such numbers overflow or vanish in the matrices.
+MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e20
+
+# C0 controls but tab and newline, DEL and C1, the invisible format characters that reorder or
+# hide text (zero-width, bidirectional embeddings, overrides and isolates), and the two
+# noncharacters U+FFFE and U+FFFF, which XML may not hold either.
+_HIDDEN = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200b-\u200f\u2028-\u202e\u2060-\u2069\ufeff\ufffe\uffff]")
+
+
+def _escape(match: re.Match[str]) -> str:
+    code = ord(match.group())
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
+
+
+def printable(text: str) -> str:
+    """``text`` with every control and invisible format character written as a visible escape
+    (``\\x1b``, ``\\u202e``): safe on a terminal, and in XML text and attributes."""
+    return _HIDDEN.sub(_escape, text)

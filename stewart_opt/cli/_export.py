@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import OptionError, WriteError
+from ..errors import OptionError, PoseError, WriteError
 from ._text import emit
 
 __all__ = ["add_export"]
@@ -17,6 +17,7 @@ FORMATS = ("mjcf",)
 
 
 def _pose(problem: Any, values: list[float] | None) -> Any:
+    from ..model._geometry import below_base
     from ..model._poses import Poses
     from ..model._workspace import check_limits
 
@@ -27,6 +28,9 @@ def _pose(problem: Any, values: list[float] | None) -> Any:
         if not np.all(np.isfinite(v)) or np.abs(v[:3]).max() > 1e5 or np.abs(v[3:]).max() > 360:
             raise OptionError(f"--pose {v.tolist()}: give X Y Z (m, world frame) and ROLL PITCH YAW (deg), finite")
         pose = Poses.from_rpy(v[:3], np.deg2rad(v[3:]))
+        through = below_base(problem.geometry, pose)
+        if through is not None:
+            raise PoseError(f"--pose {v.tolist()}: {through[1]}: {through[2]}")
     feasible = check_limits(problem.geometry, pose, problem.limits)
     if not feasible.ok[0]:
         broken = ", ".join(k for k, n in feasible.counts.items() if n)
@@ -52,11 +56,11 @@ def _cmd_export(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise OptionError(f"--output {out}: the folder {out.parent} does not exist: create it or give another path")
     try:
-        _write(out, text)
+        _write(out, text, resumes=False, hint=" or give another --output")  # a model: nothing to resume
     except WriteError:
         raise
     except OSError as exc:
-        raise write_error(out, exc) from None
+        raise write_error(out, exc, resumes=False, hint=" or give another --output") from None
     emit(f"{problem.name}: MJCF model written to {out} (load it with mujoco.MjModel.from_xml_path)")
     return 0
 

@@ -19,6 +19,7 @@ __all__ = [
     "leg_vectors",
     "leg_lengths",
     "leg_lines",
+    "below_base",
 ]
 
 #: Joints closer than this fraction of the layout size count as coincident.
@@ -223,6 +224,51 @@ def zero_length_message(leg: int, pose_index: int, position: NDArray[np.float64]
         f"leg {leg} has zero length at pose {pose_index} (position {np.asarray(position).tolist()} m): its base "
         "and platform joints coincide; move the pose or the joints"
     )
+
+
+def below_base(geometry: Geometry, poses: Poses) -> tuple[int, str, str] | None:
+    """The first pose that has a platform joint through the base, with why and the fix, or None.
+
+    At home every platform joint lies on one side of the base joints (above them, or below
+    for a hanging hexapod); a pose that puts a platform joint beyond the base joint nearest
+    that side (below the lowest base joint, for a standing hexapod) has legs that pass
+    through the base. Layouts whose platform joints do not lie on one side at home are not
+    judged.
+
+    Returns
+    -------
+    (pose_index, reason, fix) or None
+        ``reason`` names the joint, its height and the base's; ``fix`` says where a pose
+        should be.
+    """
+    base_z = geometry.base_points[:, 2]
+    home_z = platform_joints(geometry, geometry.home)[0, :, 2]
+    tol = COINCIDENT_RTOL * max(geometry.scale, 1e-300)
+    if np.all(home_z > base_z.min() + tol):
+        side, level, words = 1.0, float(base_z.min()), ("below", "lowest", "above")
+    elif np.all(home_z < base_z.max() - tol):
+        side, level, words = -1.0, float(base_z.max()), ("above", "highest", "below")
+    else:
+        return None
+    for start in range(0, len(poses), _BLOCK):  # in blocks: (P, 6, 3) at once for millions of poses is gigabytes
+        z = platform_joints(geometry, poses[start : start + _BLOCK])[..., 2]
+        bad = side * (z - level) < -tol
+        if bad.any():
+            p, j = (int(v) for v in np.argwhere(bad)[0])
+            reason = (
+                f"platform joint {j} is at z = {float(z[p, j]):.4g} m, {words[0]} the base joints (z = {level:.4g} m "
+                f"at the {words[1]}): its legs would pass through the base"
+            )
+            fix = (
+                f"give a pose with the platform {words[2]} the base (at home its origin is at z = "
+                f"{float(geometry.home.position[0, 2]):.4g} m; positions are in m, world frame)"
+            )
+            return start + p, reason, fix
+    return None
+
+
+#: Poses checked at once by :func:`below_base`.
+_BLOCK = 65_536
 
 
 def leg_lines(geometry: Geometry, poses: Poses) -> NDArray[np.float64]:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import MAX_FREQUENCIES
+from .._validate import MAX_FREQUENCIES, MAX_MAGNITUDE, MIN_MAGNITUDE
 from ..errors import OptionError, ProblemFileError, StewartOptError
 from ..model._actuators import (
     Actuator,
@@ -30,7 +30,7 @@ from ..model._actuators import (
     orifice_damping,
     turbulent_flow_pressure_coefficient,
 )
-from ..model._geometry import MAX_COORDINATE, Geometry, cubic, leg_lengths, semi_regular
+from ..model._geometry import MAX_COORDINATE, Geometry, below_base, cubic, leg_lengths, semi_regular
 from ..model._matrices import (
     FLEXURE_UNITS,
     MASS_RANGE,
@@ -52,7 +52,7 @@ from ..model._tolerances import MAX_BUILDS, Tolerances
 from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits, interpolate_trajectory
 from ._csv import read_joints_csv, read_trajectory_csv
 from ._measures import Bound, measure
-from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region
+from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region, semi_regular_range_problem
 
 __all__ = [
     "Problem",
@@ -399,10 +399,6 @@ MAX_LISTED_POSES = 100_000
 #: The most workspace poses each trial of an optimisation evaluates: the best design's
 #: decisive pose is refined over the whole workspace anyway, so more only slows every trial.
 MAX_OPTIMIZE_SAMPLES = 1_000_000
-#: Every number of a problem file is 0 or has a magnitude in this range: beyond it a value
-#: is a slip of units or an exponent (no hexapod quantity in SI units comes near), and
-#: products of such numbers overflow or vanish in the matrices.
-MIN_MAGNITUDE, MAX_MAGNITUDE = 1e-30, 1e20
 #: Keys whose readers check their own, tighter range (with a message that says more).
 _OWN_LIMITS = {"stiffness", "damping", "xi", "base_points", "platform_points"}
 
@@ -926,7 +922,17 @@ def _pose(s: _Section, geometry: Geometry) -> Poses:
     s.check_keys(_POSE)
     position = s.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
     R = _orientation(s, "rpy_deg", "rotation_matrix", default=geometry.home.rotation[0])
-    return s.build(None, lambda: Poses(position, R))  # type: ignore[no-any-return]
+    pose: Poses = s.build(None, lambda: Poses(position, R))
+    _check_above_base(s, "position", geometry, pose)
+    return pose
+
+
+def _check_above_base(s: _Section, key: str, geometry: Geometry, pose: Poses) -> None:
+    """Refuse a pose given in the file whose platform has passed through the base."""
+    through = below_base(geometry, pose)
+    if through is not None:
+        shown = s.data.get(key, pose.position[0].tolist())
+        raise s.error(key, f"= {_toml(shown)}: {through[1]}: {through[2]}")
 
 
 def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
@@ -954,6 +960,7 @@ def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
             q = t.array("quaternion", (4,), "(w, x, y, z)")
             position = t.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
             pose: Poses = t.build("quaternion", functools.partial(Poses.from_quaternion, position, q))
+            _check_above_base(t, "position", geometry, pose)
         else:
             rest = _Section({k: v for k, v in item.items() if k != "time"}, t.name, s.source)
             pose = _pose(rest, geometry)
@@ -1006,16 +1013,45 @@ def _workspace(s: _Section, geometry: Geometry) -> Workspace:
     samples = s.integer("samples", 1024, minimum=1, maximum=MAX_SAMPLES)
     seed = s.integer("seed", 0, minimum=0)
     corners = s.boolean("corners", False)
-    return s.build(  # type: ignore[no-any-return]
+    workspace: Workspace = s.build(
         "samples",
         lambda: Workspace(bounds, sampler, samples, seed, corners=corners),  # type: ignore[arg-type]
     )
+    _check_box_above_base(s, geometry, workspace)
+    return workspace
 
 
-def _bounds(s: _Section, key: str, unit: str) -> tuple[float, float]:
+def _check_box_above_base(s: _Section, geometry: Geometry, workspace: Workspace) -> None:
+    """Refuse a box of poses that reaches through the base at one of its corners."""
+    free = workspace.free_axes
+    if free.size == 0:
+        return
+    unit = ((np.arange(2**free.size)[:, None] >> np.arange(free.size)) & 1).astype(float)
+    offsets = workspace.coordinates(unit)
+    through = below_base(geometry, workspace.poses_at(geometry.home, offsets))
+    if through is None:
+        return
+    corner = offsets[through[0]]
+    shown = ", ".join(
+        f"{key} = {np.rad2deg(v) if key.endswith('_deg') else v:.4g}" for key, v in zip(_RANGES, corner, strict=True)
+    )
+    key = "z" if s.has("z") else None
+    raise s.error(
+        key,
+        f"the workspace box reaches through the base at its corner ({shown}): "
+        f"{through[1]}: narrow the ranges (offsets from the home pose, m and degrees)",
+    )
+
+
+def _bounds(s: _Section, key: str, unit: str, *, positive: bool = False) -> tuple[float, float]:
+    """``[low, high]`` with low < high; with ``positive``, low > 0 (a range searched on a log scale)."""
     r = s.array(key, (2,), f"{unit} ([low, high])")
     if r[0] >= r[1]:
         raise s.error(key, f"= {r.tolist()} needs low < high: did you swap the lower and upper bounds?")
+    if positive and r[0] <= 0:
+        raise s.error(
+            key, f"= {r.tolist()} {unit}: both bounds must be positive (the range is searched on a log scale)"
+        )
     return float(r[0]), float(r[1])
 
 
@@ -1072,13 +1108,17 @@ def _design(s: _Section, geometry: Geometry, legs: Legs, geometry_section: _Sect
         for name in SEMI_REGULAR_PARAMETERS:
             start_values[name] = float(geometry_section.data[name])
             if s.has(name):
-                bounds[name] = _bounds(s, name, "degrees" if name.endswith("_deg") else "m")
+                unit = "degrees" if name.endswith("_deg") else "m"
+                bounds[name] = _bounds(s, name, unit)
+                why = semi_regular_range_problem(name, *bounds[name])
+                if why is not None:
+                    raise s.error(name, f"= {_toml(s.data[name])} {unit}: {why}")
     else:
         for name in SEMI_REGULAR_PARAMETERS:
             if s.has(name):
                 raise s.error(name, "belongs to family semi_regular; a layout design moves joints ([design.base])")
-    xi = _bounds(s, "xi", "s") if s.has("xi") else None
-    stiffness = _bounds(s, "stiffness", "N/m") if s.has("stiffness") else None
+    xi = _bounds(s, "xi", "s", positive=True) if s.has("xi") else None
+    stiffness = _bounds(s, "stiffness", "N/m", positive=True) if s.has("stiffness") else None
     if stiffness is not None and stiffness[1] >= MAX_LEG_STIFFNESS:
         raise s.error(
             "stiffness",
@@ -1231,7 +1271,7 @@ def _resolve_tables(data: dict[str, Any], source: str, path: Path | None) -> tup
         name = g.pop("joints_csv")
         where = f"{source}: [geometry] joints_csv"
         if not isinstance(name, str) or not name:
-            raise ProblemFileError(f"{where} = {name!r}: give the CSV file's name, e.g. \"joints.csv\"")
+            raise ProblemFileError(f'{where} = {name!r}: give the CSV file\'s name, e.g. "joints.csv"')
         clash = [k for k in ("base_points", "platform_points", "family") if k in g]
         if clash:
             raise ProblemFileError(f"{where} and {', '.join(clash)} are both given: give the joints one way")

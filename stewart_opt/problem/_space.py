@@ -18,10 +18,49 @@ from ..model._geometry import Geometry, leg_vectors, semi_regular
 from ..model._matrices import Legs
 from ..model._poses import rpy_to_matrix
 
-__all__ = ["Parameter", "Region", "DesignSpace", "Design", "SEMI_REGULAR_PARAMETERS", "REGIONS"]
+__all__ = [
+    "Parameter",
+    "Region",
+    "DesignSpace",
+    "Design",
+    "SEMI_REGULAR_PARAMETERS",
+    "REGIONS",
+    "MAX_PAIR_ANGLE_DEG",
+    "semi_regular_range_problem",
+]
 
 SEMI_REGULAR_PARAMETERS = ("base_radius", "platform_radius", "base_pair_angle_deg", "platform_pair_angle_deg", "height")
 REGIONS = ("fixed", "circle", "annulus", "box")
+#: The largest angle between the two joints of a pair, degrees: the three pairs are 120
+#: degrees apart, so a wider pair would overlap its neighbours.
+MAX_PAIR_ANGLE_DEG = 120.0
+_LENGTH_WORDS = {
+    "base_radius": "the base joint circle's radius",
+    "platform_radius": "the platform joint circle's radius",
+    "height": "the height of the platform joints over the base joints",
+}
+
+
+def semi_regular_range_problem(name: str, low: float, high: float) -> str | None:
+    """What is wrong with ``[low, high]`` as the range of semi-regular parameter ``name``, or None.
+
+    Lengths must stay positive over the whole range, and pair angles within
+    ``[0, MAX_PAIR_ANGLE_DEG)`` degrees: an optimiser would otherwise spend its trials on
+    layouts that cannot be built.
+    """
+    if name.endswith("_deg"):
+        if low < 0 or high >= MAX_PAIR_ANGLE_DEG:
+            return (
+                f"the angle between the two joints of a pair must lie in [0, {MAX_PAIR_ANGLE_DEG:g}) degrees (the "
+                "three pairs are 120 degrees apart; 0 makes one shared joint): give a range within it, e.g. [5, 60]"
+            )
+        return None
+    if low <= 0:
+        return (
+            f"{_LENGTH_WORDS.get(name, name)} must be positive over the whole range: give a lower bound above 0 m "
+            "(lengths are in m)"
+        )
+    return None
 
 
 @dataclass(frozen=True)
@@ -155,6 +194,10 @@ class DesignSpace:
             missing = set(SEMI_REGULAR_PARAMETERS) - set(self.start_values)
             if missing:
                 raise OptionError(f"semi_regular design needs start values for {', '.join(sorted(missing))}")
+            for name, (low, high) in self.semi_regular_bounds.items():
+                why = semi_regular_range_problem(name, low, high)
+                if why is not None:
+                    raise OptionError(f"design parameter {name} = [{low:g}, {high:g}]: {why}")
         if not self.parameters:
             raise OptionError("the design space has no free parameter: give bounds for at least one")
         if self.max_leg_inclination is not None and not 0 < self.max_leg_inclination <= np.pi / 2:
