@@ -10,6 +10,7 @@ figures again as PNG files beside it. Nothing is computed while rendering.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import tomllib
@@ -22,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._imports import optional
 from .._results import Result, jsonable
 from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses, slowest_decay_rate
 from ..analysis._criteria import equivalent_margin, frequencies_over
@@ -36,13 +38,15 @@ from ..analysis._modal import (
     slowest_decay,
 )
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
-from ..errors import OptionError, RunFolderError
+from ..errors import OptionError, RunFolderError, StewartOptError, StewartOptWarning
 from ..model._geometry import leg_lengths
 from ..model._matrices import assemble
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import AXES, Workspace, check_limits
+from ..optimization._blackbox import _csv_rows, problem_digest
 from ..optimization._pareto import first_of_each, knee_point, non_dominated
+from ..optimization._storage import open_storage
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
 from ..problem._space import Design, DesignSpace
@@ -273,6 +277,9 @@ class ReportData(Result):
         ``problem_text``, ``sampler``, ``seed``, ``versions``, ``evaluations``,
         ``feasible_evaluations``, ``trials_requested``, ``wall_time_total_s``,
         ``study``.
+    checks : tuple of str
+        Where the run folder's files disagree with its study (``study.journal``, the
+        record), one sentence each, saying what the report read instead; empty when they agree.
     """
 
     run_dir: str
@@ -296,6 +303,7 @@ class ReportData(Result):
     outer_front: tuple[dict[str, Any], ...] = ()
     hypervolume: dict[str, Any] | None = None
     front_ends: tuple[dict[str, Any], ...] = ()
+    checks: tuple[str, ...] = ()
 
     @property
     def multi(self) -> bool:
@@ -334,6 +342,7 @@ class ReportData(Result):
             "bound": self.bound,
             "gap": self.gap,
             "provenance": self.provenance,
+            "checks": list(self.checks),
         }
 
 
@@ -355,13 +364,17 @@ def _figures_dict(f: DesignFigures) -> dict[str, Any]:
     out["participation"] = None if f.participation is None else jsonable(f.participation)
     r = f.bode
     # the gains that are drawn, not the complex matrices (the frf command's --json --full has those)
-    out["bode"] = None if r is None else {
-        "frequencies_hz": _jsonable(r.frequencies_hz),
-        "point": _jsonable(r.point),
-        "length_scale": r.length_scale,
-        "transmissibility_gain": _jsonable(r.transmissibility_gain),
-        "compliance_gain": _jsonable(r.compliance_gain),
-    }
+    out["bode"] = (
+        None
+        if r is None
+        else {
+            "frequencies_hz": _jsonable(r.frequencies_hz),
+            "point": _jsonable(r.point),
+            "length_scale": r.length_scale,
+            "transmissibility_gain": _jsonable(r.transmissibility_gain),
+            "compliance_gain": _jsonable(r.compliance_gain),
+        }
+    )
     out["bode_measures"] = None if f.bode_measures is None else jsonable(f.bode_measures)
     return out
 
@@ -369,7 +382,23 @@ def _figures_dict(f: DesignFigures) -> dict[str, Any]:
 # --- reading a run ----------------------------------------------------------------------
 
 
-def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Problem]:
+#: What reading a run folder's files can raise, besides the package's own errors.
+_UNREADABLE = (OSError, UnicodeDecodeError, ValueError, tomllib.TOMLDecodeError, RecursionError, csv.Error)
+
+
+def _why(exc: BaseException) -> str:
+    return "nested too deeply" if isinstance(exc, RecursionError) else " ".join(str(exc).split())
+
+
+def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Problem, tuple[str, ...]]:
+    """The run's summary, trial rows and problem, and where its files disagree with its study.
+
+    The study (``study.journal``, what the optimiser recorded) is the record: a
+    ``problem.toml`` that differs from the problem stored with the study, or a ``trials.csv``
+    that differs from its trials, is replaced by the study's, with a sentence in the
+    returned checks. Without a readable study the files are read as they are, and a
+    ``trials.csv`` whose complete trials ``summary.json`` does not count is refused.
+    """
     if not run_dir.is_dir():
         raise RunFolderError(f"{run_dir}: no such folder: give a run folder, results/<problem>/<run-id>")
     missing = [n for n in ("summary.json", "trials.csv", "problem.toml") if not (run_dir / n).is_file()]
@@ -380,17 +409,138 @@ def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Prob
         )
     try:
         summary = json.loads((run_dir / "summary.json").read_text(encoding="utf-8"))
-        with open(run_dir / "trials.csv", newline="", encoding="utf-8") as fh:
-            rows = list(csv.DictReader(fh))
-        text = (run_dir / "problem.toml").read_text(encoding="utf-8")
-        problem = parse_problem(tomllib.loads(text), str(run_dir / "problem.toml"), text, run_dir / "problem.toml")
-    except (OSError, UnicodeDecodeError, ValueError, tomllib.TOMLDecodeError, RecursionError) as exc:
-        why = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
-        raise RunFolderError(f"{run_dir}: a file of the run cannot be read ({why}): run the optimiser again") from None
+    except _UNREADABLE as exc:
+        raise RunFolderError(f"{run_dir}: summary.json cannot be read ({_why(exc)}): run the optimiser again") from None
     status = summary.get("status") if isinstance(summary, dict) else None
     if not isinstance(status, int) or isinstance(status, bool):
         raise RunFolderError(f"{run_dir}/summary.json: not a stewart-opt summary: run the optimiser again")
-    return summary, rows, problem
+    rows: list[dict[str, str]] | None = None
+    problem: Problem | None = None
+    unread: dict[str, str] = {}
+    try:
+        with open(run_dir / "trials.csv", newline="", encoding="utf-8") as fh:
+            rows = list(csv.DictReader(fh))
+    except _UNREADABLE as exc:
+        unread["trials.csv"] = _why(exc)
+    path = run_dir / "problem.toml"
+    try:
+        text = path.read_text(encoding="utf-8")
+        problem = parse_problem(tomllib.loads(text), str(path), text, path)
+    except (*_UNREADABLE, StewartOptError) as exc:
+        unread["problem.toml"] = _why(exc)
+    study, why_not = _own_study(run_dir)
+    checks: list[str] = []
+    if study is None:
+        if unread:
+            name, why = next(iter(unread.items()))
+            raise RunFolderError(
+                f"{run_dir}: {name} cannot be read ({why}), and {why_not} to read the run from: run the optimiser again"
+            )
+        assert rows is not None and problem is not None
+        if why_not.startswith("study.journal"):  # there is one, but it says nothing: the files are unchecked
+            checks.append(f"{why_not}: the report reads trials.csv and problem.toml unchecked")
+        _check_count(run_dir, summary, rows)
+        return summary, rows, problem, tuple(checks)
+    problem, checks = _trusted_problem(problem, unread.get("problem.toml"), study)
+    rows, more = _trusted_rows(rows, unread.get("trials.csv"), study, problem)
+    checks += more
+    complete = sum(1 for t in study.trials if t.state.name == "COMPLETE")
+    counted = summary.get("evaluations")
+    if isinstance(counted, int) and not isinstance(counted, bool) and counted != complete:
+        checks.append(
+            f"summary.json counts {counted} evaluations, the study {complete} complete trials: the report reads the "
+            "study's trials (its run summary, bound and gap are summary.json's)"
+        )
+    return summary, rows, problem, tuple(checks)
+
+
+@dataclass(frozen=True, eq=False)
+class _Study:
+    """What the run's own study recorded: its problem (text and hash) and its trials."""
+
+    text: str
+    digest: str | None
+    trials: list[Any]
+
+
+def _own_study(run_dir: Path) -> tuple[_Study | None, str]:
+    """The study of the run folder's own ``study.journal`` (read only), or None and why not."""
+    journal = run_dir / "study.journal"
+    if not journal.is_file():
+        return None, "there is no study.journal"
+    try:
+        optuna = optional("optuna")
+        backend = open_storage(str(journal), heartbeat_interval=None, existing=True)
+        names = [s.study_name for s in backend.get_all_studies()]
+        if len(names) != 1:
+            return None, f"study.journal holds {len(names)} studies, not the run's one"
+        study = optuna.load_study(study_name=names[0], storage=backend)
+        attrs = dict(study.user_attrs)
+        trials = sorted(study.get_trials(deepcopy=False), key=lambda t: t.number)
+    except ImportError:
+        raise
+    except Exception as exc:  # a damaged journal: Optuna's replay raises what the bytes make it raise
+        return None, f"study.journal cannot be read ({type(exc).__name__}: {_why(exc)})"
+    if not isinstance(attrs.get("problem_text"), str):
+        return None, "study.journal holds no stewart-opt problem"
+    digest = attrs.get("problem_sha256")
+    return _Study(attrs["problem_text"], digest if isinstance(digest, str) else None, trials), ""
+
+
+def _trusted_problem(problem: Problem | None, unread: str | None, study: _Study) -> tuple[Problem, list[str]]:
+    """The study's problem where ``problem.toml`` cannot be read or differs from it; the file's otherwise."""
+    if problem is not None and problem_digest(problem) == study.digest:
+        return problem, []
+    try:
+        stored = parse_problem(tomllib.loads(study.text), "the study's problem", study.text, None)
+    except (*_UNREADABLE, StewartOptError) as exc:
+        raise RunFolderError(
+            f"the problem stored with the study cannot be read ({_why(exc)}): run the optimiser again"
+        ) from None
+    if problem is None:
+        return stored, [f"problem.toml cannot be read ({unread}): the report uses the problem stored with the study"]
+    return stored, [
+        f"problem.toml differs from the problem the study was run on (sha256 {problem_digest(problem)[:12]} against "
+        f"the study's {str(study.digest)[:12]}): it was edited after the run; the report uses the study's problem"
+    ]
+
+
+def _trusted_rows(
+    rows: list[dict[str, str]] | None, unread: str | None, study: _Study, problem: Problem
+) -> tuple[list[dict[str, str]], list[str]]:
+    """The study's trials as ``trials.csv`` rows, and a sentence where the file says otherwise."""
+    space, settings = problem.require_design()
+    header, values = _csv_rows(study.trials, space.parameters, settings.names)
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    writer.writerows(values)
+    recorded = list(csv.DictReader(io.StringIO(buffer.getvalue(), newline="")))
+    if rows is None:
+        return recorded, [f"trials.csv cannot be read ({unread}): the report reads the study's trials"]
+    if rows == recorded:
+        return rows, []
+    by_number = {r.get("number"): r for r in rows}
+    complete = sum(1 for r in rows if r.get("state") == "COMPLETE")
+    study_complete = sum(1 for r in recorded if r["state"] == "COMPLETE")
+    if complete != study_complete or len(rows) != len(recorded):
+        what = f"it has {len(rows)} rows ({complete} complete trials), the study {len(recorded)}"
+        what += f" ({study_complete} complete)"
+    else:
+        first = next(r["number"] for r in recorded if by_number.get(r["number"]) != r)
+        what = f"trial {first} differs from the study's"
+    return recorded, [f"trials.csv disagrees with the study ({what}): the report reads the study's trials"]
+
+
+def _check_count(run_dir: Path, summary: dict[str, Any], rows: list[dict[str, str]]) -> None:
+    """Without a study: refuse a ``trials.csv`` whose complete trials ``summary.json`` does not count."""
+    counted = summary.get("evaluations")
+    complete = sum(1 for r in rows if r.get("state") == "COMPLETE")
+    if isinstance(counted, int) and not isinstance(counted, bool) and counted != complete:
+        raise RunFolderError(
+            f"{run_dir}: trials.csv holds {complete} complete trials but summary.json counts {counted}, and there is "
+            "no study.journal to read them from: run the optimiser again (it resumes the run and rewrites both)"
+        )
 
 
 def _number(text: str | None) -> float:
@@ -430,12 +580,27 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or not 1 <= max_poses <= 100_000:
         raise OptionError(f"max_poses = {max_poses!r}: give a whole number of poses from 1 to 100000")
     run_dir = Path(run_dir)
-    summary, rows, problem = _read_run(run_dir)
+    summary, rows, problem, checks = _read_run(run_dir)
     space, settings = problem.require_design()
-    objectives = tuple(summary.get("objectives") or [summary.get("objective") or settings.objective])
+    objectives = tuple(settings.names)  # the problem's (the study's): summary.json repeats them
+    stated = summary.get("objectives")
+    if stated is not None and stated != list(objectives):
+        named = f"summary.json names the objectives {stated!r}, the problem {list(objectives)}"
+        checks += (f"{named}: the report uses the problem's",)
+    for note in checks:
+        warnings.warn(f"{run_dir}: {note}", StewartOptWarning, stacklevel=2)
     measures = [measure(n) for n in objectives]
     senses = tuple(m.sense for m in measures)
-    trials = _read_trials(rows, objectives, [p.name for p in space.parameters])
+    names = [p.name for p in space.parameters]
+    try:
+        trials = _read_trials(rows, objectives, names)
+        for row in trials.rows.values():
+            [float(row[n]) for n in names]  # every complete trial has its design
+    except (KeyError, ValueError, TypeError) as exc:
+        raise RunFolderError(
+            f"{run_dir}/trials.csv: a complete trial's number or parameters cannot be read ({type(exc).__name__}: "
+            f"{_why(exc)}): run the optimiser again (it resumes the run and rewrites the file)"
+        ) from None
     best, front, knee = _best_and_front(trials, objectives, senses)
     designs = _design_reports(problem, space, trials, objectives, front, _roles(knee, best), max_poses)
     return ReportData(
@@ -460,6 +625,7 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         outer_front=_outer_front(summary),
         hypervolume=summary.get("hypervolume"),
         front_ends=tuple(summary.get("front_ends") or ()),
+        checks=checks,
     )
 
 
@@ -889,6 +1055,11 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: floa
     feasible = feasible_poses(geometry, ws, problem.limits)
     m = assemble(geometry, body, legs, feasible.poses, struts, ext)
     modes = harmonic_screws(m.K, m.N)
+    xi_star, scale = sized.scale_star * xi, sized.scale_star
+    if not np.any(legs.damping > 0):
+        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
+        xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
+        scale = Criterion(_platform(problem, design)).worst_damping_scale(sized.pose)[1]
     return _WorstCase(
         poses_used=len(feasible.poses),
         poses_excluded=int(feasible.excluded),
@@ -896,8 +1067,8 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: floa
         ratios=modal_damping_ratios(modes, m.D),
         pose=sized.pose,
         mu_min=float(modes.mu[:, 0].min()),
-        xi_star=sized.scale_star * xi,
-        margin=float(equivalent_margin(sized.scale_star)),
+        xi_star=xi_star,
+        margin=float(equivalent_margin(scale)),
     )
 
 

@@ -30,6 +30,7 @@ figure { margin: 1em 0; } figure img { max-width: 100%; height: auto; border: 1p
 figcaption { font-size: .85em; color: #555; }
 pre { background: #f6f8fa; padding: .8em; overflow-x: auto; font-size: .8em; }
 .roles { color: #a05a00; font-weight: 600; }
+.checks { border: 2px solid #c0392b; background: #fdf0ee; padding: .2em 1em; }
 """
 
 
@@ -338,6 +339,10 @@ def _html(data: ReportData, figures: dict[str, _Figure]) -> str:
     if data.description:
         out.append(f"<p>{html.escape(data.description)}</p>")
     out.append(f"<p>{html.escape(data.message)}</p>")
+    if data.checks:  # first, before any number the reader might take from the files
+        out.append('<div class="checks" role="alert"><h2>The run folder disagrees with its study</h2><ul>')
+        out += [f"<li>{html.escape(note)}</li>" for note in data.checks]
+        out.append("</ul></div>")
     out.append(_run_table(data))
     out += _overview_html(data, figures)
     out += _designs_html(data)
@@ -396,9 +401,7 @@ def knee_advice(data: ReportData) -> str:
         if 0 <= j < len(order):
             w = values[order[j]]
             change = [
-                f"{data.objectives[i]} {100 * (w[i] - v[i]) / abs(v[i]):+.1f} %"
-                for i in range(len(v))
-                if v[i] != 0
+                f"{data.objectives[i]} {100 * (w[i] - v[i]) / abs(v[i]):+.1f} %" for i in range(len(v)) if v[i] != 0
             ]
             text += f" Trial {order[j]} beside it on the front changes {', '.join(change)}."
     return text
@@ -522,6 +525,8 @@ def render_report(data: ReportData, out_dir: str | Path | None = None, *, pdf: b
 def _sheet_lines(data: ReportData) -> list[str]:
     """The PDF's first page: the run, and each chosen design's verdict, joints and dampers as text."""
     lines = [f"{data.problem}: {data.description}", "", data.message, ""]
+    if data.checks:
+        lines += ["The run folder disagrees with its study:", *(f"  - {note}" for note in data.checks), ""]
     for d in data.designs:
         f = d.figures
         if f is None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
 import warnings
 from pathlib import Path
 
@@ -234,3 +235,95 @@ def test_the_options_still_work_where_they_apply(capsys):
         warnings.simplefilter("error")
         assert main(["frf", str(ISOLATOR), "--frequencies", "4", "--workspace", "--poses", "2"]) == 0
     assert "workspace: 2 of" in capsys.readouterr().out
+
+
+# --- 5. a run folder whose files disagree with its study ------------------------------------
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory) -> Path:
+    """A small real run: a short black-box search of the bundled example."""
+    folder = tmp_path_factory.mktemp("run")
+    text = example_path().read_text().replace("workspace_samples = 256", "workspace_samples = 16")
+    (folder / "example.toml").write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StewartOptWarning)
+        result = so.optimize(so.load_problem(folder / "example.toml"), method="blackbox", trials=4, results_dir=folder)
+    return Path(result.run_dir)
+
+
+@pytest.fixture
+def run_copy(run_folder, tmp_path) -> Path:
+    copy = tmp_path / "example-hexapod" / "run"
+    shutil.copytree(run_folder, copy)
+    return copy
+
+
+def report_notes(run: Path) -> tuple[so.report.ReportData, list[str]]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        data = so.build_report(run, max_poses=8)
+    return data, [str(w.message) for w in caught if issubclass(w.category, StewartOptWarning)]
+
+
+def test_an_untouched_run_folder_reports_no_disagreement(run_copy):
+    data, notes = report_notes(run_copy)
+    assert notes == [] and data.checks == () and len(data.trial_numbers) == 4
+
+
+def test_a_problem_file_edited_after_the_run_is_named_and_the_studys_used(run_copy, capsys):
+    path = run_copy / "problem.toml"
+    text = path.read_text()
+    assert "height = 0.45 " in text
+    path.write_text(text.replace("height = 0.45 ", "height = 0.47 "))
+    data, notes = report_notes(run_copy)
+    assert len(notes) == 1 and "problem.toml differs from the problem the study was run on" in notes[0]
+    assert data.checks and "height = 0.45 " in data.provenance["problem_text"]  # the study's, as run
+    assert main(["report", str(run_copy), "--poses", "8"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("stewart-opt: note:") and "problem.toml differs" in err
+    page = (run_copy / "report.html").read_text()
+    assert "The run folder disagrees with its study" in page and "problem.toml differs" in page
+
+
+@pytest.mark.parametrize(
+    "edit, said",
+    [
+        (lambda text: "", "it has 0 rows"),
+        (lambda text: text.splitlines()[0] + "\n", "it has 0 rows"),
+        (lambda text: "\n".join(text.splitlines()[:3]) + "\n", "it has 2 rows"),
+        (lambda text: text.replace(",COMPLETE,", ",FAIL,", 1), "it has 4 rows (3 complete trials)"),
+    ],
+    ids=["empty", "header-only", "fewer-rows", "other-state"],
+)
+def test_a_trials_file_that_disagrees_with_the_study_is_named_and_the_studys_read(run_copy, edit, said):
+    path = run_copy / "trials.csv"
+    path.write_text(edit(path.read_text()))
+    data, notes = report_notes(run_copy)
+    assert len(notes) == 1 and "trials.csv disagrees with the study" in notes[0] and said in notes[0]
+    assert len(data.trial_numbers) == 4 and data.designs  # the study's four trials, its best design
+
+
+def test_a_changed_value_in_the_trials_file_is_named(run_copy):
+    import csv
+
+    path = run_copy / "trials.csv"
+    rows = list(csv.DictReader(path.open(newline="")))
+    rows[1]["objective"] = "123.0"
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    data, notes = report_notes(run_copy)
+    assert len(notes) == 1 and f"trial {rows[1]['number']} differs" in notes[0]
+    assert 123.0 not in data.trial_values
+
+
+def test_without_the_study_a_trials_file_the_summary_does_not_count_is_refused(run_copy, capsys):
+    (run_copy / "study.journal").unlink()
+    (run_copy / "trials.csv").write_text("")
+    assert main(["report", str(run_copy)]) == 2
+    err = one_line_error(capsys)
+    assert "trials.csv holds 0 complete trials but summary.json counts 4" in err
+    with pytest.raises(so.errors.RunFolderError, match="no study.journal"):
+        so.build_report(run_copy)
