@@ -38,12 +38,12 @@ def as_float_array(name: str, value: Any, shape: tuple[int | None, ...]) -> NDAr
             kind = "U"
         if kind in "bUSc":
             what = {"b": "booleans", "c": "complex numbers"}.get(kind, "text")
-            raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, got {what}: {value!r}")
+            raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, got {what}: {plain(value)}")
         arr = np.array(raw, dtype=float)
     except (TypeError, ValueError, OverflowError) as exc:
         if isinstance(exc, ShapeError):
             raise
-        raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, got {value!r}") from exc
+        raise ShapeError(f"{name}: expected numbers of shape {_shape_text(shape)}, got {plain(value)}") from exc
     if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape, strict=True)):
         raise ShapeError(f"{name}: expected shape {_shape_text(shape)}, got {arr.shape}; value {_fmt(arr)}")
     if not np.all(np.isfinite(arr)):
@@ -72,7 +72,7 @@ def real_number(name: str, value: Any, unit: str, *, finite: bool = True) -> flo
             got = "a boolean"
         else:
             got = f"a {type(value).__name__}"
-        raise ShapeError(f"{name} = {value!r}: expected one number{f' in {unit}' if unit else ''}, got {got}")
+        raise ShapeError(f"{name} = {plain(value)}: expected one number{f' in {unit}' if unit else ''}, got {got}")
     try:
         number = float(scalar)
     except OverflowError:

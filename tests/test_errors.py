@@ -30,7 +30,7 @@ from stewart_opt import (
     semi_regular,
     workspace_margin,
 )
-from stewart_opt._validate import real_number
+from stewart_opt._validate import plain, real_number
 from stewart_opt.analysis import all_overdamped, natural_frequencies
 from stewart_opt.errors import (
     CoincidentJointsError,
@@ -587,7 +587,7 @@ def test_real_number_accepts_numbers(value: object, expected: float) -> None:
     ],
 )
 def test_real_number_refuses_anything_else(value: object, got: str) -> None:
-    with raises(ShapeError, ValueError, f"x = {value!r}: expected one number in m", got):
+    with raises(ShapeError, ValueError, f"x = {plain(value)}: expected one number in m", got):  # np.False_ as False
         real_number("x", value, "m")
 
 
@@ -601,7 +601,7 @@ def test_real_number_refuses_non_finite_values(value: object) -> None:
     ("make", "expected"),
     [
         pytest.param(lambda: RigidBody("60", np.eye(3)), "mass = '60': expected one number in kg", id="mass-text"),
-        pytest.param(lambda: RigidBody(np.array([1, 2]), np.eye(3)), "mass = array([1, 2])", id="mass-array"),
+        pytest.param(lambda: RigidBody(np.array([1, 2]), np.eye(3)), "mass = [1, 2]: expected", id="mass-array"),
         pytest.param(lambda: RigidBody.from_principal(True, [1, 1, 1]), "mass = True", id="mass-bool"),
         pytest.param(lambda: semi_regular("a", 0.3, 0.3, 0.4, 0.6), "base_radius = 'a'", id="semi-regular-radius"),
         pytest.param(lambda: semi_regular(0.5, 0.3, 0.3, "0.4", 0.6), "platform_pair_angle = '0.4'", id="semi-angle"),

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from .._validate import per_leg
+from .._validate import per_leg, plain
 from ..errors import (
     LegParameterError,
     NonFiniteError,
@@ -92,12 +92,12 @@ def _ratio(xi: float | ArrayLike, batch: tuple[int, ...]) -> NDArray[np.float64]
     """``xi`` (s) checked: finite, at least 0, one number or one per matrix of the batch."""
     x = np.asarray(xi)
     if x.dtype.kind not in "iuf" or x.dtype == bool:
-        raise OptionError(f"xi = {xi!r}: give delta/k in seconds, a number or one per pose")
+        raise OptionError(f"xi = {plain(xi)}: give delta/k in seconds, a number or one per pose")
     x = x.astype(float)
     if x.shape not in ((), batch):
         raise ShapeError(f"xi has shape {x.shape}: give one number, or one per pose (shape {batch})")
     if not np.all(np.isfinite(x)):
-        raise NonFiniteError(f"xi = {xi!r}: every ratio must be a finite number of seconds")
+        raise NonFiniteError(f"xi = {plain(xi)}: every ratio must be a finite number of seconds")
     if np.any(x < 0):
         bad = float(x.min())
         raise LegParameterError(
@@ -481,7 +481,7 @@ def eigenstiffnesses(M: ArrayLike, *, rtol: float = 1e-9) -> Eigenstiffnesses:
     max|gamma|`` count as real.
     """
     if isinstance(rtol, bool) or not isinstance(rtol, int | float) or not 0 <= rtol < 1:
-        raise OptionError(f"rtol = {rtol!r}: give a tolerance in [0, 1), e.g. 1e-9")
+        raise OptionError(f"rtol = {plain(rtol)}: give a tolerance in [0, 1), e.g. 1e-9")
     Ma = np.asarray(M, dtype=float)
     _check_square("M", Ma, symmetric=True)
     Ma = 0.5 * (Ma + np.swapaxes(Ma, -1, -2))
@@ -594,7 +594,7 @@ def duffin_test(K: ArrayLike, D: ArrayLike, N: ArrayLike, *, iterations: int = 6
     definiteness. With ``D = xi K`` the certificate ``nu = -2/xi`` is the paper's test.
     """
     if isinstance(iterations, bool) or not isinstance(iterations, int | np.integer) or iterations < 1:
-        raise OptionError(f"iterations = {iterations!r}: give a whole number >= 1 of golden-section steps")
+        raise OptionError(f"iterations = {plain(iterations)}: give a whole number >= 1 of golden-section steps")
     K, D, N = (np.asarray(M, dtype=float) for M in (K, D, N))
     for name, M in (("K", K), ("D", D), ("N", N)):
         _check_square(name, M, symmetric=True)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import per_leg
+from .._validate import per_leg, plain
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
 from ..errors import OptionError, SingularConfigurationError
@@ -68,9 +68,9 @@ def _min_damping_lmi(
     """The loose form of :func:`min_damping_lmi` (the package's own callers)."""
     cp = _cvxpy()
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
-        raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1 of poses per SDP")
+        raise OptionError(f"max_poses = {plain(max_poses)}: give a whole number >= 1 of poses per SDP")
     if not isinstance(generate, bool):
-        raise OptionError(f"generate = {generate!r}: give True (constraint generation) or False (one SDP)")
+        raise OptionError(f"generate = {plain(generate)}: give True (constraint generation) or False (one SDP)")
     if not generate and len(poses) > max_poses:
         raise OptionError(
             f"generate = False solves one SDP over all {len(poses)} poses: give max_poses >= {len(poses)}"
@@ -150,7 +150,7 @@ def allocate_stiffness(
     cp = _cvxpy()
     c = per_leg("cost", cost)
     if np.any(c <= 0) or not np.isfinite(budget) or budget <= 0:
-        raise OptionError(f"budget = {budget!r} and cost = {c.tolist()}: both must be positive")
+        raise OptionError(f"budget = {plain(budget)} and cost = {c.tolist()}: both must be positive")
     equal = np.full(6, budget / float(np.sum(c)))
     scales = _scales(geometry, body, equal)
     lines = leg_lines(geometry, poses)
@@ -369,7 +369,7 @@ def _size_damping_per_leg(
 ) -> SDPResult:
     """The loose form of :func:`size_damping_per_leg` (the package's own callers)."""
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
-        raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1")
+        raise OptionError(f"max_poses = {plain(max_poses)}: give a whole number >= 1")
     k = per_leg("stiffness", stiffness)
     poses = feasible_poses(geometry, workspace, limits or Limits()).poses
     if extra_poses is not None:

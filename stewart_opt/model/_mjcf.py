@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.spatial.transform import Rotation
 
-from .._validate import require
+from .._validate import printable, require
 from ..errors import UnsupportedModelError
 from ._geometry import leg_lengths
 from ._matrices import leg_stiffness, load_stiffness
@@ -88,7 +88,7 @@ def to_mjcf(platform: Platform, pose: Poses, name: str = "stewart-platform") -> 
     x, y, z, w = Rotation.from_matrix(pose.rotation[0]).as_quat()
     I = body.inertia
     lines = [
-        f'<mujoco model="{html.escape(name, quote=True)}">',
+        f'<mujoco model="{html.escape(printable(name), quote=True)}">',  # XML holds no control characters
         "  <!-- written by stewart-opt; SI units, world frame z as in the problem file -->",
         f'  <option gravity="{_v(gravity)}" timestep="1e-4" integrator="implicitfast">',
         '    <flag contact="disable"/>',

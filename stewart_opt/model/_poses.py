@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._validate import as_float_array, frozen
+from .._validate import as_float_array, frozen, plain
 from ..errors import NonFiniteError, PoseError, ShapeError
 
 __all__ = ["Poses", "rpy_to_matrix", "matrix_to_rpy", "quaternion_to_matrix"]
@@ -88,7 +88,7 @@ def _as_batch(name: str, value: Any, tail: tuple[int, ...]) -> NDArray[np.float6
         ndim = np.ndim(value)
     except ValueError as exc:
         shape = ", ".join(str(n) for n in tail)
-        raise ShapeError(f"{name}: expected numbers of shape ({shape}) or (P, {shape}), got {value!r}") from exc
+        raise ShapeError(f"{name}: expected numbers of shape ({shape}) or (P, {shape}), got {plain(value)}") from exc
     # as_float_array converts, so text and booleans are refused there rather than read as numbers
     return as_float_array(name, np.asarray(value)[None] if ndim == len(tail) else value, (None, *tail))
 

@@ -8,7 +8,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import real_number
+from .._validate import plain, real_number
 from ..errors import OptionError
 from ._geometry import MAX_COORDINATE, Geometry
 from ._matrices import Legs, RigidBody
@@ -67,12 +67,14 @@ class Tolerances:
             raise OptionError(
                 f"tolerance distribution = {self.distribution!r}: choose one of {', '.join(DISTRIBUTIONS)}"
             )
-        if isinstance(self.builds, bool) or not isinstance(self.builds, int | np.integer) or not (
-            1 <= self.builds <= MAX_BUILDS
+        if (
+            isinstance(self.builds, bool)
+            or not isinstance(self.builds, int | np.integer)
+            or not (1 <= self.builds <= MAX_BUILDS)
         ):
-            raise OptionError(f"builds = {self.builds!r}: give a whole number from 1 to {MAX_BUILDS:_}")
+            raise OptionError(f"builds = {plain(self.builds)}: give a whole number from 1 to {MAX_BUILDS:_}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer) or self.seed < 0:
-            raise OptionError(f"seed = {self.seed!r}: give a whole number >= 0")
+            raise OptionError(f"seed = {plain(self.seed)}: give a whole number >= 0")
         coverage = real_number("coverage", self.coverage, "fraction")
         if not 0 < coverage < 1:
             raise OptionError(f"coverage = {coverage!r}: give a fraction between 0 and 1, e.g. 0.99")

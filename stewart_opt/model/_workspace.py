@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from .._results import Result
-from .._validate import as_float_array, real_number
+from .._validate import as_float_array, plain, real_number
 from ..errors import WorkspaceError
 from ._geometry import Geometry, leg_vectors
 from ._poses import Poses, rpy_to_matrix
@@ -44,7 +44,7 @@ def _whole_number(name: str, value: Any, minimum: int, what: str) -> int:
         isinstance(value, float | np.floating) and float(value).is_integer()
     )
     if isinstance(value, bool | np.bool_) or not whole or value < minimum:
-        raise WorkspaceError(f"workspace {name} = {value!r}: give {what}")
+        raise WorkspaceError(f"workspace {name} = {plain(value)}: give {what}")
     return int(value)
 
 
@@ -118,8 +118,8 @@ class Workspace:
             if np.any(np.diff(t) <= 0):
                 i = int(np.argmax(np.diff(t) <= 0))
                 raise WorkspaceError(
-                    f"workspace times[{i + 1}] = {t[i + 1]!r} s is not after times[{i}] = {t[i]!r} s: a trajectory's "
-                    "instants must increase"
+                    f"workspace times[{i + 1}] = {plain(t[i + 1])} s is not after times[{i}] = {plain(t[i])} s: a "
+                    "trajectory's instants must increase"
                 )
             t.setflags(write=False)
             object.__setattr__(self, "times", t)

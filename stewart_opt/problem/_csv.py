@@ -15,9 +15,19 @@ import re
 from pathlib import Path
 from typing import Any
 
+from .._validate import MAX_MAGNITUDE, MIN_MAGNITUDE
 from ..errors import ProblemFileError
+from ..model._geometry import MAX_COORDINATE
 
-__all__ = ["read_joints_csv", "read_trajectory_csv", "LENGTH_UNITS", "ANGLE_UNITS", "MAX_TABLE_BYTES"]
+__all__ = [
+    "read_joints_csv",
+    "read_trajectory_csv",
+    "read_joints_table",
+    "read_trajectory_table",
+    "LENGTH_UNITS",
+    "ANGLE_UNITS",
+    "MAX_TABLE_BYTES",
+]
 
 #: Length units a column may carry, in metres.
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "µm": 1e-6, "in": 0.0254}
@@ -97,6 +107,31 @@ def _number(path: Path, line: int, name: str, cell: str) -> float:
     return value
 
 
+def _check_cell(path: Path, line: int, header: list[str], column: str, cell: str, value: float, unit: str) -> None:
+    """Refuse a cell whose value (in ``unit``: m, s, degrees, or "" for a quaternion's part) no
+    hexapod has, naming the file, line, column and the cell as written: the unit in the header
+    is the usual slip, and the problem file's own checks could name only the waypoint or joint."""
+    size = abs(value)
+    if unit == "degrees":
+        bad, why = size > 360.0, "beyond one turn"
+    elif unit == "m":
+        bad, why = size > MAX_COORDINATE, f"beyond {MAX_COORDINATE:.0e} m, which no hexapod reaches"
+    else:
+        bad = size > MAX_MAGNITUDE or 0 < size < MIN_MAGNITUDE
+        why = f"beyond any hexapod (magnitudes from {MIN_MAGNITUDE:g} to {MAX_MAGNITUDE:g}, or 0)"
+    if bad:
+        i = _column_index(header, column)
+        raise ProblemFileError(
+            f"{path}:{line}: column {i + 1} ({header[i]!r}) = {cell!r} is {f'{value:g} {unit}'.strip()}, {why}: "
+            "check the value and the unit in the header"
+        )
+
+
+def _column_index(header: list[str], column: str) -> int:
+    """The index of ``column`` (a name without its unit) among the header's cells."""
+    return next(i for i, cell in enumerate(header) if (m := _NAME.match(cell)) and m.group(1).lower() == column)
+
+
 def read_joints_csv(path: Path) -> dict[str, Any]:
     """``base_points`` and ``platform_points`` (m) from a CSV of six joints, one row per leg.
 
@@ -104,6 +139,11 @@ def read_joints_csv(path: Path) -> dict[str, Any]:
     ``platform_y``, ``platform_z`` (platform frame), each with its unit, and optionally
     ``leg`` (1 to 6, or 0 to 5, each once), which orders the rows.
     """
+    return read_joints_table(path)[0]
+
+
+def read_joints_table(path: Path) -> tuple[dict[str, Any], list[int]]:
+    """:func:`read_joints_csv`, and the line of the file each leg (in the result's order) came from."""
     rows = _read(path, "joints")
     (line, cells), data = rows[0], rows[1:]
     header = _header(path, line, cells)
@@ -131,12 +171,17 @@ def read_joints_csv(path: Path) -> dict[str, Any]:
                 legs.append(int(values["leg"]))
             except ValueError:
                 raise ProblemFileError(f"{path}:{n}: leg = {values['leg']!r} is not a whole number") from None
-        points.append([_number(path, n, c, values[c]) * factors[c] for c in _JOINT_COLUMNS])
+        point = [_number(path, n, c, values[c]) * factors[c] for c in _JOINT_COLUMNS]
+        for c, x in zip(_JOINT_COLUMNS, point, strict=True):
+            _check_cell(path, n, cells, c, values[c], x, "m")
+        points.append(point)
+    lines = [n for n, _ in data]
     if legs:
         base = 1 if min(legs) == 1 else 0
         if sorted(legs) != list(range(base, base + 6)):
             raise ProblemFileError(f"{path}: leg numbers {legs}: give each of 1 to 6 (or 0 to 5) once")
-        points = [p for _, p in sorted(zip(legs, points, strict=True))]
+        order = sorted(range(6), key=lambda i: legs[i])
+        points, lines = [points[i] for i in order], [lines[i] for i in order]
     for i in range(6):
         for j in range(i):
             if points[i] == points[j]:
@@ -144,7 +189,7 @@ def read_joints_csv(path: Path) -> dict[str, Any]:
                     f"{path}: legs {j + 1} and {i + 1} have the same base and platform joints (a duplicated row): "
                     "each leg needs its own line"
                 )
-    return {"base_points": [p[:3] for p in points], "platform_points": [p[3:] for p in points]}
+    return {"base_points": [p[:3] for p in points], "platform_points": [p[3:] for p in points]}, lines
 
 
 def read_trajectory_csv(path: Path) -> list[dict[str, Any]]:
@@ -154,6 +199,11 @@ def read_trajectory_csv(path: Path) -> list[dict[str, Any]]:
     orientation as ``roll``, ``pitch``, ``yaw`` (deg or rad) or ``qw``, ``qx``, ``qy``,
     ``qz`` (no unit).
     """
+    return read_trajectory_table(path)[0]
+
+
+def read_trajectory_table(path: Path) -> tuple[list[dict[str, Any]], list[int]]:
+    """:func:`read_trajectory_csv`, and the line of the file each waypoint came from."""
     rows = _read(path, "trajectory")
     (line, cells), data = rows[0], rows[1:]
     header = _header(path, line, cells)
@@ -180,15 +230,31 @@ def read_trajectory_csv(path: Path) -> list[dict[str, Any]]:
     )
     if not data:
         raise ProblemFileError(f"{path}: no rows after the header: give one row per instant")
-    out = []
+    out: list[dict[str, Any]] = []
+    previous = (line, "")
     for n, row in data:
         if len(row) != len(header):
             raise ProblemFileError(f"{path}:{n}: {len(row)} entries, but the header has {len(header)} columns")
-        v = {c: _number(path, n, c, cell) for c, cell in zip(names, row, strict=True)}
+        cell = dict(zip(names, row, strict=True))
+        v = {c: _number(path, n, c, text) for c, text in cell.items()}
         point: dict[str, Any] = {"time": v["time"] * ft, "position": [v[c] * fl[c] for c in "xyz"]}
         if quaternion:
             point["quaternion"] = [v["qw"], v["qx"], v["qy"], v["qz"]]
         else:
             point["rpy_deg"] = [v[c] * fa[c] for c in ("roll", "pitch", "yaw")]
+        _check_cell(path, n, cells, "time", cell["time"], point["time"], "s")
+        for c, x in zip("xyz", point["position"], strict=True):
+            _check_cell(path, n, cells, c, cell[c], x, "m")
+        for c, x in zip(("roll", "pitch", "yaw"), point.get("rpy_deg", ()), strict=False):
+            _check_cell(path, n, cells, c, cell[c], x, "degrees")
+        for c in ("qw", "qx", "qy", "qz") if quaternion else ():
+            _check_cell(path, n, cells, c, cell[c], v[c], "")
+        if out and point["time"] <= out[-1]["time"]:
+            before, text = previous
+            raise ProblemFileError(
+                f"{path}:{n}: time = {cell['time']!r} is not after {text!r} on line {before}: a trajectory's "
+                "instants must increase from one row to the next"
+            )
+        previous = (n, cell["time"])
         out.append(point)
-    return out
+    return out, [n for n, _ in data]

@@ -12,7 +12,9 @@ import functools
 import json
 import math
 import os
+import re
 import tomllib
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,8 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import MAX_FREQUENCIES, MAX_MAGNITUDE, MIN_MAGNITUDE
-from ..errors import OptionError, ProblemFileError, StewartOptError
+from .._validate import MAX_FREQUENCIES, MAX_MAGNITUDE, MIN_MAGNITUDE, plain
+from ..errors import OptionError, ProblemFileError, StewartOptError, StewartOptWarning
 from ..model._actuators import (
     Actuator,
     HydraulicActuator,
@@ -50,7 +52,7 @@ from ..model._platform import Platform
 from ..model._poses import ROTATION_TOL, Poses, rpy_to_matrix
 from ..model._tolerances import MAX_BUILDS, Tolerances
 from ..model._workspace import AXES, MAX_SAMPLES, SAMPLERS, Limits, Workspace, check_limits, interpolate_trajectory
-from ._csv import read_joints_csv, read_trajectory_csv
+from ._csv import read_joints_table, read_trajectory_table
 from ._measures import Bound, measure
 from ._space import SEMI_REGULAR_PARAMETERS, DesignSpace, Region, semi_regular_range_problem
 
@@ -364,7 +366,6 @@ class Problem:
     report: ReportSettings = ReportSettings()
     analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
     tolerances: Tolerances | None = None
-    tolerance_poses: int = 2000
 
     @property
     def platform(self) -> Platform:
@@ -411,8 +412,9 @@ def _printable(name: str) -> str:
 class _Section:
     """Typed access to one table of the file, with errors that name file, section and key."""
 
-    def __init__(self, data: Any, name: str, source: str) -> None:
-        self.name, self.source = name, source
+    def __init__(self, data: Any, name: str, source: str, label: str | None = None) -> None:
+        # label: where the table came from, when not the problem file's own [section] (a CSV row)
+        self.name, self.source, self.label = name, source, label
         if not isinstance(data, dict):
             raise self.error(
                 None,
@@ -421,7 +423,7 @@ class _Section:
         self.data: dict[str, Any] = data
 
     def where(self, key: str | None) -> str:
-        section = f"[{_printable(self.name)}]" if self.name else "top level"
+        section = self.label or (f"[{_printable(self.name)}]" if self.name else "top level")
         return f"{self.source}: {section}" + (f" {_printable(key)}" if key else "")
 
     def error(self, key: str | None, message: str) -> ProblemFileError:
@@ -935,8 +937,9 @@ def _check_above_base(s: _Section, key: str, geometry: Geometry, pose: Poses) ->
         raise s.error(key, f"= {_toml(shown)}: {through[1]}: {through[2]}")
 
 
-def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
-    """``trajectory`` waypoints (a list of tables, or the CSV read into one), interpolated."""
+def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | None = None) -> Workspace:
+    """``trajectory`` waypoints (a list of tables, or the CSV read into one, ``rows`` its name
+    and each waypoint's line), interpolated."""
     extra = [k for k in (*_RANGES, "sampler", "samples", "corners", "poses") if s.has(k)]
     if extra:
         raise s.error("trajectory", f"and {', '.join(extra)} are both given: give a trajectory, ranges or poses")
@@ -951,7 +954,8 @@ def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
         raise s.error("trajectory", f"lists {len(items):,} waypoints: give at most {MAX_LISTED_POSES:,}")
     times, positions, rotations = [], [], []
     for n, item in enumerate(items):
-        t = _Section(item, f"workspace.trajectory[{n}]", s.source)
+        label = None if rows is None else f"[workspace] trajectory = {rows[0]!r}, line {rows[1][n]}:"
+        t = _Section(item, f"workspace.trajectory[{n}]", s.source, label)
         t.check_keys(_WAYPOINT)
         times.append(t.number("time", "s"))
         if t.has("quaternion") and (t.has("rpy_deg") or t.has("rotation_matrix")):
@@ -962,7 +966,7 @@ def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
             pose: Poses = t.build("quaternion", functools.partial(Poses.from_quaternion, position, q))
             _check_above_base(t, "position", geometry, pose)
         else:
-            rest = _Section({k: v for k, v in item.items() if k != "time"}, t.name, s.source)
+            rest = _Section({k: v for k, v in item.items() if k != "time"}, t.name, s.source, label)
             pose = _pose(rest, geometry)
         positions.append(pose.position[0])
         rotations.append(pose.rotation[0])
@@ -972,12 +976,12 @@ def _trajectory(s: _Section, geometry: Geometry) -> Workspace:
     return s.build("trajectory", lambda: Workspace(poses=poses, times=grid))  # type: ignore[no-any-return]
 
 
-def _workspace(s: _Section, geometry: Geometry) -> Workspace:
+def _workspace(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | None = None) -> Workspace:
     s.check_keys(_WORKSPACE)
     if s.has("trajectory_step") and not s.has("trajectory"):
         raise s.error("trajectory_step", "needs a trajectory: give trajectory = [...] or a CSV file name")
     if s.has("trajectory"):
-        return _trajectory(s, geometry)
+        return _trajectory(s, geometry, rows)
     if s.has("poses"):
         extra = [k for k in (*_RANGES, "sampler", "samples", "corners") if s.has(k)]
         if extra:
@@ -1218,14 +1222,14 @@ def _analysis(s: _Section) -> AnalysisSettings:
     if s.has("band_hz"):
         lo, hi = s.array("band_hz", (2,), "Hz")
         if lo <= 0 or hi <= lo:
-            raise s.error("band_hz", f"= {[lo, hi]}: give [low, high] with 0 < low < high (Hz), e.g. [0.5, 500]")
+            raise s.error("band_hz", f"= {plain([lo, hi])}: give [low, high] with 0 < low < high (Hz), e.g. [0.5, 500]")
         band = (float(lo), float(hi))
     count = s.integer("frequencies", 400, minimum=2, maximum=MAX_FREQUENCIES)
     scale = s.number("length_scale", "m", positive=True) if s.has("length_scale") else None
     return AnalysisSettings(point, band, count, scale)
 
 
-def _tolerances(s: _Section) -> tuple[Tolerances, int]:
+def _tolerances(s: _Section) -> Tolerances:
     s.check_keys(_TOLERANCES)
     values: dict[str, Any] = {}
     for key in ("stiffness", "damping", "mass", "inertia"):
@@ -1239,8 +1243,15 @@ def _tolerances(s: _Section) -> tuple[Tolerances, int]:
         values["distribution"] = s.text("distribution")
     values["builds"] = s.integer("builds", 1000, minimum=1, maximum=MAX_BUILDS)
     values["seed"] = s.integer("seed", 0, minimum=0, maximum=2**63 - 1)
-    poses = s.integer("poses", 2000, minimum=1, maximum=MAX_OPTIMIZE_SAMPLES)
-    return s.build(None, lambda: Tolerances(**values)), poses
+    if s.has("poses"):
+        # every build is checked at every feasible sample now: a subset could pass a build that rings
+        warnings.warn(
+            f"{s.where('poses')} = {plain(s.data['poses'])} is no longer used: every build is checked at every "
+            "feasible workspace sample and its own refined worst pose; delete the key",
+            StewartOptWarning,
+            stacklevel=2,
+        )
+    return s.build(None, lambda: Tolerances(**values))
 
 
 def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, what: str) -> None:
@@ -1255,17 +1266,23 @@ def _check_stroke(s: _Section, geometry: Geometry, pose: Poses, limits: Limits, 
         )
 
 
-def _resolve_tables(data: dict[str, Any], source: str, path: Path | None) -> tuple[dict[str, Any], list[str]]:
+#: Where the rows of a table read into the document came from: the file's name as given and the
+#: line of each row (leg or waypoint), by section.
+_Rows = dict[str, tuple[str, list[int]]]
+
+
+def _resolve_tables(data: dict[str, Any], source: str, path: Path | None) -> tuple[dict[str, Any], list[str], _Rows]:
     """The document with ``[geometry] joints_csv`` and a ``[workspace] trajectory`` file read
-    into it (paths relative to the problem file's folder), and the files read."""
+    into it (paths relative to the problem file's folder), the files read, and their rows' lines."""
     geometry, workspace = data.get("geometry"), data.get("workspace")
     wants_joints = isinstance(geometry, dict) and "joints_csv" in geometry
     wants_path = isinstance(workspace, dict) and isinstance(workspace.get("trajectory"), str)
     if not (wants_joints or wants_path):
-        return data, []
+        return data, [], {}
     folder = path.parent if path is not None else Path.cwd()
     resolved = copy.deepcopy(data)
     used: list[str] = []
+    rows: _Rows = {}
     if wants_joints:
         g = resolved["geometry"]
         name = g.pop("joints_csv")
@@ -1276,19 +1293,38 @@ def _resolve_tables(data: dict[str, Any], source: str, path: Path | None) -> tup
         if clash:
             raise ProblemFileError(f"{where} and {', '.join(clash)} are both given: give the joints one way")
         try:
-            g.update(read_joints_csv(folder / name))
+            points, lines = read_joints_table(folder / name)
         except ProblemFileError as exc:
             raise ProblemFileError(f"{where} = {name!r}: {exc}") from None
+        g.update(points)
         used.append(name)
+        rows["geometry"] = (name, lines)
     if wants_path:
         w = resolved["workspace"]
         name = w["trajectory"]
         try:
-            w["trajectory"] = read_trajectory_csv(folder / name)
+            w["trajectory"], lines = read_trajectory_table(folder / name)
         except ProblemFileError as exc:
             raise ProblemFileError(f"{source}: [workspace] trajectory = {name!r}: {exc}") from None
         used.append(name)
-    return resolved, used
+        rows["workspace"] = (name, lines)
+    return resolved, used, rows
+
+
+def _joints_from(rows: _Rows, exc: ProblemFileError) -> ProblemFileError:
+    """A geometry error about joints read from a CSV, with the line each joint named came from."""
+    if "geometry" not in rows:
+        return exc
+    name, lines = rows["geometry"]
+    message = str(exc)
+    named = sorted(
+        {int(i) for i in re.findall(r"(?:base|platform)_points\[(\d)\]", message)}
+        | {int(i) for pair in re.findall(r"\blegs? (\d)(?: and (\d))?", message) for i in pair if i}
+    )
+    if not named:
+        return ProblemFileError(f"{message} (the joints are read from {name})")
+    where = ", ".join(f"{i} on line {lines[i]}" for i in named)
+    return ProblemFileError(f"{message} (the joints are read from {name}: index {where})")
 
 
 def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "", path: Path | None = None) -> Problem:
@@ -1298,7 +1334,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     to ``path``'s folder) into the document; the problem's ``text`` and ``data`` are then
     that self-contained document, so a run's copy of the file needs nothing beside it.
     """
-    data, used = _resolve_tables(data, source, path) if isinstance(data, dict) else (data, [])
+    data, used, rows = _resolve_tables(data, source, path) if isinstance(data, dict) else (data, [], {})
     if used:
         import tomli_w
 
@@ -1308,7 +1344,10 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     for required in ("geometry", "body", "legs"):
         if not top.has(required):
             raise ProblemFileError(f"{source}: the [{required}] section is missing: add it (see docs/problem-file.md)")
-    geometry = _geometry(top.table("geometry"))
+    try:
+        geometry = _geometry(top.table("geometry"))
+    except ProblemFileError as exc:
+        raise _joints_from(rows, exc) from None
     body = _body(top.table("body"))
     legs_section = top.table("legs")
     legs, struts, limits, actuator = _legs(legs_section, geometry)
@@ -1316,7 +1355,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
     _check_stroke(legs_section, geometry, geometry.home, limits, "home pose")
     pose = _pose(top.table("pose"), geometry) if top.has("pose") else geometry.home
     _check_stroke(legs_section, geometry, pose, limits, "analysis pose ([pose])")
-    workspace = _workspace(top.table("workspace"), geometry) if top.has("workspace") else None
+    workspace = _workspace(top.table("workspace"), geometry, rows.get("workspace")) if top.has("workspace") else None
     design = None
     if top.has("design"):
         geometry_table = top.table("geometry")
@@ -1359,8 +1398,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
 def _tolerance_fields(top: _Section) -> dict[str, Any]:
     if not top.has("tolerances"):
         return {}
-    tolerances, poses = _tolerances(top.table("tolerances"))
-    return {"tolerances": tolerances, "tolerance_poses": poses}
+    return {"tolerances": _tolerances(top.table("tolerances"))}
 
 
 #: The largest problem file read, bytes: a problem file is a few kB; a path such as

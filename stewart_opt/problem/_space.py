@@ -13,6 +13,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import plain
 from ..errors import OptionError
 from ..model._geometry import Geometry, leg_vectors, semi_regular
 from ..model._matrices import Legs
@@ -113,9 +114,9 @@ class Region:
                 "around each joint's start angle"
             )
         if self.radius is not None and not (0.0 <= self.radius[0] < self.radius[1]):
-            raise OptionError(f"radius = {list(self.radius)} m: give 0 <= r_in < r_out")
+            raise OptionError(f"radius = {plain(list(self.radius))} m: give 0 <= r_in < r_out")
         if self.offset is not None and any(a > b for a, b in self.offset):
-            raise OptionError(f"offset = {[list(o) for o in self.offset]} m has a min > max: did you swap them?")
+            raise OptionError(f"offset = {plain([list(o) for o in self.offset])} m has a min > max: did you swap them?")
 
 
 @dataclass(frozen=True, eq=False)
@@ -201,7 +202,7 @@ class DesignSpace:
         if not self.parameters:
             raise OptionError("the design space has no free parameter: give bounds for at least one")
         if self.max_leg_inclination is not None and not 0 < self.max_leg_inclination <= np.pi / 2:
-            raise OptionError(f"max_leg_inclination = {self.max_leg_inclination!r} rad: must lie in (0, pi/2]")
+            raise OptionError(f"max_leg_inclination = {plain(self.max_leg_inclination)} rad: must lie in (0, pi/2]")
         if self.per_leg_stiffness and self.stiffness is None:
             raise OptionError("per_leg_stiffness needs stiffness = [low, high] (N/m) to free the stiffness")
         if self.family == "semi_regular" and (

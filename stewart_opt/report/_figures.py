@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._imports import optional
+from .._validate import printable  # names in titles: a control character is a missing glyph and a warning
 from ._data import DesignFigures, DesignReport, ReportData
 
 __all__: list[str] = []
@@ -134,7 +135,7 @@ def _front_figure(plt: Any, data: ReportData) -> _Figure:
     else:
         handles, labels = pairs[0][0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="outside lower center", ncols=4, fontsize=8)
-    fig.suptitle(f"{data.problem}: Pareto front of {len(data.front)} designs, knee trial {data.knee}")
+    fig.suptitle(f"{printable(data.problem)}: Pareto front of {len(data.front)} designs, knee trial {data.knee}")
     alt = (
         f"Pareto front of {' against '.join(data.objectives)}: {int(ok.sum())} feasible trials, "
         f"{len(data.front)} on the front (trials {', '.join(map(str, data.front))}), knee trial {data.knee}"
@@ -178,7 +179,7 @@ def _convergence_figure(plt: Any, data: ReportData) -> _Figure:
     ax.set_xlabel("trial")
     ax.set_ylabel(_label(data, 0))
     ax.legend(fontsize=8)
-    ax.set_title(f"{data.problem}: convergence of {data.objectives[0]}")
+    ax.set_title(f"{printable(data.problem)}: convergence of {data.objectives[0]}")
     final = best[-1] if len(best) else math.nan
     alt = (
         f"Convergence of {data.objectives[0]} over {len(v)} trials: {int(ok.sum())} feasible, "

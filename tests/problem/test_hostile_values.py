@@ -3,6 +3,7 @@ naming the key, the value and the fix (or a one-line warning when it is only imp
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import pytest
@@ -148,3 +149,175 @@ def test_a_hanging_hexapod_may_sit_below_its_base():
     assert below_base(hanging, so.Poses([[0.0, 0.0, -0.45], [0.0, 0.0, -0.5]])) is None
     index, reason, fix = below_base(hanging, so.Poses([[0.0, 0.0, -0.45], [0.0, 0.0, 0.3]]))
     assert index == 1 and "above the base joints" in reason and "below the base" in fix
+
+
+# -- 6: control characters of a name, on the terminal and in XML ---------------------------------
+
+EVIL = "evil\x1b[31m\x07x\u202e\ufffe"
+RAW = ("\x1b", "\x07", "\u202e", "\ufffe")
+
+
+def _evil_problem(tmp_path: Path) -> Path:
+    escaped = "".join(c if c.isascii() and c.isprintable() else f"\\u{ord(c):04x}" for c in EVIL)
+    path = _edited(tmp_path, POSITIONER, 'name = "precision-positioner"', f'name = "{escaped}"', "evil.toml")
+    path.write_text(path.read_text().replace("samples = 4096", "samples = 64", 1))
+    return path
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("analyze", "{p}", "--workspace"),
+        ("size", "{p}", "--no-refine"),
+        ("frf", "{p}", "--frequencies", "20"),
+        ("export", "{p}"),
+        ("export", "{p}", "-o", "{out}"),
+    ],
+)
+def test_every_command_prints_a_hostile_name_as_escapes(argv, tmp_path, capsys):
+    path = _evil_problem(tmp_path)
+    assert so.load_problem(path).name == EVIL
+    args = [a.format(p=path, out=tmp_path / "m.xml") for a in argv]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    for stream in (captured.out, captured.err):
+        assert not any(c in stream for c in RAW), stream[:300]
+
+
+def test_the_mjcf_of_a_hostile_name_is_well_formed_and_loads(tmp_path, capsys):
+    import xml.etree.ElementTree as ET
+
+    path = _evil_problem(tmp_path)
+    out = tmp_path / "m.xml"
+    assert main(["export", str(path), "-o", str(out)]) == 0
+    root = ET.parse(out).getroot()  # raised "not well-formed (invalid token)" with the raw name
+    assert root.get("model") == "evil\\x1b[31m\\x07x\\u202e\\ufffe"
+    mujoco = pytest.importorskip("mujoco")
+    assert mujoco.MjModel.from_xml_path(str(out)).nbody == 2
+
+
+def test_the_report_of_a_run_with_a_hostile_name_prints_no_control_character(tmp_path, capsys):
+    import json
+
+    pytest.importorskip("matplotlib")
+    path = _edited(tmp_path, POSITIONER, "samples = 4096", "samples = 64")
+    results = tmp_path / "results"
+    argv = ["optimize", str(path), "--method", "blackbox", "--trials", "2", "--results", str(results), "--quiet"]
+    assert main(argv) in (0, 3)
+    run = next(results.glob("*/*"))
+    summary = json.loads((run / "summary.json").read_text())
+    summary["problem"] = EVIL  # a run folder edited by hand, or a name from before names were checked
+    (run / "summary.json").write_text(json.dumps(summary))
+    capsys.readouterr()
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")  # matplotlib's missing-glyph warnings echoed the raw name
+        assert main(["report", str(run), "--poses", "8"]) == 0
+    captured = capsys.readouterr()
+    for stream in (captured.out, captured.err):
+        assert not any(c in stream for c in RAW), stream[:300]
+
+
+# -- 7: a CSV table's errors name its file, line, column and cell --------------------------------
+
+HEADER = "leg,base_x (mm),base_y (mm),base_z (mm),platform_x [mm],platform_y [mm],platform_z [mm]\n"
+
+
+def _without(text: str, section: str) -> str:
+    i = text.index(f"[{section}]")
+    j = text.find("\n[", i + 3)
+    return text[:i] + (text[j + 1 :] if j >= 0 else "")
+
+
+def _joints_problem(tmp_path: Path, edit) -> Path:
+    g = so.load_problem(EXAMPLE).geometry
+    rows = [
+        [str(i + 1), *(f"{1e3 * x:.6f}" for x in g.base_points[i]), *(f"{1e3 * x:.6f}" for x in g.platform_points[i])]
+        for i in range(6)
+    ]
+    edit(rows)
+    (tmp_path / "joints.csv").write_text("# from CAD\n" + HEADER + "\n".join(",".join(r) for r in rows) + "\n")
+    text = _without(_without(_without(EXAMPLE.read_text(), "design"), "optimize"), "geometry")
+    path = tmp_path / "j.toml"
+    home = g.home.position[0].tolist()
+    path.write_text(text + f'\n[geometry]\njoints_csv = "joints.csv"\nhome_position = {home}\n')
+    return path
+
+
+def test_a_joint_cell_no_hexapod_has_is_named_by_file_line_and_column(tmp_path, capsys):
+    def slip(rows):
+        rows[0][1] = "4e11"
+
+    path = _joints_problem(tmp_path, slip)
+    err = _refused_in_one_line(path, r"joints.csv:3: column 2 \('base_x \(mm\)'\) = '4e11' is 4e\+08 m", capsys)
+    assert "base_points[0][0]" not in err and "check the value and the unit in the header" in err
+
+
+def test_joints_of_a_csv_named_in_a_geometry_error_are_given_their_lines(tmp_path, capsys):
+    def same_base(rows):
+        rows[3][1:4] = rows[2][1:4]  # legs 3 and 4 share a base joint: a slip without shared_joints
+
+    path = _joints_problem(tmp_path, same_base)
+    _refused_in_one_line(
+        path,
+        r"base_points\[2\] and base_points\[3\] coincide.*read from joints.csv: index 2 on line 5, 3 on line 6",
+        capsys,
+    )
+
+
+TRAJECTORY = "time (s),x (mm),y (mm),z (mm),roll (deg),pitch (deg),yaw (deg)\n0.0,0,0,450,0,0,0\n0.5,20,0,480,3,0,5\n"
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "match"),
+    [
+        ("0.5,20,0,480", "0.5,1e300,0,480", r"path.csv:3: column 2 \('x \(mm\)'\) = '1e300' is 1e\+297 m"),
+        ("0.5,20,0,480,3", "0.5,20,0,480,3000", r"path.csv:3: column 5 \('roll \(deg\)'\) = '3000' is 3000 degrees"),
+        ("0.5,20", "1e300,20", r"path.csv:3: column 1 \('time \(s\)'\) = '1e300' is 1e\+300 s"),
+        ("0.5,20", "0.0,20", r"path.csv:3: time = '0.0' is not after '0.0' on line 2"),
+        ("0.5,20,0,480", "0.5,20,0,-480", r"trajectory = 'path.csv', line 3: position: .*below the base"),
+    ],
+)
+def test_a_trajectory_cell_error_names_the_file_line_and_column(old, new, match, tmp_path, capsys):
+    assert old in TRAJECTORY
+    (tmp_path / "path.csv").write_text(TRAJECTORY.replace(old, new, 1))
+    path = tmp_path / "t.toml"
+    path.write_text(_without(EXAMPLE.read_text(), "workspace") + '\n[workspace]\ntrajectory = "path.csv"\n')
+    err = _refused_in_one_line(path, match, capsys)
+    assert "workspace.trajectory[1]" not in err
+
+
+def test_a_zero_quaternion_in_a_trajectory_table_names_its_line(tmp_path, capsys):
+    (tmp_path / "path.csv").write_text(
+        "time (s),x (m),y (m),z (m),qw,qx,qy,qz\n0,0,0,0.45,1,0,0,0\n1,0,0,0.45,0,0,0,0\n"
+    )
+    path = tmp_path / "t.toml"
+    path.write_text(_without(EXAMPLE.read_text(), "workspace") + '\n[workspace]\ntrajectory = "path.csv"\n')
+    _refused_in_one_line(path, r"trajectory = 'path.csv', line 3: quaternion: .*zero norm", capsys)
+
+
+# -- 8: numbers in messages are plain numbers, not numpy's reprs ---------------------------------
+
+
+def test_messages_quote_numpy_numbers_as_plain_numbers(tmp_path, capsys):
+    import numpy as np
+
+    from stewart_opt._validate import plain, real_number
+    from stewart_opt.model._tolerances import Tolerances
+
+    assert plain(np.float64(0.5)) == "0.5" and plain([np.float64(1.0), np.int64(2)]) == "[1.0, 2]"
+    assert plain(np.array([1.0, 2.0])) == "[1.0, 2.0]" and plain("a") == "'a'"
+    path = _edited(tmp_path, FLIGHT, "[optimize]", "[analysis]\nband_hz = [5.0, 1.0]\n\n[optimize]")
+    err = _refused_in_one_line(path, r"band_hz: = \[5.0, 1.0\]: give \[low, high\]", capsys)
+    assert "np." not in err
+    calls = [
+        lambda: so.Workspace(poses=so.Poses(np.zeros((3, 3))), times=np.array([0.0, 1.0, 1.0])),
+        lambda: so.Workspace(samples=np.float64(1.5)),
+        lambda: Tolerances(builds=np.int64(0)),
+        lambda: real_number("x", np.bool_(False), "m"),
+        lambda: so.Poses(np.array([["a", "b", "c"]])),
+        lambda: so.problem.Region("annulus", radius=(np.float64(0.5), np.float64(0.1))),
+    ]
+    for call in calls:
+        with pytest.raises(StewartOptError) as info:
+            call()
+        assert "np." not in str(info.value) and "array(" not in str(info.value), str(info.value)

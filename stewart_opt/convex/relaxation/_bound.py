@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._validate import plain
 from ...errors import OptionError, StewartOptError
 from ...model._matrices import Legs, assemble
 from ...model._poses import Poses, rpy_to_matrix
@@ -113,7 +114,7 @@ def _check_options(cuts: tuple[str, ...], solver: str, max_poses: int) -> None:
     if solver not in SOLVERS:
         raise OptionError(f"solver {solver!r} is unknown: choose one of {', '.join(SOLVERS)}")
     if isinstance(max_poses, bool) or not isinstance(max_poses, int | np.integer) or max_poses < 1:
-        raise OptionError(f"max_poses = {max_poses!r}: give a whole number >= 1")
+        raise OptionError(f"max_poses = {plain(max_poses)}: give a whole number >= 1")
 
 
 def _frame_and_candidates(

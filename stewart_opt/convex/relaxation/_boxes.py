@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..._validate import require
+from ..._validate import plain, require
 from ...errors import OptionError, StewartOptError
 from ...model._poses import rpy_to_matrix
 from ...problem._file import OptimizeSettings, Problem
@@ -699,14 +699,14 @@ def _confirm(s: _Setting, centre: NDArray[np.float64], problem: Problem) -> tupl
 
 def _check(target_gap: float, time_limit: float | None, max_boxes: int, incumbent: float | None) -> None:
     if not isinstance(target_gap, int | float) or isinstance(target_gap, bool) or not 0 <= target_gap < 10:
-        raise OptionError(f"target_gap = {target_gap!r}: give a fraction >= 0, e.g. 0.01")
+        raise OptionError(f"target_gap = {plain(target_gap)}: give a fraction >= 0, e.g. 0.01")
     if time_limit is not None and (
         isinstance(time_limit, bool) or not isinstance(time_limit, int | float) or not 0 <= time_limit < np.inf
     ):
-        raise OptionError(f"time_limit = {time_limit!r}: give seconds >= 0, or None")
+        raise OptionError(f"time_limit = {plain(time_limit)}: give seconds >= 0, or None")
     if isinstance(max_boxes, bool) or not isinstance(max_boxes, int | np.integer) or max_boxes < 1:
-        raise OptionError(f"max_boxes = {max_boxes!r}: give a whole number >= 1")
+        raise OptionError(f"max_boxes = {plain(max_boxes)}: give a whole number >= 1")
     if incumbent is not None and (
         isinstance(incumbent, bool) or not isinstance(incumbent, int | float) or not np.isfinite(incumbent)
     ):
-        raise OptionError(f"incumbent = {incumbent!r}: give a finite objective value, or None")
+        raise OptionError(f"incumbent = {plain(incumbent)}: give a finite objective value, or None")

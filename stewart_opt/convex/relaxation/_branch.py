@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._validate import plain
 from ...errors import OptionError
 from ...model._matrices import Legs, assemble
 from ...model._poses import Poses
@@ -173,7 +174,7 @@ def branch_and_bound(
 def _check_options(max_nodes: int, time_limit: float | None, target_gap: float, incumbent: float | None) -> None:
     """Refuse a node count that is not a whole number >= 0 and non-finite or negative limits."""
     if isinstance(max_nodes, bool) or not isinstance(max_nodes, int | np.integer) or max_nodes < 0:
-        raise OptionError(f"max_nodes = {max_nodes!r}: give a whole number >= 0")
+        raise OptionError(f"max_nodes = {plain(max_nodes)}: give a whole number >= 0")
     for key, value, optional in (
         ("time_limit", time_limit, True),
         ("target_gap", target_gap, False),
@@ -182,9 +183,9 @@ def _check_options(max_nodes: int, time_limit: float | None, target_gap: float, 
         if value is None and optional:
             continue
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not np.isfinite(float(value)):
-            raise OptionError(f"{key} = {value!r}: give a finite number")
+            raise OptionError(f"{key} = {plain(value)}: give a finite number")
     if (time_limit is not None and time_limit < 0) or target_gap < 0:
-        raise OptionError(f"time_limit = {time_limit!r}, target_gap = {target_gap!r}: give values >= 0")
+        raise OptionError(f"time_limit = {plain(time_limit)}, target_gap = {plain(target_gap)}: give values >= 0")
 
 
 @dataclass(frozen=True, eq=False)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._validate import plain
 from ...errors import OptionError, StewartOptError
 from ...model._matrices import Legs, assemble
 from ...model._poses import Poses, rpy_to_matrix
@@ -265,7 +266,7 @@ def round_relaxation(
     regions and the parameter bounds. With 3-fold symmetry only joints 0 and 1 are read.
     """
     if isinstance(count, bool) or not isinstance(count, int | np.integer) or count < 1:
-        raise OptionError(f"count = {count!r}: give a whole number >= 1 of candidates")
+        raise OptionError(f"count = {plain(count)}: give a whole number >= 1 of candidates")
     problem = at_stiffest(problem)  # the relaxation's stiffness; the layouts keep the start's
     space, _settings, objective = _objective(problem)
     if not result.moments:
