@@ -50,11 +50,13 @@ def run_folder(results_dir: str | Path, problem_name: str, run_id: str) -> Path:
     return make_folder(Path(results_dir) / problem_name / run_id, "; choose --results")
 
 
-def _write(path: Path, text: str | bytes) -> None:
+def _write(path: Path, text: str | bytes, resumes: bool | None = None, hint: str = "") -> None:
     """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
 
     The temporary file is this call's own: workers sharing a run folder write the same
     files at the same moments, and a shared temporary name let one rename the other's.
+    A failed write is a :class:`~stewart_opt.errors.WriteError` (see :func:`write_error`,
+    which ``resumes`` and ``hint`` go to).
     """
     if path.is_dir():
         raise WriteError(f"cannot write {path}: it is a folder; move it away, then run the same command again")
@@ -69,7 +71,7 @@ def _write(path: Path, text: str | bytes) -> None:
         os.replace(tmp, path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        raise write_error(path, exc) from None
+        raise write_error(path, exc, resumes, hint) from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -83,11 +85,24 @@ NO_ROOM = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
 WRITE_FAILURES = NO_ROOM | {errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO}
 
 
-def write_error(path: Path | str, exc: OSError) -> WriteError:
-    """The one-line error of a failed write of ``path``, saying what is kept and how to go on."""
+#: A run's own files: a failed write of one stops the run, and the same command resumes it.
+RUN_FILES = frozenset(
+    {"study.journal", "study.journal.torn-1", "summary.json", "trials.csv", "best.toml", "problem.toml"}
+)
+
+
+def write_error(path: Path | str, exc: OSError, resumes: bool | None = None, hint: str = "") -> WriteError:
+    """The one-line error of a failed write of ``path``, saying what failed and how to go on.
+
+    ``resumes``: whether the write belongs to a run, which the same command resumes with
+    its finished trials; by default, whether ``path`` is one of a run's files
+    (:data:`RUN_FILES`) or a storage URL. A report or an exported model has nothing to
+    resume, so its message does not promise it. ``hint`` adds another fix (``or give
+    another --output``).
+    """
     why = exc.strerror or str(exc)
-    if exc.errno in NO_ROOM:
-        fix = "free some space (or raise the limit), then run the same command: it resumes, finished trials are kept"
-    else:
-        fix = "check the folder's permissions, then run the same command: it resumes, finished trials are kept"
-    return WriteError(f"cannot write {path}: {why}; {fix}")
+    if resumes is None:
+        resumes = "://" in str(path) or Path(str(path)).name in RUN_FILES
+    fix = "free some space (or raise the limit)" if exc.errno in NO_ROOM else "check the folder's permissions"
+    then = "run the same command: it resumes, finished trials are kept" if resumes else "run the same command again"
+    return WriteError(f"cannot write {path}: {why}; {fix}{hint}, then {then}")
