@@ -6,7 +6,10 @@ Each build is the example hexapod drawn within tolerances and checked at every o
 workspace poses by its criterion: (1) joints and mass only, so the builds keep ``D = xi K``
 and the paper's compiled test decides; (2) dampers and springs too, so every build has
 unequal ratios ``delta/k`` and Duffin's compiled least factor decides. Each against the
-same builds by the numpy path (``Criterion.evaluate(method="numpy")``). One core.
+same builds by the numpy path (``Criterion.evaluate(method="numpy")``). Then (3) the
+analysis as ``size --tolerances`` runs it on the Rubin camera hexapod: every build over all
+feasible samples of its box workspace, each build's worst refined by the compass search,
+against the same builds with no refinement. One core.
 """
 
 from __future__ import annotations
@@ -18,10 +21,14 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA
 
 import argparse  # noqa: E402
 import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 from stewart_opt.analysis import Criterion, feasible_poses, tolerance_analysis  # noqa: E402
 from stewart_opt.examples import example_problem  # noqa: E402
 from stewart_opt.model import Tolerances, draw_builds  # noqa: E402
+from stewart_opt.problem import load_problem  # noqa: E402
+
+POSITIONER = Path(__file__).resolve().parent.parent / "problems" / "precision-positioner.toml"
 
 
 def main() -> None:
@@ -51,6 +58,32 @@ def main() -> None:
             f"{label:<44} {r.builds_per_second:8.1f} builds/s ({r.builds_per_second * len(poses):11,.0f} poses/s); "
             f"numpy path {numpy_rate:6.2f} builds/s; {r.builds_per_second / numpy_rate:6.1f}x"
         )
+    refined_rates(args.builds)
+
+
+def refined_rates(builds: int) -> None:
+    """The refinement's price: the positioner's builds over its whole box, refined or not, with the
+    dampers at the least damping as ``size --tolerances`` gives them."""
+    import dataclasses
+
+    from stewart_opt.analysis import size_damping
+    from stewart_opt.model import Legs
+
+    problem = load_problem(POSITIONER)
+    t = dataclasses.replace(problem.tolerances, builds=builds)
+    ws = problem.require_workspace()
+    least = size_damping(problem.platform, ws, limits=problem.limits)
+    platform = problem.platform.replace(legs=Legs(problem.legs.stiffness, least.damping_per_leg))
+    rates = {}
+    for refine in (False, True):
+        r = tolerance_analysis(platform, ws, t, limits=problem.limits, extra_poses=least.worst_pose, refine=refine)
+        rates[refine] = (r.builds_per_second, float(r.scales.max()), r.refinement_evaluations)
+    (plain, top0, _), (refined, top1, evaluations) = rates[False], rates[True]
+    print(
+        f"precision positioner, {r.poses} samples a build: samples only {plain:6.1f} builds/s (worst s* {top0:.5f}); "
+        f"refined {refined:6.1f} builds/s (worst s* {top1:.5f}, {evaluations / builds:.0f} poses polled a build); "
+        f"{plain / refined:4.1f}x the time"
+    )
 
 
 if __name__ == "__main__":

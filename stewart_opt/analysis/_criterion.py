@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result
+from ..model._matrices import Legs
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ._criteria import (
@@ -179,6 +180,22 @@ class Criterion:
             return int(np.argmax(scales)), float(np.max(scales))
         i, s, _ = _compiled_worst(p, poses, index)
         return i, s
+
+    def first_at_or_above(self, poses: Poses, level: float) -> int | None:
+        """The first pose whose ``s*`` is at least ``level`` (not over-damped with the legs'
+        damping times ``level``), or None: the compiled yes/no test at that level.
+
+        By the paper's test the legs' ratio becomes ``level xi``; by Duffin's the kernel
+        certifies the poses below ``level`` and evaluates the rest in order.
+        """
+        p = self.platform
+        if self.paper:
+            legs = Legs.proportional(p.legs.stiffness, level * float(self.xi))  # type: ignore[arg-type]
+            return _all_overdamped(p.geometry, p.body, legs, poses, struts=p.struts).first_failure
+        if _use_numba("auto") and compiled_applies(p):
+            return first_scale_at_or_above(p, poses, level)[0]
+        bad = np.flatnonzero(self.damping_scales(poses) >= level)
+        return int(bad[0]) if bad.size else None
 
     def overdamped(self, poses: Poses, *, method: Literal["auto", "numba", "numpy"] = "auto") -> OverdampedCheck:
         """Is the platform over-damped at every pose? ``ok`` and the first pose that is not.

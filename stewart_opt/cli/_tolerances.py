@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 import numpy as np
 
 from .._results import jsonable
+from ..analysis._analyze import pose_dict
 from ..errors import ProblemFileError
 
-__all__ = ["sensitivity_document", "render_sensitivities", "tolerance_document", "render_tolerances", "tolerance_poses"]
+__all__ = ["sensitivity_document", "render_sensitivities", "tolerance_document", "render_tolerances"]
 
 #: Parameters the text report lists, the largest effects first.
 SHOWN = 10
@@ -25,7 +27,6 @@ def _engineering_steps(S: Any) -> np.ndarray:
 
 
 def sensitivity_document(platform: Any, pose: Any, where: str) -> dict[str, Any]:
-    from ..analysis._analyze import pose_dict
     from ..analysis._sensitivity import sensitivities
 
     S = sensitivities(platform, pose)
@@ -70,23 +71,10 @@ def render_sensitivities(doc: dict[str, Any]) -> list[str]:
     return out
 
 
-def tolerance_poses(problem: Any, extra: Any = None) -> tuple[Any, str]:
-    """The poses every build is checked at: the first ``[tolerances] poses`` feasible workspace
-    poses and the design's decisive pose over the whole workspace (the analysis pose without one)."""
-    from ..analysis._analyze import feasible_poses
-    from ..analysis._criterion import Criterion
-    from ..model._poses import Poses
-
-    if problem.workspace is None:
-        return problem.pose, "the analysis pose"
-    feasible = feasible_poses(problem.geometry, problem.workspace, problem.limits).poses
-    decisive = Criterion(problem.platform).evaluate(feasible).worst_pose
-    n = min(problem.tolerance_poses, len(feasible))
-    batches = [feasible[:n], decisive] + ([] if extra is None else [extra])
-    return Poses.concatenate(batches), f"{n} workspace poses and the decisive one"
-
-
 def tolerance_document(problem: Any, platform: Any, quiet: bool = False, extra_pose: Any = None) -> dict[str, Any]:
+    """The ``[tolerances]`` Monte Carlo as the CLI's document: every build over every feasible
+    workspace sample (the analysis pose without a workspace), ``extra_pose`` and its own refined
+    worst pose."""
     from ..analysis._tolerance import tolerance_analysis
 
     if problem.tolerances is None:
@@ -94,31 +82,61 @@ def tolerance_document(problem: Any, platform: Any, quiet: bool = False, extra_p
             f"{problem.path or '<problem>'}: there is no [tolerances] section: add one with joint_position (m) and "
             "stiffness, damping, mass, inertia (fractions), e.g. joint_position = 1e-4, damping = 0.1"
         )
-    poses, where = tolerance_poses(problem, extra_pose)
-
-    def progress(done: int, total: int) -> None:
-        if not quiet and sys.stderr.isatty() and (done == total or done % max(1, total // 20) == 0):
-            print(f"\r  builds {done}/{total}", end="\n" if done == total else "", file=sys.stderr, flush=True)
-
-    r = tolerance_analysis(platform, poses, problem.tolerances, progress=progress)
+    where = problem.pose if problem.workspace is None else problem.workspace
+    r = tolerance_analysis(
+        platform,
+        where,
+        problem.tolerances,
+        limits=problem.limits,
+        extra_poses=extra_pose,
+        progress=None if quiet or not sys.stderr.isatty() else _Progress("builds"),
+    )
     t = r.tolerances
+    n = r.poses - r.corners - (0 if extra_pose is None else len(extra_pose))
+    where_text = "the analysis pose" if problem.workspace is None else f"all {n} feasible workspace samples"
+    where_text += f", the box's {r.corners} corners" if r.corners else ""
+    where_text += "" if extra_pose is None else " and the decisive pose"
+    where_text += ", with each build's worst refined in the box" if r.refined else ""
     return {
         "tolerances": jsonable(t),
         "poses": r.poses,
-        "poses_description": where,
+        "poses_description": where_text,
+        "corners": r.corners,
+        "refined": r.refined,
         "nominal_scale": r.nominal_scale,
         "worst_case_scale": r.worst_case_scale,
         "builds": len(r.scales),
         "overdamped_probability": r.overdamped_probability,
         "coverage": t.coverage,
         "coverage_scale": r.coverage_scale,
+        "worst_build": r.worst_build,
         "worst_build_scale": float(r.scales.max()),
+        "worst_build_sampled_scale": float(r.sampled_scales[r.worst_build]),
+        "worst_build_pose": pose_dict(r.worst_build_pose),
         "xi": r.xi,
         "coverage_xi": r.coverage_xi,
         "worst_build_xi": r.worst_build_xi,
+        "refinement_evaluations": r.refinement_evaluations,
         "builds_per_second": r.builds_per_second,
         "scales": jsonable(r.scales),
+        "sampled_scales": jsonable(r.sampled_scales),
     }
+
+
+class _Progress:
+    """``done/total`` on one rewritten stderr line, at most twice a second, with the time left."""
+
+    def __init__(self, what: str) -> None:
+        self.what, self.t0, self.shown = what, time.perf_counter(), -1.0
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.perf_counter() - self.t0
+        if done < total and now - self.shown < 0.5:
+            return
+        self.shown = now
+        left = now / done * (total - done) if done else float("nan")
+        tail = "\n" if done == total else ""
+        print(f"\r  {self.what} {done}/{total}, {left:.0f} s left ", end=tail, file=sys.stderr, flush=True)
 
 
 def render_tolerances(doc: dict[str, Any]) -> list[str]:
@@ -136,6 +154,16 @@ def render_tolerances(doc: dict[str, Any]) -> list[str]:
         f"worst build {doc['worst_build_scale']:.4g}",
         f"  over-damped everywhere: {100 * doc['overdamped_probability']:.1f} % of the builds",
     ]
+    if doc["refined"]:
+        pose = doc["worst_build_pose"]
+        out.append(
+            f"  worst build #{doc['worst_build']}: {doc['worst_build_scale']:.5g} at its refined worst pose, position "
+            + "("
+            + ", ".join(f"{x:+.5f}" for x in pose["position"])
+            + ") m, rpy ("
+            + ", ".join(f"{a:+.3f}" for a in pose["rpy_deg"])
+            + f") deg ({doc['worst_build_sampled_scale']:.5g} over the samples)"
+        )
     if doc["coverage_xi"] is not None:
         out.append(
             f"  xi that over-damps {100 * t['coverage']:g} % of the builds: {doc['coverage_xi']:.4g} s; every build "

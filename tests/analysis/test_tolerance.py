@@ -18,7 +18,7 @@ from stewart_opt.examples import example_path, example_problem
 from stewart_opt.model._tolerances import Tolerances, draw_builds
 
 TOLERANCES = (
-    "\n[tolerances]\njoint_position = 5e-4\nstiffness = 0.05\ndamping = 0.1\nmass = 0.05\nbuilds = 40\nposes = 200\n"
+    "\n[tolerances]\njoint_position = 5e-4\nstiffness = 0.05\ndamping = 0.1\nmass = 0.05\nbuilds = 40\n"
 )
 
 
@@ -152,3 +152,128 @@ def test_bad_tolerance_sections_are_one_line(tmp_path, capsys, extra, match):
 def test_tolerances_need_their_section(capsys):
     assert main(["analyze", str(example_path()), "--tolerances"]) == 2
     assert "[tolerances]" in capsys.readouterr().err
+
+
+POSITIONER = Path(__file__).resolve().parents[2] / "problems" / "precision-positioner.toml"
+
+
+def _first_order_eigenvalues(platform, pose):
+    """The 12 eigenvalues of ``N z'' + D z' + K z = 0`` from its first-order form, written apart
+    from the package's modal code."""
+    m = platform.assemble(pose)
+    K, D, N = m.K[0], m.D[0], m.N[0]
+    Ni = np.linalg.inv(N)
+    A = np.block([[np.zeros((6, 6)), np.eye(6)], [-Ni @ K, -Ni @ D]])
+    return np.linalg.eigvals(A)
+
+
+@pytest.fixture(scope="module")
+def positioner_sized_for_the_worst_build():
+    """``size --tolerances --safety-factor 1`` on the Rubin camera hexapod, as a builder runs it."""
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(["size", str(POSITIONER), "--tolerances", "--safety-factor", "1", "--json"]) == 0
+    return json.loads(out.getvalue())
+
+
+@pytest.mark.slow
+def test_the_xi_sized_for_the_worst_build_over_damps_every_build_at_every_sample(
+    positioner_sized_for_the_worst_build,
+):
+    """Every drawn build, with dampers at the reported xi, is over-damped at every feasible
+    workspace sample (all 4096, not a subset) and at its own refined worst pose."""
+    import dataclasses
+
+    from stewart_opt.analysis import Criterion, feasible_poses
+
+    doc = positioner_sized_for_the_worst_build
+    tol = doc["tolerances"]
+    problem = so.load_problem(POSITIONER)
+    k = problem.legs.stiffness
+    least = problem.platform.replace(legs=so.Legs(k, np.asarray(doc["damping_per_leg_at_min_xi"])))
+    ws = problem.require_workspace()
+    poses = feasible_poses(problem.geometry, ws, problem.limits).poses
+    assert len(poses) == 4096 and "all 4096 feasible workspace samples, the box's 64 corners" in tol["poses_description"]
+    corners = feasible_poses(problem.geometry, dataclasses.replace(ws, corners=True), problem.limits).poses[4096:]
+    d = doc["decisive_pose"]
+    decisive = so.Poses(np.array([d["position"]]), np.array([d["rotation_matrix"]]))
+    checked = so.Poses.concatenate([poses, corners, decisive])
+    factor = tol["xi_for_the_worst_build"] / doc["min_xi_overdamped"]  # on the least dampers
+    needed, on_samples = [], []
+    for build in draw_builds(least, problem.tolerances):
+        needed.append(Criterion(build).evaluate(checked).damping_scale)  # each build's s* over every pose
+        on_samples.append(Criterion(build).evaluate(poses).damping_scale)
+    needed = np.array(needed)
+    assert len(needed) == 500 and np.all(needed <= factor * (1 + 1e-12))
+    w = tol["worst_build"]
+    assert w == int(np.argmax(tol["scales"])) and tol["worst_build_scale"] >= needed[w]
+    assert_allclose(tol["sampled_scales"], needed, rtol=1e-9)
+    # the worst build's worst pose is a corner of the box, beyond the samples
+    assert needed[w] > on_samples[w] * (1 + 1e-4)
+    # the ring the old check missed: at xi = 0.0186386 s (its "every build drawn", over 1000 samples
+    # and the decisive pose) build 26 is under-damped at 3 samples, as an independent search found
+    old = 0.0186386 / doc["min_xi_overdamped"]
+    assert w == 26 and np.sum(Criterion(draw_builds(least, problem.tolerances)[26]).damping_scales(poses) > old) == 3
+
+
+@pytest.mark.slow
+def test_the_worst_build_at_its_refined_pose_has_real_eigenvalues_only_above_its_factor(
+    positioner_sized_for_the_worst_build,
+):
+    """Checked apart from the package's criterion: the worst build at its refined worst pose rings
+    (a complex pair) just below the reported factor and not just above it."""
+    tol = positioner_sized_for_the_worst_build["tolerances"]
+    problem = so.load_problem(POSITIONER)
+    k = problem.legs.stiffness
+    least = problem.platform.replace(
+        legs=so.Legs(k, np.asarray(positioner_sized_for_the_worst_build["damping_per_leg_at_min_xi"]))
+    )
+    build = draw_builds(least, problem.tolerances)[tol["worst_build"]]
+    p = tol["worst_build_pose"]
+    pose = so.Poses(np.array([p["position"]]), np.array([p["rotation_matrix"]]))
+    s = tol["worst_build_scale"]
+    for factor, rings in ((s * (1 - 1e-4), True), (s * (1 + 1e-4), False)):
+        scaled = build.replace(legs=so.Legs(build.legs.stiffness, factor * build.legs.damping))
+        lam = _first_order_eigenvalues(scaled, pose)
+        assert np.any(np.abs(lam.imag) > 1e-6 * np.abs(lam)) == rings, factor
+
+
+def test_every_feasible_sample_is_checked_not_the_first_few():
+    """A workspace given to the analysis is checked whole, with its box's corners: each build's s*
+    is never below its s* over all of them."""
+    import dataclasses
+
+    from stewart_opt.analysis import Criterion, feasible_poses
+
+    problem = example_problem()
+    ws = problem.require_workspace()
+    t = Tolerances(joint_position=1e-4, builds=4)
+    r = tolerance_analysis(problem.platform, ws, t, limits=problem.limits)
+    poses = feasible_poses(problem.geometry, dataclasses.replace(ws, corners=True), problem.limits).poses
+    assert r.poses == len(poses) == 20_000 + r.corners and r.corners == 64 and r.refined
+    for build, sampled, scale in zip(draw_builds(problem.platform, t), r.sampled_scales, r.scales, strict=True):
+        assert_allclose(sampled, Criterion(build).evaluate(poses).damping_scale, rtol=1e-12)
+        assert scale >= sampled
+    assert r.nominal_scale >= Criterion(problem.platform).evaluate(poses).damping_scale
+    plain = tolerance_analysis(problem.platform, ws, t, limits=problem.limits, refine=False)
+    assert plain.poses == 20_000 and plain.corners == 0 and not plain.refined
+    assert np.all(plain.scales == plain.sampled_scales) and np.all(plain.scales <= r.scales)
+
+
+def test_too_many_checks_are_refused_with_the_count():
+    import dataclasses
+
+    problem = example_problem()
+    ws = dataclasses.replace(problem.require_workspace(), samples=10_000)
+    with pytest.raises(OptionError, match=r"1,000,000 builds x [0-9,]+ poses"):
+        tolerance_analysis(problem.platform, ws, Tolerances(builds=1_000_000), limits=problem.limits)
+
+
+def test_the_old_poses_key_is_named_as_unused(tmp_path):
+    path = tmp_path / "old.toml"
+    path.write_text(Path(example_path()).read_text() + TOLERANCES + "poses = 200\n")
+    with pytest.warns(so.errors.StewartOptWarning, match=r"\[tolerances\] poses = 200 is no longer used"):
+        so.load_problem(path)
