@@ -21,7 +21,7 @@ from .. import __version__
 from ..analysis._sizing import REFINE_STARTS
 from ..errors import OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError, WriteError
 from ..optimization._methods import BRANCH_TIME
-from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
+from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT, redact
 from ..report._data import MAX_POSES
 from ._example import EXAMPLE_TRIALS
 from ._export import add_export
@@ -1012,6 +1012,15 @@ def _show_note(message: Warning | str, category: type[Warning], *args: Any, **kw
 _SHOW_WARNING = warnings.showwarning
 
 
+def _error_line(exc: BaseException, args: argparse.Namespace) -> str:
+    """The error's message in one line, with the ``--storage`` password masked once more
+    (the storage layer masks its own messages; a message from elsewhere must not slip one
+    through). Masked before the spaces are squeezed, so that a password with spaces matches."""
+    storage = getattr(args, "storage", None)
+    text = redact(str(exc), storage) if isinstance(storage, str) else str(exc)
+    return " ".join(text.split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -1026,13 +1035,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             warnings.showwarning = _show_note
             return int(args.func(args))
     except StorageUnavailableError as exc:
-        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {_error_line(exc, args)}", file=sys.stderr)
         return 4  # the database is gone: the same command later rejoins
     except WriteError as exc:
-        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {_error_line(exc, args)}", file=sys.stderr)
         return 5  # a full disk: the same command resumes once there is room
     except StewartOptError as exc:
-        message = " ".join(str(exc).split())  # one line, always
+        message = _error_line(exc, args)  # one line, always
         path = getattr(args, "problem", None)
         # Errors about the problem's content name its file; a bad command-line option does not.
         if path and not isinstance(exc, OptionError) and not message.startswith(str(path)):
@@ -1040,7 +1049,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         emit(f"stewart-opt: error: {message}", file=sys.stderr)
         return 2
     except ImportError as exc:  # an optional package a command needs (the message says how to install it)
-        emit(f"stewart-opt: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        emit(f"stewart-opt: error: {_error_line(exc, args)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # e.g. piped into head: the reader has gone, nothing to report
         sys.stderr.close()

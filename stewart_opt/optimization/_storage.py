@@ -48,49 +48,200 @@ def redact_url(url: str) -> str:
     """``url`` with its password replaced by ``***``: the one form of a storage URL in any
     message, file or log line.
 
-    SQLAlchemy's own parser (``make_url(...).render_as_string(hide_password=True)``) reads
-    well-formed URLs. Where it would misread the password (a raw ``@``, ``?`` or ``/`` in
-    it) or cannot parse the string, the URL is masked by hand: everything between
-    ``user:`` and the last ``@`` (over-masking a query that holds an ``@`` is safe).
-    Query parameters that carry a secret (``password``, ``sslpassword``, ``pwd``...) are
-    masked too. A journal path (no ``://``) is returned as it is.
+    The password is wherever a reading of the URL puts one (see :func:`_masked_spans`):
+    after ``user:`` up to whichever ``@`` ends the user info (a raw ``@``, ``/``, ``?`` or
+    ``:`` in the password leaves several candidates, and every one that parses is masked),
+    and the values of query parameters that carry a secret (``password``, ``sslpassword``,
+    ``pwd``, ``options=-c password=...``). A URL without its scheme (``user:pw@host/db``) is
+    read the same way; a journal path is returned as it is.
     """
-    if "://" not in url:
-        # not a URL: a journal path, or a URL without its scheme ("user:password@host/db")
-        at = url.rfind("@")
-        head = url[:at]
-        if at > 0 and ":" in head and "/" not in head:
-            return head.partition(":")[0] + ":***" + url[at:]
+    if _is_journal(url):
         return url
-    scheme, userinfo, tail = _split_url(url)
-    if userinfo is not None and "?" not in userinfo and "/" not in userinfo:
-        try:
-            from urllib.parse import unquote
-
-            from sqlalchemy.engine import make_url
-
-            parsed = make_url(url)
-            given = userinfo.partition(":")[2] if ":" in userinfo else None
-            if parsed.password == (None if given is None else unquote(given)):  # read as written
-                secret = {k: "***" for k, v in parsed.query.items() if _is_secret_key(k) or _holds_secret(str(v))}
-                masked = parsed.update_query_dict(secret).render_as_string(hide_password=True)
-                return str(masked).replace("%2A%2A%2A", "***")  # the query's mask, percent-encoded
-        except Exception:  # noqa: S110 - not a URL SQLAlchemy reads as written: masked by hand below
-            pass
-    user = "" if userinfo is None else userinfo.partition(":")[0] + (":***" if ":" in userinfo else "") + "@"
-    path, q, query = tail.partition("?")
-    if q:
-        pairs = [p.partition("=") for p in query.split("&")]
-        hidden = [eq and (_is_secret_key(k) or _holds_secret(v)) for k, eq, v in pairs]
-        query = "&".join(k + eq + ("***" if h else v) for (k, eq, v), h in zip(pairs, hidden, strict=True))
-    return f"{scheme}://{user}{path}{q}{query}"
+    out, last = [], 0
+    for a, b in _masked_spans(url):
+        out += [url[last:a], "***"]
+        last = b
+    return "".join(out) + url[last:]
 
 
-def _split_url(url: str) -> tuple[str, str | None, str]:
-    """``scheme``, the user info before the last ``@`` (None without one), and the rest."""
-    scheme, _, rest = url.partition("://")
-    at = rest.rfind("@")
-    return (scheme, None, rest) if at < 0 else (scheme, rest[:at], rest[at + 1 :])
+def redact(text: str, url: str) -> str:
+    """``text`` (an error message from a database driver, say) without ``url``'s password:
+    every message of a storage passes through here before it reaches the user.
+
+    The URL becomes :func:`redact_url`'s form, and every string that may hold part of the
+    password becomes ``***`` (see :func:`_secrets`): the password as written and
+    percent-decoded, its pieces between the URL's delimiters, and each part of the URL as
+    the driver parses it (user, host, port, database, query) that overlaps it, such as the
+    host ``'ET@localhost'`` that a raw ``@`` in the password makes. Mask before reformatting
+    a message: a password holding spaces no longer matches once its spaces are squeezed.
+    """
+    if not url:
+        return text
+    text = text.replace(url, redact_url(url))
+    for secret in sorted(_secrets(url), key=len, reverse=True):
+        if len(secret) >= _PIECE:
+            text = text.replace(secret, "***")
+        else:  # a short one only where it stands alone: inside a word it says nothing of the password
+            text = re.sub(rf"(?<![^\W_]){re.escape(secret)}(?![^\W_])", "***", text)
+    return text
+
+
+#: SQLAlchemy's own URL pattern (``sqlalchemy.engine.url._parse_url``, 1.4 to 2.1), read
+#: with the positions of its parts: the driver connects with what this reads, so a part
+#: that overlaps the password is what a driver's message may show of it.
+_DRIVER_URL = re.compile(
+    r"""
+        (?P<name>[\w\+]+)://
+        (?:
+            (?P<username>[^:/]*)
+            (?::(?P<password>[^@]*))?
+        @)?
+        (?:
+            (?:
+                \[(?P<ipv6host>[^/\?]+)\] |
+                (?P<ipv4host>[^/:\?]+)
+            )?
+            (?::(?P<port>[^/\?]*))?
+        )?
+        (?:/(?P<database>[^\?]*))?
+        (?:\?(?P<query>.*))?
+    """,
+    re.X,
+)
+
+#: A host (a name, an address or ``[IPv6]``) and an optional numeric port, then the path,
+#: the query or the end: what follows the user info of a reading that makes sense.
+_HOST_PORT = re.compile(r"(?:\[[^\]/?#@]*\]|[^/:?#@\[\]]*)(?::\d*)?(?=[/?#]|\Z)")
+
+#: Where a parser may cut a password into parts (libpq splits a host list at ",").
+_DELIMITERS = re.compile(r"[@/:?&=#,;]")
+
+#: The shortest piece of a password masked on its own (shorter ones would mask common words).
+_PIECE = 3
+
+_Span = tuple[int, int]
+
+
+def _authority(url: str) -> int:
+    """Where the user info may start: after ``scheme://``, or at 0 without a scheme."""
+    i = url.find("://")
+    return 0 if i < 0 else i + 3
+
+
+def _query_secrets(url: str, q: int) -> list[_Span]:
+    """The spans of the secret values of the query that starts after ``url[q]`` (a ``?``).
+
+    A bare item (no ``=``) after a secret value is most likely the rest of a password with
+    a raw ``&``, which every parser reads as the next parameter's name.
+    """
+    spans, pos, after_secret = [], q + 1, False
+    for item in url[q + 1 :].split("&"):
+        key, eq, value = item.partition("=")
+        if eq and (_is_secret_key(urllib.parse.unquote_plus(key)) or _holds_secret(value)):
+            spans.append((pos + len(key) + 1, pos + len(item)))
+            after_secret = True
+        elif not eq and item and after_secret:
+            spans.append((pos, pos + len(item)))
+        else:
+            after_secret = False
+        pos += len(item) + 1
+    return spans
+
+
+def _readings(url: str) -> list[tuple[int | None, _Span | None, list[_Span], bool]]:
+    """Every way to read ``url``'s user info: ``(at, password, query secrets, plausible)``.
+
+    The user info may end at any ``@`` (a password may hold raw ``@``, ``/``, ``?``, ``:``)
+    or there may be none (``at`` None). A reading is plausible when its user name holds no
+    ``/``, ``?`` or ``#`` and a host with an optional numeric port follows its ``@``.
+    """
+    start = _authority(url)
+    ats: list[int | None] = [None, *(i for i in range(start, len(url)) if url[i] == "@")]
+    out = []
+    for at in ats:
+        end = start if at is None else at
+        user, colon, _ = url[start:end].partition(":")
+        password = (start + len(user) + 1, end) if colon else None
+        host = _HOST_PORT.match(url, end if at is None else at + 1)
+        plausible = host is not None and not any(c in user for c in "/?#")
+        q = url.find("?", host.end() if host is not None else end)
+        out.append((at, password, _query_secrets(url, q) if q >= 0 else [], plausible))
+    return out
+
+
+def _merge(spans: list[_Span]) -> list[_Span]:
+    """Overlapping or touching spans joined, in order."""
+    out: list[_Span] = []
+    for a, b in sorted(s for s in spans if s[1] > s[0]):
+        if out and a <= out[-1][1]:
+            out[-1] = (out[-1][0], max(out[-1][1], b))
+        else:
+            out.append((a, b))
+    return out
+
+
+def _masked_spans(url: str) -> list[_Span]:
+    """The spans of ``url`` that may be its password, under every plausible reading.
+
+    A reading whose ``@`` lies inside a secret query value of another is dropped (in
+    ``user@host/db?password=p@ss`` the ``@`` belongs to the password, not to the user info).
+    When no reading makes sense, the user info ends at the last ``@`` (over-masking is safe).
+    """
+    readings = _readings(url)
+    plausible = [r for r in readings if r[3]]
+    in_query = [span for r in plausible for span in r[2]]
+    kept = [r for r in plausible if r[0] is None or not any(a <= r[0] < b for a, b in in_query)]
+    spans: list[_Span] = []
+    for _, password, query, _ in kept or readings[-1:]:
+        spans += ([password] if password else []) + query
+    return _merge(spans)
+
+
+def _driver_parts(url: str) -> list[tuple[str, _Span, str]]:
+    """The parts SQLAlchemy (and so the driver) reads from ``url``: ``(name, span, text)``."""
+    scheme = "" if "://" in url else "x://"  # a URL without its scheme, read as if it had one
+    m = _DRIVER_URL.match(scheme + url)
+    if m is None:
+        return []
+    shift = len(scheme)
+    parts = []
+    for group in ("username", "password", "ipv6host", "ipv4host", "port", "database"):
+        a, b = m.span(group)
+        if a >= 0:
+            parts.append((group, (a - shift, b - shift), url[a - shift : b - shift]))
+    if m.start("query") >= 0:
+        pos = m.start("query") - shift
+        for item in url[pos:].split("&"):
+            key, eq, value = item.partition("=")
+            parts.append(("key", (pos, pos + len(key)), key))
+            if eq:
+                parts.append(("value", (pos + len(key) + 1, pos + len(item)), value))
+            pos += len(item) + 1
+    return parts
+
+
+def _secrets(url: str) -> set[str]:
+    """Every string that may hold part of ``url``'s password, as written and decoded.
+
+    The spans :func:`_masked_spans` finds and their pieces between delimiters (of at least
+    three characters), a password inside a query value (``options=-c password=...``), the
+    password the driver reads, and each other part it reads (:func:`_driver_parts`) that
+    overlaps those spans, with its pieces between commas (libpq's host lists).
+    """
+    if _is_journal(url):
+        return set()
+    spans = _masked_spans(url)
+    found: set[str] = set()
+    for a, b in spans:
+        found.add(url[a:b])
+        found |= {piece for piece in _DELIMITERS.split(url[a:b]) if len(piece) >= _PIECE}
+        found |= set(_SECRET_IN_TEXT.findall(urllib.parse.unquote_plus(url[a:b])))
+    for name, (a, b), text in _driver_parts(url):
+        if name == "password" or any(a < y and x < b for x, y in spans):  # what the driver takes for it
+            found.add(text)
+            found |= {piece for piece in text.split(",") if len(piece) >= _PIECE}
+    found |= {urllib.parse.unquote(s) for s in found} | {urllib.parse.unquote_plus(s) for s in found}
+    return {s for s in found if s.strip() and s != "***"}
 
 
 def _is_secret_key(key: str) -> bool:
@@ -99,51 +250,12 @@ def _is_secret_key(key: str) -> bool:
     return any(word in key for word in ("pass", "pwd", "secret", "token"))
 
 
-def redact(text: str, url: str) -> str:
-    """``text`` (an error message from a database driver, say) without ``url``'s password.
-
-    The URL becomes :func:`redact_url`'s form, and any other occurrence of the password,
-    as written or percent-decoded, becomes ``***``. Mask before reformatting a message:
-    a password holding spaces no longer matches once its spaces are squeezed.
-    """
-    text = text.replace(url, redact_url(url))
-    for secret in sorted(_secrets(url), key=len, reverse=True):
-        text = text.replace(secret, "***")
-    return text
-
-
-def _secrets(url: str) -> set[str]:
-    """The password of a database URL as written and percent-decoded, and any query secret."""
-    from urllib.parse import unquote
-
-    if "://" not in url:
-        at = url.rfind("@")
-        head = url[:at]
-        userinfo, tail = (head, "") if at > 0 and ":" in head and "/" not in head else (None, "")
-    else:
-        _, userinfo, tail = _split_url(url)
-    found = set()
-    if userinfo is not None and ":" in userinfo:
-        found.add(userinfo.partition(":")[2])
-    for pair in tail.partition("?")[2].split("&"):
-        key, eq, value = pair.partition("=")
-        if eq and (_is_secret_key(key) or _holds_secret(value)):
-            found.add(value)
-            found |= set(_SECRET_IN_TEXT.findall(unquote(value.replace("+", " "))))
-    found |= {unquote(s) for s in found} | {unquote(s.replace("+", " ")) for s in found}
-    # a driver may quote a password's parts: a raw "@" in it makes the rest look like a host
-    found |= {part for s in list(found) for part in s.split("@") if len(part) >= 3}
-    return {s for s in found if s and s != "***"}
-
-
 _SECRET_IN_TEXT = re.compile(r"(?i)(?:password|passwd|pwd)\s*[=:]\s*([^\s&]+)")
 
 
 def _holds_secret(value: str) -> bool:
     """A query value that carries a password inside it (``options=-c password=...``)."""
-    from urllib.parse import unquote
-
-    return bool(_SECRET_IN_TEXT.search(unquote(value.replace("+", " "))))
+    return bool(_SECRET_IN_TEXT.search(urllib.parse.unquote_plus(value)))
 
 
 def _is_journal(url: str) -> bool:
