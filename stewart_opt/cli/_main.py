@@ -791,11 +791,18 @@ def _studies(args: argparse.Namespace) -> int:
     emit(f"{'study':<30} {'problem':<24} {'complete':>8} {'running':>7} {'failed':>6} {'objective':<22} {'best':>12}")
     for r in rows:
         best = "-" if r["best"] is None else f"{r['best']:.6g}"
+        objective = ",".join(r.get("objectives") or [r["objective"] or "-"])
+        if r.get("front_size") is not None:  # several objectives: a front, not one best
+            best = f"front of {r['front_size']}"
         complete = f"{r['complete']}/{r['trials_requested'] or '?'}"
         emit(
             f"{r['study']:<30} {r['problem'] or '-':<24} {complete:>8} {r['running']:>7} {r['fail']:>6} "
-            f"{r['objective'] or '-':<22} {best:>12}"
+            f"{objective:<22} {best:>12}"
         )
+        ends = [e for e in r.get("best_per_objective") or () if e["best"] is not None]
+        if ends:
+            each = ", ".join(f"{e['objective']} = {e['best']:.6g} (trial {e['trial']})" for e in ends)
+            emit(f"  best on the front: {each}")
     return 0
 
 

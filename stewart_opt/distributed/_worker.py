@@ -74,6 +74,7 @@ from ..optimization._blackbox import (
     _finish,
     _optuna,
     make_sampler,
+    pareto_front,
     problem_digest,
 )
 from ..optimization._runs import MAX_NAME, _write, make_folder, run_folder
@@ -788,11 +789,17 @@ class StudyRun(Result):
         ``objective``, ``reason``, ``measures``, ``stage`` and, for shared studies,
         ``worker`` (host and process id).
     best : optuna.trial.FrozenTrial or None
-        The best feasible complete trial (infeasible designs are never best).
+        The best feasible complete trial (infeasible designs are never best); with
+        several objectives, the knee of the Pareto front (the design of ``best.toml``).
     objective, sense, unit : str
-        The objective measure, ``"max"`` or ``"min"``, and its unit.
+        The objective measure, ``"max"`` or ``"min"``, and its unit (the first of several).
     attrs : dict
         The study's user attributes.
+    objectives : tuple of str
+        With several objectives, their names in order; empty for one.
+    front : tuple of optuna.trial.FrozenTrial
+        With several objectives, the feasible non-dominated trials (in order of the first
+        objective); empty for one.
     """
 
     name: str
@@ -808,6 +815,8 @@ class StudyRun(Result):
     sense: str
     unit: str
     attrs: dict[str, Any]
+    objectives: tuple[str, ...] = ()
+    front: tuple[Any, ...] = ()
 
     @property
     def counts(self) -> dict[str, int]:
@@ -904,6 +913,7 @@ def load_run(
     _, settings = problem.require_design()
     m = measure(settings.objective)
     trials = tuple(sorted(retry(lambda: handle.get_trials(deepcopy=True)), key=lambda t: t.number))
+    front, best = _outcome(problem, trials)
     return StudyRun(
         name=study,
         storage=redact_url(storage),
@@ -913,18 +923,52 @@ def load_run(
         seed=attrs.get("seed"),
         trials_requested=attrs.get("trials"),
         trials=trials,
-        best=_best([t for t in trials if t.state.name == "COMPLETE"], m.sense),
+        best=best,
         objective=m.name,
         sense=m.sense,
         unit=m.unit,
         attrs=attrs,
+        objectives=settings.objectives,
+        front=tuple(front),
     )
+
+
+def _outcome(problem: Problem, trials: tuple[Any, ...] | list[Any]) -> tuple[list[Any], Any | None]:
+    """``(front, best)`` of a study's trials under its problem: for one objective no front
+    and the best feasible complete trial; for several the Pareto front and its knee.
+
+    Only complete trials with one value per objective count: a study that another tool
+    wrote into may hold others.
+    """
+    space, settings = problem.require_design()
+    complete = [
+        t
+        for t in trials
+        if t.state.name == "COMPLETE" and t.values is not None and len(t.values) == len(settings.names)
+    ]
+    if not settings.multi:
+        return [], _best(complete, measure(settings.objective).sense)
+    return pareto_front(complete, DesignObjective(problem, space, settings))
+
+
+def _best_per_objective(front: list[Any], names: tuple[str, ...]) -> list[dict[str, Any]]:
+    """The best value of each objective on a Pareto front, and its trial: the front's ends."""
+    out = []
+    for i, name in enumerate(names):
+        pick = (max if measure(name).sense == "max" else min)(front, key=lambda t: t.values[i], default=None)
+        value, number = (None, None) if pick is None else (pick.values[i], pick.number)
+        out.append({"objective": name, "best": value, "trial": number})
+    return out
 
 
 def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, Any]]:
     """One row per study in a storage: its name, problem, objective, trials by state and best.
 
-    Studies that stewart-opt did not make are listed with ``problem`` None.
+    Studies that stewart-opt did not make (no problem recorded, or one that does not parse)
+    are listed with ``problem`` and ``objective`` None, and attributes of the wrong type
+    (a ``trials`` that is no whole number...) as None. For several objectives, ``best`` is
+    None and ``objectives``, ``front_size`` and ``best_per_objective`` (each objective's
+    best value on the front and its trial) say what the front holds.
     """
     optuna = _optuna()
     backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout, existing=True)
@@ -935,28 +979,47 @@ def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, An
         attrs = s.user_attrs
         handle = retry(partial(optuna.load_study, study_name=s.study_name, storage=backend))
         trials = retry(partial(handle.get_trials, deepcopy=False))
+        requested = attrs.get("trials")
         row: dict[str, Any] = {
             "study": s.study_name,
-            "problem": attrs.get("problem_name"),
+            "problem": _text_or_none(attrs.get("problem_name")),
             "objective": None,
-            "sampler": attrs.get("sampler"),
-            "trials_requested": attrs.get("trials"),
+            "sampler": _text_or_none(attrs.get("sampler")),
+            "trials_requested": requested if isinstance(requested, int) and not isinstance(requested, bool) else None,
             **{k.lower(): v for k, v in _counts(trials).items()},
             "best": None,
             "best_trial": None,
+            "objectives": None,
+            "front_size": None,
+            "best_per_objective": None,
         }
-        text = attrs.get("problem_text")
-        if isinstance(text, str):
-            try:
-                data = tomllib.loads(text)
-                obj = data.get("optimize", {}).get("objective", "margin")
-                sense = measure(obj).sense
-                row["objective"] = obj
-                row["problem"] = row["problem"] or data.get("name")
-                best = _best([t for t in trials if t.state.name == "COMPLETE"], sense)
-                if best is not None:
-                    row["best"], row["best_trial"] = best.value, best.number
-            except (tomllib.TOMLDecodeError, StewartOptError, AttributeError):
-                pass
+        row.update(_listed_outcome(attrs, s.study_name, trials))
         rows.append(row)
     return rows
+
+
+def _text_or_none(value: Any) -> str | None:
+    return value if isinstance(value, str) and value else None
+
+
+def _listed_outcome(attrs: dict[str, Any], study: str, trials: list[Any]) -> dict[str, Any]:
+    """The objective and the best (or the front) of a study for its row; nothing for a
+    study whose recorded problem is missing or does not parse (another tool's study)."""
+    if not isinstance(attrs.get("problem_text"), str):
+        return {}
+    try:
+        problem = _problem_from_attrs(attrs, study)
+        _, settings = problem.require_design()
+        front, best = _outcome(problem, trials)
+    except (StewartOptError, ValueError, TypeError, KeyError, AttributeError, RecursionError):
+        return {}  # not a problem stewart-opt can read: listed without its objective
+    out: dict[str, Any] = {"problem": problem.name, "objective": settings.objective}
+    if settings.multi:
+        out.update(
+            objectives=list(settings.objectives),
+            front_size=len(front),
+            best_per_objective=_best_per_objective(front, settings.objectives),
+        )
+    elif best is not None:
+        out.update(best=best.value, best_trial=best.number)
+    return out

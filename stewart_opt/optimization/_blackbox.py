@@ -227,7 +227,10 @@ def design_key(params: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
 
 
 def _best(trials: list[Any], sense: str) -> Any | None:
-    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.value is not None]
+    """The best feasible trial of one objective, or None. A trial with several values (of a
+    study with several objectives) has no single best, so it is left out rather than asked
+    for ``value``, which Optuna refuses for it."""
+    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.values is not None and len(t.values) == 1]
     if not feasible:
         return None
     key = (lambda t: t.value) if sense == "max" else (lambda t: -t.value)

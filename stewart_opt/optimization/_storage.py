@@ -292,14 +292,33 @@ def check_journal(path: str | Path, repair: bool = True) -> None:
         raise OptionError(f"cannot read the journal file {path}: {exc.strerror or exc}") from None
     lines = data.split(b"\n")
     tail = lines.pop()  # what follows the last newline: empty when the last record is whole
+    known = _op_codes()
     for number, line in enumerate(lines, start=1):
         if not _is_record(line):
             what = "holds no Optuna journal" if number == 1 else f"has a broken record on line {number}"
             raise NotAJournalError(
                 f"{path} {what}: it is not a study journal; give another --storage (or move the file away)"
             )
+        op = json.loads(line)["op_code"]
+        if isinstance(op, bool) or op not in known:  # Optuna's replay would stop at it with an assertion
+            raise NotAJournalError(
+                f"{path}: line {number} holds a record of kind op_code {op!r}, which Optuna {_optuna_version()} "
+                "does not know (a journal of another tool, or of a newer Optuna): read it with the Optuna that "
+                "wrote it, or give another --storage"
+            )
     if tail and (repair or not lines):
         _set_aside(path, len(data) - len(tail), tail, first=not lines, repair=repair)
+
+
+def _op_codes() -> frozenset[int]:
+    """The kinds of journal record this Optuna replays."""
+    from optuna.storages.journal._storage import JournalOperation
+
+    return frozenset(int(op) for op in JournalOperation)
+
+
+def _optuna_version() -> str:
+    return str(optional("optuna").__version__)
 
 
 def _is_record(line: bytes) -> bool:
@@ -525,9 +544,15 @@ def open_storage(
 
         check_journal(url, repair=not existing)
         try:
-            return JournalStorage(JournalFileBackend(url))
+            return JournalStorage(JournalFileBackend(url))  # replays every record
         except OSError as exc:
             raise OptionError(f"cannot open the journal file {url}: {exc.strerror or exc}") from None
+        except Exception as exc:  # records of the right kinds but not the right content (another tool's)
+            why = " ".join(f"{type(exc).__name__} {exc}".split())[:200]
+            raise NotAJournalError(
+                f"{url}: Optuna {_optuna_version()} cannot replay this journal ({why}): it was written by another "
+                "tool or edited by hand; give another --storage (or move the file away)"
+            ) from None
     # No pool_pre_ping (a round trip per checkout): a connection dropped by a restarted
     # server fails once, SQLAlchemy discards the pool, and the retry reconnects.
     engine_kwargs: dict[str, Any] = {}

@@ -1,4 +1,5 @@
-"""Hostile storages and the messages about them: passwords the driver misreads.
+"""Hostile storages and the messages about them: passwords the driver misreads, journals of
+other tools, two-objective runs read back.
 
 A password is masked wherever a driver's message could show a piece of it: no fragment of
 three characters or more may reach standard output or standard error. An unreachable port
@@ -8,11 +9,16 @@ and the retries run on a fake clock.
 
 from __future__ import annotations
 
+import json
 import types
 from pathlib import Path
 
+import optuna
 import pytest
+from optuna.storages import JournalStorage
+from optuna.storages.journal import JournalFileBackend
 
+import stewart_opt as so
 from stewart_opt.cli import main
 from stewart_opt.optimization import _storage
 from stewart_opt.optimization._storage import redact, redact_url
@@ -104,3 +110,97 @@ def test_the_parts_are_read_as_sqlalchemy_reads_them(url):
     assert unquote(parts.get("password", "")) == (parsed.password or "")
     assert (parts.get("ipv4host") or parts.get("ipv6host")) == parsed.host
     assert unquote(parts.get("database", "")) == (parsed.database or "")
+
+
+# -- journals that other tools wrote ------------------------------------------------------
+
+
+def _foreign_journal(path: Path) -> Path:
+    """A valid Optuna journal written by Optuna alone: a plain study, one with attributes of
+    other types than stewart-opt's, and a two-objective one."""
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    storage = JournalStorage(JournalFileBackend(str(path)))
+    plain = optuna.create_study(storage=storage, study_name="plain")
+    plain.optimize(lambda t: t.suggest_float("x", 0, 1) ** 2, n_trials=3)
+    odd = optuna.create_study(storage=storage, study_name="odd", direction="maximize")
+    for key, value in (("problem_name", {"a": 1}), ("trials", [3]), ("sampler", 5), ("problem_text", 7)):
+        odd.set_user_attr(key, value)
+    odd.optimize(lambda t: t.suggest_float("x", 0, 1), n_trials=2)
+    two = optuna.create_study(storage=storage, study_name="two", directions=["minimize", "maximize"])
+    two.optimize(lambda t: (t.suggest_float("x", 0, 1), t.suggest_float("y", 0, 1)), n_trials=3)
+    return path
+
+
+def test_a_journal_of_another_tool_is_listed(tmp_path, capsys):
+    journal = _foreign_journal(tmp_path / "other.journal")
+    assert main(["runs", "--storage", str(journal)]) == 0
+    out, err = capsys.readouterr()
+    lines = out.splitlines()
+    assert len(lines) == 4 and [line.split()[0] for line in lines[1:]] == ["odd", "plain", "two"], out
+    assert not err, err
+    assert main(["runs", "--storage", str(journal), "--json"]) == 0
+    rows = {r["study"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["odd"]["problem"] is None and rows["odd"]["trials_requested"] is None and rows["odd"]["sampler"] is None
+    assert rows["two"]["complete"] == 3 and rows["two"]["best"] is None
+
+
+@pytest.mark.parametrize(
+    ("record", "needle"),
+    [
+        ('{"op_code": 11, "worker_id": "x", "study_id": 0}', "op_code 11"),  # a kind this Optuna does not know
+        ('{"op_code": 6, "worker_id": "x"}', "cannot replay"),  # a known kind without its fields
+    ],
+)
+@pytest.mark.parametrize("command", [["runs", "--storage"], ["report", "--study", "plain", "--storage"]])
+def test_a_journal_this_optuna_cannot_replay_is_one_line(record, needle, command, tmp_path, capsys):
+    journal = _foreign_journal(tmp_path / "other.journal")
+    with journal.open("a") as f:
+        f.write(record + "\n")
+    content = journal.read_bytes()
+    assert main([*command, str(journal), "--results", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(journal) in err and needle in err, err
+    assert journal.read_bytes() == content
+
+
+# -- two-objective runs read back ------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def two_objective_run(tmp_path_factory):
+    from conftest import multi_objective_text
+
+    folder = tmp_path_factory.mktemp("two")
+    problem = folder / "tradeoff.toml"
+    problem.write_text(multi_objective_text())
+    argv = ["optimize", str(problem), "--trials", "12", "--method", "blackbox", "--quiet", "--results", str(folder)]
+    assert main(argv) == 0
+    return next(folder.rglob("summary.json")).parent
+
+
+def test_a_two_objective_run_loads(two_objective_run, tmp_path):
+    summary = json.loads((two_objective_run / "summary.json").read_text())
+    run = so.load_run(two_objective_run)
+    assert run.objectives == tuple(summary["objectives"]) and len(run.objectives) == 2
+    assert [t.number for t in run.front] == [d["trial"] for d in summary["front"]]
+    assert run.best is not None and run.best.number == summary["knee_trial"]
+    assert run.best_design() is not None
+    again = run.export(tmp_path / "again")  # a run folder of it, as optimize writes one
+    assert [d["trial"] for d in again.summary["front"]] == [d["trial"] for d in summary["front"]]
+
+
+def test_runs_lists_a_two_objective_run_with_its_front(two_objective_run, capsys):
+    summary = json.loads((two_objective_run / "summary.json").read_text())
+    journal = str(two_objective_run / "study.journal")
+    assert main(["runs", "--storage", journal]) == 0
+    out, err = capsys.readouterr()
+    assert f"front of {len(summary['front'])}" in out and "min_xi,footprint" in out and not err, (out, err)
+    assert "best on the front: min_xi = " in out
+    assert main(["runs", "--storage", journal, "--json"]) == 0
+    (row,) = json.loads(capsys.readouterr().out)
+    assert row["objectives"] == ["min_xi", "footprint"] and row["front_size"] == len(summary["front"])
+    assert row["best"] is None
+    ends = {e["objective"]: e for e in row["best_per_objective"]}
+    values = {d["trial"]: d["values"] for d in summary["front"]}
+    assert ends["min_xi"]["best"] == min(v[0] for v in values.values())
+    assert ends["footprint"]["best"] == min(v[1] for v in values.values())
