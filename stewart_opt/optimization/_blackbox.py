@@ -1154,10 +1154,18 @@ def list_runs(results_dir: str | Path = "results") -> list[dict[str, Any]]:
     """Every run under ``results_dir`` that has a ``summary.json``, newest first.
 
     A ``summary.json`` that cannot be read, is not JSON or lacks what a run's summary has
-    is skipped with a :class:`~stewart_opt.errors.StewartOptWarning` naming it.
+    is skipped with a :class:`~stewart_opt.errors.StewartOptWarning` naming it. A folder
+    that is not there holds no runs yet; a path that is there but is no folder is an
+    :class:`~stewart_opt.errors.OptionError` (``glob`` would find nothing in it, silently).
     """
+    folder = Path(results_dir)
+    if folder.exists() and not folder.is_dir():
+        raise OptionError(
+            f"results folder {folder} is a file, not a folder of runs: give (--results) the folder that holds "
+            "the <problem>/<run-id>/ folders (default results)"
+        )
     out = []
-    for path in Path(results_dir).glob("*/*/summary.json"):
+    for path in folder.glob("*/*/summary.json"):
         try:
             summary = json.loads(path.read_text(encoding="utf-8"))
             problem = _summary_problem(summary)

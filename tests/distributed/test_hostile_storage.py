@@ -1,5 +1,5 @@
 """Hostile storages and the messages about them: passwords the driver misreads, journals of
-other tools, two-objective runs read back.
+other tools, two-objective runs read back, a results path that is a file.
 
 A password is masked wherever a driver's message could show a piece of it: no fragment of
 three characters or more may reach standard output or standard error. An unreachable port
@@ -204,3 +204,15 @@ def test_runs_lists_a_two_objective_run_with_its_front(two_objective_run, capsys
     values = {d["trial"]: d["values"] for d in summary["front"]}
     assert ends["min_xi"]["best"] == min(v[0] for v in values.values())
     assert ends["footprint"]["best"] == min(v[1] for v in values.values())
+
+
+# -- a results path that is a file ------------------------------------------------------
+
+
+def test_runs_refuses_a_results_path_that_is_a_file(tmp_path, capsys):
+    path = tmp_path / "summary.json"
+    path.write_text("{}")
+    assert main(["runs", "--results", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and str(path) in err and "is a file" in err, err
+    assert main(["runs", "--results", str(tmp_path / "none-yet")]) == 0  # a folder not made yet: no runs yet
