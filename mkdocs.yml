@@ -22,6 +22,7 @@ nav:
   - Scaling out: scaling-out.md
   - Theory and conventions: theory.md
   - Benchmarks: benchmarks.md
+  - Reproducibility: reproducibility.md
   - Development: development.md
   - API reference: reference.md
 markdown_extensions:

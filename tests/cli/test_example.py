@@ -27,6 +27,7 @@ def first_run(tmp_path_factory):
     return folder, stewart_opt("example", cwd=folder)
 
 
+@pytest.mark.quality
 @pytest.mark.slow
 def test_the_first_command_shows_each_step_and_where_the_files_are(first_run):
     folder, done = first_run
@@ -43,6 +44,7 @@ def test_the_first_command_shows_each_step_and_where_the_files_are(first_run):
         assert (run / name).is_file(), name
     summary = json.loads((run / "summary.json").read_text())
     # the example is family semi_regular: the box branch and bound certifies it (measured: 0.56 % gap)
+    print(f"\nquality example: gap {summary['gap']:.4f} (<= 0.02)")
     assert summary["evaluations"] == 60 and summary["method"] == "hybrid" and 0 <= summary["gap"] <= 0.02
 
 

@@ -69,6 +69,7 @@ def test_the_gap_quantity_inverts_the_bound(ranges, t, measure):
     assert back <= t * (1 + 1e-9)  # the least mu_min^2 reaching the value (the bound may saturate)
 
 
+@pytest.mark.quality
 @pytest.mark.slow
 @pytest.mark.sdp
 @pytest.mark.optuna
@@ -78,6 +79,7 @@ def test_the_isolator_runs_hybrid_with_a_bound_no_trial_beats(tmp_path):
     s = result.summary
     assert s["method"] == "hybrid" and result.bound is not None and s["gap"] is not None
     # measured: 0.68 % (the relaxation's bound through mu_min alone left 42 %)
+    print(f"\nquality isolator: gap {s['gap']:.4f} (<= 0.02)")
     assert s["branch"]["kind"] == "boxes" and 0 <= s["gap"] <= 0.02
     assert s["boxes_root"]["bound"] >= result.bound
     rows = list(csv.DictReader((result.run_dir / "trials.csv").open()))

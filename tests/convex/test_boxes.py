@@ -230,6 +230,7 @@ def test_box_bound_says_where_it_does_not_apply():
         so.convex.box_bound({"design": 1})
 
 
+@pytest.mark.quality
 @pytest.mark.slow
 @pytest.mark.optuna
 def test_a_hybrid_run_of_the_flight_simulator_is_certified_within_two_percent(tmp_path):
@@ -237,6 +238,7 @@ def test_a_hybrid_run_of_the_flight_simulator_is_certified_within_two_percent(tm
     r = so.optimize(problem, trials=30, results_dir=tmp_path, branch_time=30.0)
     s = json.loads((r.run_dir / "summary.json").read_text())
     assert s["method"] == "hybrid" and s["relaxation"]["solver"] == "affine"
+    print(f"\nquality flight simulator: gap {s['gap']:.4f} (<= 0.02)")
     assert s["bound"] is not None and s["bound"] <= s["best"] and 0 <= s["gap"] <= 0.02
     assert s["branch"]["kind"] == "boxes" and s["branch"]["nodes"] > 0
     trials = (r.run_dir / "trials.csv").read_text().splitlines()

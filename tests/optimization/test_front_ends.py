@@ -33,6 +33,7 @@ def test_hypervolume_matches_optuna(m):
     assert hypervolume(f + 5.0, r) == 0.0  # nothing dominates the reference point
 
 
+@pytest.mark.quality
 @pytest.mark.slow
 def test_the_front_reaches_the_single_objective_optimum(tmp_path):
     problem = so.load_problem(TRADEOFF)
@@ -42,6 +43,7 @@ def test_the_front_reaches_the_single_objective_optimum(tmp_path):
         alone = dataclasses.replace(problem.optimize, objectives=(), objective="min_xi", sampler="auto", trials=400)
         single = blackbox_search(dataclasses.replace(problem, optimize=alone), results_dir=tmp_path / "single")
     values = np.array([d["values"] for d in front.summary["front"]])
+    print(f"\nquality front end: {values[:, 0].min() / single.fun - 1:+.4f} above min_xi alone (<= +0.01)")
     assert values[:, 0].min() <= 1.01 * single.fun  # measured: 0.4 % above it with seed 0
     ends = front.summary["front_ends"]
     assert [e["objective"] for e in ends] == ["min_xi", "footprint"] and all(e["trials"] == 100 for e in ends)

@@ -55,16 +55,20 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
     assert len(stages) == 24
 
 
+@pytest.mark.quality
 def test_disc_case_bound_is_not_beaten_by_search(disc_runs):
     """The default search on the disc case, under the relaxation's bound solved apart from the run
     (in tests/convex/test_relax.py until it shared this run: a second run cost its polish again)."""
     problem, result, _, _ = disc_runs
     r = so.geometry_bound(problem)
     assert result.fun is not None and result.fun <= r.bound + 1e-6 * max(abs(r.bound), 1.0)
-    # the default (hybrid) search with its smoothed polish ends within 5 % of the bound on
-    # mu_min^2 (measured 2.1 % in 24 trials, 2-3 % in 60), where black-box search alone stays near margin 10
-    assert result.summary["method"] == "hybrid" and result.gap < 0.05
-    print(f"\nrelax-disc: {result.nfev} trials of the default search {result.fun:.4g}, bound {r.bound:.4g}")
+    # the default (hybrid) search with its smoothed polish ends within 10 % of the bound on
+    # mu_min^2, where black-box search alone stays near margin 10 (a gap near 190 %). Its
+    # deterministic polish decides the end, and lands in another local optimum when the last
+    # digits differ: measured 2.1 % (AMD EPYC, OpenBLAS Haswell kernels), 6.8 % (the same machine
+    # with OPENBLAS_CORETYPE=Prescott and numba's generic target), 7.2 % (another EPYC, default)
+    assert result.summary["method"] == "hybrid" and result.gap < 0.10
+    print(f"\nquality relax-disc: gap {result.gap:.4f} (< 0.10), {result.fun:.4g} against bound {r.bound:.4g}")
 
 
 def test_rounded_start_points_beat_the_start_design(disc_runs):
@@ -132,6 +136,7 @@ def test_smooth_refine_never_returns_a_worse_design():
     assert mu_min_squared("margin", after.objective, problem.legs.xi) == pytest.approx(r.mu2, rel=1e-9)
 
 
+@pytest.mark.quality
 def test_sdp_steps_slide_along_an_active_stroke_limit():
     """The positioner's best layouts sit on the shortest-leg limit: with the stroke
     linearised per pose and leg the SDP steps follow it to the optimum black-box search
@@ -148,6 +153,7 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     polished = smooth_refine(objective, start)
     r = sdp_refine(objective, polished.x, max_steps=40)
     assert r.success and objective.evaluate(r.x).feasible
+    print(f"\nquality positioner sdp steps: {r.fun:.5f} Hz (> 18.81)")
     assert r.fun > 18.81
     assert r.details["accepted"] >= 1
 
@@ -187,6 +193,7 @@ def test_frequency_with_unequal_damping_ratios_runs_the_sdp_route(tmp_path):
     assert r.summary["best"] <= r.summary["bound"] * (1 + 1e-6) and r.summary["gap"] >= 0
 
 
+@pytest.mark.quality
 def test_sdp_steps_lower_duffins_factor_beyond_the_papers_model():
     """Oil columns, friction, gravity: each step lowers s* with Duffin's certificates held, and is kept
     only when the evaluated margin improves."""
@@ -204,6 +211,7 @@ def test_sdp_steps_lower_duffins_factor_beyond_the_papers_model():
     assert r.success and r.details["accepted"] >= 3, r.message
     assert all(b >= a for a, b in zip(history, history[1:], strict=False))  # never worse
     assert r.fun == pytest.approx(objective.evaluate(r.x).objective, rel=1e-12)
+    print(f"\nquality cylinders sdp steps: {r.fun - history[0]:.4f} above the start (> 0.01)")
     assert r.fun > history[0] + 1e-2  # from -3.9957: the steps climb fast
     # an empty set of extensions is the paper's model
     import dataclasses

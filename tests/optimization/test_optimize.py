@@ -69,6 +69,7 @@ def test_contract_every_sampler(tmp_path, problem_file, sampler):
         assert [ra[n] for n in names] == [rb[n] for n in names]
 
 
+@pytest.mark.quality
 def test_short_run_beats_the_best_of_200_random_designs(tmp_path, problem_file):
     problem = so.load_problem(problem_file)
     space, settings = problem.require_design()
@@ -80,6 +81,7 @@ def test_short_run_beats_the_best_of_200_random_designs(tmp_path, problem_file):
         if outcome.feasible:
             random_best = max(random_best, outcome.objective)
     result = so.optimize(problem, method="blackbox", trials=200, results_dir=tmp_path)
+    print(f"\nquality 200 trials: {result.fun:.5g} against the best of 200 random designs {random_best:.5g}")
     assert result.success and result.fun > random_best
 
 
