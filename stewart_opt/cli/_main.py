@@ -437,7 +437,11 @@ def _run_with_progress(args: argparse.Namespace, label: str, total: int | None, 
                 raise SystemExit(128 + signum)
             raise KeyboardInterrupt
         stop["requested"], stop["signal"] = True, signum
-        emit("\nstewart-opt: stopping after the running trial (Ctrl-C again to abort at once)", file=sys.stderr)
+        # off the progress bar's line, if one is drawn; the hint only where a second Ctrl-C can follow
+        lead = "\n" if bar is not None and not bar.disable else ""
+        again = " (Ctrl-C again to abort at once)" if signum == signal.SIGINT else ""
+        how = "stopping" if signum == signal.SIGINT else "terminated: stopping"
+        emit(f"{lead}stewart-opt: {how} after the running trial{again}", file=sys.stderr)
 
     previous = signal.signal(signal.SIGINT, on_sigint)
     previous_term = signal.signal(signal.SIGTERM, on_sigint)  # a job scheduler's stop: the same clean stop

@@ -563,8 +563,11 @@ def _open_run_study(
     study.sampler = make_sampler(settings.sampler, objective, (settings.seed + 7919 * existing) % 2**32)
     state = optuna.trial.TrialState
     # A trial left RUNNING by a hard kill of this single-process run can never finish.
-    for t in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
-        study.tell(t.number, state=state.FAIL)
+    with warnings.catch_warnings():
+        # telling CMA-ES of it warns of its constraints, as every trial's tell would (see blackbox_search)
+        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
+        for t in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
+            study.tell(t.number, state=state.FAIL)
     return study
 
 

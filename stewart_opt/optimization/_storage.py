@@ -8,8 +8,10 @@ or using an RDB is retried with exponential backoff; messages never show a passw
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 import re
 import time
 import urllib.parse
@@ -27,6 +29,7 @@ from ..errors import (
     StorageUnavailableError,
     StudyError,
 )
+from ._runs import write_error
 
 __all__ = ["open_storage", "redact_url", "DEFAULT_HEARTBEAT_INTERVAL", "DEFAULT_MAX_RETRY", "DEFAULT_RETRY_TIMEOUT"]
 
@@ -269,16 +272,19 @@ def check_journal(path: str | Path, repair: bool = True) -> None:
     A journal is one JSON record per line. A process killed while appending (or a full
     disk) can leave its last line incomplete; Optuna then appends the next record onto
     it and the study can no longer be read. Here such a tail is moved to a side file
-    (``<journal>.torn-<n>``), with a :class:`~stewart_opt.errors.StewartOptWarning`, so
-    the study opens with every complete record; ``repair=False`` (for commands that only
-    read) leaves the tail as it is, which Optuna reads past. A missing or empty file is a
-    new journal.
+    (``<journal>.torn-1``, one line per torn record), with a
+    :class:`~stewart_opt.errors.StewartOptWarning`, so the study opens with every complete
+    record; ``repair=False`` (for commands that only read) leaves the tail as it is, which
+    Optuna reads past. A missing or empty file is a new journal.
 
     Raises
     ------
     NotAJournalError
         The path is a folder or a device, or a line other than the last is not a journal
-        record (the file is something else, or was edited by hand).
+        record (the file is something else, or was edited by hand), or a record of a kind
+        this Optuna does not know.
+    WriteError
+        The side file cannot be written (a full disk): nothing is changed.
     """
     path = Path(path)
     if not path.exists():
@@ -349,10 +355,8 @@ def _set_aside(path: Path, keep: int, tail: bytes, first: bool, repair: bool = T
             data = f.read()
         if data.endswith(b"\n") or len(data) < keep:  # the record was being written, and now is whole
             return
-        n = 1
-        while (side := path.with_name(f"{path.name}.torn-{n}")).exists():
-            n += 1
-        side.write_bytes(data[keep:])
+        side = path.with_name(f"{path.name}.torn-1")
+        _keep_tail(side, data[keep:])
         with path.open("r+b") as f:
             f.truncate(keep)
     finally:
@@ -364,6 +368,26 @@ def _set_aside(path: Path, keep: int, tail: bytes, first: bool, repair: bool = T
         StewartOptWarning,
         stacklevel=3,
     )
+
+
+def _keep_tail(side: Path, tail: bytes) -> None:
+    """Add a torn record to the journal's one side file, a line of its own, or raise a
+    :class:`~stewart_opt.errors.WriteError` and leave the side file as it was.
+
+    One file for every torn record: a run retried on a full disk tears a record each time,
+    and a new file for each (or an empty one where even that write failed) piles up.
+    """
+    before = side.stat().st_size if side.exists() else None
+    try:
+        with side.open("ab") as f:
+            f.write((b"\n" if before else b"") + tail)
+    except OSError as exc:
+        with contextlib.suppress(OSError):  # no empty or half-written record left behind
+            if before is None:
+                side.unlink()
+            else:
+                os.truncate(side, before)
+        raise write_error(side, exc) from None
 
 
 def _check_storage_options(heartbeat_interval: int | None, grace_period: int | None, max_retry: int | None) -> None:

@@ -1,5 +1,5 @@
 """Hostile storages and the messages about them: passwords the driver misreads, journals of
-other tools, two-objective runs read back, a results path that is a file.
+other tools, two-objective runs read back, a results path that is a file, full disks, SIGTERM.
 
 A password is masked wherever a driver's message could show a piece of it: no fragment of
 three characters or more may reach standard output or standard error. An unreachable port
@@ -10,6 +10,10 @@ and the retries run on a fake clock.
 from __future__ import annotations
 
 import json
+import signal
+import subprocess
+import sys
+import time
 import types
 from pathlib import Path
 
@@ -216,3 +220,113 @@ def test_runs_refuses_a_results_path_that_is_a_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and str(path) in err and "is a file" in err, err
     assert main(["runs", "--results", str(tmp_path / "none-yet")]) == 0  # a folder not made yet: no runs yet
+
+
+# -- full disks, signals and resumes: processes of their own --------------------------------
+
+FILL = """
+import resource, signal, sys
+signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write beyond the limit fails with EFBIG instead
+limit = int(sys.argv[1])
+resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+from stewart_opt.cli import main
+sys.exit(main(sys.argv[2:]))
+"""
+
+
+def _limited(limit: int, *argv: str) -> subprocess.CompletedProcess[str]:
+    """The CLI under a file-size limit (a full disk, as tests/optimization/test_faults.py has it)."""
+    return subprocess.run(
+        [sys.executable, "-c", FILL, str(limit), *argv], capture_output=True, text=True, cwd=ROOT, timeout=600
+    )
+
+
+def _cli(*argv: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "stewart_opt", *argv], capture_output=True, text=True, cwd=ROOT, timeout=600
+    )
+
+
+def _optimize(results: Path, trials: int) -> list[str]:
+    return [
+        "optimize",
+        str(ISOLATOR),
+        "--method",
+        "blackbox",
+        "--trials",
+        str(trials),
+        "--quiet",
+        "--results",
+        str(results),
+    ]
+
+
+def test_a_failed_export_promises_no_resume(tmp_path):
+    done = _limited(200, "export", str(ISOLATOR), "--output", str(tmp_path / "model.xml"))
+    assert done.returncode == 5 and done.stderr.count("\n") == 1, done.stderr
+    assert "model.xml" in done.stderr and "--output" in done.stderr and "resume" not in done.stderr, done.stderr
+    assert not list(tmp_path.iterdir())  # nothing half-written
+
+
+@pytest.mark.slow
+def test_a_failed_report_promises_no_resume(two_objective_run):
+    done = _limited(20_000, "report", str(two_objective_run), "--poses", "16")
+    assert done.returncode == 5 and done.stderr.count("\n") == 1, done.stderr
+    assert "cannot write" in done.stderr and "resume" not in done.stderr and "trials are kept" not in done.stderr
+
+
+@pytest.mark.slow
+def test_sigterm_says_nothing_of_ctrl_c(tmp_path):
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "stewart_opt", *_optimize(tmp_path, 300)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    journal = tmp_path / "vibration-isolator" / "auto-seed0" / "study.journal"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and (not journal.exists() or journal.stat().st_size < 20_000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "terminated" in err and "Ctrl-C" not in err and not err.startswith("\n"), err
+
+
+@pytest.mark.slow
+def test_a_full_disk_piles_up_no_torn_files(tmp_path):
+    assert _cli(*_optimize(tmp_path, 4)).returncode == 0
+    journal = next(tmp_path.rglob("study.journal"))
+    tail = b'{"op_code": 8, "worker_id": "x", "trial_id": 3, "user_attr": {"measures": "' + b"x" * 400
+    journal.write_bytes(journal.read_bytes() + tail)  # a record torn by a full disk
+    content = journal.read_bytes()
+    for _ in range(3):  # retried on a disk so full that even the torn record cannot be kept
+        done = _limited(100, *_optimize(tmp_path, 8))
+        assert done.returncode == 5 and done.stderr.count("\n") == 1, done.stderr
+        assert "study.journal.torn-1" in done.stderr and "free some space" in done.stderr, done.stderr
+        assert sorted(p.name for p in journal.parent.glob("*.torn*")) == [], done.stderr
+        assert journal.read_bytes() == content  # nothing changed
+    torn = 0
+    for _ in range(3):  # retried on a disk with room for the torn record, not for the run
+        torn += not journal.read_bytes().endswith(b"\n")  # a record to set aside (unless the limit fell between two)
+        done = _limited(len(content) + 300, *_optimize(tmp_path, 40))
+        assert done.returncode == 5, done.stderr
+    assert [p.name for p in journal.parent.glob("*.torn*")] == ["study.journal.torn-1"]
+    kept = (journal.parent / "study.journal.torn-1").read_bytes().split(b"\n")
+    assert kept[0] == tail and len(kept) == torn >= 2 and all(kept), kept  # one file, one torn record a line
+    assert _cli(*_optimize(tmp_path, 8)).returncode == 0
+
+
+@pytest.mark.slow
+def test_resuming_after_a_write_limit_prints_no_optuna_warning(tmp_path):
+    assert _cli(*_optimize(tmp_path, 3)).returncode == 0
+    journal = next(tmp_path.rglob("study.journal"))
+    # the write limit struck between a trial's constraints and its tell: the trial is left running
+    storage = JournalStorage(JournalFileBackend(str(journal)))
+    study = optuna.load_study(study_name=optuna.get_all_study_names(storage)[0], storage=storage)
+    study.ask().set_constraint("geometry", 0.0)
+    done = _cli(*_optimize(tmp_path, 5))
+    assert done.returncode == 0, done.stderr
+    ours = [line for line in done.stderr.splitlines() if line.startswith("stewart-opt:")]
+    assert ours == done.stderr.splitlines() and "UserWarning" not in done.stderr, done.stderr
