@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,8 +34,7 @@ class ToleranceAnalysis(Result):
         Poses every build is checked at: every feasible workspace sample and the extra poses
         (each build's own refined worst pose comes on top).
     corners : int
-        Of ``poses``, the box's corners within the limits, added to its samples (a box of up to
-        :data:`MAX_CORNER_AXES` free axes, refined).
+        Of ``poses``, the box's corners within the limits, added to its samples (a box, refined).
     refined : bool
         Whether each build's worst sample was refined by a local search in the workspace box.
     nominal_scale : float
@@ -97,9 +95,6 @@ class ToleranceAnalysis(Result):
     def builds_per_second(self) -> float:
         return len(self.scales) / max(self.seconds, 1e-12)
 
-
-#: Box workspaces of at most this many free axes have their ``2^d`` corners checked too.
-MAX_CORNER_AXES = 6
 
 #: Largest ``builds x poses`` checked in one analysis: about ten minutes at the compiled
 #: kernel's rate on the paper's model (more on Duffin's).
@@ -239,11 +234,10 @@ class _Region:
         if isinstance(where, Workspace):
             d = where.free_axes.size
             box = where.poses is None and d > 0
-            if box and refine and not where.corners and d <= MAX_CORNER_AXES:
+            if box and refine and not where.corners:
                 # each build's worst pose is most often at a corner of the box, a different one
                 # for each build: the corners join the samples, so the refinement starts there
-                where = dataclasses.replace(where, corners=True)
-                corners = 2**d
+                where, corners = where.with_corners(), 2**d
             feasible = feasible_poses(platform.geometry, where, limits)
             poses = feasible.poses
             corners = int(np.sum(feasible.indices >= len(where.unit_samples()) - corners)) if corners else 0

@@ -73,7 +73,8 @@ def _optimization(problem: Any, args: argparse.Namespace) -> tuple[Any, list[str
     start = problem.optimize.objective if problem.optimize else "margin"
     lines = [
         f"3/4 optimisation ({s['method']}, {s['evaluations']} trials, {s['wall_time_total_s']:.1f} s): best {start} "
-        f"{s['best']:+.4f} over the workspace (xi* {s['min_xi_overdamped']:.5g} s), "
+        f"{s['best']:+.4f} on the search's poses, {s['margin']:+.4f} over the whole workspace, refined "
+        f"(xi* {s['min_xi_overdamped']:.5g} s), "
         + ", ".join(f"{k} = {v:.4g}" for k, v in s["best_params"].items())
     ]
     if s.get("bound") is not None:

@@ -382,7 +382,9 @@ def _size_damping_per_leg(
     chosen = np.union1d(np.argsort(need)[::-1][:max_poses], np.arange(0 if extra_poses is None else len(extra_poses)))
     result: SDPResult | None = None
     worst = np.inf
+    solved = 0
     for _ in range(rounds):
+        solved = len(chosen)
         result = _allocate_damping(
             geometry, body, k, poses[np.sort(chosen)], struts=struts, extensions=extensions, solver=solver
         )
@@ -397,6 +399,9 @@ def _size_damping_per_leg(
         chosen = np.union1d(chosen, missing[np.argsort(scale[missing])[::-1][:64]])
     assert result is not None
     ok = worst <= 1.0
+    # the verdict and the certificates over every pose, not over the poses of the last solve
+    m = assemble(geometry, body, Legs(k, np.zeros(6)), poses, struts, extensions)
+    final = duffin_test(m.K, damping_matrix(m.lines, np.asarray(result.x["damping"])) + m.D, m.N)
     return SDPResult(
         x=result.x,
         fun=result.fun,
@@ -404,11 +409,16 @@ def _size_damping_per_leg(
         status=result.status if ok else 2,
         message=result.message if ok else f"the damping found leaves some pose under-damped (factor {worst:.6g})",
         solver=solver,
-        verified=result.verified,
+        verified=float(np.min(final.certificate_margin)),
         discrepancy=None,
-        poses_used=len(chosen),
+        poses_used=solved,
         iterations=result.iterations,
-        details={**result.details, "poses_checked": len(poses), "max_damping_scale": worst},
+        details={
+            **result.details,
+            "overdamped_everywhere": bool(ok and final.overdamped.all()),
+            "poses_checked": len(poses),
+            "max_damping_scale": worst,
+        },
     )
 
 

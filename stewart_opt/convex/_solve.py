@@ -132,7 +132,10 @@ class SDPResult:
     message : str
     solver : str
     verified : float or None
-        The same quantity computed by eigenvalues from the solution, over every pose.
+        The same quantity computed by eigenvalues from the solution, over every pose the
+        formulation was given (the workspace's feasible samples for the sizing LMIs; the design
+        objective's evaluation poses for :func:`sdp_refine`, whose run checks its best design
+        over the whole workspace afterwards).
     discrepancy : float or None
         ``|fun - verified| / |verified|``.
     poses_used : int

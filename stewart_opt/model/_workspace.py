@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -33,9 +34,12 @@ AXES = ("x", "y", "z", "roll", "pitch", "yaw")
 SAMPLERS = ("sobol", "halton", "lhs", "grid", "random")
 Sampler = Literal["sobol", "halton", "lhs", "grid", "random"]
 
-#: Most poses a workspace may sample: each costs about a kilobyte on the way through the
-#: analysis, so more would run out of memory rather than give a better answer.
-MAX_SAMPLES = 10_000_000
+#: Most poses a workspace may sample (and a trajectory interpolate): each costs up to about
+#: 900 bytes at the peak of an analysis (its rotation and the leg vectors, the frequencies; the
+#: slerp of a trajectory's rotations; the 12x12 eigenproblems of ``size``, taken in blocks), so
+#: 2,000,000 poses need under 2 GB and fit a 4 GB address space with room to spare. At 10,000,000
+#: the analysis ran out of memory there; more samples would not give a better answer anyway.
+MAX_SAMPLES = 2_000_000
 
 
 def _whole_number(name: str, value: Any, minimum: int, what: str) -> int:
@@ -185,6 +189,11 @@ class Workspace:
         offsets = np.atleast_2d(np.asarray(offsets, dtype=float))
         R = rpy_to_matrix(offsets[:, 3:]) @ home.rotation
         return Poses(home.position + offsets[:, :3], R)
+
+    def with_corners(self) -> Workspace:
+        """The box with its ``2^d`` corners among the samples (where a box's worst pose most
+        often is); a pose list as it is."""
+        return self if self.poses is not None or self.corners else dataclasses.replace(self, corners=True)
 
     def sample(self, home: Poses) -> Poses:
         """The workspace's poses: the explicit list, or the sampled box around ``home``."""

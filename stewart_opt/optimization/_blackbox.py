@@ -27,12 +27,12 @@ from numpy.typing import NDArray
 from .._environment import environment, versions
 from .._imports import optional
 from .._results import Result
+from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
 from ..analysis._sizing import refine_worst_pose, size_damping_scale
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
 from ..model._poses import Poses
-from ..model._workspace import Workspace
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
@@ -1052,15 +1052,17 @@ def _design_margin(problem: Problem, design: Design) -> tuple[float, float | Non
     legs' damping otherwise (unequal ratios or an extended model).
     """
     xi = design.legs.xi
-    workspace = _with_corners(problem.require_workspace())
+    workspace = problem.require_workspace().with_corners()
     platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
     if xi is not None and Criterion(platform).paper:
         worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=2)
         return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
     sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=2)
     if not np.any(design.legs.damping > 0):
-        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own (joints' only)
-        own = Criterion(platform).worst_damping_scale(sized.pose)[1]
+        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
+        # (joints' only) over every pose, not at the sized pose alone
+        poses = Poses.concatenate([feasible_poses(platform.geometry, workspace, problem.limits).poses, sized.pose])
+        own = Criterion(platform).evaluate(poses).damping_scale
         xi_star = float(np.mean(sized.damping_per_leg / design.legs.stiffness)) if xi is not None else None
         return float(equivalent_margin(own)), xi_star, sized.pose
     xi_star = sized.scale_star * xi if xi is not None else None
@@ -1145,12 +1147,6 @@ def _design_entries(
         "base_points": design.geometry.base_points.tolist(),
         "platform_points": design.geometry.platform_points.tolist(),
     }
-
-
-def _with_corners(ws: Workspace) -> Workspace:
-    if ws.poses is not None:
-        return ws
-    return Workspace(ws.bounds, ws.sampler, ws.samples, ws.seed, corners=True)
 
 
 def list_runs(results_dir: str | Path = "results") -> list[dict[str, Any]]:

@@ -84,6 +84,9 @@ class DesignFigures(Result):
         m.
     poses_used, poses_excluded : int
         Workspace poses in the histograms, and sampled poses left out by the limits.
+    verdict_poses : int
+        Poses the verdict (margin, ``xi*``, the decisive pose, the dampers needed) is taken
+        over: every feasible pose of the workspace and its box's corners, the worst refined.
     frequencies_hz : (P, 6) ndarray
         Natural frequencies at every used pose, Hz, ascending.
     damping_ratios : (P, 6) ndarray
@@ -169,6 +172,7 @@ class DesignFigures(Result):
     home_position: NDArray[np.float64]
     poses_used: int
     poses_excluded: int
+    verdict_poses: int
     frequencies_hz: NDArray[np.float64]
     damping_ratios: NDArray[np.float64]
     heatmap_axes: tuple[str, str] | None
@@ -874,10 +878,12 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
     xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
     ws = _sampled_workspace(full, max_poses)
+    # the histograms on at most max_poses poses; the verdict (margin, xi*, the decisive pose and
+    # the dampers needed) on every pose of the workspace and its corners, as the run judged it
     if proportional:
-        worst = _paper_worst_case(problem, design, ws, xi)
+        worst = _paper_worst_case(problem, design, ws, full.with_corners(), xi)
     else:
-        worst = _duffin_worst_case(problem, design, ws, xi)
+        worst = _duffin_worst_case(problem, design, ws, full.with_corners(), xi)
     axes = _chosen_heatmap_axes(problem, design, full)
     ticks = hf = hz = None
     if axes is not None:
@@ -896,6 +902,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         home_position=home.position[0].copy(),
         poses_used=worst.poses_used,
         poses_excluded=worst.poses_excluded,
+        verdict_poses=worst.verdict_poses,
         frequencies_hz=worst.mu / (2 * np.pi),
         damping_ratios=worst.ratios,
         heatmap_axes=axes,
@@ -980,10 +987,13 @@ def _bode(problem: Problem, design: Design, poses: Poses) -> tuple[FrequencyResp
 
 
 def _sampled_workspace(full: Workspace, max_poses: int) -> Workspace:
-    """The workspace of a design's histograms: at most ``max_poses`` poses, the first of a pose
-    list or Sobol samples of the box (the ``[workspace]`` seed) plus its corners."""
+    """The workspace of a design's histograms: at most ``max_poses`` poses, spread evenly over a
+    pose list (a trajectory's whole length) or Sobol samples of the box (the ``[workspace]``
+    seed) plus its corners."""
     if full.poses is not None:
-        return Workspace(full.bounds, poses=full.poses[:max_poses])
+        n = len(full.poses)
+        keep = np.unique(np.linspace(0, n - 1, min(max_poses, n)).round().astype(int))
+        return Workspace(full.bounds, poses=full.poses[keep])
     return Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
 
 
@@ -994,19 +1004,21 @@ class _WorstCase:
     Attributes
     ----------
     poses_used, poses_excluded : int
-        Poses within the limits, and sampled poses left out by them.
+        Poses within the limits of the histograms' sample, and sampled poses left out by them.
     mu : (P, 6) ndarray
         Natural frequencies at every used pose, rad/s, ascending.
     ratios : (P, 6) ndarray
         Modal damping ratios at every used pose.
     pose : Poses
-        The decisive pose (one).
+        The decisive pose (one), over every pose of the workspace and its corners, refined.
     mu_min : float
         Lowest frequency, rad/s.
     xi_star : float
         The least xi that over-damps the workspace, s.
     margin : float
         The margin at the design's xi.
+    verdict_poses : int
+        Poses the decisive pose, ``xi*`` and the margin are taken over.
     """
 
     poses_used: int
@@ -1017,32 +1029,41 @@ class _WorstCase:
     mu_min: float
     xi_star: float
     margin: float
+    verdict_poses: int
 
 
-def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
     """The workspace by the paper's test (``D = xi K``): the lowest frequency decides, its pose refined.
+
+    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
 
     Returns
     -------
     _WorstCase
         With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
     """
-    refined = refine_worst_pose(_platform(problem, design), ws, limits=problem.limits, starts=1, max_evaluations=200)
+    platform = _platform(problem, design)
+    sample = feasible_poses(design.geometry, ws, problem.limits)
+    mu = frequencies_over(platform, sample.poses)
+    refined = refine_worst_pose(platform, whole, limits=problem.limits, starts=1, max_evaluations=200)
     mu_min = float(refined.worst.mu_min)
     return _WorstCase(
-        poses_used=len(refined.poses),
-        poses_excluded=int(refined.excluded),
-        mu=refined.mu,
-        ratios=xi * refined.mu / 2,
+        poses_used=len(sample.poses),
+        poses_excluded=int(sample.excluded),
+        mu=mu,
+        ratios=xi * mu / 2,
         pose=refined.worst.pose,
         mu_min=mu_min,
         xi_star=2.0 / mu_min,
         margin=xi**2 * mu_min**2 - 4.0,
+        verdict_poses=len(refined.poses),
     )
 
 
-def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: float) -> _WorstCase:
+def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
     """The workspace by Duffin's test (D is not ``xi K``): the pose that needs the most damping decides.
+
+    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
 
     Returns
     -------
@@ -1051,15 +1072,17 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: floa
         least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
     """
     geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
-    sized = size_damping_scale(_platform(problem, design), ws, limits=problem.limits, starts=1, max_evaluations=200)
+    sized = size_damping_scale(_platform(problem, design), whole, limits=problem.limits, starts=1, max_evaluations=200)
     feasible = feasible_poses(geometry, ws, problem.limits)
     m = assemble(geometry, body, legs, feasible.poses, struts, ext)
     modes = harmonic_screws(m.K, m.N)
     xi_star, scale = sized.scale_star * xi, sized.scale_star
     if not np.any(legs.damping > 0):
         # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
+        # over every pose, not at the sized pose alone
         xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
-        scale = Criterion(_platform(problem, design)).worst_damping_scale(sized.pose)[1]
+        checked = Poses.concatenate([feasible_poses(geometry, whole, problem.limits).poses, sized.pose])
+        scale = Criterion(_platform(problem, design)).evaluate(checked).damping_scale
     return _WorstCase(
         poses_used=len(feasible.poses),
         poses_excluded=int(feasible.excluded),
@@ -1069,6 +1092,7 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, xi: floa
         mu_min=float(modes.mu[:, 0].min()),
         xi_star=xi_star,
         margin=float(equivalent_margin(scale)),
+        verdict_poses=sized.poses_evaluated,
     )
 
 

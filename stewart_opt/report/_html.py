@@ -146,7 +146,7 @@ def verdict(f: DesignFigures) -> str:
         factor = np.inf
     if f.margin > 0:
         return (
-            f"Over-damped everywhere in the {f.poses_used} workspace poses, with margin {f.margin:.3g}: its dampers "
+            f"Over-damped everywhere in the {f.verdict_poses} workspace poses, with margin {f.margin:.3g}: its dampers "
             f"are {1 / factor:.3g} times the least that stops every ring (decisive pose {where})."
         )
     if not np.isfinite(factor):
@@ -233,7 +233,8 @@ def _damping_table(f: DesignFigures) -> str:
             ["model beyond the paper", ", ".join(f.model) or "none"],
             ["decisive pose position (m)", ", ".join(f"{x:+.4f}" for x in f.decisive_position)],
             ["decisive pose roll, pitch, yaw (deg)", ", ".join(f"{x:+.3f}" for x in f.decisive_rpy_deg)],
-            ["workspace poses used (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],
+            ["poses the margin and xi* are taken over (with the box's corners)", f.verdict_poses],
+            ["workspace poses in the histograms (excluded by limits)", f"{f.poses_used} ({f.poses_excluded})"],
         ],
     )
 
