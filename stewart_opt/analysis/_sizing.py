@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from scipy.optimize import minimize
 
 from .._results import Result
+from .._validate import plain
 from ..errors import OptionError, StewartOptWarning
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, damping_matrix
@@ -113,7 +114,9 @@ def _check_safety_factor(safety_factor: float, what: str) -> None:
         or not isinstance(safety_factor, int | float | np.integer | np.floating)
         or not 1 <= safety_factor <= MAX_SAFETY_FACTOR
     ):
-        raise OptionError(f"safety_factor = {safety_factor!r}: give a factor from 1 to {MAX_SAFETY_FACTOR:g} on {what}")
+        raise OptionError(
+            f"safety_factor = {plain(safety_factor)}: give a factor from 1 to {MAX_SAFETY_FACTOR:g} on {what}"
+        )
 
 
 @takes_platform("geometry", "body", "legs", "workspace")
@@ -147,7 +150,7 @@ def refine_worst_pose(
         Eigenvalue evaluations per start.
     """
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
-        raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
+        raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
     geometry, body, legs = platform.geometry, platform.body, platform.legs
     struts, extensions = platform.struts, platform.extensions
     limits = limits or Limits()
@@ -509,7 +512,7 @@ def size_damping_scale(
     """
     _check_safety_factor(safety_factor, "the least damping")
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
-        raise OptionError(f"starts = {starts!r}: give a whole number >= 0 of samples to refine from")
+        raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
     geometry, body, legs = platform.geometry, platform.body, platform.legs
     struts, extensions = platform.struts, platform.extensions
     if not np.any(legs.damping > 0):
@@ -557,17 +560,28 @@ def size_damping_scale(
     )
 
 
+#: Poses the safety table takes at once: each costs about 9 kB on the way (the model matrices,
+#: the 12x12 state matrix and its eigenvalues), so a million at once would need 9 GB.
+_TABLE_BLOCK = 32_768
+
+
 def _scale_table(platform: Platform, poses: Poses, s_star: float, safety_factor: float) -> list[dict[str, Any]]:
     """Damping per leg, margin and slowest decay at ``f s*`` for the default safety factors and the chosen one."""
     legs = platform.legs
-    m = platform.replace(legs=Legs(legs.stiffness, np.zeros(6))).assemble(poses)
-    D_legs = damping_matrix(m.lines, legs.damping)
+    factors = sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)})
+    slowest = dict.fromkeys(factors, np.inf)
+    bare = platform.replace(legs=Legs(legs.stiffness, np.zeros(6)))
+    for start in range(0, len(poses), _TABLE_BLOCK):
+        m = bare.assemble(poses[start : start + _TABLE_BLOCK])
+        D_legs = damping_matrix(m.lines, legs.damping)
+        for f in factors:
+            slowest[f] = min(slowest[f], slowest_decay(m.K, f * s_star * D_legs + m.D, m.N))
     return [
         {
             "safety_factor": f,
             "damping_per_leg": (f * s_star * legs.damping).tolist(),
             "margin": 4.0 * (f**2 - 1.0),
-            "slowest_decay_rate": slowest_decay(m.K, f * s_star * D_legs + m.D, m.N),
+            "slowest_decay_rate": slowest[f],
         }
-        for f in sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)})
+        for f in factors
     ]

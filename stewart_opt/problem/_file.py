@@ -397,6 +397,10 @@ class Problem:
 MAX_CYLINDER_SIZE = 100.0
 #: The most poses a ``[[workspace.poses]]`` list may hold (each is a table read one by one).
 MAX_LISTED_POSES = 100_000
+#: The most ``[tolerances] builds`` a problem file may ask for: each build is checked over the
+#: workspace (thousands of poses), so beyond this a run takes hours, and the coverage's xi is
+#: already resolved to a fraction of a per cent (the Python API keeps ``MAX_BUILDS``).
+MAX_FILE_BUILDS = 10_000
 #: The most workspace poses each trial of an optimisation evaluates: the best design's
 #: decisive pose is refined over the whole workspace anyway, so more only slows every trial.
 MAX_OPTIMIZE_SAMPLES = 1_000_000
@@ -1241,7 +1245,15 @@ def _tolerances(s: _Section) -> Tolerances:
         values["coverage"] = s.number("coverage", "fraction", positive=True, maximum=0.999999)
     if s.has("distribution"):
         values["distribution"] = s.text("distribution")
-    values["builds"] = s.integer("builds", 1000, minimum=1, maximum=MAX_BUILDS)
+    builds = s.integer("builds", 1000, minimum=1, maximum=MAX_BUILDS)
+    if builds > MAX_FILE_BUILDS:
+        raise s.error(
+            "builds",
+            f"= {builds}: at most {MAX_FILE_BUILDS:,} builds are run from a problem file (each is checked over the "
+            f"workspace, so {builds:,} would take hours; 1000 give a 99 % coverage to within about 0.3 %): give "
+            "fewer builds",
+        )
+    values["builds"] = builds
     values["seed"] = s.integer("seed", 0, minimum=0, maximum=2**63 - 1)
     if s.has("poses"):
         # every build is checked at every feasible sample now: a subset could pass a build that rings
@@ -1373,7 +1385,7 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
             f"{source}: [optimize] xi_cost applies only with a free damping ratio: add [design] xi = [low, high] (s)"
         )
     name = top.text("name", Path(source).stem if path else "problem")
-    return Problem(
+    problem = Problem(
         name=name,
         description=top.text("description", ""),
         geometry=geometry,
@@ -1393,6 +1405,109 @@ def parse_problem(data: dict[str, Any], source: str = "<problem>", text: str = "
         analysis=_analysis(top.table("analysis")) if top.has("analysis") else AnalysisSettings(),
         **_tolerance_fields(top),
     )
+    _warn_implausible_lengths(top, problem)
+    return problem
+
+
+#: A length more than this many times the platform's own size (its largest joint radius or leg
+#: length) is taken for a slip of units, mm where m go, and warned of: it is legal, but no design.
+IMPLAUSIBLE_RATIO = 10.0
+#: A joint position tolerance above this fraction of the shortest leg or of the closest two
+#: joints of a plate is warned of the same way (50 mm on a 1 m platform is 0.05 m typed for 0.05 mm).
+IMPLAUSIBLE_TOLERANCE = 0.1
+
+
+def _implausible(
+    s: _Section, key: str, length: float, reference: float, what: str, *, ratio: float = IMPLAUSIBLE_RATIO
+) -> None:
+    """Warn in one line when ``length`` (m, what ``key`` gives) exceeds ``ratio`` times ``reference`` (m),
+    ``what`` names the reference: the one rule for lengths implausible against the platform's size."""
+    if not length > ratio * reference:
+        return
+    share = f"{ratio:g} times" if ratio >= 1 else f"{100 * ratio:g} % of"
+    given = _toml(s.data[key]) if key in s.data else ""
+    given = given if len(given) <= 40 else ""  # a trajectory's waypoints: the length says enough
+    warnings.warn(
+        f"{s.where(key)}{f' = {given} m' if given else ''}: {length:.4g} m is more than {share} {what}, "
+        f"{reference:.4g} m: did you give mm? (lengths are in m)",
+        StewartOptWarning,
+        stacklevel=4,
+    )
+
+
+def _warn_implausible_lengths(top: _Section, p: Problem) -> None:
+    """Lengths that are legal but orders of magnitude off the platform's own size, each a warning."""
+    g = p.geometry
+    home_legs = leg_lengths(g, g.home)[0]
+    size = max(g.scale, float(home_legs.max()))
+    platform = "the platform's size (its largest joint radius or leg length)"
+    home = g.home.position[0]
+    if top.has("analysis"):
+        s = top.table("analysis")
+        if s.has("point"):
+            _implausible(s, "point", float(np.linalg.norm(p.analysis.point)), size, platform)
+        if s.has("length_scale") and p.analysis.length_scale is not None:
+            _implausible(s, "length_scale", p.analysis.length_scale, size, platform)
+    if top.table("body").has("com"):
+        _implausible(top.table("body"), "com", float(np.linalg.norm(p.body.com)), size, platform)
+    load = p.extensions.load if p.extensions is not None else None
+    if load is not None and top.table("load").has("force_point"):
+        _implausible(top.table("load"), "force_point", float(np.linalg.norm(load.force_point)), size, platform)
+    if top.has("pose") and top.table("pose").has("position"):
+        away = float(np.linalg.norm(p.pose.position[0] - home))
+        _implausible(top.table("pose"), "position", away, size, f"{platform}, from the home position")
+    legs = top.table("legs")
+    for table in ("hydraulic", "pneumatic", "damper"):
+        if legs.has(table):
+            t = legs.table(table)
+            for key in ("bore", "rod_diameter"):
+                if t.has(key):
+                    _implausible(t, key, t.number(key, "m"), size, platform)
+    if legs.has("strut") and p.struts is not None:
+        t = legs.table("strut")
+        for key in ("cylinder_com", "rod_com"):
+            if t.has(key):
+                _implausible(t, key, float(np.max(getattr(p.struts, key))), float(home_legs.max()), "the longest leg")
+    if p.workspace is not None:
+        _warn_implausible_workspace(top.table("workspace"), p, size, platform)
+    if p.tolerances is not None and top.table("tolerances").has("joint_position"):
+        d = np.linalg.norm(g.base_points[:, None] - g.base_points[None], axis=-1)
+        e = np.linalg.norm(g.platform_points[:, None] - g.platform_points[None], axis=-1)
+        gaps = np.concatenate([d[np.triu_indices(6, 1)], e[np.triu_indices(6, 1)]])
+        spacing = float(gaps[gaps > 0].min()) if np.any(gaps > 0) else np.inf
+        reference = min(float(home_legs.min()), spacing)
+        what = "the shortest leg" if reference < spacing else "the closest two joints of a plate"
+        _implausible(
+            top.table("tolerances"),
+            "joint_position",
+            p.tolerances.joint_position,
+            reference,
+            what,
+            ratio=IMPLAUSIBLE_TOLERANCE,
+        )
+    if p.design is not None:
+        s = top.table("design")
+        if s.has("min_joint_spacing"):
+            _implausible(s, "min_joint_spacing", p.design.min_joint_spacing, size, platform)
+        for name, (_low, high) in p.design.semi_regular_bounds.items():
+            if not name.endswith("_deg"):
+                _implausible(s, name, high, size, platform)
+
+
+def _warn_implausible_workspace(s: _Section, p: Problem, size: float, platform: str) -> None:
+    """Workspace ranges or poses farther from home than any leg could reach, each a warning."""
+    workspace, g = p.workspace, p.geometry
+    assert workspace is not None
+    stroke = p.limits.stroke
+    reach = max(size, float(stroke[1])) if stroke is not None else size
+    what = platform if stroke is None or reach == size else "the longest leg the stroke allows"
+    for i, key in enumerate(("x", "y", "z")):
+        if s.has(key):
+            _implausible(s, key, float(np.abs(workspace.bounds[i]).max()), reach, what)
+    if workspace.poses is not None:
+        key = "trajectory" if s.has("trajectory") else "poses"
+        away = np.linalg.norm(workspace.poses.position - g.home.position[0], axis=1)
+        _implausible(s, key, float(away.max()), reach, f"{what}, from the home position (its farthest pose)")
 
 
 def _tolerance_fields(top: _Section) -> dict[str, Any]:

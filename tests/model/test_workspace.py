@@ -127,7 +127,7 @@ def test_bad_workspaces():
         ({"samples": 2.5}, "samples = 2.5"),
         ({"samples": float("nan")}, "samples = nan"),
         ({"samples": "64"}, "samples = '64'"),
-        ({"samples": 10_000_000_000}, "at most 10,000,000 poses"),
+        ({"samples": 10_000_000_000}, "at most 2,000,000 poses"),
         ({"samples": MAX_SAMPLES + 1}, "give fewer samples"),
         ({"poses": [[0.0, 0.0, 0.5]]}, "give a Poses batch"),
         ({"poses": np.zeros((2, 3))}, "give a Poses batch"),
@@ -141,15 +141,16 @@ def test_bad_workspace_arguments_are_workspace_errors(kwargs, expected):
 
 
 def test_samples_are_capped():
-    assert MAX_SAMPLES == 10_000_000
+    assert MAX_SAMPLES == 2_000_000  # 10,000,000 ran out of a 4 GB address space
     assert so.Workspace(samples=MAX_SAMPLES).samples == MAX_SAMPLES  # the cap itself is allowed
 
 
 def test_a_grid_too_large_to_hold_is_refused():
-    # 10,000,000 samples over 6 axes round to 15 points an axis: 11,390,625 poses
-    with pytest.raises(so.errors.WorkspaceError, match="11,390,625 poses"):
-        so.Workspace([[-1.0, 1.0]] * 6, "grid", 10_000_000)
-    assert so.Workspace([[-1.0, 1.0]] * 6, "grid", 9_000_000).samples == 9_000_000  # 14^6 = 7,529,536 poses
+    # 2,000,000 samples over 4 axes round to 38 points an axis: 2,085,136 poses
+    box = [[-1.0, 1.0]] * 4 + [[0.0, 0.0]] * 2
+    with pytest.raises(so.errors.WorkspaceError, match="2,085,136 poses"):
+        so.Workspace(box, "grid", 2_000_000)
+    assert so.Workspace(box, "grid", 1_900_000).samples == 1_900_000  # 37^4 = 1,874,161 poses
 
 
 def test_whole_numbers_of_any_numeric_type_are_accepted():

@@ -321,3 +321,119 @@ def test_messages_quote_numpy_numbers_as_plain_numbers(tmp_path, capsys):
         with pytest.raises(StewartOptError) as info:
             call()
         assert "np." not in str(info.value) and "array(" not in str(info.value), str(info.value)
+
+
+# -- 5: lengths in mm where m go: legal, but a one-line warning -----------------------------------
+
+
+def _warned(path: Path, match: str, capsys, argv: tuple[str, ...] = ("analyze",)) -> None:
+    """Loading warns once with ``match``; the CLI runs and prints it as one note line."""
+    from stewart_opt.errors import StewartOptWarning
+
+    with pytest.warns(StewartOptWarning, match=match) as record:
+        so.load_problem(path)
+    assert len([w for w in record if issubclass(w.category, StewartOptWarning)]) == 1
+    capsys.readouterr()
+    assert main([*argv, str(path)]) == 0
+    notes = [line for line in capsys.readouterr().err.splitlines() if line.startswith("stewart-opt: note: ")]
+    assert len(notes) == 1 and "did you give mm?" in notes[0], notes
+
+
+@pytest.mark.parametrize(
+    ("source", "old", "new", "match"),
+    [
+        (
+            EXAMPLE,
+            "[design]",
+            "[analysis]\npoint = [0, 0, 130]\n\n[design]",
+            r"\[analysis\] point = \[0, 0, 130\] m: 130 m is more than 10 times the platform's size .*0.5213 m: "
+            r"did you give mm\?",
+        ),
+        (
+            POSITIONER,
+            "joint_position = 5.0e-5",
+            "joint_position = 0.05",
+            r"\[tolerances\] joint_position = 0.05 m: .*more than 10 % of the closest two joints of a plate, 0.4144 m",
+        ),
+        (
+            EXAMPLE,
+            "x = [-0.03, 0.03]",
+            "x = [-30, 30]",
+            r"\[workspace\] x = \[-30, 30\] m: 30 m .*stroke allows, 0.62 m",
+        ),
+        (EXAMPLE, "com = [0.0, 0.0, 0.06]", "com = [0.0, 0.0, 60]", r"\[body\] com = \[0.0, 0.0, 60\] m: 60 m"),
+        (EXAMPLE, "height = [0.35, 0.55]", "height = [0.35, 550]", r"\[design\] height = \[0.35, 550\] m"),
+        (EXAMPLE, "min_joint_spacing = 0.04", "min_joint_spacing = 40", r"\[design\] min_joint_spacing = 40 m"),
+        (ROOT / "problems" / "pneumatic-motion-seat.toml", "bore = 0.063", "bore = 63.0", r"pneumatic\] bore = 63.0 m"),
+    ],
+)
+def test_lengths_orders_of_magnitude_off_the_platform_are_warned_of(source, old, new, match, tmp_path, capsys):
+    _warned(_edited(tmp_path, source, old, new), match, capsys)
+
+
+def test_a_trajectory_table_in_mm_labelled_m_is_warned_of(tmp_path, capsys):
+    (tmp_path / "path.csv").write_text(TRAJECTORY.replace("(mm)", "(m)"))  # 450 m up: legal, but no hexapod's
+    path = tmp_path / "t.toml"
+    text = _without(EXAMPLE.read_text(), "workspace").replace("stroke = [0.43, 0.62]", "")
+    path.write_text(text + '\n[workspace]\ntrajectory = "path.csv"\n')
+    _warned(path, r"\[workspace\] trajectory: 480 m is more than 10 times .*from the home position", capsys)
+
+
+def test_the_bundled_problems_load_without_a_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for path in [*PROBLEMS, EXAMPLE]:
+            so.load_problem(path)
+
+
+# -- 9, 10: sizes a problem file may ask for -----------------------------------------------------
+
+
+def _trajectory_problem(tmp_path: Path, end: str) -> Path:
+    text = EXAMPLE.read_text()
+    start, stop = text.index("[workspace]"), text.index("\n[", text.index("[workspace]") + 1) + 1
+    ws = (
+        "[workspace]\ntrajectory = [{ time = 0.0, position = [0.0, 0.0, 0.45] }, "
+        f"{{ time = {end}, position = [0.01, 0.0, 0.46], rpy_deg = [1.0, 2.0, 3.0] }}]\ntrajectory_step = 0.001\n\n"
+    )
+    path = tmp_path / "long.toml"
+    path.write_text(text[:start] + ws + text[stop:])
+    return path
+
+
+def test_a_trajectory_beyond_the_poses_an_analysis_holds_is_refused_in_one_line(tmp_path, capsys):
+    # 10,000,000 poses were accepted and ran out of a 4 GB address space in the slerp
+    path = _trajectory_problem(tmp_path, "9999.999")
+    _refused_in_one_line(
+        path, r"trajectory step = 0.001 s over 10000 s gives 10,000,000 poses, more than 2,000,000", capsys
+    )
+    text = EXAMPLE.read_text().replace("samples = 20000", "samples = 10000000")
+    path.write_text(text)
+    _refused_in_one_line(path, r"\[workspace\] samples: = 10000000: expected a whole number <= 2_000_000", capsys)
+
+
+@pytest.mark.slow
+def test_the_largest_trajectory_is_analysed_within_a_4_gb_address_space(tmp_path):
+    import subprocess
+    import sys
+
+    from stewart_opt.model._workspace import MAX_TRAJECTORY_POSES
+
+    path = _trajectory_problem(tmp_path, f"{MAX_TRAJECTORY_POSES / 1000 - 0.001:.3f}")
+    assert len(so.load_problem(path).workspace.poses) == MAX_TRAJECTORY_POSES
+    script = (
+        "import resource, sys; resource.setrlimit(resource.RLIMIT_AS, (4_000_000_000, 4_000_000_000)); "
+        "from stewart_opt.cli import main; sys.exit(main(['analyze', sys.argv[1], '--workspace']))"
+    )
+    run = subprocess.run([sys.executable, "-c", script, str(path)], capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert f"{MAX_TRAJECTORY_POSES} poses evaluated" in run.stdout
+
+
+def test_more_tolerance_builds_than_a_run_can_take_are_refused(tmp_path, capsys):
+    path = _edited(tmp_path, POSITIONER, "builds = 500", "builds = 1000000")
+    _refused_in_one_line(
+        path, r"\[tolerances\] builds: = 1000000: at most 10,000 builds .*give fewer builds", capsys, ("size",)
+    )
+    path = _edited(tmp_path, POSITIONER, "builds = 500", "builds = 10000")
+    assert so.load_problem(path).tolerances.builds == 10_000  # the cap itself is allowed

@@ -296,14 +296,14 @@ MORE_BAD = [
     ("mass-too-large", ("mass = 60", "mass = 1" + "0" * 400), ["[body] mass", "expected a finite number in kg"]),
     ("range-text", ("x = [-0.01, 0.01]", "x = [-0.01, '0.01']"), ["[workspace] x", 'entry [1] = "0.01" is text']),
     # sizes that cannot fit in memory
-    ("samples-huge", ("samples = 64", "samples = 10000000000"), ["[workspace] samples", "<= 10_000_000"]),
+    ("samples-huge", ("samples = 64", "samples = 10000000000"), ["[workspace] samples", "<= 2_000_000"]),
     (
         "grid-huge",
         (
             "samples = 64",
-            "samples = 10000000\nsampler = 'grid'\ny = [0, 1e-3]\nz = [0, 1e-3]\npitch_deg = [0, 1]\nyaw_deg = [0, 1]",
+            "samples = 2000000\nsampler = 'grid'\ny = [0, 1e-3]\nz = [0, 1e-3]",
         ),
-        ["[workspace] samples", "11,390,625 poses"],
+        ["[workspace] samples", "2,085,136 poses"],
     ),
     # the key and the unit of the file, not of the API
     (
@@ -555,9 +555,18 @@ def test_flexure_joints_table(tmp_path):
     ("table", "expected"),
     [
         ("base_bending = -1.0", r"\[legs.joints\] base_bending: = -1.0 N m/rad: must be >= 0"),
-        ("platform_torsion_damping = [0, 0, 0, 0, 0, -2]", r"\[legs.joints\] platform_torsion_damping\[5\]: = -2.0 N m s/rad: must be >= 0"),
-        ("base_torsion = 1e13", r"base_torsion: = 10000000000000.0 N m/rad: is far beyond any flexure: give less than 1e\+12"),
-        ("platform_bending = [1, 2, 3]", r"platform_bending: has shape \(3,\), expected a list of 6 numbers in N m/rad"),
+        (
+            "platform_torsion_damping = [0, 0, 0, 0, 0, -2]",
+            r"\[legs.joints\] platform_torsion_damping\[5\]: = -2.0 N m s/rad: must be >= 0",
+        ),
+        (
+            "base_torsion = 1e13",
+            r"base_torsion: = 10000000000000.0 N m/rad: is far beyond any flexure: give less than 1e\+12",
+        ),
+        (
+            "platform_bending = [1, 2, 3]",
+            r"platform_bending: has shape \(3,\), expected a list of 6 numbers in N m/rad",
+        ),
         ("base_bendng = 2.0", r"base_bendng: unknown key; did you mean base_bending"),
         ('platform_bending = "5"', r"platform_bending: = \"5\" is text.*write the number without quotes"),
         ("", r"\[legs.joints\]: is empty: give at least one of base_bending"),
