@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from .._validate import MAX_FREQUENCIES, as_float_array, real_number, require
+from .._validate import MAX_FREQUENCIES, as_float_array, plain, real_number, require
 from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import MAX_COORDINATE, Geometry, platform_joints
 from ..model._matrices import ModelMatrices, flexure_matrices, load_stiffness, skew, stiffness_matrix
@@ -448,7 +448,7 @@ def _inputs(
         return p_local, _joint_radius(platform.geometry)
     ell = real_number("length_scale", length_scale, "m")
     if ell <= 0 or ell > MAX_COORDINATE:
-        raise OptionError(f"length_scale = {length_scale!r} m: give a positive length, e.g. the platform radius")
+        raise OptionError(f"length_scale = {plain(length_scale)} m: give a positive length, e.g. the platform radius")
     return p_local, ell
 
 
@@ -481,7 +481,7 @@ def frequency_grid(band_hz: tuple[float, float], count: int = DEFAULT_FREQUENCIE
     """``count`` log-spaced frequencies (Hz) over ``band_hz``, checked (see :func:`check_band`)."""
     f0, f1 = check_band(band_hz)
     if not 2 <= int(count) <= MAX_FREQUENCIES:
-        raise OptionError(f"{count!r} frequencies: give 2 to {MAX_FREQUENCIES}")
+        raise OptionError(f"{plain(count)} frequencies: give 2 to {MAX_FREQUENCIES}")
     return np.geomspace(f0, f1, int(count))
 
 

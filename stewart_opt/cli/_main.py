@@ -1016,8 +1016,8 @@ def _show_note(message: Warning | str, category: type[Warning], *args: Any, **kw
     """Print the package's own warnings (something repaired on the way) as one ``note:`` line."""
     if issubclass(category, StewartOptWarning):
         emit(f"stewart-opt: note: {' '.join(str(message).split())}", file=sys.stderr)
-    else:
-        _SHOW_WARNING(message, category, *args, **kwargs)
+    else:  # another package's warning may quote a name too (matplotlib's missing glyphs do)
+        _SHOW_WARNING(printable(str(message)), category, *args, **kwargs)
 
 
 _SHOW_WARNING = warnings.showwarning
@@ -1061,6 +1061,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except ImportError as exc:  # an optional package a command needs (the message says how to install it)
         emit(f"stewart-opt: error: {_error_line(exc, args)}", file=sys.stderr)
+        return 2
+    except MemoryError as exc:  # numpy's "Unable to allocate ...": the sizes are capped, but a machine may hold less
+        emit(
+            f"stewart-opt: error: out of memory ({_error_line(exc, args) or 'MemoryError'}): give fewer workspace "
+            "samples, trajectory poses, frequencies or builds, or run it on a machine with more memory",
+            file=sys.stderr,
+        )
         return 2
     except BrokenPipeError:  # e.g. piped into head: the reader has gone, nothing to report
         sys.stderr.close()

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from .._environment import environment, versions
 from .._imports import optional
 from .._results import Result
+from .._validate import plain
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
@@ -172,11 +173,11 @@ def check_run_inputs(
 
 def _check_run_options(settings: OptimizeSettings, timeout: float | None) -> None:
     if isinstance(settings.trials, bool) or not 1 <= settings.trials <= MAX_TRIALS:
-        raise OptionError(f"trials = {settings.trials!r}: give a whole number from 1 to {MAX_TRIALS}")
+        raise OptionError(f"trials = {plain(settings.trials)}: give a whole number from 1 to {MAX_TRIALS}")
     if isinstance(settings.seed, bool) or not 0 <= settings.seed < 2**32:
-        raise OptionError(f"seed = {settings.seed!r}: give a whole number from 0 to 2**32 - 1")
+        raise OptionError(f"seed = {plain(settings.seed)}: give a whole number from 0 to 2**32 - 1")
     if timeout is not None and not (np.isfinite(timeout) and timeout > 0):
-        raise OptionError(f"timeout = {timeout!r} s: give a positive number of seconds")
+        raise OptionError(f"timeout = {plain(timeout)} s: give a positive number of seconds")
 
 
 def problem_digest(problem: Problem) -> str:

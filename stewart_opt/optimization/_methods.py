@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from .._imports import available
-from .._validate import require
+from .._validate import plain, require
 from ..convex._refine import sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
@@ -187,7 +187,7 @@ def _check_options(method: str, branch_time: float) -> None:
     """The method is known and the branching time finite and at least 0."""
     if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time <= 86400:
         raise OptionError(
-            f"branch_time = {branch_time!r}: give a number of seconds from 0 (keep the relaxation's bound) to "
+            f"branch_time = {plain(branch_time)}: give a number of seconds from 0 (keep the relaxation's bound) to "
             "86400 (a day)"
         )
     if method not in METHODS:

@@ -437,3 +437,49 @@ def test_more_tolerance_builds_than_a_run_can_take_are_refused(tmp_path, capsys)
     )
     path = _edited(tmp_path, POSITIONER, "builds = 500", "builds = 10000")
     assert so.load_problem(path).tolerances.builds == 10_000  # the cap itself is allowed
+
+
+def test_numbers_given_from_python_as_numpy_scalars_are_quoted_plainly():
+    import numpy as np
+
+    problem = so.load_problem(FLIGHT)
+    calls = [
+        lambda: so.size_damping(problem.platform, problem.workspace, safety_factor=np.float64(0.5)),
+        lambda: so.size_damping(problem.platform, problem.workspace, starts=np.float64(1.5)),
+        lambda: so.optimize(problem, method="blackbox", trials=np.int64(0)),
+        lambda: so.optimize(problem, method="hybrid", trials=2, branch_time=np.float64(-1.0)),
+    ]
+    for call in calls:
+        with pytest.raises(StewartOptError) as info:
+            call()
+        assert "np." not in str(info.value), str(info.value)
+
+
+def test_another_package_s_warning_is_printed_with_escapes(capsys, monkeypatch):
+    import sys
+
+    from stewart_opt.cli import _main
+    from stewart_opt.cli._main import _show_note
+
+    def stdlib(message, category, filename, lineno, file=None, line=None):  # pytest records warnings itself
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+
+    monkeypatch.setattr(_main, "_SHOW_WARNING", stdlib)
+    _show_note(UserWarning("Glyph 27 (\x1b[2J) missing from font(s)"), UserWarning, "f.py", 1)
+    err = capsys.readouterr().err
+    assert "\\x1b[2J" in err and "\x1b" not in err
+
+
+def test_running_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
+    from stewart_opt.analysis import _analyze
+
+    def exhausted(*args, **kwargs):
+        raise MemoryError("Unable to allocate 687. MiB for an array with shape (10000000, 3, 3) and data type float64")
+
+    monkeypatch.setattr(_analyze, "analyze_workspace", exhausted)
+    assert main(["analyze", str(EXAMPLE), "--workspace"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("stewart-opt: error: out of memory (Unable to allocate 687. MiB"), (
+        err
+    )
+    assert "give fewer workspace samples" in err

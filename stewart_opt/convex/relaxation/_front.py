@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._validate import plain
 from ...errors import OptionError
 from ...problem._file import Problem
 from ...problem._measures import measure as measure_of
@@ -132,7 +133,7 @@ def outer_front(
     single, measure = got
     count = FRONT_LEVELS if count is None else count
     if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 50:
-        raise OptionError(f"count = {count!r}: give a whole number of footprint levels from 1 to 50")
+        raise OptionError(f"count = {plain(count)}: give a whole number of footprint levels from 1 to 50")
     space = single.design
     assert space is not None and space.base.radius is not None
     r_in, r_out = space.base.radius
