@@ -196,25 +196,24 @@ def test_the_mjcf_of_a_hostile_name_is_well_formed_and_loads(tmp_path, capsys):
     assert mujoco.MjModel.from_xml_path(str(out)).nbody == 2
 
 
-def test_the_report_of_a_run_with_a_hostile_name_prints_no_control_character(tmp_path, capsys):
-    import json
+def test_the_report_draws_a_hostile_name_without_a_control_character(tmp_path):
+    import dataclasses
 
     pytest.importorskip("matplotlib")
+    from stewart_opt.report import build_report, render_report
+
     path = _edited(tmp_path, POSITIONER, "samples = 4096", "samples = 64")
     results = tmp_path / "results"
     argv = ["optimize", str(path), "--method", "blackbox", "--trials", "2", "--results", str(results), "--quiet"]
     assert main(argv) in (0, 3)
-    run = next(results.glob("*/*"))
-    summary = json.loads((run / "summary.json").read_text())
-    summary["problem"] = EVIL  # a run folder edited by hand, or a name from before names were checked
-    (run / "summary.json").write_text(json.dumps(summary))
-    capsys.readouterr()
-    with warnings.catch_warnings():
-        warnings.simplefilter("always")  # matplotlib's missing-glyph warnings echoed the raw name
-        assert main(["report", str(run), "--poses", "8"]) == 0
-    captured = capsys.readouterr()
-    for stream in (captured.out, captured.err):
-        assert not any(c in stream for c in RAW), stream[:300]
+    # a run's name is a folder's, so no control character reaches the report from the CLI; one made
+    # otherwise must not either: matplotlib's missing-glyph warnings echoed the raw name
+    data = dataclasses.replace(build_report(next(results.glob("*/*")), max_poses=8), problem=EVIL)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        render_report(data, tmp_path / "out")
+    raw = [str(w.message) for w in caught if any(c in str(w.message) for c in RAW)]
+    assert not raw, raw[:3]
 
 
 # -- 7: a CSV table's errors name its file, line, column and cell --------------------------------
