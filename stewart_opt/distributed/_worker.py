@@ -65,7 +65,7 @@ from typing import Any
 import numpy as np
 
 from .._results import Result
-from ..errors import OptionError, ProblemFileError, StewartOptError, StudyError
+from ..errors import NotAJournalError, OptionError, ProblemFileError, StewartOptError, StudyError
 from ..optimization._blackbox import (
     OptimizeResult,
     _best,
@@ -886,8 +886,9 @@ def load_run(
         No such study, several and none named, or not a stewart-opt study.
     StorageUnavailableError
         The database did not answer.
+    NotAJournalError
+        A journal that this Optuna cannot replay or read back (another tool's, or edited).
     """
-    optuna = _optuna()
     if (run_dir is None) == (storage is None):
         raise OptionError("give either a run folder or a storage URL")
     if run_dir is not None:
@@ -896,6 +897,13 @@ def load_run(
             raise StudyError(f"{run_dir}: no study.journal here: give a run folder, or --storage")
         storage = str(journal)
     assert storage is not None
+    with _reading(storage):
+        return _load_run(storage, study, retry_timeout)
+
+
+def _load_run(storage: str, study: str | None, retry_timeout: float) -> StudyRun:
+    """:func:`load_run` of a storage."""
+    optuna = _optuna()
     backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout, existing=True)
     retry = _Retry(storage, retry_timeout)
     names = _study_names(backend, retry)
@@ -970,6 +978,12 @@ def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, An
     None and ``objectives``, ``front_size`` and ``best_per_objective`` (each objective's
     best value on the front and its trial) say what the front holds.
     """
+    with _reading(storage):
+        return _list_studies(storage, retry_timeout)
+
+
+def _list_studies(storage: str, retry_timeout: float) -> list[dict[str, Any]]:
+    """:func:`list_studies`."""
     optuna = _optuna()
     backend = open_storage(storage, heartbeat_interval=None, retry_timeout=retry_timeout, existing=True)
     retry = _Retry(storage, retry_timeout)
@@ -996,6 +1010,25 @@ def list_studies(storage: str, retry_timeout: float = 10.0) -> list[dict[str, An
         row.update(_listed_outcome(attrs, s.study_name, trials))
         rows.append(row)
     return rows
+
+
+@contextmanager
+def _reading(storage: str) -> Iterator[None]:
+    """Read a study back; a journal that Optuna replays but cannot read (records of another
+    tool, or edited by hand: a trial's values or constraints of the wrong type) is one
+    :class:`~stewart_opt.errors.NotAJournalError` naming the file, not Optuna's traceback."""
+    try:
+        yield
+    except StewartOptError:
+        raise
+    except Exception as exc:
+        if not _is_journal(storage):
+            raise
+        why = " ".join(f"{type(exc).__name__} {exc}".split())[:200]
+        raise NotAJournalError(
+            f"{storage}: Optuna cannot read the studies of this journal back ({why}): a record was written by "
+            "another tool or edited by hand; give another --storage (or move the file away)"
+        ) from None
 
 
 def _text_or_none(value: Any) -> str | None:

@@ -306,7 +306,7 @@ def check_journal(path: str | Path, repair: bool = True) -> None:
                 f"{path} {what}: it is not a study journal; give another --storage (or move the file away)"
             )
         op = json.loads(line)["op_code"]
-        if isinstance(op, bool) or op not in known:  # Optuna's replay would stop at it with an assertion
+        if not isinstance(op, int) or isinstance(op, bool) or op not in known:  # Optuna's replay would assert
             raise NotAJournalError(
                 f"{path}: line {number} holds a record of kind op_code {op!r}, which Optuna {_optuna_version()} "
                 "does not know (a journal of another tool, or of a newer Optuna): read it with the Optuna that "

@@ -167,6 +167,38 @@ def test_a_journal_this_optuna_cannot_replay_is_one_line(record, needle, command
     assert journal.read_bytes() == content
 
 
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("small")
+    argv = ["optimize", str(ISOLATOR), "--method", "blackbox", "--trials", "2", "--quiet", "--results", str(folder)]
+    assert main(argv) == 0
+    return next(folder.rglob("study.journal"))
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("op_code", [1]), ("directions", -1), ("distributions", [1]), ("params", {"a": 1}), ("distribution", "zz")],
+)
+def test_a_journal_record_edited_by_hand_is_one_line(key, value, small_run, tmp_path, capsys):
+    """A record whose value another tool (or a hand) changed: Optuna's replay or its reading
+    back failed with AssertionError, TypeError, AttributeError, KeyError or JSONDecodeError."""
+    lines = small_run.read_text().splitlines()
+    i = next(n for n, line in enumerate(lines) if key in json.loads(line))
+    record = json.loads(lines[i])
+    record[key] = value
+    lines[i] = json.dumps(record)
+    journal = tmp_path / "edited.journal"
+    journal.write_text("\n".join(lines) + "\n")
+    for command in (["runs", "--storage", str(journal)], ["report", "--storage", str(journal), "--study", "x"]):
+        status = main([*command, "--results", str(tmp_path / "r")])
+        err = capsys.readouterr().err
+        assert status in (0, 2) and err.count("\n") == (status == 2) and "Traceback" not in err, err
+    try:
+        so.load_run(storage=str(journal))
+    except so.errors.StewartOptError:
+        pass
+
+
 # -- two-objective runs read back ------------------------------------------------------------
 
 
