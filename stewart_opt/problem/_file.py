@@ -923,13 +923,15 @@ def _leg_values(
     return values
 
 
-def _pose(s: _Section, geometry: Geometry) -> Poses:
-    """A pose: position and orientation default to the home pose's."""
+def _pose(s: _Section, geometry: Geometry, *, check_base: bool = True) -> Poses:
+    """A pose: position and orientation default to the home pose's. ``check_base=False`` leaves
+    the check that it has not passed through the base to the caller (a list checks all at once)."""
     s.check_keys(_POSE)
     position = s.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
     R = _orientation(s, "rpy_deg", "rotation_matrix", default=geometry.home.rotation[0])
     pose: Poses = s.build(None, lambda: Poses(position, R))
-    _check_above_base(s, "position", geometry, pose)
+    if check_base:
+        _check_above_base(s, "position", geometry, pose)
     return pose
 
 
@@ -939,6 +941,13 @@ def _check_above_base(s: _Section, key: str, geometry: Geometry, pose: Poses) ->
     if through is not None:
         shown = s.data.get(key, pose.position[0].tolist())
         raise s.error(key, f"= {_toml(shown)}: {through[1]}: {through[2]}")
+
+
+def _check_listed_above_base(sections: list[_Section], geometry: Geometry, poses: Poses) -> None:
+    """:func:`_check_above_base` for listed poses, in one batch (a trajectory may list 100,000)."""
+    through = below_base(geometry, poses)
+    if through is not None:
+        _check_above_base(sections[through[0]], "position", geometry, poses[through[0]])
 
 
 def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | None = None) -> Workspace:
@@ -956,7 +965,7 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
         )
     if len(items) > MAX_LISTED_POSES:
         raise s.error("trajectory", f"lists {len(items):,} waypoints: give at most {MAX_LISTED_POSES:,}")
-    times, positions, rotations = [], [], []
+    times, positions, rotations, sections = [], [], [], []
     for n, item in enumerate(items):
         label = None if rows is None else f"[workspace] trajectory = {rows[0]!r}, line {rows[1][n]}:"
         t = _Section(item, f"workspace.trajectory[{n}]", s.source, label)
@@ -968,14 +977,15 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
             q = t.array("quaternion", (4,), "(w, x, y, z)")
             position = t.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
             pose: Poses = t.build("quaternion", functools.partial(Poses.from_quaternion, position, q))
-            _check_above_base(t, "position", geometry, pose)
         else:
             rest = _Section({k: v for k, v in item.items() if k != "time"}, t.name, s.source, label)
-            pose = _pose(rest, geometry)
+            pose = _pose(rest, geometry, check_base=False)
+        sections.append(t)
         positions.append(pose.position[0])
         rotations.append(pose.rotation[0])
     step = s.number("trajectory_step", "s", positive=True) if s.has("trajectory_step") else None
     waypoints = s.build("trajectory", lambda: Poses(np.array(positions), np.array(rotations)))
+    _check_listed_above_base(sections, geometry, waypoints)
     grid, poses = s.build("trajectory", lambda: interpolate_trajectory(np.array(times), waypoints, step))
     return s.build("trajectory", lambda: Workspace(poses=poses, times=grid))  # type: ignore[no-any-return]
 
@@ -999,13 +1009,15 @@ def _workspace(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | No
                 f"lists {len(items):,} poses: give at most {MAX_LISTED_POSES:,} in the file, or ranges with "
                 "samples = N for a sampled workspace",
             )
-        positions, rotations = [], []
+        positions, rotations, sections = [], [], []
         for n, item in enumerate(items):
             t = _Section(item, f"workspace.poses[{n}]", s.source)
-            p = _pose(t, geometry)
+            p = _pose(t, geometry, check_base=False)
+            sections.append(t)
             positions.append(p.position[0])
             rotations.append(p.rotation[0])
         poses = Poses(np.array(positions), np.array(rotations))
+        _check_listed_above_base(sections, geometry, poses)
         return s.build("poses", lambda: Workspace(poses=poses))  # type: ignore[no-any-return]
     bounds = np.zeros((6, 2))
     for i, key in enumerate(_RANGES):
