@@ -66,8 +66,8 @@ def _numba_target() -> dict[str, Any]:
         import numba
     except ImportError:
         return {"cpu_name": None, "note": "numba not installed: the numpy paths ran"}
-    name = numba.config.CPU_NAME or llvm.get_host_cpu_name()
-    return {"cpu_name": name, "set_by": "NUMBA_CPU_NAME" if numba.config.CPU_NAME else "host"}
+    chosen = getattr(numba.config, "CPU_NAME", None)  # NUMBA_CPU_NAME, None when unset
+    return {"cpu_name": chosen or llvm.get_host_cpu_name(), "set_by": "NUMBA_CPU_NAME" if chosen else "host"}
 
 
 def environment() -> dict[str, Any]:

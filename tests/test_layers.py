@@ -13,7 +13,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "stewart_opt"
 # convex/; the black-box search and the convex side are siblings (neither imports the other).
 LEVELS = [
     {"errors"},
-    {"_validate", "_imports", "_results"},
+    {"_validate", "_imports", "_results", "_environment"},
     {"model"},
     {"analysis"},
     {"problem"},

@@ -723,7 +723,8 @@ def _cmd_runs(args: argparse.Namespace) -> int:
 def _environment_line(summary: dict[str, Any]) -> str:
     """Where a run's numbers came from, one indented line (``runs --environment``)."""
     env = summary.get("environment")
-    versions = summary.get("versions") if isinstance(summary.get("versions"), dict) else {}
+    recorded = summary.get("versions")
+    versions: dict[str, Any] = recorded if isinstance(recorded, dict) else {}
     packages = ", ".join(f"{k} {v}" for k, v in versions.items() if k in ("numpy", "scipy", "numba", "optuna"))
     if not isinstance(env, dict):
         return f"    no environment recorded (the run is older than the record); {packages or 'no versions'}"
@@ -733,7 +734,8 @@ def _environment_line(summary: dict[str, Any]) -> str:
         if isinstance(b, dict)
     )
     coretype = env.get("openblas_coretype")
-    target = env.get("numba_target") if isinstance(env.get("numba_target"), dict) else {}
+    numba_target = env.get("numba_target")
+    target: dict[str, Any] = numba_target if isinstance(numba_target, dict) else {}
     return (
         f"    cpu {env.get('cpu')} ({env.get('machine')}); BLAS {blas or 'unknown'}"
         + (f" (OPENBLAS_CORETYPE={coretype})" if coretype else "")
