@@ -40,7 +40,7 @@ REFINE_STARTS = 4
 #: The most local searches one refinement runs: each costs up to ``max_evaluations`` model
 #: evaluations (a second or so under Duffin's criterion), and beyond a few dozen starts the
 #: worst pose no longer moves.
-MAX_REFINE_STARTS = 64
+MAX_REFINE_STARTS = 32
 
 #: The safety factors tabulated by :func:`size_damping`.
 DEFAULT_SAFETY_FACTORS = (1.0, 1.1, 1.25, 1.5, 2.0)
