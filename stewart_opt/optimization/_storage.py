@@ -517,7 +517,7 @@ class _Retry:
                     raise StorageUnavailableError(
                         f"cannot {what}: the database at {self.url} did not answer for {waited:.0f} s of retries "
                         f"({first}); check that the server is up and reachable, then run the same command again "
-                        "to rejoin the study (finished trials are kept)"
+                        "(a run or a worker rejoins its study, its finished trials kept)"
                     ) from None
                 if self.notify is not None:
                     self.notify(f"lost the database at {self.url}; retrying in {delay:g} s")
