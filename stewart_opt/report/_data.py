@@ -433,29 +433,50 @@ def _read_run(run_dir: Path) -> tuple[dict[str, Any], list[dict[str, str]], Prob
     except (*_UNREADABLE, StewartOptError) as exc:
         unread["problem.toml"] = _why(exc)
     study, why_not = _own_study(run_dir)
+    if study is not None:
+        try:
+            return (summary, *_against_study(summary, rows, problem, unread, study))
+        except _DamagedStudy as exc:
+            why_not = str(exc)
+    if unread:
+        name, why = next(iter(unread.items()))
+        raise RunFolderError(
+            f"{run_dir}: {name} cannot be read ({why}), and {why_not} to read the run from: run the optimiser again"
+        )
+    assert rows is not None and problem is not None
     checks: list[str] = []
-    if study is None:
-        if unread:
-            name, why = next(iter(unread.items()))
-            raise RunFolderError(
-                f"{run_dir}: {name} cannot be read ({why}), and {why_not} to read the run from: run the optimiser again"
-            )
-        assert rows is not None and problem is not None
-        if why_not.startswith("study.journal"):  # there is one, but it says nothing: the files are unchecked
-            checks.append(f"{why_not}: the report reads trials.csv and problem.toml unchecked")
-        _check_count(run_dir, summary, rows)
-        return summary, rows, problem, tuple(checks)
+    if why_not.startswith("study.journal"):  # there is one, but it says nothing: the files are unchecked
+        checks.append(f"{why_not}: the report reads trials.csv and problem.toml unchecked")
+    _check_count(run_dir, summary, rows)
+    return summary, rows, problem, tuple(checks)
+
+
+class _DamagedStudy(Exception):
+    """The run's study was read but holds what no run records (an edited journal): why, in words."""
+
+
+def _against_study(
+    summary: dict[str, Any],
+    rows: list[dict[str, str]] | None,
+    problem: Problem | None,
+    unread: dict[str, str],
+    study: _Study,
+) -> tuple[list[dict[str, str]], Problem, tuple[str, ...]]:
+    """The study's problem and trials where the files differ from them, and a sentence for each difference."""
     problem, checks = _trusted_problem(problem, unread.get("problem.toml"), study)
-    rows, more = _trusted_rows(rows, unread.get("trials.csv"), study, problem)
+    try:
+        rows, more = _trusted_rows(rows, unread.get("trials.csv"), study, problem)
+        complete = sum(1 for t in study.trials if t.state.name == "COMPLETE")
+    except Exception as exc:  # trials whose records were edited hold values of any type
+        raise _DamagedStudy(f"study.journal's trials cannot be read ({type(exc).__name__}: {_why(exc)})") from None
     checks += more
-    complete = sum(1 for t in study.trials if t.state.name == "COMPLETE")
     counted = summary.get("evaluations")
     if isinstance(counted, int) and not isinstance(counted, bool) and counted != complete:
         checks.append(
             f"summary.json counts {counted} evaluations, the study {complete} complete trials: the report reads the "
             "study's trials (its run summary, bound and gap are summary.json's)"
         )
-    return summary, rows, problem, tuple(checks)
+    return rows, problem, tuple(checks)
 
 
 @dataclass(frozen=True, eq=False)
@@ -497,10 +518,9 @@ def _trusted_problem(problem: Problem | None, unread: str | None, study: _Study)
         return problem, []
     try:
         stored = parse_problem(tomllib.loads(study.text), "the study's problem", study.text, None)
+        stored.require_design()
     except (*_UNREADABLE, StewartOptError) as exc:
-        raise RunFolderError(
-            f"the problem stored with the study cannot be read ({_why(exc)}): run the optimiser again"
-        ) from None
+        raise _DamagedStudy(f"study.journal's problem cannot be read ({_why(exc)})") from None
     if problem is None:
         return stored, [f"problem.toml cannot be read ({unread}): the report uses the problem stored with the study"]
     return stored, [
@@ -591,8 +611,6 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
     if stated is not None and stated != list(objectives):
         named = f"summary.json names the objectives {stated!r}, the problem {list(objectives)}"
         checks += (f"{named}: the report uses the problem's",)
-    for note in checks:
-        warnings.warn(f"{run_dir}: {note}", StewartOptWarning, stacklevel=2)
     measures = [measure(n) for n in objectives]
     senses = tuple(m.sense for m in measures)
     names = [p.name for p in space.parameters]
@@ -607,6 +625,10 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         ) from None
     best, front, knee = _best_and_front(trials, objectives, senses)
     designs = _design_reports(problem, space, trials, objectives, front, _roles(knee, best), max_poses)
+    shown, odd = _summary_values(summary)
+    checks += odd
+    for note in checks:  # once the report is made: a folder refused is one line, the error
+        warnings.warn(f"{run_dir}: {note}", StewartOptWarning, stacklevel=2)
     return ReportData(
         run_dir=str(run_dir),
         problem=problem.name,
@@ -615,7 +637,7 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         senses=senses,
         units=tuple(m.unit for m in measures),
         status=int(summary.get("status", 0)),
-        message=str(summary.get("message", "")),
+        message=shown["message"],
         trial_numbers=trials.numbers,
         trial_feasible=trials.feasible,
         trial_values=trials.values,
@@ -623,14 +645,55 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES) -> ReportDa
         knee=knee,
         best=best,
         designs=designs,
-        bound=summary.get("bound"),
-        gap=summary.get("gap"),
+        bound=shown["bound"],
+        gap=shown["gap"],
         provenance=_provenance(summary, problem, run_dir),
         outer_front=_outer_front(summary),
-        hypervolume=summary.get("hypervolume"),
-        front_ends=tuple(summary.get("front_ends") or ()),
+        hypervolume=shown["hypervolume"],
+        front_ends=shown["front_ends"],
         checks=checks,
     )
+
+
+def _finite(x: Any) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _summary_values(summary: dict[str, Any]) -> tuple[dict[str, Any], tuple[str, ...]]:
+    """What the report shows of ``summary.json`` beyond the study's trials, each of the kind a
+    run writes; a value of another kind (a hand-edited file) is left out, with a sentence."""
+    out: dict[str, Any] = {}
+    odd = []
+    message = summary.get("message", "")
+    out["message"] = message if isinstance(message, str) else ""
+    for key in ("bound", "gap"):
+        value = summary.get(key)
+        out[key] = float(value) if _finite(value) else None
+        if value is not None and out[key] is None:
+            odd.append(f"summary.json's {key} = {value!r:.60} is not a number: the report leaves it out")
+    hv = summary.get("hypervolume")
+    whole = (
+        isinstance(hv, dict)
+        and _finite(hv.get("value"))
+        and "reference" in hv
+        and isinstance(hv.get("reference_point"), list)
+        and all(_finite(x) for x in hv["reference_point"])
+    )
+    out["hypervolume"] = hv if whole else None
+    ends = summary.get("front_ends") or []
+    ends = ends if isinstance(ends, list) else [ends]
+    kept = [
+        e
+        for e in ends
+        if isinstance(e, dict)
+        and isinstance(e.get("objective"), str)
+        and "trials" in e
+        and (e.get("best") is None or _finite(e["best"]))
+    ]
+    out["front_ends"] = tuple(kept)
+    if message != out["message"] or (hv is not None and not whole) or len(kept) != len(ends):
+        odd.append("summary.json holds values of kinds no run writes (message, hypervolume or front_ends): left out")
+    return out, tuple(odd)
 
 
 def _outer_front(summary: dict[str, Any]) -> tuple[dict[str, Any], ...]:
@@ -777,7 +840,7 @@ def _provenance(summary: dict[str, Any], problem: Problem, run_dir: Path) -> dic
         "problem_file": str(run_dir / "problem.toml"),
         "sampler": summary.get("sampler"),
         "seed": summary.get("seed"),
-        "versions": summary.get("versions", {}),
+        "versions": summary.get("versions") if isinstance(summary.get("versions"), dict) else {},
         "evaluations": summary.get("evaluations"),
         "feasible_evaluations": summary.get("feasible_evaluations"),
         "trials_requested": summary.get("trials_requested"),
