@@ -15,7 +15,7 @@ from typing import Any
 
 import pytest
 import tomli_w
-from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import stewart_opt as so
@@ -172,25 +172,13 @@ def test_any_edit_of_a_run_folder_is_a_report_or_one_clear_error(run_folder, cap
             warnings.simplefilter("ignore", RuntimeWarning)  # numpy on absurd numbers: not what is tested
             _cli(capsys, ["report", str(folder), "--poses", "8"])
             _cli(capsys, ["runs", "--results", str(parent)])
-            if ("study.journal", "replace", None) not in plan:  # see the next test
-                _load_run(folder)
+            _load_run(folder)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="load_run of a journal whose records were edited raises TypeError, not a StewartOptError: in "
-    "optimization/_storage.py check_journal (an op_code that is a list or a dict is unhashable) and from Optuna's "
-    "get_all_study_summaries in distributed/_worker.py _study_names (edited trial constraints); storage code, "
-    "fixed elsewhere",
-)
-@settings(
-    max_examples=30,
-    deadline=None,
-    phases=[Phase.explicit, Phase.reuse, Phase.generate],  # no shrinking: the failure is known
-    suppress_health_check=[HealthCheck.function_scoped_fixture],
-)
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
 def test_load_run_of_an_edited_journal_record_is_one_clear_error(run_folder, data):
+    # an op_code that is a list, edited trial constraints: TypeErrors until 9b5964a
     with tempfile.TemporaryDirectory() as tmp:
         folder, _ = _copy(run_folder, tmp)
         _apply(folder, [("study.journal", "replace", None)], data.draw)
