@@ -319,12 +319,17 @@ def _cmd_size(args: argparse.Namespace) -> int:
     from ..analysis._sizing import size_damping, size_damping_scale
     from ..model._matrices import Legs
 
+    if args.no_refine and args.starts is not None:
+        raise OptionError(
+            f"size --starts {args.starts} says how many samples to refine, and --no-refine refines none: "
+            "give one of them"
+        )
     problem = _load(args)
     options = dict(
         limits=problem.limits,
         safety_factor=args.safety_factor,
         refine=not args.no_refine,
-        starts=args.starts,
+        starts=REFINE_STARTS if args.starts is None else args.starts,
     )
     result: Any
     # The platform as sized (delta_i = xi k_i): Duffin's criterion there means the least factor
@@ -872,7 +877,6 @@ def _add_size(sub: Any) -> None:
     sz.add_argument(
         "--starts",
         type=int,
-        default=REFINE_STARTS,
         help=f"worst samples refined by local search (default {REFINE_STARTS})",
     )
     sz.add_argument("--no-refine", action="store_true", help="report the worst sample, without local refinement")

@@ -186,6 +186,9 @@ def test_a_file_band_outside_physical_frequencies_names_the_key(tmp_path, capsys
     assert main(["frf", str(path)]) == 2
     err = one_line_error(capsys)
     assert str(path) in err and "[analysis] band_hz" in err
+    # refused as the file is read, so an optimisation does not run every trial into it
+    assert main(["optimize", str(path), "--trials", "2", "--results", str(tmp_path)]) == 2
+    assert "[analysis] band_hz" in one_line_error(capsys) and not list(tmp_path.rglob("summary.json"))
 
 
 def test_the_numerics_never_raise_linalgerror():
@@ -327,3 +330,9 @@ def test_without_the_study_a_trials_file_the_summary_does_not_count_is_refused(r
     assert "trials.csv holds 0 complete trials but summary.json counts 4" in err
     with pytest.raises(so.errors.RunFolderError, match="no study.journal"):
         so.build_report(run_copy)
+
+
+def test_size_starts_with_no_refine_is_refused_naming_both(capsys):
+    assert main(["size", str(ROOT / "problems" / "vibration-isolator.toml"), "--starts", "9", "--no-refine"]) == 2
+    err = one_line_error(capsys)
+    assert "--starts 9" in err and "--no-refine" in err
