@@ -8,11 +8,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NonFiniteError, ShapeError
+from .errors import NonFiniteError, OptionError, ShapeError
 
 #: The most frequencies of one frequency response (problem file or API): beyond, a grid
 #: crawls and no plot shows more.
 MAX_FREQUENCIES = 100_000
+#: The frequencies (Hz) a band may hold: a day's period to a GHz, far beyond any platform's
+#: modes yet well inside floating point (``omega^2 N`` overflows near 1e150 Hz, and a
+#: subnormal frequency is no frequency at all).
+MIN_BAND_HZ = 1e-6
+MAX_BAND_HZ = 1e9
+#: The most decades a band may span (a grid of 400 over more shows no resonance).
+MAX_BAND_DECADES = 12
 
 
 def _fmt(value: Any) -> str:
@@ -146,3 +153,28 @@ def printable(text: str) -> str:
     """``text`` with every control and invisible format character written as a visible escape
     (``\\x1b``, ``\\u202e``): safe on a terminal, and in XML text and attributes."""
     return _HIDDEN.sub(_escape, text)
+
+
+def check_band(
+    band_hz: tuple[float, float], name: str = "band", error: type[Exception] = OptionError
+) -> tuple[float, float]:
+    """A frequency band (Hz) as two floats, or ``error`` naming ``name``, the band and the fix.
+
+    The band must be finite and ascending, within :data:`MIN_BAND_HZ` to :data:`MAX_BAND_HZ`,
+    and span at most :data:`MAX_BAND_DECADES` decades.
+    """
+    f0, f1 = (float(x) for x in band_hz)
+    given = f"{name} {f0:.6g} {f1:.6g} Hz"
+    if not (np.isfinite(f0) and np.isfinite(f1)) or f0 <= 0 or f1 <= f0:
+        raise error(f"{given}: give 0 < F0 < F1 (Hz), e.g. 0.5 500")
+    if f0 < MIN_BAND_HZ or f1 > MAX_BAND_HZ:
+        raise error(
+            f"{given}: give frequencies from {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz (a decade either side of the "
+            "natural frequencies by default), e.g. 0.5 500"
+        )
+    if f1 > f0 * 10.0**MAX_BAND_DECADES:
+        raise error(
+            f"{given}: spans {np.log10(f1 / f0):.1f} decades; give a band of at most {MAX_BAND_DECADES} decades "
+            f"(within {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz), e.g. 0.5 500"
+        )
+    return f0, f1

@@ -19,7 +19,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._results import Result
-from .._validate import MAX_FREQUENCIES, as_float_array, plain, real_number, require
+from .._validate import (
+    MAX_BAND_DECADES,
+    MAX_BAND_HZ,
+    MAX_FREQUENCIES,
+    MIN_BAND_HZ,
+    as_float_array,
+    check_band,
+    plain,
+    real_number,
+    require,
+)
 from ..errors import OptionError, SingularConfigurationError
 from ..model._geometry import MAX_COORDINATE, Geometry, platform_joints
 from ..model._matrices import ModelMatrices, flexure_matrices, load_stiffness, skew, stiffness_matrix
@@ -56,13 +66,6 @@ DEFAULT_FREQUENCIES = 400
 MAX_RESPONSE_POINTS = 2_000_000
 #: The most ``6 x 6`` complex systems solved at once (about 40 MB of workspace).
 CHUNK = 65536
-#: The frequencies (Hz) a band may hold: a day's period to a GHz, far beyond any platform's
-#: modes yet well inside floating point (``omega^2 N`` overflows near 1e150 Hz, and a
-#: subnormal frequency is no frequency at all).
-MIN_BAND_HZ = 1e-6
-MAX_BAND_HZ = 1e9
-#: The most decades a band may span (a grid of 400 over more shows no resonance).
-MAX_BAND_DECADES = 12
 
 
 def _omega(omega: ArrayLike, poses: int) -> NDArray[np.float64]:
@@ -450,31 +453,6 @@ def _inputs(
     if ell <= 0 or ell > MAX_COORDINATE:
         raise OptionError(f"length_scale = {plain(length_scale)} m: give a positive length, e.g. the platform radius")
     return p_local, ell
-
-
-def check_band(
-    band_hz: tuple[float, float], name: str = "band", error: type[Exception] = OptionError
-) -> tuple[float, float]:
-    """A frequency band (Hz) as two floats, or ``error`` naming ``name``, the band and the fix.
-
-    The band must be finite and ascending, within :data:`MIN_BAND_HZ` to :data:`MAX_BAND_HZ`,
-    and span at most :data:`MAX_BAND_DECADES` decades.
-    """
-    f0, f1 = (float(x) for x in band_hz)
-    given = f"{name} {f0:.6g} {f1:.6g} Hz"
-    if not (np.isfinite(f0) and np.isfinite(f1)) or f0 <= 0 or f1 <= f0:
-        raise error(f"{given}: give 0 < F0 < F1 (Hz), e.g. 0.5 500")
-    if f0 < MIN_BAND_HZ or f1 > MAX_BAND_HZ:
-        raise error(
-            f"{given}: give frequencies from {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz (a decade either side of the "
-            "natural frequencies by default), e.g. 0.5 500"
-        )
-    if f1 > f0 * 10.0**MAX_BAND_DECADES:
-        raise error(
-            f"{given}: spans {np.log10(f1 / f0):.1f} decades; give a band of at most {MAX_BAND_DECADES} decades "
-            f"(within {MIN_BAND_HZ:g} to {MAX_BAND_HZ:g} Hz), e.g. 0.5 500"
-        )
-    return f0, f1
 
 
 def frequency_grid(band_hz: tuple[float, float], count: int = DEFAULT_FREQUENCIES) -> NDArray[np.float64]:

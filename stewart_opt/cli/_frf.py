@@ -9,8 +9,8 @@ from typing import Any
 import numpy as np
 
 from .._results import jsonable
-from .._validate import MAX_FREQUENCIES
-from ..errors import OptionError, ProblemFileError
+from .._validate import MAX_FREQUENCIES, check_band
+from ..errors import OptionError
 from ..model._geometry import MAX_COORDINATE
 from ._text import emit
 
@@ -36,13 +36,9 @@ def _settings(problem: Any, args: argparse.Namespace) -> dict[str, Any]:
     point = np.asarray(args.point if args.point is not None else a.point, dtype=float)
     if not np.all(np.isfinite(point)) or np.abs(point).max() > MAX_COORDINATE:
         raise OptionError(f"--point {point.tolist()} m: give three finite coordinates in metres, platform frame")
-    from ..analysis._frequency import check_band
-
-    band = tuple(args.band) if args.band is not None else a.band_hz
+    band = a.band_hz  # the file's band is checked as the file is read
     if args.band is not None:
-        band = check_band(band, "--band")
-    elif band is not None:  # the file's key: a ProblemFileError, which the CLI prefixes with the file
-        band = check_band(band, "[analysis] band_hz", ProblemFileError)
+        band = check_band(tuple(args.band), "--band")
     count = args.frequencies if args.frequencies is not None else a.frequencies
     if not 2 <= count <= MAX_FREQUENCIES:
         raise OptionError(f"--frequencies {count}: give 2 to {MAX_FREQUENCIES}")

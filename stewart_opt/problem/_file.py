@@ -23,8 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .._validate import MAX_FREQUENCIES, MAX_MAGNITUDE, MIN_MAGNITUDE, plain
-from ..analysis._frequency import check_band
+from .._validate import MAX_FREQUENCIES, MAX_MAGNITUDE, MIN_MAGNITUDE, check_band, plain
 from ..errors import OptionError, ProblemFileError, StewartOptError, StewartOptWarning
 from ..model._actuators import (
     Actuator,
@@ -1238,12 +1237,8 @@ def _analysis(s: _Section) -> AnalysisSettings:
     band: tuple[float, float] | None = None
     if s.has("band_hz"):
         lo, hi = s.array("band_hz", (2,), "Hz")
-        if lo <= 0 or hi <= lo:
-            raise s.error("band_hz", f"= {plain([lo, hi])}: give [low, high] with 0 < low < high (Hz), e.g. [0.5, 500]")
-        try:  # the limits frf applies, here at once: an optimiser's every trial would fail on them
-            band = check_band((float(lo), float(hi)))
-        except OptionError as exc:
-            raise s.error("band_hz", f"= {plain([lo, hi])}: {str(exc).split(': ', 1)[1]}") from None
+        # the limits frf applies, here at once: an optimiser's every trial would fail on them
+        band = check_band((float(lo), float(hi)), f"{s.where('band_hz')} =", ProblemFileError)
     count = s.integer("frequencies", 400, minimum=2, maximum=MAX_FREQUENCIES)
     scale = s.number("length_scale", "m", positive=True) if s.has("length_scale") else None
     return AnalysisSettings(point, band, count, scale)
