@@ -37,6 +37,10 @@ __all__ = [
 #: Worst samples refined by local search, by default.
 REFINE_STARTS = 4
 
+#: Worst samples refined for a design's verdict: a run's best design and a report's chosen ones,
+#: so that ``summary.json`` and the report judge alike.
+VERDICT_STARTS = 2
+
 #: The most local searches one refinement runs: each costs up to ``max_evaluations`` model
 #: evaluations (a second or so under Duffin's criterion), and beyond a few dozen starts the
 #: worst pose no longer moves.

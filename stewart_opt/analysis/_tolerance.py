@@ -221,7 +221,6 @@ class _Region:
     workspace: Workspace | None
     unit: NDArray[np.float64] | None  # (P, d) unit-box points of the samples; None: no refinement
     limits: Limits
-    geometry_home: Poses
     nominal: Platform
     corners: int = 0
 
@@ -240,14 +239,15 @@ class _Region:
                 where, corners = where.with_corners(), 2**d
             feasible = feasible_poses(platform.geometry, where, limits)
             poses = feasible.poses
-            corners = int(np.sum(feasible.indices >= len(where.unit_samples()) - corners)) if corners else 0
             if refine and box:
-                workspace, unit = where, where.unit_samples()[feasible.indices]
+                units = where.unit_samples()
+                workspace, unit = where, units[feasible.indices]
+                corners = int(np.sum(feasible.indices >= len(units) - corners))
         else:
             poses = where
         if extra is not None:
             poses = Poses.concatenate([poses, extra])
-        return cls(poses, workspace, unit, limits, platform.geometry.home, platform, corners)
+        return cls(poses, workspace, unit, limits, platform, corners)
 
     def worst(self, platform: Platform, start: NDArray[np.float64] | None = None) -> _Worst:
         """``s*`` of ``platform`` over every pose, then refined in the box from its worst sample
@@ -257,26 +257,24 @@ class _Region:
         i, sampled = r.worst_index, float(r.damping_scale)
         if self.unit is None or not np.isfinite(sampled):
             return _Worst(sampled, sampled, self.poses[i], None, 0)
-        starts = ([self.unit[i]] if i < len(self.unit) else []) + ([start] if start is not None else [])
-        if not starts:  # the worst is an extra pose and there is no box point to start from
-            return _Worst(sampled, sampled, self.poses[i], None, 0)
-        points = np.array(starts)
-        values = criterion.damping_scales(self._poses(points))
-        k = int(np.argmax(values))
-        u, top, evaluations = _climb(
-            lambda at, units, v: self._rise(criterion, at, units, v), points[k], float(values[k])
-        )
-        evaluations += len(points)
+        # the worst sample's s* is known; the design's refined point is the one start to evaluate
+        u, value, evaluations = (self.unit[i], sampled, 0) if i < len(self.unit) else (None, -np.inf, 0)
+        if start is not None:
+            s_start, evaluations = float(criterion.damping_scales(self._poses(start[None]))[0]), 1
+            if s_start > value:
+                u, value = start, s_start
+        if u is None:  # the worst is an extra pose and there is no box point to start from
+            return _Worst(sampled, sampled, self.poses[i], None, evaluations)
+        u, top, polled = _climb(lambda at, units, v: self._rise(criterion, at, units, v), u, value)
         if top <= sampled:  # the refinement found nothing beyond the poses checked
-            return _Worst(sampled, sampled, self.poses[i], u, evaluations)
-        ws = self.workspace
-        assert ws is not None
-        return _Worst(top, sampled, ws.poses_at(self.geometry_home, ws.coordinates(u[None])), u, evaluations)
+            return _Worst(sampled, sampled, self.poses[i], u, evaluations + polled)
+        return _Worst(top, sampled, self._poses(u[None]), u, evaluations + polled)
 
     def _poses(self, units: NDArray[np.float64]) -> Poses:
+        """The poses at unit-box points ``(n, d)`` of the workspace."""
         ws = self.workspace
         assert ws is not None
-        return ws.poses_at(self.geometry_home, ws.coordinates(units))
+        return ws.poses_at(self.nominal.geometry.home, ws.coordinates(units))
 
     def _rise(
         self, criterion: Criterion, at: NDArray[np.float64], units: NDArray[np.float64], value: float

@@ -353,6 +353,10 @@ def _damping_result(lmi: _DampingLMI, search: _DampingSearch, solver: str, poses
     )
 
 
+#: Poses whose model matrices the final check of :func:`size_damping_per_leg` holds at once.
+_CHECK_BLOCK = 32_768
+
+
 def _size_damping_per_leg(
     geometry: Geometry,
     body: RigidBody,
@@ -399,9 +403,14 @@ def _size_damping_per_leg(
         chosen = np.union1d(chosen, missing[np.argsort(scale[missing])[::-1][:64]])
     assert result is not None
     ok = worst <= 1.0
-    # the verdict and the certificates over every pose, not over the poses of the last solve
-    m = assemble(geometry, body, Legs(k, np.zeros(6)), poses, struts, extensions)
-    final = duffin_test(m.K, damping_matrix(m.lines, np.asarray(result.x["damping"])) + m.D, m.N)
+    # the verdict and the certificates over every pose, not over the poses of the last solve; in
+    # blocks, as a workspace may hold millions of poses
+    delta, verified, everywhere = np.asarray(result.x["damping"]), np.inf, ok
+    for start in range(0, len(poses), _CHECK_BLOCK):
+        m = assemble(geometry, body, Legs(k, np.zeros(6)), poses[start : start + _CHECK_BLOCK], struts, extensions)
+        final = duffin_test(m.K, damping_matrix(m.lines, delta) + m.D, m.N)
+        verified = min(verified, float(np.min(final.certificate_margin)))
+        everywhere = everywhere and bool(final.overdamped.all())
     return SDPResult(
         x=result.x,
         fun=result.fun,
@@ -409,13 +418,13 @@ def _size_damping_per_leg(
         status=result.status if ok else 2,
         message=result.message if ok else f"the damping found leaves some pose under-damped (factor {worst:.6g})",
         solver=solver,
-        verified=float(np.min(final.certificate_margin)),
+        verified=verified,
         discrepancy=None,
         poses_used=solved,
         iterations=result.iterations,
         details={
             **result.details,
-            "overdamped_everywhere": bool(ok and final.overdamped.all()),
+            "overdamped_everywhere": everywhere,
             "poses_checked": len(poses),
             "max_damping_scale": worst,
         },

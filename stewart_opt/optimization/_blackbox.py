@@ -31,7 +31,7 @@ from .._validate import plain
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import equivalent_margin
 from ..analysis._criterion import Criterion
-from ..analysis._sizing import refine_worst_pose, size_damping_scale
+from ..analysis._sizing import VERDICT_STARTS, refine_worst_pose, size_damping_scale
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
 from ..model._poses import Poses
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
@@ -1056,9 +1056,9 @@ def _design_margin(problem: Problem, design: Design) -> tuple[float, float | Non
     workspace = problem.require_workspace().with_corners()
     platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
     if xi is not None and Criterion(platform).paper:
-        worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=2)
+        worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=VERDICT_STARTS)
         return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
-    sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=2)
+    sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=VERDICT_STARTS)
     if not np.any(design.legs.damping > 0):
         # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
         # (joints' only) over every pose, not at the sized pose alone

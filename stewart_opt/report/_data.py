@@ -37,7 +37,7 @@ from ..analysis._modal import (
     screw_axis,
     slowest_decay,
 )
-from ..analysis._sizing import refine_worst_pose, size_damping_scale
+from ..analysis._sizing import VERDICT_STARTS, refine_worst_pose, size_damping_scale
 from ..errors import OptionError, RunFolderError, StewartOptError, StewartOptWarning
 from ..model._geometry import leg_lengths
 from ..model._matrices import assemble
@@ -521,11 +521,14 @@ def _trusted_problem(problem: Problem | None, unread: str | None, study: _Study)
         stored.require_design()
     except (*_UNREADABLE, StewartOptError) as exc:
         raise _DamagedStudy(f"study.journal's problem cannot be read ({_why(exc)})") from None
+    if study.digest is None and problem is not None and problem_digest(problem) == problem_digest(stored):
+        return problem, []  # a study that stored no hash: its problem's text decides
     if problem is None:
         return stored, [f"problem.toml cannot be read ({unread}): the report uses the problem stored with the study"]
     return stored, [
         f"problem.toml differs from the problem the study was run on (sha256 {problem_digest(problem)[:12]} against "
-        f"the study's {str(study.digest)[:12]}): it was edited after the run; the report uses the study's problem"
+        f"the study's {(study.digest or problem_digest(stored))[:12]}): it was edited after the run; the report uses "
+        "the study's problem"
     ]
 
 
@@ -551,8 +554,8 @@ def _trusted_rows(
         what = f"it has {len(rows)} rows ({complete} complete trials), the study {len(recorded)}"
         what += f" ({study_complete} complete)"
     else:
-        first = next(r["number"] for r in recorded if by_number.get(r["number"]) != r)
-        what = f"trial {first} differs from the study's"
+        first = next((r["number"] for r in recorded if by_number.get(r["number"]) != r), None)
+        what = "its rows are in another order" if first is None else f"trial {first} differs from the study's"
     return recorded, [f"trials.csv disagrees with the study ({what}): the report reads the study's trials"]
 
 
@@ -1109,7 +1112,7 @@ def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Wo
     platform = _platform(problem, design)
     sample = feasible_poses(design.geometry, ws, problem.limits)
     mu = frequencies_over(platform, sample.poses)
-    refined = refine_worst_pose(platform, whole, limits=problem.limits, starts=1, max_evaluations=200)
+    refined = refine_worst_pose(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
     mu_min = float(refined.worst.mu_min)
     return _WorstCase(
         poses_used=len(sample.poses),
@@ -1136,24 +1139,25 @@ def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, whole: W
         least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
     """
     geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
-    sized = size_damping_scale(_platform(problem, design), whole, limits=problem.limits, starts=1, max_evaluations=200)
+    platform = _platform(problem, design)
+    sized = size_damping_scale(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
     feasible = feasible_poses(geometry, ws, problem.limits)
     m = assemble(geometry, body, legs, feasible.poses, struts, ext)
     modes = harmonic_screws(m.K, m.N)
+    every = Poses.concatenate([feasible_poses(geometry, whole, problem.limits).poses, sized.pose])
     xi_star, scale = sized.scale_star * xi, sized.scale_star
     if not np.any(legs.damping > 0):
         # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
         # over every pose, not at the sized pose alone
         xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
-        checked = Poses.concatenate([feasible_poses(geometry, whole, problem.limits).poses, sized.pose])
-        scale = Criterion(_platform(problem, design)).evaluate(checked).damping_scale
+        scale = Criterion(platform).evaluate(every).damping_scale
     return _WorstCase(
         poses_used=len(feasible.poses),
         poses_excluded=int(feasible.excluded),
         mu=modes.mu,
         ratios=modal_damping_ratios(modes, m.D),
         pose=sized.pose,
-        mu_min=float(modes.mu[:, 0].min()),
+        mu_min=float(frequencies_over(platform, every)[:, 0].min()),
         xi_star=xi_star,
         margin=float(equivalent_margin(scale)),
         verdict_poses=sized.poses_evaluated,

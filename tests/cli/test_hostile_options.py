@@ -296,8 +296,9 @@ def test_a_problem_file_edited_after_the_run_is_named_and_the_studys_used(run_co
         (lambda text: text.splitlines()[0] + "\n", "it has 0 rows"),
         (lambda text: "\n".join(text.splitlines()[:3]) + "\n", "it has 2 rows"),
         (lambda text: text.replace(",COMPLETE,", ",FAIL,", 1), "it has 4 rows (3 complete trials)"),
+        (lambda text: "\n".join([text.splitlines()[0], *text.splitlines()[:0:-1]]) + "\n", "in another order"),
     ],
-    ids=["empty", "header-only", "fewer-rows", "other-state"],
+    ids=["empty", "header-only", "fewer-rows", "other-state", "reordered"],
 )
 def test_a_trials_file_that_disagrees_with_the_study_is_named_and_the_studys_read(run_copy, edit, said):
     path = run_copy / "trials.csv"

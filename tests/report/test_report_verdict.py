@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 import stewart_opt as so
 from stewart_opt.examples import example_path
 from stewart_opt.report import build_report
+from stewart_opt.report._data import _sampled_workspace
 
 pytestmark = [pytest.mark.optuna, pytest.mark.slow]
 
@@ -51,4 +53,9 @@ def test_the_verdict_covers_every_instant_of_a_trajectory(tmp_path):
     assert_allclose(f.margin, summary["margin"], rtol=1e-9)
     assert abs(f.decisive_position[0]) > 0.02  # near the far pose of t = 8 s
     # the histograms' poses spread over the whole trajectory, not its first 512 instants
-    assert f.trajectory_times is None or f.trajectory_times[-1] == pytest.approx(10.0)
+    whole = problem.require_workspace().poses
+    spread = _sampled_workspace(problem.require_workspace(), 512).poses
+    assert len(spread) == 512
+    assert_allclose(spread.position[[0, -1]], whole.position[[0, -1]], rtol=0, atol=0)
+    far = int(np.argmax(np.linalg.norm(whole.position - whole.position[0], axis=1)))  # t = 8 s
+    assert np.min(np.linalg.norm(spread.position - whole.position[far], axis=1)) < 1e-3
