@@ -62,6 +62,23 @@ def multi_objective_text(samples: int = 16) -> str:
     return text
 
 
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    """One small real run folder per test module: 4 trials of black-box search on the example."""
+    import warnings
+    from pathlib import Path
+
+    from stewart_opt.examples import example_path
+
+    folder = tmp_path_factory.mktemp("run")
+    text = example_path().read_text().replace("workspace_samples = 256", "workspace_samples = 16")
+    (folder / "example.toml").write_text(text)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", so.errors.StewartOptWarning)
+        result = so.optimize(so.load_problem(folder / "example.toml"), method="blackbox", trials=4, results_dir=folder)
+    return Path(result.run_dir)
+
+
 @pytest.fixture
 def multi_problem_file(tmp_path):
     path = tmp_path / "tradeoff.toml"

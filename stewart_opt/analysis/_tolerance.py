@@ -96,8 +96,9 @@ class ToleranceAnalysis(Result):
         return len(self.scales) / max(self.seconds, 1e-12)
 
 
-#: Largest ``builds x poses`` checked in one analysis: about ten minutes at the compiled
-#: kernel's rate on the paper's model (more on Duffin's).
+#: Largest ``builds x poses`` checked in one analysis: about 20 minutes at the compiled kernel's
+#: 1.7 M checks a second on the paper's model, an hour and more on Duffin's
+#: (``benchmarks/tolerances.py``).
 MAX_CHECKS = 2_000_000_000
 
 
@@ -163,7 +164,7 @@ def tolerance_analysis(
     if checks > MAX_CHECKS:
         raise OptionError(
             f"tolerances: {tolerances.builds:,} builds x {len(region.poses):,} poses = {checks:,} checks, more than "
-            f"{MAX_CHECKS:,} (about ten minutes): give fewer [tolerances] builds, or a coarser workspace"
+            f"{MAX_CHECKS:,} (20 minutes to hours): give fewer [tolerances] builds, or a coarser workspace"
         )
     nominal = region.worst(platform)
     S = sensitivities(platform, nominal.pose)

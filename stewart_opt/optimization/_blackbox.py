@@ -37,7 +37,7 @@ from ..model._poses import Poses
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
 from ..problem._space import Design, DesignSpace, Parameter
-from ._pareto import first_of_each, hypervolume, knee_point, non_dominated
+from ._pareto import design_key, first_of_each, hypervolume, knee_point, non_dominated
 from ._runs import WRITE_FAILURES, _write, check_name, run_folder, write_error
 from ._storage import check_storage_url, open_storage, redact, redact_url
 
@@ -220,11 +220,6 @@ def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[An
     knee = front[knee_point(values[on_front], senses)]
     order = np.lexsort((np.array([t.number for t in front]), values[on_front][:, 0] * objective.signs[0] * -1))
     return [front[i] for i in order], knee
-
-
-def design_key(params: dict[str, Any]) -> tuple[tuple[str, Any], ...]:
-    """What makes two trials the same design: equal parameters, whatever their order."""
-    return tuple(sorted(params.items()))
 
 
 def _best(trials: list[Any], sense: str) -> Any | None:
@@ -601,7 +596,7 @@ class _Session:
         # layout, the polish's start, a resumed stage), they are answered without a new trial.
         complete = study.get_trials(deepcopy=False, states=(state.COMPLETE,))
         self.known: dict[tuple[tuple[str, float], ...], Outcome] = {
-            _point_key(t.params): _recorded(t) for t in complete
+            design_key(t.params): _recorded(t) for t in complete
         }
 
     def over(self) -> bool:
@@ -613,14 +608,14 @@ class _Session:
     def __call__(self, values: dict[str, float] | None, stage: str = "search") -> Outcome:
         study, objective, multi = self.study, self.objective, self.settings.multi
         if values is not None:
-            known = self.known.get(_point_key(values))
+            known = self.known.get(design_key(values))
             if known is not None:
                 return known
             study.enqueue_trial(values, skip_if_exists=False)
         trial = study.ask()
         point = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(point)
-        self.known[_point_key(point)] = outcome
+        self.known[design_key(point)] = outcome
         trial.set_user_attr("feasible", outcome.feasible)
         trial.set_user_attr("objective", list(outcome.objectives) if multi else outcome.objective)
         trial.set_user_attr("reason", outcome.reason)
@@ -637,11 +632,6 @@ class _Session:
         if self.progress is not None:
             self.progress(self.done, self.settings.trials, self.best_value)
         return outcome
-
-
-def _point_key(values: Any) -> tuple[tuple[str, float], ...]:
-    """A design's values to 12 significant digits: the same design however it was reached."""
-    return tuple(sorted((name, float(f"{float(v):.12g}")) for name, v in values.items()))
 
 
 def _recorded(trial: Any) -> Outcome:

@@ -41,7 +41,8 @@ from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._measures import measure as catalogue_measure
 from ..problem._objective import DesignObjective, Outcome, check_damping
-from ._blackbox import OptimizeResult, RunPlan, _point_key, blackbox_search, check_run_inputs
+from ._blackbox import OptimizeResult, RunPlan, blackbox_search, check_run_inputs
+from ._pareto import design_key
 from ._storage import open_storage
 
 __all__ = ["METHODS", "optimize"]
@@ -222,7 +223,7 @@ def _relaxation_plan(
             candidates = ((best,) if best is not None else ()) + candidates  # the boxes' best design first
             b = float(result.bound)  # type: ignore[arg-type]
             bound = b if bound is None or _tighter(problem, settings.objective, b, bound) else bound
-    distinct = tuple({_point_key(c): c for c in candidates}.values())  # often several round to one layout
+    distinct = tuple({design_key(c): c for c in candidates}.values())  # often several round to one layout
     return RunPlan(
         tighten=tighten,
         method=method,

@@ -6,18 +6,25 @@ maximised measure, or give ``senses``); rows are designs, columns objectives.
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Iterable, Sequence
+from collections.abc import Hashable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import NonFiniteError, OptionError, ShapeError
 
-__all__ = ["non_dominated", "knee_point", "to_minimisation", "hypervolume", "first_of_each"]
+__all__ = ["non_dominated", "knee_point", "to_minimisation", "hypervolume", "first_of_each", "design_key"]
 
 #: Rows compared at once by :func:`non_dominated`: bounds its memory to about
 #: ``_CHUNK * n * m`` booleans.
 _CHUNK = 512
+
+
+def design_key(params: Mapping[str, Any]) -> tuple[tuple[str, float], ...]:
+    """A design's parameters to 12 significant digits, in name order: the same key for the same
+    design however it was reached (a trial evaluated again, a cached outcome, a row of trials.csv)."""
+    return tuple(sorted((name, float(f"{float(v):.12g}")) for name, v in params.items()))
 
 
 def first_of_each(keys: Iterable[Hashable]) -> NDArray[np.bool_]:

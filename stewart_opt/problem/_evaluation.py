@@ -137,7 +137,7 @@ class DesignEvaluation:
             return self._xi() ** 2 * self.mu_min**2 - 4.0
         return float(equivalent_margin(self.damping_scale))
 
-    @property
+    @cached_property
     def min_xi(self) -> float:
         """The least ``xi`` (delta_i = xi k_i) over-damped at every pose, s.
 

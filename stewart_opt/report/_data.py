@@ -45,7 +45,7 @@ from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import AXES, Workspace, check_limits
 from ..optimization._blackbox import _csv_rows, problem_digest
-from ..optimization._pareto import first_of_each, knee_point, non_dominated
+from ..optimization._pareto import design_key, first_of_each, knee_point, non_dominated
 from ..optimization._storage import open_storage
 from ..problem._file import Problem, parse_problem
 from ..problem._measures import MEASURES, measure
@@ -759,7 +759,7 @@ def _read_trials(rows: list[dict[str, str]], objectives: tuple[str, ...], names:
     else:  # one objective is recorded as "objective"
         values = np.array([[_number(r.get("objective"))] for r in complete], dtype=float)
     values = values.reshape(len(complete), len(objectives))
-    first = first_of_each(tuple(r.get(n) for n in names) for r in complete)
+    first = first_of_each(design_key({n: _number(r.get(n)) for n in names}) for r in complete)
     return _Trials(numbers, feasible, values, first.reshape(len(complete)), {int(r["number"]): r for r in complete})
 
 

@@ -243,18 +243,6 @@ def test_the_options_still_work_where_they_apply(capsys):
 # --- 5. a run folder whose files disagree with its study ------------------------------------
 
 
-@pytest.fixture(scope="module")
-def run_folder(tmp_path_factory) -> Path:
-    """A small real run: a short black-box search of the bundled example."""
-    folder = tmp_path_factory.mktemp("run")
-    text = example_path().read_text().replace("workspace_samples = 256", "workspace_samples = 16")
-    (folder / "example.toml").write_text(text)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", StewartOptWarning)
-        result = so.optimize(so.load_problem(folder / "example.toml"), method="blackbox", trials=4, results_dir=folder)
-    return Path(result.run_dir)
-
-
 @pytest.fixture
 def run_copy(run_folder, tmp_path) -> Path:
     copy = tmp_path / "example-hexapod" / "run"

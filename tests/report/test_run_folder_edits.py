@@ -20,8 +20,7 @@ from hypothesis import strategies as st
 
 import stewart_opt as so
 from stewart_opt.cli import main
-from stewart_opt.errors import StewartOptError, StewartOptWarning
-from stewart_opt.examples import example_path
+from stewart_opt.errors import StewartOptError
 
 FILES = ("summary.json", "problem.toml", "trials.csv", "study.journal", "best.toml")
 
@@ -38,18 +37,6 @@ values = st.recursive(
     lambda inner: st.one_of(st.lists(inner, max_size=5), st.dictionaries(st.text(max_size=6), inner, max_size=3)),
     max_leaves=10,
 )
-
-
-@pytest.fixture(scope="module")
-def run_folder(tmp_path_factory) -> Path:
-    """One small real run, made once: a short black-box search of the bundled example."""
-    folder = tmp_path_factory.mktemp("run")
-    text = example_path().read_text().replace("workspace_samples = 256", "workspace_samples = 16")
-    (folder / "example.toml").write_text(text)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", StewartOptWarning)
-        result = so.optimize(so.load_problem(folder / "example.toml"), method="blackbox", trials=4, results_dir=folder)
-    return Path(result.run_dir)
 
 
 def _paths(data: Any, prefix: tuple = ()) -> list[tuple]:
