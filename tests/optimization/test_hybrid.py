@@ -65,8 +65,9 @@ def test_disc_case_bound_is_not_beaten_by_search(disc_runs):
     # the default (hybrid) search with its smoothed polish ends within 10 % of the bound on
     # mu_min^2, where black-box search alone stays near margin 10 (a gap near 190 %). Its
     # deterministic polish decides the end, and lands in another local optimum when the last
-    # digits differ: measured 7.2 % (AMD EPYC, OpenBLAS Haswell kernels, numba znver5; the same on
-    # another EPYC) and 6.8 % (OPENBLAS_CORETYPE=Prescott, numba's generic target); 2.1 % before
+    # digits differ: measured 7.2 % (AMD EPYC, OpenBLAS Haswell kernels, numba znver5; the code
+    # before this threshold gives the same there) and 6.8 % (OPENBLAS_CORETYPE=Prescott, numba's
+    # generic target), where the machine the 5 % threshold was set on gave 2.1 %
     assert result.summary["method"] == "hybrid" and result.gap < 0.10
     print(f"\nquality relax-disc: gap {result.gap:.4f} (< 0.10), {result.fun:.4g} against bound {r.bound:.4g}")
 
