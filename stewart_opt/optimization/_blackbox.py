@@ -554,6 +554,8 @@ def _open_run_study(
             f"{run_dir}: this run uses method {attrs.get('method', 'blackbox')!r}; give another --run-id "
             f"for method {plan.method!r}"
         )
+    if attrs.get("trials") != settings.trials:  # the session's target, as a worker's study records it
+        study.set_user_attr("trials", settings.trials)
     existing = len(study.get_trials(deepcopy=False))
     # A resumed session must not replay the first session's random draws.
     study.sampler = make_sampler(settings.sampler, objective, (settings.seed + 7919 * existing) % 2**32)

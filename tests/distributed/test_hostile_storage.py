@@ -362,3 +362,15 @@ def test_resuming_after_a_write_limit_prints_no_optuna_warning(tmp_path):
     assert done.returncode == 0, done.stderr
     ours = [line for line in done.stderr.splitlines() if line.startswith("stewart-opt:")]
     assert ours == done.stderr.splitlines() and "UserWarning" not in done.stderr, done.stderr
+
+
+@pytest.mark.optuna
+def test_a_run_read_back_knows_its_trial_target(tmp_path):
+    """A single run's study records its target, so a run read back says how far it got of it (it
+    said '3 of 300', the problem file's default)."""
+    from stewart_opt.examples import example_path
+
+    r = so.optimize(so.load_problem(example_path()), method="blackbox", trials=3, results_dir=tmp_path)
+    assert so.load_run(r.run_dir).trials_requested == 3
+    r = so.optimize(so.load_problem(example_path()), method="blackbox", trials=5, results_dir=tmp_path)  # resumed
+    assert so.load_run(r.run_dir).trials_requested == 5
