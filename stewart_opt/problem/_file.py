@@ -1237,6 +1237,8 @@ def _analysis(s: _Section) -> AnalysisSettings:
     band: tuple[float, float] | None = None
     if s.has("band_hz"):
         lo, hi = s.array("band_hz", (2,), "Hz")
+        if lo <= 0 or hi <= lo:
+            raise s.error("band_hz", f"= {plain([lo, hi])}: give [low, high] with 0 < low < high (Hz), e.g. [0.5, 500]")
         # the limits frf applies, here at once: an optimiser's every trial would fail on them
         band = check_band((float(lo), float(hi)), f"{s.where('band_hz')} =", ProblemFileError)
     count = s.integer("frequencies", 400, minimum=2, maximum=MAX_FREQUENCIES)
