@@ -42,7 +42,7 @@ def _cpu_model() -> str:
 
 
 def _blas() -> list[dict[str, Any]]:
-    """Every BLAS loaded by numpy and scipy, with the core type it runs (OpenBLAS's own name)."""
+    """Every BLAS the process has loaded (numpy's, scipy's, a solver's), with the core type it runs."""
     import numpy  # noqa: F401  (loads numpy's BLAS)
     import scipy.linalg  # noqa: F401  (and scipy's)
     from threadpoolctl import threadpool_info
