@@ -26,8 +26,6 @@ __all__ = [
     "Design",
     "SEMI_REGULAR_PARAMETERS",
     "REGIONS",
-    "MAX_PAIR_ANGLE_DEG",
-    "semi_regular_range_problem",
 ]
 
 SEMI_REGULAR_PARAMETERS = ("base_radius", "platform_radius", "base_pair_angle_deg", "platform_pair_angle_deg", "height")
