@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from ._data import (
+from ._content import (
     DesignFigures,
     DesignReport,
     ReportData,
-    build_report,
 )
+from ._data import build_report
 from ._html import (
     render_report,
     write_report,

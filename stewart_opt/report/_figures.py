@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from .._imports import optional
 from .._validate import printable  # names in titles: a control character is a missing glyph and a warning
-from ._data import DesignFigures, DesignReport, ReportData
+from ._content import DesignFigures, DesignReport, ReportData
 
 __all__: list[str] = []
 

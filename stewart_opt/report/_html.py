@@ -12,7 +12,8 @@ import numpy as np
 
 from ..optimization._runs import _write, make_folder
 from ..problem._measures import measure
-from ._data import BUILD_SAFETY_FACTOR, MAX_POSES, DesignFigures, DesignReport, ReportData, build_report
+from ._content import BUILD_SAFETY_FACTOR, DesignFigures, DesignReport, ReportData
+from ._data import MAX_POSES, build_report
 from ._figures import _convergence_figure, _design_figures_png, _design_title, _Figure, _front_figure, _pyplot
 
 __all__ = ["render_report", "write_report"]

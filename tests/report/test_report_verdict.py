@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 import stewart_opt as so
 from stewart_opt.examples import example_path
 from stewart_opt.report import build_report
-from stewart_opt.report._data import _sampled_workspace
+from stewart_opt.report._design import _sampled_workspace
 
 pytestmark = [pytest.mark.optuna, pytest.mark.slow]
 

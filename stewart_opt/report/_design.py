@@ -1,0 +1,457 @@
+"""The numbers of one design's full section: histograms, heat maps, screws, margin curve and knock."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses, slowest_decay_rate
+from ..analysis._criteria import equivalent_margin, frequencies_over
+from ..analysis._criterion import Criterion
+from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
+from ..analysis._modal import (
+    harmonic_screws,
+    impulse_response,
+    modal_damping_ratios,
+    screw_axis,
+    slowest_decay,
+)
+from ..analysis._sizing import VERDICT_STARTS, refine_worst_pose, size_damping_scale
+from ..model._geometry import leg_lengths
+from ..model._matrices import assemble
+from ..model._platform import Platform
+from ..model._poses import Poses
+from ..model._workspace import AXES, Workspace, check_limits
+from ..problem._file import Problem
+from ..problem._space import Design
+from ._content import DesignFigures
+
+#: Ticks per axis of the heat maps (so ``HEATMAP_TICKS**2`` poses).
+HEATMAP_TICKS = 21
+#: Samples of the impulse response.
+RESPONSE_SAMPLES = 600
+
+
+def _default_heatmap_axes(problem: Problem, design: Design, ws: Workspace) -> tuple[str, str] | None:
+    """The two free axes along which the lowest frequency changes most (others centred)."""
+    free = ws.free_axes
+    if ws.poses is not None or free.size < 2:
+        return None
+    ticks = np.linspace(0.0, 1.0, 9)
+    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1])
+    offsets = np.repeat(centre[None], free.size * ticks.size, axis=0)
+    for i, axis in enumerate(free):
+        lo, hi = ws.bounds[axis]
+        offsets[i * ticks.size : (i + 1) * ticks.size, axis] = lo + ticks * (hi - lo)
+    poses = ws.poses_at(design.geometry.home, offsets)
+    ok = check_limits(design.geometry, poses, problem.limits).ok
+    mu = np.full(len(offsets), np.nan)
+    if ok.any():
+        mu[ok] = frequencies_over(_platform(problem, design), poses[np.flatnonzero(ok)])[:, 0]
+    with warnings.catch_warnings():  # an axis whose every pose breaks a limit has no spread
+        warnings.simplefilter("ignore", RuntimeWarning)
+        spread = np.nan_to_num(np.nanmax(mu.reshape(free.size, -1), 1) - np.nanmin(mu.reshape(free.size, -1), 1))
+    top = free[np.sort(np.argsort(-spread, kind="stable")[:2])]
+    return AXES[int(top[0])], AXES[int(top[1])]
+
+
+def _platform(problem: Problem, design: Design) -> Platform:
+    """The problem's platform with the design's joints and legs."""
+    return problem.platform.replace(geometry=design.geometry, legs=design.legs)
+
+
+def _offsets_of(pose: Poses, home: Poses, ws: Workspace) -> NDArray[np.float64]:
+    """A pose's workspace offsets from ``home`` (x, y, z in m; roll, pitch, yaw in rad), within the box."""
+    from ..model._poses import matrix_to_rpy
+
+    r = matrix_to_rpy(pose.rotation[0] @ home.rotation[0].T)
+    offsets = np.concatenate([pose.position[0] - home.position[0], r])
+    return np.clip(offsets, ws.bounds[:, 0], ws.bounds[:, 1])
+
+
+def _heatmap(
+    problem: Problem, design: Design, ws: Workspace, axes: tuple[str, str], through: NDArray[np.float64] | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The lowest frequency and damping index over two axes; the other axes at ``through``
+    (the decisive pose's offsets), or at the workspace's centre."""
+    i, j = AXES.index(axes[0]), AXES.index(axes[1])
+    centre = 0.5 * (ws.bounds[:, 0] + ws.bounds[:, 1]) if through is None else np.asarray(through, dtype=float)
+    ti = np.linspace(ws.bounds[i, 0], ws.bounds[i, 1], HEATMAP_TICKS)
+    tj = np.linspace(ws.bounds[j, 0], ws.bounds[j, 1], HEATMAP_TICKS)
+    gi, gj = np.meshgrid(ti, tj)  # rows along the second axis
+    offsets = np.repeat(centre[None], gi.size, axis=0)
+    offsets[:, i], offsets[:, j] = gi.ravel(), gj.ravel()
+    poses = ws.poses_at(design.geometry.home, offsets)
+    ok = check_limits(design.geometry, poses, problem.limits).ok
+    mu_min = np.full(gi.size, np.nan)
+    index = np.full(gi.size, np.nan)
+    if ok.any():
+        keep = np.flatnonzero(ok)
+        platform = _platform(problem, design)
+        mu_min[keep] = frequencies_over(platform, poses[keep])[:, 0]
+        criterion = Criterion(platform)
+        if criterion.paper:
+            index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
+        else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
+            index[keep] = 1.0 / criterion.damping_scales(poses[keep])
+    scale = np.array([1.0 if a in ("x", "y", "z") else 180.0 / np.pi for a in axes])
+    ticks = np.vstack([ti * scale[0], tj * scale[1]])
+    shape = gi.shape
+    return ticks, (mu_min / (2 * np.pi)).reshape(shape), index.reshape(shape)
+
+
+def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignFigures:
+    """Compute a chosen design's full section.
+
+    Returns
+    -------
+    DesignFigures
+        The workspace histograms, heat maps, harmonic screws at home, margin curve and
+        the knock at the decisive pose, by the paper's test or Duffin's (when D is not xi K).
+    """
+    geometry, legs, ext = design.geometry, design.legs, problem.extensions
+    proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
+    # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
+    xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
+    full = problem.require_workspace()
+    ws = _sampled_workspace(full, max_poses)
+    # the histograms on at most max_poses poses; the verdict (margin, xi*, the decisive pose and
+    # the dampers needed) on every pose of the workspace and its corners, as the run judged it
+    if proportional:
+        worst = _paper_worst_case(problem, design, ws, full.with_corners(), xi)
+    else:
+        worst = _duffin_worst_case(problem, design, ws, full.with_corners(), xi)
+    axes = _chosen_heatmap_axes(problem, design, full)
+    ticks = hf = hz = None
+    if axes is not None:
+        # through the decisive pose: that is where the design needs its damping, not the centre
+        ticks, hf, hz = _heatmap(problem, design, full, axes, _offsets_of(worst.pose, geometry.home, full))
+    screws = _home_screws(problem, design)
+    margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
+    knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)
+    home = geometry.home
+    bode, bode_measures = _bode(problem, design, Poses.concatenate([home, worst.pose]))
+    return DesignFigures(
+        xi=float(xi),
+        stiffness=np.asarray(legs.stiffness, dtype=float),
+        base_points=geometry.base_points.copy(),
+        platform_points=screws.platform_points,
+        home_position=home.position[0].copy(),
+        poses_used=worst.poses_used,
+        poses_excluded=worst.poses_excluded,
+        verdict_poses=worst.verdict_poses,
+        frequencies_hz=worst.mu / (2 * np.pi),
+        damping_ratios=worst.ratios,
+        heatmap_axes=axes,
+        heatmap_ticks=ticks,
+        heatmap_frequency_hz=hf,
+        heatmap_zeta_min=hz,
+        screw_frequencies_hz=screws.frequencies_hz,
+        screw_points=screws.points,
+        screw_directions=screws.directions,
+        screw_pitches=screws.pitches,
+        mu_min=worst.mu_min,
+        xi_star=worst.xi_star,
+        margin=float(worst.margin),
+        decisive_position=worst.pose.position[0].copy(),
+        decisive_rpy_deg=np.rad2deg(worst.pose.rpy[0]),
+        margin_xi=margin_xi,
+        margin_curve=4.0 * ((margin_xi / worst.xi_star) ** 2 - 1.0),
+        knock_point=knock.point,
+        knock_impulse=knock.impulse,
+        response_times=knock.times,
+        response_displacement=knock.displacement,
+        slowest_decay_rate=knock.decay_rate,
+        criterion="paper" if proportional else "Duffin",
+        model=tuple(ext.describe()) if ext is not None else (),
+        bode=bode,
+        bode_measures=bode_measures,
+        participation=analyze_pose(_platform(problem, design), home).participation,
+        **_along_trajectory(problem, design, full),
+        **_build_sheet(problem, design, ws, float(xi), float(worst.xi_star)),
+    )
+
+
+def _build_sheet(problem: Problem, design: Design, ws: Workspace, xi: float, xi_star: float) -> dict[str, Any]:
+    """What a builder needs beyond the joints: leg lengths over the workspace and the dampers."""
+    geometry, legs = design.geometry, design.legs
+    poses = feasible_poses(geometry, ws, problem.limits).poses
+    lengths = leg_lengths(geometry, poses)
+    needed: NDArray[np.float64] | None = None
+    if np.isfinite(xi_star):
+        needed = legs.damping * (xi_star / xi) if xi > 0 else xi_star * np.asarray(legs.stiffness, dtype=float)
+    return {
+        "damping": np.asarray(legs.damping, dtype=float),
+        "needed_damping": needed,
+        "leg_lengths_home": leg_lengths(geometry, geometry.home)[0],
+        "leg_lengths_range": np.column_stack([lengths.min(axis=0), lengths.max(axis=0)]),
+        "platform_joints_local": np.asarray(geometry.platform_points, dtype=float).copy(),
+    }
+
+
+def _along_trajectory(problem: Problem, design: Design, full: Workspace) -> dict[str, Any]:
+    """The lowest frequency and the margin at every instant of a trajectory (nothing for a box)."""
+    if full.times is None:
+        return {}
+    ws = analyze_workspace(_platform(problem, design), full, problem.limits)
+    assert ws.times is not None
+    return {
+        "trajectory_times": ws.times,
+        "trajectory_frequency_hz": ws.mu[:, 0] / (2 * np.pi),
+        "trajectory_margin": ws.margins,
+    }
+
+
+#: Frequencies of a design's Bode figure (the [analysis] count, at most this).
+BODE_FREQUENCIES = 400
+
+
+def _bode(problem: Problem, design: Design, poses: Poses) -> tuple[FrequencyResponse, FrequencyMeasures]:
+    """The design's frequency responses at ``poses`` over the ``[analysis]`` band."""
+    a = problem.analysis
+    platform = _platform(problem, design)
+    response = frequency_response(
+        platform,
+        poses,
+        point=a.point,
+        band_hz=a.band_hz,
+        count=min(a.frequencies, BODE_FREQUENCIES),
+        length_scale=a.length_scale,
+    )
+    band = (float(response.frequencies_hz[0]), float(response.frequencies_hz[-1]))
+    measures = frequency_measures(platform, poses, point=a.point, band_hz=band, length_scale=a.length_scale)
+    return response, measures
+
+
+def _sampled_workspace(full: Workspace, max_poses: int) -> Workspace:
+    """The workspace of a design's histograms: at most ``max_poses`` poses, spread evenly over a
+    pose list (a trajectory's whole length) or Sobol samples of the box (the ``[workspace]``
+    seed) plus its corners."""
+    if full.poses is not None:
+        n = len(full.poses)
+        keep = np.unique(np.linspace(0, n - 1, min(max_poses, n)).round().astype(int))
+        return Workspace(full.bounds, poses=full.poses[keep])
+    return Workspace(full.bounds, "sobol", min(max_poses, full.samples), full.seed, corners=True)
+
+
+@dataclass(frozen=True, eq=False)
+class _WorstCase:
+    """A design over its sampled workspace, and the pose that decides its damping.
+
+    Attributes
+    ----------
+    poses_used, poses_excluded : int
+        Poses within the limits of the histograms' sample, and sampled poses left out by them.
+    mu : (P, 6) ndarray
+        Natural frequencies at every used pose, rad/s, ascending.
+    ratios : (P, 6) ndarray
+        Modal damping ratios at every used pose.
+    pose : Poses
+        The decisive pose (one), over every pose of the workspace and its corners, refined.
+    mu_min : float
+        Lowest frequency, rad/s.
+    xi_star : float
+        The least xi that over-damps the workspace, s.
+    margin : float
+        The margin at the design's xi.
+    verdict_poses : int
+        Poses the decisive pose, ``xi*`` and the margin are taken over.
+    """
+
+    poses_used: int
+    poses_excluded: int
+    mu: NDArray[np.float64]
+    ratios: NDArray[np.float64]
+    pose: Poses
+    mu_min: float
+    xi_star: float
+    margin: float
+    verdict_poses: int
+
+
+def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
+    """The workspace by the paper's test (``D = xi K``): the lowest frequency decides, its pose refined.
+
+    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
+
+    Returns
+    -------
+    _WorstCase
+        With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
+    """
+    platform = _platform(problem, design)
+    sample = feasible_poses(design.geometry, ws, problem.limits)
+    mu = frequencies_over(platform, sample.poses)
+    refined = refine_worst_pose(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
+    mu_min = float(refined.worst.mu_min)
+    return _WorstCase(
+        poses_used=len(sample.poses),
+        poses_excluded=int(sample.excluded),
+        mu=mu,
+        ratios=xi * mu / 2,
+        pose=refined.worst.pose,
+        mu_min=mu_min,
+        xi_star=2.0 / mu_min,
+        margin=xi**2 * mu_min**2 - 4.0,
+        verdict_poses=len(refined.poses),
+    )
+
+
+def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
+    """The workspace by Duffin's test (D is not ``xi K``): the pose that needs the most damping decides.
+
+    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
+
+    Returns
+    -------
+    _WorstCase
+        With the modal approximation of the damping ratios, ``xi* = s* xi`` (``s*`` Duffin's
+        least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
+    """
+    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
+    platform = _platform(problem, design)
+    sized = size_damping_scale(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
+    feasible = feasible_poses(geometry, ws, problem.limits)
+    m = assemble(geometry, body, legs, feasible.poses, struts, ext)
+    modes = harmonic_screws(m.K, m.N)
+    every = Poses.concatenate([feasible_poses(geometry, whole, problem.limits).poses, sized.pose])
+    xi_star, scale = sized.scale_star * xi, sized.scale_star
+    if not np.any(legs.damping > 0):
+        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
+        # over every pose, not at the sized pose alone
+        xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
+        scale = Criterion(platform).evaluate(every).damping_scale
+    return _WorstCase(
+        poses_used=len(feasible.poses),
+        poses_excluded=int(feasible.excluded),
+        mu=modes.mu,
+        ratios=modal_damping_ratios(modes, m.D),
+        pose=sized.pose,
+        mu_min=float(frequencies_over(platform, every)[:, 0].min()),
+        xi_star=xi_star,
+        margin=float(equivalent_margin(scale)),
+        verdict_poses=sized.poses_evaluated,
+    )
+
+
+def _chosen_heatmap_axes(problem: Problem, design: Design, full: Workspace) -> tuple[str, str] | None:
+    """The heat maps' two workspace axes: ``[report] heatmap_axes``, or when not given the
+    default ones; None when there is nothing to map."""
+    axes = problem.report.heatmap_axes
+    if axes is not None and (
+        full.poses is not None or any(full.bounds[AXES.index(a), 1] <= full.bounds[AXES.index(a), 0] for a in axes)
+    ):
+        axes = None  # an explicit pose list, or an axis without a range: nothing to map
+    if axes is None and problem.report.heatmap_axes is None:
+        axes = _default_heatmap_axes(problem, design, full)
+    return axes
+
+
+@dataclass(frozen=True, eq=False)
+class _HomeScrews:
+    """The harmonic screws at the home pose, drawn near the platform.
+
+    Attributes
+    ----------
+    platform_points : (6, 3) ndarray
+        Platform joints at the home pose, m, {F}.
+    frequencies_hz : (6,) ndarray
+    points, directions : (6, 3) ndarray
+        Each axis's point nearest the platform centre, m, {F}, and its unit direction.
+    pitches : (6,) ndarray
+        m/rad; inf for a translation.
+    """
+
+    platform_points: NDArray[np.float64]
+    frequencies_hz: NDArray[np.float64]
+    points: NDArray[np.float64]
+    directions: NDArray[np.float64]
+    pitches: NDArray[np.float64]
+
+
+def _home_screws(problem: Problem, design: Design) -> _HomeScrews:
+    """The harmonic screws of the design at its home pose.
+
+    Returns
+    -------
+    _HomeScrews
+        Each axis through the point nearest the platform centre (the centre itself for a translation).
+    """
+    geometry = design.geometry
+    home = geometry.home
+    model = assemble(geometry, problem.body, design.legs, home, problem.struts, problem.extensions)
+    modes = harmonic_screws(model.K, model.N)
+    platform_home = home.position[0] + geometry.platform_points @ home.rotation[0].T
+    centre = platform_home.mean(axis=0)
+    size = float(np.max(np.linalg.norm(geometry.base_points[:, :2] - geometry.base_points[:, :2].mean(0), axis=1)))
+    axis = screw_axis(modes.screws[0], length_scale=size)
+    # the point of each axis nearest the platform centre
+    along = np.sum((centre - axis.point) * axis.direction, axis=1)
+    points = axis.point + along[:, None] * axis.direction
+    translation = ~np.isfinite(axis.pitch)
+    points[translation] = centre
+    return _HomeScrews(
+        platform_points=platform_home,
+        frequencies_hz=modes.frequencies_hz[0],
+        points=points,
+        directions=axis.direction,
+        # rounding leaves pitches of 1e-16 m/rad on pure rotations: call them 0
+        pitches=np.where(np.abs(axis.pitch) < 1e-9 * size, 0.0, axis.pitch),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Knock:
+    """The free response to a knock at the decisive pose.
+
+    Attributes
+    ----------
+    point : (3,) ndarray
+        The knocked point (the centroid of the platform joints), m, {F}.
+    impulse : (6,) ndarray
+        The impulsive wrench, N m s; N s.
+    times : (T,) ndarray
+        s.
+    displacement : (T, 3) ndarray
+        Of the knocked point, m, {F}.
+    decay_rate : float
+        The slowest decay rate at the pose, 1/s.
+    """
+
+    point: NDArray[np.float64]
+    impulse: NDArray[np.float64]
+    times: NDArray[np.float64]
+    displacement: NDArray[np.float64]
+    decay_rate: float
+
+
+def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, xi: float, proportional: bool) -> _Knock:
+    """A 1 N s knock at the platform joints' centroid, along the way it moves in the lowest mode.
+
+    Returns
+    -------
+    _Knock
+        The response over six slowest decay times (at most 60 periods of ``mu_min``, at least 4).
+    """
+    geometry = design.geometry
+    at = assemble(geometry, problem.body, design.legs, pose, problem.struts, problem.extensions)
+    K, D, N = at.K[0], at.D[0], at.N[0]
+    worst_modes = harmonic_screws(K, N)
+    s1 = worst_modes.screws[0]
+    q = pose.position[0] + pose.rotation[0] @ geometry.platform_points.mean(axis=0)
+    motion = s1[3:] + np.cross(s1[:3], q)
+    direction = motion / max(float(np.linalg.norm(motion)), 1e-300)
+    impulse = np.concatenate([np.cross(q, direction), direction])  # 1 N s at q
+    if proportional:
+        decay = slowest_decay_rate(worst_modes.mu, xi)
+    else:
+        decay = slowest_decay(K, D, N)
+    period = 2 * np.pi / mu_min
+    duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
+    times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)
+    response = impulse_response(K, D, N, impulse, times, points=q)
+    return _Knock(q, impulse, times, response.point_displacement[:, 0, :], float(decay))
