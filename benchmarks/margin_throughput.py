@@ -151,7 +151,7 @@ def _duffin_rows(platform: so.Platform, poses: so.Poses, repeat: int) -> list[tu
         fast = criterion.evaluate(poses[: len(poses) // 20])
         assert fast.worst_index == check.worst_index and fast.damping_scale == check.damping_scale
         t = best_time(lambda c=criterion: c.evaluate(poses), repeat)
-        exact = criterion.evaluate(poses).evaluations
+        exact = criterion.evaluate(poses).exact_evaluations
         rows.append((f"max s*, compiled and pruned: {name}", len(poses) / t, exact))
         worst = criterion.evaluate(poses).damping_scale
         safe = Criterion(model.replace(legs=so.Legs(model.legs.stiffness, model.legs.damping * 1.01 * worst)))

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-__all__ = ["Result", "jsonable"]
+__all__ = ["Result", "deprecated_alias", "jsonable"]
 
 
 def jsonable(value: Any) -> Any:
@@ -53,6 +54,32 @@ def jsonable(value: Any) -> Any:
     if isinstance(value, list | tuple | set | frozenset):
         return [jsonable(v) for v in value]
     return repr(value)  # anything else (a callable, an optional library's object) as its repr
+
+
+class deprecated_alias:  # spelt like ``property``, which it stands beside
+    """A renamed attribute's old name: reads the new one, with a :class:`DeprecationWarning`.
+
+    ``evaluations = deprecated_alias("exact_evaluations")`` in a class body. It is not a
+    ``property``, so :meth:`Result.to_dict` leaves it out: a result's keys are its current
+    attribute names, each once.
+    """
+
+    def __init__(self, new: str) -> None:
+        self.new = new
+        self.old = new  # set by __set_name__
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.old, self.owner = name, owner.__name__
+
+    def __get__(self, obj: object, objtype: type | None = None) -> Any:
+        if obj is None:
+            return self
+        warnings.warn(
+            f"{self.owner}.{self.old} is deprecated and will be removed in 0.2: use {self.new}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return getattr(obj, self.new)
 
 
 class Result:

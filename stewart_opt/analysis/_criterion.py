@@ -15,7 +15,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result
+from .._results import Result, deprecated_alias
 from ..model._matrices import Legs
 from ..model._platform import Platform
 from ..model._poses import Poses
@@ -60,8 +60,9 @@ class CriterionResult(Result):
         (Duffin).
     worst_pose : Poses
         That pose.
-    evaluations : int
-        Poses whose eigenvalues were computed exactly (the compiled path rules out the rest).
+    exact_evaluations : int
+        Poses whose eigenvalues were computed exactly (the compiled path rules out the rest);
+        ``evaluations`` is its deprecated old name.
     poses : int
         Poses considered.
     """
@@ -72,8 +73,10 @@ class CriterionResult(Result):
     xi_star: float | None
     worst_index: int
     worst_pose: Poses
-    evaluations: int
+    exact_evaluations: int
     poses: int
+
+    evaluations = deprecated_alias("exact_evaluations")
 
     @property
     def overdamped(self) -> bool:

@@ -124,7 +124,7 @@ def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetri
     assert criterion.name == "Duffin"
     fast, slow = criterion.evaluate(poses), criterion.evaluate(poses, method="numpy")
     assert fast.worst_index == slow.worst_index and fast.damping_scale == slow.damping_scale
-    assert fast.margin == slow.margin and fast.evaluations < slow.evaluations == len(poses)
+    assert fast.margin == slow.margin and fast.exact_evaluations < slow.exact_evaluations == len(poses)
     for xi_factor in (0.9, 1.1):  # dampers scaled around the least factor: one fails, one passes
         scaled = platform.replace(legs=so.Legs(unequal.stiffness, unequal.damping * xi_factor * fast.damping_scale))
         c = Criterion(scaled)
@@ -139,7 +139,7 @@ def test_an_undamped_leg_takes_the_numpy_path(asymmetric):
     damping[2] = 0.0
     platform = so.Platform(geometry, body, so.Legs(legs.stiffness, damping))
     result = Criterion(platform).evaluate(poses)
-    assert result.damping_scale == np.inf and result.evaluations == len(poses)
+    assert result.damping_scale == np.inf and result.exact_evaluations == len(poses)
 
 
 def test_ties_report_the_first_pose_as_the_numpy_path(asymmetric):
