@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from .._results import Result
+from .._results import Result, deprecated_alias
 from .._validate import plain
 from ..errors import OptionError, StewartOptWarning
 from ..model._geometry import Geometry
@@ -68,8 +68,8 @@ class WorstPose(Result):
         Workspace offsets of ``pose`` (m and rad), None for an explicit pose list.
     refined : bool
         Whether a local search ran (a box workspace with free axes and ``starts > 0``).
-    evaluations : int
-        Eigenvalue evaluations spent by the refinement.
+    refinement_evaluations : int
+        Eigenvalue evaluations spent by the refinement (``evaluations``, deprecated).
     converged : int
         Local searches that met their tolerance (the others stopped at their budget).
     """
@@ -80,8 +80,10 @@ class WorstPose(Result):
     sampled_mu_min: float
     offsets: NDArray[np.float64] | None
     refined: bool
-    evaluations: int
+    refinement_evaluations: int
     converged: int
+
+    evaluations = deprecated_alias("refinement_evaluations")
 
     @property
     def worst_pose(self) -> Poses:
@@ -293,9 +295,11 @@ class SizingResult(Result):
         return self.worst.pose
 
     @property
-    def evaluations(self) -> int:
+    def refinement_evaluations(self) -> int:
         """Eigenvalue evaluations the refinement spent."""
-        return self.worst.evaluations
+        return self.worst.refinement_evaluations
+
+    evaluations = deprecated_alias("refinement_evaluations")
 
     def cli_dict(self) -> dict[str, Any]:
         """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
@@ -309,7 +313,7 @@ class SizingResult(Result):
             "sampled_mu_min_rad_s": self.worst.sampled_mu_min,
             "refined": self.worst.refined,
             "refinement_lowered_mu_min_by": self.worst.lowering,
-            "refinement_evaluations": self.worst.evaluations,
+            "refinement_evaluations": self.worst.refinement_evaluations,
             "refinement_converged_starts": self.worst.converged,
             "explicit_poses": self.worst.offsets is None,
             "damping_ratios_at_decisive_pose": self.damping_ratios.tolist(),
@@ -414,8 +418,8 @@ class ScaleSizingResult(Result):
     sampled_scale : float
         Its factor; never above ``scale_star``.
     refined : bool
-    evaluations, converged : int
-        Of the refinement (as :class:`WorstPose`).
+    refinement_evaluations, converged : int
+        Of the refinement (as :class:`WorstPose`; ``evaluations`` is deprecated).
     safety_factor : float
     damping : (6,) ndarray
         ``safety_factor * s* * delta_i``, N s/m.
@@ -436,7 +440,7 @@ class ScaleSizingResult(Result):
     sampled_pose: Poses
     sampled_scale: float
     refined: bool
-    evaluations: int
+    refinement_evaluations: int
     converged: int
     safety_factor: float
     damping: NDArray[np.float64]
@@ -449,6 +453,8 @@ class ScaleSizingResult(Result):
 
     #: The test that decides (D is not ``xi K``).
     criterion = "Duffin"
+
+    evaluations = deprecated_alias("refinement_evaluations")
 
     @property
     def worst_pose(self) -> Poses:
@@ -466,7 +472,7 @@ class ScaleSizingResult(Result):
             "sampled_worst_pose": pose_dict(self.sampled_pose),
             "sampled_damping_scale": self.sampled_scale,
             "refined": self.refined,
-            "refinement_evaluations": self.evaluations,
+            "refinement_evaluations": self.refinement_evaluations,
             "refinement_converged_starts": self.converged,
             "safety_factor": self.safety_factor,
             "damping_per_leg": self.damping.tolist(),
@@ -551,7 +557,7 @@ def size_damping_scale(
         sampled_pose=sampled,
         sampled_scale=sampled_scale,
         refined=refined,
-        evaluations=evaluations,
+        refinement_evaluations=evaluations,
         converged=converged,
         safety_factor=float(safety_factor),
         damping=safety_factor * s_star * legs.damping,

@@ -81,3 +81,13 @@ def test_safety_factor_outside_one_to_a_thousand_is_an_error(problem, factor):
         so.size_damping(p.platform, ws, safety_factor=factor)
     with pytest.raises(so.errors.OptionError, match="from 1 to 1000"):
         so.size_damping_scale(p.platform, ws, safety_factor=factor)
+
+
+def test_refinement_evaluations_keep_their_old_name_as_a_deprecated_alias(problem):
+    p, ws = problem
+    r = so.size_damping(p.platform, so.Workspace(ws.bounds, "sobol", 16, seed=3), limits=p.limits, starts=1)
+    assert r.refinement_evaluations == r.worst.refinement_evaluations > 0
+    for result in (r, r.worst):
+        with pytest.warns(DeprecationWarning, match="use refinement_evaluations"):
+            assert result.evaluations == result.refinement_evaluations
+        assert "refinement_evaluations" in result.to_dict() and "evaluations" not in result.to_dict()
