@@ -8,7 +8,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result
+from .._results import Result, deprecated_alias
 from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
@@ -334,9 +334,10 @@ class WorkspaceAnalysis(Result):
         Per pose, by the criterion of :class:`PoseAnalysis`.
     criterion : {"paper", "Duffin"}
         Which over-damping test decided (see :class:`Criterion`).
-    damping_scale : (P,) ndarray or None
+    damping_scales : (P,) ndarray or None
         Per pose, the least factor on the legs' damping that over-damps it (Duffin's
-        criterion; None when D = xi K, where it is ``xi* / xi`` at every pose).
+        criterion; None when D = xi K, where it is ``xi* / xi`` at every pose). Plural, as an
+        array: ``damping_scale`` is a float everywhere else (its deprecated old name here).
     model : tuple of str
         What the model adds to the paper's.
     xi_star : float or None
@@ -361,25 +362,27 @@ class WorkspaceAnalysis(Result):
     overdamped: NDArray[np.bool_]
     criterion: str
     workspace: Workspace | None = None
-    damping_scale: NDArray[np.float64] | None = None
+    damping_scales: NDArray[np.float64] | None = None
     model: tuple[str, ...] = ()
     xi_star: float | None = None
     criterion_description: str = ""
     times: NDArray[np.float64] | None = None
     xi: float | None = None
 
+    damping_scale = deprecated_alias("damping_scales")
+
     @property
     def margins(self) -> NDArray[np.float64] | None:
         """The margin at every evaluated pose, ``(P,)``: ``xi^2 mu_min^2 - 4``, or ``4 (1/s*^2 - 1)``
         by Duffin's criterion (None for the paper's criterion without a damping ratio)."""
-        if self.damping_scale is not None:
-            return equivalent_margin(self.damping_scale)
+        if self.damping_scales is not None:
+            return equivalent_margin(self.damping_scales)
         return None if self.xi is None else self.xi**2 * self.mu[:, 0] ** 2 - 4.0
 
     @property
     def max_damping_scale(self) -> float | None:
         """The least factor on the legs' damping that over-damps every pose (Duffin), or None."""
-        return None if self.damping_scale is None else float(self.damping_scale.max())
+        return None if self.damping_scales is None else float(self.damping_scales.max())
 
     @property
     def worst_pose(self) -> Poses:
@@ -514,7 +517,7 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
         criterion_description=criterion.description,
         xi_star=2.0 / mu_min if scale is None else (float(np.max(scale)) * legs.xi if legs.xi is not None else None),
         workspace=workspace,
-        damping_scale=scale,
+        damping_scales=scale,
         model=platform.model,
         times=None if workspace.times is None else workspace.times[feasible.indices],
         xi=xi,

@@ -139,6 +139,10 @@ def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     platform = problem.platform
     sized = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
     assert_allclose(sized.scale_star, analysis.max_damping_scale, rtol=1e-12)
+    assert_allclose(analysis.max_damping_scale, analysis.damping_scales.max(), rtol=0, atol=0)
+    with pytest.warns(DeprecationWarning, match="use damping_scales"):
+        assert analysis.damping_scale is analysis.damping_scales  # the array's old, singular name
+    assert "damping_scales" in analysis.to_dict() and "damping_scale" not in analysis.to_dict()
     assert_allclose(sized.damping_per_leg, sized.scale_star * problem.legs.damping, rtol=1e-12)
     # at the sized damping the decisive pose is over-damped, just below it is not
     legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.scale_star)
