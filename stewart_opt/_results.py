@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Result", "deprecated_alias", "jsonable"]
+__all__ = ["Result", "attribute_dict", "deprecated_alias", "jsonable"]
 
 
 def jsonable(value: Any) -> Any:
@@ -94,8 +94,16 @@ class Result:
         pose ``{"position", "rotation_matrix", "rpy_deg"}``; ``json.dumps`` takes the
         result as it is.
         """
-        assert dataclasses.is_dataclass(self)
-        names = [f.name for f in dataclasses.fields(self)]
-        for cls in type(self).__mro__:  # and the public properties, derived attributes such as xi_star
-            names += [k for k, v in vars(cls).items() if isinstance(v, property) and not k.startswith("_")]
-        return {name: jsonable(getattr(self, name)) for name in dict.fromkeys(names)}
+        return attribute_dict(self)
+
+
+def attribute_dict(result: Any) -> dict[str, Any]:
+    """:meth:`Result.to_dict` of a result dataclass, or of a NamedTuple (which cannot take a mixin)."""
+    if dataclasses.is_dataclass(result):
+        names = [f.name for f in dataclasses.fields(result)]
+    else:
+        assert isinstance(result, tuple) and hasattr(result, "_fields")
+        names = list(result._fields)
+    for cls in type(result).__mro__:  # and the public properties, derived attributes such as xi_star
+        names += [k for k, v in vars(cls).items() if isinstance(v, property) and not k.startswith("_")]
+    return {name: jsonable(getattr(result, name)) for name in dict.fromkeys(names)}

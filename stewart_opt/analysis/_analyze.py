@@ -8,7 +8,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result, deprecated_alias
+from .._results import Result, attribute_dict, deprecated_alias
 from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
@@ -443,6 +443,10 @@ class FeasibleSet(NamedTuple):
     """Sampled poses breaking each limit."""
     excluded: int
     """Sampled poses left out."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
 
 
 def feasible_poses(geometry: Geometry, workspace: Workspace, limits: Limits) -> FeasibleSet:

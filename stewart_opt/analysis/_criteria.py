@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .._results import Result
+from .._results import Result, attribute_dict
 from .._validate import per_leg, plain
 from ..errors import (
     LegParameterError,
@@ -228,6 +228,10 @@ class DampingScale(NamedTuple):
     nu: NDArray[np.float64]
     """``(P,)``, 1/s: Duffin's certificate at that factor (``nu^2 N + nu D + K`` singular)."""
 
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
+
 
 def damping_scale(
     K: ArrayLike, D: ArrayLike, N: ArrayLike, D_fixed: ArrayLike | None = None, *, iterations: int = 40
@@ -333,6 +337,10 @@ class MuMin(NamedTuple):
     """The pose that attains it."""
     exact_evaluations: int
     """Poses whose eigenvalues were computed."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
 
 
 def _use_numba(method: Method) -> bool:

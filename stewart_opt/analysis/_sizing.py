@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import minimize
 
-from .._results import Result, deprecated_alias
+from .._results import Result, attribute_dict, deprecated_alias
 from .._validate import plain
 from ..errors import OptionError, StewartOptWarning
 from ..model._geometry import Geometry
@@ -107,6 +107,10 @@ class RefinedWorkspace(NamedTuple):
     """Their frequencies, ``(P, 6)``, rad/s."""
     excluded: int
     """Sampled poses left out by the limits."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
 
 
 #: The largest safety factor on the least damping: beyond, no damper is built (and the
