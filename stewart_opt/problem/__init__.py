@@ -7,11 +7,6 @@ from ._evaluation import (
 )
 from ._file import (
     FAMILIES,
-    MULTI_OBJECTIVE_SAMPLERS,
-    OPTIMIZE_SAMPLERS,
-    OptimizeSettings,
-    Problem,
-    ReportSettings,
     load_problem,
     parse_problem,
 )
@@ -26,6 +21,13 @@ from ._objective import (
     PENALTY,
     DesignObjective,
     Outcome,
+)
+from ._problem import (
+    MULTI_OBJECTIVE_SAMPLERS,
+    OPTIMIZE_SAMPLERS,
+    OptimizeSettings,
+    Problem,
+    ReportSettings,
 )
 from ._space import (
     REGIONS,

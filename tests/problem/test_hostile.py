@@ -294,9 +294,9 @@ def test_matrices_at_different_numbers_of_poses_or_holding_none_are_refused():
 
 
 def test_sizes_that_would_make_every_trial_or_the_parse_crawl_are_refused(tmp_path, monkeypatch):
-    from stewart_opt.problem import _file
+    from stewart_opt.problem import _file_workspace
 
-    monkeypatch.setattr(_file, "MAX_LISTED_POSES", 10)  # 100,000 in use: the test lists 11
+    monkeypatch.setattr(_file_workspace, "MAX_LISTED_POSES", 10)  # 100,000 in use: the test lists 11
     text = POSITIONER.read_text()
     path = tmp_path / "big.toml"
     path.write_text(text.replace("workspace_samples = 256", "workspace_samples = 5000000", 1))

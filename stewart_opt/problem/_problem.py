@@ -1,0 +1,233 @@
+"""What a problem file becomes: the :class:`Problem` and the settings of its run sections."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import OptionError, ProblemFileError
+from ..model._geometry import Geometry
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia
+from ..model._platform import Platform
+from ..model._poses import Poses
+from ..model._tolerances import Tolerances
+from ..model._workspace import AXES, Limits, Workspace
+from ._measures import Bound, measure
+from ._space import DesignSpace
+
+__all__ = [
+    "Problem",
+    "OptimizeSettings",
+    "ReportSettings",
+    "AnalysisSettings",
+    "OPTIMIZE_SAMPLERS",
+    "MULTI_OBJECTIVE_SAMPLERS",
+]
+
+
+#: Black-box samplers by name; ``auto`` is CMA-ES started from the problem's own design.
+OPTIMIZE_SAMPLERS = ("auto", "cmaes", "tpe", "nsga2", "random")
+#: The samplers that can search for a Pareto front (TPE is Optuna's multi-objective TPE).
+MULTI_OBJECTIVE_SAMPLERS = ("nsga2", "tpe", "random")
+
+
+@dataclass(frozen=True)
+class OptimizeSettings:
+    """The ``[optimize]`` section: what to optimise and how (every field has a default).
+
+    Attributes
+    ----------
+    objective : str
+        A catalogue measure (see ``stewart_opt.MEASURES``), optimised in its own sense.
+        With several ``objectives``, set to the first of them.
+    objectives : tuple of str
+        Two or more distinct catalogue measures for a multi-objective run (Pareto
+        front), or empty for a single objective. Multi-objective runs use the samplers
+        of :data:`MULTI_OBJECTIVE_SAMPLERS` (``nsga2`` by default), take no ``xi_cost``
+        and no polish.
+    xi_cost : float
+        With a free ``xi``: the objective is ``f - xi_cost * xi`` (maximised measures) or
+        ``f + xi_cost * xi`` (minimised), in the measure's unit per second.
+    constraints : tuple of Bound
+        Bounds on catalogue measures.
+    workspace_samples : int
+        Workspace poses (Sobol, the ``[workspace]`` seed) each design is evaluated on.
+    trials : int
+        Design evaluations in all, the polish included.
+    sampler : str
+        One of :data:`OPTIMIZE_SAMPLERS`.
+    seed : int
+    polish : bool
+        Finish with a bounded Nelder-Mead search from the best design.
+    """
+
+    objective: str = "margin"
+    xi_cost: float = 0.0
+    constraints: tuple[Bound, ...] = ()
+    workspace_samples: int = 256
+    trials: int = 200
+    sampler: str = "auto"
+    seed: int = 0
+    polish: bool = True
+    objectives: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        measure(self.objective)
+        object.__setattr__(self, "objectives", tuple(self.objectives))
+        if self.sampler not in OPTIMIZE_SAMPLERS:
+            raise OptionError(f"sampler {self.sampler!r} is unknown: choose one of {', '.join(OPTIMIZE_SAMPLERS)}")
+        if not self.objectives:
+            return
+        for name in self.objectives:
+            measure(name)
+        if len(self.objectives) < 2:
+            raise OptionError(
+                f'objectives = {list(self.objectives)}: give two or more measures, or one as objective = "..."'
+            )
+        if len(set(self.objectives)) != len(self.objectives):
+            raise OptionError(f"objectives = {list(self.objectives)}: each measure may appear once")
+        object.__setattr__(self, "objective", self.objectives[0])
+        if self.sampler not in MULTI_OBJECTIVE_SAMPLERS:
+            raise OptionError(
+                f"sampler {self.sampler!r} cannot optimise several objectives: choose one of "
+                f"{', '.join(MULTI_OBJECTIVE_SAMPLERS)} (nsga2 is the default for objectives = [...])"
+            )
+        if self.xi_cost > 0:
+            raise OptionError(
+                "xi_cost applies to a single objective: with objectives = [...] leave it out and read the trade-off "
+                "from the front"
+            )
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The objectives of the run: ``objectives``, or ``(objective,)``."""
+        return self.objectives or (self.objective,)
+
+    @property
+    def multi(self) -> bool:
+        """Several objectives (a Pareto front)."""
+        return len(self.names) > 1
+
+
+@dataclass(frozen=True)
+class ReportSettings:
+    """The ``[report]`` section: how ``stewart-opt report`` draws a run.
+
+    Attributes
+    ----------
+    heatmap_axes : tuple of two str, or None
+        Workspace axes (of ``AXES``: ``x``, ``y``, ``z``, ``roll``, ``pitch``, ``yaw``)
+        of the heat maps; None lets the report choose the two free axes along which the
+        lowest frequency changes most.
+    """
+
+    heatmap_axes: tuple[str, str] | None = None
+
+    def __post_init__(self) -> None:
+        if self.heatmap_axes is None:
+            return
+        axes = tuple(self.heatmap_axes)
+        bad = [a for a in axes if a not in AXES]
+        if len(axes) != 2 or bad or axes[0] == axes[1]:
+            raise OptionError(
+                f"heatmap_axes = {list(axes)}: give two different workspace axes of "
+                f"{', '.join(a if a in ('x', 'y', 'z') else a + '_deg' for a in AXES)}"
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class AnalysisSettings:
+    """The ``[analysis]`` section: where and over which band the frequency responses look.
+
+    Attributes
+    ----------
+    point : (3,) ndarray
+        The point of interest (a tool tip, an optic), m, platform frame {M}: where the
+        compliance and static stiffness are taken and the transmissibility is referred
+        to. The platform origin by default.
+    band_hz : (float, float) or None
+        The frequency band, Hz; None: a decade below the lowest natural frequency to a
+        decade above the highest.
+    frequencies : int
+        Log-spaced frequencies over the band.
+    length_scale : float or None
+        m: how rotations weigh against translations in the transmissibility gain; None:
+        the largest platform-joint distance from the platform origin.
+    """
+
+    point: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    band_hz: tuple[float, float] | None = None
+    frequencies: int = 400
+    length_scale: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A problem file, validated and turned into the objects of the API.
+
+    Attributes
+    ----------
+    name, description : str
+    geometry : Geometry
+    body : RigidBody
+    legs : Legs
+    struts : StrutInertia or None
+    extensions : ModelExtensions or None
+        Actuators, joint friction, static load and flexure joints (``[legs] actuator``,
+        ``[legs.friction]``, ``[load]``, ``[legs.joints]``); None for the paper's model.
+    limits : Limits
+    pose : Poses
+        The analysis pose (the home pose unless ``[pose]`` says otherwise).
+    workspace : Workspace or None
+    path : Path or None
+        Where it was read from.
+    text : str
+        The file as read, for provenance.
+    """
+
+    name: str
+    description: str
+    geometry: Geometry
+    body: RigidBody
+    legs: Legs
+    struts: StrutInertia | None
+    limits: Limits
+    pose: Poses
+    workspace: Workspace | None
+    path: Path | None
+    text: str
+    design: DesignSpace | None = None
+    optimize: OptimizeSettings | None = None
+    data: dict[str, Any] | None = None
+    extensions: ModelExtensions | None = None
+    report: ReportSettings = ReportSettings()
+    analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
+    tolerances: Tolerances | None = None
+
+    @property
+    def platform(self) -> Platform:
+        """The platform the file describes: geometry, body, legs, struts and model extensions."""
+        return Platform(self.geometry, self.body, self.legs, self.struts, self.extensions)
+
+    def require_design(self) -> tuple[DesignSpace, OptimizeSettings]:
+        """The design space and optimiser settings, or a :class:`ProblemFileError` saying how to add them."""
+        if self.design is None:
+            raise ProblemFileError(
+                f"{self.path or '<problem>'}: there is no [design] section: add one saying what the optimiser may "
+                "change (see docs/optimization.md)"
+            )
+        self.require_workspace()
+        return self.design, self.optimize or OptimizeSettings()
+
+    def require_workspace(self) -> Workspace:
+        """The workspace, or a :class:`ProblemFileError` saying how to add one."""
+        if self.workspace is None:
+            raise ProblemFileError(
+                f"{self.path or '<problem>'}: there is no [workspace] section: add one with ranges of x, y, z "
+                "(m) and roll_deg, pitch_deg, yaw_deg around the home pose (see docs/problem-file.md)"
+            )
+        return self.workspace
