@@ -36,24 +36,28 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
-from ._kernels import (
+from ._kernel_algebra import (
     AVAILABLE,
     EYE,
     ZERO,
     Sym,
     _add_rank1,
-    _add_strut_inertia,
+    _inline,
+    _jit,
     _ldl_signs,
+    _leg_line,
+    _leg_vector,
     _lincomb,
     _pd,
     _rank1,
-    _scan,
-    _scan_rigid,
+    _solve_signs,
+    _spd_solve,
+    _tensions,
     _trace,
     _upper,
     _vector,
-    numba,
 )
+from ._kernels import _add_strut_inertia, _scan, _scan_rigid
 
 __all__ = ["AVAILABLE", "uncertified", "uncertified_and_broken"]
 
@@ -217,30 +221,19 @@ def _py_uncertified(
         Bm = ZERO  # K_legs, for the tensions of a load
         bad = False
         for leg in range(6):
-            dx = a[leg, 0] - positions[p, 0]
-            dy = a[leg, 1] - positions[p, 1]
-            dz = a[leg, 2] - positions[p, 2]
-            ax = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz - c[0]
-            ay = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz - c[1]
-            az = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz - c[2]
             bx = b[leg, 0] - c[0]
             by = b[leg, 1] - c[1]
             bz = b[leg, 2] - c[2]
-            ux = bx - ax
-            uy = by - ay
-            uz = bz - az
-            L2 = ux * ux + uy * uy + uz * uz
+            # fmt: off
+            ux, uy, uz, L2 = _leg_vector(
+                a[leg, 0], a[leg, 1], a[leg, 2], bx, by, bz, positions[p, 0], positions[p, 1], positions[p, 2],
+                R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2], c[0], c[1], c[2],
+            )
+            # fmt: on
             if not L2 > tiny2:
                 bad = True
                 break
-            L = np.sqrt(L2)
-            inv = 1.0 / L
-            ux *= inv
-            uy *= inv
-            uz *= inv
-            w0 = by * uz - bz * uy
-            w1 = bz * ux - bx * uz
-            w2 = bx * uy - by * ux
+            L, inv, ux, uy, uz, w0, w1, w2 = _leg_line(ux, uy, uz, L2, bx, by, bz)
             W[leg, 0] = w0
             W[leg, 1] = w1
             W[leg, 2] = w2
@@ -441,22 +434,14 @@ def _py_legs_first(
             bx, by, bz = b[leg, 0] - c0, b[leg, 1] - c1, b[leg, 2] - c2
             k0 = k[leg]
             for j in range(n):
-                dx = ax - X[9, j]
-                dy = ay - X[10, j]
-                dz = az - X[11, j]
-                ux = bx - (X[0, j] * dx + X[3, j] * dy + X[6, j] * dz - c0)
-                uy = by - (X[1, j] * dx + X[4, j] * dy + X[7, j] * dz - c1)
-                uz = bz - (X[2, j] * dx + X[5, j] * dy + X[8, j] * dz - c2)
-                L2 = ux * ux + uy * uy + uz * uz
+                # fmt: off
+                ux, uy, uz, L2 = _leg_vector(
+                    ax, ay, az, bx, by, bz, X[9, j], X[10, j], X[11, j],
+                    X[0, j], X[1, j], X[2, j], X[3, j], X[4, j], X[5, j], X[6, j], X[7, j], X[8, j], c0, c1, c2,
+                )
+                # fmt: on
                 off = 0.0 if L2 > tiny2 else 1.0  # NaN too
-                L = np.sqrt(L2)
-                inv = 1.0 / L
-                ux *= inv
-                uy *= inv
-                uz *= inv
-                w0 = by * uz - bz * uy
-                w1 = bz * ux - bx * uz
-                w2 = bx * uy - by * ux
+                L, inv, ux, uy, uz, w0, w1, w2 = _leg_line(ux, uy, uz, L2, bx, by, bz)
                 cb = k0
                 if has_actuator:  # the oil columns' k(L), as the general kernel
                     inside, cb = _cylinder(L, cylinder)
@@ -546,131 +531,6 @@ def _py_legs_first(
             part[start + j] = not (ok[j] & ok_k[j] & (bad[j] == 0.0))
 
 
-def _py_solve_signs(G: NDArray[np.float64], Q: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
-    """For ``j < n``: ``Q[:, j]`` overwritten by ``z`` with ``G z = Q[:, j]`` (``G`` the symmetric
-    6 x 6 of upper triangle ``G[:, j]``) by :func:`_py_spd_solve`; ``ok[j]`` whether every pivot
-    is positive (``z`` is meaningless where not). A loop over poses."""
-    for j in range(n):
-        # fmt: off
-        Gj = (
-            G[0, j], G[1, j], G[2, j], G[3, j], G[4, j], G[5, j], G[6, j], G[7, j], G[8, j], G[9, j], G[10, j],
-            G[11, j], G[12, j], G[13, j], G[14, j], G[15, j], G[16, j], G[17, j], G[18, j], G[19, j], G[20, j],
-        )
-        # fmt: on
-        ok[j], Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j] = _spd_solve(
-            Gj, Q[0, j], Q[1, j], Q[2, j], Q[3, j], Q[4, j], Q[5, j]
-        )
-
-
-def _py_spd_solve(
-    G: Sym, r0: float, r1: float, r2: float, r3: float, r4: float, r5: float
-) -> tuple[bool, float, float, float, float, float, float]:
-    """``(ok, z)`` with ``G z = r`` by ``LDL^T`` on scalars (G symmetric, a 21-tuple as :data:`ZERO`);
-    ``ok`` False where a pivot is not positive (G not positive definite), and ``z`` then
-    meaningless. No branches, so that it also runs inside loops over poses (:func:`_py_solve_signs`)."""
-    g00, g01, g02, g03, g04, g05, g11, g12, g13, g14, g15, g22, g23, g24, g25, g33, g34, g35, g44, g45, g55 = G
-    d0 = g00
-    i0 = 1.0 / d0
-    l10 = g01 * i0
-    l20 = g02 * i0
-    l30 = g03 * i0
-    l40 = g04 * i0
-    l50 = g05 * i0
-    d1 = g11 - l10 * l10 * d0
-    i1 = 1.0 / d1
-    l21 = (g12 - l20 * l10 * d0) * i1
-    l31 = (g13 - l30 * l10 * d0) * i1
-    l41 = (g14 - l40 * l10 * d0) * i1
-    l51 = (g15 - l50 * l10 * d0) * i1
-    d2 = g22 - l20 * l20 * d0 - l21 * l21 * d1
-    i2 = 1.0 / d2
-    l32 = (g23 - l30 * l20 * d0 - l31 * l21 * d1) * i2
-    l42 = (g24 - l40 * l20 * d0 - l41 * l21 * d1) * i2
-    l52 = (g25 - l50 * l20 * d0 - l51 * l21 * d1) * i2
-    d3 = g33 - l30 * l30 * d0 - l31 * l31 * d1 - l32 * l32 * d2
-    i3 = 1.0 / d3
-    l43 = (g34 - l40 * l30 * d0 - l41 * l31 * d1 - l42 * l32 * d2) * i3
-    l53 = (g35 - l50 * l30 * d0 - l51 * l31 * d1 - l52 * l32 * d2) * i3
-    d4 = g44 - l40 * l40 * d0 - l41 * l41 * d1 - l42 * l42 * d2 - l43 * l43 * d3
-    i4 = 1.0 / d4
-    l54 = (g45 - l50 * l40 * d0 - l51 * l41 * d1 - l52 * l42 * d2 - l53 * l43 * d3) * i4
-    d5 = g55 - l50 * l50 * d0 - l51 * l51 * d1 - l52 * l52 * d2 - l53 * l53 * d3 - l54 * l54 * d4
-    y0 = r0
-    y1 = r1 - l10 * y0
-    y2 = r2 - l20 * y0 - l21 * y1
-    y3 = r3 - l30 * y0 - l31 * y1 - l32 * y2
-    y4 = r4 - l40 * y0 - l41 * y1 - l42 * y2 - l43 * y3
-    y5 = r5 - l50 * y0 - l51 * y1 - l52 * y2 - l53 * y3 - l54 * y4
-    y0 /= d0
-    y1 /= d1
-    y2 /= d2
-    y3 /= d3
-    y4 /= d4
-    y5 /= d5
-    z5 = y5
-    z4 = y4 - l54 * z5
-    z3 = y3 - l43 * z4 - l53 * z5
-    z2 = y2 - l32 * z3 - l42 * z4 - l52 * z5
-    z1 = y1 - l21 * z2 - l31 * z3 - l41 * z4 - l51 * z5
-    z0 = y0 - l10 * z1 - l20 * z2 - l30 * z3 - l40 * z4 - l50 * z5
-    ok = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
-    return ok, z0, z1, z2, z3, z4, z5
-
-
-def _py_tensions(
-    W: NDArray[np.float64],
-    wrench0: float,
-    wrench1: float,
-    wrench2: float,
-    wrench3: float,
-    wrench4: float,
-    wrench5: float,
-    A: NDArray[np.float64],
-    t: NDArray[np.float64],
-) -> bool:
-    """The legs' tensions ``t`` that carry a wrench (body axes at the centre of mass):
-    ``sum_i t_i W[i, :] = -wrench``. False at a singular pose. ``A`` is ``(6, 7)`` scratch."""
-    # solve sum_i t_i W[i, :] = -wrench: the system W^T t = -wrench, by Gaussian elimination
-    # with partial pivoting (as numpy's solve) on A = [W^T, -wrench]
-    scale = 0.0
-    for i in range(6):
-        for j in range(6):
-            v = W[j, i]
-            A[i, j] = v
-            scale = max(scale, abs(v))
-    A[0, 6] = -wrench0
-    A[1, 6] = -wrench1
-    A[2, 6] = -wrench2
-    A[3, 6] = -wrench3
-    A[4, 6] = -wrench4
-    A[5, 6] = -wrench5
-    tiny = 1e-13 * scale
-    for col in range(6):
-        piv = col
-        big = abs(A[col, col])
-        for r in range(col + 1, 6):
-            v = abs(A[r, col])
-            if v > big:
-                piv, big = r, v
-        if not big > tiny:
-            return False
-        if piv != col:
-            for j in range(col, 7):
-                A[col, j], A[piv, j] = A[piv, j], A[col, j]
-        inv_pivot = 1.0 / A[col, col]
-        A[col, col] = inv_pivot
-        for r in range(col + 1, 6):
-            f = A[r, col] * inv_pivot
-            for j in range(col + 1, 7):
-                A[r, j] -= f * A[col, j]
-    for i in range(5, -1, -1):
-        acc = A[i, 6]
-        for j in range(i + 1, 6):
-            acc -= A[i, j] * t[j]
-        t[i] = acc * A[i, i]
-    return True
-
-
 def _py_add_joint(
     M: Sym,
     cC: float,
@@ -715,20 +575,12 @@ def _py_add_joint(
     # fmt: on
 
 
-# error_model="numpy": a division by zero gives inf, as in numpy (the branch-free helpers divide
-# before their pivots' and volumes' signs are read), not an exception
-_jit: Any = numba.njit(cache=True, nogil=True, error_model="numpy") if AVAILABLE else (lambda f: f)
-# the small parts inlined at numba's level: a call passes each array as a dozen arguments
-_inline: Any = numba.njit(cache=True, nogil=True, inline="always") if AVAILABLE else (lambda f: f)
-_spd_solve: Any = _inline(_py_spd_solve)
 _add_joint: Any = _inline(_py_add_joint)
-_tensions: Any = _jit(_py_tensions)
 _uncertified: Any = _jit(_py_uncertified)
-_solve_signs: Any = _inline(_py_solve_signs)
 _load_norms: Any = _inline(_py_load_norms)
 _cylinder: Any = _inline(_py_cylinder)
 _cylinder_constants: Any = _inline(_py_cylinder_constants)
-_legs_first: Any = _vector(_py_legs_first) if AVAILABLE else _py_legs_first
+_legs_first: Any = _vector(_py_legs_first)
 
 
 @functools.lru_cache(maxsize=16)  # one platform is tested many times in a row

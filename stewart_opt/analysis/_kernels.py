@@ -19,15 +19,7 @@ from ..errors import ZeroLengthLegError
 from ..model._geometry import COINCIDENT_RTOL, Geometry, zero_length_message
 from ..model._matrices import Legs, RigidBody, StrutInertia
 from ..model._poses import Poses
-
-Sym = tuple[float, ...]  # a symmetric 6 x 6 as its upper triangle, 21 floats (ZERO below)
-
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency; this keeps numpy-only installs usable
-    numba = None  # type: ignore[assignment]
-
-AVAILABLE = numba is not None
+from ._kernel_algebra import AVAILABLE, _add_rank1, _ldl_signs, _leg_line, _leg_vector, _moment, _vector, numba
 
 __all__ = ["AVAILABLE", "below_bound", "first_at_or_below"]
 
@@ -122,30 +114,18 @@ def _py_scan(
                 M[i, j] = -bound * inertia[i, j]
             M[3 + i, 3 + i] = -bound * mass
         for leg in range(6):
-            dx = a[leg, 0] - positions[p, 0]
-            dy = a[leg, 1] - positions[p, 1]
-            dz = a[leg, 2] - positions[p, 2]
-            # base joint in body axes about the centre of mass: R^T (a - p) - c
-            ax = R[0, 0] * dx + R[1, 0] * dy + R[2, 0] * dz - c[0]
-            ay = R[0, 1] * dx + R[1, 1] * dy + R[2, 1] * dz - c[1]
-            az = R[0, 2] * dx + R[1, 2] * dy + R[2, 2] * dz - c[2]
             bx = b[leg, 0] - c[0]
             by = b[leg, 1] - c[1]
             bz = b[leg, 2] - c[2]
-            ux = bx - ax
-            uy = by - ay
-            uz = bz - az
-            L2 = ux * ux + uy * uy + uz * uz
+            # fmt: off
+            ux, uy, uz, L2 = _leg_vector(
+                a[leg, 0], a[leg, 1], a[leg, 2], bx, by, bz, positions[p, 0], positions[p, 1], positions[p, 2],
+                R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2], c[0], c[1], c[2],
+            )
+            # fmt: on
             if not L2 > tiny2:
                 return -2 - (6 * p + leg)
-            L = np.sqrt(L2)
-            inv = 1.0 / L
-            ux *= inv
-            uy *= inv
-            uz *= inv
-            w[0] = by * uz - bz * uy
-            w[1] = bz * ux - bx * uz
-            w[2] = bx * uy - by * ux
+            L, inv, ux, uy, uz, w[0], w[1], w[2] = _leg_line(ux, uy, uz, L2, bx, by, bz)
             w[3] = ux
             w[4] = uy
             w[5] = uz
@@ -180,119 +160,6 @@ def _py_scan(
                 if stop_at_first:
                     return first
     return first
-
-
-# fmt: off
-def _py_positive_definite(
-    m00: float, m01: float, m02: float, m03: float, m04: float, m05: float,
-    m11: float, m12: float, m13: float, m14: float, m15: float,
-    m22: float, m23: float, m24: float, m25: float,
-    m33: float, m34: float, m35: float,
-    m44: float, m45: float,
-    m55: float,
-) -> bool:
-    # fmt: on
-    """Whether the symmetric 6 x 6 matrix of upper triangle ``m00 .. m55`` is positive definite:
-    LDL^T on scalars, every pivot positive (no square root)."""
-    d0 = m00
-    if d0 > 0.0:
-        i0 = 1.0 / d0
-        l10 = m01 * i0
-        l20 = m02 * i0
-        l30 = m03 * i0
-        l40 = m04 * i0
-        l50 = m05 * i0
-        d1 = m11 - l10 * m01
-        if d1 > 0.0:
-            i1 = 1.0 / d1
-            e21 = m12 - l20 * m01
-            e31 = m13 - l30 * m01
-            e41 = m14 - l40 * m01
-            e51 = m15 - l50 * m01
-            l21 = e21 * i1
-            l31 = e31 * i1
-            l41 = e41 * i1
-            l51 = e51 * i1
-            d2 = m22 - l20 * m02 - l21 * e21
-            if d2 > 0.0:
-                i2 = 1.0 / d2
-                e32 = m23 - l30 * m02 - l31 * e21
-                e42 = m24 - l40 * m02 - l41 * e21
-                e52 = m25 - l50 * m02 - l51 * e21
-                l32 = e32 * i2
-                l42 = e42 * i2
-                l52 = e52 * i2
-                d3 = m33 - l30 * m03 - l31 * e31 - l32 * e32
-                if d3 > 0.0:
-                    i3 = 1.0 / d3
-                    e43 = m34 - l40 * m03 - l41 * e31 - l42 * e32
-                    e53 = m35 - l50 * m03 - l51 * e31 - l52 * e32
-                    l43 = e43 * i3
-                    l53 = e53 * i3
-                    d4 = m44 - l40 * m04 - l41 * e41 - l42 * e42 - l43 * e43
-                    if d4 > 0.0:
-                        e54 = m45 - l50 * m04 - l51 * e41 - l52 * e42 - l53 * e43
-                        d5 = m55 - l50 * m05 - l51 * e51 - l52 * e52 - l53 * e53 - e54 * e54 / d4
-                        return d5 > 0.0
-    return False
-
-
-#: The zero and the identity 6 x 6 as the kernel holds a symmetric matrix: its upper triangle,
-#: row by row (00, 01, .., 05, 11, .., 55), in a tuple of 21 floats that numba keeps in registers.
-ZERO: Sym = (0.0,) * 21
-EYE: Sym = (1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 1.0)
-
-
-def _py_upper(X: NDArray[np.float64]) -> Sym:
-    """The upper triangle of a 6 x 6 array as a 21-tuple."""
-    # fmt: off
-    return (
-        X[0, 0], X[0, 1], X[0, 2], X[0, 3], X[0, 4], X[0, 5], X[1, 1], X[1, 2], X[1, 3], X[1, 4], X[1, 5], X[2, 2],
-        X[2, 3], X[2, 4], X[2, 5], X[3, 3], X[3, 4], X[3, 5], X[4, 4], X[4, 5], X[5, 5],
-    )
-    # fmt: on
-
-
-def _py_rank1(M: Sym, c: float, w0: float, w1: float, w2: float, w3: float, w4: float, w5: float) -> Sym:
-    """``M + c w w^T``."""
-    p0, p1, p2, p3, p4, p5 = c * w0, c * w1, c * w2, c * w3, c * w4, c * w5
-    # fmt: off
-    return (
-        M[0] + p0 * w0, M[1] + p0 * w1, M[2] + p0 * w2, M[3] + p0 * w3, M[4] + p0 * w4, M[5] + p0 * w5,
-        M[6] + p1 * w1, M[7] + p1 * w2, M[8] + p1 * w3, M[9] + p1 * w4, M[10] + p1 * w5, M[11] + p2 * w2,
-        M[12] + p2 * w3, M[13] + p2 * w4, M[14] + p2 * w5, M[15] + p3 * w3, M[16] + p3 * w4, M[17] + p3 * w5,
-        M[18] + p4 * w4, M[19] + p4 * w5, M[20] + p5 * w5,
-    )
-    # fmt: on
-
-
-def _py_lincomb(x: float, X: Sym, y: float, Y: Sym, z: float, Z: Sym) -> Sym:
-    """``x X + y Y + z Z``."""
-    # fmt: off
-    return (
-        x * X[0] + y * Y[0] + z * Z[0], x * X[1] + y * Y[1] + z * Z[1], x * X[2] + y * Y[2] + z * Z[2],
-        x * X[3] + y * Y[3] + z * Z[3], x * X[4] + y * Y[4] + z * Z[4], x * X[5] + y * Y[5] + z * Z[5],
-        x * X[6] + y * Y[6] + z * Z[6], x * X[7] + y * Y[7] + z * Z[7], x * X[8] + y * Y[8] + z * Z[8],
-        x * X[9] + y * Y[9] + z * Z[9], x * X[10] + y * Y[10] + z * Z[10], x * X[11] + y * Y[11] + z * Z[11],
-        x * X[12] + y * Y[12] + z * Z[12], x * X[13] + y * Y[13] + z * Z[13], x * X[14] + y * Y[14] + z * Z[14],
-        x * X[15] + y * Y[15] + z * Z[15], x * X[16] + y * Y[16] + z * Z[16], x * X[17] + y * Y[17] + z * Z[17],
-        x * X[18] + y * Y[18] + z * Z[18], x * X[19] + y * Y[19] + z * Z[19], x * X[20] + y * Y[20] + z * Z[20],
-    )
-    # fmt: on
-
-
-def _py_trace(M: Sym) -> float:
-    return M[0] + M[6] + M[11] + M[15] + M[18] + M[20]
-
-
-def _py_pd(M: Sym) -> bool:
-    """Whether the symmetric matrix ``M`` (a 21-tuple) is positive definite."""
-    # fmt: off
-    return _positive_definite(
-        M[0], M[1], M[2], M[3], M[4], M[5], M[6], M[7], M[8], M[9], M[10], M[11], M[12], M[13], M[14], M[15],
-        M[16], M[17], M[18], M[19], M[20],
-    )
-    # fmt: on
 
 
 #: Poses per block of the vectorised kernels: the lines and sums of a block are held as arrays
@@ -380,19 +247,15 @@ def _py_scan_rigid(
             bz = b[leg, 2] - c2
             kl = k[leg]
             for j in range(n):
-                dx = ax - X[9, j]
-                dy = ay - X[10, j]
-                dz = az - X[11, j]
-                # leg vector in body axes: b' - (R^T (a - p) - c)
-                ux = bx - (X[0, j] * dx + X[3, j] * dy + X[6, j] * dz - c0)
-                uy = by - (X[1, j] * dx + X[4, j] * dy + X[7, j] * dz - c1)
-                uz = bz - (X[2, j] * dx + X[5, j] * dy + X[8, j] * dz - c2)
-                L2 = ux * ux + uy * uy + uz * uz
+                # fmt: off
+                ux, uy, uz, L2 = _leg_vector(
+                    ax, ay, az, bx, by, bz, X[9, j], X[10, j], X[11, j],
+                    X[0, j], X[1, j], X[2, j], X[3, j], X[4, j], X[5, j], X[6, j], X[7, j], X[8, j], c0, c1, c2,
+                )
+                # fmt: on
                 # the first leg too short, as the test decided it here (NaN counts as too short)
                 S[21, j] = min(S[21, j], 6.0 if L2 > tiny2 else float(leg))
-                w0 = by * uz - bz * uy
-                w1 = bz * ux - bx * uz
-                w2 = bx * uy - by * ux
+                w0, w1, w2 = _moment(bx, by, bz, ux, uy, uz)
                 _add_rank1(S, j, kl / L2, w0, w1, w2, ux, uy, uz)
         _ldl_signs(S, n, ok)
         for j in range(n):
@@ -408,102 +271,10 @@ def _py_scan_rigid(
     return first
 
 
-def _py_add_rank1(S: NDArray[np.float64], j: int, coef: float, w0: float, w1: float, w2: float, w3: float,
-                  w4: float, w5: float) -> None:  # fmt: skip
-    """``S[:21, j] += coef w w^T`` (the upper triangle, row by row): pose ``j`` of a block's sums."""
-    p0, p1, p2, p3, p4, p5 = coef * w0, coef * w1, coef * w2, coef * w3, coef * w4, coef * w5
-    S[0, j] += p0 * w0
-    S[1, j] += p0 * w1
-    S[2, j] += p0 * w2
-    S[3, j] += p0 * w3
-    S[4, j] += p0 * w4
-    S[5, j] += p0 * w5
-    S[6, j] += p1 * w1
-    S[7, j] += p1 * w2
-    S[8, j] += p1 * w3
-    S[9, j] += p1 * w4
-    S[10, j] += p1 * w5
-    S[11, j] += p2 * w2
-    S[12, j] += p2 * w3
-    S[13, j] += p2 * w4
-    S[14, j] += p2 * w5
-    S[15, j] += p3 * w3
-    S[16, j] += p3 * w4
-    S[17, j] += p3 * w5
-    S[18, j] += p4 * w4
-    S[19, j] += p4 * w5
-    S[20, j] += p5 * w5
-
-
-def _py_ldl_signs(S: NDArray[np.float64], n: int, ok: NDArray[np.bool_]) -> None:
-    """``ok[j]``: whether the symmetric 6 x 6 of upper triangle ``S[:21, j]`` is positive
-    definite, for ``j < n``: :func:`_py_positive_definite`'s ``LDL^T`` without its branches
-    (past a non-positive pivot the rest is not used)."""
-    for j in range(n):
-        d0 = S[0, j]
-        i0 = 1.0 / d0
-        l10 = S[1, j] * i0
-        l20 = S[2, j] * i0
-        l30 = S[3, j] * i0
-        l40 = S[4, j] * i0
-        l50 = S[5, j] * i0
-        d1 = S[6, j] - l10 * S[1, j]
-        i1 = 1.0 / d1
-        e21 = S[7, j] - l20 * S[1, j]
-        e31 = S[8, j] - l30 * S[1, j]
-        e41 = S[9, j] - l40 * S[1, j]
-        e51 = S[10, j] - l50 * S[1, j]
-        l21 = e21 * i1
-        l31 = e31 * i1
-        l41 = e41 * i1
-        l51 = e51 * i1
-        d2 = S[11, j] - l20 * S[2, j] - l21 * e21
-        i2 = 1.0 / d2
-        e32 = S[12, j] - l30 * S[2, j] - l31 * e21
-        e42 = S[13, j] - l40 * S[2, j] - l41 * e21
-        e52 = S[14, j] - l50 * S[2, j] - l51 * e21
-        l32 = e32 * i2
-        l42 = e42 * i2
-        l52 = e52 * i2
-        d3 = S[15, j] - l30 * S[3, j] - l31 * e31 - l32 * e32
-        i3 = 1.0 / d3
-        e43 = S[16, j] - l40 * S[3, j] - l41 * e31 - l42 * e32
-        e53 = S[17, j] - l50 * S[3, j] - l51 * e31 - l52 * e32
-        l43 = e43 * i3
-        l53 = e53 * i3
-        d4 = S[18, j] - l40 * S[4, j] - l41 * e41 - l42 * e42 - l43 * e43
-        e54 = S[19, j] - l50 * S[4, j] - l51 * e41 - l52 * e42 - l53 * e43
-        d5 = S[20, j] - l50 * S[5, j] - l51 * e51 - l52 * e52 - l53 * e53 - e54 * e54 / d4
-        ok[j] = (d0 > 0.0) & (d1 > 0.0) & (d2 > 0.0) & (d3 > 0.0) & (d4 > 0.0) & (d5 > 0.0)
-
-
-if AVAILABLE:
-    # the small parts inlined at numba's level into the kernels that call them (the paper's and
-    # Duffin's): a call would pass each array as a dozen arguments
-    _inline = numba.njit(cache=True, nogil=True, inline="always")
-    _positive_definite = _inline(_py_positive_definite)
-    _upper = _inline(_py_upper)
-    _rank1 = _inline(_py_rank1)
-    _lincomb = _inline(_py_lincomb)
-    _trace = _inline(_py_trace)
-    _pd = _inline(_py_pd)
-    _add_strut_inertia = numba.njit(cache=True, nogil=True)(_py_add_strut_inertia)
-    _scan = numba.njit(cache=True, nogil=True)(_py_scan)
-    # Fused multiply-adds and reciprocals only change rounding; no flag that assumes finite
-    # values (the block's loops rely on inf and NaN failing the pivots' tests).
-    # error_model="numpy": a division by zero gives inf, as in numpy, not an exception.
-    _vector = numba.njit(
-        cache=True, nogil=True, boundscheck=False, error_model="numpy", fastmath={"contract", "arcp", "nsz"}
-    )
-    _ldl_signs = _inline(_py_ldl_signs)
-    _add_rank1 = _inline(_py_add_rank1)
-    _scan_rigid = _vector(_py_scan_rigid)
-else:  # pragma: no cover
-    _scan, _scan_rigid, _add_strut_inertia = _py_scan, _py_scan_rigid, _py_add_strut_inertia  # type: ignore[assignment]
-    _ldl_signs, _add_rank1 = _py_ldl_signs, _py_add_rank1  # type: ignore[assignment]
-    _vector = None  # type: ignore[assignment]
-    _positive_definite = _py_positive_definite  # type: ignore[assignment]
-    _upper, _rank1, _lincomb, _trace, _pd = _py_upper, _py_rank1, _py_lincomb, _py_trace, _py_pd  # type: ignore[assignment]
+# the pose-by-pose kernels with numba's default error model: their divisions come after the tests
+_add_strut_inertia = numba.njit(cache=True, nogil=True)(_py_add_strut_inertia) if AVAILABLE else _py_add_strut_inertia
+_scan = numba.njit(cache=True, nogil=True)(_py_scan) if AVAILABLE else _py_scan
+_scan_rigid = _vector(_py_scan_rigid)
 
 
 def _run(

@@ -11,6 +11,14 @@ from ._actuators import (
     orifice_damping,
     turbulent_flow_pressure_coefficient,
 )
+from ._extensions import (
+    FlexureJoints,
+    JointFriction,
+    ModelExtensions,
+    StaticLoad,
+    flexure_matrices,
+    joint_friction_matrix,
+)
 from ._geometry import (
     Geometry,
     cubic,
@@ -21,24 +29,17 @@ from ._geometry import (
     semi_regular,
 )
 from ._matrices import (
-    FlexureJoints,
-    JointFriction,
     Legs,
     LoadStiffness,
-    ModelExtensions,
     ModelMatrices,
     RigidBody,
-    StaticLoad,
     StrutInertia,
     assemble,
     damping_matrix,
-    flexure_matrices,
     inertia_matrix,
     is_proportional,
-    joint_friction_matrix,
     leg_stiffness,
     load_stiffness,
-    skew,
     stiffness_matrix,
     strut_inertia_matrix,
 )
@@ -51,6 +52,7 @@ from ._poses import (
     matrix_to_rpy,
     quaternion_to_matrix,
     rpy_to_matrix,
+    skew,
 )
 from ._tolerances import Tolerances, draw_builds
 from ._workspace import (

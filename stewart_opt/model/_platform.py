@@ -12,8 +12,9 @@ from typing import Any, ParamSpec, TypeVar
 import numpy as np
 
 from ..errors import OptionError
+from ._extensions import ModelExtensions
 from ._geometry import Geometry
-from ._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble
+from ._matrices import Legs, ModelMatrices, RigidBody, StrutInertia, assemble
 from ._poses import Poses
 
 __all__ = ["Platform"]

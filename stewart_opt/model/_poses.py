@@ -11,10 +11,20 @@ from numpy.typing import ArrayLike, NDArray
 from .._validate import as_float_array, frozen, plain
 from ..errors import NonFiniteError, PoseError, ShapeError
 
-__all__ = ["Poses", "rpy_to_matrix", "matrix_to_rpy", "quaternion_to_matrix"]
+__all__ = ["Poses", "rpy_to_matrix", "matrix_to_rpy", "quaternion_to_matrix", "skew"]
 
 #: Largest accepted deviation of a rotation matrix from orthonormality, max |R^T R - I|.
 ROTATION_TOL = 1e-9
+
+
+def skew(x: ArrayLike) -> NDArray[np.float64]:
+    """The cross-product matrix ``[x]x`` with ``[x]x y = x cross y``: ``(..., 3) -> (..., 3, 3)``."""
+    x = np.asarray(x, dtype=float)
+    S = np.zeros(x.shape + (3,))
+    S[..., 0, 1], S[..., 0, 2] = -x[..., 2], x[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = x[..., 2], -x[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -x[..., 1], x[..., 0]
+    return S
 
 
 def rpy_to_matrix(rpy: ArrayLike) -> NDArray[np.float64]:
