@@ -309,7 +309,8 @@ class SizingResult(Result):
         """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
         return {
             "criterion": self.criterion,
-            "min_xi_overdamped": self.xi_star,
+            "xi_star": self.xi_star,
+            "min_xi_overdamped": self.xi_star,  # xi_star's old key, kept
             "damping_per_leg_at_min_xi": self.damping_per_leg.tolist(),
             "decisive_pose": pose_dict(self.worst.pose),
             "decisive_mu_min_rad_s": self.worst.mu_min,
