@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import Result, deprecated_alias
 from ..analysis._criterion import Criterion
 from ..analysis._modal import _reduced, natural_frequencies
 from ..errors import OptionError, StewartOptError
@@ -391,7 +392,7 @@ def _refined(objective: DesignObjective, region: _TrustRegion, solver: str) -> S
 
 
 @dataclass(frozen=True)
-class SmoothResult:
+class SmoothResult(Result):
     """A design polished by :func:`smooth_refine`.
 
     Attributes
@@ -402,15 +403,18 @@ class SmoothResult:
         The worst ``mu_min^2`` over the evaluation poses at the start and at ``x``, 1/s^2.
     feasible : bool
         ``x`` passes :meth:`DesignObjective.evaluate` (every constraint of the problem).
-    evaluations : int
-        Model evaluations spent (none of them recorded as trials).
+    model_evaluations : int
+        Designs whose model the polish evaluated (none of them recorded as trials);
+        ``evaluations`` is its deprecated old name.
     """
 
     x: dict[str, float]
     mu2_start: float
     mu2: float
     feasible: bool
-    evaluations: int
+    model_evaluations: int
+
+    evaluations = deprecated_alias("model_evaluations")
 
 
 #: Beyond the paper's model each stage of :func:`smooth_refine` on a damping measure works on

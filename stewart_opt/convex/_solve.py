@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._imports import optional
+from .._results import Result
 from ..errors import OptionError
 from ..model._geometry import Geometry
 from ..model._matrices import RigidBody
@@ -114,7 +115,7 @@ def _scales(geometry: Geometry, body: RigidBody, stiffness: NDArray[np.float64])
 
 
 @dataclass(frozen=True, eq=False)
-class SDPResult:
+class SDPResult(Result):
     """The outcome of an SDP formulation, verified by eigenvalues.
 
     Attributes

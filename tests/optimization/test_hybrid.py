@@ -132,7 +132,7 @@ def test_smooth_refine_never_returns_a_worse_design():
     after = objective.evaluate(r.x)
     assert after.feasible == start.feasible or after.feasible
     assert after.objective >= start.objective - 1e-12
-    assert r.feasible and r.mu2 >= r.mu2_start and r.evaluations > 0
+    assert r.feasible and r.mu2 >= r.mu2_start and r.model_evaluations > 0
     # the worst mu_min^2 it reports is the one the optimiser scores
     assert mu_min_squared("margin", after.objective, problem.legs.xi) == pytest.approx(r.mu2, rel=1e-9)
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from ..._results import Result
 from ..._validate import plain
 from ...errors import OptionError
 from ...problem._file import Problem
@@ -34,7 +35,7 @@ NO_LAYOUT = "no layout of the design space has so small a footprint (the relaxat
 
 
 @dataclass(frozen=True, eq=False)
-class OuterFront:
+class OuterFront(Result):
     """The relaxation's bound on one measure at each footprint level.
 
     Attributes
@@ -48,6 +49,9 @@ class OuterFront:
         layout of the space has so small a footprint (``messages`` says which).
     messages : tuple of str
     time_s : float
+        Wall time of the sweep, s.
+    details : dict
+        Numbers particular to a sweep (none are recorded yet).
     """
 
     measure: str

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..._results import Result
 from ...analysis._modal import natural_frequencies
 from ...errors import OptionError
 from ...model._matrices import Legs, assemble, skew
@@ -73,7 +74,7 @@ _ORDER = ("fixed", "circle", "annulus", "box")
 
 
 @dataclass(frozen=True, eq=False)
-class RelaxationResult:
+class RelaxationResult(Result):
     """The geometry relaxation's bound, verified by eigenvalues.
 
     Attributes
