@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from .._environment import environment, versions
 from .._imports import optional
-from .._results import Result
+from .._results import Result, deprecated_alias
 from .._validate import plain
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import equivalent_margin
@@ -133,9 +133,12 @@ class OptimizeResult(Result):
     front: list[dict[str, Any]] = field(default_factory=list)
 
     @property
-    def evaluations(self) -> int:
-        """Design evaluations in all (SciPy's ``nfev``), by the name every result uses."""
+    def trials(self) -> int:
+        """Design evaluations in all, the study's complete trials (SciPy's ``nfev``), by the
+        name every result and ``summary.json`` use (``evaluations`` is its deprecated old name)."""
         return self.nfev
+
+    evaluations = deprecated_alias("trials")
 
 
 class _Stop(Exception):
@@ -1020,7 +1023,8 @@ def _summary_head(
         "sampler": settings.sampler,
         "seed": settings.seed,
         "trials_requested": settings.trials,
-        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),
+        "trials": sum(1 for t in trials if t.state.name == "COMPLETE"),
+        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),  # trials' old key, kept
         "evaluations_this_session": evaluations,
         "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
         "wall_time_s": wall,
@@ -1128,7 +1132,8 @@ def _design_entries(
     """The reported design's keys of ``summary.json``: margin, xi*, decisive pose, joints."""
     return {
         "margin": margin,
-        "min_xi_overdamped": xi_star,
+        "xi_star": xi_star,
+        "min_xi_overdamped": xi_star,  # xi_star's old key, kept
         "xi": design.legs.xi,
         "stiffness": design.legs.stiffness.tolist(),
         "worst_pose": {
