@@ -12,22 +12,20 @@ from .._results import Result, attribute_dict, deprecated_alias
 from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, damping_matrix, leg_stiffness
+from ..model._matrices import leg_stiffness
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
-from ._criteria import _frequencies_over, damping_scale, duffin_test, eigenstiffnesses, equivalent_margin
-from ._criterion import DUFFIN, PAPER, Criterion
+from ._criteria import _frequencies_over
+from ._criterion import Criterion
+from ._margins import equivalent_margin, least_xi, paper_margin
 from ._modal import (
     ModalParticipation,
     ScrewAxis,
-    damped_spectrum,
     harmonic_screws,
-    modal_damping_ratios,
     modal_participation,
-    proportional_eigenvalues,
     screw_axis,
-    sort_eigenvalues,
+    slowest_decay_rate,
 )
 
 __all__ = [
@@ -96,6 +94,9 @@ class PoseAnalysis(Result):
         What the model adds to the paper's (actuators, joint friction, static load).
     criterion_description : str
         What that test checks, one line.
+    xi_star : float or None
+        The least ratio ``xi`` (s, ``delta_i = xi k_i``) that over-damps this pose by its
+        criterion: ``2 / mu_min`` by the paper's, ``s* xi`` by Duffin's (None without one ratio).
     participation : ModalParticipation or None
         Effective modal masses about the platform's centre of mass at the pose (``p + R
         com``, {F}) and the legs' shares of each mode's strain energy (see
@@ -123,14 +124,7 @@ class PoseAnalysis(Result):
     model: tuple[str, ...] = ()
     criterion_description: str = ""
     participation: ModalParticipation | None = None
-
-    @property
-    def xi_star(self) -> float | None:
-        """The least ratio ``xi`` (s, ``delta_i = xi k_i``) that over-damps this pose by its
-        criterion: ``2 / mu_min`` by the paper's, ``s* xi`` by Duffin's (None without one ratio)."""
-        if self.criterion == "paper":
-            return self.min_xi_overdamped
-        return self.damping_scale * self.xi if self.xi is not None and np.isfinite(self.damping_scale) else None
+    xi_star: float | None = None
 
     @property
     def frequencies_hz(self) -> NDArray[np.float64]:
@@ -210,11 +204,6 @@ def pose_dict(pose: Poses) -> dict[str, Any]:
     }
 
 
-def _equivalent_nu(legs: Legs) -> float:
-    total = float(np.sum(legs.damping))
-    return -2.0 * float(np.sum(legs.stiffness)) / total if total > 0 else -np.inf
-
-
 @takes_platform("geometry", "body", "legs", "pose", "struts", "extensions")
 def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
     """Frequencies, harmonic screws, damped spectrum and the over-damping verdict at one pose.
@@ -236,7 +225,7 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
     geometry, legs = platform.geometry, platform.legs
     pose = pose[:1]
     m = platform.assemble(pose)
-    K, D, N = m.K[0], m.D[0], m.N[0]
+    K, N = m.K[0], m.N[0]
     try:
         modes = harmonic_screws(K, N)
     except SingularConfigurationError:
@@ -247,32 +236,9 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
             pose_index=0,
             position=tuple(pose.position[0].tolist()),
         ) from None
-    xi = legs.xi
-    xi_star = 2.0 / float(modes.mu[0])
-    nu: float | None = None
-    reason: str | None = None
-    margin: float | None = None
-    if Criterion(platform).paper:
-        assert xi is not None
-        scale = xi_star / xi if xi > 0 else np.inf
-        lam = sort_eigenvalues(proportional_eigenvalues(modes.mu, xi).ravel())
-        margin = xi**2 * float(modes.mu[0]) ** 2 - 4.0
-        overdamped = margin > 0
-        ratios, method = 0.5 * xi * modes.mu, "xi mu / 2"
-        certificate = eigenstiffnesses(xi**2 * K - 4 * N)
-        criterion = "paper"
-    else:
-        D_legs = damping_matrix(m.lines, legs.damping)[0]
-        scale = float(damping_scale(K, D_legs, N, D - D_legs).scale[0])
-        lam = damped_spectrum(K, D, N).eigenvalues
-        duffin = duffin_test(K, D, N)
-        overdamped = bool(duffin.overdamped[0])
-        nu = float(duffin.nu[0]) if overdamped else None
-        reason = duffin.reasons[0]
-        ratios, method = modal_damping_ratios(modes, D), "modal approximation s^T D s / (2 mu)"
-        at = nu if nu is not None else _equivalent_nu(legs)
-        certificate = eigenstiffnesses(-(at**2 * N + at * D + K) if np.isfinite(at) else -N)
-        criterion = "Duffin"
+    criterion = Criterion(platform)
+    verdict = criterion.at_pose(m, modes)
+    certificate = verdict.certificate
     signature = certificate.signature
     centre = pose.position[0] + pose.rotation[0] @ platform.body.com
     k = leg_stiffness(legs, m.lengths, platform.extensions)[0]
@@ -282,33 +248,24 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
         leg_lengths=m.lengths[0],
         mu=modes.mu,
         screws=screw_axis(modes.screws, length_scale=geometry.scale),
-        eigenvalues=lam,
-        damping_ratios=ratios,
-        damping_ratio_method=method,
-        xi=xi,
-        margin=margin,
-        min_xi_overdamped=xi_star,
-        overdamped=overdamped,
-        criterion=criterion,
-        criterion_description=PAPER if criterion == "paper" else DUFFIN,
+        eigenvalues=verdict.eigenvalues,
+        damping_ratios=verdict.damping_ratios,
+        damping_ratio_method=verdict.damping_ratio_method,
+        xi=legs.xi,
+        margin=verdict.margin,
+        min_xi_overdamped=float(least_xi(modes.mu[0])),
+        overdamped=verdict.overdamped,
+        criterion=criterion.name,
+        criterion_description=criterion.description,
         eigenstiffness_signature=(int(signature[0]), int(signature[1])),
         eigenstiffness_positive_definite=bool(certificate.positive_definite),
-        duffin_nu=nu,
-        duffin_reason=reason,
-        damping_scale=float(scale),
+        duffin_nu=verdict.duffin_nu,
+        duffin_reason=verdict.duffin_reason,
+        damping_scale=verdict.damping_scale,
         model=platform.model,
         participation=participation,
+        xi_star=verdict.xi_star,
     )
-
-
-def slowest_decay_rate(mu: NDArray[np.float64], xi: float) -> float:
-    """The slowest decay rate (1/s) of any mode at ratio ``xi``: ``min |Re lambda|``.
-
-    Over-damped modes decay at ``mu^2 / (a + sqrt(a^2 - mu^2))``, ``a = xi mu^2 / 2``,
-    which falls towards ``1/xi`` as the mode stiffens; under-damped ones at ``a``.
-    """
-    lam = proportional_eigenvalues(mu, xi)
-    return float(np.min(-lam.real))
 
 
 @dataclass(frozen=True, eq=False)
@@ -377,7 +334,7 @@ class WorkspaceAnalysis(Result):
         by Duffin's criterion (None for the paper's criterion without a damping ratio)."""
         if self.damping_scales is not None:
             return equivalent_margin(self.damping_scales)
-        return None if self.xi is None else self.xi**2 * self.mu[:, 0] ** 2 - 4.0
+        return None if self.xi is None else np.asarray(paper_margin(self.xi, self.mu[:, 0]))
 
     @property
     def max_damping_scale(self) -> float | None:
@@ -496,33 +453,23 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
     poses = feasible.poses
     mu = _frequencies_over(geometry, body, legs, poses, platform.struts, feasible.indices, platform.extensions)
     criterion = Criterion(platform)
-    xi = legs.xi if criterion.paper else None
-    scale = None
-    if criterion.paper:
-        assert xi is not None
-        overdamped = xi**2 * mu[:, 0] ** 2 - 4.0 > 0
-        worst = int(np.argmin(mu[:, 0]))
-    else:
-        scale = criterion.damping_scales(poses, feasible.indices)
-        overdamped = scale < 1.0
-        worst = int(np.argmax(scale))
-    mu_min = float(mu[:, 0].min())
+    verdict = criterion.over(poses, mu, feasible.indices)
     return WorkspaceAnalysis(
         poses_evaluated=len(poses),
         poses_excluded=feasible.excluded,
         exclusions=feasible.counts,
         mu=mu,
         poses=poses,
-        worst_index=worst,
-        min_margin=None if xi is None else xi**2 * mu_min**2 - 4.0,
-        min_xi_overdamped=2.0 / mu_min,
-        overdamped=overdamped,
+        worst_index=verdict.worst_index,
+        min_margin=verdict.min_margin,
+        min_xi_overdamped=float(least_xi(mu[:, 0].min())),
+        overdamped=verdict.overdamped,
         criterion=criterion.name,
         criterion_description=criterion.description,
-        xi_star=2.0 / mu_min if scale is None else (float(np.max(scale)) * legs.xi if legs.xi is not None else None),
+        xi_star=verdict.xi_star,
         workspace=workspace,
-        damping_scales=scale,
+        damping_scales=verdict.damping_scales,
         model=platform.model,
         times=None if workspace.times is None else workspace.times[feasible.indices],
-        xi=xi,
+        xi=verdict.xi,
     )

@@ -23,6 +23,7 @@ from ..model._geometry import Geometry, zero_length_message
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
+from ._margins import equivalent_margin, least_xi, paper_margin
 from ._modal import (
     _check_square,
     _reduced,
@@ -85,7 +86,7 @@ def overdamping_margin(K: ArrayLike, N: ArrayLike, xi: float | ArrayLike) -> NDA
         exactly when every mode is over-damped.
     """
     mu = natural_frequencies(K, N)
-    return _ratio(xi, mu.shape[:-1]) ** 2 * mu[..., 0] ** 2 - 4.0
+    return paper_margin(_ratio(xi, mu.shape[:-1]), mu[..., 0])
 
 
 def _ratio(xi: float | ArrayLike, batch: tuple[int, ...]) -> NDArray[np.float64]:
@@ -109,7 +110,7 @@ def _ratio(xi: float | ArrayLike, batch: tuple[int, ...]) -> NDArray[np.float64]
 
 def min_xi_overdamped(K: ArrayLike, N: ArrayLike) -> NDArray[np.float64]:
     """``xi* = 2 / mu_min`` (s), the smallest ``delta/k`` that over-damps every mode: ``(...,)``."""
-    return 2.0 / natural_frequencies(K, N)[..., 0]
+    return least_xi(natural_frequencies(K, N)[..., 0])
 
 
 def per_leg_damping(stiffness: ArrayLike, xi: float) -> NDArray[np.float64]:
@@ -300,14 +301,6 @@ def damping_scale(
     return DampingScale(scale, nu)
 
 
-def equivalent_margin(scale: ArrayLike) -> NDArray[np.float64]:
-    """``4 (1/s^2 - 1)``: the paper's margin ``xi^2 mu_min^2 - 4`` when ``D = xi K``
-    (then ``s = xi*/xi``), and the same function of the damping factor otherwise."""
-    s = np.asarray(scale, dtype=float)
-    with np.errstate(divide="ignore"):
-        return np.where(s > 0, 4.0 * (1.0 / np.where(s > 0, s, 1.0) ** 2 - 1.0), np.inf)
-
-
 def _workspace_damping_scale(
     geometry: Geometry,
     body: RigidBody,
@@ -397,11 +390,11 @@ def _workspace_margin(
     mu2, i, exact = _workspace_mu_min(geometry, body, legs, poses, struts=struts, method=method)
     mu_min = float(np.sqrt(mu2))
     return WorkspaceMargin(
-        min_margin=xi**2 * mu2 - 4.0,
+        min_margin=float(paper_margin(xi, mu_min)),
         worst_index=i,
         worst_pose=poses[i],
         mu_min=mu_min,
-        xi_star=2.0 / mu_min,
+        xi_star=float(least_xi(mu_min)),
         xi=xi,
         poses_evaluated=len(poses),
         exact_evaluations=exact,

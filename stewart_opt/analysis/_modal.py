@@ -326,6 +326,16 @@ def damped_spectrum(K: ArrayLike, D: ArrayLike, N: ArrayLike) -> DampedSpectrum:
     return DampedSpectrum(np.take_along_axis(lam, order, axis=-1), np.take_along_axis(z, order[..., None], axis=-2))
 
 
+def slowest_decay_rate(mu: NDArray[np.float64], xi: float) -> float:
+    """The slowest decay rate (1/s) of any mode at ratio ``xi``: ``min |Re lambda|``.
+
+    Over-damped modes decay at ``mu^2 / (a + sqrt(a^2 - mu^2))``, ``a = xi mu^2 / 2``,
+    which falls towards ``1/xi`` as the mode stiffens; under-damped ones at ``a``.
+    """
+    lam = proportional_eigenvalues(mu, xi)
+    return float(np.min(-lam.real))
+
+
 def slowest_decay(K: ArrayLike, D: ArrayLike, N: ArrayLike) -> float:
     """The slowest decay rate ``min |Re lambda|`` (1/s) of the twelve damped eigenvalues
     of every pose, for any D: ``(..., 6, 6)`` matrices in one frame."""

@@ -132,8 +132,9 @@ def _leg_line_derivatives(geometry: Geometry, pose: Poses) -> NDArray[np.float64
     return out
 
 
-def _paper_parts(platform: Platform, pose: Poses, k: NDArray, geometry: Geometry | None = None,
-                 body: RigidBody | None = None) -> tuple[NDArray, NDArray, NDArray]:
+def _paper_parts(
+    platform: Platform, pose: Poses, k: NDArray, geometry: Geometry | None = None, body: RigidBody | None = None
+) -> tuple[NDArray, NDArray, NDArray]:
     """The springs', dampers' and rigid body's K, D, N with ``k`` held: what extensions add is the rest."""
     g = geometry or platform.geometry
     w = leg_lines(g, pose)[0]
@@ -255,16 +256,7 @@ def sensitivities(platform: Platform, pose: Poses) -> Sensitivities:
         d_s = np.einsum("am,pab,bm->pm", V, change, V).mean(axis=1)
     margin = float(equivalent_margin(s))
     d_margin = -8.0 * d_s / s**3
-    xi = platform.legs.xi
-    crit = Criterion(platform)
-    mu_min2 = float(mu2[0])
-    if crit.paper:
-        xi_star: float | None = 2.0 / np.sqrt(mu_min2)
-        d_xi: NDArray[np.float64] | None = -(mu_min2**-1.5) * d_mu2[:, 0] + 0.0  # no -0.0 in reports
-    elif xi is not None:
-        xi_star, d_xi = s * xi, xi * d_s
-    else:
-        xi_star, d_xi = None, None
+    xi_star, d_xi = Criterion(platform).least_xi_derivatives(float(mu2[0]), d_mu2[:, 0], s, d_s)
     g = platform.geometry
     values = np.concatenate(
         [

@@ -7,11 +7,10 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import NDArray
 
-from ..analysis._analyze import slowest_decay_rate
-from ..analysis._criteria import _workspace_mu_min, equivalent_margin
-from ..analysis._criterion import Criterion
+from ..analysis._criteria import _workspace_mu_min
+from ..analysis._criterion import Criterion, CriterionResult
 from ..analysis._frequency import FrequencyMeasures, frequency_measures
-from ..analysis._modal import natural_frequencies, slowest_decay
+from ..analysis._modal import natural_frequencies
 from ..errors import OptionError
 from ..model._geometry import Geometry
 from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble
@@ -21,10 +20,6 @@ from ..model._workspace import Limits, limit_excess
 from ._file import AnalysisSettings
 
 __all__ = ["DesignEvaluation", "FREQUENCY_POSES"]
-
-#: The ratio ``delta/k`` (s) at which legs without damping are sized for ``min_xi`` beyond
-#: the paper (the answer does not depend on it: Duffin's factor scales as ``1/xi``).
-REFERENCE_XI = 1e-3
 
 #: The most poses of a set at which the frequency-domain measures are evaluated (each pose
 #: costs about 4 ms, against microseconds for the damping measures); spread over the set.
@@ -72,7 +67,6 @@ class DesignEvaluation:
         self.extensions = extensions
         #: The over-damping test that applies (the paper's when D = xi K, Duffin's otherwise).
         self.criterion = Criterion(Platform(geometry, body, legs, struts, extensions))
-        self.proportional = self.criterion.paper
         self._paper_stiffness = self.criterion.constant_stiffness
         #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
         self.xi: float | None = legs.xi
@@ -123,19 +117,20 @@ class DesignEvaluation:
         return self.xi
 
     @cached_property
+    def verdict(self) -> CriterionResult:
+        """The criterion over the poses: the margin, ``s*`` and ``xi*`` with the worst pose
+        (the paper's from :attr:`worst`, which the frequency measures share)."""
+        return self.criterion.evaluate(self.poses, lowest=lambda: self.worst)
+
+    @property
     def damping_scale(self) -> float:
         """The least factor on the legs' damping that over-damps every pose (Duffin)."""
-        if self.proportional:
-            xi = self._xi()
-            return 2.0 / (xi * self.mu_min) if xi > 0 else np.inf
-        return self.criterion.worst_damping_scale(self.poses)[1]
+        return float(self.verdict.damping_scale)
 
     @property
     def margin(self) -> float:
         """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K)."""
-        if self.proportional:
-            return self._xi() ** 2 * self.mu_min**2 - 4.0
-        return float(equivalent_margin(self.damping_scale))
+        return float(self.verdict.margin)
 
     @cached_property
     def min_xi(self) -> float:
@@ -143,21 +138,14 @@ class DesignEvaluation:
 
         Beyond the paper it is Duffin's least factor on dampers ``delta_i = xi k_i`` times
         their ``xi``, whatever that ``xi``: legs without damping are sized at a reference one
-        (as :func:`size_damping_scale` does), not read as ``inf * 0``.
+        (as :func:`size_damping` does), not read as ``inf * 0``.
         """
-        if self.proportional:
-            return 2.0 / self.mu_min
-        xi = self._xi()
-        if xi > 0:
-            return self.damping_scale * xi
-        legs = Legs.proportional(self.legs.stiffness, REFERENCE_XI)
-        sized = Criterion(Platform(self.geometry, self.body, legs, self.struts, self.extensions))
-        return float(sized.worst_damping_scale(self.poses)[1]) * REFERENCE_XI
+        least = self.criterion.least_xi(self.poses, lambda: self.verdict)
+        if least is None:
+            self._xi()
+        return float(least)  # type: ignore[arg-type]
 
     @property
     def settling_rate(self) -> float:
         """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
-        if self.proportional:
-            return slowest_decay_rate(self.mu, self._xi())
-        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
-        return slowest_decay(m.K, m.D, m.N)
+        return self.criterion.slowest_decay_rate(self.poses, lambda: self.mu)

@@ -98,7 +98,7 @@ def test_stiff_oil_with_large_dead_volumes_is_the_papers_spring(asymmetric):
     assert_allclose(m.K, paper.K, rtol=0, atol=1e-8 * np.abs(paper.K).max())
     # and the Duffin path then agrees with the paper's margin
     evaluation = so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext)
-    assert not evaluation.proportional
+    assert evaluation.criterion.name == "Duffin"
     reference = so.problem.DesignEvaluation(geometry, body, legs, poses)
     assert_allclose(evaluation.margin, reference.margin, rtol=1e-6)
     assert_allclose(evaluation.min_xi, reference.min_xi, rtol=1e-6)
@@ -111,7 +111,7 @@ def test_duffin_measures_equal_the_papers_when_nothing_is_added(asymmetric):
         so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext),
         so.problem.DesignEvaluation(geometry, body, legs, poses),
     )
-    assert not e.proportional and ref.proportional
+    assert e.criterion.name == "Duffin" and ref.criterion.name == "paper"
     for name in ("margin", "min_xi", "settling_rate", "fundamental_frequency", "isotropy"):
         assert_allclose(so.MEASURES[name].evaluate(e), so.MEASURES[name].evaluate(ref), rtol=1e-8, err_msg=name)
 
