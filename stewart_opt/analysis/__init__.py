@@ -40,8 +40,16 @@ from ._criteria import (
 from ._criterion import (
     DUFFIN,
     PAPER,
+    REFERENCE_XI,
     Criterion,
     CriterionResult,
+    CriterionWords,
+    DuffinCriterion,
+    PaperCriterion,
+    PoseVerdict,
+    WorkspaceVerdict,
+    convex_reason,
+    damping_shape,
 )
 from ._frequency import (
     FrequencyMeasures,
@@ -59,6 +67,7 @@ from ._kernels import (
     below_bound,
     first_at_or_below,
 )
+from ._margins import least_xi, paper_margin, paper_scale, safety_margin
 from ._modal import (
     PARTICIPATION_DIRECTIONS,
     DampedSpectrum,
@@ -154,6 +163,18 @@ __all__ = [
     "equivalent_margin",
     "workspace_damping_scale",
     "Criterion",
+    "PaperCriterion",
+    "DuffinCriterion",
+    "CriterionWords",
+    "PoseVerdict",
+    "WorkspaceVerdict",
+    "REFERENCE_XI",
+    "damping_shape",
+    "convex_reason",
+    "paper_margin",
+    "least_xi",
+    "paper_scale",
+    "safety_margin",
     "CriterionResult",
     "PAPER",
     "DUFFIN",

@@ -15,7 +15,6 @@ the callers.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal, NamedTuple
@@ -213,7 +212,7 @@ class CriterionResult(Result):
 
 
 @dataclass(frozen=True, eq=False)
-class Criterion(ABC):
+class Criterion:
     """The over-damping test that applies to ``platform``, with its batched answers.
 
     ``Criterion(platform)`` returns the :class:`PaperCriterion` when the legs have one ratio
@@ -265,18 +264,17 @@ class Criterion(ABC):
         """The legs' common ratio ``delta/k`` (s), None when they differ."""
         return self.platform.legs.xi
 
-    @abstractmethod
     def damping_scales(self, poses: Poses, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
         """``s*`` at every pose, ``(P,)``: over-damped at pose ``p`` iff ``s*[p] < 1``.
 
         ``index`` says where the poses sit in the caller's batch (errors name that index).
         """
+        raise NotImplementedError
 
-    @abstractmethod
     def margins(self, poses: Poses) -> NDArray[np.float64]:
         """The margin at every pose, ``(P,)``: ``xi^2 mu_min^2 - 4`` or ``4 (1/s*^2 - 1)``."""
+        raise NotImplementedError
 
-    @abstractmethod
     def evaluate(
         self,
         poses: Poses,
@@ -291,47 +289,48 @@ class Criterion(ABC):
         frequencies); by Duffin's, the compiled, pruned maximum of ``s*`` (``method`` chooses
         the path; both give the same numbers).
         """
+        raise NotImplementedError
 
-    @abstractmethod
     def worst_damping_scale(self, poses: Poses, index: NDArray[np.intp] | None = None) -> tuple[int, float]:
         """The pose needing the most damping and its ``s*``: the compiled, pruned path where it
         applies (the same numbers as ``damping_scales(poses).max()``), the numpy path otherwise."""
+        raise NotImplementedError
 
-    @abstractmethod
     def first_at_or_above(self, poses: Poses, level: float) -> int | None:
         """The first pose whose ``s*`` is at least ``level`` (not over-damped with the legs'
         damping times ``level``), or None: the compiled yes/no test at that level."""
+        raise NotImplementedError
 
-    @abstractmethod
     def overdamped(self, poses: Poses, *, method: Literal["auto", "numba", "numpy"] = "auto") -> OverdampedCheck:
         """Is the platform over-damped at every pose? ``ok`` and the first pose that is not."""
+        raise NotImplementedError
 
-    @abstractmethod
     def least_xi(self, poses: Poses, result: Callable[[], CriterionResult] | None = None) -> float | None:
         """The least common ratio ``xi`` (s, dampers ``delta_i = xi k_i``) that over-damps every
         pose, None when the legs have no one ratio; ``result()`` gives :meth:`evaluate`'s on the
         same poses when the caller keeps it."""
+        raise NotImplementedError
 
-    @abstractmethod
     def least_xi_derivatives(
         self, mu2_min: float, d_mu2_min: NDArray[np.float64], scale: float, d_scale: NDArray[np.float64]
     ) -> tuple[float | None, NDArray[np.float64] | None]:
         """``xi*`` at one pose and its derivatives ``(n,)``, from those of the lowest squared
         frequency ``mu2_min`` (1/s^2) and of ``s*``; ``(None, None)`` without one ratio."""
+        raise NotImplementedError
 
-    @abstractmethod
     def slowest_decay_rate(self, poses: Poses, mu: Callable[[], NDArray[np.float64]]) -> float:
         """The slowest decay ``min |Re lambda|`` over the poses, 1/s; ``mu()`` gives their
         frequencies ``(P, 6)`` (rad/s) when the test needs them."""
+        raise NotImplementedError
 
-    @abstractmethod
     def at_pose(self, matrices: ModelMatrices, modes: HarmonicScrews) -> PoseVerdict:
         """The verdict at one pose from its matrices (a batch of one) and harmonic screws."""
+        raise NotImplementedError
 
-    @abstractmethod
     def over(self, poses: Poses, mu: NDArray[np.float64], index: NDArray[np.intp] | None = None) -> WorkspaceVerdict:
         """The verdict at every pose of a workspace, given their frequencies ``mu`` ``(P, 6)``
         (rad/s); ``index`` as for :meth:`damping_scales`."""
+        raise NotImplementedError
 
 
 @dataclass(frozen=True, eq=False)
