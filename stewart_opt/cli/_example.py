@@ -11,8 +11,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
+from ..errors import OptionError
+from ._analyze import _analyze
 from ._text import emit
 
 #: Trials of the example's optimisation: enough for the default method to move well past the
@@ -61,7 +64,7 @@ def _sizing(problem: Any) -> tuple[dict[str, Any], list[str]]:
 def _optimization(problem: Any, args: argparse.Namespace) -> tuple[Any, list[str]]:
     from ..convex.relaxation import bound_applies
     from ..optimization import optimize
-    from ._main import _run_with_progress
+    from ._optimize import _run_with_progress
 
     def run(progress: Any, stop: Any) -> Any:
         return optimize(
@@ -74,8 +77,7 @@ def _optimization(problem: Any, args: argparse.Namespace) -> tuple[Any, list[str
     lines = [
         f"3/4 optimisation ({s['method']}, {s['evaluations']} trials, {s['wall_time_total_s']:.1f} s): best {start} "
         f"{s['best']:+.4f} on the search's poses, {s['margin']:+.4f} over the whole workspace, refined "
-        f"(xi* {s['min_xi_overdamped']:.5g} s), "
-        + ", ".join(f"{k} = {v:.4g}" for k, v in s["best_params"].items())
+        f"(xi* {s['min_xi_overdamped']:.5g} s), " + ", ".join(f"{k} = {v:.4g}" for k, v in s["best_params"].items())
     ]
     if s.get("bound") is not None:
         lines.append(f"    certified bound {s['bound']:.6g}: no layout of the design space does better; gap "
@@ -99,7 +101,6 @@ def _report(run_dir: Any) -> tuple[dict[str, Any], list[str]]:
 
 def run_example(args: argparse.Namespace) -> int:
     """The whole job on the bundled example; see the module's docstring."""
-    from ..errors import OptionError
     from ..examples import example_problem
 
     if args.trials < 1:  # before the first step, not after two of them
@@ -121,3 +122,50 @@ def run_example(args: argparse.Namespace) -> int:
         emit(json.dumps(doc, indent=2))
     sys.stdout.flush()
     return 0
+
+
+def _cmd_example(args: argparse.Namespace) -> int:
+    from ..examples import example_path, example_problem
+
+    # Options the chosen mode cannot use are refused, not ignored (--print writes the file alone;
+    # --analysis-only runs no optimisation).
+    mode = "--print" if args.print else "--analysis-only" if args.analysis_only else None
+    unused = {
+        "--analysis-only": args.print and args.analysis_only,
+        "--json": args.print and args.json,
+        "--trials": mode is not None and args.trials is not None,
+        "--results": mode is not None and args.results is not None,
+        "--quiet": mode is not None and args.quiet,
+    }
+    given = [option for option, used in unused.items() if used]
+    if given:
+        what = "writes the problem file alone" if args.print else "runs the analysis alone, with no optimisation"
+        raise OptionError(
+            f"example {mode} {what}: {', '.join(given)} cannot apply; leave {'it' if len(given) == 1 else 'them'} "
+            f"out (or drop {mode} to run the whole job)"
+        )
+    if args.print:
+        emit(Path(example_path()).read_text(encoding="utf-8"), end="")
+        return 0
+    if args.analysis_only:
+        return _analyze(example_problem(), args, workspace=True)
+    args.trials = EXAMPLE_TRIALS if args.trials is None else args.trials
+    args.results = "results" if args.results is None else args.results
+    return run_example(args)
+
+
+def add_example(sub: Any) -> None:
+    """The ``example`` command's arguments."""
+    ex = sub.add_parser(
+        "example",
+        help="the whole job on the bundled example hexapod: analysis, least damping, a short optimisation and its "
+        "report",
+    )
+    ex.add_argument("--analysis-only", action="store_true", help="only the analysis at home and over the workspace")
+    # No defaults here: None tells an option left out from one given with --print or --analysis-only.
+    ex.add_argument("--trials", type=int, help=f"trials of the optimisation (default {EXAMPLE_TRIALS})")
+    ex.add_argument("--results", help="folder of runs (default results/)")
+    ex.add_argument("--quiet", action="store_true", help="no progress bar")
+    ex.add_argument("--json", action="store_true", help="print one JSON document (the four parts) instead")
+    ex.add_argument("--print", action="store_true", help="print the example's problem file, to copy and edit")
+    ex.set_defaults(func=_cmd_example)

@@ -19,3 +19,11 @@ def emit(*parts: Any, **kwargs: Any) -> None:
     """``print`` with :func:`printable` applied to what is printed."""
     sep = kwargs.pop("sep", " ")
     print(printable(sep.join(str(p) for p in parts)), **kwargs)
+
+
+def _vec(v: Any, fmt: str = "+.4f") -> str:
+    return "(" + ", ".join(format(float(x), fmt) for x in v) + ")"
+
+
+def _pose_text(pose_doc: dict[str, Any]) -> str:
+    return f"position {_vec(pose_doc['position'])} m, rpy {_vec(pose_doc['rpy_deg'], '+.2f')} deg"
