@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .._results import Result
 from .._validate import as_float_array, frozen, per_leg, real_number, require
 from ..errors import InertiaError, LegParameterError, SingularConfigurationError
 
@@ -259,7 +260,7 @@ class StrutInertia:
 
 
 @dataclass(frozen=True, eq=False)
-class ModelMatrices:
+class ModelMatrices(Result):
     """The linear model at P poses, all in the world frame {F}, order (omega; v).
 
     Attributes
@@ -331,7 +332,7 @@ def inertia_matrix(body: RigidBody, poses: Poses) -> NDArray[np.float64]:
 
 
 @dataclass(frozen=True, eq=False)
-class LoadStiffness:
+class LoadStiffness(Result):
     """What a static load does to the legs, at P poses.
 
     Attributes
