@@ -1,8 +1,8 @@
 """One rule for turning results into JSON-ready dictionaries: keys are attribute names.
 
 Every result type of the package mixes in :class:`Result`, whose :meth:`Result.to_dict`
-gives ``{attribute name: JSON-ready value}`` for each of its fields and public
-properties. Values become plain
+gives ``{attribute name: JSON-ready value}`` for each of its fields, public
+properties and class constants (deprecated old names left out). Values become plain
 Python: arrays become (nested) lists, complex numbers ``[re, im]``, NaN and infinities
 None (JSON has neither), values with a ``to_dict`` of their own (results, poses) by
 it, other dataclasses dictionaries by the same rule, paths strings. The CLI's
@@ -88,7 +88,7 @@ class Result:
     __slots__ = ()
 
     def to_dict(self) -> dict[str, Any]:
-        """Every attribute (field or public property) as a JSON-ready value, under its own name.
+        """Every attribute (field, public property or constant) as a JSON-ready value, under its own name.
 
         Arrays become lists, NaN and infinities None, complex numbers ``[re, im]``, a
         pose ``{"position", "rotation_matrix", "rpy_deg"}``; ``json.dumps`` takes the
@@ -104,6 +104,13 @@ def attribute_dict(result: Any) -> dict[str, Any]:
     else:
         assert isinstance(result, tuple) and hasattr(result, "_fields")
         names = list(result._fields)
-    for cls in type(result).__mro__:  # and the public properties, derived attributes such as xi_star
-        names += [k for k, v in vars(cls).items() if isinstance(v, property) and not k.startswith("_")]
+    for cls in type(result).__mro__:  # and the public properties (xi_star) and class constants (criterion)
+        names += [k for k, v in vars(cls).items() if not k.startswith("_") and _reads_as_attribute(v)]
     return {name: jsonable(getattr(result, name)) for name in dict.fromkeys(names)}
+
+
+def _reads_as_attribute(value: Any) -> bool:
+    """A class member a reader gets as a value: a property or a constant, not a method or an old name."""
+    if isinstance(value, property):
+        return True
+    return not (callable(value) or isinstance(value, deprecated_alias | classmethod | staticmethod))
