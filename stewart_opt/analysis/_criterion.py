@@ -22,7 +22,7 @@ from typing import Any, ClassVar, Literal, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result, deprecated_alias
+from .._results import Result, attribute_dict, deprecated_alias
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, damping_matrix, is_proportional
 from ..model._platform import Platform
 from ..model._poses import Poses
@@ -146,6 +146,10 @@ class PoseVerdict(NamedTuple):
     xi_star: float | None
     """The least common ratio that over-damps the pose, s (None without one ratio)."""
 
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
+
 
 class WorkspaceVerdict(NamedTuple):
     """The criterion's answer over a workspace's poses (see :meth:`Criterion.over`)."""
@@ -162,6 +166,10 @@ class WorkspaceVerdict(NamedTuple):
     """The least common ratio that over-damps every pose, s (None without one ratio)."""
     xi: float | None
     """The legs' ratio when the paper's test decides, s."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fields under their own names, JSON-ready (as :meth:`Result.to_dict`)."""
+        return attribute_dict(self)
 
 
 @dataclass(frozen=True, eq=False)
