@@ -40,8 +40,8 @@ ROOMS = (
     "stewart_opt.examples",
 )
 
-#: What a user builds and passes in (the model, the problem and its settings), not an answer:
-#: these need no ``to_dict`` (a pose's has its own keys: position, rotation_matrix, rpy_deg).
+#: What a user builds and passes in (the model, the problem and its settings, the criterion and
+#: its words), not an answer: these need no ``to_dict`` (a pose's has its own keys).
 INPUTS = {
     "Geometry",
     "RigidBody",
@@ -70,6 +70,9 @@ INPUTS = {
     "DesignSpace",
     "Scales",
     "Criterion",
+    "PaperCriterion",
+    "DuffinCriterion",
+    "CriterionWords",
     "ExamplePlatform",
     "RunPlan",
 }
@@ -140,6 +143,9 @@ def instances(tmp_path_factory) -> dict[type, object]:
     out += [so.analysis.damping_scale(K, D, N), so.duffin_test(K, D, N), so.analysis.eigenstiffnesses(K - N)]
     out += [so.analysis.workspace_mu_min(platform, poses), so.analysis.all_overdamped(platform, poses)]
     out += [so.workspace_margin(platform, poses), Criterion(platform).evaluate(poses)]
+    every = so.assemble(p.geometry, p.body, p.legs, poses)
+    mu = so.analysis.natural_frequencies(every.K, every.N)
+    out += [Criterion(platform).at_pose(m, modes), Criterion(platform).over(poses, mu)]
     out += [so.analysis.frequency_measures(platform, pose), so.analysis.frequency_response(platform, pose, count=8)]
     out += [so.damped_spectrum(K, D, N), so.analysis.screw_axis(modes.screws[:, 0])]
     out += [so.impulse_response(K, D, N, np.eye(6)[0], np.linspace(0.0, 0.1, 5))]
