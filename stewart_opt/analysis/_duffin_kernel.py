@@ -22,7 +22,7 @@ Where nothing but the legs can make ``M`` smaller (no flexure springs), the legs
 tested first — with a static load's geometric stiffness bounded in norm — and most poses are
 settled by that, without the joints' terms: for massless legs by kernels vectorised across
 poses (the paper's ``_scan_rigid`` where the springs are constant, :func:`_py_legs_first` for
-cylinders' ``k(L)`` and a load), and the general kernel takes only the poses they leave
+actuators' ``k(L)`` and a load), and the general kernel takes only the poses they leave
 (``docs/benchmarks.md`` has the rates).
 """
 
@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ..model._actuators import StiffnessLaw
 from ..model._geometry import COINCIDENT_RTOL
 from ..model._platform import Platform
 from ._kernel_algebra import (
@@ -83,33 +84,18 @@ def _py_load_norms(
     )
 
 
-def _py_cylinder(L: float, cylinder: tuple[float, ...]) -> tuple[bool, float]:
-    """A cylinder's oil (or gas) column stiffness at leg length ``L`` (m), as
-    ``model.HydraulicActuator.stiffness``, and whether ``L`` is within its travel with both
-    chambers holding oil (else the numpy path refuses the pose). ``cylinder`` is
-    :func:`_py_cylinder_constants`'. No branches: it runs inside loops over poses."""
-    retracted, travel, area1, area2, dead1, dead2, stiff1, stiff2 = cylinder
-    x = L - retracted
-    inside = (x >= -1e-12 * travel) & (x <= travel * (1.0 + 1e-12))  # False for NaN
-    x = min(max(x, 0.0), travel)
-    V1 = dead1 + area1 * x
-    V2 = dead2 + area2 * (travel - x)
-    inside = inside & (V1 > 0.0) & (V2 > 0.0)
-    return inside, stiff1 / V1 + stiff2 / V2
-
-
-def _py_cylinder_constants(actuator: NDArray[np.float64]) -> tuple[float, ...]:
-    """:func:`_py_cylinder`'s constants from ``actuator`` (as :func:`_py_uncertified`'s): held
-    in scalars, not read from the array inside the loops (which may not hoist them)."""
+def _py_actuator_constants(actuator: NDArray[np.float64]) -> tuple[float, ...]:
+    """The actuator's ``StiffnessLaw.constants`` from ``actuator`` (as :func:`_py_uncertified`'s):
+    held in scalars, not read from the array inside the loops (which may not hoist them)."""
     return (
-        actuator[5],
-        actuator[2],
         actuator[0],
         actuator[1],
+        actuator[2],
         actuator[3],
         actuator[4],
-        actuator[6] * actuator[0] ** 2,
-        actuator[7] * actuator[1] ** 2,
+        actuator[5],
+        actuator[6],
+        actuator[7],
     )
 
 
@@ -138,15 +124,15 @@ def _py_uncertified(
 ) -> int:
     """Flag the poses where ``M(lambda)`` is positive definite at none of ``lams``; count them.
 
-    ``options``: has actuator, friction, load, struts, flexure joints, flexure springs. ``actuator``: cap
-    area, rod area, travel, cap and rod dead volumes, retracted length, cap and rod moduli
-    (Pa). ``friction``: ``(2, 6)`` base and platform coefficients. ``load``: gravity (3),
+    ``options``: has actuator, friction, load, struts, flexure joints, flexure springs. ``actuator``:
+    the actuator's ``model.StiffnessLaw.constants`` (its ``k(L)``, evaluated here by the same
+    function as the numpy path). ``friction``: ``(2, 6)`` base and platform coefficients. ``load``: gravity (3),
     force (3), force point (3, platform frame). ``struts``: ``(6, 6)`` as in
     ``_kernels._py_scan``. ``flexure``: ``(6, 6)``, per leg the base and platform bending
     stiffness, the torsion in series, the base and platform bending damping and the
     torsion damping (``model.flexure_matrices``).
     Path for any model; :func:`uncertified` takes the paper's kernels where the legs alone
-    make K and D. A pose the model cannot be built at (a leg of zero length or out of its cylinder's
+    make K and D. A pose the model cannot be built at (a leg of zero length or out of its actuator's
     travel, a singular pose under load) is flagged: the numpy path says what is wrong.
 
     Two matrices are summed per pose in registers (21-tuples), ``A = s D_legs + D_fixed`` and
@@ -169,7 +155,7 @@ def _py_uncertified(
     reach = np.empty(6)
     root = np.empty(6)
     loads_norm = _load_norms(b, c, mass, load, reach, root)
-    cylinder = _cylinder_constants(actuator)
+    law = _actuator_constants(actuator)
     lam0 = lams[0] if lams.shape[0] > 0 else 1.0
     inv_lam0 = 1.0 / lam0
     Nt = np.zeros((6, 6))  # N, upper triangle: the body's, and the struts' where they have mass
@@ -249,7 +235,7 @@ def _py_uncertified(
             Li[leg] = inv
             cb = k[leg]
             if has_actuator:
-                inside, cb = _cylinder(L, cylinder)
+                inside, cb = _actuator_stiffness(L, law)
                 if not inside:
                     bad = True
                     break
@@ -396,7 +382,7 @@ def _py_legs_first(
     reach = np.empty(6)
     root = np.empty(6)
     loads_norm = _load_norms(b, c, mass, load, reach, root)
-    cylinder = _cylinder_constants(actuator)
+    law = _actuator_constants(actuator)
     inv_lam = 1.0 / lam
     # -lambda N, constant in the body frame at the centre of mass (massless legs)
     n00, n01, n02 = -lam * inertia[0, 0], -lam * inertia[0, 1], -lam * inertia[0, 2]
@@ -443,8 +429,8 @@ def _py_legs_first(
                 off = 0.0 if L2 > tiny2 else 1.0  # NaN too
                 L, inv, ux, uy, uz, w0, w1, w2 = _leg_line(ux, uy, uz, L2, bx, by, bz)
                 cb = k0
-                if has_actuator:  # the oil columns' k(L), as the general kernel
-                    inside, cb = _cylinder(L, cylinder)
+                if has_actuator:  # the actuator's k(L), as the general kernel
+                    inside, cb = _actuator_stiffness(L, law)
                     off += 0.0 if inside else 1.0
                 bad[j] += off
                 W[leg, 0, j] = w0
@@ -578,8 +564,9 @@ def _py_add_joint(
 _add_joint: Any = _inline(_py_add_joint)
 _uncertified: Any = _jit(_py_uncertified)
 _load_norms: Any = _inline(_py_load_norms)
-_cylinder: Any = _inline(_py_cylinder)
-_cylinder_constants: Any = _inline(_py_cylinder_constants)
+# the actuator's k(L) and whether L is within its travel, by the numpy path's own function
+_actuator_stiffness: Any = _inline(StiffnessLaw.evaluate)
+_actuator_constants: Any = _inline(_py_actuator_constants)
 _legs_first: Any = _vector(_py_legs_first)
 
 
@@ -595,20 +582,7 @@ def _arguments(platform: Platform) -> tuple[Any, ...]:
     flexure = np.zeros((6, 6))
     options = np.zeros(6, dtype=np.bool_)
     if ext is not None and ext.actuator is not None:
-        act = ext.actuator
-        if hasattr(act, "bulk_modulus"):
-            moduli = (act.bulk_modulus, act.bulk_modulus)
-        else:
-            moduli = (act.polytropic_index * act.cap_pressure, act.polytropic_index * act.rod_pressure)
-        actuator[:] = (
-            act.cap_area,
-            act.rod_area,
-            act.travel,
-            act.cap_dead_volume,
-            act.rod_dead_volume,
-            act.retracted_length,
-            *moduli,
-        )
+        actuator[:] = ext.actuator.stiffness_law().constants
         options[0] = True
     if ext is not None and ext.friction is not None:
         friction[0], friction[1] = ext.friction.base, ext.friction.platform

@@ -4,13 +4,9 @@
 
 from __future__ import annotations
 
-from ._actuators import (
-    Actuator,
-    HydraulicActuator,
-    PneumaticActuator,
-    orifice_damping,
-    turbulent_flow_pressure_coefficient,
-)
+# every actuator model its module lists: a new model is exported where it is written
+from . import _actuators
+from ._actuators import *  # noqa: F403
 from ._extensions import (
     FlexureJoints,
     JointFriction,
@@ -84,11 +80,7 @@ __all__ = [
     "AXES",
     "check_limits",
     "limit_excess",
-    "HydraulicActuator",
-    "PneumaticActuator",
-    "Actuator",
-    "orifice_damping",
-    "turbulent_flow_pressure_coefficient",
+    *_actuators.__all__,
     "RigidBody",
     "Legs",
     "StrutInertia",

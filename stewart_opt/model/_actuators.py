@@ -1,17 +1,26 @@
-"""Actuator models: leg stiffness that depends on the piston position (beyond the paper).
+"""Actuator models: leg stiffness that depends on the leg length (beyond the paper).
 
-The paper's legs are springs of constant ``k``. A hydraulic or pneumatic cylinder is
-stiff because the fluid in its two chambers is compressed, and the chamber volumes
-change with the piston position, so ``k`` depends on the leg length and hence on the
-pose. With ``k_i(L_i)`` per pose, ``K_p = sum k_i(L_i) w_i w_i^T`` is
-:func:`stiffness_matrix` with ``(P, 6)`` stiffness; damping that stays fixed is then no
-longer proportional to K, and the over-damping test is Duffin's.
+The paper's legs are springs of constant ``k``. A real actuator's stiffness follows its
+extension: a hydraulic or pneumatic cylinder is stiff because the fluid in its two chambers
+is compressed, and the chamber volumes change with the piston position; a ball-screw
+actuator's screw shaft is a longer, softer spring the further the nut has run out. With
+``k_i(L_i)`` per pose, ``K_p = sum k_i(L_i) w_i w_i^T`` is :func:`stiffness_matrix` with
+``(P, 6)`` stiffness; damping that stays fixed is then no longer proportional to K, and the
+over-damping test is Duffin's.
+
+Every model is an :class:`Actuator`: its travel (``retracted_length``, ``travel``) and its
+``k(L)`` as a :class:`StiffnessLaw`, the one form that both :meth:`Actuator.stiffness` (numpy)
+and the compiled kernels evaluate, by the same function (:meth:`StiffnessLaw.evaluate`). A new
+model is a class here that says how its parameters make that law, a row of the problem file's
+actuator table, and its tests.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -20,9 +29,11 @@ from .._validate import real_number
 from ..errors import LegParameterError
 
 __all__ = [
+    "Actuator",
+    "StiffnessLaw",
     "HydraulicActuator",
     "PneumaticActuator",
-    "Actuator",
+    "ElectromechanicalActuator",
     "orifice_damping",
     "turbulent_flow_pressure_coefficient",
 ]
@@ -44,11 +55,106 @@ def _positive(name: str, value: float, unit: str, *, zero: bool = False) -> floa
     return x
 
 
+@dataclass(frozen=True)
+class StiffnessLaw:
+    """An actuator's ``k(L)`` in the one form the numpy path and the compiled kernels evaluate.
+
+    Parameters
+    ----------
+    retracted_length, travel : float
+        The leg length fully retracted and the travel, m: ``L`` runs over
+        ``[retracted_length, retracted_length + travel]``.
+    extension, retraction : (3,) tuple of float
+        ``(s, d, a)`` of the two terms below.
+
+    Notes
+    -----
+    With the extension ``x = L - retracted_length`` (held to ``[0, travel]``),
+
+        k(L) = s1 / (d1 + a1 x) + s2 / (d2 + a2 (travel - x))       (N/m),
+
+    the first term ``extension = (s1, d1, a1)``, the second ``retraction = (s2, d2, a2)``: two
+    springs in parallel, each the inverse of a compliance linear in the distance from one end
+    of the travel. The cylinders' chambers are the two terms (``s = modulus * area^2``, ``d``
+    the dead volume, ``a`` the area); a chain of springs in series whose compliance grows with
+    the extension is the first term alone (``s1 = 1``, ``s2 = 0``). The law holds where both
+    denominators are positive.
+    """
+
+    retracted_length: float
+    travel: float
+    extension: tuple[float, float, float]
+    retraction: tuple[float, float, float] = (0.0, 1.0, 0.0)
+
+    @property
+    def constants(self) -> tuple[float, ...]:
+        """The 8 numbers :meth:`evaluate` takes: ``(retracted_length, travel, s1, d1, a1, s2, d2, a2)``."""
+        return (self.retracted_length, self.travel, *self.extension, *self.retraction)
+
+    @staticmethod
+    def evaluate(length: Any, constants: tuple[float, ...]) -> tuple[Any, Any]:
+        """``(inside, k)`` at leg length(s) ``length`` (m): ``k`` in N/m, and whether each ``L`` is
+        within the travel with both denominators positive. Plain arithmetic on a float or an
+        array alike, with no branches: the compiled kernels inline this very function per leg,
+        so their ``k(L)`` is this one (``analysis._duffin_kernel``)."""
+        retracted, travel, s1, d1, a1, s2, d2, a2 = constants
+        x = length - retracted
+        inside = (x >= -1e-12 * travel) & (x <= travel * (1.0 + 1e-12))  # False for NaN
+        x = np.minimum(np.maximum(x, 0.0), travel)
+        V1 = d1 + a1 * x
+        V2 = d2 + a2 * (travel - x)
+        inside = inside & (V1 > 0.0) & (V2 > 0.0)
+        return inside, s1 / V1 + s2 / V2
+
+
+class Actuator(ABC):
+    """An actuator model: a leg whose axial stiffness follows its length, over its travel.
+
+    Every model gives
+
+    - ``retracted_length`` and ``travel`` (m): the leg length runs over
+      ``[retracted_length, retracted_length + travel]`` (``[legs] stroke`` by default);
+    - :meth:`stiffness_law`: its ``k(L)`` as a :class:`StiffnessLaw`;
+
+    and has :meth:`stiffness`, ``k(L)`` in N/m vectorised over leg lengths. The compiled
+    kernels read the same law (:attr:`StiffnessLaw.constants`), so the numpy path and the
+    fast path cannot disagree on ``k(L)``.
+    """
+
+    retracted_length: float
+    travel: float
+    #: What the travel error calls the actuator.
+    _noun = "actuator"
+
+    @abstractmethod
+    def stiffness_law(self) -> StiffnessLaw:
+        """The model's ``k(L)``."""
+
+    def stiffness(self, length: ArrayLike) -> NDArray[np.float64]:
+        """Axial stiffness (N/m) at leg lengths ``length`` (m), any shape.
+
+        Raises
+        ------
+        LegParameterError
+            Where a length is outside the travel.
+        """
+        L = np.asarray(length, dtype=float)
+        x = L - self.retracted_length
+        if np.any(x < -1e-12 * self.travel) or np.any(x > self.travel * (1 + 1e-12)):
+            bad = float(L.flat[int(np.argmax((x < 0) | (x > self.travel)))])
+            raise LegParameterError(
+                f"leg length {bad!r} m is outside the {self._noun}'s travel [{self.retracted_length}, "
+                f"{self.retracted_length + self.travel}] m: check the pose against the stroke"
+            )
+        with np.errstate(divide="ignore"):
+            return StiffnessLaw.evaluate(L, self.stiffness_law().constants)[1]  # type: ignore[no-any-return]
+
+
 _CYLINDER_FIELDS = (("cap_area", "m^2"), ("rod_area", "m^2"), ("travel", "m"), ("retracted_length", "m"))
 
 
 @dataclass(frozen=True)
-class _Cylinder:
+class _Cylinder(Actuator):
     """The chambers of a double-acting cylinder; subclasses say what fills them."""
 
     cap_area: float
@@ -57,6 +163,7 @@ class _Cylinder:
     cap_dead_volume: float
     rod_dead_volume: float
     retracted_length: float
+    _noun = "cylinder"
 
     def _check_cylinder(self) -> None:
         for name, unit in _CYLINDER_FIELDS:
@@ -64,21 +171,15 @@ class _Cylinder:
         for name in ("cap_dead_volume", "rod_dead_volume"):
             object.__setattr__(self, name, _positive(name, getattr(self, name), "m^3", zero=True))
 
-    def _column(self, length: ArrayLike, cap_modulus: float, rod_modulus: float) -> NDArray[np.float64]:
-        """``E1 A1^2 / V1 + E2 A2^2 / V2`` (N/m) with the chamber volumes at ``length``."""
-        L = np.asarray(length, dtype=float)
-        x = L - self.retracted_length
-        if np.any(x < -1e-12 * self.travel) or np.any(x > self.travel * (1 + 1e-12)):
-            bad = float(L.flat[int(np.argmax((x < 0) | (x > self.travel)))])
-            raise LegParameterError(
-                f"leg length {bad!r} m is outside the cylinder's travel [{self.retracted_length}, "
-                f"{self.retracted_length + self.travel}] m: check the pose against the stroke"
-            )
-        x = np.clip(x, 0.0, self.travel)
-        V1 = self.cap_dead_volume + self.cap_area * x
-        V2 = self.rod_dead_volume + self.rod_area * (self.travel - x)
-        with np.errstate(divide="ignore"):
-            return cap_modulus * self.cap_area**2 / V1 + rod_modulus * self.rod_area**2 / V2
+    def _columns(self, cap_modulus: float, rod_modulus: float) -> StiffnessLaw:
+        """``E1 A1^2 / V1 + E2 A2^2 / V2`` (N/m), the chamber volumes ``V1 = V01 + A1 x`` and
+        ``V2 = V02 + A2 (travel - x)`` at the extension ``x``."""
+        return StiffnessLaw(
+            self.retracted_length,
+            self.travel,
+            (cap_modulus * self.cap_area**2, self.cap_dead_volume, self.cap_area),
+            (rod_modulus * self.rod_area**2, self.rod_dead_volume, self.rod_area),
+        )
 
 
 def orifice_damping(piston_area: float, flow_pressure_coefficient: float) -> float:
@@ -148,9 +249,9 @@ class HydraulicActuator(_Cylinder):
         self._check_cylinder()
         object.__setattr__(self, "bulk_modulus", _positive("bulk_modulus", self.bulk_modulus, "Pa"))
 
-    def stiffness(self, length: ArrayLike) -> NDArray[np.float64]:
-        """Oil-column stiffness (N/m) at leg lengths ``length`` (m), any shape."""
-        return self._column(length, self.bulk_modulus, self.bulk_modulus)
+    def stiffness_law(self) -> StiffnessLaw:
+        """The oil column's ``k(L)``: both chambers with the bulk modulus."""
+        return self._columns(self.bulk_modulus, self.bulk_modulus)
 
 
 @dataclass(frozen=True)
@@ -186,11 +287,117 @@ class PneumaticActuator(_Cylinder):
         for name in ("cap_pressure", "rod_pressure"):
             object.__setattr__(self, name, _positive(name, getattr(self, name), "Pa"))
 
-    def stiffness(self, length: ArrayLike) -> NDArray[np.float64]:
-        """Air-column stiffness (N/m) at leg lengths ``length`` (m), any shape."""
+    def stiffness_law(self) -> StiffnessLaw:
+        """The air column's ``k(L)``: each chamber with ``n p`` for the modulus."""
         n = self.polytropic_index
-        return self._column(length, n * self.cap_pressure, n * self.rod_pressure)
+        return self._columns(n * self.cap_pressure, n * self.rod_pressure)
 
 
-#: An actuator model: leg stiffness as a function of the leg length.
-Actuator = HydraulicActuator | PneumaticActuator
+#: Steel's Young's modulus, Pa: 2.06e5 N/mm^2, the value the ball-screw catalogues' rigidity
+#: formulas use (THK, NSK: "axial rigidity of the screw shaft").
+STEEL_YOUNGS_MODULUS = 206e9
+#: Steel's shear modulus, Pa: ``E / (2 (1 + nu))`` with Poisson's ratio 0.3.
+STEEL_SHEAR_MODULUS = STEEL_YOUNGS_MODULUS / 2.6
+
+#: The plausible range of each ball-screw parameter, with what its unit is: outside it, the
+#: value is a slip of units (a lead in mm, a rigidity in N/um, a modulus in GPa).
+_SCREW_RANGES = {
+    "lead": (0.0, 0.2, "m per revolution", "10 mm = 0.01"),
+    "screw_diameter": (0.0, 1.0, "m", "32 mm = 0.032"),
+    "nut_stiffness": (1e5, 1e13, "N/m", "1000 N/um = 1e9"),
+    "bearing_stiffness": (1e5, 1e13, "N/m", "1000 N/um = 1e9"),
+    "drive_stiffness": (0.0, 1e12, "N m/rad", "servo stiffness is about 1e2 to 1e5"),
+    "youngs_modulus": (1e9, 1e13, "Pa", "206 GPa = 206e9"),
+    "shear_modulus": (1e9, 1e13, "Pa", "79 GPa = 79e9"),
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class ElectromechanicalActuator(Actuator):
+    """A ball-screw actuator, as electric motion simulators use: the screw shaft in series
+    with its ball nut, its support bearings and the servo motor that holds it.
+
+    Parameters
+    ----------
+    lead : float
+        Screw lead, m per revolution.
+    screw_diameter : float
+        Root diameter of the screw shaft, m (the catalogues' ``d1``).
+    free_length : float
+        Shaft length between the fixed support bearing and the nut with the leg fully
+        retracted, m (>= 0); it grows by the extension.
+    travel, retracted_length : float
+        Travel and leg length fully retracted (joint to joint), m.
+    nut_stiffness : float
+        Axial rigidity of the (preloaded) ball nut, N/m: ``1e9`` N/m is the 1000 N/um class of
+        the catalogues' 32-40 mm nuts.
+    bearing_stiffness : float
+        Axial rigidity of the support bearings with their housing, N/m: a preloaded pair of
+        angular-contact thrust bearings is of the same order as the nut.
+    drive_stiffness : float
+        Torsional stiffness that holds the screw against turning, N m/rad: the servo's
+        position loop (at the frequencies of interest), with the coupling in series.
+    youngs_modulus, shear_modulus : float
+        Of the screw shaft, Pa; steel's by default (206 GPa, and 206 / 2.6 GPa).
+
+    Notes
+    -----
+    The screw is fixed axially at the motor end and free at the other ("fixed-free", the
+    usual mounting inside an electric cylinder), and the nut rides on the inner end of the
+    push tube, so the shaft carries the leg force over ``l = free_length + x``, ``x = L -
+    retracted_length`` the extension. Along the load path the compliances add:
+
+        1/k = 1/k_nut + 1/k_bearing + l / (E A) + (lead / 2 pi)^2 (1/k_theta + l / (G J))
+
+    with ``A = pi d^2 / 4`` and ``J = pi d^4 / 32`` of the root diameter. The last term is
+    the torsion reflected through the lead: the nut advances ``lead / 2 pi`` per radian the
+    screw turns against the motor, so a torsional stiffness ``k_theta`` (the drive's, or
+    the shaft's ``G J / l`` between nut and motor) acts axially as ``(2 pi / lead)^2
+    k_theta``. It is the catalogues' rigidity of the feed screw system ``1/K = 1/K_S + 1/K_N
+    + 1/K_B + 1/K_H`` (THK, NSK, Bosch Rexroth ball-screw catalogues; ``K_S = A E / l`` for a
+    fixed-free shaft, ``E = 2.06e5 N/mm^2``), with the housing ``K_H`` taken into the bearings
+    and the drive's torsion added. ``k`` is softest at full extension. Left out: the preloaded
+    nut's and bearings' rigidity growing with load (taken at their catalogue values), the
+    push tube, housing and joints (taken rigid axially), and the rotor's inertia (the motor's
+    reflected inertia ``(2 pi / lead)^2 J_rotor`` is mass in series with the leg: with
+    ``StrutInertia`` it can be given as part of the rod's mass).
+    """
+
+    lead: float
+    screw_diameter: float
+    free_length: float
+    travel: float
+    retracted_length: float
+    nut_stiffness: float
+    bearing_stiffness: float
+    drive_stiffness: float
+    youngs_modulus: float = STEEL_YOUNGS_MODULUS
+    shear_modulus: float = STEEL_SHEAR_MODULUS
+
+    def __post_init__(self) -> None:
+        for name in ("travel", "retracted_length"):
+            object.__setattr__(self, name, _positive(name, getattr(self, name), "m"))
+        object.__setattr__(self, "free_length", _positive("free_length", self.free_length, "m", zero=True))
+        for name, (low, high, unit, example) in _SCREW_RANGES.items():
+            x = real_number(name, getattr(self, name), unit)
+            if not x > 0:
+                raise LegParameterError(f"{name} = {x!r} {unit}: must be positive")
+            if not low <= x <= high:
+                raise LegParameterError(
+                    f"{name} = {x!r} {unit}: {'below' if x < low else 'beyond'} {low if x < low else high:g} "
+                    f"{unit}, which no ball-screw actuator has: give {unit} ({example})"
+                )
+            object.__setattr__(self, name, x)
+
+    def stiffness_law(self) -> StiffnessLaw:
+        """``1 / (c0 + c1 x)``: the compliance at full retraction ``c0`` and the shaft's per
+        metre of extension ``c1`` (m/N per m)."""
+        d = self.screw_diameter
+        area = math.pi * d**2 / 4
+        polar = math.pi * d**4 / 32
+        reflect = (self.lead / (2 * math.pi)) ** 2  # m^2/rad^2: torsion seen axially
+        per_length = 1.0 / (self.youngs_modulus * area) + reflect / (self.shear_modulus * polar)
+        fixed = 1.0 / self.nut_stiffness + 1.0 / self.bearing_stiffness + reflect / self.drive_stiffness
+        return StiffnessLaw(
+            self.retracted_length, self.travel, (1.0, fixed + self.free_length * per_length, per_length)
+        )

@@ -348,8 +348,9 @@ class ModelExtensions:
 
     Parameters
     ----------
-    actuator : HydraulicActuator or PneumaticActuator, optional
-        The legs' stiffness follows the piston position, ``k_i = k(L_i)``, at every pose
+    actuator : Actuator, optional
+        Any actuator model (hydraulic, pneumatic, electromechanical): the legs' stiffness
+        follows their lengths, ``k_i = k(L_i)``, at every pose
         (``Legs.stiffness`` then holds the home-pose values, for reference only).
     friction : JointFriction, optional
         Adds :func:`joint_friction_matrix` to D.

@@ -1,18 +1,21 @@
 """The ``[legs]`` section and ``[load]``: stiffness, damping, the actuator models, joints and struts.
 
-The actuator table is here: :data:`ACTUATORS` names the models of ``[legs] actuator``, each
-model's keys sit beside it, and :func:`_actuator` builds the model from its ``[legs.<name>]`` table.
+The actuator table is here: :data:`ACTUATOR_TABLES` maps each model of ``[legs] actuator`` to
+the keys of its ``[legs.<name>]`` table and the reader that builds the model from it; a new
+model is one row (and its reader), and docs/problem-file.md lists the same keys.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
 
 from ..model._actuators import (
     Actuator,
+    ElectromechanicalActuator,
     HydraulicActuator,
     PneumaticActuator,
     orifice_damping,
@@ -44,17 +47,25 @@ _LEGS = {
     "platform_joint_max_angle_deg",
     "strut",
     "actuator",
-    "hydraulic",
-    "pneumatic",
     "friction",
     "damper",
     "joints",
 }
-#: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
-ACTUATORS = ("spring", "hydraulic", "pneumatic")
 _CYLINDER = {"bore", "rod_diameter", "travel", "retracted_length", "cap_dead_volume", "rod_dead_volume"}
 _HYDRAULIC = {*_CYLINDER, "bulk_modulus"}
 _PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure"}
+_ELECTROMECHANICAL = {
+    "lead",
+    "screw_diameter",
+    "free_length",
+    "travel",
+    "retracted_length",
+    "nut_stiffness",
+    "bearing_stiffness",
+    "drive_stiffness",
+    "youngs_modulus",
+    "shear_modulus",
+}
 _DAMPER = {"bore", "rod_diameter", "flow_pressure_coefficient", "flow", "pressure_drop"}
 _FRICTION = {"base", "platform"}
 #: ``[legs.joints]``: flexure joints, each key one number or six (N m/rad, N m s/rad).
@@ -76,22 +87,75 @@ def _cylinder(s: _Section, kind: str, stroke: NDArray[np.float64] | None) -> dic
     rod = s.number("rod_diameter", "m", positive=True, maximum=size)
     if rod >= bore:
         raise s.error("rod_diameter", f"= {rod!r} m is not smaller than the bore {bore!r} m: check the diameters")
-    if stroke is None and not (s.has("travel") and s.has("retracted_length")):
-        raise s.error(None, f"the {kind} cylinder needs travel and retracted_length (m), or [legs] stroke")
-    retracted = s.number(
-        "retracted_length", "m", None if stroke is None else float(stroke[0]), positive=True, maximum=size
-    )
-    travel = s.number(
-        "travel", "m", None if stroke is None else float(stroke[1] - stroke[0]), positive=True, maximum=size
-    )
+    travel = _travel(s, f"{kind} cylinder", stroke)
     return {
         "cap_area": math.pi * bore**2 / 4,
         "rod_area": math.pi * (bore**2 - rod**2) / 4,
-        "travel": travel,
-        "retracted_length": retracted,
+        "travel": travel["travel"],
+        "retracted_length": travel["retracted_length"],
         "cap_dead_volume": s.number("cap_dead_volume", "m^3", 0.0, minimum=0.0),
         "rod_dead_volume": s.number("rod_dead_volume", "m^3", 0.0, minimum=0.0),
     }
+
+
+def _travel(s: _Section, what: str, stroke: NDArray[np.float64] | None) -> dict[str, float]:
+    """``retracted_length`` and ``travel`` (m) of an actuator's table, by default the stroke's."""
+    size = MAX_CYLINDER_SIZE
+    if stroke is None and not (s.has("travel") and s.has("retracted_length")):
+        raise s.error(None, f"the {what} needs travel and retracted_length (m), or [legs] stroke")
+    return {
+        "retracted_length": s.number(
+            "retracted_length", "m", None if stroke is None else float(stroke[0]), positive=True, maximum=size
+        ),
+        "travel": s.number(
+            "travel", "m", None if stroke is None else float(stroke[1] - stroke[0]), positive=True, maximum=size
+        ),
+    }
+
+
+def _hydraulic(t: _Section, stroke: NDArray[np.float64] | None) -> Actuator:
+    chambers = _cylinder(t, "hydraulic", stroke)
+    modulus = t.number("bulk_modulus", "Pa", positive=True)
+    return t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))  # type: ignore[no-any-return]
+
+
+def _pneumatic(t: _Section, stroke: NDArray[np.float64] | None) -> Actuator:
+    chambers = _cylinder(t, "pneumatic", stroke)
+    n = t.number("polytropic_index", "(1 isothermal to 1.4 adiabatic)", 1.4, positive=True)
+    p1 = t.number("cap_pressure", "Pa (absolute)", positive=True)
+    p2 = t.number("rod_pressure", "Pa (absolute)", positive=True)
+    return t.build(  # type: ignore[no-any-return]
+        None, lambda: PneumaticActuator(**chambers, polytropic_index=n, cap_pressure=p1, rod_pressure=p2)
+    )
+
+
+def _electromechanical(t: _Section, stroke: NDArray[np.float64] | None) -> Actuator:
+    """A ball screw; the model checks each value's range and names the unit a slip would be in."""
+    values = _travel(t, "electromechanical actuator", stroke)
+    for key, unit in (
+        ("lead", "m per revolution"),
+        ("screw_diameter", "m"),
+        ("nut_stiffness", "N/m"),
+        ("bearing_stiffness", "N/m"),
+        ("drive_stiffness", "N m/rad"),
+    ):
+        values[key] = t.number(key, unit, positive=True)
+    values["free_length"] = t.number("free_length", "m", 0.0, minimum=0.0, maximum=MAX_CYLINDER_SIZE)
+    for key in ("youngs_modulus", "shear_modulus"):
+        if t.has(key):
+            values[key] = t.number(key, "Pa", positive=True)
+    return t.build(None, lambda: ElectromechanicalActuator(**values))  # type: ignore[no-any-return]
+
+
+#: The actuator table: each ``[legs] actuator`` model's ``[legs.<name>]`` keys and its reader
+#: (``spring``, the paper's constant ``k``, has none).
+ACTUATOR_TABLES: dict[str, tuple[set[str], Callable[[_Section, NDArray[np.float64] | None], Actuator]]] = {
+    "hydraulic": (_HYDRAULIC, _hydraulic),
+    "pneumatic": (_PNEUMATIC, _pneumatic),
+    "electromechanical": (_ELECTROMECHANICAL, _electromechanical),
+}
+#: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
+ACTUATORS = ("spring", *ACTUATOR_TABLES)
 
 
 def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | None:
@@ -99,7 +163,7 @@ def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | Non
     kind = s.text("actuator", "spring")
     if kind not in ACTUATORS:
         raise s.error("actuator", f"= {kind!r} is unknown: choose one of {', '.join(ACTUATORS)}")
-    for other in ("hydraulic", "pneumatic"):
+    for other in ACTUATOR_TABLES:
         if s.has(other) and other != kind:
             raise s.error(other, f"is given but actuator = {kind!r}: set actuator = {other!r} or remove [legs.{other}]")
     if kind == "spring":
@@ -109,17 +173,9 @@ def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | Non
     if s.has("stiffness"):
         raise s.error("stiffness", f"is given with actuator = {kind!r}: the {kind} model gives it; remove it")
     t = s.table(kind)
-    t.check_keys(_HYDRAULIC if kind == "hydraulic" else _PNEUMATIC)
-    chambers = _cylinder(t, kind, stroke)
-    if kind == "hydraulic":
-        modulus = t.number("bulk_modulus", "Pa", positive=True)
-        return t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))  # type: ignore[no-any-return]
-    n = t.number("polytropic_index", "(1 isothermal to 1.4 adiabatic)", 1.4, positive=True)
-    p1 = t.number("cap_pressure", "Pa (absolute)", positive=True)
-    p2 = t.number("rod_pressure", "Pa (absolute)", positive=True)
-    return t.build(  # type: ignore[no-any-return]
-        None, lambda: PneumaticActuator(**chambers, polytropic_index=n, cap_pressure=p1, rod_pressure=p2)
-    )
+    keys, read = ACTUATOR_TABLES[kind]
+    t.check_keys(keys)
+    return read(t, stroke)
 
 
 def _damper(s: _Section) -> float:
@@ -191,7 +247,7 @@ def _extensions(top: _Section, legs: _Section, actuator: Actuator | None) -> Mod
 
 
 def _legs(s: _Section, geometry: Geometry) -> tuple[Legs, StrutInertia | None, Limits, Actuator | None]:
-    s.check_keys(_LEGS)
+    s.check_keys(_LEGS | set(ACTUATOR_TABLES))  # and each model's table
     stroke = s.array("stroke", (2,), "m ([min, max] leg length)") if s.has("stroke") else None
     actuator = _actuator(s, stroke)
     if actuator is None:

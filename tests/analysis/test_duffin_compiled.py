@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -12,12 +14,70 @@ import stewart_opt as so
 from stewart_opt.analysis import Criterion
 from stewart_opt.analysis import _duffin_kernel as kernel
 from stewart_opt.analysis._duffin import first_scale_at_or_above, scales_and_nu, workspace_max_scale
+from stewart_opt.analysis._kernel_algebra import _jit
 
 pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed")
 
 STRUTS = so.StrutInertia(
     cylinder_mass=3.0, cylinder_com=0.12, cylinder_inertia=0.02, rod_mass=1.5, rod_com=0.15, rod_inertia=0.01
 )
+
+#: A ball-screw leg over the asymmetric design's leg lengths: a 12 mm screw of 5 mm lead.
+SCREW = so.model.ElectromechanicalActuator(
+    lead=0.005,
+    screw_diameter=0.012,
+    free_length=0.1,
+    travel=0.4,
+    retracted_length=0.45,
+    nut_stiffness=2e8,
+    bearing_stiffness=3e8,
+    drive_stiffness=50.0,
+)
+
+#: One instance of every actuator model, over the same travel [0.45, 0.85] m.
+ACTUATORS = [
+    so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1.3e-4, 0.45, 1.5e9),
+    so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 0.0, 0.0, 0.45, 1.5e9),  # no dead volume: k infinite at the ends
+    so.model.PneumaticActuator(2e-2, 1e-2, 0.4, 1e-4, 1e-4, 0.45, 1.4, 6e5, 4e5),
+    SCREW,
+]
+
+
+def _kernel_stiffness(L: float, constants: tuple[float, ...]) -> tuple[bool, float]:
+    return _actuator_stiffness(L, constants)  # inlined, as in the kernels, with their error model
+
+
+_actuator_stiffness = kernel._actuator_stiffness
+_kernel_stiffness = _jit(_kernel_stiffness)
+
+
+def _models(cls: type) -> set[type]:
+    out = set()
+    for sub in cls.__subclasses__():
+        out |= _models(sub)
+        if not sub.__name__.startswith("_"):
+            out.add(sub)
+    return out
+
+
+def test_every_actuator_models_k_in_the_kernel_is_its_stiffness():
+    # the kernel inlines StiffnessLaw.evaluate on the constants _arguments gives it: on a grid
+    # over the travel, for every model there is, its k(L) is the model's stiffness(L)
+    assert _models(so.model.Actuator) == {type(a) for a in ACTUATORS}, "give every actuator model an instance here"
+    geometry, body = so.semi_regular(0.5, 0.3, 0.4, 0.3, 0.6), so.RigidBody(5.0, 0.1 * np.eye(3))
+    legs = so.Legs.proportional(np.full(6, 1e6), 1e-3)
+    for actuator in ACTUATORS:
+        platform = so.Platform(geometry, body, legs, extensions=so.ModelExtensions(actuator=actuator))
+        constants = kernel._actuator_constants(kernel._arguments(platform)[7])
+        lengths = actuator.retracted_length + np.linspace(0.0, actuator.travel, 257)
+        with np.errstate(divide="ignore"):
+            expected = actuator.stiffness(lengths)
+        compiled = np.array([_kernel_stiffness(L, constants)[1] for L in lengths])
+        inside = np.array([_kernel_stiffness(L, constants)[0] for L in lengths])
+        assert_allclose(compiled, expected, rtol=1e-12, atol=0.0)
+        assert np.array_equal(inside, np.isfinite(expected)), type(actuator).__name__
+        for outside in (actuator.retracted_length - 1e-3, actuator.retracted_length + actuator.travel + 1e-3, np.nan):
+            assert not _kernel_stiffness(outside, constants)[0]
 
 
 @st.composite
@@ -30,10 +90,13 @@ def models(draw: st.DrawFn, asymmetric: tuple) -> tuple[so.Platform, so.Poses]:
     actuator = friction = load = None
     if draw(st.booleans()):
         V0 = draw(st.floats(2e-5, 1e-3))
-        if draw(st.booleans()):
+        kind = draw(st.sampled_from(["hydraulic", "pneumatic", "electromechanical"]))
+        if kind == "hydraulic":
             actuator = so.model.HydraulicActuator(2e-3, 1e-3, 0.4, V0, 1.3 * V0, 0.45, draw(st.floats(5e8, 2e9)))
-        else:
+        elif kind == "pneumatic":
             actuator = so.model.PneumaticActuator(2e-2, 1e-2, 0.4, V0, V0, 0.45, 1.4, 6e5, 4e5)
+        else:
+            actuator = dataclasses.replace(SCREW, free_length=draw(st.floats(0.0, 0.5)))
     if draw(st.booleans()):
         friction = so.model.JointFriction(rng.uniform(0, 40, 6), rng.uniform(0, 40, 6))
     if draw(st.booleans()):
@@ -84,7 +147,18 @@ def test_the_compiled_maximum_and_yes_no_equal_the_numpy_path(data, asymmetric):
 
 @pytest.mark.parametrize(
     "model",
-    ["unequal", "friction", "load", "struts", "hydraulic", "flexure", "flexure-dampers", "friction-struts", "all"],
+    [
+        "unequal",
+        "friction",
+        "load",
+        "struts",
+        "hydraulic",
+        "electromechanical",
+        "flexure",
+        "flexure-dampers",
+        "friction-struts",
+        "all",
+    ],
 )
 def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetric):
     geometry, body, legs, poses = asymmetric
@@ -95,6 +169,7 @@ def test_criterion_takes_the_compiled_path_with_the_same_answer(model, asymmetri
         "load": so.ModelExtensions(load=so.model.StaticLoad(force=[50.0, 0.0, -300.0], force_point=[0.1, 0, 0])),
         "struts": None,
         "hydraulic": so.ModelExtensions(actuator=so.model.HydraulicActuator(2e-3, 1e-3, 0.4, 1e-4, 1e-4, 0.45, 1.5e9)),
+        "electromechanical": so.ModelExtensions(actuator=SCREW, friction=so.model.JointFriction(20.0, 10.0)),
         "flexure": so.ModelExtensions(
             joints=so.model.FlexureJoints(
                 base_bending=800.0,
@@ -247,7 +322,7 @@ def test_a_heavy_load_is_never_certified_below_its_least_factor(force, asymmetri
         assert found.scale == scales.max() and found.pose_index == int(np.argmax(scales))
 
 
-@pytest.mark.parametrize("model", ["hydraulic", "pneumatic", "load", "all"])
+@pytest.mark.parametrize("model", ["hydraulic", "pneumatic", "electromechanical", "load", "all"])
 def test_the_vectorised_legs_first_test_settles_what_the_general_kernel_does(model, asymmetric):
     # uncertified_and_broken runs the legs-first test vectorised over blocks of 32 poses
     # (200 poses: six blocks and a tail of eight), then the general kernel on the rest; the
@@ -259,6 +334,7 @@ def test_the_vectorised_legs_first_test_settles_what_the_general_kernel_does(mod
     extensions = {
         "hydraulic": so.ModelExtensions(actuator=hydraulic),
         "pneumatic": so.ModelExtensions(actuator=pneumatic),
+        "electromechanical": so.ModelExtensions(actuator=SCREW, load=load),
         "load": so.ModelExtensions(load=load),
         "all": so.ModelExtensions(actuator=hydraulic, friction=so.model.JointFriction(20.0, 10.0), load=load),
     }[model]

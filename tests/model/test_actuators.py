@@ -1,4 +1,4 @@
-"""Actuator models: oil and air columns as springs that depend on the piston position."""
+"""Actuator models: oil and air columns and ball screws as springs that depend on the leg length."""
 
 from __future__ import annotations
 
@@ -86,3 +86,72 @@ def test_bad_actuator_input():
         so.model.HydraulicActuator(bulk_modulus=1.5e9, **dict(CYL, cap_area=-1.0))
     with pytest.raises(so.errors.LegParameterError, match="polytropic_index"):
         so.model.PneumaticActuator(polytropic_index=3.0, cap_pressure=6e5, rod_pressure=4e5, **CYL)
+
+
+#: A ball-screw leg of an electric motion base: a 63 mm screw (55 mm root) of 20 mm lead.
+SCREW = dict(
+    lead=0.020,
+    screw_diameter=0.055,
+    free_length=0.15,
+    travel=1.15,
+    retracted_length=2.131,
+    nut_stiffness=2.0e9,
+    bearing_stiffness=1.5e9,
+    drive_stiffness=2.0e4,
+)
+
+
+def test_ball_screw_stiffness_is_its_springs_in_series():
+    act = so.model.ElectromechanicalActuator(**SCREW)
+    E, G, d, lead = 206e9, 206e9 / 2.6, SCREW["screw_diameter"], SCREW["lead"]
+    A, J = np.pi * d**2 / 4, np.pi * d**4 / 32
+    for x in (0.0, 0.3, 0.8, 1.15):
+        shaft = SCREW["free_length"] + x  # m of shaft between the fixed bearing and the nut
+        springs = [
+            E * A / shaft,  # the shaft in tension or compression
+            SCREW["nut_stiffness"],
+            SCREW["bearing_stiffness"],
+            SCREW["drive_stiffness"] * (2 * np.pi / lead) ** 2,  # the servo, seen through the lead
+            G * J / shaft * (2 * np.pi / lead) ** 2,  # the shaft's twist between nut and motor
+        ]
+        k = 1.0 / sum(1.0 / s for s in springs)
+        assert_allclose(act.stiffness(SCREW["retracted_length"] + x), k, rtol=1e-12)
+    k = act.stiffness(SCREW["retracted_length"] + np.linspace(0.0, SCREW["travel"], 9))
+    assert np.all(np.diff(k) < 0) and 1e8 < k[-1] < k[0] < 1e9  # N/m: softest fully extended
+
+
+def test_every_model_is_an_actuator_with_its_travel():
+    models = [
+        so.model.HydraulicActuator(bulk_modulus=1.5e9, **CYL),
+        so.model.PneumaticActuator(polytropic_index=1.4, cap_pressure=6e5, rod_pressure=4e5, **CYL),
+        so.model.ElectromechanicalActuator(**SCREW),
+    ]
+    for act in models:
+        assert isinstance(act, so.model.Actuator)
+        law = act.stiffness_law()
+        assert (law.retracted_length, law.travel) == (act.retracted_length, act.travel)
+        L = act.retracted_length + act.travel * np.array([[0.1, 0.5], [0.7, 0.9]])
+        inside, k = so.model.StiffnessLaw.evaluate(L, law.constants)
+        assert inside.all() and np.array_equal(act.stiffness(L), k)
+        assert act.stiffness(L).shape == (2, 2)
+        with pytest.raises(so.errors.LegParameterError, match="travel"):
+            act.stiffness(act.retracted_length + 1.01 * act.travel)
+    assert so.ModelExtensions(actuator=models[2]).describe() == ["electromechanical actuators"]
+
+
+@pytest.mark.parametrize(
+    "key, value, match",
+    [
+        ("lead", 20.0, r"lead = 20.0 m per revolution: beyond 0.2 .*give m per revolution \(10 mm = 0.01\)"),
+        ("screw_diameter", 55.0, r"screw_diameter = 55.0 m: beyond 1 m.*\(32 mm = 0.032\)"),
+        ("nut_stiffness", 2000.0, r"nut_stiffness = 2000.0 N/m: below 100000 N/m.*\(1000 N/um = 1e9\)"),
+        ("bearing_stiffness", -1.0, "bearing_stiffness = -1.0 N/m: must be positive"),
+        ("drive_stiffness", 0.0, "drive_stiffness = 0.0 N m/rad: must be positive"),
+        ("youngs_modulus", 206.0, r"youngs_modulus = 206.0 Pa: below 1e\+09 Pa.*\(206 GPa = 206e9\)"),
+        ("free_length", -0.1, "free_length = -0.1 m: must be >= 0"),
+        ("travel", 1150.0, "travel = 1150.0 m: beyond 100 m"),
+    ],
+)
+def test_bad_ball_screw_input_names_the_key_the_value_and_the_fix(key, value, match):
+    with pytest.raises(so.errors.LegParameterError, match=match):
+        so.model.ElectromechanicalActuator(**dict(SCREW, **{key: value}))
