@@ -616,6 +616,48 @@ def _batched(name: str, value: ArrayLike, tail: tuple[int, ...], expected: str) 
     return arr
 
 
+def _positive_leg_stiffness(stiffness: ArrayLike) -> NDArray[np.float64]:
+    """The legs' ``k_i``, ``(6,)`` or ``(..., 6)`` N/m, every one positive; :class:`LegParameterError` otherwise."""
+    k = _batched("stiffness", stiffness, (6,), "(6,) or (..., 6), one k_i per leg in N/m")
+    if np.any(k <= 0):
+        bad = tuple(int(i) for i in np.argwhere(k <= 0)[0])
+        raise LegParameterError(f"stiffness{list(bad)} = {float(k[bad])!r} N/m: leg stiffness must be positive")
+    return k
+
+
+def _common_batch(
+    K: NDArray[np.float64],
+    N: NDArray[np.float64],
+    W: NDArray[np.float64],
+    k: NDArray[np.float64],
+    c: NDArray[np.float64],
+) -> tuple[int, ...]:
+    """The pose batch every argument of :func:`modal_participation` broadcasts to."""
+    try:
+        return np.broadcast_shapes(K.shape[:-2], N.shape[:-2], W.shape[:-2], k.shape[:-1], c.shape[:-1])
+    except ValueError:
+        raise ShapeError(
+            f"the arguments are given at different numbers of poses (K {K.shape}, N {N.shape}, lines {W.shape}, "
+            f"stiffness {k.shape}, point {c.shape}): give each per pose, the same poses for all, or one for every pose"
+        ) from None
+
+
+def _screws_over(
+    modes: HarmonicScrews | None, K: NDArray[np.float64], N: NDArray[np.float64], batch: tuple[int, ...]
+) -> NDArray[np.float64]:
+    """The harmonic screws of ``(K, N)`` (``modes``, or solved for), ``batch + (6, 6)``, one per row."""
+    if modes is None:
+        modes = harmonic_screws(K, N)
+    elif not isinstance(modes, HarmonicScrews):
+        raise OptionError(f"modes = {type(modes).__name__}: give the HarmonicScrews of (K, N), or None")
+    try:
+        return np.broadcast_to(modes.screws, batch + (6, 6))
+    except ValueError:
+        raise ShapeError(
+            f"modes: screws of shape {modes.screws.shape} do not fit the poses of the arguments, {batch}"
+        ) from None
+
+
 def modal_participation(
     K: ArrayLike,
     N: ArrayLike,
@@ -685,28 +727,10 @@ def modal_participation(
     _check_square("K", K, symmetric=True)
     _check_square("N", N, symmetric=True)
     W = _batched("lines", lines, (6, 6), "(..., 6, 6), one unit leg line per row")
-    k = _batched("stiffness", stiffness, (6,), "(6,) or (..., 6), one k_i per leg in N/m")
-    if np.any(k <= 0):
-        bad = tuple(int(i) for i in np.argwhere(k <= 0)[0])
-        raise LegParameterError(f"stiffness{list(bad)} = {float(k[bad])!r} N/m: leg stiffness must be positive")
+    k = _positive_leg_stiffness(stiffness)
     c = _batched("point", point, (3,), "(3,) or (..., 3), a point in m in the world frame")
-    try:
-        batch = np.broadcast_shapes(K.shape[:-2], N.shape[:-2], W.shape[:-2], k.shape[:-1], c.shape[:-1])
-    except ValueError:
-        raise ShapeError(
-            f"the arguments are given at different numbers of poses (K {K.shape}, N {N.shape}, lines {W.shape}, "
-            f"stiffness {k.shape}, point {c.shape}): give each per pose, the same poses for all, or one for every pose"
-        ) from None
-    if modes is None:
-        modes = harmonic_screws(K, N)
-    elif not isinstance(modes, HarmonicScrews):
-        raise OptionError(f"modes = {type(modes).__name__}: give the HarmonicScrews of (K, N), or None")
-    try:
-        S = np.broadcast_to(modes.screws, batch + (6, 6))
-    except ValueError:
-        raise ShapeError(
-            f"modes: screws of shape {modes.screws.shape} do not fit the poses of the arguments, {batch}"
-        ) from None
+    batch = _common_batch(K, N, W, k, c)
+    S = _screws_over(modes, K, N, batch)
     c = np.array(np.broadcast_to(c, batch + (3,)))
     R = rigid_body_motions(c)
     gamma = S @ N @ R

@@ -1,6 +1,6 @@
 """The optimiser's front door: black-box search, the SDP route, or both (``method=``).
 
-``blackbox`` is the Optuna search of :mod:`._optimize`. ``sdp`` solves the geometry
+``blackbox`` is the Optuna search of :mod:`._blackbox`. ``sdp`` solves the geometry
 relaxation (a certified bound over the design space), evaluates the layouts rounded
 from it, polishes the best few by a smoothed local search (:func:`smooth_refine`) and
 refines the best by trust-region SDP steps. ``hybrid`` does the same with
@@ -137,17 +137,7 @@ def optimize(
     )
     space, settings = check_run_inputs(problem, trials, sampler, seed, timeout, results_dir, run_id, storage)
     check_damping(problem, space, settings)  # before the bounds, which divide by the legs' xi
-    reason = bound_applies(problem)
-    if reason is None and box_bound_applies(problem) is not None and not available("cvxpy"):
-        reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
-    if method == "auto":
-        # the settling rate's bound through mu_min is loose and cannot be tightened: ask for it
-        loose = (
-            problem.optimize is not None
-            and problem.optimize.objective not in MU_MIN_MEASURES
-            and box_bound_applies(problem) is not None
-        )
-        method = "blackbox" if reason is not None or loose else "hybrid"
+    method, reason = _chosen_method(problem, method)
     if method == "blackbox":
         return blackbox_search(problem, **common)
     if method == "hybrid" and outer_front_applies(problem) is None:
@@ -160,6 +150,37 @@ def optimize(
             f"method {method!r} needs a certified bound (the geometry relaxation or the box branch and bound), "
             f"which does not apply: {reason}"
         )
+    return _bounded_run(problem, method, storage, on_bound, stop, branch_time, on_branch, common)
+
+
+def _chosen_method(problem: Problem, method: str) -> tuple[str, str | None]:
+    """The method to run (``auto`` resolved), and why no certified bound applies (None if one does)."""
+    reason = bound_applies(problem)
+    if reason is None and box_bound_applies(problem) is not None and not available("cvxpy"):
+        reason = "cvxpy is not installed: pip install 'stewart-opt[sdp]'"
+    if method == "auto":
+        # the settling rate's bound through mu_min is loose and cannot be tightened: ask for it
+        loose = (
+            problem.optimize is not None
+            and problem.optimize.objective not in MU_MIN_MEASURES
+            and box_bound_applies(problem) is not None
+        )
+        method = "blackbox" if reason is not None or loose else "hybrid"
+    return method, reason
+
+
+def _bounded_run(
+    problem: Problem,
+    method: str,
+    storage: str | None,
+    on_bound: Callable[[Any], None] | None,
+    stop: Callable[[], bool] | None,
+    branch_time: float,
+    on_branch: Callable[[int, float | None], None] | None,
+    common: dict[str, Any],
+) -> OptimizeResult:
+    """``sdp`` or ``hybrid`` with a certified bound: the root bounds (the geometry relaxation's, a few
+    seconds of boxes), then the search and refinement they start, the branching after."""
     if storage is not None:
         open_storage(storage, heartbeat_interval=None)  # one that cannot be opened fails before the bounds' seconds
     started = time.perf_counter()

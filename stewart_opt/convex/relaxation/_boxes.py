@@ -528,33 +528,113 @@ def box_bound(
     require("problem", problem, Problem, "a Problem, e.g. so.load_problem(path)")
     _check(target_gap, time_limit, max_boxes, incumbent)
     started = time.perf_counter()
-    s = _setting(problem)
-    settings = problem.optimize or OptimizeSettings()
-    measure = settings.objective
-    settling = measure == "settling_rate"
+    search = _BoxSearch(problem, incumbent)
+    s = search.s
+    search.evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(len(s.rotations))[None])
+    reason = "target gap reached"
+    while search.heap:
+        top = -search.heap[0][0]
+        search.history.append((search.evaluated, top))
+        if progress is not None:
+            progress(
+                search.evaluated, search.outer(top), None if search.best_t is None else search.outer(search.best_t)
+            )
+        if np.isfinite(search.t_inc) and top <= max(search.t_inc, 0.0) * (1 + target_gap):
+            break
+        if time_limit is not None and time.perf_counter() - started > time_limit:
+            reason = "time limit"
+            break
+        if search.evaluated >= max_boxes:
+            reason = "box limit"
+            break
+        if stop is not None and stop():
+            reason = "stopped"
+            break
+        search.split_best()
+    return search.result(reason, time.perf_counter() - started)
 
-    def inner(value: float) -> float:
+
+#: An open box: minus its bound (``heapq`` is a min-heap), a tie-breaking count, its low and high
+#: corners, each coordinate's split score, and the poses it hands to its children.
+_Box = tuple[float, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]
+
+
+@dataclass(frozen=True, eq=False)
+class _Scores:
+    """What the Rayleigh quotients say of a batch of boxes ``(B,)``.
+
+    Attributes
+    ----------
+    bad : (B,) bool ndarray
+        No design of the box can be feasible.
+    ub : (B,) ndarray
+        The box's bound (on ``mu_min^2``, or the settling rate), at most its parent's.
+    f_c : (B,) ndarray
+        The score of the box's centre design.
+    decisive, err : (B, n) ndarray
+        What the decisive quotient's enclosure owes to each coordinate, and its error terms.
+    ranked : (B, C) int ndarray
+        The candidate poses, the centre's worst first.
+    length : ndarray
+        The legs' length enclosures at the evaluation poses.
+    """
+
+    bad: NDArray[np.bool_]
+    ub: NDArray[np.float64]
+    f_c: NDArray[np.float64]
+    decisive: NDArray[np.float64]
+    err: NDArray[np.float64]
+    ranked: NDArray[np.int64]
+    length: NDArray[np.float64]
+
+
+class _BoxSearch:
+    """The state of one box branch and bound: the open boxes (a heap on their bounds), the best
+    design found and the counts, with the steps of :func:`box_bound` as methods."""
+
+    def __init__(self, problem: Problem, incumbent: float | None) -> None:
+        self.problem = problem
+        self.s = _setting(problem)
+        settings = problem.optimize or OptimizeSettings()
+        self.measure = settings.objective
+        self.settling = self.measure == "settling_rate"
+        self.t_inc = -np.inf if incumbent is None else self.inner(float(incumbent))
+        self.best: dict[str, float] | None = None
+        self.best_t: float | None = None
+        self.heap: list[_Box] = []
+        self.counter = 0
+        self.evaluated = self.dropped = 0
+        self.history: list[tuple[int, float]] = []
+
+    def inner(self, value: float) -> float:
         # what the boxes are ranked by: mu_min^2 for the measures monotone in it, the rate itself else
-        return float(value) if settling else bound_mu_min_squared(problem, measure, float(value))
+        return float(value) if self.settling else bound_mu_min_squared(self.problem, self.measure, float(value))
 
-    def outer(t: float) -> float:
-        return float(t) if settling else objective_bound(problem, measure, float(t))
-
-    t_inc = -np.inf if incumbent is None else inner(float(incumbent))
-    best: dict[str, float] | None = None
-    best_t: float | None = None
-    heap: list[tuple[float, int, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]] = []
-    counter = 0
-    evaluated = dropped = 0
-    history: list[tuple[int, float]] = []
-
-    P = len(s.rotations)
+    def outer(self, t: float) -> float:
+        return float(t) if self.settling else objective_bound(self.problem, self.measure, float(t))
 
     def evaluate(
-        lo: NDArray[np.float64], hi: NDArray[np.float64], parent: NDArray[np.float64], candidates: NDArray[np.int64]
+        self,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        parent: NDArray[np.float64],
+        candidates: NDArray[np.int64],
     ) -> None:
-        nonlocal counter, evaluated, dropped, t_inc, best, best_t
-        evaluated += len(lo)
+        """Bound a batch of boxes ``(B, n)``, confirm the centres that may beat the best, keep the
+        boxes that may hold a better design."""
+        self.evaluated += len(lo)
+        scores = self._scores(lo, hi, parent, candidates)
+        self._confirm_centres(lo, hi, scores)
+        self._keep(lo, hi, scores)
+
+    def _scores(
+        self,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        parent: NDArray[np.float64],
+        candidates: NDArray[np.int64],
+    ) -> _Scores:
+        s = self.s
         base, plat, height = _forms(s, lo, hi)
         score, ranked, U, length = _centres(s, lo, hi, candidates)
         bad = _infeasible(s, base, plat, height, length)
@@ -579,50 +659,43 @@ def box_bound(
             ub = np.minimum(up[rows, q], parent)
             f_c = score.min(axis=1)
         decisive, err = R.x[rows, q], R.e[rows, q]  # what the decisive quotient's enclosure owes to each side
+        return _Scores(bad, ub, f_c, decisive, err, ranked, length)
+
+    def _confirm_centres(self, lo: NDArray[np.float64], hi: NDArray[np.float64], scores: _Scores) -> None:
         # centres that may beat the best: confirm them as the optimiser scores them
-        beat = t_inc + 1e-9 * abs(t_inc) if np.isfinite(t_inc) else -np.inf
-        hopeful = np.flatnonzero(~bad & _reaches(s, length) & (f_c > beat))
+        s, f_c = self.s, scores.f_c
+        beat = self.t_inc + 1e-9 * abs(self.t_inc) if np.isfinite(self.t_inc) else -np.inf
+        hopeful = np.flatnonzero(~scores.bad & _reaches(s, scores.length) & (f_c > beat))
         for i in hopeful[np.argsort(-f_c[hopeful])][:CONFIRMED]:
-            got = _confirm(s, 0.5 * (lo[i] + hi[i]), problem)
-            if got is not None and inner(got[1]) > t_inc:
-                best, t_inc = got[0], inner(got[1])
-                best_t = t_inc
-        for i in rows:
-            if bad[i]:
-                dropped += 1
+            got = _confirm(s, 0.5 * (lo[i] + hi[i]), self.problem)
+            if got is not None and self.inner(got[1]) > self.t_inc:
+                self.best, self.t_inc = got[0], self.inner(got[1])
+                self.best_t = self.t_inc
+
+    def _keep(self, lo: NDArray[np.float64], hi: NDArray[np.float64], scores: _Scores) -> None:
+        s = self.s
+        for i in np.arange(len(lo)):
+            if scores.bad[i]:
+                self.dropped += 1
                 continue
-            if ub[i] <= t_inc:
+            if scores.ub[i] <= self.t_inc:
                 continue
             width = (hi[i] - lo[i]) / np.maximum(s.high - s.low, 1e-300)
-            split = np.abs(decisive[i]) + err[i] * width / max(width.max(), 1e-300)
+            split = np.abs(scores.decisive[i]) + scores.err[i] * width / max(width.max(), 1e-300)
             if s.xi_axis is not None:  # the ratio, which no quotient depends on: split it when it is the widest
                 others = np.delete(width, s.xi_axis)
                 split[s.xi_axis] = np.inf if width[s.xi_axis] >= others.max(initial=0.0) else 0.0
-            counter += 1
-            heapq.heappush(heap, (-float(ub[i]), counter, lo[i], hi[i], split, np.resize(ranked[i], KEPT_POSES)))
+            self.counter += 1
+            box = (-float(scores.ub[i]), self.counter, lo[i], hi[i], split, np.resize(scores.ranked[i], KEPT_POSES))
+            heapq.heappush(self.heap, box)
 
-    evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(P)[None])
-    reason = "target gap reached"
-    while heap:
-        top = -heap[0][0]
-        history.append((evaluated, top))
-        if progress is not None:
-            progress(evaluated, outer(top), None if best_t is None else outer(best_t))
-        if np.isfinite(t_inc) and top <= max(t_inc, 0.0) * (1 + target_gap):
-            break
-        if time_limit is not None and time.perf_counter() - started > time_limit:
-            reason = "time limit"
-            break
-        if evaluated >= max_boxes:
-            reason = "box limit"
-            break
-        if stop is not None and stop():
-            reason = "stopped"
-            break
-        popped = [heapq.heappop(heap) for _ in range(min(BATCH, len(heap)))]
-        popped = [b for b in popped if -b[0] > t_inc]
+    def split_best(self) -> None:
+        """Split the best ``BATCH`` open boxes that may still beat the best design, and evaluate the halves."""
+        popped = [heapq.heappop(self.heap) for _ in range(min(BATCH, len(self.heap)))]
+        popped = [b for b in popped if -b[0] > self.t_inc]
         if not popped:
-            continue
+            return
+        P = len(self.s.rotations)
         los, his, parents, cands = [], [], [], []
         for neg, number, lo, hi, score, kept in popped:
             j = int(np.argmax(score))
@@ -636,35 +709,38 @@ def box_bound(
             his += [left_hi, hi]
             parents += [-neg, -neg]
             cands += [pool, pool]
-        evaluate(np.array(los), np.array(his), np.array(parents), np.array(cands))
-    open_top = max((-b[0] for b in heap), default=-np.inf)
-    t_bound = max(open_top, t_inc)
-    elapsed = time.perf_counter() - started
-    best_value = None if best_t is None else outer(best_t)
-    info = {
-        "best": best,
-        "best_value": best_value,
-        "best_t": None if best_value is None else bound_mu_min_squared(problem, measure, best_value),
-        "boxes": evaluated,
-        "open": len(heap),
-        "dropped": dropped,
-        "time_s": elapsed,
-        "stopped_by": reason,
-        "history": [(n, outer(t)) for n, t in history],
-        "coordinates": list(s.names),
-    }
-    if not np.isfinite(t_bound):
-        message = "no design of the space reaches the workspace within the stroke and the limits"
+        self.evaluate(np.array(los), np.array(his), np.array(parents), np.array(cands))
+
+    def result(self, reason: str, elapsed: float) -> RelaxationResult:
+        """The bound of what is still open (or the best design, if higher), and the search's record."""
+        problem, measure, outer, heap = self.problem, self.measure, self.outer, self.heap
+        open_top = max((-b[0] for b in heap), default=-np.inf)
+        t_bound = max(open_top, self.t_inc)
+        best_value = None if self.best_t is None else outer(self.best_t)
+        info = {
+            "best": self.best,
+            "best_value": best_value,
+            "best_t": None if best_value is None else bound_mu_min_squared(problem, measure, best_value),
+            "boxes": self.evaluated,
+            "open": len(heap),
+            "dropped": self.dropped,
+            "time_s": elapsed,
+            "stopped_by": reason,
+            "history": [(n, outer(t)) for n, t in self.history],
+            "coordinates": list(self.s.names),
+        }
+        if not np.isfinite(t_bound):
+            message = "no design of the space reaches the workspace within the stroke and the limits"
+            return RelaxationResult(
+                None, None, None, None, False, 2, message, "affine", measure, None, (), None, {"boxes": info}
+            )
+        t_bound = t_bound * (1 + SLACK) + SLACK * abs(t_bound)
+        bound = outer(t_bound)
+        message = f"{self.evaluated} boxes, {len(heap)} open ({reason})"
+        t = bound_mu_min_squared(problem, measure, bound) if self.settling else t_bound
         return RelaxationResult(
-            None, None, None, None, False, 2, message, "affine", measure, None, (), None, {"boxes": info}
+            float(bound), float(t), None, None, True, 0, message, "affine", measure, None, (), None, {"boxes": info}
         )
-    t_bound = t_bound * (1 + SLACK) + SLACK * abs(t_bound)
-    bound = outer(t_bound)
-    message = f"{evaluated} boxes, {len(heap)} open ({reason})"
-    t = bound_mu_min_squared(problem, measure, bound) if settling else t_bound
-    return RelaxationResult(
-        float(bound), float(t), None, None, True, 0, message, "affine", measure, None, (), None, {"boxes": info}
-    )
 
 
 def _reaches(s: _Setting, length: NDArray[np.float64]) -> NDArray[np.bool_]:
