@@ -133,12 +133,12 @@ class OptimizeResult(Result):
     front: list[dict[str, Any]] = field(default_factory=list)
 
     @property
-    def trials(self) -> int:
-        """Design evaluations in all, the study's complete trials (SciPy's ``nfev``), by the
-        name every result and ``summary.json`` use (``evaluations`` is its deprecated old name)."""
+    def trials_completed(self) -> int:
+        """Design evaluations in all, the study's complete trials (SciPy's ``nfev``), beside the
+        ``trials_requested`` of ``summary.json`` (``evaluations`` is its deprecated old name)."""
         return self.nfev
 
-    evaluations = deprecated_alias("trials")
+    evaluations = deprecated_alias("trials_completed")
 
 
 class _Stop(Exception):
@@ -1023,8 +1023,8 @@ def _summary_head(
         "sampler": settings.sampler,
         "seed": settings.seed,
         "trials_requested": settings.trials,
-        "trials": sum(1 for t in trials if t.state.name == "COMPLETE"),
-        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),  # trials' old key, kept
+        "trials_completed": sum(1 for t in trials if t.state.name == "COMPLETE"),
+        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),  # trials_completed's old key, kept
         "evaluations_this_session": evaluations,
         "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
         "wall_time_s": wall,
