@@ -53,6 +53,8 @@ INPUTS = {
     "ModelExtensions",
     "HydraulicActuator",
     "PneumaticActuator",
+    "ElectromechanicalActuator",
+    "StiffnessLaw",
     "Platform",
     "Poses",
     "Workspace",
