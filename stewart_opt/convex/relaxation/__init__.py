@@ -4,7 +4,8 @@ branch and bound, and the layouts rounded from it (see docs/convex.md)."""
 from __future__ import annotations
 
 from ._bound import geometry_bound
-from ._boxes import BOX_MAX_COORDINATES, bound_applies, box_bound, box_bound_applies
+from ._box_search import box_bound
+from ._boxes import BOX_MAX_COORDINATES, bound_applies, box_bound_applies
 from ._branch import branch_and_bound
 from ._front import OuterFront, front_gaps, outer_front, outer_front_applies
 from ._lifting import (

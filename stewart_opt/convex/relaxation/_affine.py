@@ -10,7 +10,7 @@ in the box's size, so the enclosure tightens quadratically as boxes are split.
 
 Arrays broadcast: ``x0`` and ``e`` have the batch shape, ``x`` the batch shape plus the
 symbol axis last. Floating-point rounding is not directed; callers raise their final
-bounds by a relative slack far above it (see ``_boxes.SLACK``).
+bounds by a relative slack far above it (see ``_box_search.SLACK``).
 """
 
 from __future__ import annotations
