@@ -23,7 +23,6 @@ from .analysis import (
     Criterion,
     CriterionResult,
     PoseAnalysis,
-    ScaleSizingResult,
     SizingResult,
     WorkspaceAnalysis,
     analyze_pose,
@@ -33,7 +32,6 @@ from .analysis import (
     harmonic_screws,
     impulse_response,
     size_damping,
-    size_damping_scale,
     workspace_margin,
 )
 from .convex import (
@@ -127,9 +125,7 @@ __all__ = [
     "workspace_margin",
     "duffin_test",
     "size_damping",
-    "size_damping_scale",
     "SizingResult",
-    "ScaleSizingResult",
     # optimisation and its design spaces
     "DesignSpace",
     "DesignObjective",
@@ -246,7 +242,11 @@ _MOVED: dict[str, str] = {
     "workspace_mu_min": "analysis",
 }
 #: Old names whose object was renamed: old name -> (room, new name).
-_RENAMED: dict[str, tuple[str, str]] = {"BOUNDED_MEASURES": ("problem", "MU_MIN_MEASURES")}
+_RENAMED: dict[str, tuple[str, str]] = {
+    "BOUNDED_MEASURES": ("problem", "MU_MIN_MEASURES"),
+    "size_damping_scale": ("analysis", "size_damping"),
+    "ScaleSizingResult": ("analysis", "SizingResult"),
+}
 
 
 def __getattr__(name: str) -> Any:

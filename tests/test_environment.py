@@ -33,4 +33,3 @@ def test_summary_json_records_versions_and_environment(tmp_path, capsys):
     out = capsys.readouterr().out
     blas = summary["environment"]["blas"][0]
     assert summary["environment"]["cpu"] in out and str(blas["core_type"]) in out and "numpy" in out
-

@@ -93,13 +93,13 @@ from ._modal import (
 from ._sensitivity import Sensitivities, parameter_names, sensitivities
 from ._sizing import (
     DEFAULT_SAFETY_FACTORS,
+    DesignVerdict,
     RefinedWorkspace,
-    ScaleSizingResult,
     SizingResult,
     WorstPose,
+    design_verdict,
     refine_worst_pose,
     size_damping,
-    size_damping_scale,
 )
 from ._tolerance import ToleranceAnalysis, tolerance_analysis
 
@@ -189,9 +189,16 @@ __all__ = [
     "WorstPose",
     "RefinedWorkspace",
     "SizingResult",
-    "ScaleSizingResult",
-    "size_damping_scale",
+    "DesignVerdict",
+    "design_verdict",
     "refine_worst_pose",
     "size_damping",
     "DEFAULT_SAFETY_FACTORS",
 ]
+
+
+def __getattr__(name: str) -> object:
+    # the 0.1 names of the one sizing function and its result, with a DeprecationWarning
+    from . import _sizing
+
+    return getattr(_sizing, name)

@@ -331,6 +331,12 @@ class Criterion:
         frequencies ``(P, 6)`` (rad/s) when the test needs them."""
         raise NotImplementedError
 
+    def damping_ratios(self, matrices: ModelMatrices, modes: HarmonicScrews) -> NDArray[np.float64]:
+        """Modal damping ratios ``(P, 6)`` at the poses of ``matrices`` (their harmonic screws
+        ``modes``): ``xi mu / 2`` by the paper's test, the modal approximation
+        ``s^T D s / (2 mu)`` by Duffin's."""
+        raise NotImplementedError
+
     def at_pose(self, matrices: ModelMatrices, modes: HarmonicScrews) -> PoseVerdict:
         """The verdict at one pose from its matrices (a batch of one) and harmonic screws."""
         raise NotImplementedError
@@ -414,6 +420,9 @@ class PaperCriterion(Criterion):
     def slowest_decay_rate(self, poses: Poses, mu: Callable[[], NDArray[np.float64]]) -> float:
         return slowest_decay_rate(mu(), self._xi)  # the closed form of the paper's eigenvalues
 
+    def damping_ratios(self, matrices: ModelMatrices, modes: HarmonicScrews) -> NDArray[np.float64]:
+        return 0.5 * self._xi * modes.mu
+
     def at_pose(self, matrices: ModelMatrices, modes: HarmonicScrews) -> PoseVerdict:
         xi, K, N = self._xi, matrices.K[0], matrices.N[0]
         margin = float(paper_margin(xi, modes.mu[0]))
@@ -422,7 +431,7 @@ class PaperCriterion(Criterion):
             margin=margin,
             overdamped=margin > 0,
             eigenvalues=sort_eigenvalues(proportional_eigenvalues(modes.mu, xi).ravel()),
-            damping_ratios=0.5 * xi * modes.mu,
+            damping_ratios=self.damping_ratios(matrices, modes),
             damping_ratio_method="xi mu / 2",
             certificate=eigenstiffnesses(xi**2 * K - 4 * N),
             duffin_nu=None,
@@ -519,6 +528,9 @@ class DuffinCriterion(Criterion):
         m = self.platform.assemble(poses)
         return slowest_decay(m.K, m.D, m.N)
 
+    def damping_ratios(self, matrices: ModelMatrices, modes: HarmonicScrews) -> NDArray[np.float64]:
+        return modal_damping_ratios(modes, matrices.D if modes.mu.ndim > 1 else matrices.D[0])
+
     def at_pose(self, matrices: ModelMatrices, modes: HarmonicScrews) -> PoseVerdict:
         legs = self.platform.legs
         K, D, N = matrices.K[0], matrices.D[0], matrices.N[0]
@@ -533,7 +545,7 @@ class DuffinCriterion(Criterion):
             margin=None,
             overdamped=overdamped,
             eigenvalues=damped_spectrum(K, D, N).eigenvalues,
-            damping_ratios=modal_damping_ratios(modes, D),
+            damping_ratios=self.damping_ratios(matrices, modes),
             damping_ratio_method="modal approximation s^T D s / (2 mu)",
             certificate=eigenstiffnesses(-(at**2 * N + at * D + K) if np.isfinite(at) else -N),
             duffin_nu=nu,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -19,18 +19,20 @@ from ..model._matrices import Legs, damping_matrix
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, Workspace, check_limits
-from ._analyze import feasible_poses, pose_dict, slowest_decay_rate
+from ._analyze import feasible_poses, pose_dict
 from ._criteria import _frequencies_over, _workspace_damping_scale
-from ._modal import slowest_decay
+from ._criterion import Criterion, damping_shape
+from ._margins import equivalent_margin, least_xi, paper_margin, paper_scale, safety_margin
+from ._modal import slowest_decay, slowest_decay_rate
 
 __all__ = [
     "WorstPose",
     "RefinedWorkspace",
     "SizingResult",
-    "ScaleSizingResult",
-    "size_damping_scale",
-    "refine_worst_pose",
+    "DesignVerdict",
     "size_damping",
+    "design_verdict",
+    "refine_worst_pose",
     "DEFAULT_SAFETY_FACTORS",
 ]
 
@@ -249,49 +251,68 @@ def _refine(
 class SizingResult(Result):
     """The least damping that over-damps the platform everywhere in the workspace.
 
+    By the paper's test (the paper's model, dampers ``delta_i = xi k_i``) the least ratio
+    ``xi* = 2 / mu_min`` at the pose of the lowest frequency; by Duffin's (any other model or
+    damping) the least factor ``s*`` on the legs' damping, whose shape is kept, at the pose
+    that needs the most.
+
     Attributes
     ----------
-    xi_star : float
-        ``2 / mu_min`` at the decisive pose, s.
+    criterion : {"paper", "Duffin"}
+        The test that decided (see :class:`Criterion`).
+    xi_star : float or None
+        The least common ratio ``delta/k`` that over-damps every pose, s: ``2 / mu_min`` at
+        the decisive pose by the paper's test, ``s*`` times the sized dampers' ratio by
+        Duffin's (None when the legs have no one ratio).
+    damping_scale : float
+        ``s*``, the least factor on the sized dampers (the legs' own, or ``delta_i = xi k_i``
+        at :data:`REFERENCE_XI` when they have none) that over-damps every pose.
     damping_per_leg : (6,) ndarray
-        ``xi* k_i``, N s/m.
+        The least damping ``s* delta_i`` (``xi* k_i`` by the paper's test), N s/m.
     worst : WorstPose
-        The decisive pose and how the refinement moved it.
-    damping_ratios : (6,) ndarray
-        Modal damping ratios at the decisive pose with ``xi = xi*`` (the lowest is 1).
+        The decisive pose, how the refinement moved it and its lowest frequency.
+    sampled_damping_scale : float
+        ``s*`` at the worst sample; never above ``damping_scale``.
+    damping_ratios : (6,) ndarray or None
+        Modal damping ratios at the decisive pose with ``xi = xi*`` (the lowest is 1); None
+        by Duffin's test.
     safety_factor : float
-        The chosen factor on ``xi*``.
-    xi : float
+        The chosen factor on the least damping.
+    xi : float or None
         ``safety_factor * xi*``, s.
     damping : (6,) ndarray
-        ``xi k_i``, N s/m.
+        ``safety_factor`` times the least damping, N s/m.
     margin : float
-        ``xi^2 mu_min^2 - 4`` at that ``xi`` (``4 (f^2 - 1)``).
+        The margin at that damping, ``4 (f^2 - 1)`` by either test.
     slowest_decay_rate : float
-        At ``xi``, the slowest pole's ``|Re lambda|`` over the evaluated poses and the
+        At that damping, the slowest pole's ``|Re lambda|`` over the evaluated poses and the
         decisive pose, 1/s: the price of damping, since heavily damped modes creep back
         with rate near ``1/xi``.
     table : list of dict
-        For each factor of :data:`DEFAULT_SAFETY_FACTORS`: ``xi``, ``margin``,
-        ``zeta_min`` and ``slowest_decay_rate``.
+        For each factor of :data:`DEFAULT_SAFETY_FACTORS` and the chosen one: ``xi``,
+        ``margin``, ``zeta_min`` and ``slowest_decay_rate`` by the paper's test;
+        ``damping_per_leg``, ``margin`` and ``slowest_decay_rate`` by Duffin's.
     poses_evaluated, poses_excluded : int
+    model : tuple of str
+        What the model adds to the paper's.
     """
 
-    xi_star: float
+    criterion: Literal["paper", "Duffin"]
+    xi_star: float | None
+    damping_scale: float
     damping_per_leg: NDArray[np.float64]
     worst: WorstPose
-    damping_ratios: NDArray[np.float64]
+    sampled_damping_scale: float
+    damping_ratios: NDArray[np.float64] | None
     safety_factor: float
-    xi: float
+    xi: float | None
     damping: NDArray[np.float64]
     margin: float
     slowest_decay_rate: float
-    table: list[dict[str, float]]
+    table: list[dict[str, Any]]
     poses_evaluated: int
     poses_excluded: int
-
-    #: The test the sized design is over-damped by (``D = xi K``).
-    criterion = "paper"
+    model: tuple[str, ...] = ()
 
     @property
     def worst_pose(self) -> Poses:
@@ -300,41 +321,84 @@ class SizingResult(Result):
 
     @property
     def refinement_evaluations(self) -> int:
-        """Eigenvalue evaluations the refinement spent."""
+        """Model evaluations the refinement spent."""
         return self.worst.refinement_evaluations
 
     evaluations = deprecated_alias("refinement_evaluations")
+    scale_star = deprecated_alias("damping_scale")
+    sampled_scale = deprecated_alias("sampled_damping_scale")
+    pose = deprecated_alias("worst_pose")
+
+    @property
+    def _sampled_pose(self) -> Poses:
+        return self.worst.sampled_pose
+
+    sampled_pose = deprecated_alias("_sampled_pose")
 
     def cli_dict(self) -> dict[str, Any]:
         """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
-        return {
-            "criterion": self.criterion,
-            "xi_star": self.xi_star,
-            "min_xi_overdamped": self.xi_star,  # xi_star's old key, kept
-            "damping_per_leg_at_min_xi": self.damping_per_leg.tolist(),
-            "decisive_pose": pose_dict(self.worst.pose),
-            "decisive_mu_min_rad_s": self.worst.mu_min,
-            "sampled_worst_pose": pose_dict(self.worst.sampled_pose),
-            "sampled_mu_min_rad_s": self.worst.sampled_mu_min,
-            "refined": self.worst.refined,
-            "refinement_lowered_mu_min_by": self.worst.lowering,
-            "refinement_evaluations": self.worst.refinement_evaluations,
-            "refinement_converged_starts": self.worst.converged,
-            "explicit_poses": self.worst.offsets is None,
-            "damping_ratios_at_decisive_pose": self.damping_ratios.tolist(),
-            "safety_factor": self.safety_factor,
-            "xi": self.xi,
-            "damping_per_leg": self.damping.tolist(),
-            "margin": self.margin,
-            "slowest_decay_rate": self.slowest_decay_rate,
-            "slowest_time_constant": 1.0 / self.slowest_decay_rate,
-            "safety_table": self.table,
-            "poses_evaluated": self.poses_evaluated,
-            "poses_excluded": self.poses_excluded,
-        }
+        return _DOCUMENTS[self.criterion](self)
 
 
-@takes_platform("geometry", "body", "stiffness", "workspace")
+def _paper_document(r: SizingResult) -> dict[str, Any]:
+    """``size --json`` by the paper's test: its keys since 0.1."""
+    w = r.worst
+    return {
+        "criterion": r.criterion,
+        "xi_star": r.xi_star,
+        "min_xi_overdamped": r.xi_star,  # xi_star's old key, kept
+        "damping_per_leg_at_min_xi": r.damping_per_leg.tolist(),
+        "decisive_pose": pose_dict(w.pose),
+        "decisive_mu_min_rad_s": w.mu_min,
+        "sampled_worst_pose": pose_dict(w.sampled_pose),
+        "sampled_mu_min_rad_s": w.sampled_mu_min,
+        "refined": w.refined,
+        "refinement_lowered_mu_min_by": w.lowering,
+        "refinement_evaluations": w.refinement_evaluations,
+        "refinement_converged_starts": w.converged,
+        "explicit_poses": w.offsets is None,
+        "damping_ratios_at_decisive_pose": None if r.damping_ratios is None else r.damping_ratios.tolist(),
+        "safety_factor": r.safety_factor,
+        "xi": r.xi,
+        "damping_per_leg": r.damping.tolist(),
+        "margin": r.margin,
+        "slowest_decay_rate": r.slowest_decay_rate,
+        "slowest_time_constant": 1.0 / r.slowest_decay_rate,
+        "safety_table": r.table,
+        "poses_evaluated": r.poses_evaluated,
+        "poses_excluded": r.poses_excluded,
+    }
+
+
+def _duffin_document(r: SizingResult) -> dict[str, Any]:
+    """``size --json`` by Duffin's test: its keys since 0.1."""
+    w = r.worst
+    return {
+        "criterion": r.criterion,
+        "model": list(r.model),
+        "damping_scale_min": r.damping_scale,
+        "damping_per_leg_at_min_scale": r.damping_per_leg.tolist(),
+        "decisive_pose": pose_dict(w.pose),
+        "sampled_worst_pose": pose_dict(w.sampled_pose),
+        "sampled_damping_scale": r.sampled_damping_scale,
+        "refined": w.refined,
+        "refinement_evaluations": w.refinement_evaluations,
+        "refinement_converged_starts": w.converged,
+        "safety_factor": r.safety_factor,
+        "damping_per_leg": r.damping.tolist(),
+        "margin": r.margin,
+        "slowest_decay_rate": r.slowest_decay_rate,
+        "slowest_time_constant": 1.0 / r.slowest_decay_rate,
+        "safety_table": r.table,
+        "poses_evaluated": r.poses_evaluated,
+        "poses_excluded": r.poses_excluded,
+    }
+
+
+_DOCUMENTS = {"paper": _paper_document, "Duffin": _duffin_document}
+
+
+@takes_platform("geometry", "body", "legs", "workspace")
 def size_damping(
     platform: Platform,
     workspace: Workspace,
@@ -343,172 +407,16 @@ def size_damping(
     safety_factor: float = 1.0,
     refine: bool = True,
     starts: int = REFINE_STARTS,
-) -> SizingResult:
-    """The smallest ``xi = delta/k`` (and damping per leg) over-damped in the whole workspace.
-
-    Parameters
-    ----------
-    platform : Platform
-        The design on the paper's model (struts allowed); its legs' stiffness is kept
-        and their damping is what this sizes (the given damping is not used). For a
-        model with extensions, :func:`size_damping_scale` sizes the damping.
-    workspace : Workspace
-        Poses to cover; poses outside ``limits`` are left out.
-    limits : Limits, optional
-        Leg strokes and joint angles; none by default.
-    safety_factor : float
-        Factor (>= 1) on ``xi*`` for the recommended damping.
-    refine : bool
-        Refine the worst samples with a local search inside the workspace box.
-    """
-    _check_safety_factor(safety_factor, "the minimum xi")
-    if platform.extensions is not None:
-        raise OptionError(
-            f"size_damping sizes xi = delta/k on the paper's model, and this platform's model adds "
-            f"{', '.join(platform.model)}: use size_damping_scale, which applies Duffin's criterion"
-        )
-    legs = Legs(platform.legs.stiffness, np.zeros(6))
-    platform = platform.replace(legs=legs)
-    worst, poses, mu, excluded = refine_worst_pose(platform, workspace, limits=limits, starts=starts if refine else 0)
-    mu_worst = _frequencies_over(platform.geometry, platform.body, legs, worst.pose, platform.struts)[0]
-    xi_star = 2.0 / worst.mu_min
-    all_mu = np.vstack([mu, mu_worst[None]])
-    table = []
-    for f in sorted({*DEFAULT_SAFETY_FACTORS, float(safety_factor)}):
-        x = f * xi_star
-        table.append(
-            {
-                "safety_factor": f,
-                "xi": x,
-                "margin": 4.0 * (f**2 - 1.0),  # = x^2 mu_min^2 - 4, without the rounding
-                "zeta_min": 0.5 * x * worst.mu_min,
-                "slowest_decay_rate": slowest_decay_rate(all_mu, x),
-            }
-        )
-    xi = safety_factor * xi_star
-    return SizingResult(
-        xi_star=xi_star,
-        damping_per_leg=xi_star * legs.stiffness,
-        worst=worst,
-        damping_ratios=0.5 * xi_star * mu_worst,
-        safety_factor=float(safety_factor),
-        xi=xi,
-        damping=xi * legs.stiffness,
-        margin=4.0 * (safety_factor**2 - 1.0),
-        slowest_decay_rate=slowest_decay_rate(all_mu, xi),
-        table=table,
-        poses_evaluated=len(poses),
-        poses_excluded=excluded,
-    )
-
-
-@dataclass(frozen=True, eq=False)
-class ScaleSizingResult(Result):
-    """The least common factor on the given leg damping that over-damps the workspace.
-
-    For models where D is not ``xi K`` (actuators with pose-dependent stiffness, joint
-    friction, static load, unequal ``delta/k``): the shape of the damping stays the one
-    given, and Duffin's criterion (:func:`damping_scale`) decides.
-
-    Attributes
-    ----------
-    scale_star : float
-        The least factor ``s*`` on the legs' damping (joint friction held fixed).
-    damping_per_leg : (6,) ndarray
-        ``s* delta_i``, N s/m.
-    pose : Poses
-        The decisive pose (one), refined beyond the samples.
-    sampled_pose : Poses
-        The sample that needed the most damping.
-    sampled_scale : float
-        Its factor; never above ``scale_star``.
-    refined : bool
-    refinement_evaluations, converged : int
-        Of the refinement (as :class:`WorstPose`; ``evaluations`` is deprecated).
-    safety_factor : float
-    damping : (6,) ndarray
-        ``safety_factor * s* * delta_i``, N s/m.
-    margin : float
-        The equivalent margin ``4 (f^2 - 1)`` at that damping (see :func:`equivalent_margin`).
-    slowest_decay_rate : float
-        At the chosen damping, the slowest pole's ``|Re lambda|`` over the poses, 1/s.
-    table : list of dict
-        Per safety factor: ``damping_per_leg``, ``margin`` and ``slowest_decay_rate``.
-    poses_evaluated, poses_excluded : int
-    model : tuple of str
-        What the model adds to the paper's.
-    """
-
-    scale_star: float
-    damping_per_leg: NDArray[np.float64]
-    pose: Poses
-    sampled_pose: Poses
-    sampled_scale: float
-    refined: bool
-    refinement_evaluations: int
-    converged: int
-    safety_factor: float
-    damping: NDArray[np.float64]
-    margin: float
-    slowest_decay_rate: float
-    table: list[dict[str, Any]]
-    poses_evaluated: int
-    poses_excluded: int
-    model: tuple[str, ...]
-
-    #: The test that decides (D is not ``xi K``).
-    criterion = "Duffin"
-
-    evaluations = deprecated_alias("refinement_evaluations")
-
-    @property
-    def worst_pose(self) -> Poses:
-        """The pose that needs the most damping, refined beyond the samples (``pose``)."""
-        return self.pose
-
-    def cli_dict(self) -> dict[str, Any]:
-        """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
-        return {
-            "criterion": self.criterion,
-            "model": list(self.model),
-            "damping_scale_min": self.scale_star,
-            "damping_per_leg_at_min_scale": self.damping_per_leg.tolist(),
-            "decisive_pose": pose_dict(self.pose),
-            "sampled_worst_pose": pose_dict(self.sampled_pose),
-            "sampled_damping_scale": self.sampled_scale,
-            "refined": self.refined,
-            "refinement_evaluations": self.refinement_evaluations,
-            "refinement_converged_starts": self.converged,
-            "safety_factor": self.safety_factor,
-            "damping_per_leg": self.damping.tolist(),
-            "margin": self.margin,
-            "slowest_decay_rate": self.slowest_decay_rate,
-            "slowest_time_constant": 1.0 / self.slowest_decay_rate,
-            "safety_table": self.table,
-            "poses_evaluated": self.poses_evaluated,
-            "poses_excluded": self.poses_excluded,
-        }
-
-
-@takes_platform("geometry", "body", "legs", "workspace")
-def size_damping_scale(
-    platform: Platform,
-    workspace: Workspace,
-    *,
-    limits: Limits | None = None,
-    safety_factor: float = 1.0,
-    refine: bool = True,
-    starts: int = REFINE_STARTS,
     max_evaluations: int = 600,
-) -> ScaleSizingResult:
-    """The least factor on the legs' damping that over-damps every pose of a workspace.
+) -> SizingResult:
+    """The least damping that over-damps every pose of a workspace, by the platform's criterion.
 
     Parameters
     ----------
     platform : Platform
-        The design and its model. Its legs give the stiffness (for spring legs) and the
-        damping whose shape is kept; with no damping at all, ``delta_i`` proportional to
-        ``k_i`` is scaled.
+        The design and its model. Its legs give the damping whose shape is kept
+        (``delta_i`` proportional to ``k_i`` when they have none). When that is ``xi K`` on
+        the paper's model (struts allowed) this sizes ``xi``; otherwise the factor on it.
     workspace : Workspace
         Poses to cover; poses outside ``limits`` are left out.
     limits : Limits, optional
@@ -516,23 +424,88 @@ def size_damping_scale(
     safety_factor : float
         Factor (>= 1) on the least damping for the recommendation.
     refine : bool
-        Refine the samples that need the most damping with a local search in the box.
+        Refine the worst samples with a local search inside the workspace box.
+    starts : int
+        Worst samples to refine from, >= 0.
+    max_evaluations : int
+        Model evaluations per start.
 
     Notes
     -----
-    The factor at each pose is :func:`damping_scale` (Duffin's criterion, exact for any
-    damping matrix); it is monotone in the damping, so ``s* = max_p s_p`` over-damps
-    every pose. With ``D = xi K`` and no extension it equals ``xi* / xi`` of
-    :func:`size_damping`, which the tests check.
+    By the paper's test the lowest frequency decides (``xi* = 2 / mu_min``); by Duffin's the
+    factor at each pose is :func:`damping_scale` (exact for any damping matrix), monotone in
+    the damping, so ``s* = max_p s_p`` over-damps every pose. With ``D = xi K`` the two agree
+    (``s* = xi* / xi``), which the tests check.
     """
     _check_safety_factor(safety_factor, "the least damping")
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
+    # The platform as sized: its legs' damping, or delta_i ∝ k_i when there is none; the
+    # criterion that judges it sizes it.
+    shape = damping_shape(platform.legs)
+    sizer = _SIZERS[Criterion(platform.replace(legs=shape)).name]
+    return sizer(
+        platform.replace(legs=shape),
+        workspace,
+        limits or Limits(),
+        float(safety_factor),
+        starts if refine else 0,
+        max_evaluations,
+    )
+
+
+def _size_xi(
+    platform: Platform, workspace: Workspace, limits: Limits, safety_factor: float, starts: int, max_evaluations: int
+) -> SizingResult:
+    """The paper's sizing: the least ``xi`` from the lowest frequency, its pose refined; ``s*``
+    on the legs' damping when it has one ratio."""
+    shape_xi = platform.legs.xi
+    legs = Legs(platform.legs.stiffness, np.zeros(6))
+    platform = platform.replace(legs=legs)
+    worst, poses, mu, excluded = refine_worst_pose(
+        platform, workspace, limits=limits, starts=starts, max_evaluations=max_evaluations
+    )
+    mu_worst = _frequencies_over(platform.geometry, platform.body, legs, worst.pose, platform.struts)[0]
+    xi_star = float(least_xi(worst.mu_min))
+    all_mu = np.vstack([mu, mu_worst[None]])
+    factors = sorted({*DEFAULT_SAFETY_FACTORS, safety_factor})
+    table = [
+        {
+            "safety_factor": f,
+            "xi": f * xi_star,
+            "margin": float(safety_margin(f)),
+            "zeta_min": 0.5 * f * xi_star * worst.mu_min,
+            "slowest_decay_rate": slowest_decay_rate(all_mu, f * xi_star),
+        }
+        for f in factors
+    ]
+    xi = safety_factor * xi_star
+    return SizingResult(
+        criterion="paper",
+        xi_star=xi_star,
+        damping_scale=float(paper_scale(shape_xi, worst.mu_min)) if shape_xi is not None else np.nan,
+        damping_per_leg=xi_star * legs.stiffness,
+        worst=worst,
+        sampled_damping_scale=float(paper_scale(shape_xi, worst.sampled_mu_min)) if shape_xi is not None else np.nan,
+        damping_ratios=0.5 * xi_star * mu_worst,
+        safety_factor=safety_factor,
+        xi=xi,
+        damping=xi * legs.stiffness,
+        margin=float(safety_margin(safety_factor)),
+        slowest_decay_rate=slowest_decay_rate(all_mu, xi),
+        table=table,
+        poses_evaluated=len(poses),
+        poses_excluded=excluded,
+        model=platform.model,
+    )
+
+
+def _size_factor(
+    platform: Platform, workspace: Workspace, limits: Limits, safety_factor: float, starts: int, max_evaluations: int
+) -> SizingResult:
+    """Duffin's sizing: the least factor on the legs' damping, the pose that needs the most refined."""
     geometry, body, legs = platform.geometry, platform.body, platform.legs
     struts, extensions = platform.struts, platform.extensions
-    if not np.any(legs.damping > 0):
-        legs = Legs(legs.stiffness, legs.stiffness * 1e-3)  # delta proportional to k: the shape to scale
-    limits = limits or Limits()
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
     scale = _workspace_damping_scale(
@@ -541,8 +514,8 @@ def size_damping_scale(
     best = int(np.argmax(scale))
     sampled, sampled_scale = poses[best], float(scale[best])
     pose, s_star, refined, evaluations, converged = sampled, sampled_scale, False, 0, 0
-    free = workspace.free_axes
-    if refine and starts > 0 and workspace.poses is None and free.size > 0 and np.isfinite(sampled_scale):
+    offsets = None
+    if starts > 0 and workspace.poses is None and workspace.free_axes.size > 0 and np.isfinite(sampled_scale):
         unit_kept = workspace.unit_samples()[feasible.indices]
 
         def negative_scale(p: Poses) -> float:
@@ -553,26 +526,31 @@ def size_damping_scale(
         )
         offsets = workspace.coordinates(best_u[None])[0]
         pose, s_star, refined = workspace.poses_at(geometry.home, offsets[None]), -best_f, True
-    table = _scale_table(platform.replace(legs=legs), Poses.concatenate([poses, pose]), s_star, safety_factor)
-    chosen = next(row for row in table if row["safety_factor"] == float(safety_factor))
-    return ScaleSizingResult(
-        scale_star=s_star,
+    table = _scale_table(platform, Poses.concatenate([poses, pose]), s_star, safety_factor)
+    chosen = next(row for row in table if row["safety_factor"] == safety_factor)
+    mu = _frequencies_over(geometry, body, legs, Poses.concatenate([pose, sampled]), struts, extensions=extensions)
+    worst = WorstPose(pose, float(mu[0, 0]), sampled, float(mu[1, 0]), offsets, refined, evaluations, converged)
+    return SizingResult(
+        criterion="Duffin",
+        xi_star=s_star * legs.xi if legs.xi is not None else None,
+        damping_scale=s_star,
         damping_per_leg=s_star * legs.damping,
-        pose=pose,
-        sampled_pose=sampled,
-        sampled_scale=sampled_scale,
-        refined=refined,
-        refinement_evaluations=evaluations,
-        converged=converged,
-        safety_factor=float(safety_factor),
+        worst=worst,
+        sampled_damping_scale=sampled_scale,
+        damping_ratios=None,
+        safety_factor=safety_factor,
+        xi=safety_factor * s_star * legs.xi if legs.xi is not None else None,
         damping=safety_factor * s_star * legs.damping,
-        margin=4.0 * (safety_factor**2 - 1.0),
+        margin=float(safety_margin(safety_factor)),
         slowest_decay_rate=float(chosen["slowest_decay_rate"]),
         table=table,
         poses_evaluated=len(poses),
         poses_excluded=feasible.excluded,
         model=platform.model,
     )
+
+
+_SIZERS = {"paper": _size_xi, "Duffin": _size_factor}
 
 
 #: Poses the safety table takes at once: each costs about 9 kB on the way (the model matrices,
@@ -595,8 +573,122 @@ def _scale_table(platform: Platform, poses: Poses, s_star: float, safety_factor:
         {
             "safety_factor": f,
             "damping_per_leg": (f * s_star * legs.damping).tolist(),
-            "margin": 4.0 * (f**2 - 1.0),
+            "margin": float(safety_margin(f)),
             "slowest_decay_rate": slowest[f],
         }
         for f in factors
     ]
+
+
+@dataclass(frozen=True, eq=False)
+class DesignVerdict(Result):
+    """A design's own over-damping over a workspace, its decisive pose refined beyond the samples.
+
+    Attributes
+    ----------
+    criterion : {"paper", "Duffin"}
+        The test that decided.
+    margin : float
+        The worst margin of the design's own damping (positive: over-damped everywhere).
+    damping_scale : float
+        ``s*`` of the design's own damping over the poses (below 1: over-damped everywhere).
+    xi_star : float or None
+        The least common ratio ``delta/k`` that over-damps every pose, s (None when the legs
+        have no one ratio).
+    worst_pose : Poses
+        The decisive pose.
+    mu_min : float
+        The lowest frequency over the poses the verdict is taken over, rad/s.
+    poses_evaluated : int
+        Feasible workspace poses the verdict is taken over (besides the refined pose).
+    """
+
+    criterion: Literal["paper", "Duffin"]
+    margin: float
+    damping_scale: float
+    xi_star: float | None
+    worst_pose: Poses
+    mu_min: float
+    poses_evaluated: int
+
+
+def design_verdict(
+    platform: Platform, workspace: Workspace, *, limits: Limits | None = None, starts: int = VERDICT_STARTS
+) -> DesignVerdict:
+    """The design's margin and ``xi*`` over a workspace, the decisive pose refined.
+
+    By the paper's test the lowest frequency's pose is refined and the margin is
+    ``xi^2 mu_min^2 - 4``; by Duffin's the pose that needs the most damping, and the margin
+    is ``4 (1/s*^2 - 1)`` of the legs' own damping (legs without damping are sized on
+    dampers ``delta_i ∝ k_i`` for ``xi*``, while the margin stays the design's own, over
+    every pose). A run's best design and a report's chosen ones are judged by it, so they
+    agree.
+
+    Parameters
+    ----------
+    platform : Platform
+        The design and its model.
+    workspace : Workspace
+        The poses to judge over (a run judges over the box and its corners).
+    limits : Limits, optional
+        Leg strokes and joint angles; none by default.
+    starts : int
+        Worst samples refined by local search.
+    """
+    limits = limits or Limits()
+    criterion = Criterion(platform)
+    return _VERDICTS[criterion.name](criterion, workspace, limits, starts)
+
+
+def _paper_verdict(criterion: Criterion, workspace: Workspace, limits: Limits, starts: int) -> DesignVerdict:
+    worst, poses, _, _ = refine_worst_pose(criterion.platform, workspace, limits=limits, starts=starts)
+    xi = float(criterion.xi)  # type: ignore[arg-type]  # one ratio: the paper's test
+    return DesignVerdict(
+        criterion="paper",
+        margin=float(paper_margin(xi, worst.mu_min)),
+        damping_scale=float(paper_scale(xi, worst.mu_min)),
+        xi_star=float(least_xi(worst.mu_min)),
+        worst_pose=worst.pose,
+        mu_min=worst.mu_min,
+        poses_evaluated=len(poses),
+    )
+
+
+def _duffin_verdict(criterion: Criterion, workspace: Workspace, limits: Limits, starts: int) -> DesignVerdict:
+    platform, legs = criterion.platform, criterion.platform.legs
+    sized = size_damping(platform, workspace, limits=limits, starts=starts)
+    every = Poses.concatenate([feasible_poses(platform.geometry, workspace, limits).poses, sized.worst.pose])
+    scale, xi_star = sized.damping_scale, sized.xi_star
+    if not np.any(legs.damping > 0):
+        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
+        # over every pose, not at the sized pose alone
+        xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
+        scale = criterion.evaluate(every).damping_scale
+    p = platform
+    mu = _frequencies_over(p.geometry, p.body, legs, every, p.struts, extensions=p.extensions)
+    return DesignVerdict(
+        criterion="Duffin",
+        margin=float(equivalent_margin(scale)),
+        damping_scale=float(scale),
+        xi_star=xi_star,
+        worst_pose=sized.worst.pose,
+        mu_min=float(mu[:, 0].min()),
+        poses_evaluated=sized.poses_evaluated,
+    )
+
+
+_VERDICTS = {"paper": _paper_verdict, "Duffin": _duffin_verdict}
+
+
+def __getattr__(name: str) -> Any:
+    # the 0.1 names of the one sizing function and its result
+    if name in _RENAMED:
+        new = _RENAMED[name]
+        warnings.warn(
+            f"{name} is deprecated and will be removed in 0.2: use {new.__name__}", DeprecationWarning, stacklevel=2
+        )
+        return new
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+_RENAMED: dict[str, Any] = {"ScaleSizingResult": SizingResult, "size_damping_scale": size_damping}

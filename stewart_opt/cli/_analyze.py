@@ -259,10 +259,12 @@ def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
     return out
 
 
+#: How ``size`` prints its result, by the criterion that sized it.
+_SIZING_RENDERERS = {"paper": _render_sizing, "Duffin": _render_scale_sizing}
+
+
 def _cmd_size(args: argparse.Namespace) -> int:
-    from ..analysis._criterion import Criterion
-    from ..analysis._sizing import size_damping, size_damping_scale
-    from ..model._matrices import Legs
+    from ..analysis._sizing import size_damping
 
     if args.no_refine and args.starts is not None:
         raise OptionError(
@@ -276,15 +278,8 @@ def _cmd_size(args: argparse.Namespace) -> int:
         refine=not args.no_refine,
         starts=REFINE_STARTS if args.starts is None else args.starts,
     )
-    result: Any
-    # The platform as sized (delta_i = xi k_i): Duffin's criterion there means the least factor
-    # on the damping the file gives; the paper's, the least xi.
-    if not Criterion(problem.platform.replace(legs=Legs.proportional(problem.legs.stiffness, 1.0))).paper:
-        result = size_damping_scale(problem.platform, problem.require_workspace(), **options)
-        render, decisive = _render_scale_sizing, result.pose
-    else:
-        result = size_damping(problem.platform, problem.require_workspace(), **options)
-        render, decisive = _render_sizing, result.worst.pose
+    result = size_damping(problem.platform, problem.require_workspace(), **options)
+    render, decisive = _SIZING_RENDERERS[result.criterion], result.worst_pose
     doc = {"name": problem.name, "description": problem.description, **result.cli_dict()}
     lines = render(problem.name, doc)
     if args.per_leg:

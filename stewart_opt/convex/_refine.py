@@ -151,6 +151,7 @@ def _linearise(objective: DesignObjective, u: NDArray[np.float64], free: list[in
     mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
     keep = np.argsort(mu2)[:max_poses]
     Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
+
     def stiffness(v: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
         d, m = _model_at(objective, v)
         return d, scales.stiffness_form(m.K[keep])

@@ -28,10 +28,7 @@ from .._environment import environment, versions
 from .._imports import optional
 from .._results import Result, deprecated_alias
 from .._validate import plain
-from ..analysis._analyze import feasible_poses
-from ..analysis._criteria import equivalent_margin
-from ..analysis._criterion import Criterion
-from ..analysis._sizing import VERDICT_STARTS, refine_worst_pose, size_damping_scale
+from ..analysis._sizing import design_verdict
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
 from ..model._poses import Poses
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
@@ -1043,27 +1040,11 @@ def _summary_head(
 
 
 def _design_margin(problem: Problem, design: Design) -> tuple[float, float | None, Poses]:
-    """The design's margin, xi* and decisive pose over the workspace with its corners, refined.
-
-    The paper's closed form on ``mu_min`` when it decides; Duffin's least factor on the
-    legs' damping otherwise (unequal ratios or an extended model).
-    """
-    xi = design.legs.xi
-    workspace = problem.require_workspace().with_corners()
+    """The design's margin, xi* and decisive pose over the workspace with its corners, refined
+    (:func:`design_verdict`, as the report judges it)."""
     platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
-    if xi is not None and Criterion(platform).paper:
-        worst, _, _, _ = refine_worst_pose(platform, workspace, limits=problem.limits, starts=VERDICT_STARTS)
-        return xi**2 * worst.mu_min**2 - 4.0, 2.0 / worst.mu_min, worst.pose
-    sized = size_damping_scale(platform, workspace, limits=problem.limits, starts=VERDICT_STARTS)
-    if not np.any(design.legs.damping > 0):
-        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
-        # (joints' only) over every pose, not at the sized pose alone
-        poses = Poses.concatenate([feasible_poses(platform.geometry, workspace, problem.limits).poses, sized.pose])
-        own = Criterion(platform).evaluate(poses).damping_scale
-        xi_star = float(np.mean(sized.damping_per_leg / design.legs.stiffness)) if xi is not None else None
-        return float(equivalent_margin(own)), xi_star, sized.pose
-    xi_star = sized.scale_star * xi if xi is not None else None
-    return float(equivalent_margin(sized.scale_star)), xi_star, sized.pose
+    verdict = design_verdict(platform, problem.require_workspace().with_corners(), limits=problem.limits)
+    return verdict.margin, verdict.xi_star, verdict.worst_pose
 
 
 def _write_best_toml(path: Path, problem: Problem, design: Design, multi: bool) -> None:

@@ -9,18 +9,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses, slowest_decay_rate
-from ..analysis._criteria import equivalent_margin, frequencies_over
+from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses
+from ..analysis._criteria import frequencies_over
 from ..analysis._criterion import Criterion
 from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
 from ..analysis._modal import (
     harmonic_screws,
     impulse_response,
-    modal_damping_ratios,
     screw_axis,
-    slowest_decay,
 )
-from ..analysis._sizing import VERDICT_STARTS, refine_worst_pose, size_damping_scale
+from ..analysis._sizing import design_verdict
 from ..model._geometry import leg_lengths
 from ..model._matrices import assemble
 from ..model._platform import Platform
@@ -93,11 +91,8 @@ def _heatmap(
         keep = np.flatnonzero(ok)
         platform = _platform(problem, design)
         mu_min[keep] = frequencies_over(platform, poses[keep])[:, 0]
-        criterion = Criterion(platform)
-        if criterion.paper:
-            index[keep] = float(design.legs.xi or 0.0) * mu_min[keep] / 2
-        else:  # 1/s: zeta_min when D = xi K, over-damped above 1 for any D
-            index[keep] = 1.0 / criterion.damping_scales(poses[keep])
+        # 1/s*: zeta_min when D = xi K, over-damped above 1 for any D
+        index[keep] = 1.0 / Criterion(platform).damping_scales(poses[keep])
     scale = np.array([1.0 if a in ("x", "y", "z") else 180.0 / np.pi for a in axes])
     ticks = np.vstack([ti * scale[0], tj * scale[1]])
     shape = gi.shape
@@ -114,17 +109,14 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         the knock at the decisive pose, by the paper's test or Duffin's (when D is not xi K).
     """
     geometry, legs, ext = design.geometry, design.legs, problem.extensions
-    proportional = Criterion(problem.platform.replace(geometry=geometry, legs=legs)).paper
+    criterion = Criterion(_platform(problem, design))
     # the ratio delta/k (at home, for actuator models); its mean when the legs differ in it
     xi = legs.xi if legs.xi is not None else float(np.mean(legs.damping / legs.stiffness))
     full = problem.require_workspace()
     ws = _sampled_workspace(full, max_poses)
     # the histograms on at most max_poses poses; the verdict (margin, xi*, the decisive pose and
     # the dampers needed) on every pose of the workspace and its corners, as the run judged it
-    if proportional:
-        worst = _paper_worst_case(problem, design, ws, full.with_corners(), xi)
-    else:
-        worst = _duffin_worst_case(problem, design, ws, full.with_corners(), xi)
+    worst = _worst_case(problem, design, ws, full.with_corners(), xi)
     axes = _chosen_heatmap_axes(problem, design, full)
     ticks = hf = hz = None
     if axes is not None:
@@ -132,7 +124,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         ticks, hf, hz = _heatmap(problem, design, full, axes, _offsets_of(worst.pose, geometry.home, full))
     screws = _home_screws(problem, design)
     margin_xi = np.linspace(0.0, 2.0 * max(worst.xi_star, xi), 200)
-    knock = _knock(problem, design, worst.pose, worst.mu_min, xi, proportional)
+    knock = _knock(problem, design, worst.pose, worst.mu_min, criterion)
     home = geometry.home
     bode, bode_measures = _bode(problem, design, Poses.concatenate([home, worst.pose]))
     return DesignFigures(
@@ -166,7 +158,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         response_times=knock.times,
         response_displacement=knock.displacement,
         slowest_decay_rate=knock.decay_rate,
-        criterion="paper" if proportional else "Duffin",
+        criterion=criterion.name,
         model=tuple(ext.describe()) if ext is not None else (),
         bode=bode,
         bode_measures=bode_measures,
@@ -273,68 +265,30 @@ class _WorstCase:
     verdict_poses: int
 
 
-def _paper_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
-    """The workspace by the paper's test (``D = xi K``): the lowest frequency decides, its pose refined.
+def _worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
+    """The workspace by the design's criterion: the decisive pose refined (:func:`design_verdict`,
+    as the run judged it), the histograms' frequencies and damping ratios.
 
-    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
-
-    Returns
-    -------
-    _WorstCase
-        With ``xi* = 2 / mu_min`` and the margin ``xi^2 mu_min^2 - 4``.
+    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over; ``xi``
+    is the legs' ratio (their mean when they differ), which ``xi* = s* xi`` uses when the legs
+    have no one ratio.
     """
     platform = _platform(problem, design)
+    criterion = Criterion(platform)
+    verdict = design_verdict(platform, whole, limits=problem.limits)
     sample = feasible_poses(design.geometry, ws, problem.limits)
-    mu = frequencies_over(platform, sample.poses)
-    refined = refine_worst_pose(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
-    mu_min = float(refined.worst.mu_min)
+    m = platform.assemble(sample.poses)
+    modes = harmonic_screws(m.K, m.N)
     return _WorstCase(
         poses_used=len(sample.poses),
         poses_excluded=int(sample.excluded),
-        mu=mu,
-        ratios=xi * mu / 2,
-        pose=refined.worst.pose,
-        mu_min=mu_min,
-        xi_star=2.0 / mu_min,
-        margin=xi**2 * mu_min**2 - 4.0,
-        verdict_poses=len(refined.poses),
-    )
-
-
-def _duffin_worst_case(problem: Problem, design: Design, ws: Workspace, whole: Workspace, xi: float) -> _WorstCase:
-    """The workspace by Duffin's test (D is not ``xi K``): the pose that needs the most damping decides.
-
-    ``ws`` gives the histograms' poses, ``whole`` the poses the verdict is taken over.
-
-    Returns
-    -------
-    _WorstCase
-        With the modal approximation of the damping ratios, ``xi* = s* xi`` (``s*`` Duffin's
-        least factor on the legs' damping) and the margin ``4 (1/s*^2 - 1)``.
-    """
-    geometry, body, legs, struts, ext = design.geometry, problem.body, design.legs, problem.struts, problem.extensions
-    platform = _platform(problem, design)
-    sized = size_damping_scale(platform, whole, limits=problem.limits, starts=VERDICT_STARTS)
-    feasible = feasible_poses(geometry, ws, problem.limits)
-    m = assemble(geometry, body, legs, feasible.poses, struts, ext)
-    modes = harmonic_screws(m.K, m.N)
-    every = Poses.concatenate([feasible_poses(geometry, whole, problem.limits).poses, sized.pose])
-    xi_star, scale = sized.scale_star * xi, sized.scale_star
-    if not np.any(legs.damping > 0):
-        # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
-        # over every pose, not at the sized pose alone
-        xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
-        scale = Criterion(platform).evaluate(every).damping_scale
-    return _WorstCase(
-        poses_used=len(feasible.poses),
-        poses_excluded=int(feasible.excluded),
         mu=modes.mu,
-        ratios=modal_damping_ratios(modes, m.D),
-        pose=sized.pose,
-        mu_min=float(frequencies_over(platform, every)[:, 0].min()),
-        xi_star=xi_star,
-        margin=float(equivalent_margin(scale)),
-        verdict_poses=sized.poses_evaluated,
+        ratios=criterion.damping_ratios(m, modes),
+        pose=verdict.worst_pose,
+        mu_min=verdict.mu_min,
+        xi_star=verdict.xi_star if verdict.xi_star is not None else verdict.damping_scale * xi,
+        margin=verdict.margin,
+        verdict_poses=verdict.poses_evaluated,
     )
 
 
@@ -429,7 +383,7 @@ class _Knock:
     decay_rate: float
 
 
-def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, xi: float, proportional: bool) -> _Knock:
+def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, criterion: Criterion) -> _Knock:
     """A 1 N s knock at the platform joints' centroid, along the way it moves in the lowest mode.
 
     Returns
@@ -446,10 +400,7 @@ def _knock(problem: Problem, design: Design, pose: Poses, mu_min: float, xi: flo
     motion = s1[3:] + np.cross(s1[:3], q)
     direction = motion / max(float(np.linalg.norm(motion)), 1e-300)
     impulse = np.concatenate([np.cross(q, direction), direction])  # 1 N s at q
-    if proportional:
-        decay = slowest_decay_rate(worst_modes.mu, xi)
-    else:
-        decay = slowest_decay(K, D, N)
+    decay = criterion.slowest_decay_rate(pose, lambda: worst_modes.mu)
     period = 2 * np.pi / mu_min
     duration = float(min(6.0 / decay, 60 * period)) if decay > 0 else 60 * period
     times = np.linspace(0.0, max(duration, 4 * period), RESPONSE_SAMPLES)

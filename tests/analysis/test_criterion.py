@@ -69,7 +69,15 @@ def test_duffin_result_names_the_pose_that_needs_most_damping(platform):
     assert result.criterion == "Duffin" and result.worst_index == int(np.argmax(scales))
     assert_allclose(result.worst_pose.position, poses[result.worst_index].position, rtol=0, atol=0)
     d = result.to_dict()
-    assert set(d) >= {"criterion", "margin", "damping_scale", "xi_star", "worst_pose", "exact_evaluations", "overdamped"}
+    assert set(d) >= {
+        "criterion",
+        "margin",
+        "damping_scale",
+        "xi_star",
+        "worst_pose",
+        "exact_evaluations",
+        "overdamped",
+    }
     with pytest.warns(DeprecationWarning, match="use exact_evaluations"):
         assert result.evaluations == result.exact_evaluations  # the old name, kept until 0.2
     assert "evaluations" not in d

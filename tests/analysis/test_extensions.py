@@ -137,15 +137,15 @@ def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     assert analysis.criterion.startswith("Duffin") and analysis.min_margin is None
     assert analysis.model == ("hydraulic actuators", "joint friction", "static load")
     platform = problem.platform
-    sized = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
-    assert_allclose(sized.scale_star, analysis.max_damping_scale, rtol=1e-12)
+    sized = so.size_damping(platform, ws, limits=problem.limits, refine=False)
+    assert_allclose(sized.damping_scale, analysis.max_damping_scale, rtol=1e-12)
     assert_allclose(analysis.max_damping_scale, analysis.damping_scales.max(), rtol=0, atol=0)
     with pytest.warns(DeprecationWarning, match="use damping_scales"):
         assert analysis.damping_scale is analysis.damping_scales  # the array's old, singular name
     assert "damping_scales" in analysis.to_dict() and "damping_scale" not in analysis.to_dict()
-    assert_allclose(sized.damping_per_leg, sized.scale_star * problem.legs.damping, rtol=1e-12)
+    assert_allclose(sized.damping_per_leg, sized.damping_scale * problem.legs.damping, rtol=1e-12)
     # at the sized damping the decisive pose is over-damped, just below it is not
-    legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.scale_star)
+    legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.damping_scale)
     for factor, expected in ((1.001, True), (0.999, False)):
         legs_f = so.Legs(problem.legs.stiffness, legs.damping * factor)
         pose = so.analyze_pose(platform.replace(legs=legs_f), sized.pose)
@@ -161,8 +161,8 @@ def test_scale_sizing_equals_xi_sizing_on_the_paper_model():
     ws = so.Workspace(problem.workspace.bounds, "sobol", 256, 1)
     paper = so.size_damping(so.Platform(geometry, body, legs), ws, refine=False)
     no_friction = so.ModelExtensions(friction=so.model.JointFriction(0, 0))
-    scaled = so.size_damping_scale(so.Platform(geometry, body, legs, extensions=no_friction), ws, refine=False)
-    assert_allclose(scaled.scale_star * legs.xi, paper.xi_star, rtol=1e-9)
+    scaled = so.size_damping(so.Platform(geometry, body, legs, extensions=no_friction), ws, refine=False)
+    assert_allclose(scaled.damping_scale * legs.xi, paper.xi_star, rtol=1e-9)
     assert_allclose(scaled.slowest_decay_rate, paper.slowest_decay_rate, rtol=1e-6)
 
 
@@ -312,7 +312,7 @@ def test_per_leg_damping_under_the_extended_model_is_certified_and_no_worse():
     problem = so.load_problem(PNEUMATIC)
     ws = so.Workspace(problem.workspace.bounds, "sobol", 96, 4, corners=True)
     platform = so.Platform(problem.geometry, problem.body, problem.legs, extensions=problem.extensions)
-    common = so.size_damping_scale(platform, ws, limits=problem.limits, refine=False)
+    common = so.size_damping(platform, ws, limits=problem.limits, refine=False)
     r = so.convex.size_damping_per_leg(platform, ws, limits=problem.limits, max_poses=40)
     assert r.success and r.details["poses_checked"] == 96 + 64
     assert r.fun <= np.sum(common.damping_per_leg) * (1 + 1e-6)

@@ -150,7 +150,9 @@ def test_the_load_coupling_is_the_mixed_hessian_of_the_legs_potential():
     assert_allclose(Nc, 0.0, atol=0)
     ext = platform.extensions
     k = ext.actuator.stiffness(m.lengths)[0] if ext.actuator is not None else platform.legs.stiffness
-    load = load_stiffness(platform.geometry, platform.body, pose, ext.load.gravity, ext.load.force, ext.load.force_point)
+    load = load_stiffness(
+        platform.geometry, platform.body, pose, ext.load.gravity, ext.load.force, ext.load.force_point
+    )
     t = load.forces[0]
     L = m.lengths[0]
     L0 = L + t / k  # t = -k (L - L0), compression positive

@@ -79,8 +79,6 @@ def test_safety_factor_outside_one_to_a_thousand_is_an_error(problem, factor):
     p, ws = problem
     with pytest.raises(so.errors.OptionError, match="from 1 to 1000"):
         so.size_damping(p.platform, ws, safety_factor=factor)
-    with pytest.raises(so.errors.OptionError, match="from 1 to 1000"):
-        so.size_damping_scale(p.platform, ws, safety_factor=factor)
 
 
 def test_refinement_evaluations_keep_their_old_name_as_a_deprecated_alias(problem):
@@ -91,3 +89,48 @@ def test_refinement_evaluations_keep_their_old_name_as_a_deprecated_alias(proble
         with pytest.warns(DeprecationWarning, match="use refinement_evaluations"):
             assert result.evaluations == result.refinement_evaluations
         assert "refinement_evaluations" in result.to_dict() and "evaluations" not in result.to_dict()
+
+
+def test_one_sizing_function_decides_by_the_platforms_criterion(problem):
+    """size_damping sizes xi on the paper's model and the factor on the legs' damping beyond it;
+    on D = xi K both answers agree, s* = xi* / xi."""
+    p, ws = problem
+    paper = so.size_damping(p.platform, ws, limits=p.limits, refine=False)
+    assert paper.criterion == "paper" and paper.damping_ratios is not None
+    assert_allclose(paper.damping_scale, paper.xi_star / p.legs.xi, rtol=1e-12)
+    # the same platform judged by Duffin's test (a joint friction of zero changes no number)
+    friction = so.ModelExtensions(friction=so.model.JointFriction(np.zeros(6), np.zeros(6)))
+    duffin = so.size_damping(p.platform.replace(extensions=friction), ws, limits=p.limits, refine=False)
+    assert duffin.criterion == "Duffin" and duffin.damping_ratios is None
+    assert_allclose(duffin.damping_scale, paper.damping_scale, rtol=1e-8)
+    assert_allclose(duffin.xi_star, paper.xi_star, rtol=1e-8)
+    assert_allclose(duffin.damping_per_leg, paper.damping_per_leg, rtol=1e-8)
+    # each prints its own documented JSON keys
+    assert "min_xi_overdamped" in paper.cli_dict() and "damping_scale_min" in duffin.cli_dict()
+
+
+def test_old_sizing_names_are_deprecated_aliases(problem):
+    p, ws = problem
+    small = so.Workspace(ws.bounds, "sobol", 16, seed=3)
+    with pytest.warns(DeprecationWarning, match="use stewart_opt.analysis.size_damping"):
+        old = so.size_damping_scale
+    assert old is so.size_damping
+    with pytest.warns(DeprecationWarning, match="use SizingResult"):
+        assert so.analysis.ScaleSizingResult is so.SizingResult
+    r = so.size_damping(p.platform, small, limits=p.limits, refine=False)
+    with pytest.warns(DeprecationWarning, match="use damping_scale"):
+        assert r.scale_star == r.damping_scale
+    with pytest.warns(DeprecationWarning, match="use worst_pose"):
+        assert r.pose is r.worst_pose
+    assert "scale_star" not in r.to_dict() and "damping_scale" in r.to_dict()
+
+
+def test_design_verdict_is_the_criterion_over_the_workspace(problem):
+    """The verdict a run and a report share: by the paper's test the refined lowest frequency's
+    margin; never better than the samples' own."""
+    p, ws = problem
+    v = so.analysis.design_verdict(p.platform, ws, limits=p.limits)
+    sampled = so.Criterion(p.platform).evaluate(so.analysis.feasible_poses(p.geometry, ws, p.limits).poses)
+    assert v.criterion == "paper" and v.margin <= sampled.margin + 1e-12
+    assert_allclose(v.margin, p.legs.xi**2 * v.mu_min**2 - 4.0, rtol=1e-12)
+    assert_allclose(v.xi_star, 2.0 / v.mu_min, rtol=1e-12)

@@ -17,9 +17,7 @@ from stewart_opt.errors import OptionError
 from stewart_opt.examples import example_path, example_problem
 from stewart_opt.model._tolerances import Tolerances, draw_builds
 
-TOLERANCES = (
-    "\n[tolerances]\njoint_position = 5e-4\nstiffness = 0.05\ndamping = 0.1\nmass = 0.05\nbuilds = 40\n"
-)
+TOLERANCES = "\n[tolerances]\njoint_position = 5e-4\nstiffness = 0.05\ndamping = 0.1\nmass = 0.05\nbuilds = 40\n"
 
 
 def _jittered():
@@ -196,7 +194,9 @@ def test_the_xi_sized_for_the_worst_build_over_damps_every_build_at_every_sample
     least = problem.platform.replace(legs=so.Legs(k, np.asarray(doc["damping_per_leg_at_min_xi"])))
     ws = problem.require_workspace()
     poses = feasible_poses(problem.geometry, ws, problem.limits).poses
-    assert len(poses) == 4096 and "all 4096 feasible workspace samples, the box's 64 corners" in tol["poses_description"]
+    assert (
+        len(poses) == 4096 and "all 4096 feasible workspace samples, the box's 64 corners" in tol["poses_description"]
+    )
     corners = feasible_poses(problem.geometry, dataclasses.replace(ws, corners=True), problem.limits).poses[4096:]
     d = doc["decisive_pose"]
     decisive = so.Poses(np.array([d["position"]]), np.array([d["rotation_matrix"]]))

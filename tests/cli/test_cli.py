@@ -158,9 +158,9 @@ def test_size_json_matches_the_api(capsys, path):
     p = so.load_problem(path)
     if p.extensions is not None:  # Duffin's least factor on the given damping
         doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2", "--no-refine")
-        s = so.size_damping_scale(p.platform, p.workspace, limits=p.limits, safety_factor=1.2, refine=False)
-        assert_allclose(doc["damping_scale_min"], s.scale_star, rtol=1e-12)
-        assert_allclose(doc["damping_per_leg"], 1.2 * s.scale_star * p.legs.damping, rtol=1e-12)
+        s = so.size_damping(p.platform, p.workspace, limits=p.limits, safety_factor=1.2, refine=False)
+        assert_allclose(doc["damping_scale_min"], s.damping_scale, rtol=1e-12)
+        assert_allclose(doc["damping_per_leg"], 1.2 * s.damping_scale * p.legs.damping, rtol=1e-12)
         assert doc["slowest_decay_rate"] > 0
         return
     doc = json_of(capsys, "size", str(path), "--json", "--safety-factor", "1.2")

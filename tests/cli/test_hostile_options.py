@@ -134,7 +134,9 @@ def test_refinement_starts_are_capped_with_a_note():
     workspace = so.Workspace(ws.bounds, "sobol", 2_000, 1)
     with pytest.warns(StewartOptWarning, match=f"refining from the {MAX_REFINE_STARTS} worst samples"):
         refined = so.analysis.refine_worst_pose(platform, workspace, starts=10**9, max_evaluations=20)
-    assert refined.worst.refinement_evaluations <= MAX_REFINE_STARTS * (20 + 7)  # Nelder-Mead may end a simplex past maxfev
+    assert refined.worst.refinement_evaluations <= MAX_REFINE_STARTS * (
+        20 + 7
+    )  # Nelder-Mead may end a simplex past maxfev
 
 
 def test_size_with_a_billion_starts_finishes_with_one_note(tmp_path, capsys):

@@ -184,7 +184,9 @@ def test_per_leg_sizing_judges_every_pose_not_the_ones_it_solved_on():
     from stewart_opt.convex import size_damping_per_leg
 
     problem = so.load_problem(Path(__file__).resolve().parents[2] / "problems" / "flight-simulator.toml")
-    r = size_damping_per_leg(problem.platform, problem.require_workspace(), limits=problem.limits, max_poses=1, rounds=1)
+    r = size_damping_per_leg(
+        problem.platform, problem.require_workspace(), limits=problem.limits, max_poses=1, rounds=1
+    )
     assert r.poses_used == 1 and r.details["poses_checked"] == 4096
     assert not r.success and r.details["max_damping_scale"] > 1.0
     assert r.details["overdamped_everywhere"] is False and r.verified < 0

@@ -152,7 +152,11 @@ POSITIONER = ROOT / "problems" / "precision-positioner.toml"
     ("old", "new", "match"),
     [
         ("roll_deg = [-0.18, 0.18]", "roll_deg = [-1e300, 1e300]", r"roll_deg.*within \+-360"),
-        ("angle_range_deg = [-15.0, 15.0]", "angle_range_deg = [-15.0, 1500.0]", r"angle_range_deg = \[-15.0, 1500.0\]: give -180 <= low < high <= 180"),
+        (
+            "angle_range_deg = [-15.0, 15.0]",
+            "angle_range_deg = [-15.0, 1500.0]",
+            r"angle_range_deg = \[-15.0, 1500.0\]: give -180 <= low < high <= 180",
+        ),
         ("mass = 3000.0 ", "mass = 1e-300 ", r"\[body\] mass: = 1e-300: must be >= 1e-09 \(kg\)"),
         ("mass = 3000.0 ", "mass = 3e15 ", r"\[body\] mass: .*must be at most 1e\+12 kg"),
         ("[ 0.2276,  0.6538, -0.5250]", "[ 1e299,  0.6538, -0.5250]", r"base_points\[0\]\[0\] = 1e\+299 m.*units"),
@@ -285,7 +289,11 @@ def test_matrices_at_different_numbers_of_poses_or_holding_none_are_refused():
     from stewart_opt.errors import ShapeError
 
     K3, N2 = np.repeat(np.eye(6)[None], 3, axis=0), np.repeat(np.eye(6)[None], 2, axis=0)
-    for call in (lambda: natural_frequencies(K3, N2), lambda: duffin_test(K3, K3, N2), lambda: damped_spectrum(K3, K3, N2)):
+    for call in (
+        lambda: natural_frequencies(K3, N2),
+        lambda: duffin_test(K3, K3, N2),
+        lambda: damped_spectrum(K3, K3, N2),
+    ):
         with pytest.raises(ShapeError, match=r"different numbers of poses \(K \(3,\), .*N \(2,\)\)"):
             call()
     assert natural_frequencies(K3, np.eye(6)).shape == (3, 6)  # one N for every pose still broadcasts

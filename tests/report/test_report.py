@@ -66,7 +66,9 @@ def test_report_data_of_a_multi_objective_run(multi_run, multi_report):
         # the refined decisive pose is no higher than any sample
         assert f.mu_min / (2 * np.pi) <= f.frequencies_hz[:, 0].min() * (1 + 1e-12)
         assert_allclose(f.damping_ratios, f.xi * 2 * np.pi * f.frequencies_hz / 2, rtol=1e-12)
-        assert f.heatmap_axes == ("x", "roll") and f.heatmap_frequency_hz.shape == (so.report._design.HEATMAP_TICKS,) * 2
+        assert (
+            f.heatmap_axes == ("x", "roll") and f.heatmap_frequency_hz.shape == (so.report._design.HEATMAP_TICKS,) * 2
+        )
         assert_allclose(f.response_displacement[0], 0.0, atol=1e-15)  # a knock moves nothing at t = 0
         assert np.abs(f.response_displacement).max() > 0
         assert_allclose(np.linalg.norm(f.screw_directions, axis=1), 1.0, rtol=1e-12)
