@@ -398,7 +398,7 @@ def _duffin_document(r: SizingResult) -> dict[str, Any]:
 _DOCUMENTS = {"paper": _paper_document, "Duffin": _duffin_document}
 
 
-@takes_platform("geometry", "body", "legs", "workspace")
+@takes_platform("geometry", "body", "stiffness", "workspace")
 def size_damping(
     platform: Platform,
     workspace: Workspace,
