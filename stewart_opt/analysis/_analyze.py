@@ -287,8 +287,9 @@ class WorkspaceAnalysis(Result):
         ``xi^2 min mu_min^2 - 4`` (None when D is not proportional).
     min_xi_overdamped : float
         ``2 / min mu_min``, s.
-    overdamped : (P,) bool ndarray
-        Per pose, by the criterion of :class:`PoseAnalysis`.
+    overdamped_per_pose : (P,) bool ndarray
+        Per pose, by the criterion of :class:`PoseAnalysis` (``overdamped``, its deprecated old
+        name: that name is a bool in every other result).
     criterion : {"paper", "Duffin"}
         Which over-damping test decided (see :class:`Criterion`).
     damping_scales : (P,) ndarray or None
@@ -316,7 +317,7 @@ class WorkspaceAnalysis(Result):
     worst_index: int
     min_margin: float | None
     min_xi_overdamped: float
-    overdamped: NDArray[np.bool_]
+    overdamped_per_pose: NDArray[np.bool_]
     criterion: str
     workspace: Workspace | None = None
     damping_scales: NDArray[np.float64] | None = None
@@ -327,6 +328,7 @@ class WorkspaceAnalysis(Result):
     xi: float | None = None
 
     damping_scale = deprecated_alias("damping_scales")
+    overdamped = deprecated_alias("overdamped_per_pose")
 
     @property
     def margins(self) -> NDArray[np.float64] | None:
@@ -347,7 +349,7 @@ class WorkspaceAnalysis(Result):
 
     @property
     def overdamped_fraction(self) -> float:
-        return float(np.mean(self.overdamped))
+        return float(np.mean(self.overdamped_per_pose))
 
     def cli_dict(self) -> dict[str, Any]:
         """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
@@ -463,7 +465,7 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
         worst_index=verdict.worst_index,
         min_margin=verdict.min_margin,
         min_xi_overdamped=float(least_xi(mu[:, 0].min())),
-        overdamped=verdict.overdamped,
+        overdamped_per_pose=verdict.overdamped_per_pose,
         criterion=criterion.name,
         criterion_description=criterion.description,
         xi_star=verdict.xi_star,

@@ -154,8 +154,8 @@ class PoseVerdict(NamedTuple):
 class WorkspaceVerdict(NamedTuple):
     """The criterion's answer over a workspace's poses (see :meth:`Criterion.over`)."""
 
-    overdamped: NDArray[np.bool_]
-    """``(P,)``: per pose."""
+    overdamped_per_pose: NDArray[np.bool_]
+    """``(P,)``: per pose (``overdamped`` is a bool in every result)."""
     worst_index: int
     """The decisive pose: the lowest frequency (paper), the most damping needed (Duffin)."""
     min_margin: float | None
@@ -442,7 +442,7 @@ class PaperCriterion(Criterion):
     def over(self, poses: Poses, mu: NDArray[np.float64], index: NDArray[np.intp] | None = None) -> WorkspaceVerdict:
         xi, mu_min = self._xi, float(mu[:, 0].min())
         return WorkspaceVerdict(
-            overdamped=np.asarray(paper_margin(xi, mu[:, 0])) > 0,
+            overdamped_per_pose=np.asarray(paper_margin(xi, mu[:, 0])) > 0,
             worst_index=int(np.argmin(mu[:, 0])),
             min_margin=float(paper_margin(xi, mu_min)),
             damping_scales=None,
@@ -556,7 +556,7 @@ class DuffinCriterion(Criterion):
     def over(self, poses: Poses, mu: NDArray[np.float64], index: NDArray[np.intp] | None = None) -> WorkspaceVerdict:
         scales = self.damping_scales(poses, index)
         return WorkspaceVerdict(
-            overdamped=scales < 1.0,
+            overdamped_per_pose=scales < 1.0,
             worst_index=int(np.argmax(scales)),
             min_margin=None,
             damping_scales=scales,

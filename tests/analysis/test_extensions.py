@@ -143,6 +143,8 @@ def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     with pytest.warns(DeprecationWarning, match="use damping_scales"):
         assert analysis.damping_scale is analysis.damping_scales  # the array's old, singular name
     assert "damping_scales" in analysis.to_dict() and "damping_scale" not in analysis.to_dict()
+    with pytest.warns(DeprecationWarning, match="use overdamped_per_pose"):
+        assert analysis.overdamped is analysis.overdamped_per_pose  # a (P,) array: overdamped is a bool elsewhere
     assert_allclose(sized.damping_per_leg, sized.damping_scale * problem.legs.damping, rtol=1e-12)
     # at the sized damping the decisive pose is over-damped, just below it is not
     legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.damping_scale)
