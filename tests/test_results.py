@@ -156,7 +156,8 @@ def instances(tmp_path_factory) -> dict[type, object]:
     out += [so.analysis.sensitivities(platform, pose)]
     refined = so.analysis.refine_worst_pose(platform, ws, limits=limits, starts=1)
     out += [refined, refined.worst]
-    out += [so.size_damping(platform, ws, limits=limits, starts=1), so.size_damping_scale(rubbing, ws, starts=1)]
+    out += [so.size_damping(rubbing, ws, starts=1), so.size_damping(platform, ws, limits=limits, starts=1)]
+    out += [so.analysis.design_verdict(platform, ws, limits=limits, starts=1)]
     out += [so.analysis.tolerance_analysis(platform, poses[:4], so.model.Tolerances(builds=2), refine=False)]
     space, settings = p.require_design()
     objective = so.problem.DesignObjective(p, space, settings)
