@@ -198,8 +198,8 @@ class CriterionResult(Result):
     exact_evaluations : int
         Poses whose eigenvalues were computed exactly (the compiled path rules out the rest);
         ``evaluations`` is its deprecated old name.
-    poses : int
-        Poses considered.
+    poses_evaluated : int
+        Poses considered (``poses``, its deprecated old name: a ``poses`` is a :class:`Poses`).
     """
 
     criterion: Literal["paper", "Duffin"]
@@ -209,9 +209,10 @@ class CriterionResult(Result):
     worst_index: int
     worst_pose: Poses
     exact_evaluations: int
-    poses: int
+    poses_evaluated: int
 
     evaluations = deprecated_alias("exact_evaluations")
+    poses = deprecated_alias("poses_evaluated")
 
     @property
     def overdamped(self) -> bool:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .._results import Result
+from .._results import Result, deprecated_alias
 from .._validate import require
 from ..errors import OptionError
 from ..model._platform import Platform
@@ -30,11 +30,12 @@ class ToleranceAnalysis(Result):
     Attributes
     ----------
     tolerances : Tolerances
-    poses : int
+    poses_evaluated : int
         Poses every build is checked at: every feasible workspace sample and the extra poses
-        (each build's own refined worst pose comes on top).
+        (each build's own refined worst pose comes on top). ``poses`` is its deprecated old
+        name (a ``poses`` is a :class:`Poses` in every other result).
     corners : int
-        Of ``poses``, the box's corners within the limits, added to its samples (a box, refined).
+        Of ``poses_evaluated``, the box's corners within the limits, added to its samples (a box, refined).
     refined : bool
         Whether each build's worst sample was refined by a local search in the workspace box.
     nominal_scale : float
@@ -72,7 +73,7 @@ class ToleranceAnalysis(Result):
     """
 
     tolerances: Tolerances
-    poses: int
+    poses_evaluated: int
     corners: int
     refined: bool
     nominal_scale: float
@@ -90,6 +91,8 @@ class ToleranceAnalysis(Result):
     coverage_xi: float | None
     worst_build_xi: float | None
     seconds: float
+
+    poses = deprecated_alias("poses_evaluated")
 
     @property
     def builds_per_second(self) -> float:
@@ -182,7 +185,7 @@ def tolerance_analysis(
     xi = platform.legs.xi
     return ToleranceAnalysis(
         tolerances=tolerances,
-        poses=len(region.poses),
+        poses_evaluated=len(region.poses),
         corners=region.corners,
         refined=region.unit is not None,
         nominal_scale=float(nominal.scale),

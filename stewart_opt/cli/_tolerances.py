@@ -92,14 +92,14 @@ def tolerance_document(problem: Any, platform: Any, quiet: bool = False, extra_p
         progress=None if quiet or not sys.stderr.isatty() else _Progress("builds"),
     )
     t = r.tolerances
-    n = r.poses - r.corners - (0 if extra_pose is None else len(extra_pose))
+    n = r.poses_evaluated - r.corners - (0 if extra_pose is None else len(extra_pose))
     where_text = "the analysis pose" if problem.workspace is None else f"all {n} feasible workspace samples"
     where_text += f", the box's {r.corners} corners" if r.corners else ""
     where_text += "" if extra_pose is None else " and the decisive pose"
     where_text += ", with each build's worst refined in the box" if r.refined else ""
     return {
         "tolerances": jsonable(t),
-        "poses": r.poses,
+        "poses": r.poses_evaluated,
         "poses_description": where_text,
         "corners": r.corners,
         "refined": r.refined,

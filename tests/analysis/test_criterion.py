@@ -38,7 +38,7 @@ def test_paper_answer_matches_duffins_least_factor(platform):
     p, poses = platform
     result = Criterion(p).evaluate(poses)
     scales = workspace_damping_scale(p, poses)
-    assert result.criterion == "paper" and result.poses == len(poses)
+    assert result.criterion == "paper" and result.poses_evaluated == len(poses)
     assert_allclose(result.damping_scale, scales.max(), rtol=1e-7)
     assert result.worst_index == int(np.argmax(scales))
     assert_allclose(result.margin, float(so.analysis.equivalent_margin(scales.max())), rtol=1e-6, atol=1e-9)

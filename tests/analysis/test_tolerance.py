@@ -253,13 +253,13 @@ def test_every_feasible_sample_is_checked_not_the_first_few():
     t = Tolerances(joint_position=1e-4, builds=4)
     r = tolerance_analysis(problem.platform, ws, t, limits=problem.limits)
     poses = feasible_poses(problem.geometry, dataclasses.replace(ws, corners=True), problem.limits).poses
-    assert r.poses == len(poses) == 20_000 + r.corners and r.corners == 64 and r.refined
+    assert r.poses_evaluated == len(poses) == 20_000 + r.corners and r.corners == 64 and r.refined
     for build, sampled, scale in zip(draw_builds(problem.platform, t), r.sampled_scales, r.scales, strict=True):
         assert_allclose(sampled, Criterion(build).evaluate(poses).damping_scale, rtol=1e-12)
         assert scale >= sampled
     assert r.nominal_scale >= Criterion(problem.platform).evaluate(poses).damping_scale
     plain = tolerance_analysis(problem.platform, ws, t, limits=problem.limits, refine=False)
-    assert plain.poses == 20_000 and plain.corners == 0 and not plain.refined
+    assert plain.poses_evaluated == 20_000 and plain.corners == 0 and not plain.refined
     assert np.all(plain.scales == plain.sampled_scales) and np.all(plain.scales <= r.scales)
 
 
