@@ -84,6 +84,25 @@ def _py_load_norms(
     )
 
 
+# fmt: off
+def _py_body_loads(
+    r00: float, r01: float, r02: float, r10: float, r11: float, r12: float, r20: float, r21: float, r22: float,
+    l0: float, l1: float, l2: float, l3: float, l4: float, l5: float, mass: float, r0: float, r1: float, r2: float,
+) -> tuple[float, float, float, float, float, float, float, float, float, float, float, float]:
+    # fmt: on
+    """The static loads in body axes at the centre of mass, at a pose of rotation ``R`` (row by
+    row): gravity ``g = m R^T l[0:3]`` on the mass there, the force ``f = R^T l[3:6]`` at ``r``
+    (its point less the centre of mass, platform axes); returned ``(g, f, wrench)`` with the
+    wrench ``(r x f; g + f)`` they put on the platform."""
+    g0 = mass * (r00 * l0 + r10 * l1 + r20 * l2)
+    g1 = mass * (r01 * l0 + r11 * l1 + r21 * l2)
+    g2 = mass * (r02 * l0 + r12 * l1 + r22 * l2)
+    f0 = r00 * l3 + r10 * l4 + r20 * l5
+    f1 = r01 * l3 + r11 * l4 + r21 * l5
+    f2 = r02 * l3 + r12 * l4 + r22 * l5
+    return g0, g1, g2, f0, f1, f2, r1 * f2 - r2 * f1, r2 * f0 - r0 * f2, r0 * f1 - r1 * f0, g0 + f0, g1 + f1, g2 + f2
+
+
 def _py_actuator_constants(actuator: NDArray[np.float64]) -> tuple[float, ...]:
     """The actuator's ``StiffnessLaw.constants`` from ``actuator`` (as :func:`_py_uncertified`'s):
     held in scalars, not read from the array inside the loops (which may not hoist them)."""
@@ -174,27 +193,18 @@ def _py_uncertified(
     A = np.empty((6, 7))
     t = np.empty(6)
     wrench0 = wrench1 = wrench2 = wrench3 = wrench4 = wrench5 = 0.0
-    g0 = g1 = g2 = f0 = f1 = f2 = r0 = r1 = r2 = 0.0
+    g0 = g1 = g2 = f0 = f1 = f2 = 0.0
+    r0, r1, r2 = load[6] - c[0], load[7] - c[1], load[8] - c[2]  # the force's point about the centre of mass
     count = 0
     for p in range(positions.shape[0]):
         R = rotations[p]
         if has_load:
-            # the loads in body axes at the centre of mass: gravity on the mass there, the force at r
-            g0 = mass * (R[0, 0] * load[0] + R[1, 0] * load[1] + R[2, 0] * load[2])
-            g1 = mass * (R[0, 1] * load[0] + R[1, 1] * load[1] + R[2, 1] * load[2])
-            g2 = mass * (R[0, 2] * load[0] + R[1, 2] * load[1] + R[2, 2] * load[2])
-            f0 = R[0, 0] * load[3] + R[1, 0] * load[4] + R[2, 0] * load[5]
-            f1 = R[0, 1] * load[3] + R[1, 1] * load[4] + R[2, 1] * load[5]
-            f2 = R[0, 2] * load[3] + R[1, 2] * load[4] + R[2, 2] * load[5]
-            r0 = load[6] - c[0]
-            r1 = load[7] - c[1]
-            r2 = load[8] - c[2]
-            wrench0 = r1 * f2 - r2 * f1
-            wrench1 = r2 * f0 - r0 * f2
-            wrench2 = r0 * f1 - r1 * f0
-            wrench3 = g0 + f0
-            wrench4 = g1 + f1
-            wrench5 = g2 + f2
+            # fmt: off
+            g0, g1, g2, f0, f1, f2, wrench0, wrench1, wrench2, wrench3, wrench4, wrench5 = _body_loads(
+                R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2], R[2, 0], R[2, 1], R[2, 2],
+                load[0], load[1], load[2], load[3], load[4], load[5], mass, r0, r1, r2,
+            )
+            # fmt: on
         if has_struts:
             for i in range(6):
                 for j in range(6):
@@ -252,28 +262,13 @@ def _py_uncertified(
             count += 1
             continue
         Nm = _upper(Nt) if has_struts else rigid
-        if legs_first:
-            beta = 0.0
-            settled = True
-            if has_load:
-                # the tensions t = diag(k) W z with K_legs z = -wrench, and their stiffness's bound
-                settled, z0, z1, z2, z3, z4, z5 = _spd_solve(
-                    Bm, -wrench0, -wrench1, -wrench2, -wrench3, -wrench4, -wrench5
-                )
-                if settled:
-                    for leg in range(6):
-                        tl = kk[leg] * (
-                            W[leg, 0] * z0 + W[leg, 1] * z1 + W[leg, 2] * z2
-                            + W[leg, 3] * z3 + W[leg, 4] * z4 + W[leg, 5] * z5
-                        )  # fmt: skip
-                        beta += abs(tl) * (root[leg] + reach[leg] * Li[leg])
-                    beta = (beta + loads_norm) * (1.0 + 1e-6)
-                    # K >= K_legs - beta I, held clear of singular: cond(K_legs) < 1e7 keeps the
-                    # tensions of these normal equations exact to far below the 1e-6 on beta
-                    shift = beta + 1e-7 * _trace(Bm)
-                    settled = _pd(_lincomb(1.0, Bm, -shift, EYE, 0.0, ZERO))
-            if settled and _pd(_lincomb(1.0, Am, -lam0, Nm, -beta * inv_lam0, EYE)):
-                continue
+        # fmt: off
+        if legs_first and _legs_settle(
+            Am, Bm, Nm, kk, W, Li, root, reach, loads_norm, has_load,
+            wrench0, wrench1, wrench2, wrench3, wrench4, wrench5, lam0, inv_lam0,
+        ):
+            continue
+        # fmt: on
         Am = ZERO  # s D_legs + D_fixed
         Bm = ZERO  # K
         if has_load:
@@ -341,6 +336,41 @@ def _py_uncertified(
             flags[p] = True
             count += 1
     return count
+
+
+# fmt: off
+def _py_legs_settle(
+    Am: Sym, Bm: Sym, Nm: Sym, kk: NDArray[np.float64], W: NDArray[np.float64], Li: NDArray[np.float64],
+    root: NDArray[np.float64], reach: NDArray[np.float64], loads_norm: float, has_load: bool,
+    wrench0: float, wrench1: float, wrench2: float, wrench3: float, wrench4: float, wrench5: float,
+    lam0: float, inv_lam0: float,
+) -> bool:
+    # fmt: on
+    """The general kernel's legs-first certificate at one pose: whether ``M0 = Am - lam0 N -
+    (beta / lam0) I`` is positive definite, ``Am = sum_i (s delta_i - k_i / lam0) w_i w_i^T``, with
+    ``beta`` the bound on a static load's geometric stiffness (0 without one) and, under a load,
+    ``K_legs - beta I`` (``Bm`` is ``K_legs``) positive definite too. ``kk``, ``W``, ``Li``: the
+    legs' stiffness, lines and ``1/L``; ``root``, ``reach``, ``loads_norm``: :func:`_py_load_norms`'."""
+    beta = 0.0
+    settled = True
+    if has_load:
+        # the tensions t = diag(k) W z with K_legs z = -wrench, and their stiffness's bound
+        settled, z0, z1, z2, z3, z4, z5 = _spd_solve(
+            Bm, -wrench0, -wrench1, -wrench2, -wrench3, -wrench4, -wrench5
+        )
+        if settled:
+            for leg in range(6):
+                tl = kk[leg] * (
+                    W[leg, 0] * z0 + W[leg, 1] * z1 + W[leg, 2] * z2
+                    + W[leg, 3] * z3 + W[leg, 4] * z4 + W[leg, 5] * z5
+                )  # fmt: skip
+                beta += abs(tl) * (root[leg] + reach[leg] * Li[leg])
+            beta = (beta + loads_norm) * (1.0 + 1e-6)
+            # K >= K_legs - beta I, held clear of singular: cond(K_legs) < 1e7 keeps the
+            # tensions of these normal equations exact to far below the 1e-6 on beta
+            shift = beta + 1e-7 * _trace(Bm)
+            settled = _pd(_lincomb(1.0, Bm, -shift, EYE, 0.0, ZERO))
+    return settled and _pd(_lincomb(1.0, Am, -lam0, Nm, -beta * inv_lam0, EYE))  # type: ignore[no-any-return]
 
 
 #: Poses per block of :func:`_py_legs_first`: its arrays (about 130 rows of a block) stay in
@@ -457,19 +487,18 @@ def _py_legs_first(
         if has_load:
             for j in range(n):
                 # the loads' wrench in body axes at the centre of mass (gravity there, the force at r)
-                l0, l1, l2, l3, l4, l5 = load[0], load[1], load[2], load[3], load[4], load[5]
-                g0 = mass * (X[0, j] * l0 + X[3, j] * l1 + X[6, j] * l2)
-                g1 = mass * (X[1, j] * l0 + X[4, j] * l1 + X[7, j] * l2)
-                g2 = mass * (X[2, j] * l0 + X[5, j] * l1 + X[8, j] * l2)
-                f0 = X[0, j] * l3 + X[3, j] * l4 + X[6, j] * l5
-                f1 = X[1, j] * l3 + X[4, j] * l4 + X[7, j] * l5
-                f2 = X[2, j] * l3 + X[5, j] * l4 + X[8, j] * l5
-                Q[0, j] = -(r1 * f2 - r2 * f1)
-                Q[1, j] = -(r2 * f0 - r0 * f2)
-                Q[2, j] = -(r0 * f1 - r1 * f0)
-                Q[3, j] = -(g0 + f0)
-                Q[4, j] = -(g1 + f1)
-                Q[5, j] = -(g2 + f2)
+                # fmt: off
+                w = _body_loads(
+                    X[0, j], X[1, j], X[2, j], X[3, j], X[4, j], X[5, j], X[6, j], X[7, j], X[8, j],
+                    load[0], load[1], load[2], load[3], load[4], load[5], mass, r0, r1, r2,
+                )
+                # fmt: on
+                Q[0, j] = -w[6]
+                Q[1, j] = -w[7]
+                Q[2, j] = -w[8]
+                Q[3, j] = -w[9]
+                Q[4, j] = -w[10]
+                Q[5, j] = -w[11]
             _solve_signs(K, Q, n, ok_k)  # Q becomes z with K_legs z = -wrench
             for j in range(n):
                 beta[j] = 0.0
@@ -564,6 +593,8 @@ def _py_add_joint(
 _add_joint: Any = _inline(_py_add_joint)
 _uncertified: Any = _jit(_py_uncertified)
 _load_norms: Any = _inline(_py_load_norms)
+_body_loads: Any = _inline(_py_body_loads)
+_legs_settle: Any = _inline(_py_legs_settle)
 # the actuator's k(L) and whether L is within its travel, by the numpy path's own function
 _actuator_stiffness: Any = _inline(StiffnessLaw.evaluate)
 _actuator_constants: Any = _inline(_py_actuator_constants)
