@@ -23,7 +23,7 @@ from ..model._matrices import MASS_RANGE, RigidBody
 from ..model._poses import Poses
 from ..model._workspace import Limits, check_limits
 from ._csv import read_joints_table, read_trajectory_table
-from ._file_legs import _extensions, _legs
+from ._file_legs import ACTUATOR_TABLES, _extensions, _legs
 from ._file_section import _orientation, _Section, _toml
 from ._file_settings import _analysis, _design, _optimize, _report, _tolerances
 from ._file_workspace import _pose, _workspace
@@ -342,10 +342,11 @@ def _warn_implausible_lengths(top: _Section, p: Problem) -> None:
         away = float(np.linalg.norm(p.pose.position[0] - home))
         _implausible(top.table("pose"), "position", away, size, f"{platform}, from the home position")
     legs = top.table("legs")
-    for table in ("hydraulic", "pneumatic", "damper"):
+    sized = [(name, row.lengths) for name, row in ACTUATOR_TABLES.items()] + [("damper", ("bore", "rod_diameter"))]
+    for table, keys in sized:
         if legs.has(table):
             t = legs.table(table)
-            for key in ("bore", "rod_diameter"):
+            for key in keys:
                 if t.has(key):
                     _implausible(t, key, t.number(key, "m"), size, platform)
     if legs.has("strut") and p.struts is not None:

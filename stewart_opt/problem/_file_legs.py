@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -147,12 +148,22 @@ def _electromechanical(t: _Section, stroke: NDArray[np.float64] | None) -> Actua
     return t.build(None, lambda: ElectromechanicalActuator(**values))  # type: ignore[no-any-return]
 
 
-#: The actuator table: each ``[legs] actuator`` model's ``[legs.<name>]`` keys and its reader
-#: (``spring``, the paper's constant ``k``, has none).
-ACTUATOR_TABLES: dict[str, tuple[set[str], Callable[[_Section, NDArray[np.float64] | None], Actuator]]] = {
-    "hydraulic": (_HYDRAULIC, _hydraulic),
-    "pneumatic": (_PNEUMATIC, _pneumatic),
-    "electromechanical": (_ELECTROMECHANICAL, _electromechanical),
+class _ActuatorTable(NamedTuple):
+    """One row of the actuator table: a model's ``[legs.<name>]`` table."""
+
+    keys: set[str]
+    read: Callable[[_Section, NDArray[np.float64] | None], Actuator]
+    #: Its keys in m that are sizes of the actuator: warned of beyond the platform's size (mm?).
+    lengths: tuple[str, ...]
+
+
+#: The actuator table: each ``[legs] actuator`` model's ``[legs.<name>]`` keys, its reader, and the
+#: lengths the plausibility warnings compare with the platform (``spring``, the paper's constant
+#: ``k``, has no table).
+ACTUATOR_TABLES: dict[str, _ActuatorTable] = {
+    "hydraulic": _ActuatorTable(_HYDRAULIC, _hydraulic, ("bore", "rod_diameter")),
+    "pneumatic": _ActuatorTable(_PNEUMATIC, _pneumatic, ("bore", "rod_diameter")),
+    "electromechanical": _ActuatorTable(_ELECTROMECHANICAL, _electromechanical, ("screw_diameter", "free_length")),
 }
 #: ``[legs] actuator`` names; ``spring`` is the paper's constant ``k``.
 ACTUATORS = ("spring", *ACTUATOR_TABLES)
@@ -173,9 +184,9 @@ def _actuator(s: _Section, stroke: NDArray[np.float64] | None) -> Actuator | Non
     if s.has("stiffness"):
         raise s.error("stiffness", f"is given with actuator = {kind!r}: the {kind} model gives it; remove it")
     t = s.table(kind)
-    keys, read = ACTUATOR_TABLES[kind]
-    t.check_keys(keys)
-    return read(t, stroke)
+    row = ACTUATOR_TABLES[kind]
+    t.check_keys(row.keys)
+    return row.read(t, stroke)
 
 
 def _damper(s: _Section) -> float:
