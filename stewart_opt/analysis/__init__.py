@@ -38,6 +38,7 @@ from ._criteria import (
     workspace_mu_min,
 )
 from ._criterion import (
+    CRITERION_WORDS,
     DUFFIN,
     PAPER,
     REFERENCE_XI,
@@ -166,6 +167,7 @@ __all__ = [
     "PaperCriterion",
     "DuffinCriterion",
     "CriterionWords",
+    "CRITERION_WORDS",
     "PoseVerdict",
     "WorkspaceVerdict",
     "REFERENCE_XI",

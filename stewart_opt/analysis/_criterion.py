@@ -56,6 +56,7 @@ __all__ = [
     "DuffinCriterion",
     "CriterionResult",
     "CriterionWords",
+    "CRITERION_WORDS",
     "PoseVerdict",
     "WorkspaceVerdict",
     "PAPER",
@@ -124,6 +125,9 @@ _DUFFIN_WORDS = CriterionWords(
     damping_ratio="lowest modal damping ratio (modal approximation: D is not xi K)",
     margin_curve="Duffin margin 4 (xi^2 / xi*^2 - 1)",
 )
+
+#: What reports and the CLI print about each criterion, by its name.
+CRITERION_WORDS: dict[str, CriterionWords] = {"paper": _PAPER_WORDS, "Duffin": _DUFFIN_WORDS}
 
 
 class PoseVerdict(NamedTuple):

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import per_leg, plain
+from ..analysis import convex_reason, damping_shape
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
 from ..errors import OptionError, SingularConfigurationError
@@ -243,7 +244,7 @@ def _proportional_start(
     that SDP gives no answer (paper's model only).
     """
     F = m.D  # joint friction: damping that is there whatever the legs' dampers
-    if extensions is None or extensions.empty:
+    if convex_reason(extensions) is None:  # the paper's model: the LMI gives the proportional start
         base = _min_damping_lmi(geometry, body, k, poses, struts=struts, solver=solver)
         if base.fun is None:
             return base
@@ -381,7 +382,7 @@ def _size_damping_per_leg(
             np.concatenate([extra_poses.position, poses.position]),
             np.concatenate([extra_poses.rotation, poses.rotation]),
         )
-    shape = Legs(k, k * 1e-3)
+    shape = damping_shape(Legs(k, np.zeros(6)))  # delta ∝ k: the reference shape to scale
     need = _workspace_damping_scale(geometry, body, shape, poses, struts=struts, extensions=extensions)
     chosen = np.union1d(np.argsort(need)[::-1][:max_poses], np.arange(0 if extra_poses is None else len(extra_poses)))
     result: SDPResult | None = None
@@ -472,7 +473,7 @@ def min_damping_lmi(
         False solves one SDP over every pose (up to ``max_poses`` of them): the reference
         that constraint generation is tested against.
     """
-    if platform.extensions is not None:
+    if convex_reason(platform.extensions) is not None:
         raise OptionError(
             f"min_damping_lmi is the paper's criterion, and this platform's model adds {', '.join(platform.model)}: "
             "use allocate_damping, which applies Duffin's criterion"

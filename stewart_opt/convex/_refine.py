@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, deprecated_alias
-from ..analysis._criterion import Criterion
+from ..analysis import Criterion, convex_reason
 from ..analysis._modal import _reduced, natural_frequencies
 from ..errors import OptionError, StewartOptError
 from ..model._geometry import leg_lines
@@ -211,8 +211,8 @@ def _step_sdp(
 
 def _duffin(objective: DesignObjective) -> bool:
     """Whether the objective is scored by Duffin's factor (a damping measure beyond the paper's model)."""
-    ext = objective.problem.extensions
-    return ext is not None and not ext.empty and objective.settings.objective != "fundamental_frequency"
+    beyond = convex_reason(objective.problem.extensions) is not None
+    return beyond and objective.settings.objective != "fundamental_frequency"
 
 
 #: Poses in each SDP step on Duffin's factor: those with the largest factors.
@@ -528,7 +528,7 @@ class _Spectra:
                 m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts)
                 cache.update(key=key, Linv=_reduced(m.K, m.N)[1])
             violations = objective.limit_violations(design, objective.evaluation(design))
-            if problem.extensions is not None and not problem.extensions.empty:
+            if convex_reason(problem.extensions) is not None:  # K is not sum k_i w_i w_i^T
                 return self._beyond(design, poses if self.subset is None else poses[self.subset]), violations
             w = leg_lines(design.geometry, poses)
             K = stiffness_matrix(w, design.legs.stiffness)

@@ -30,6 +30,7 @@ from .._results import Result, deprecated_alias
 from .._validate import plain
 from ..analysis._sizing import design_verdict
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
+from ..model import is_proportional
 from ..model._poses import Poses
 from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
 from ..problem._objective import DesignObjective, Outcome
@@ -857,7 +858,7 @@ def best_problem_data(problem: Problem, design: Design) -> dict[str, Any]:
         if "actuator" not in legs or legs["actuator"] == "spring":
             k = design.legs.stiffness
             legs["stiffness"] = float(k[0]) if np.all(k == k[0]) else k.tolist()
-        if design.legs.xi is not None and problem.extensions is None:
+        if is_proportional(design.legs, problem.extensions):  # D = xi K: the file gives xi
             legs["xi"] = design.legs.xi
         else:
             d = design.legs.damping

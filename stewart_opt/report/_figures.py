@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from .._imports import optional
 from .._validate import printable  # names in titles: a control character is a missing glyph and a warning
+from ..analysis import CRITERION_WORDS
 from ._content import DesignFigures, DesignReport, ReportData
 
 __all__: list[str] = []
@@ -301,11 +302,7 @@ def _workspace_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _F
             va="top",
             fontsize=8,
         )
-    a2.set_xlabel(
-        "lowest modal damping ratio zeta_min (1 = critical)"
-        if f.criterion == "paper"
-        else "lowest modal damping ratio (modal approximation: D is not xi K)"
-    )
+    a2.set_xlabel(CRITERION_WORDS[f.criterion].damping_ratio)
     a2.set_ylabel("poses")
     fig.suptitle(f"{title}: over {f.poses_used} workspace poses")
     f_lo, f_hi = float(f.frequencies_hz.min()), float(f.frequencies_hz.max())
@@ -338,7 +335,7 @@ def _heatmap_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Fig
     extent = (f.heatmap_ticks[0, 0], f.heatmap_ticks[0, -1], f.heatmap_ticks[1, 0], f.heatmap_ticks[1, -1])
     for ax, grid, label in (
         (h1, f.heatmap_frequency_hz, "lowest frequency (Hz)"),
-        (h2, f.heatmap_zeta_min, "zeta_min" if f.criterion == "paper" else "1/s* (Duffin; zeta_min when D = xi K)"),
+        (h2, f.heatmap_zeta_min, CRITERION_WORDS[f.criterion].damping_index),
     ):
         im = ax.imshow(grid, origin="lower", extent=extent, aspect="auto", cmap="viridis")
         fig.colorbar(im, ax=ax, label=label)
@@ -407,7 +404,7 @@ def _margin_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _Figu
         f.margin_xi * 1e3,
         f.margin_curve,
         c="#1f5fa8",
-        label="margin xi^2 mu_min^2 - 4" if f.criterion == "paper" else "Duffin margin 4 (xi^2 / xi*^2 - 1)",
+        label=CRITERION_WORDS[f.criterion].margin_curve,
     )
     ax.axhline(0.0, c="k", lw=0.8)
     ax.axvline(f.xi_star * 1e3, c="#c0392b", ls="--", label=f"xi* = {f.xi_star * 1e3:.4g} ms")

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..analysis import CRITERION_WORDS
 from ..optimization._runs import _write, make_folder
 from ..problem._measures import measure
 from ._content import BUILD_SAFETY_FACTOR, DesignFigures, DesignReport, ReportData
@@ -228,9 +229,9 @@ def _damping_table(f: DesignFigures) -> str:
             ["xi of the legs (s)", f.xi],
             ["stiffness per leg (N/m)", ", ".join(f"{k:.4g}" for k in f.stiffness)],
             ["lowest frequency over the workspace (Hz)", f.mu_min / (2 * np.pi)],
-            ["xi* = 2 / mu_min (s)" if f.criterion == "paper" else "xi* by Duffin's least factor (s)", f.xi_star],
+            [CRITERION_WORDS[f.criterion].xi_star, f.xi_star],
             ["margin at the design's xi", f.margin],
-            ["over-damping test", "paper: xi^2 K - 4N > 0" if f.criterion == "paper" else "Duffin (D is not xi K)"],
+            ["over-damping test", CRITERION_WORDS[f.criterion].test],
             ["model beyond the paper", ", ".join(f.model) or "none"],
             ["decisive pose position (m)", ", ".join(f"{x:+.4f}" for x in f.decisive_position)],
             ["decisive pose roll, pitch, yaw (deg)", ", ".join(f"{x:+.3f}" for x in f.decisive_rpy_deg)],

@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ...analysis import convex_reason
 from ...errors import OptionError
 from ...model._poses import rpy_to_matrix
 from ...problem._file import OptimizeSettings, Problem
@@ -59,8 +60,9 @@ def box_bound_applies(problem: Problem) -> str | None:
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1:
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
-    if problem.extensions is not None and not problem.extensions.empty:
-        return f"the model has {', '.join(problem.extensions.describe())}: K is not the sum of k_i w_i w_i^T"
+    reason = convex_reason(problem.extensions)
+    if reason is not None:
+        return reason
     if problem.struts is not None:
         return "strut inertia makes N depend on the layout"
     if settings.objective not in RELAXED_MEASURES:

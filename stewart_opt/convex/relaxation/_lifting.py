@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._results import Result
+from ...analysis import convex_reason
 from ...analysis._modal import natural_frequencies
 from ...errors import OptionError
 from ...model._matrices import Legs, assemble, skew
@@ -262,11 +263,9 @@ def relaxation_applies(problem: Problem) -> str | None:
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1 or getattr(settings, "multi", False):
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
-    if problem.extensions is not None and not problem.extensions.empty:
-        return (
-            f"the model has {', '.join(problem.extensions.describe())}: K is not the sum of k_i w_i w_i^T the "
-            "relaxation lifts"
-        )
+    reason = convex_reason(problem.extensions)
+    if reason is not None:
+        return f"{reason} the relaxation lifts"
     if problem.struts is not None:
         return "strut inertia makes N depend on the layout: the relaxation needs N fixed"
     if settings.objective not in RELAXED_MEASURES:
