@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import per_leg, plain
-from ..analysis import convex_reason, damping_shape
+from ..analysis import convex_reason, damping_shape, least_xi
 from ..analysis._analyze import feasible_poses
 from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
 from ..errors import OptionError, SingularConfigurationError
@@ -112,7 +112,7 @@ def _min_damping_lmi(
         active = np.union1d(active, violated[: max(1, max_poses // 2)])
     if check is None:
         check = _workspace_mu_min(geometry, body, legs, poses, struts=struts)
-    verified = 2.0 / float(np.sqrt(check.mu2))
+    verified = float(least_xi(np.sqrt(check.mu2)))
     discrepancy = abs(xi - verified) / verified
     success, message = _verdict(status, message, discrepancy)
     return SDPResult(

@@ -9,9 +9,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ..analysis import Criterion, safety_margin
 from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses
 from ..analysis._criteria import frequencies_over
-from ..analysis._criterion import Criterion
 from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
 from ..analysis._modal import (
     harmonic_screws,
@@ -152,7 +152,7 @@ def _design_figures(problem: Problem, design: Design, max_poses: int) -> DesignF
         decisive_position=worst.pose.position[0].copy(),
         decisive_rpy_deg=np.rad2deg(worst.pose.rpy[0]),
         margin_xi=margin_xi,
-        margin_curve=4.0 * ((margin_xi / worst.xi_star) ** 2 - 1.0),
+        margin_curve=safety_margin(margin_xi / worst.xi_star),
         knock_point=knock.point,
         knock_impulse=knock.impulse,
         response_times=knock.times,

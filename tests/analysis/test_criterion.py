@@ -98,3 +98,19 @@ def test_problem_gives_its_platform():
     assert platform.extensions is problem.extensions and platform.model == tuple(problem.extensions.describe())
     assert Criterion(platform).name == "Duffin"
     assert Criterion(so.load_problem("problems/vibration-isolator.toml").platform).paper
+
+
+def test_only_the_criterion_chooses_between_the_tests():
+    """Callers ask the criterion; none compares its name or rewrites its formulas."""
+    import re
+    from pathlib import Path
+
+    package = Path(so.__file__).parent
+    choice = re.compile(r'\.paper\b|== *"paper"|== *"Duffin"|criterion\.name *==')
+    formulas = re.compile(r"xi\s*\*\*\s*2\s*\*\s*mu|2\.0\s*/\s*mu_min|4\.0\s*\*\s*\(\s*1\.0\s*/")
+    for path in package.rglob("*.py"):
+        if path.name in ("_criterion.py", "_margins.py"):
+            continue
+        text = path.read_text()
+        assert not choice.search(text), f"{path.relative_to(package)} branches on the criterion's name"
+        assert not formulas.search(text), f"{path.relative_to(package)} writes a criterion formula out"

@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ...analysis import convex_reason
+from ...analysis import convex_reason, least_xi
 from ...errors import OptionError
 from ...model._poses import rpy_to_matrix
 from ...problem._file import OptimizeSettings, Problem
@@ -451,7 +451,7 @@ def _settling_bound(
     xa, xb = _xi_of(s, lo)[:, None], _xi_of(s, hi)[:, None]
     t1 = np.maximum(t1, 0.0)
     with np.errstate(divide="ignore"):
-        peak = np.clip(2.0 / np.sqrt(t1), xa, xb)
+        peak = np.clip(least_xi(np.sqrt(t1)), xa, xb)
     lowest = np.minimum(peak * t1 / 2.0, 2.0 / peak)
     highest = np.where(xa * np.sqrt(np.maximum(m6, 0.0)) >= 2.0, decay_rate(np.maximum(m6, 0.0), xa), 2.0 / xa)
     return np.asarray((np.minimum(lowest, highest) - s.cost * xa).min(axis=1))

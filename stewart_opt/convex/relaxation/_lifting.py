@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._results import Result
-from ...analysis import convex_reason
+from ...analysis import convex_reason, least_xi
 from ...analysis._modal import natural_frequencies
 from ...errors import OptionError
 from ...model._matrices import Legs, assemble, skew
@@ -195,14 +195,14 @@ def _objective_and_xi(problem: Problem, measure: str, t: float) -> tuple[float, 
     xis, cost = _xi_range(problem)
     low = min(xis, default=None)
     if measure == "min_xi":
-        return (float(2.0 / np.sqrt(t) + cost * (low or 0.0)) if t > 0 else float("inf")), low
+        return (float(least_xi(np.sqrt(t)) + cost * (low or 0.0)) if t > 0 else float("inf")), low
     if measure == "fundamental_frequency":
         return float(np.sqrt(max(t, 0.0)) / (2 * np.pi) - cost * (low or 0.0)), low
     if not xis:
         raise OptionError(f"{measure} needs legs with one ratio xi = delta/k")
     candidates = list(xis)
     if measure == "settling_rate" and len(xis) == 2 and t > 0:
-        candidates.append(float(np.clip(2.0 / np.sqrt(t), xis[0], xis[1])))
+        candidates.append(float(np.clip(least_xi(np.sqrt(t)), xis[0], xis[1])))
     if measure == "margin":
         values = [x**2 * t - 4.0 - cost * x for x in candidates]
     elif measure == "settling_rate":
