@@ -180,7 +180,7 @@ _MOVED: dict[str, str] = {
     "Q0": "analysis",
     "Region": "problem",
     "ReportSettings": "problem",
-    "RunPlan": "optimization._blackbox",
+    "RunPlan": "optimization",
     "SAMPLERS": "model",
     "ScrewAxis": "analysis",
     "StaticLoad": "model",

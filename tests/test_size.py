@@ -24,10 +24,7 @@ MAX_FUNCTION_LINES = 100
 # Modules being split in work that has not landed yet (paths under stewart_opt/): exempt from the
 # module limit until it lands; then delete the entry. An entry left here is only a lapsed
 # exemption, never a failure, so landing a split does not break this test.
-PENDING = {
-    "optimization/_blackbox.py",  # the run session's public interface, for the worker
-    "distributed/_worker.py",  # the worker on that interface
-}
+PENDING: set[str] = set()
 
 
 def _files() -> list[Path]:

@@ -41,7 +41,7 @@ def _pose(problem: Any, values: list[float] | None) -> Any:
 def _cmd_export(args: argparse.Namespace) -> int:
     from ..analysis._modal import natural_frequencies
     from ..model._mjcf import to_mjcf
-    from ..optimization._runs import _write, write_error
+    from ..optimization import write_error, write_file
     from ..problem._file import load_problem
 
     problem = load_problem(args.problem)
@@ -56,7 +56,7 @@ def _cmd_export(args: argparse.Namespace) -> int:
     if not out.parent.is_dir():
         raise OptionError(f"--output {out}: the folder {out.parent} does not exist: create it or give another path")
     try:
-        _write(out, text, resumes=False, hint=" or give another --output")  # a model: nothing to resume
+        write_file(out, text, resumes=False, hint=" or give another --output")  # a model: nothing to resume
     except WriteError:
         raise
     except OSError as exc:

@@ -209,7 +209,7 @@ def _print_branch(nodes: int, bound: float | None) -> None:
 
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
-    from ..distributed._worker import run_worker
+    from ..distributed import run_worker
     from ..optimization._methods import METHODS, optimize
 
     if args.method not in METHODS:
@@ -267,7 +267,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
 
 def _cmd_worker(args: argparse.Namespace) -> int:
-    from ..distributed._worker import run_worker
+    from ..distributed import run_worker
 
     problem = _load(args) if args.problem else None
 

@@ -15,7 +15,7 @@ __all__ = ["add_runs", "add_report"]
 
 
 def _cmd_runs(args: argparse.Namespace) -> int:
-    from ..optimization._blackbox import list_runs
+    from ..optimization import list_runs
 
     if args.storage is not None:
         if args.environment:
@@ -81,11 +81,11 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if args.storage is not None:
         if run is not None:
             raise OptionError("report takes a run folder or --storage/--study, not both")
-        from ..distributed._worker import _folder_name, load_run
+        from ..distributed import load_run, study_folder_name
 
         study = load_run(storage=args.storage, study=args.study)
         # A run folder of the study (as a worker leaving it writes one), then its report.
-        run = Path(args.results or "results") / study.problem.name / _folder_name(study.name)
+        run = Path(args.results or "results") / study.problem.name / study_folder_name(study.name)
         study.export(run)
     elif run is None:
         raise OptionError("report needs a run folder (results/<problem>/<run-id>) or --storage URL --study NAME")
@@ -110,7 +110,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _studies(args: argparse.Namespace) -> int:
-    from ..distributed._worker import list_studies, redact_url
+    from ..distributed import list_studies
+    from ..optimization import redact_url
 
     rows = list_studies(args.storage)
     if args.json:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-from ._worker import (
+from ._studies import (
     StudyRun,
     list_studies,
     load_run,
+    study_folder_name,
+)
+from ._worker import (
     run_worker,
 )
 
@@ -14,4 +17,5 @@ __all__ = [
     "load_run",
     "StudyRun",
     "list_studies",
+    "study_folder_name",
 ]

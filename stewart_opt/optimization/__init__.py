@@ -1,14 +1,16 @@
 """Optimisation: the ``optimize(method=...)`` front door, black-box search, run folders and
 Pareto helpers.
+
+A run's session (:class:`RunSession`) is the interface the optimiser and a shared study's
+workers (:mod:`stewart_opt.distributed`) share: how a trial records its outcome, which
+trial is the best, and the run folder it leaves (``trials.csv``, ``best.toml``,
+``summary.json``).
 """
 
 from __future__ import annotations
 
 from ._blackbox import (
-    OptimizeResult,
-    list_runs,
     make_sampler,
-    pareto_front,
 )
 from ._methods import (
     METHODS,
@@ -20,15 +22,42 @@ from ._pareto import (
     non_dominated,
     to_minimisation,
 )
+from ._plan import (
+    RunPlan,
+)
+from ._result import (
+    OptimizeResult,
+    list_runs,
+)
 from ._runs import (
+    MAX_NAME,
+    make_folder,
     run_folder,
+    write_error,
+    write_file,
+)
+from ._session import (
+    MAX_TRIALS,
+    RunSession,
+    best_problem_data,
+    best_trial,
+    check_run_options,
+    pareto_front,
+    problem_digest,
+    record_outcome,
+    trials_csv,
+    trials_table,
 )
 from ._storage import (
     DEFAULT_HEARTBEAT_INTERVAL,
     DEFAULT_MAX_RETRY,
     DEFAULT_RETRY_TIMEOUT,
+    StorageRetry,
+    check_retry_timeout,
+    is_journal,
     open_storage,
     redact_url,
+    stale_trial_callback,
 )
 
 __all__ = [
@@ -41,11 +70,30 @@ __all__ = [
     "DEFAULT_HEARTBEAT_INTERVAL",
     "DEFAULT_MAX_RETRY",
     "DEFAULT_RETRY_TIMEOUT",
+    "StorageRetry",
+    "check_retry_timeout",
+    "is_journal",
+    "stale_trial_callback",
     "run_folder",
+    "make_folder",
+    "write_file",
+    "write_error",
+    "MAX_NAME",
     "OptimizeResult",
     "make_sampler",
     "list_runs",
     "pareto_front",
     "METHODS",
     "optimize",
+    # a run's session, shared with the workers of shared studies
+    "RunPlan",
+    "RunSession",
+    "record_outcome",
+    "best_trial",
+    "check_run_options",
+    "MAX_TRIALS",
+    "problem_digest",
+    "trials_table",
+    "trials_csv",
+    "best_problem_data",
 ]

@@ -1,50 +1,36 @@
-"""Black-box geometry optimisation on Optuna: samplers, the polish schedule, resumable runs and their summary.
+"""Black-box geometry optimisation on Optuna: samplers, the polish schedule, resumable runs.
 
 A run lives in ``results/<problem-name>/<run-id>/``: the Optuna study in a journal file
 (``study.journal``; about 2 ms per trial where SQLite costs about 22 ms, and a design
 evaluation takes about a millisecond), the problem file as used, ``best.toml``,
-``trials.csv`` and ``summary.json``. Running the same command again resumes the study.
+``trials.csv`` and ``summary.json`` (written by the run's :class:`RunSession`). Running the
+same command again resumes the study.
 """
 
 from __future__ import annotations
 
 import contextlib
-import csv
 import dataclasses
-import hashlib
-import io
-import json
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .._environment import environment, versions
 from .._imports import optional
-from .._results import Result, deprecated_alias
-from .._validate import plain
-from ..analysis._sizing import design_verdict
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
-from ..model import is_proportional
-from ..model._poses import Poses
-from ..problem._file import OPTIMIZE_SAMPLERS, OptimizeSettings, Problem
-from ..problem._objective import DesignObjective, Outcome
-from ..problem._space import Design, DesignSpace, Parameter
-from ._pareto import design_key, first_of_each, hypervolume, knee_point, non_dominated
-from ._runs import WRITE_FAILURES, _write, check_name, run_folder, write_error
+from ..problem import OPTIMIZE_SAMPLERS, DesignObjective, DesignSpace, OptimizeSettings, Outcome, Problem
+from ._pareto import design_key
+from ._plan import RunPlan
+from ._result import OptimizeResult
+from ._runs import WRITE_FAILURES, check_name, run_folder, write_error
+from ._session import RunSession, best_trial, check_run_options, pareto_front, problem_digest, record_outcome
 from ._storage import check_storage_url, open_storage, redact, redact_url
 
-__all__ = [
-    "OptimizeResult",
-    "make_sampler",
-    "list_runs",
-    "pareto_front",
-]
+__all__ = ["make_sampler", "blackbox_search", "check_run_inputs"]
 
 
 def _optuna() -> Any:
@@ -78,73 +64,8 @@ def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: boo
     return optuna.samplers.RandomSampler(seed=seed)
 
 
-@dataclass(frozen=True, eq=False)
-class OptimizeResult(Result):
-    """The outcome of :func:`optimize`, in the manner of ``scipy.optimize.OptimizeResult``.
-
-    Attributes
-    ----------
-    x : dict
-        Parameter values of the best feasible design (empty when none was found); of
-        the knee of the front with several objectives.
-    fun : float or None
-        Its objective (with the xi cost); None with several objectives.
-    success : bool
-        A feasible design was found and the run finished its trials.
-    status : int
-        0 finished, 1 stopped early (interrupt or timeout), 2 no feasible design.
-    message : str
-    nfev : int
-        Design evaluations in the study (complete trials, all sessions).
-    nit : int
-        Evaluations in this call.
-    design : Design or None
-    margin, xi_star : float or None
-        Of the best design over the full ``[workspace]`` with the decisive pose refined.
-    worst_pose : Poses or None
-    bound, gap : float or None
-        The certified bound on the objective over the design space and the gap to the
-        best design, from the ``sdp`` and ``hybrid`` methods; None for black-box runs.
-    run_dir : Path
-    summary : dict
-        What ``summary.json`` holds.
-    front : list of dict
-        With several objectives, the feasible non-dominated designs (``trial``,
-        ``values``, ``params``, ``measures``), best first in the first objective.
-    """
-
-    x: dict[str, float]
-    fun: float | None
-    success: bool
-    status: int
-    message: str
-    nfev: int
-    nit: int
-    design: Design | None
-    margin: float | None
-    xi_star: float | None
-    worst_pose: Poses | None
-    run_dir: Path
-    summary: dict[str, Any] = field(default_factory=dict)
-    bound: float | None = None
-    gap: float | None = None
-    front: list[dict[str, Any]] = field(default_factory=list)
-
-    @property
-    def trials_completed(self) -> int:
-        """Design evaluations in all, the study's complete trials (SciPy's ``nfev``), beside the
-        ``trials_requested`` of ``summary.json`` (``evaluations`` is its deprecated old name)."""
-        return self.nfev
-
-    evaluations = deprecated_alias("trials_completed")
-
-
 class _Stop(Exception):
     """Raised inside the polish to leave scipy's loop."""
-
-
-#: Upper limit on ``trials``.
-MAX_TRIALS = 1_000_000
 
 
 def check_run_inputs(
@@ -159,7 +80,7 @@ def check_run_inputs(
 ) -> tuple[DesignSpace, OptimizeSettings]:
     """Every option of a run checked before any work (a relaxation takes tens of seconds)."""
     space, settings = _run_settings(problem, trials, sampler, seed)
-    _check_run_options(settings, timeout)
+    check_run_options(settings, timeout)
     if run_id is not None and (not isinstance(run_id, str) or not run_id.strip()):
         raise OptionError(f"run id {run_id!r}: give a name for the run folder, or leave --run-id out for the default")
     if isinstance(results_dir, str) and not results_dir.strip():
@@ -170,24 +91,6 @@ def check_run_inputs(
     if storage is not None:
         check_storage_url(storage)
     return space, settings
-
-
-def _check_run_options(settings: OptimizeSettings, timeout: float | None) -> None:
-    if isinstance(settings.trials, bool) or not 1 <= settings.trials <= MAX_TRIALS:
-        raise OptionError(f"trials = {plain(settings.trials)}: give a whole number from 1 to {MAX_TRIALS}")
-    if isinstance(settings.seed, bool) or not 0 <= settings.seed < 2**32:
-        raise OptionError(f"seed = {plain(settings.seed)}: give a whole number from 0 to 2**32 - 1")
-    if timeout is not None and not (np.isfinite(timeout) and timeout > 0):
-        raise OptionError(f"timeout = {plain(timeout)} s: give a positive number of seconds")
-
-
-def problem_digest(problem: Problem) -> str:
-    """A hash of what a run depends on: the parsed problem without comments, layout,
-    ``[optimize] trials`` (which may grow between sessions) or ``[report]``."""
-    data = json.loads(json.dumps(problem.data or {}, default=str))
-    data.get("optimize", {}).pop("trials", None)
-    data.pop("report", None)  # how the run is drawn, not what it computes
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 def _storage(url: str | None, run_dir: Path) -> Any:
@@ -203,35 +106,6 @@ def _storage(url: str | None, run_dir: Path) -> Any:
             with contextlib.suppress(OSError):
                 lock.unlink()
     return open_storage(url or str(run_dir / "study.journal"), heartbeat_interval=None)
-
-
-def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[Any], Any | None]:
-    """The feasible non-dominated trials of a multi-objective study, in order of the first
-    objective, and the knee among them (see :func:`knee_point`); ``([], None)`` when no
-    trial is feasible. A design evaluated twice is one entry: its first trial."""
-    feasible = [t for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
-    first = first_of_each(design_key(t.params) for t in feasible)
-    feasible = [t for t, keep in zip(feasible, first, strict=True) if keep]
-    if not feasible:
-        return [], None
-    senses = [m.sense for m in objective.measures]
-    values = np.array([t.values for t in feasible], dtype=float)
-    on_front = non_dominated(values, senses)
-    front = [t for t, keep in zip(feasible, on_front, strict=True) if keep]
-    knee = front[knee_point(values[on_front], senses)]
-    order = np.lexsort((np.array([t.number for t in front]), values[on_front][:, 0] * objective.signs[0] * -1))
-    return [front[i] for i in order], knee
-
-
-def _best(trials: list[Any], sense: str) -> Any | None:
-    """The best feasible trial of one objective, or None. A trial with several values (of a
-    study with several objectives) has no single best, so it is left out rather than asked
-    for ``value``, which Optuna refuses for it."""
-    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.values is not None and len(t.values) == 1]
-    if not feasible:
-        return None
-    key = (lambda t: t.value) if sense == "max" else (lambda t: -t.value)
-    return max(feasible, key=key)
 
 
 def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, float], float]]:
@@ -250,66 +124,6 @@ def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, f
         if all(t.params != p.params for p in picks):
             picks.append(t)
     return [(dict(t.params), float(t.value)) for t in picks[: max(count, 1)]]
-
-
-#: ``(objective, starts, evaluate, budget) -> None``: see :attr:`RunPlan.refine`.
-RefineHook = Callable[[DesignObjective, list[tuple[dict[str, float], float]], Callable[..., Outcome], int], Any]
-
-
-@dataclass(frozen=True, eq=False)
-class RunPlan:
-    """Stages a method above the black-box search adds to a run (the SDP layer's ``hybrid``).
-
-    Attributes
-    ----------
-    method : str
-        Recorded with the run; a run is resumed only with the same method.
-    start_points : tuple of dict
-        Designs evaluated first (stage ``rounding``), once per run.
-    search : bool
-        Run the sampler's schedule (False: only the start points and the refinement).
-    refine : callable, optional
-        ``(objective, starts, evaluate, budget) -> None``, run last with ``budget``
-        evaluations; ``starts`` is a list of ``(values, objective)`` of the best feasible
-        designs so far, best first (see ``refine_starts``); ``evaluate(values, stage=
-        "sdp-refine")`` records a trial. Without the search, a refinement that
-        converges early ends the run.
-    refine_share : float
-        Share of the trials kept for ``refine`` when the search runs too.
-    refine_starts : int
-        How many designs ``refine`` receives: the best, the best of each stage
-        (rounding, search), then the next best.
-    tighten : callable, optional
-        ``best objective -> (bound, details)``, run once when the trials are done: a
-        tighter certified bound given the best design (branch and bound); stored in the
-        study (``tightened``) and in ``summary.json`` (``bound``, ``branch``).
-    bound : float, optional
-        A certified bound on the objective over the design space (objective units).
-    gap_of : callable, optional
-        ``(bound, best) -> gap``; ``bound / best - 1`` by default.
-    details : dict
-        Written into ``summary.json`` as they are (the relaxation's numbers and time).
-    front_gaps : callable, optional
-        ``feasible objective values -> rows``: a two-objective run's certified outer front
-        with the best found design and the gap at each level (``summary.json``'s
-        ``outer_front_gaps``).
-    started : float, optional
-        ``time.perf_counter()`` when the run began (before the relaxation), for the
-        whole run's time in ``summary.json`` (``timings``); the search's start by default.
-    """
-
-    method: str = "blackbox"
-    start_points: tuple[dict[str, float], ...] = ()
-    search: bool = True
-    refine: RefineHook | None = None
-    refine_share: float = 0.1
-    refine_starts: int = 1
-    tighten: Callable[[float], tuple[float | None, dict[str, Any]]] | None = None
-    bound: float | None = None
-    gap_of: Callable[[float, float], float] | None = None
-    details: dict[str, Any] = field(default_factory=dict)
-    front_gaps: Callable[[list[tuple[float, ...]]], list[dict[str, Any]]] | None = None
-    started: float | None = None
 
 
 def blackbox_search(
@@ -358,12 +172,13 @@ def blackbox_search(
     prefix = "" if plan.method == "blackbox" else f"{plan.method}-"
     run_id = run_id or f"{prefix}{settings.sampler}-seed{settings.seed}"
     run_dir = run_folder(results_dir, problem.name, run_id)
+    run = RunSession(problem, objective, settings, run_dir)
     try:
         study = _open_run_study(problem, run_dir, run_id, storage, objective, settings, plan)
-        _write(run_dir / "problem.toml", problem.text)
+        run.write_problem()
         # the ends come on top of the front's own trials: taken from them, they thin its middle
         ends_trials = _ends_budget(settings) if plan.search and storage is None else 0
-        session = _Session(study, objective, settings, progress, stop, timeout)
+        session = _TrialLoop(study, objective, settings, progress, stop, timeout)
         with warnings.catch_warnings():
             # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
             warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
@@ -371,7 +186,7 @@ def blackbox_search(
         if ends_trials and not session.over():
             ends = _front_ends(problem, objective, settings, run_dir, session, stop, ends_trials)
             plan = dataclasses.replace(plan, details={**plan.details, "front_ends": ends})
-        return _conclude(problem, objective, settings, study, run_dir, session, plan, started)
+        return _conclude(run, study, session, plan, started)
     except WriteError:
         raise
     except OSError as exc:  # a journal append that failed: the trials told before it are in the journal
@@ -400,7 +215,7 @@ def _front_ends(
     objective: DesignObjective,
     settings: OptimizeSettings,
     run_dir: Path,
-    session: _Session,
+    session: _TrialLoop,
     stop: Callable[[], bool] | None,
     budget: int,
 ) -> list[dict[str, Any]]:
@@ -436,22 +251,14 @@ def _front_ends(
     return out
 
 
-def _conclude(
-    problem: Problem,
-    objective: DesignObjective,
-    settings: OptimizeSettings,
-    study: Any,
-    run_dir: Path,
-    session: _Session,
-    plan: RunPlan,
-    started: float,
-) -> OptimizeResult:
+def _conclude(run: RunSession, study: Any, session: _TrialLoop, plan: RunPlan, started: float) -> OptimizeResult:
     """After the trials: the times, the best design or front, the plan's tightening, the outputs."""
+    settings = run.settings
     wall = time.monotonic() - session.start
     total_wall = float(study.user_attrs.get("wall_time_s", 0.0)) + wall
     study.set_user_attr("wall_time_s", total_wall)
     all_trials = study.get_trials(deepcopy=False)
-    best = pareto_front(all_trials, objective)[1] if settings.multi else _best(all_trials, objective.measure.sense)
+    best = run.best(all_trials)
     # Without the search a converged refinement is the end of the run, not an interruption.
     stopped = session.done < settings.trials and (plan.search or session.over())
     branch_started = time.perf_counter()
@@ -462,20 +269,16 @@ def _conclude(
         "branch_s": time.perf_counter() - branch_started,
         "started": started,
     }
-    return _finish(
-        problem,
-        objective,
-        settings,
-        run_dir,
+    return run.finish(
         all_trials,
         best,
-        stopped,
-        session.evaluations,
-        wall,
-        total_wall,
-        plan,
-        extra,
-        timings,
+        stopped=stopped,
+        evaluations=session.evaluations,
+        wall=wall,
+        total_wall=total_wall,
+        plan=plan,
+        extra=extra,
+        timings=timings,
     )
 
 
@@ -570,8 +373,8 @@ def _open_run_study(
     return study
 
 
-class _Session:
-    """This call's trials on a run's study: ``session(values, stage)`` evaluates and records one.
+class _TrialLoop:
+    """This session's trials on a run's study: ``session(values, stage)`` evaluates and records one.
 
     ``values`` None asks the sampler; otherwise those values are enqueued and evaluated.
     Counts the complete trials (``done``, all sessions) and this session's ``evaluations``,
@@ -593,7 +396,7 @@ class _Session:
         state = _optuna().trial.TrialState
         self.done = len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
         self.evaluations = 0
-        previous = None if settings.multi else _best(study.get_trials(deepcopy=False), objective.measure.sense)
+        previous = None if settings.multi else best_trial(study.get_trials(deepcopy=False), objective.measure.sense)
         self.best_value: float | None = previous.value if previous is not None else None
         # Designs already evaluated, this session or before: asked again (an identical rounded
         # layout, the polish's start, a resumed stage), they are answered without a new trial.
@@ -619,13 +422,7 @@ class _Session:
         point = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(point)
         self.known[design_key(point)] = outcome
-        trial.set_user_attr("feasible", outcome.feasible)
-        trial.set_user_attr("objective", list(outcome.objectives) if multi else outcome.objective)
-        trial.set_user_attr("reason", outcome.reason)
-        trial.set_user_attr("measures", outcome.measures)
-        for key, v in outcome.violations.items():
-            trial.set_constraint(key, v)
-        trial.set_user_attr("stage", stage)
+        record_outcome(trial, outcome, stage, multi=multi)
         study.tell(trial, list(outcome.values) if multi else outcome.value)
         self.done += 1
         self.evaluations += 1
@@ -760,7 +557,7 @@ def _polish(
     """Bounded Nelder-Mead in the unit cube from the best feasible design, every step a trial."""
     from scipy.optimize import minimize
 
-    best = _best(study.get_trials(deepcopy=False), objective.measure.sense)
+    best = best_trial(study.get_trials(deepcopy=False), objective.measure.sense)
     if best is None:
         return
     u0 = objective.to_unit(best.params)
@@ -787,393 +584,3 @@ def _polish(
         )
     except _Stop:
         pass
-
-
-def _csv_rows(
-    trials: list[Any], parameters: tuple[Parameter, ...], objectives: tuple[str, ...] = ()
-) -> tuple[list[str], list[list[Any]]]:
-    """Header and rows of ``trials.csv``; with several ``objectives``, one ``value:<name>``
-    column for each instead of ``value`` and ``objective`` (which are then the measures)."""
-    names = [p.name for p in parameters]
-    measure_names = sorted({k for t in trials for k in t.user_attrs.get("measures", {})})
-    values = [f"value:{n}" for n in objectives] if len(objectives) > 1 else ["value", "objective"]
-    header = ["number", "state", "stage", *values, "feasible", "reason"]
-    header += [*names, *measure_names, "duration_s"]
-    rows = []
-    for t in trials:
-        measures = t.user_attrs.get("measures", {})
-        duration = t.duration.total_seconds() if t.duration is not None else ""
-        if len(objectives) > 1:
-            shown = list(t.values) if t.values is not None else [None] * len(objectives)
-        else:
-            shown = [t.value, t.user_attrs.get("objective")]
-        rows.append(
-            [
-                t.number,
-                t.state.name,
-                t.user_attrs.get("stage", ""),
-                *shown,
-                t.user_attrs.get("feasible"),
-                t.user_attrs.get("reason", ""),
-                *(t.params.get(n) for n in names),
-                *(measures.get(n) for n in measure_names),
-                duration,
-            ]
-        )
-    return header, rows
-
-
-def best_problem_data(problem: Problem, design: Design) -> dict[str, Any]:
-    """A complete problem document for ``design``: the problem's own, with the design's
-    geometry and legs, and without ``[design]`` and ``[optimize]``."""
-    data = json.loads(json.dumps(problem.data or {}))  # a deep copy of plain TOML types
-    data.pop("design", None)
-    data.pop("optimize", None)
-    data["name"] = f"{problem.name}-best"
-    data["description"] = f"best design of an optimisation of {problem.name}" + (
-        f": {problem.description}" if problem.description else ""
-    )
-    assert problem.design is not None
-    if problem.design.family == "semi_regular":
-        geometry = dict(data["geometry"])
-        for name, value in design.values.items():
-            if name in geometry:
-                geometry[name] = value
-        data["geometry"] = geometry
-    else:
-        g = design.geometry
-        data["geometry"] = {
-            "base_points": g.base_points.tolist(),
-            "platform_points": g.platform_points.tolist(),
-            "home_position": g.home.position[0].tolist(),
-            "home_rotation_matrix": g.home.rotation[0].tolist(),
-            "shared_joints": g.shared_joints,
-        }
-    legs = dict(data["legs"])
-    if problem.design.xi is not None or problem.design.stiffness is not None:
-        # the design's own legs; an actuator model keeps its table (it gives the stiffness)
-        legs.pop("damping", None)
-        legs.pop("damper", None)
-        legs.pop("xi", None)
-        if "actuator" not in legs or legs["actuator"] == "spring":
-            k = design.legs.stiffness
-            legs["stiffness"] = float(k[0]) if np.all(k == k[0]) else k.tolist()
-        if is_proportional(design.legs, problem.extensions):  # D = xi K: the file gives xi
-            legs["xi"] = design.legs.xi
-        else:
-            d = design.legs.damping
-            legs["damping"] = float(d[0]) if np.all(d == d[0]) else d.tolist()
-    data["legs"] = legs
-    if "poses" not in data.get("workspace", {"poses": None}):
-        data["workspace"] = {**data["workspace"], "corners": True}  # as the optimiser scored it
-    if "pose" in data and problem.design.family == "semi_regular" and "height" in problem.design.semi_regular_bounds:
-        data.pop("pose")  # the analysis pose of the start design need not suit the new height
-    return data
-
-
-def _finish(
-    problem: Problem,
-    objective: DesignObjective,
-    settings: OptimizeSettings,
-    run_dir: Path,
-    trials: list[Any],
-    best: Any | None,
-    stopped: bool,
-    evaluations: int,
-    wall: float,
-    total_wall: float,
-    plan: RunPlan | None = None,
-    extra: dict[str, Any] | None = None,
-    timings: dict[str, float] | None = None,
-) -> OptimizeResult:
-    """Write ``trials.csv``, ``best.toml`` and ``summary.json`` of a run; its result.
-
-    ``timings`` (seconds of this session's stages, and ``started``, the run's
-    ``perf_counter`` start) becomes ``summary.json``'s ``timings`` with the whole
-    session's ``total_s``, the evaluation of the reported design included.
-    """
-    plan = plan or RunPlan()
-    _write_trials_csv(run_dir / "trials.csv", trials, objective, settings)
-    complete = sum(1 for t in trials if t.state.name == "COMPLETE")
-    summary = _summary_head(problem, objective, settings, run_dir, trials, evaluations, wall, total_wall, plan, extra)
-    design = margin = xi_star = worst_pose = None
-    if best is None:
-        status, message = 2, "no feasible design found: loosen the constraints or widen the design space"
-    else:
-        design = objective.space.build(best.params)
-        margin, xi_star, worst_pose = _design_margin(problem, design)
-        _write_best_toml(run_dir / "best.toml", problem, design, settings.multi)
-        status = 1 if stopped else 0
-        message = (
-            f"stopped after {complete} of {settings.trials} trials: run the same command to resume"
-            if stopped
-            else f"finished {complete} trials"
-        )
-        if settings.multi:
-            message += _front_entries(summary, trials, best, objective, plan)
-        else:
-            _best_entries(summary, best, plan)
-        summary.update(_design_entries(problem, design, margin, xi_star, worst_pose))
-    summary.update({"status": status, "message": message, "notes": _run_notes(trials, best, objective, settings)})
-    for note in summary["notes"]:
-        warnings.warn(note, StewartOptWarning, stacklevel=2)
-    if timings is not None:
-        stages = {k: v for k, v in timings.items() if k != "started"}
-        summary["timings"] = {**stages, "total_s": time.perf_counter() - timings["started"]}
-    _write(run_dir / "summary.json", json.dumps(summary, indent=2))
-    return OptimizeResult(
-        x=dict(best.params) if best is not None else {},
-        fun=None if best is None or settings.multi else best.value,
-        success=status == 0,
-        status=status,
-        message=message,
-        nfev=complete,
-        nit=evaluations,
-        design=design,
-        margin=margin,
-        xi_star=xi_star,
-        worst_pose=worst_pose,
-        run_dir=run_dir,
-        summary=summary,
-        front=summary["front"] or [],
-        bound=plan.bound,
-        gap=summary["gap"],
-    )
-
-
-#: A run whose best design gained more than this (relative) in its last tenth of trials was
-#: still improving when its budget ran out.
-STILL_IMPROVING = 1e-3
-
-
-#: The stages that refine the best designs found (their gains say nothing about the search).
-REFINE_STAGES = ("smooth-refine", "sdp-refine")
-
-
-def _run_notes(
-    trials: list[Any], best: Any | None, objective: DesignObjective, settings: OptimizeSettings
-) -> list[str]:
-    """What a reader of the run must know about its numbers: few feasible trials, a search still improving."""
-    complete = [t for t in trials if t.state.name == "COMPLETE"]
-    notes = []
-    feasible = sum(1 for t in complete if t.user_attrs.get("feasible"))
-    if len(complete) >= 10 and feasible < 0.1 * len(complete):
-        notes.append(
-            f"only {feasible} of {len(complete)} trials were feasible: the constraints leave little of the design "
-            "space, so the search saw few designs it could compare; loosen them or narrow the space around the "
-            "feasible ones"
-        )
-    if settings.multi or best is None or len(complete) < max(20, settings.trials):
-        return notes
-    cutoff = complete[int(0.9 * len(complete))].number
-    earlier = _best([t for t in complete if t.number < cutoff], objective.measure.sense)
-    # a refinement at the end is meant to improve the best: judge the search by its own trials
-    searched = _best([t for t in complete if t.user_attrs.get("stage") not in REFINE_STAGES], objective.measure.sense)
-    if earlier is None or searched is None:
-        return notes
-    best = searched
-    # relative to the values' own scale: a margin near 0 gaining 1e-4 is not "100 %"
-    values = [float(t.value) for t in complete if t.user_attrs.get("feasible")]
-    scale = max(abs(float(earlier.value)), max(values) - min(values), 1e-300)
-    gain = objective.sign * (float(best.value) - float(earlier.value)) / scale
-    if gain > STILL_IMPROVING:
-        notes.append(
-            f"the best design improved by {100 * gain:.1f} % (of the feasible values' range or size) in the "
-            "last tenth of the trials (from "
-            f"{float(earlier.value):.6g} to {float(best.value):.6g}): the search had not settled; more trials "
-            f"(--trials {2 * settings.trials}) may find a better design"
-        )
-    return notes
-
-
-def _write_trials_csv(path: Path, trials: list[Any], objective: DesignObjective, settings: OptimizeSettings) -> None:
-    header, rows = _csv_rows(trials, objective.parameters, settings.names)
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer)
-    writer.writerow(header)
-    writer.writerows(rows)
-    _write(path, buffer.getvalue())
-
-
-def _summary_head(
-    problem: Problem,
-    objective: DesignObjective,
-    settings: OptimizeSettings,
-    run_dir: Path,
-    trials: list[Any],
-    evaluations: int,
-    wall: float,
-    total_wall: float,
-    plan: RunPlan,
-    extra: dict[str, Any] | None,
-) -> dict[str, Any]:
-    """The keys of ``summary.json`` every run has, design or not (the design's are filled in later)."""
-    multi = settings.multi
-    return {
-        "problem": problem.name,
-        "run_dir": str(run_dir),
-        "objective": None if multi else settings.objective,
-        "sense": None if multi else objective.measure.sense,
-        "unit": None if multi else objective.measure.unit,
-        "objectives": list(settings.names),
-        "senses": [m.sense for m in objective.measures],
-        "units": [m.unit for m in objective.measures],
-        "sampler": settings.sampler,
-        "seed": settings.seed,
-        "trials_requested": settings.trials,
-        "trials_completed": sum(1 for t in trials if t.state.name == "COMPLETE"),
-        "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),  # trials_completed's old key, kept
-        "evaluations_this_session": evaluations,
-        "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
-        "wall_time_s": wall,
-        "wall_time_total_s": total_wall,
-        "versions": versions(),
-        "environment": environment(),
-        "method": plan.method,
-        **plan.details,
-        "bound": plan.bound,
-        "best": None,
-        "gap": None,
-        "front": None,
-        "knee_trial": None,
-        **(extra or {}),
-    }
-
-
-def _design_margin(problem: Problem, design: Design) -> tuple[float, float | None, Poses]:
-    """The design's margin, xi* and decisive pose over the workspace with its corners, refined
-    (:func:`design_verdict`, as the report judges it)."""
-    platform = problem.platform.replace(geometry=design.geometry, legs=design.legs)
-    verdict = design_verdict(platform, problem.require_workspace().with_corners(), limits=problem.limits)
-    return verdict.margin, verdict.xi_star, verdict.worst_pose
-
-
-def _write_best_toml(path: Path, problem: Problem, design: Design, multi: bool) -> None:
-    import tomli_w
-
-    _write(
-        path,
-        ("# Knee design of the Pareto front" if multi else "# Best design")
-        + " of a stewart-opt run; analyze and size read it like any problem file.\n"
-        + tomli_w.dumps(best_problem_data(problem, design)),
-    )
-
-
-def _front_entries(
-    summary: dict[str, Any], trials: list[Any], knee: Any, objective: DesignObjective, plan: RunPlan
-) -> str:
-    """Put the Pareto front and its knee into ``summary``; the sentence for the message."""
-    front, _ = pareto_front(trials, objective)
-    summary["front"] = [
-        {
-            "trial": t.number,
-            "values": list(t.values),
-            "params": dict(t.params),
-            "measures": t.user_attrs.get("measures", {}),
-        }
-        for t in front
-    ]
-    feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
-    senses = [m.sense for m in objective.measures]
-    if feasible:
-        f = np.asarray(feasible, dtype=float)
-        # the worst feasible value of each objective over the run: every front design counts
-        reference = np.where(np.array(senses) == "min", f.max(axis=0), f.min(axis=0))
-        summary["hypervolume"] = {
-            "value": hypervolume(np.asarray([t.values for t in front], dtype=float), reference, senses),
-            "reference_point": reference.tolist(),
-            "reference": "the worst feasible value of each objective over the run's trials",
-        }
-    summary["knee_trial"] = knee.number
-    summary["knee_params"] = dict(knee.params)
-    summary["knee_measures"] = knee.user_attrs.get("measures", {})
-    if plan.front_gaps is not None:
-        feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
-        summary["outer_front_gaps"] = plan.front_gaps([tuple(float(v) for v in values) for values in feasible])
-    return f"; {len(front)} designs on the Pareto front, the knee is trial {knee.number}"
-
-
-def _best_entries(summary: dict[str, Any], best: Any, plan: RunPlan) -> None:
-    """Put the best trial, and its gap to the plan's bound, into ``summary``."""
-    summary.update(
-        {
-            "best": best.value,
-            "best_trial": best.number,
-            "best_params": dict(best.params),
-            "best_measures": best.user_attrs.get("measures", {}),
-        }
-    )
-    if plan.bound is not None:
-        gap_of = plan.gap_of or (lambda bound, value: bound / value - 1.0)
-        summary["gap"] = float(gap_of(plan.bound, best.value))
-
-
-def _design_entries(
-    problem: Problem, design: Design, margin: float, xi_star: float | None, worst_pose: Poses
-) -> dict[str, Any]:
-    """The reported design's keys of ``summary.json``: margin, xi*, decisive pose, joints."""
-    return {
-        "margin": margin,
-        "xi_star": xi_star,
-        "min_xi_overdamped": xi_star,  # xi_star's old key, kept
-        "xi": design.legs.xi,
-        "stiffness": design.legs.stiffness.tolist(),
-        "worst_pose": {
-            "position": worst_pose.position[0].tolist(),
-            "rotation_matrix": worst_pose.rotation[0].tolist(),
-            "rpy_deg": np.rad2deg(worst_pose.rpy[0]).tolist(),
-        },
-        "workspace_poses": problem.require_workspace().samples,
-        "base_points": design.geometry.base_points.tolist(),
-        "platform_points": design.geometry.platform_points.tolist(),
-    }
-
-
-def list_runs(results_dir: str | Path = "results") -> list[dict[str, Any]]:
-    """Every run under ``results_dir`` that has a ``summary.json``, newest first.
-
-    A ``summary.json`` that cannot be read, is not JSON or lacks what a run's summary has
-    is skipped with a :class:`~stewart_opt.errors.StewartOptWarning` naming it. A folder
-    that is not there holds no runs yet; a path that is there but is no folder is an
-    :class:`~stewart_opt.errors.OptionError` (``glob`` would find nothing in it, silently).
-    """
-    folder = Path(results_dir)
-    if folder.exists() and not folder.is_dir():
-        raise OptionError(
-            f"results folder {folder} is a file, not a folder of runs: give (--results) the folder that holds "
-            "the <problem>/<run-id>/ folders (default results)"
-        )
-    out = []
-    for path in folder.glob("*/*/summary.json"):
-        try:
-            summary = json.loads(path.read_text(encoding="utf-8"))
-            problem = _summary_problem(summary)
-        except (OSError, ValueError, RecursionError) as exc:
-            why = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc).split(":")[0]
-            warnings.warn(f"{path} skipped: not a run's summary ({why})", StewartOptWarning, stacklevel=2)
-            continue
-        summary["problem"] = problem
-        summary["_path"] = str(path.parent)
-        summary["_mtime"] = path.stat().st_mtime
-        out.append(summary)
-    return sorted(out, key=lambda s: s["_mtime"], reverse=True)
-
-
-def _summary_problem(summary: Any) -> str:
-    """The problem name of a run's summary, once the keys ``runs`` prints have their types."""
-    if not isinstance(summary, dict) or not isinstance(summary.get("problem"), str):
-        raise ValueError("no problem name")
-    kinds: dict[str, tuple[type, ...]] = {
-        "best": (int, float, type(None)),
-        "evaluations": (int,),
-        "trials_requested": (int, type(None)),
-        "objective": (str, type(None)),
-        "objectives": (list, type(None)),
-        "front": (list, type(None)),
-    }
-    for key, kind in kinds.items():
-        if key in summary and (isinstance(summary[key], bool) or not isinstance(summary[key], kind)):
-            raise ValueError(f"{key} is {type(summary[key]).__name__}")
-    if not all(isinstance(o, str) for o in summary.get("objectives") or []):
-        raise ValueError("objectives are not names")
-    return str(summary["problem"])

@@ -41,8 +41,10 @@ from ..problem._file import Problem
 from ..problem._measures import MU_MIN_MEASURES
 from ..problem._measures import measure as catalogue_measure
 from ..problem._objective import DesignObjective, Outcome, check_damping
-from ._blackbox import OptimizeResult, RunPlan, blackbox_search, check_run_inputs
+from ._blackbox import blackbox_search, check_run_inputs
 from ._pareto import design_key
+from ._plan import RunPlan
+from ._result import OptimizeResult
 from ._storage import open_storage
 
 __all__ = ["METHODS", "optimize"]

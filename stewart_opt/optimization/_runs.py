@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ..errors import OptionError, WriteError
 
-__all__ = ["run_folder"]
+__all__ = ["MAX_NAME", "make_folder", "run_folder", "write_error", "write_file"]
 
 #: A name that can be a folder: letters, digits, '.', '_' and '-', not starting with '.'.
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
@@ -31,7 +31,13 @@ def check_name(label: str, value: str) -> None:
 
 
 def make_folder(folder: Path, hint: str = "") -> Path:
-    """Create ``folder`` (and its parents); an error says which folder and why, with ``hint``."""
+    """Create ``folder`` (and its parents) if need be; ``folder`` back.
+
+    Raises
+    ------
+    OptionError
+        A file is in the way or the folder cannot be made: which folder and why, then ``hint``.
+    """
     if folder.exists() and not folder.is_dir():
         raise OptionError(f"cannot create the folder {folder}: a file of that name is there; move it away{hint}")
     try:
@@ -50,13 +56,26 @@ def run_folder(results_dir: str | Path, problem_name: str, run_id: str) -> Path:
     return make_folder(Path(results_dir) / problem_name / run_id, "; choose --results")
 
 
-def _write(path: Path, text: str | bytes, resumes: bool | None = None, hint: str = "") -> None:
+def write_file(path: Path, text: str | bytes, resumes: bool | None = None, hint: str = "") -> None:
     """Write a whole file or nothing (a second Ctrl-C must not leave half a summary).
 
     The temporary file is this call's own: workers sharing a run folder write the same
     files at the same moments, and a shared temporary name let one rename the other's.
-    A failed write is a :class:`~stewart_opt.errors.WriteError` (see :func:`write_error`,
-    which ``resumes`` and ``hint`` go to).
+
+    Parameters
+    ----------
+    path : Path
+        The file; its folder must exist.
+    text : str or bytes
+        The whole content (str is written as UTF-8).
+    resumes, hint
+        For the message of a failed write: see :func:`write_error`.
+
+    Raises
+    ------
+    WriteError
+        The write failed (no room, no permission, a folder in the way); nothing is left
+        behind, not even the temporary file.
     """
     if path.is_dir():
         raise WriteError(f"cannot write {path}: it is a folder; move it away, then run the same command again")

@@ -31,7 +31,17 @@ from ..errors import (
 )
 from ._runs import write_error
 
-__all__ = ["open_storage", "redact_url", "DEFAULT_HEARTBEAT_INTERVAL", "DEFAULT_MAX_RETRY", "DEFAULT_RETRY_TIMEOUT"]
+__all__ = [
+    "open_storage",
+    "redact_url",
+    "DEFAULT_HEARTBEAT_INTERVAL",
+    "DEFAULT_MAX_RETRY",
+    "DEFAULT_RETRY_TIMEOUT",
+    "StorageRetry",
+    "check_retry_timeout",
+    "is_journal",
+    "stale_trial_callback",
+]
 
 #: Seconds between heartbeats of a running trial.
 DEFAULT_HEARTBEAT_INTERVAL = 10
@@ -58,7 +68,7 @@ def redact_url(url: str) -> str:
     ``pwd``, ``options=-c password=...``). A URL without its scheme (``user:pw@host/db``) is
     read the same way; a journal path is returned as it is.
     """
-    if _is_journal(url):
+    if is_journal(url):
         return url
     out, last = [], 0
     for a, b in _masked_spans(url):
@@ -231,7 +241,7 @@ def _secrets(url: str) -> set[str]:
     password the driver reads, and each other part it reads (:func:`_driver_parts`) that
     overlaps those spans, with its pieces between commas (libpq's host lists).
     """
-    if _is_journal(url):
+    if is_journal(url):
         return set()
     spans = _masked_spans(url)
     found: set[str] = set()
@@ -261,7 +271,7 @@ def _holds_secret(value: str) -> bool:
     return bool(_SECRET_IN_TEXT.search(urllib.parse.unquote_plus(value)))
 
 
-def _is_journal(url: str) -> bool:
+def is_journal(url: str) -> bool:
     """A journal file: a path (no ``scheme://``) ending in ``.journal`` or ``.log``."""
     return "://" not in url and url.endswith((".journal", ".log"))
 
@@ -422,7 +432,7 @@ def check_retry_timeout(retry_timeout: Any) -> float:
 
 def _check_exists(url: str) -> None:
     """Refuse a journal or SQLite file that is not there (reading must not create one)."""
-    path: str | None = url if _is_journal(url) else None
+    path: str | None = url if is_journal(url) else None
     if url.startswith("sqlite:///"):
         path = url[len("sqlite:///") :].split("?")[0]
     if path is not None and not Path(path).is_file():
@@ -431,7 +441,7 @@ def _check_exists(url: str) -> None:
 
 def check_storage_url(url: Any) -> None:
     """A storage is an RDB URL or a journal file path (checked before a run starts its work)."""
-    if not isinstance(url, str) or ("://" not in url and not _is_journal(url)):
+    if not isinstance(url, str) or ("://" not in url and not is_journal(url)):
         shown = redact_url(url) if isinstance(url, str) else url
         raise OptionError(
             f"storage {shown!r}: give an RDB URL (sqlite:///path.db, postgresql://...) or a journal file "
@@ -496,8 +506,28 @@ def _connection_error(exc: BaseException) -> bool:
     return False
 
 
-class _Retry:
-    """Call storage operations, retrying connection errors with exponential backoff."""
+class StorageRetry:
+    """Call storage operations, retrying connection errors with exponential backoff.
+
+    ``retry(fn, what)`` calls ``fn()`` and returns its value; a connection error (a lost
+    or restarted database) is retried after 0.5 s, doubling to 10 s, until ``timeout``
+    seconds have passed. Any other error is raised at once.
+
+    Parameters
+    ----------
+    url : str
+        The storage (its password is masked in every message).
+    timeout : float
+        Seconds to keep retrying (see :func:`check_retry_timeout`).
+    notify : callable, optional
+        Called with a one-line message before each wait.
+
+    Raises
+    ------
+    StorageUnavailableError
+        From a call, when the database did not answer for ``timeout`` seconds; ``what``
+        says what could not be done (``reach the study's storage`` by default).
+    """
 
     def __init__(self, url: str, timeout: float, notify: Callable[[str], None] | None = None) -> None:
         self.raw, self.url, self.timeout, self.notify = url, redact_url(url), timeout, notify
@@ -563,7 +593,7 @@ def open_storage(
     if existing:
         _check_exists(url)
     _check_sqlite_folder(url)
-    if _is_journal(url):
+    if is_journal(url):
         from optuna.storages.journal import JournalFileBackend, JournalStorage
 
         check_journal(url, repair=not existing)
@@ -587,9 +617,9 @@ def open_storage(
         kwargs = {
             "heartbeat_interval": heartbeat_interval,
             "grace_period": grace_period if grace_period is not None else 3 * heartbeat_interval,
-            "heartbeat_stale_trial_callback": _retry_callback(max_retry),
+            "heartbeat_stale_trial_callback": stale_trial_callback(max_retry),
         }
-    retry = _Retry(url, retry_timeout)
+    retry = StorageRetry(url, retry_timeout)
     full = _sqlalchemy_url(url)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
@@ -602,7 +632,10 @@ def open_storage(
             raise OptionError(f"cannot open the storage {redact_url(url)}: {reason}") from None
 
 
-def _retry_callback(max_retry: int | None) -> Any:
+def stale_trial_callback(max_retry: int | None) -> Any:
+    """Optuna's ``RetryHeartbeatStaleTrialCallback``: ``callback(study, trial)`` queues
+    a failed trial's parameters again as a WAITING trial, at most ``max_retry`` times (None:
+    without limit), and adds the failed trial's number to the new one's ``retry_history``."""
     optuna = optional("optuna")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from ..analysis import CRITERION_WORDS
-from ..optimization._runs import _write, make_folder
+from ..optimization import make_folder, write_file
 from ..problem._measures import measure
 from ._content import BUILD_SAFETY_FACTOR, DesignFigures, DesignReport, ReportData
 from ._data import MAX_POSES, build_report
@@ -517,11 +517,11 @@ def render_report(data: ReportData, out_dir: str | Path | None = None, *, pdf: b
             figures += _design_figures_png(plt, data, d)
     folder = make_folder(out / "report_figures")
     for fig in figures:
-        _write(folder / fig.name, fig.png)
+        write_file(folder / fig.name, fig.png)
     path = out / "report.html"
-    _write(path, _html(data, {f.name: f for f in figures}))
+    write_file(path, _html(data, {f.name: f for f in figures}))
     if pdf:
-        _write(out / "report.pdf", _pdf(plt, data, figures))
+        write_file(out / "report.pdf", _pdf(plt, data, figures))
     return path
 
 

@@ -12,7 +12,7 @@ from typing import Any
 
 from .._imports import optional
 from ..errors import RunFolderError, StewartOptError
-from ..optimization._blackbox import _csv_rows, problem_digest
+from ..optimization import problem_digest, trials_csv
 from ..optimization._storage import open_storage
 from ..problem._file import Problem, parse_problem
 
@@ -167,12 +167,8 @@ def _trusted_rows(
 ) -> tuple[list[dict[str, str]], list[str]]:
     """The study's trials as ``trials.csv`` rows, and a sentence where the file says otherwise."""
     space, settings = problem.require_design()
-    header, values = _csv_rows(study.trials, space.parameters, settings.names)
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer)
-    writer.writerow(header)
-    writer.writerows(values)
-    recorded = list(csv.DictReader(io.StringIO(buffer.getvalue(), newline="")))
+    text = trials_csv(study.trials, space.parameters, settings.names)  # as the run wrote it
+    recorded = list(csv.DictReader(io.StringIO(text, newline="")))
     if rows is None:
         return recorded, [f"trials.csv cannot be read ({unread}): the report reads the study's trials"]
     if rows == recorded:

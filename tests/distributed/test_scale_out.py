@@ -411,10 +411,10 @@ def test_report_of_a_postgresql_study(tmp_path, pg_url, capsys):
 
 
 def _write_many(path: str, tag: int) -> None:
-    from stewart_opt.optimization._blackbox import _write
+    from stewart_opt.optimization import write_file
 
     for k in range(200):
-        _write(Path(path), f"{tag} {k}\n" * 2000)
+        write_file(Path(path), f"{tag} {k}\n" * 2000)
 
 
 def test_workers_sharing_a_run_folder_write_whole_files(tmp_path):
@@ -437,7 +437,8 @@ def test_workers_sharing_a_run_folder_write_whole_files(tmp_path):
 def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
     """Failing a trial and queueing its retry are two writes: in between, the trial is
     owed a retry (it counts towards the target, so no fresh trial takes its place)."""
-    from stewart_opt.distributed._worker import _retry_callback, _retry_pending, _Watch
+    from stewart_opt.distributed._liveness import _retry_pending, _Watch
+    from stewart_opt.optimization import stale_trial_callback
 
     fail = optuna.trial.TrialState.FAIL
     dist = {"x": optuna.distributions.FloatDistribution(0.0, 1.0)}
@@ -449,7 +450,7 @@ def test_a_failed_trial_whose_retry_is_not_queued_yet_keeps_its_place():
     assert not _retry_pending(failed, study.get_trials(), max_retry=0)  # no retry will come
     surplus = optuna.trial.create_trial(state=fail, user_attrs={"stage": "surplus"})
     assert not _retry_pending(surplus, [surplus], max_retry=3)
-    _retry_callback(3)(study, failed)
+    stale_trial_callback(3)(study, failed)
     trials = study.get_trials()
     assert trials[1].state.name == "WAITING" and trials[1].params == failed.params
     assert not _retry_pending(trials[0], trials, max_retry=3)  # its retry is queued

@@ -237,12 +237,12 @@ def test_a_bad_name_is_refused_before_the_relaxation_runs(extra, tmp_path, capsy
 
 
 def test_study_names_that_differ_get_different_folders():
-    from stewart_opt.distributed._worker import _folder_name
+    from stewart_opt.distributed import study_folder_name
 
     names = ["a/b", "a-b", "a b", "a\\b", "a-b-", "", "..", "x" * 300, "x" * 301]
-    folders = [_folder_name(n) for n in names]
+    folders = [study_folder_name(n) for n in names]
     assert len(set(folders)) == len(names), folders
-    assert _folder_name("plain-name_1.2") == "plain-name_1.2"  # a name that can be a folder is kept
+    assert study_folder_name("plain-name_1.2") == "plain-name_1.2"  # a name that can be a folder is kept
     assert all(len(f) <= 130 and f[0] not in ".-" for f in folders), folders
 
 

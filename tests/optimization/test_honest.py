@@ -10,7 +10,8 @@ import optuna
 import pytest
 
 import stewart_opt as so
-from stewart_opt.optimization._blackbox import _run_notes, _Session
+from stewart_opt.optimization._blackbox import _TrialLoop
+from stewart_opt.optimization._session import _run_notes
 from stewart_opt.problem import DesignObjective
 
 pytestmark = pytest.mark.optuna
@@ -27,12 +28,12 @@ def isolator():
 def test_a_design_asked_twice_is_one_trial_also_after_a_resume(isolator):
     space, settings, objective = isolator
     study = optuna.create_study(direction="maximize")
-    session = _Session(study, objective, settings, None, None, None)
+    session = _TrialLoop(study, objective, settings, None, None, None)
     start = space.initial()
     first = session(start, "rounding")
     again = session({k: float(v) for k, v in start.items()}, "rounding")
     assert again is first and len(study.trials) == 1 and session.evaluations == 1
-    resumed = _Session(study, objective, settings, None, None, None)  # a new session on the same study
+    resumed = _TrialLoop(study, objective, settings, None, None, None)  # a new session on the same study
     third = resumed(start, "polish")
     assert len(study.trials) == 1 and resumed.evaluations == 0
     assert (third.value, third.objective, third.feasible, third.measures) == (
