@@ -77,6 +77,7 @@ INPUTS = {
     "CriterionWords",
     "ExamplePlatform",
     "RunPlan",
+    "RunSession",
 }
 
 
