@@ -109,7 +109,7 @@ def main() -> None:
             (problem.name, settings.objective, r, rounded, len(feasible), search.fun, gap, bare_gap)
             + (t_bound, t_round, t_search)
         )
-        first = r.poses_used
+        first = r.poses
         out = {}
         for family in so.convex.ALL_CUTS:
             cuts = tuple(c for c in so.convex.ALL_CUTS if c != family)
@@ -123,7 +123,7 @@ def main() -> None:
         show = f"{rounded:.5g}" if rounded is not None else "none"
         print(
             f"{name:<24}{obj:<23}{r.bare:>10.5g}{r.bound:>10.5g}{show:>10}{nfeas:>6}/16{found:>10.5g}"
-            f"{bare_gap:>9.1%}{gap:>8.1%}{len(r.poses_used):>6}{tb:>8.1f}s{tr:>7.1f}s{ts:>8.1f}s"
+            f"{bare_gap:>9.1%}{gap:>8.1%}{len(r.poses):>6}{tb:>8.1f}s{tr:>7.1f}s{ts:>8.1f}s"
         )
     print("\nbound on mu_min^2 (1/s^2) on the same poses with one cut family left out (+: what it adds)")
     print(f"{'problem':<24}{'all cuts':>11}" + "".join(f"{f:>12}" for f in so.convex.ALL_CUTS))
@@ -132,8 +132,8 @@ def main() -> None:
         print(f"{name:<24}{t_all:>11.5g}{cells}")
     disc = so.load_problem(ROOT / "tests" / "data" / "relax-disc.toml")
     r = so.geometry_bound(disc, max_poses=1, bare=False)
-    assert r.poses_used is not None and r.t is not None
-    hull, used = hull_estimate(disc, r.poses_used)
+    assert r.poses is not None and r.t is not None
+    hull, used = hull_estimate(disc, r.poses)
     print(
         f"\nrelax-disc at its decisive pose: bound {r.t:.5g} 1/s^2, best spread over sampled lines {hull:.5g} "
         f"({used} lines carry weight): the bound is {r.t / hull - 1:.1%} above it"

@@ -265,7 +265,7 @@ def _relaxation_plan(
                 "t": relaxed.t,
                 "status": relaxed.status,
                 "message": relaxed.message,
-                "poses": 0 if relaxed.poses_used is None else len(relaxed.poses_used),
+                "poses": 0 if relaxed.poses is None else len(relaxed.poses),
                 "time_s": elapsed,
                 "rounded": len(candidates),
                 "rounded_distinct": len(distinct),

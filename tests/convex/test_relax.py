@@ -132,8 +132,8 @@ def test_bound_is_not_beaten_on_the_example_problems(name):
 
 def test_clarabel_and_scs_agree_on_the_bound(disc):
     problem, r = disc
-    scs = so.geometry_bound(problem, poses=r.poses_used, solver="SCS", bare=False)
-    clarabel = so.geometry_bound(problem, poses=r.poses_used, bare=False)
+    scs = so.geometry_bound(problem, poses=r.poses, solver="SCS", bare=False)
+    clarabel = so.geometry_bound(problem, poses=r.poses, bare=False)
     assert scs.success and clarabel.success
     # measured: 1e-9 relative; SCS is a first-order method, so allow 1e-5
     assert_allclose(scs.t, clarabel.t, rtol=1e-5)

@@ -220,7 +220,7 @@ def _bound_result(
         objective=name,
         W=W,
         moments=tuple(solved.Y),
-        poses_used=chosen,
+        poses=chosen,
         details={
             "discrepancy": discrepancy,
             "psd_residual": psd,

@@ -155,11 +155,11 @@ def branch_and_bound(
     problem = at_stiffest(problem)  # a free stiffness: bounded at its largest
     space, settings, _objective_ = _objective(problem)
     root = root or geometry_bound(problem, solver=solver, cuts=cuts, bare=False)
-    if not root.success or root.t is None or root.poses_used is None:
+    if not root.success or root.t is None or root.poses is None:
         return root
     cuts = tuple(c for c in ALL_CUTS if c in cuts)
     name = settings.objective
-    nodes = _nodes_of(problem, space, root.poses_used, float(root.details["working_length_m"]), cuts, solver)
+    nodes = _nodes_of(problem, space, root.poses, float(root.details["working_length_m"]), cuts, solver)
     target = _target(problem, name, incumbent, target_gap)
     tree = _Tree(heap=[(-float(root.t), 0, _top_regions(space, cuts))], history=[float(root.t)])
     deadline = None if time_limit is None else clock + time_limit

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..._results import Result
+from ..._results import Result, deprecated_alias
 from ...analysis import convex_reason, least_xi
 from ...analysis._modal import natural_frequencies
 from ...errors import OptionError
@@ -105,9 +105,10 @@ class RelaxationResult(Result):
     moments : tuple of ndarray
         The moment matrices ``Y_j`` of the free legs (two with 3-fold symmetry, else
         six), in the scaled working coordinates; what :func:`round_relaxation` reads.
-    poses_used : Poses or None
+    poses : Poses or None
         The poses coupled in the final SDP, in the order they were added;
-        ``details["decisive_pose"]`` indexes the one whose LMI is tight.
+        ``details["decisive_pose"]`` indexes the one whose LMI is tight. ``poses_used`` is its
+        deprecated old name (that name counts the poses of an :class:`SDPResult`).
     details : dict
         ``discrepancy`` (the SDP's ``t`` against the least generalised eigenvalue of the
         relaxed ``K_p`` and ``N_p``), ``psd_residual`` (the least eigenvalue of any
@@ -128,8 +129,10 @@ class RelaxationResult(Result):
     objective: str
     W: NDArray[np.float64] | None
     moments: tuple[NDArray[np.float64], ...]
-    poses_used: Poses | None
+    poses: Poses | None
     details: dict[str, Any] = field(default_factory=dict)
+
+    poses_used = deprecated_alias("poses")
 
 
 def mu_min_squared(measure: str, value: float, xi: float) -> float:

@@ -274,13 +274,13 @@ def round_relaxation(
     start = space.build(space.initial())
     scales = _scales(start.geometry, problem.body, start.legs.stiffness)
     frame = _Frame(np.asarray(scales.origin), float(result.details["working_length_m"]))
-    assert result.poses_used is not None
+    assert result.poses is not None
     return _round(
         problem,
         space,
         result.moments,
         frame,
-        result.poses_used,
+        result.poses,
         scales,
         count=count,
         seed=seed,
