@@ -2,18 +2,21 @@
 
 from __future__ import annotations
 
+import warnings
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .._validate import require
 from ..analysis._criteria import _workspace_mu_min
 from ..analysis._criterion import Criterion, CriterionResult
 from ..analysis._frequency import FrequencyMeasures, frequency_measures
 from ..analysis._modal import natural_frequencies
 from ..errors import OptionError
 from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia, assemble
+from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia
 from ..model._platform import Platform
 from ..model._poses import Poses
 from ..model._workspace import Limits, limit_excess
@@ -31,45 +34,63 @@ class DesignEvaluation:
 
     Parameters
     ----------
-    geometry, body, legs, struts
-        The design (``legs`` must have one ratio ``xi``).
+    platform : Platform
+        The design and its model. With D not ``xi K`` (unequal ratios, actuators, joint
+        friction, a static load, flexure joints) the damping measures come from Duffin's
+        criterion (:func:`damping_scale`): the margin is ``4 (1/s^2 - 1)`` with ``s`` the least
+        factor on the legs' damping, which is the paper's margin when ``D = xi K``.
     poses : Poses
         The workspace poses, P of them.
-    limits : Limits
+    limits : Limits, optional
         Stroke and joint angle limits.
-    extensions : ModelExtensions, optional
-        Actuators, joint friction, static load. With any of them D is not ``xi K`` and
-        the damping measures come from Duffin's criterion (:func:`damping_scale`): the
-        margin is ``4 (1/s^2 - 1)`` with ``s`` the least factor on the legs' damping, which
-        is the paper's margin when ``D = xi K``.
     analysis : AnalysisSettings, optional
         The ``[analysis]`` point, band and length scale of the frequency-domain measures
         (peak transmissibility, isolation frequency, peak compliance, static stiffness),
         which are evaluated at up to :data:`FREQUENCY_POSES` poses spread over the set.
+
+    Notes
+    -----
+    The 0.1 form ``DesignEvaluation(geometry, body, legs, poses, limits, struts, extensions,
+    analysis)`` still works until 0.2, with a :class:`DeprecationWarning`.
     """
 
-    def __init__(
-        self,
-        geometry: Geometry,
-        body: RigidBody,
-        legs: Legs,
-        poses: Poses,
-        limits: Limits | None = None,
-        struts: StrutInertia | None = None,
-        extensions: ModelExtensions | None = None,
-        analysis: AnalysisSettings | None = None,
-    ) -> None:
-        self.geometry, self.body, self.legs, self.poses = geometry, body, legs, poses
+    def __init__(self, platform: Platform | Geometry, *args: Any, **kwargs: Any) -> None:
+        if isinstance(platform, Geometry):  # the 0.1 form, the parts loose
+            platform, poses, limits, analysis = _loose_form(platform, *args, **kwargs)
+        else:
+            require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
+            poses, limits, analysis = _platform_form(*args, **kwargs)
+        #: The design and its model.
+        self.platform: Platform = platform
+        self.poses = poses
         #: Where the frequency-domain measures look (point, band, length scale).
         self.analysis = analysis or AnalysisSettings()
         self.limits = limits or Limits()
-        self.struts = struts
-        self.extensions = extensions
         #: The over-damping test that applies (the paper's when D = xi K, Duffin's otherwise).
-        self.criterion = Criterion(Platform(geometry, body, legs, struts, extensions))
+        self.criterion = Criterion(platform)
         self._paper_stiffness = self.criterion.constant_stiffness
         #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
-        self.xi: float | None = legs.xi
+        self.xi: float | None = platform.legs.xi
+
+    @property
+    def geometry(self) -> Geometry:
+        return self.platform.geometry
+
+    @property
+    def body(self) -> RigidBody:
+        return self.platform.body
+
+    @property
+    def legs(self) -> Legs:
+        return self.platform.legs
+
+    @property
+    def struts(self) -> StrutInertia | None:
+        return self.platform.struts
+
+    @property
+    def extensions(self) -> ModelExtensions | None:
+        return self.platform.extensions
 
     @cached_property
     def frequency(self) -> FrequencyMeasures:
@@ -77,9 +98,8 @@ class DesignEvaluation:
         P = len(self.poses)
         keep = np.unique(np.linspace(0, P - 1, min(P, FREQUENCY_POSES)).round().astype(int))
         a = self.analysis
-        platform = Platform(self.geometry, self.body, self.legs, self.struts, self.extensions)
         return frequency_measures(
-            platform, self.poses[keep], point=a.point, band_hz=a.band_hz, length_scale=a.length_scale
+            self.platform, self.poses[keep], point=a.point, band_hz=a.band_hz, length_scale=a.length_scale
         )
 
     @cached_property
@@ -95,7 +115,7 @@ class DesignEvaluation:
     @cached_property
     def mu(self) -> NDArray[np.float64]:
         """All frequencies ``(P, 6)``, rad/s (numpy path)."""
-        m = assemble(self.geometry, self.body, self.legs, self.poses, self.struts, self.extensions)
+        m = self.platform.assemble(self.poses)
         return natural_frequencies(m.K, m.N)
 
     @cached_property
@@ -149,3 +169,29 @@ class DesignEvaluation:
     def settling_rate(self) -> float:
         """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
         return self.criterion.slowest_decay_rate(self.poses, lambda: self.mu)
+
+
+def _platform_form(
+    poses: Poses, limits: Limits | None = None, analysis: AnalysisSettings | None = None
+) -> tuple[Poses, Limits | None, AnalysisSettings | None]:
+    return poses, limits, analysis
+
+
+def _loose_form(
+    geometry: Geometry,
+    body: RigidBody,
+    legs: Legs,
+    poses: Poses,
+    limits: Limits | None = None,
+    struts: StrutInertia | None = None,
+    extensions: ModelExtensions | None = None,
+    analysis: AnalysisSettings | None = None,
+) -> tuple[Platform, Poses, Limits | None, AnalysisSettings | None]:
+    warnings.warn(
+        "DesignEvaluation(geometry, body, legs, poses, ...) is deprecated: pass one platform, "
+        "DesignEvaluation(stewart_opt.Platform(geometry, body, legs, struts, extensions), poses, limits, analysis); "
+        "the loose form goes in 0.2",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return Platform(geometry, body, legs, struts, extensions), poses, limits, analysis

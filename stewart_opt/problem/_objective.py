@@ -121,16 +121,8 @@ class DesignObjective:
 
     def evaluation(self, design: Design) -> DesignEvaluation:
         """The catalogue's view of ``design`` over its evaluation poses."""
-        return DesignEvaluation(
-            design.geometry,
-            self.problem.body,
-            design.legs,
-            self.poses(design),
-            self.problem.limits,
-            self.problem.struts,
-            self.problem.extensions,
-            self.problem.analysis,
-        )
+        platform = self.problem.platform.replace(geometry=design.geometry, legs=design.legs)
+        return DesignEvaluation(platform, self.poses(design), self.problem.limits, self.problem.analysis)
 
     def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:
         """Every term of the layout's own constraints, as fractions of the limit (``> 0``

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -208,9 +209,10 @@ class Problem:
     analysis: AnalysisSettings = field(default_factory=AnalysisSettings)
     tolerances: Tolerances | None = None
 
-    @property
+    @cached_property
     def platform(self) -> Platform:
-        """The platform the file describes: geometry, body, legs, struts and model extensions."""
+        """The platform the file describes: geometry, body, legs, struts and model extensions
+        (one value, built once; ``dataclasses.replace`` on the problem builds a new one)."""
         return Platform(self.geometry, self.body, self.legs, self.struts, self.extensions)
 
     def require_design(self) -> tuple[DesignSpace, OptimizeSettings]:

@@ -97,9 +97,9 @@ def test_stiff_oil_with_large_dead_volumes_is_the_papers_spring(asymmetric):
     paper = so.assemble(geometry, body, legs, poses)
     assert_allclose(m.K, paper.K, rtol=0, atol=1e-8 * np.abs(paper.K).max())
     # and the Duffin path then agrees with the paper's margin
-    evaluation = so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext)
+    evaluation = so.problem.DesignEvaluation(so.Platform(geometry, body, legs, extensions=ext), poses)
     assert evaluation.criterion.name == "Duffin"
-    reference = so.problem.DesignEvaluation(geometry, body, legs, poses)
+    reference = so.problem.DesignEvaluation(so.Platform(geometry, body, legs), poses)
     assert_allclose(evaluation.margin, reference.margin, rtol=1e-6)
     assert_allclose(evaluation.min_xi, reference.min_xi, rtol=1e-6)
 
@@ -108,8 +108,8 @@ def test_duffin_measures_equal_the_papers_when_nothing_is_added(asymmetric):
     geometry, body, legs, poses = asymmetric
     ext = so.ModelExtensions(friction=so.model.JointFriction(0.0, 0.0))  # forces the general path
     e, ref = (
-        so.problem.DesignEvaluation(geometry, body, legs, poses, extensions=ext),
-        so.problem.DesignEvaluation(geometry, body, legs, poses),
+        so.problem.DesignEvaluation(so.Platform(geometry, body, legs, extensions=ext), poses),
+        so.problem.DesignEvaluation(so.Platform(geometry, body, legs), poses),
     )
     assert e.criterion.name == "Duffin" and ref.criterion.name == "paper"
     for name in ("margin", "min_xi", "settling_rate", "fundamental_frequency", "isotropy"):
@@ -119,11 +119,10 @@ def test_duffin_measures_equal_the_papers_when_nothing_is_added(asymmetric):
 def test_friction_and_load_need_more_or_less_damping_as_physics_says(asymmetric):
     geometry, body, legs, poses = asymmetric
     base = so.problem.DesignEvaluation(
-        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.model.JointFriction(0, 0))
+        so.Platform(geometry, body, legs, extensions=so.ModelExtensions(friction=so.model.JointFriction(0, 0))), poses
     )
-    rubbing = so.problem.DesignEvaluation(
-        geometry, body, legs, poses, extensions=so.ModelExtensions(friction=so.model.JointFriction(50.0, 50.0))
-    )
+    friction = so.ModelExtensions(friction=so.model.JointFriction(50.0, 50.0))
+    rubbing = so.problem.DesignEvaluation(so.Platform(geometry, body, legs, extensions=friction), poses)
     assert rubbing.damping_scale < base.damping_scale  # friction adds damping: less is needed from the legs
 
 

@@ -301,9 +301,7 @@ def test_the_catalogue_measures_are_the_worst_over_the_poses():
     poses = problem.require_workspace().sample(problem.geometry.home)[:40]
     a = problem.analysis
     assert isinstance(a, AnalysisSettings) and a.point.tolist() == [0.0, 0.0, 0.13]
-    e = DesignEvaluation(
-        problem.geometry, problem.body, problem.legs, poses, problem.limits, extensions=problem.extensions, analysis=a
-    )
+    e = DesignEvaluation(problem.platform, poses, problem.limits, analysis=a)
     fm = frequency_measures(problem.platform, poses, point=a.point, band_hz=a.band_hz)
     assert_allclose(measure("peak_transmissibility").evaluate(e), fm.peak_transmissibility.max(), rtol=1e-12)
     assert_allclose(measure("isolation_frequency").evaluate(e), fm.isolation_frequency_hz.max(), rtol=1e-12)

@@ -106,9 +106,7 @@ def test_min_xi_beyond_the_paper_needs_no_damping(tmp_path):
     k = problem.legs.stiffness
 
     def min_xi(legs: Legs) -> float:
-        return DesignEvaluation(
-            problem.geometry, problem.body, legs, poses, problem.limits, problem.struts, problem.extensions
-        ).min_xi
+        return DesignEvaluation(problem.platform.replace(legs=legs), poses, problem.limits).min_xi
 
     bare = min_xi(Legs(k, np.zeros(6)))
     assert np.isfinite(bare) and bare > 0

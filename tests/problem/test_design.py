@@ -97,7 +97,7 @@ def test_box_region_and_errors(problem):
 
 def test_catalogue_entries_against_direct_computations(problem):
     poses = so.Workspace(problem.workspace.bounds, "sobol", 64, 0).sample(problem.geometry.home)
-    e = so.problem.DesignEvaluation(problem.geometry, problem.body, problem.legs, poses, problem.limits)
+    e = so.problem.DesignEvaluation(problem.platform, poses, problem.limits)
     m = so.assemble(problem.geometry, problem.body, problem.legs, poses)
     mu = so.analysis.natural_frequencies(m.K, m.N)
     xi = problem.legs.xi
@@ -132,3 +132,14 @@ def test_bounds_and_unknown_names():
         so.problem.measure("stiffest")
     with pytest.raises(so.errors.OptionError, match="min or max"):
         so.problem.Bound("stroke")
+
+
+def test_design_evaluation_takes_one_platform_and_its_loose_form_warns(problem):
+    poses = so.Workspace(problem.workspace.bounds, "sobol", 16, 0).sample(problem.geometry.home)
+    new = so.problem.DesignEvaluation(problem.platform, poses, problem.limits)
+    with pytest.warns(DeprecationWarning, match="pass one platform"):
+        old = so.problem.DesignEvaluation(problem.geometry, problem.body, problem.legs, poses, problem.limits)
+    assert old.margin == new.margin and old.min_xi == new.min_xi
+    assert problem.platform is problem.platform  # the problem holds one platform
+    with pytest.raises(so.errors.OptionError, match="Platform"):
+        so.problem.DesignEvaluation(problem.body, poses)
