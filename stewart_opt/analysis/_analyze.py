@@ -450,10 +450,9 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
     that needs the most damping; with ``D = xi K`` it is the pose of the lowest
     frequency, the one that decides ``xi*``.
     """
-    geometry, body, legs = platform.geometry, platform.body, platform.legs
-    feasible = feasible_poses(geometry, workspace, limits or Limits())
+    feasible = feasible_poses(platform.geometry, workspace, limits or Limits())
     poses = feasible.poses
-    mu = _frequencies_over(geometry, body, legs, poses, platform.struts, feasible.indices, platform.extensions)
+    mu = _frequencies_over(platform, poses, feasible.indices)
     criterion = Criterion(platform)
     verdict = criterion.over(poses, mu, feasible.indices)
     return WorkspaceAnalysis(

@@ -19,8 +19,8 @@ from ..errors import (
     SingularConfigurationError,
     ZeroLengthLegError,
 )
-from ..model._geometry import Geometry, zero_length_message
-from ..model._matrices import Legs, ModelExtensions, ModelMatrices, RigidBody, StrutInertia, assemble, damping_matrix
+from ..model._geometry import zero_length_message
+from ..model._matrices import Legs, ModelMatrices, damping_matrix
 from ..model._platform import Platform, takes_platform
 from ..model._poses import Poses
 from ._margins import equivalent_margin, least_xi, paper_margin
@@ -174,12 +174,8 @@ def _legs_xi(legs: Legs) -> float:
 
 
 def _chunked(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
+    platform: Platform,
     poses: Poses,
-    struts: StrutInertia | None,
-    extensions: ModelExtensions | None,
     index: NDArray[np.intp] | None,
     fn: Callable[[ModelMatrices], NDArray[np.float64]],
     width: int,
@@ -190,7 +186,7 @@ def _chunked(
     for start in range(0, len(poses), _CHUNK):
         chunk = poses[start : start + _CHUNK]
         try:
-            model = assemble(geometry, body, legs, chunk, struts, extensions)
+            model = platform.assemble(chunk)
             out[start : start + len(chunk)] = fn(model).reshape(len(chunk), width)
         except (SingularConfigurationError, ZeroLengthLegError) as exc:
             local = start + max(exc.pose_index, 0)
@@ -209,16 +205,10 @@ def _chunked(
 
 
 def _frequencies_over(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    poses: Poses,
-    struts: StrutInertia | None = None,
-    index: NDArray[np.intp] | None = None,
-    extensions: ModelExtensions | None = None,
+    platform: Platform, poses: Poses, index: NDArray[np.intp] | None = None
 ) -> NDArray[np.float64]:
-    """The loose form of :func:`frequencies_over` (the package's own callers)."""
-    return _chunked(geometry, body, legs, poses, struts, extensions, index, lambda m: natural_frequencies(m.K, m.N), 6)
+    """:func:`frequencies_over` without its argument checks (the package's own callers)."""
+    return _chunked(platform, poses, index, lambda m: natural_frequencies(m.K, m.N), 6)
 
 
 class DampingScale(NamedTuple):
@@ -302,23 +292,17 @@ def damping_scale(
 
 
 def _workspace_damping_scale(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    poses: Poses,
-    *,
-    struts: StrutInertia | None = None,
-    extensions: ModelExtensions | None = None,
-    index: NDArray[np.intp] | None = None,
+    platform: Platform, poses: Poses, index: NDArray[np.intp] | None = None
 ) -> NDArray[np.float64]:
-    """The loose form of :func:`workspace_damping_scale`."""
+    """:func:`workspace_damping_scale` without its argument checks (the package's own callers)."""
+    legs = platform.legs
     fixed_legs = Legs(legs.stiffness, np.zeros(6))
 
     def scale_of(m: ModelMatrices) -> NDArray[np.float64]:
         D_legs = damping_matrix(m.lines, legs.damping)
         return damping_scale(m.K, D_legs, m.N, m.D).scale
 
-    return _chunked(geometry, body, fixed_legs, poses, struts, extensions, index, scale_of, 1)[:, 0]
+    return _chunked(platform.replace(legs=fixed_legs), poses, index, scale_of, 1)[:, 0]
 
 
 class MuMin(NamedTuple):
@@ -348,46 +332,34 @@ def _use_numba(method: Method) -> bool:
     return _kernels.AVAILABLE
 
 
-def _workspace_mu_min(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    poses: Poses,
-    *,
-    struts: StrutInertia | None = None,
-    method: Method = "auto",
-) -> MuMin:
-    """The loose form of :func:`workspace_mu_min`."""
+def _workspace_mu_min(platform: Platform, poses: Poses, *, method: Method = "auto") -> MuMin:
+    """:func:`workspace_mu_min` without its argument checks: the springs' K (an extension that
+    changes D only, joint friction, is left out: it moves no frequency)."""
+    springs = platform.replace(extensions=None)
     P = len(poses)
     if not _use_numba(method):
-        mu2 = _frequencies_over(geometry, body, legs, poses, struts)[:, 0] ** 2
+        mu2 = _frequencies_over(springs, poses)[:, 0] ** 2
         i = int(np.argmin(mu2))
         return MuMin(float(mu2[i]), i, P)
     from . import _kernels
 
     stride = max(1, P // max(1, int(2 * np.sqrt(P))))
     subset = np.arange(0, P, stride)
-    mu2_subset = _frequencies_over(geometry, body, legs, poses[subset], struts, subset)[:, 0] ** 2
+    mu2_subset = _frequencies_over(springs, poses[subset], subset)[:, 0] ** 2
     bound = float(mu2_subset.min())
-    failing = _kernels.below_bound(geometry, body, legs, poses, struts, bound)
+    p = springs  # the kernel boundary: the parts loose
+    failing = _kernels.below_bound(p.geometry, p.body, p.legs, poses, p.struts, bound)
     candidates = np.union1d(subset, failing)
-    mu2 = _frequencies_over(geometry, body, legs, poses[candidates], struts, candidates)[:, 0] ** 2
+    mu2 = _frequencies_over(springs, poses[candidates], candidates)[:, 0] ** 2
     j = int(np.argmin(mu2))
     return MuMin(float(mu2[j]), int(candidates[j]), len(candidates))
 
 
-def _workspace_margin(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    poses: Poses,
-    *,
-    struts: StrutInertia | None = None,
-    method: Method = "auto",
-) -> WorkspaceMargin:
-    """The loose form of :func:`workspace_margin`."""
+def _workspace_margin(platform: Platform, poses: Poses, *, method: Method = "auto") -> WorkspaceMargin:
+    """:func:`workspace_margin` without its argument checks."""
+    legs = platform.legs
     xi = _legs_xi(legs)
-    mu2, i, exact = _workspace_mu_min(geometry, body, legs, poses, struts=struts, method=method)
+    mu2, i, exact = _workspace_mu_min(platform, poses, method=method)
     mu_min = float(np.sqrt(mu2))
     return WorkspaceMargin(
         min_margin=float(paper_margin(xi, mu_min)),
@@ -413,16 +385,9 @@ class OverdampedCheck(Result):
         return self.ok
 
 
-def _all_overdamped(
-    geometry: Geometry,
-    body: RigidBody,
-    legs: Legs,
-    poses: Poses,
-    *,
-    struts: StrutInertia | None = None,
-    method: Method = "auto",
-) -> OverdampedCheck:
-    """The loose form of :func:`all_overdamped`."""
+def _all_overdamped(platform: Platform, poses: Poses, *, method: Method = "auto") -> OverdampedCheck:
+    """:func:`all_overdamped` without its argument checks."""
+    legs = platform.legs
     xi = _legs_xi(legs)
     if xi == 0:
         return OverdampedCheck(False, 0)
@@ -430,11 +395,12 @@ def _all_overdamped(
     if _use_numba(method):
         from . import _kernels
 
-        first = _kernels.first_at_or_below(geometry, body, legs, poses, struts, bound)
+        p = platform  # the kernel boundary: the parts loose
+        first = _kernels.first_at_or_below(p.geometry, p.body, p.legs, poses, p.struts, bound)
         return OverdampedCheck(first < 0, None if first < 0 else int(first))
     for start in range(0, len(poses), _CHUNK):
         chunk = poses[start : start + _CHUNK]
-        model = assemble(geometry, body, legs, chunk, struts)
+        model = platform.replace(extensions=None).assemble(chunk)
         lowest = np.linalg.eigvalsh(_reduced(xi**2 * model.K - 4 * model.N, model.N)[0])[:, 0]
         bad = np.flatnonzero(lowest <= 0)
         if bad.size:
@@ -673,7 +639,7 @@ def frequencies_over(platform: Platform, poses: Poses, *, index: NDArray[np.intp
         At some pose; the error names its index (mapped through ``index``) and position.
     """
     p = platform
-    return _frequencies_over(p.geometry, p.body, p.legs, poses, p.struts, index, p.extensions)
+    return _frequencies_over(p, poses, index)
 
 
 @takes_platform("geometry", "body", "legs", "poses")
@@ -698,9 +664,7 @@ def workspace_damping_scale(
         times the legs' damping is the least damping of that shape for the workspace.
     """
     p = platform
-    return _workspace_damping_scale(
-        p.geometry, p.body, p.legs, poses, struts=p.struts, extensions=p.extensions, index=index
-    )
+    return _workspace_damping_scale(p, poses, index)
 
 
 @takes_platform("geometry", "body", "legs", "poses")
@@ -726,7 +690,7 @@ def workspace_mu_min(platform: Platform, poses: Poses, *, method: Method = "auto
     """
     _paper_only(platform, "workspace_mu_min")
     p = platform
-    return _workspace_mu_min(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+    return _workspace_mu_min(p, poses, method=method)
 
 
 @takes_platform("geometry", "body", "legs", "poses")
@@ -752,7 +716,7 @@ def workspace_margin(platform: Platform, poses: Poses, *, method: Method = "auto
     """
     _paper_only(platform, "workspace_margin")
     p = platform
-    return _workspace_margin(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+    return _workspace_margin(p, poses, method=method)
 
 
 @takes_platform("geometry", "body", "legs", "poses")
@@ -764,4 +728,4 @@ def all_overdamped(platform: Platform, poses: Poses, *, method: Method = "auto")
     """
     _paper_only(platform, "all_overdamped")
     p = platform
-    return _all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+    return _all_overdamped(p, poses, method=method)

@@ -365,7 +365,7 @@ class PaperCriterion(Criterion):
 
     def _mu_min(self, poses: Poses, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
         p = self.platform
-        return _frequencies_over(p.geometry, p.body, p.legs, poses, p.struts, index)[:, 0]
+        return _frequencies_over(p, poses, index)[:, 0]
 
     def damping_scales(self, poses: Poses, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
         return np.asarray(paper_scale(self._xi, self._mu_min(poses, index)))
@@ -385,7 +385,7 @@ class PaperCriterion(Criterion):
             mu_min, i = lowest()
             exact = len(poses)
         else:
-            mu2, i, exact = _workspace_mu_min(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+            mu2, i, exact = _workspace_mu_min(p, poses, method=method)
             mu_min = float(np.sqrt(mu2))
         return CriterionResult(
             "paper",
@@ -406,12 +406,12 @@ class PaperCriterion(Criterion):
         # at ``level`` times the damping the legs' ratio is ``level xi``
         p = self.platform
         legs = Legs.proportional(p.legs.stiffness, level * self._xi)
-        return _all_overdamped(p.geometry, p.body, legs, poses, struts=p.struts).first_failure
+        return _all_overdamped(p.replace(legs=legs), poses).first_failure
 
     def overdamped(self, poses: Poses, *, method: Literal["auto", "numba", "numpy"] = "auto") -> OverdampedCheck:
         # a Cholesky factorisation of xi^2 K - 4N per pose, stopping at the first failure
         p = self.platform
-        return _all_overdamped(p.geometry, p.body, p.legs, poses, struts=p.struts, method=method)
+        return _all_overdamped(p, poses, method=method)
 
     def least_xi(self, poses: Poses, result: Callable[[], CriterionResult] | None = None) -> float | None:
         return (result() if result else self.evaluate(poses)).xi_star
@@ -468,10 +468,7 @@ class DuffinCriterion(Criterion):
         return _use_numba("auto") and compiled_applies(self.platform)
 
     def damping_scales(self, poses: Poses, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
-        p = self.platform
-        return _workspace_damping_scale(
-            p.geometry, p.body, p.legs, poses, struts=p.struts, extensions=p.extensions, index=index
-        )
+        return _workspace_damping_scale(self.platform, poses, index)
 
     def margins(self, poses: Poses) -> NDArray[np.float64]:
         return np.asarray(equivalent_margin(self.damping_scales(poses)))

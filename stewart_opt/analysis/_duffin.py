@@ -62,7 +62,7 @@ def scales_and_nu(
         out = damping_scale(m.K, damping_matrix(m.lines, p.legs.damping), m.N, m.D)
         return np.stack([out.scale, out.nu], axis=-1)
 
-    table = _chunked(p.geometry, p.body, fixed, poses, p.struts, p.extensions, index, both, 2)
+    table = _chunked(p.replace(legs=fixed), poses, index, both, 2)
     return table[:, 0], table[:, 1]
 
 
@@ -190,7 +190,7 @@ def _lambdas(platform: Platform, poses: Poses, s: float, index: NDArray[np.intp]
     every pose's best lambda lies."""
     spread = _seed(len(poses))
     p = platform
-    mu = _frequencies_over(p.geometry, p.body, p.legs, poses[spread], p.struts, _sub(index, spread), p.extensions)
+    mu = _frequencies_over(p, poses[spread], _sub(index, spread))
     low, high = float(mu[:, 0].min()), float(mu[:, -1].max())
     if not (np.isfinite(low) and np.isfinite(high) and 0 < low <= high):
         return np.array([])

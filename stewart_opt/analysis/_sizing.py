@@ -163,12 +163,11 @@ def refine_worst_pose(
     """
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
-    geometry, body, legs = platform.geometry, platform.body, platform.legs
-    struts, extensions = platform.struts, platform.extensions
+    geometry = platform.geometry
     limits = limits or Limits()
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
-    mu = _frequencies_over(geometry, body, legs, poses, struts, feasible.indices, extensions)
+    mu = _frequencies_over(platform, poses, feasible.indices)
     best = int(np.argmin(mu[:, 0]))
     sampled, sampled_mu = poses[best], float(mu[best, 0])
     free = workspace.free_axes
@@ -182,7 +181,7 @@ def refine_worst_pose(
         return RefinedWorkspace(worst, poses, mu, feasible.excluded)
 
     def objective(pose: Poses) -> float:
-        return float(_frequencies_over(geometry, body, legs, pose, struts, extensions=extensions)[0, 0] ** 2)
+        return float(_frequencies_over(platform, pose)[0, 0] ** 2)
 
     best_u, best_f, evaluations, converged = _refine(
         geometry, workspace, limits, unit_kept, mu[:, 0] ** 2, objective, starts, max_evaluations
@@ -465,7 +464,7 @@ def _size_xi(
     worst, poses, mu, excluded = refine_worst_pose(
         platform, workspace, limits=limits, starts=starts, max_evaluations=max_evaluations
     )
-    mu_worst = _frequencies_over(platform.geometry, platform.body, legs, worst.pose, platform.struts)[0]
+    mu_worst = _frequencies_over(platform, worst.pose)[0]
     xi_star = float(least_xi(worst.mu_min))
     all_mu = np.vstack([mu, mu_worst[None]])
     factors = sorted({*DEFAULT_SAFETY_FACTORS, safety_factor})
@@ -504,13 +503,10 @@ def _size_factor(
     platform: Platform, workspace: Workspace, limits: Limits, safety_factor: float, starts: int, max_evaluations: int
 ) -> SizingResult:
     """Duffin's sizing: the least factor on the legs' damping, the pose that needs the most refined."""
-    geometry, body, legs = platform.geometry, platform.body, platform.legs
-    struts, extensions = platform.struts, platform.extensions
+    geometry, legs = platform.geometry, platform.legs
     feasible = feasible_poses(geometry, workspace, limits)
     poses = feasible.poses
-    scale = _workspace_damping_scale(
-        geometry, body, legs, poses, struts=struts, extensions=extensions, index=feasible.indices
-    )
+    scale = _workspace_damping_scale(platform, poses, feasible.indices)
     best = int(np.argmax(scale))
     sampled, sampled_scale = poses[best], float(scale[best])
     pose, s_star, refined, evaluations, converged = sampled, sampled_scale, False, 0, 0
@@ -519,7 +515,7 @@ def _size_factor(
         unit_kept = workspace.unit_samples()[feasible.indices]
 
         def negative_scale(p: Poses) -> float:
-            return -float(_workspace_damping_scale(geometry, body, legs, p, struts=struts, extensions=extensions)[0])
+            return -float(_workspace_damping_scale(platform, p)[0])
 
         best_u, best_f, evaluations, converged = _refine(
             geometry, workspace, limits, unit_kept, -scale, negative_scale, starts, max_evaluations
@@ -528,7 +524,7 @@ def _size_factor(
         pose, s_star, refined = workspace.poses_at(geometry.home, offsets[None]), -best_f, True
     table = _scale_table(platform, Poses.concatenate([poses, pose]), s_star, safety_factor)
     chosen = next(row for row in table if row["safety_factor"] == safety_factor)
-    mu = _frequencies_over(geometry, body, legs, Poses.concatenate([pose, sampled]), struts, extensions=extensions)
+    mu = _frequencies_over(platform, Poses.concatenate([pose, sampled]))
     worst = WorstPose(pose, float(mu[0, 0]), sampled, float(mu[1, 0]), offsets, refined, evaluations, converged)
     return SizingResult(
         criterion="Duffin",
@@ -665,7 +661,7 @@ def _duffin_verdict(criterion: Criterion, workspace: Workspace, limits: Limits, 
         xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
         scale = criterion.evaluate(every).damping_scale
     p = platform
-    mu = _frequencies_over(p.geometry, p.body, legs, every, p.struts, extensions=p.extensions)
+    mu = _frequencies_over(p, every)
     return DesignVerdict(
         criterion="Duffin",
         margin=float(equivalent_margin(scale)),

@@ -124,7 +124,7 @@ class DesignEvaluation:
         if "mu" in self.__dict__ or not self._paper_stiffness:
             i = int(np.argmin(self.mu[:, 0]))
             return float(self.mu[i, 0]), i
-        mu2, i, _ = _workspace_mu_min(self.geometry, self.body, self.legs, self.poses, struts=self.struts)
+        mu2, i, _ = _workspace_mu_min(self.platform, self.poses)
         return float(np.sqrt(mu2)), i
 
     @property
