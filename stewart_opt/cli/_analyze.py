@@ -229,9 +229,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 
 def _render_scale_sizing(name: str, doc: dict[str, Any]) -> list[str]:
+    why = f"model with {', '.join(doc['model'])}" if doc["model"] else "legs differ in delta/k"
     out = [
         f"{name}: least damping over {doc['poses_evaluated']} workspace poses ({doc['poses_excluded']} excluded), "
-        f"model with {', '.join(doc['model'])}: D is not xi K, so Duffin's test decides"
+        f"{why}: D is not xi K, so Duffin's test decides"
     ]
     out.append(f"decisive pose: {_pose_text(doc['decisive_pose'])}")
     if doc["refined"]:

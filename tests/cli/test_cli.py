@@ -248,3 +248,17 @@ def test_a_missing_optional_package_is_one_line_and_exit_2(monkeypatch, capsys, 
     assert main(["report", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "pip install 'stewart-opt[report]'" in err
+
+
+def test_size_keeps_the_shape_of_unequal_leg_damping(capsys, tmp_path):
+    """Legs that differ in delta/k on the paper's model: Duffin's test judges the platform, so it
+    also sizes it, keeping the damping's shape (the factor s*), and the text says why."""
+    text = (PROBLEMS[0].parent / "precision-positioner.toml").read_text()
+    path = tmp_path / "unequal.toml"
+    path.write_text(text.replace("damping = 3.4e4", "damping = [3.4e4, 3.0e4, 3.4e4, 3.0e4, 3.4e4, 3.0e4]", 1))
+    doc = json_of(capsys, "size", str(path), "--json", "--no-refine")
+    assert doc["criterion"] == "Duffin" and doc["model"] == []
+    d = np.array(doc["damping_per_leg"])
+    assert_allclose(d / d[0], [1, 30 / 34, 1, 30 / 34, 1, 30 / 34], rtol=1e-12)
+    assert main(["size", str(path), "--no-refine"]) == 0
+    assert "legs differ in delta/k: D is not xi K" in capsys.readouterr().out
