@@ -204,9 +204,7 @@ def _chunked(
     return out
 
 
-def _frequencies_over(
-    platform: Platform, poses: Poses, index: NDArray[np.intp] | None = None
-) -> NDArray[np.float64]:
+def _frequencies_over(platform: Platform, poses: Poses, index: NDArray[np.intp] | None = None) -> NDArray[np.float64]:
     """:func:`frequencies_over` without its argument checks (the package's own callers)."""
     return _chunked(platform, poses, index, lambda m: natural_frequencies(m.K, m.N), 6)
 

@@ -359,13 +359,7 @@ def _paper_document(r: SizingResult) -> dict[str, Any]:
         "damping_ratios_at_decisive_pose": None if r.damping_ratios is None else r.damping_ratios.tolist(),
         "safety_factor": r.safety_factor,
         "xi": r.xi,
-        "damping_per_leg": r.damping.tolist(),
-        "margin": r.margin,
-        "slowest_decay_rate": r.slowest_decay_rate,
-        "slowest_time_constant": 1.0 / r.slowest_decay_rate,
-        "safety_table": r.table,
-        "poses_evaluated": r.poses_evaluated,
-        "poses_excluded": r.poses_excluded,
+        **_recommendation(r),
     }
 
 
@@ -384,6 +378,13 @@ def _duffin_document(r: SizingResult) -> dict[str, Any]:
         "refinement_evaluations": w.refinement_evaluations,
         "refinement_converged_starts": w.converged,
         "safety_factor": r.safety_factor,
+        **_recommendation(r),
+    }
+
+
+def _recommendation(r: SizingResult) -> dict[str, Any]:
+    """What both documents end with: the damping chosen, its margin and decay, the table."""
+    return {
         "damping_per_leg": r.damping.tolist(),
         "margin": r.margin,
         "slowest_decay_rate": r.slowest_decay_rate,
