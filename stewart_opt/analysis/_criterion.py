@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, attribute_dict, deprecated_alias
+from ..errors import OptionError
 from ..model._matrices import Legs, ModelExtensions, ModelMatrices, damping_matrix, is_proportional
 from ..model._platform import Platform
 from ..model._poses import Poses
@@ -251,7 +252,10 @@ class Criterion:
     def __new__(cls, platform: Platform | None = None, *args: Any, **kwargs: Any) -> Criterion:
         if cls is Criterion:  # the one place the rule is applied
             if not isinstance(platform, Platform):
-                raise TypeError("Criterion(platform) takes a stewart_opt.Platform")
+                raise OptionError(
+                    f"Criterion(platform): got {type(platform).__name__}; give a stewart_opt.Platform "
+                    "(problem.platform, or Platform(geometry, body, legs))"
+                )
             cls = PaperCriterion if is_proportional(platform.legs, platform.extensions) else DuffinCriterion
         return object.__new__(cls)
 

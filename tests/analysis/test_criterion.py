@@ -114,3 +114,10 @@ def test_only_the_criterion_chooses_between_the_tests():
         text = path.read_text()
         assert not choice.search(text), f"{path.relative_to(package)} branches on the criterion's name"
         assert not formulas.search(text), f"{path.relative_to(package)} writes a criterion formula out"
+
+
+def test_the_criterion_of_something_else_is_a_clear_error():
+    with pytest.raises(so.errors.OptionError, match="give a stewart_opt.Platform"):
+        Criterion("problems/example.toml")
+    with pytest.raises(so.errors.OptionError, match="got NoneType"):
+        Criterion(None)
