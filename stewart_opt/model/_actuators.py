@@ -44,13 +44,13 @@ __all__ = [
 _MAXIMA = {"m": 100.0, "m^2": 1e4, "m^3": 1e9, "Pa": 1e20, "": 2.0, "m^3/s": 1e6, "m^3/(s Pa)": 1e6}
 
 
-def _positive(name: str, value: float, unit: str, *, zero: bool = False) -> float:
+def _positive(name: str, value: float, unit: str, *, zero: bool = False, what: str = "cylinder") -> float:
     x = real_number(name, value, unit)
     if x < 0 or (x == 0 and not zero):
         raise LegParameterError(f"{name} = {x!r} {unit}: must be {'>= 0' if zero else 'positive'}")
     if x > _MAXIMA.get(unit, math.inf):
         raise LegParameterError(
-            f"{name} = {x!r} {unit}: beyond {_MAXIMA[unit]:g} {unit}, which no real cylinder has: check the units"
+            f"{name} = {x!r} {unit}: beyond {_MAXIMA[unit]:g} {unit}, which no real {what} has: check the units"
         )
     return x
 
@@ -65,7 +65,7 @@ class StiffnessLaw:
         The leg length fully retracted and the travel, m: ``L`` runs over
         ``[retracted_length, retracted_length + travel]``.
     extension, retraction : (3,) tuple of float
-        ``(s, d, a)`` of the two terms below.
+        ``(s, d, a)`` of the two terms below; ``retraction`` is none, ``(0, 1, 0)``, by default.
 
     Notes
     -----
@@ -375,9 +375,10 @@ class ElectromechanicalActuator(Actuator):
     shear_modulus: float = STEEL_SHEAR_MODULUS
 
     def __post_init__(self) -> None:
+        what = "ball-screw actuator"
         for name in ("travel", "retracted_length"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name), "m"))
-        object.__setattr__(self, "free_length", _positive("free_length", self.free_length, "m", zero=True))
+            object.__setattr__(self, name, _positive(name, getattr(self, name), "m", what=what))
+        object.__setattr__(self, "free_length", _positive("free_length", self.free_length, "m", zero=True, what=what))
         for name, (low, high, unit, example) in _SCREW_RANGES.items():
             x = real_number(name, getattr(self, name), unit)
             if not x > 0:

@@ -149,7 +149,7 @@ def test_every_model_is_an_actuator_with_its_travel():
         ("drive_stiffness", 0.0, "drive_stiffness = 0.0 N m/rad: must be positive"),
         ("youngs_modulus", 206.0, r"youngs_modulus = 206.0 Pa: below 1e\+09 Pa.*\(206 GPa = 206e9\)"),
         ("free_length", -0.1, "free_length = -0.1 m: must be >= 0"),
-        ("travel", 1150.0, "travel = 1150.0 m: beyond 100 m"),
+        ("travel", 1150.0, "travel = 1150.0 m: beyond 100 m, which no real ball-screw actuator has"),
     ],
 )
 def test_bad_ball_screw_input_names_the_key_the_value_and_the_fix(key, value, match):
