@@ -6,11 +6,8 @@ from dataclasses import dataclass
 from importlib.resources import files
 from pathlib import Path
 
-from .model._geometry import Geometry
-from .model._matrices import Legs, RigidBody
-from .model._poses import Poses
-from .model._workspace import Workspace
-from .problem._file import Problem, load_problem
+from .model import Geometry, Legs, Poses, RigidBody, Workspace
+from .problem import Problem, load_problem
 
 __all__ = ["ExamplePlatform", "example_path", "example_problem", "example_platform"]
 

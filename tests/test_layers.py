@@ -114,3 +114,93 @@ def test_core_does_not_pull_in_heavy_packages():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == ""
+
+
+# Cross-room imports of private names that wait for work not landed yet: the unchecked forms of
+# workspace_mu_min and workspace_damping_scale (no argument checks, no 0.1 loose form), which the
+# criterion work of issue 29 is reshaping: it makes them public or moves their callers to the
+# criterion. (importing module, room, name); delete an entry once it is gone. An entry left here
+# is only a lapsed exemption, never a failure.
+PENDING_PRIVATE = {
+    ("convex._lmi", "analysis", "_workspace_mu_min"),
+    ("convex._lmi", "analysis", "_workspace_damping_scale"),
+    ("problem._evaluation", "analysis", "_workspace_mu_min"),
+}
+
+
+def cross_room_imports(name: str, path: Path, text: str | None = None):
+    """``(module imported from, names)`` of each import of another room in module ``name``
+    (``text``, the file's by default), ``if TYPE_CHECKING:`` and function-level imports
+    included; a module imported by name gives ``(module, ())``."""
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    known = modules()
+    for node in ast.walk(ast.parse(path.read_text() if text is None else text)):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = package[: len(package) - node.level + 1] + (node.module.split(".") if node.module else [])
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "stewart_opt":
+            base = node.module.split(".")[1:]
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "stewart_opt" and len(parts) > 1 and parts[1] != room(name):
+                    yield ".".join(parts[1:]), ()
+            continue
+        else:
+            continue
+        if not base or base[0] == room(name):
+            continue
+        names = []
+        for alias in node.names:
+            submodule = ".".join([*base, alias.name])
+            if submodule in known:  # ``from ..analysis import _kernels`` imports a module
+                yield submodule, ()
+            else:
+                names.append(alias.name)
+        if names:
+            yield ".".join(base), tuple(names)
+
+
+def private(dotted: str) -> bool:
+    """A module below a room's front door whose name (or a package on its way) starts with '_'."""
+    return any(part.startswith("_") for part in dotted.split(".")[1:])
+
+
+def test_rooms_import_each_other_through_their_front_doors():
+    """No room imports another room's private module (``from ..model._matrices import Legs``)
+    or private name: what one room needs of another is public API of that room's ``__init__``.
+    Top-level private modules (``_validate``, ``_results``...) are rooms of their own."""
+    through_back = []
+    for name, path in modules().items():
+        if not name or name == "__main__":
+            continue  # the package's own __init__ gathers the public names of every room
+        for source, names in cross_room_imports(name, path):
+            if names and all((name, room(source), n) in PENDING_PRIVATE for n in names):
+                continue
+            if private(source):
+                through_back.append(f"stewart_opt.{name} imports stewart_opt.{source}")
+            for n in names:
+                if n.startswith("_"):
+                    through_back.append(f"stewart_opt.{name} imports the private {n} of stewart_opt.{source}")
+    assert not through_back, "\n".join(through_back)
+
+
+def test_the_front_door_check_sees_the_back_doors():
+    """The check above catches each kind of back door (a private module, a private name, a module
+    imported by name, one inside a function) and lets the front door through."""
+    code = (
+        "from ..model._matrices import Legs\n"
+        "from ..model import _poses\n"
+        "from ..analysis import _hidden\n"
+        "def f():\n"
+        "    from ..convex import SDPResult\n"
+        "    from stewart_opt.convex._lmi import min_damping_lmi\n"
+    )
+    found = list(cross_room_imports("report._probe", PACKAGE / "report" / "_probe.py", code))
+    assert found == [
+        ("model._matrices", ("Legs",)),
+        ("model._poses", ()),
+        ("analysis", ("_hidden",)),
+        ("convex", ("SDPResult",)),
+        ("convex._lmi", ("min_damping_lmi",)),
+    ]
+    assert [private(s) for s, _ in found] == [True, True, False, False, True]

@@ -52,12 +52,14 @@ from ._criterion import (
     convex_reason,
     damping_shape,
 )
+from ._duffin import scales_and_nu
 from ._frequency import (
     FrequencyMeasures,
     FrequencyResponse,
     base_coupling,
     frequency_measures,
     frequency_response,
+    largest_gain,
     leg_plant,
     point_compliance,
     receptance,
@@ -81,6 +83,7 @@ from ._modal import (
     eigenvalue_damping_ratios,
     harmonic_screws,
     impulse_response,
+    mass_normalised_stiffness,
     modal_damping_ratios,
     modal_participation,
     natural_frequencies,
@@ -94,6 +97,7 @@ from ._modal import (
 from ._sensitivity import Sensitivities, parameter_names, sensitivities
 from ._sizing import (
     DEFAULT_SAFETY_FACTORS,
+    REFINE_STARTS,
     DesignVerdict,
     RefinedWorkspace,
     SizingResult,
@@ -196,6 +200,10 @@ __all__ = [
     "refine_worst_pose",
     "size_damping",
     "DEFAULT_SAFETY_FACTORS",
+    "REFINE_STARTS",
+    "largest_gain",
+    "scales_and_nu",
+    "mass_normalised_stiffness",
 ]
 
 

@@ -11,11 +11,7 @@ from numpy.typing import NDArray
 from .._results import Result, attribute_dict, deprecated_alias
 from .._validate import require
 from ..errors import EmptyWorkspaceError, SingularConfigurationError
-from ..model._geometry import Geometry
-from ..model._matrices import leg_stiffness
-from ..model._platform import Platform, takes_platform
-from ..model._poses import Poses
-from ..model._workspace import Limits, Workspace, check_limits
+from ..model import Geometry, Limits, Platform, Poses, Workspace, check_limits, leg_stiffness, takes_platform
 from ._criteria import _frequencies_over
 from ._criterion import Criterion
 from ._margins import equivalent_margin, least_xi, paper_margin

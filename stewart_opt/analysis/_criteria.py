@@ -19,14 +19,10 @@ from ..errors import (
     SingularConfigurationError,
     ZeroLengthLegError,
 )
-from ..model._geometry import zero_length_message
-from ..model._matrices import Legs, ModelMatrices, damping_matrix
-from ..model._platform import Platform, takes_platform
-from ..model._poses import Poses
+from ..model import Legs, ModelMatrices, Platform, Poses, damping_matrix, takes_platform, zero_length_message
 from ._margins import equivalent_margin, least_xi, paper_margin
 from ._modal import (
     _check_square,
-    _reduced,
     _state_matrix,
     inertia_cholesky,
     natural_frequencies,
@@ -34,6 +30,7 @@ from ._modal import (
     screw_axis,
     sort_eigenvalues,
 )
+from ._modal import mass_normalised_stiffness as _reduced
 
 __all__ = [
     "overdamping_margin",

@@ -24,9 +24,7 @@ from numpy.typing import NDArray
 
 from .._results import Result, attribute_dict, deprecated_alias
 from ..errors import OptionError
-from ..model._matrices import Legs, ModelExtensions, ModelMatrices, damping_matrix, is_proportional
-from ..model._platform import Platform
-from ..model._poses import Poses
+from ..model import Legs, ModelExtensions, ModelMatrices, Platform, Poses, damping_matrix, is_proportional
 from ._criteria import (
     Eigenstiffnesses,
     OverdampedCheck,

@@ -15,9 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model._matrices import Legs, ModelMatrices, damping_matrix
-from ..model._platform import Platform
-from ..model._poses import Poses
+from ..model import Legs, ModelMatrices, Platform, Poses, damping_matrix
 from . import _duffin_kernel
 from ._criteria import _chunked, _frequencies_over, damping_scale
 

@@ -34,9 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..model._actuators import StiffnessLaw
-from ..model._geometry import COINCIDENT_RTOL
-from ..model._platform import Platform
+from ..model import COINCIDENT_RTOL, Platform, StiffnessLaw
 from ._kernel_algebra import (
     AVAILABLE,
     EYE,

@@ -31,10 +31,18 @@ from .._validate import (
     require,
 )
 from ..errors import OptionError, SingularConfigurationError
-from ..model._geometry import MAX_COORDINATE, Geometry, platform_joints
-from ..model._matrices import ModelMatrices, flexure_matrices, load_stiffness, skew, stiffness_matrix
-from ..model._platform import Platform
-from ..model._poses import Poses
+from ..model import (
+    MAX_COORDINATE,
+    Geometry,
+    ModelMatrices,
+    Platform,
+    Poses,
+    flexure_matrices,
+    load_stiffness,
+    platform_joints,
+    skew,
+    stiffness_matrix,
+)
 from ._modal import harmonic_screws, natural_frequencies
 
 __all__ = [

@@ -16,9 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import ZeroLengthLegError
-from ..model._geometry import COINCIDENT_RTOL, Geometry, zero_length_message
-from ..model._matrices import Legs, RigidBody, StrutInertia
-from ..model._poses import Poses
+from ..model import COINCIDENT_RTOL, Geometry, Legs, Poses, RigidBody, StrutInertia, zero_length_message
 from ._kernel_algebra import AVAILABLE, _add_rank1, _ldl_signs, _leg_line, _leg_vector, _moment, _vector, numba
 
 __all__ = ["AVAILABLE", "below_bound", "first_at_or_below"]

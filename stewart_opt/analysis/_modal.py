@@ -18,7 +18,7 @@ from ..errors import (
     ShapeError,
     SingularConfigurationError,
 )
-from ..model._matrices import PROPORTIONAL_RTOL, skew
+from ..model import PROPORTIONAL_RTOL, skew
 
 __all__ = [
     "HarmonicScrews",
@@ -111,8 +111,34 @@ def inertia_cholesky(N: ArrayLike) -> NDArray[np.float64]:
         ) from None
 
 
-def _reduced(K: NDArray[np.float64], N: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``A = L^-1 K L^-T`` with ``N = L L^T``; returns ``(A, L^-1)``."""
+def mass_normalised_stiffness(
+    K: NDArray[np.float64], N: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The stiffness in mass-normalised coordinates: ``A = L^-1 K L^-T`` with ``N = L L^T``.
+
+    The eigenvalues of ``A`` are the ``mu^2`` of ``K s = mu^2 N s`` (rad^2/s^2 for a
+    stiffness); any symmetric ``(..., 6, 6)`` in place of ``K`` (``xi^2 K - 4N``, say) is
+    reduced alike.
+
+    Parameters
+    ----------
+    K : (..., 6, 6) ndarray
+        Symmetric, in the frame of ``N``.
+    N : (..., 6, 6) ndarray
+        The spatial inertia, positive definite.
+
+    Returns
+    -------
+    A : (..., 6, 6) ndarray
+        ``L^-1 K L^-T``, symmetrised.
+    Linv : (..., 6, 6) ndarray
+        ``L^-1``, the inverse Cholesky factor of ``N``.
+
+    Raises
+    ------
+    InertiaError
+        ``N`` is not positive definite.
+    """
     Linv = np.linalg.inv(inertia_cholesky(N))
     A = Linv @ K @ np.swapaxes(Linv, -1, -2)
     return 0.5 * (A + np.swapaxes(A, -1, -2)), np.asarray(Linv, dtype=float)
@@ -142,7 +168,7 @@ def natural_frequencies(K: ArrayLike, N: ArrayLike, *, check_singular: bool = Tr
     K, N = _matrices(("K", K), ("N", N))
     _check_square("K", K, symmetric=True)
     _check_square("N", N, symmetric=True)
-    A, _ = _reduced(K, N)
+    A, _ = mass_normalised_stiffness(K, N)
     mu2 = np.asarray(np.linalg.eigvalsh(A), dtype=float)
     if check_singular:
         _check_singular(mu2)
@@ -188,7 +214,7 @@ def harmonic_screws(K: ArrayLike, N: ArrayLike, *, check_singular: bool = True) 
     """
     K, N = _matrices(("K", K), ("N", N))
     _check_square("K", K, symmetric=True)
-    A, Linv = _reduced(K, N)
+    A, Linv = mass_normalised_stiffness(K, N)
     mu2, Y = np.linalg.eigh(A)
     if check_singular:
         _check_singular(mu2)

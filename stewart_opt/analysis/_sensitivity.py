@@ -24,17 +24,19 @@ from numpy.typing import NDArray
 
 from .._results import Result
 from .._validate import require
-from ..model._geometry import Geometry, leg_lines, platform_joints
-from ..model._matrices import (
+from ..model import (
+    Geometry,
     ModelMatrices,
+    Platform,
+    Poses,
     RigidBody,
     damping_matrix,
     inertia_matrix,
+    leg_lines,
     leg_stiffness,
+    platform_joints,
     stiffness_matrix,
 )
-from ..model._platform import Platform
-from ..model._poses import Poses
 from ._criteria import damping_scale, equivalent_margin
 from ._criterion import Criterion
 from ._modal import harmonic_screws

@@ -14,11 +14,7 @@ from scipy.optimize import minimize
 from .._results import Result, attribute_dict, deprecated_alias
 from .._validate import plain
 from ..errors import OptionError, StewartOptWarning
-from ..model._geometry import Geometry
-from ..model._matrices import Legs, damping_matrix
-from ..model._platform import Platform, takes_platform
-from ..model._poses import Poses
-from ..model._workspace import Limits, Workspace, check_limits
+from ..model import Geometry, Legs, Limits, Platform, Poses, Workspace, check_limits, damping_matrix, takes_platform
 from ._analyze import feasible_poses, pose_dict
 from ._criteria import _frequencies_over, _workspace_damping_scale
 from ._criterion import Criterion, damping_shape

@@ -12,10 +12,7 @@ from numpy.typing import NDArray
 from .._results import Result, deprecated_alias
 from .._validate import require
 from ..errors import OptionError
-from ..model._platform import Platform
-from ..model._poses import Poses
-from ..model._tolerances import Tolerances, draw_builds
-from ..model._workspace import Limits, Workspace, check_limits
+from ..model import Limits, Platform, Poses, Tolerances, Workspace, check_limits, draw_builds
 from ._analyze import feasible_poses
 from ._criterion import Criterion
 from ._sensitivity import Sensitivities, sensitivities

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..analysis._sizing import REFINE_STARTS
+from ..analysis import REFINE_STARTS
 from ..errors import OptionError
 from ._text import _pose_text, _vec, emit
 
@@ -190,7 +190,7 @@ def _render_sizing(name: str, doc: dict[str, Any]) -> list[str]:
 
 
 def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
-    from ..analysis._analyze import analyze_pose, analyze_workspace
+    from ..analysis import analyze_pose, analyze_workspace
     from ._tolerances import render_sensitivities, render_tolerances, sensitivity_document, tolerance_document
 
     pose = analyze_pose(problem.platform, problem.pose)
@@ -219,7 +219,7 @@ def _analyze(problem: Any, args: argparse.Namespace, workspace: bool) -> int:
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from ..problem._file import load_problem
+    from ..problem import load_problem
 
     return load_problem(args.problem)
 
@@ -265,7 +265,7 @@ _SIZING_RENDERERS = {"paper": _render_sizing, "Duffin": _render_scale_sizing}
 
 
 def _cmd_size(args: argparse.Namespace) -> int:
-    from ..analysis._sizing import size_damping
+    from ..analysis import size_damping
 
     if args.no_refine and args.starts is not None:
         raise OptionError(
@@ -296,7 +296,7 @@ def _cmd_size(args: argparse.Namespace) -> int:
 def _size_for_tolerances(problem: Any, result: Any, decisive: Any, args: argparse.Namespace) -> dict[str, Any]:
     """The Monte Carlo of builds around the sized design (dampers at the least damping, no
     safety factor), and the damping that over-damps the worst build drawn, with the factor."""
-    from ..model._matrices import Legs
+    from ..model import Legs
     from ._tolerances import tolerance_document
 
     # the least dampers (before the safety factor): each build's errors are relative to them
@@ -329,7 +329,7 @@ def _render_size_tolerances(doc: dict[str, Any]) -> list[str]:
 def _per_leg(problem: Any, common_total: float, decisive: Any) -> dict[str, Any]:
     """Per-leg damping by the SDP certificate, next to the common-factor answer."""
     try:
-        from ..convex._lmi import size_damping_per_leg
+        from ..convex import size_damping_per_leg
 
         r = size_damping_per_leg(
             problem.platform, problem.require_workspace(), limits=problem.limits, extra_poses=decisive

@@ -17,9 +17,7 @@ FORMATS = ("mjcf",)
 
 
 def _pose(problem: Any, values: list[float] | None) -> Any:
-    from ..model._geometry import below_base
-    from ..model._poses import Poses
-    from ..model._workspace import check_limits
+    from ..model import Poses, below_base, check_limits
 
     if values is None:
         pose = problem.pose
@@ -39,10 +37,10 @@ def _pose(problem: Any, values: list[float] | None) -> Any:
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
-    from ..analysis._modal import natural_frequencies
-    from ..model._mjcf import to_mjcf
+    from ..analysis import natural_frequencies
+    from ..model import to_mjcf
     from ..optimization import write_error, write_file
-    from ..problem._file import load_problem
+    from ..problem import load_problem
 
     problem = load_problem(args.problem)
     pose = _pose(problem, args.pose)

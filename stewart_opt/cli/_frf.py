@@ -11,7 +11,7 @@ import numpy as np
 from .._results import jsonable
 from .._validate import MAX_FREQUENCIES, check_band
 from ..errors import OptionError
-from ..model._geometry import MAX_COORDINATE
+from ..model import MAX_COORDINATE
 from ._text import emit
 
 __all__ = ["add_frf"]
@@ -25,7 +25,7 @@ WORKSPACE_POSES = 500
 
 
 def _pose_doc(poses: Any, i: int) -> dict[str, Any]:
-    from ..analysis._analyze import pose_dict
+    from ..analysis import pose_dict
 
     return pose_dict(poses[i : i + 1])
 
@@ -46,7 +46,7 @@ def _settings(problem: Any, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _pose_document(problem: Any, s: dict[str, Any], full: bool) -> dict[str, Any]:
-    from ..analysis._frequency import frequency_measures, frequency_response, largest_gain
+    from ..analysis import frequency_measures, frequency_response, largest_gain
 
     r = frequency_response(problem.platform, problem.pose, **s)
     band = (float(r.frequencies_hz[0]), float(r.frequencies_hz[-1]))  # peaks refined within the shown band
@@ -81,8 +81,7 @@ def _pose_document(problem: Any, s: dict[str, Any], full: bool) -> dict[str, Any
 
 
 def _workspace_document(problem: Any, s: dict[str, Any], limit: int) -> dict[str, Any]:
-    from ..analysis._analyze import feasible_poses
-    from ..analysis._frequency import frequency_measures
+    from ..analysis import feasible_poses, frequency_measures
 
     feasible = feasible_poses(problem.geometry, problem.require_workspace(), problem.limits)
     poses = feasible.poses[: min(limit, len(feasible.poses))]
@@ -178,7 +177,7 @@ def _render_workspace(doc: dict[str, Any]) -> list[str]:
 
 
 def _cmd_frf(args: argparse.Namespace) -> int:
-    from ..problem._file import load_problem
+    from ..problem import load_problem
 
     if args.full and not args.json:
         raise OptionError("frf --full adds the complex responses to the JSON document: give it with --json")

@@ -17,7 +17,7 @@ from typing import Any, NoReturn
 
 from .. import __version__
 from ..errors import OptionError, StewartOptError, StewartOptWarning, StorageUnavailableError, WriteError
-from ..optimization._storage import redact
+from ..optimization import redact
 from ._analyze import add_analyze, add_size
 from ._example import add_example
 from ._export import add_export

@@ -8,8 +8,7 @@ import sys
 from typing import Any
 
 from ..errors import OptionError
-from ..optimization._methods import BRANCH_TIME
-from ..optimization._storage import DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
+from ..optimization import BRANCH_TIME, DEFAULT_HEARTBEAT_INTERVAL, DEFAULT_MAX_RETRY, DEFAULT_RETRY_TIMEOUT
 from ._analyze import _load
 from ._text import _pose_text, emit, printable
 
@@ -210,7 +209,7 @@ def _print_branch(nodes: int, bound: float | None) -> None:
 
 def _cmd_optimize(args: argparse.Namespace) -> int:
     from ..distributed import run_worker
-    from ..optimization._methods import METHODS, optimize
+    from ..optimization import METHODS, optimize
 
     if args.method not in METHODS:
         raise OptionError(f"--method {args.method!r} is unknown: choose one of {', '.join(METHODS)}")

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OptionError
-from ..report._data import MAX_POSES
+from ..report import MAX_POSES
 from ._text import emit
 
 __all__ = ["add_runs", "add_report"]

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .._results import jsonable
-from ..analysis._analyze import pose_dict
+from ..analysis import pose_dict
 from ..errors import ProblemFileError
 
 __all__ = ["sensitivity_document", "render_sensitivities", "tolerance_document", "render_tolerances"]
@@ -27,7 +27,7 @@ def _engineering_steps(S: Any) -> np.ndarray:
 
 
 def sensitivity_document(platform: Any, pose: Any, where: str) -> dict[str, Any]:
-    from ..analysis._sensitivity import sensitivities
+    from ..analysis import sensitivities
 
     S = sensitivities(platform, pose)
     return {
@@ -75,7 +75,7 @@ def tolerance_document(problem: Any, platform: Any, quiet: bool = False, extra_p
     """The ``[tolerances]`` Monte Carlo as the CLI's document: every build over every feasible
     workspace sample (the analysis pose without a workspace), ``extra_pose`` and its own refined
     worst pose."""
-    from ..analysis._tolerance import tolerance_analysis
+    from ..analysis import tolerance_analysis
 
     if problem.tolerances is None:
         raise ProblemFileError(

@@ -30,6 +30,7 @@ from .relaxation import (
     relaxation_applies,
     round_relaxation,
 )
+from .relaxation._front import OuterFront, front_gaps, outer_front, outer_front_applies
 
 __all__ = [
     "SDPResult",
@@ -52,4 +53,8 @@ __all__ = [
     "box_bound",
     "box_bound_applies",
     "mu_min_squared",
+    "front_gaps",
+    "outer_front",
+    "outer_front_applies",
+    "OuterFront",
 ]

@@ -22,23 +22,25 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import per_leg, plain
-from ..analysis import convex_reason, damping_shape, least_xi
-from ..analysis._analyze import feasible_poses
-from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min, damping_scale, duffin_test
+from ..analysis import below_bound, convex_reason, damping_scale, damping_shape, duffin_test, feasible_poses, least_xi
+from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min
 from ..errors import OptionError, SingularConfigurationError
-from ..model._geometry import Geometry, leg_lines
-from ..model._matrices import (
+from ..model import (
+    Geometry,
     Legs,
+    Limits,
     ModelExtensions,
     ModelMatrices,
+    Platform,
+    Poses,
     RigidBody,
     StrutInertia,
+    Workspace,
     assemble,
     damping_matrix,
+    leg_lines,
+    takes_platform,
 )
-from ..model._platform import Platform, takes_platform
-from ..model._poses import Poses
-from ..model._workspace import Limits, Workspace
 from ._solve import Scales, SDPResult, _cvxpy, _scales, _solve, _verdict
 
 __all__ = ["min_damping_lmi", "allocate_stiffness", "allocate_damping", "size_damping_per_leg"]
@@ -102,10 +104,8 @@ def _min_damping_lmi(
         xi = float(np.sqrt(t.value)) * scales.time
         if len(active) == P:
             break
-        from ..analysis import _kernels
-
         # poses whose mu_min^2 falls below 4/xi^2 (by more than the solver's tolerance)
-        violated = _kernels.below_bound(geometry, body, legs, poses, struts, 4.0 / xi**2 * (1 - 1e-7))
+        violated = below_bound(geometry, body, legs, poses, struts, 4.0 / xi**2 * (1 - 1e-7))
         violated = np.setdiff1d(violated, active)
         if violated.size == 0:
             break

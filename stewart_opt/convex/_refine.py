@@ -13,14 +13,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, deprecated_alias
-from ..analysis import Criterion, convex_reason
-from ..analysis._modal import _reduced, natural_frequencies
+from ..analysis import Criterion, convex_reason, mass_normalised_stiffness, natural_frequencies
 from ..errors import OptionError, StewartOptError
-from ..model._geometry import leg_lines
-from ..model._matrices import assemble, damping_matrix, stiffness_matrix
-from ..model._platform import Platform
-from ..problem._measures import MU_MIN_MEASURES
-from ..problem._objective import DesignObjective, Outcome
+from ..model import Platform, assemble, damping_matrix, leg_lines, stiffness_matrix
+from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome
 from ._solve import SDPResult, _cvxpy, _scales, _solve
 
 __all__ = ["sdp_refine", "smooth_refine", "SmoothResult"]
@@ -148,7 +144,7 @@ def _linearise(objective: DesignObjective, u: NDArray[np.float64], free: list[in
     """Central differences at ``u`` over the ``max_poses`` lowest-``mu_min`` poses."""
     design, m = _model_at(objective, u)
     scales = _scales(design.geometry, objective.problem.body, design.legs.stiffness)
-    mu2 = np.linalg.eigvalsh(_reduced(m.K, m.N)[0])[:, 0]
+    mu2 = np.linalg.eigvalsh(mass_normalised_stiffness(m.K, m.N)[0])[:, 0]
     keep = np.argsort(mu2)[:max_poses]
     Kh, Nh = scales.stiffness_form(m.K[keep]), scales.inertia_form(m.N[keep])
 
@@ -251,7 +247,7 @@ def _linearise_duffin(
 ) -> _DuffinLinearised | None:
     """Duffin's factor and certificates at ``u`` over the ``max_poses`` poses with the largest
     factors, and central differences of ``Q_p`` in the free parameters; None without a certificate."""
-    from ..analysis._duffin import scales_and_nu
+    from ..analysis import scales_and_nu
 
     problem = objective.problem
     design = objective.space.build(objective.from_unit(u))
@@ -348,7 +344,7 @@ def _trust_region_step(
         region.iterations += 1
         if status >= 2 or d is None:
             return False
-        t_now = float(np.min(np.linalg.eigvalsh(_reduced(lin.Kh, lin.Nh)[0])[:, 0]))
+        t_now = float(np.min(np.linalg.eigvalsh(mass_normalised_stiffness(lin.Kh, lin.Nh)[0])[:, 0]))
         if float(t) <= t_now * (1 + 1e-9):
             return False  # the linear model sees no gain: a (local) optimum of mu_min
     # the point kept along the step is evaluated, and recorded, once
@@ -526,7 +522,7 @@ class _Spectra:
             if problem.struts is not None or cache.get("key") != key:
                 # N depends on the layout only through strut inertia: factor it once otherwise
                 m = assemble(design.geometry, problem.body, design.legs, poses, problem.struts)
-                cache.update(key=key, Linv=_reduced(m.K, m.N)[1])
+                cache.update(key=key, Linv=mass_normalised_stiffness(m.K, m.N)[1])
             violations = objective.limit_violations(design, objective.evaluation(design))
             if convex_reason(problem.extensions) is not None:  # K is not sum k_i w_i w_i^T
                 return self._beyond(design, poses if self.subset is None else poses[self.subset]), violations

@@ -18,8 +18,7 @@ from numpy.typing import NDArray
 from .._imports import optional
 from .._results import Result
 from ..errors import OptionError
-from ..model._geometry import Geometry
-from ..model._matrices import RigidBody
+from ..model import Geometry, RigidBody
 
 __all__ = ["SDPResult", "SOLVER_STATUS", "SOLVERS", "Scales"]
 

@@ -8,6 +8,9 @@ from __future__ import annotations
 from . import _actuators
 from ._actuators import *  # noqa: F403
 from ._extensions import (
+    FLEXURE_UNITS,
+    MAX_JOINT_DAMPING,
+    MAX_JOINT_STIFFNESS,
     FlexureJoints,
     JointFriction,
     ModelExtensions,
@@ -16,15 +19,23 @@ from ._extensions import (
     joint_friction_matrix,
 )
 from ._geometry import (
+    COINCIDENT_RTOL,
+    MAX_COORDINATE,
     Geometry,
+    below_base,
     cubic,
     leg_lengths,
     leg_lines,
     leg_vectors,
     platform_joints,
     semi_regular,
+    zero_length_message,
 )
 from ._matrices import (
+    MASS_RANGE,
+    MAX_LEG_DAMPING,
+    MAX_LEG_STIFFNESS,
+    PROPORTIONAL_RTOL,
     Legs,
     LoadStiffness,
     ModelMatrices,
@@ -42,22 +53,27 @@ from ._matrices import (
 from ._mjcf import to_mjcf
 from ._platform import (
     Platform,
+    takes_platform,
 )
 from ._poses import (
+    ROTATION_TOL,
     Poses,
     matrix_to_rpy,
     quaternion_to_matrix,
+    rotation_z,
     rpy_to_matrix,
     skew,
 )
-from ._tolerances import Tolerances, draw_builds
+from ._tolerances import MAX_BUILDS, Tolerances, draw_builds
 from ._workspace import (
     AXES,
+    MAX_SAMPLES,
     SAMPLERS,
     Feasibility,
     Limits,
     Workspace,
     check_limits,
+    interpolate_trajectory,
     limit_excess,
 )
 
@@ -105,4 +121,21 @@ __all__ = [
     "Tolerances",
     "draw_builds",
     "to_mjcf",
+    "COINCIDENT_RTOL",
+    "FLEXURE_UNITS",
+    "MASS_RANGE",
+    "MAX_BUILDS",
+    "MAX_COORDINATE",
+    "MAX_JOINT_DAMPING",
+    "MAX_JOINT_STIFFNESS",
+    "MAX_LEG_DAMPING",
+    "MAX_LEG_STIFFNESS",
+    "MAX_SAMPLES",
+    "PROPORTIONAL_RTOL",
+    "ROTATION_TOL",
+    "below_base",
+    "interpolate_trajectory",
+    "takes_platform",
+    "zero_length_message",
+    "rotation_z",
 ]

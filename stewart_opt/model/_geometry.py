@@ -220,6 +220,8 @@ def _check_lengths(geometry: Geometry, poses: Poses, lengths: NDArray[np.float64
 
 
 def zero_length_message(leg: int, pose_index: int, position: NDArray[np.float64]) -> str:
+    """The message of a :class:`~stewart_opt.errors.ZeroLengthLegError`: which leg, at which
+    pose (``position`` (3,), m, world frame), and the fix; the compiled kernels raise it too."""
     return (
         f"leg {leg} has zero length at pose {pose_index} (position {np.asarray(position).tolist()} m): its base "
         "and platform joints coincide; move the pose or the joints"

@@ -27,6 +27,11 @@ def skew(x: ArrayLike) -> NDArray[np.float64]:
     return S
 
 
+def rotation_z(angle: float) -> NDArray[np.float64]:
+    """The rotation ``Rz(angle)`` about the z axis, ``(3, 3)``; ``angle`` in rad."""
+    return rpy_to_matrix(np.array([0.0, 0.0, angle]))
+
+
 def rpy_to_matrix(rpy: ArrayLike) -> NDArray[np.float64]:
     """Rotation matrices from roll, pitch, yaw.
 

@@ -13,10 +13,13 @@ from ._blackbox import (
     make_sampler,
 )
 from ._methods import (
+    BRANCH_TIME,
     METHODS,
     optimize,
 )
 from ._pareto import (
+    design_key,
+    first_of_each,
     hypervolume,
     knee_point,
     non_dominated,
@@ -56,6 +59,7 @@ from ._storage import (
     check_retry_timeout,
     is_journal,
     open_storage,
+    redact,
     redact_url,
     stale_trial_callback,
 )
@@ -96,4 +100,8 @@ __all__ = [
     "trials_table",
     "trials_csv",
     "best_problem_data",
+    "BRANCH_TIME",
+    "design_key",
+    "first_of_each",
+    "redact",
 ]

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._imports import available
 from .._validate import plain, require
-from ..convex._refine import sdp_refine, smooth_refine
+from ..convex import front_gaps, outer_front, outer_front_applies, sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
     best_xi,
@@ -35,12 +35,9 @@ from ..convex.relaxation import (
     relaxation_applies,
     round_relaxation,
 )
-from ..convex.relaxation._front import front_gaps, outer_front, outer_front_applies
 from ..errors import OptionError, StewartOptError
-from ..problem._file import Problem
-from ..problem._measures import MU_MIN_MEASURES
-from ..problem._measures import measure as catalogue_measure
-from ..problem._objective import DesignObjective, Outcome, check_damping
+from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome, Problem, check_damping
+from ..problem import measure as catalogue_measure
 from ._blackbox import blackbox_search, check_run_inputs
 from ._pareto import design_key
 from ._plan import RunPlan

@@ -21,6 +21,7 @@ from ._objective import (
     PENALTY,
     DesignObjective,
     Outcome,
+    check_damping,
 )
 from ._problem import (
     MULTI_OBJECTIVE_SAMPLERS,
@@ -62,4 +63,5 @@ __all__ = [
     "Outcome",
     "DesignObjective",
     "PENALTY",
+    "check_damping",
 ]

@@ -17,7 +17,7 @@ from typing import Any
 
 from .._validate import MAX_MAGNITUDE, MIN_MAGNITUDE
 from ..errors import ProblemFileError
-from ..model._geometry import MAX_COORDINATE
+from ..model import MAX_COORDINATE
 
 __all__ = [
     "read_joints_csv",

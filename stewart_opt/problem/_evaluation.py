@@ -10,16 +10,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import require
+from ..analysis import Criterion, CriterionResult, FrequencyMeasures, frequency_measures, natural_frequencies
 from ..analysis._criteria import _workspace_mu_min
-from ..analysis._criterion import Criterion, CriterionResult
-from ..analysis._frequency import FrequencyMeasures, frequency_measures
-from ..analysis._modal import natural_frequencies
 from ..errors import OptionError
-from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia
-from ..model._platform import Platform
-from ..model._poses import Poses
-from ..model._workspace import Limits, limit_excess
+from ..model import Geometry, Legs, Limits, ModelExtensions, Platform, Poses, RigidBody, StrutInertia, limit_excess
 from ._file import AnalysisSettings
 
 __all__ = ["DesignEvaluation", "FREQUENCY_POSES"]

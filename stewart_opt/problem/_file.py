@@ -18,10 +18,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ProblemFileError, StewartOptWarning
-from ..model._geometry import Geometry, cubic, leg_lengths, semi_regular
-from ..model._matrices import MASS_RANGE, RigidBody
-from ..model._poses import Poses
-from ..model._workspace import Limits, check_limits
+from ..model import MASS_RANGE, Geometry, Limits, Poses, RigidBody, check_limits, cubic, leg_lengths, semi_regular
 from ._csv import read_joints_table, read_trajectory_table
 from ._file_legs import ACTUATOR_TABLES, _extensions, _legs
 from ._file_section import _orientation, _Section, _toml

@@ -14,29 +14,28 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from ..model._actuators import (
-    Actuator,
-    ElectromechanicalActuator,
-    HydraulicActuator,
-    PneumaticActuator,
-    orifice_damping,
-    turbulent_flow_pressure_coefficient,
-)
-from ..model._geometry import Geometry, leg_lengths
-from ..model._matrices import (
+from ..model import (
     FLEXURE_UNITS,
     MAX_JOINT_DAMPING,
     MAX_JOINT_STIFFNESS,
     MAX_LEG_DAMPING,
     MAX_LEG_STIFFNESS,
+    Actuator,
+    ElectromechanicalActuator,
     FlexureJoints,
+    Geometry,
+    HydraulicActuator,
     JointFriction,
     Legs,
+    Limits,
     ModelExtensions,
+    PneumaticActuator,
     StaticLoad,
     StrutInertia,
+    leg_lengths,
+    orifice_damping,
+    turbulent_flow_pressure_coefficient,
 )
-from ..model._workspace import Limits
 from ._file_section import _Section, _toml
 
 _LEGS = {

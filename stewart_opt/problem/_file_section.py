@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 
 from .._validate import MAX_MAGNITUDE, MIN_MAGNITUDE
 from ..errors import ProblemFileError, StewartOptError
-from ..model._poses import ROTATION_TOL, rpy_to_matrix
+from ..model import ROTATION_TOL, rpy_to_matrix
 
 #: Rotation matrices in files are usually rounded: within this of orthonormal they are
 #: projected onto the nearest rotation; further off they are an error.

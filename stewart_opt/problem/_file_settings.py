@@ -10,9 +10,7 @@ import numpy as np
 
 from .._validate import MAX_FREQUENCIES, check_band, plain
 from ..errors import ProblemFileError, StewartOptWarning
-from ..model._geometry import MAX_COORDINATE, Geometry
-from ..model._matrices import MAX_LEG_STIFFNESS, Legs
-from ..model._tolerances import MAX_BUILDS, Tolerances
+from ..model import MAX_BUILDS, MAX_COORDINATE, MAX_LEG_STIFFNESS, Geometry, Legs, Tolerances
 from ._file_section import _bounds, _Section, _toml
 from ._measures import Bound, measure
 from ._problem import AnalysisSettings, OptimizeSettings, ReportSettings

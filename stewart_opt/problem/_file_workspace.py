@@ -6,9 +6,7 @@ import functools
 
 import numpy as np
 
-from ..model._geometry import Geometry, below_base
-from ..model._poses import Poses
-from ..model._workspace import MAX_SAMPLES, SAMPLERS, Workspace, interpolate_trajectory
+from ..model import MAX_SAMPLES, SAMPLERS, Geometry, Poses, Workspace, below_base, interpolate_trajectory
 from ._file_section import _orientation, _Section, _toml
 
 _POSE = {"position", "rpy_deg", "rotation_matrix"}

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import OptionError, SingularConfigurationError
-from ..model._geometry import leg_lines
+from ..model import leg_lines
 
 if TYPE_CHECKING:  # the evaluation needs the analysis layer; naming its entries does not
     from ._evaluation import DesignEvaluation

@@ -15,8 +15,7 @@ from numpy.typing import NDArray
 
 from .._results import Result
 from ..errors import OptionError, ProblemFileError, StewartOptError
-from ..model._poses import Poses
-from ..model._workspace import Workspace
+from ..model import Poses, Workspace
 from ._evaluation import DesignEvaluation
 from ._file import OptimizeSettings, Problem
 from ._measures import Measure, measure

@@ -11,12 +11,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import OptionError, ProblemFileError
-from ..model._geometry import Geometry
-from ..model._matrices import Legs, ModelExtensions, RigidBody, StrutInertia
-from ..model._platform import Platform
-from ..model._poses import Poses
-from ..model._tolerances import Tolerances
-from ..model._workspace import AXES, Limits, Workspace
+from ..model import (
+    AXES,
+    Geometry,
+    Legs,
+    Limits,
+    ModelExtensions,
+    Platform,
+    Poses,
+    RigidBody,
+    StrutInertia,
+    Tolerances,
+    Workspace,
+)
 from ._measures import Bound, measure
 from ._space import DesignSpace
 

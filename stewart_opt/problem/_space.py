@@ -15,9 +15,7 @@ from numpy.typing import NDArray
 
 from .._validate import plain
 from ..errors import OptionError
-from ..model._geometry import Geometry, leg_vectors, semi_regular
-from ..model._matrices import Legs
-from ..model._poses import rpy_to_matrix
+from ..model import Geometry, Legs, leg_vectors, rotation_z, semi_regular
 
 __all__ = [
     "Parameter",
@@ -126,10 +124,6 @@ class Design:
     values: dict[str, float]
 
 
-def _rot_z(angle: float) -> NDArray[np.float64]:
-    return rpy_to_matrix(np.array([0.0, 0.0, angle]))
-
-
 @dataclass(frozen=True, eq=False)
 class DesignSpace:
     """What an optimiser may change, with bounds, and how a point becomes a design.
@@ -208,7 +202,7 @@ class DesignSpace:
         ):
             raise OptionError("symmetry and [design.base]/[design.platform] regions belong to family layout")
         if self.family == "layout" and self.symmetry == "3-fold":
-            R = _rot_z(np.deg2rad(120.0))
+            R = rotation_z(np.deg2rad(120.0))
             for plate, pts in (("base", self.start.base_points), ("platform", self.start.platform_points)):
                 off = max(np.abs(pts[2:4] - pts[0:2] @ R.T).max(), np.abs(pts[4:6] - pts[2:4] @ R.T).max())
                 if off > 1e-3 * self.start.scale:  # measured layouts are symmetric to ~0.1 mm per m
@@ -296,7 +290,7 @@ class DesignSpace:
                 return pts
             # the nearest exactly symmetric plate: joints 0-1 become the mean of the three
             # pairs turned back, and their copies follow below (the relaxation assumes it)
-            pts[0:2] = sum(pts[2 * k : 2 * k + 2] @ _rot_z(np.deg2rad(-120.0 * k)).T for k in range(3)) / 3.0
+            pts[0:2] = sum(pts[2 * k : 2 * k + 2] @ rotation_z(np.deg2rad(-120.0 * k)).T for k in range(3)) / 3.0
         r, theta, z = self._start_polar(plate)
         for j in self._free_joints() if region.kind != "fixed" else ():
             if region.kind in ("circle", "annulus"):
@@ -313,7 +307,7 @@ class DesignSpace:
                         pts[j, i] += lo  # a zero-width range: the start moved by that offset
         if self.symmetry == "3-fold":
             for k in (1, 2):
-                R = _rot_z(np.deg2rad(120.0 * k))
+                R = rotation_z(np.deg2rad(120.0 * k))
                 pts[2 * k : 2 * k + 2] = pts[0:2] @ R.T
         return pts
 

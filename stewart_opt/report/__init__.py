@@ -7,7 +7,7 @@ from ._content import (
     DesignReport,
     ReportData,
 )
-from ._data import build_report
+from ._data import MAX_POSES, build_report
 from ._html import (
     render_report,
     write_report,
@@ -20,4 +20,5 @@ __all__ = [
     "build_report",
     "render_report",
     "write_report",
+    "MAX_POSES",
 ]

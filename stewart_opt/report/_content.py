@@ -10,8 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, jsonable
-from ..analysis._frequency import FrequencyMeasures, FrequencyResponse
-from ..analysis._modal import ModalParticipation
+from ..analysis import FrequencyMeasures, FrequencyResponse, ModalParticipation
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures"]
 

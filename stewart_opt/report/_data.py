@@ -20,10 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import OptionError, RunFolderError, StewartOptWarning
-from ..optimization._pareto import design_key, first_of_each, knee_point, non_dominated
-from ..problem._file import Problem
-from ..problem._measures import MEASURES, measure
-from ..problem._space import DesignSpace
+from ..optimization import design_key, first_of_each, knee_point, non_dominated
+from ..problem import MEASURES, DesignSpace, Problem, measure
 from ._content import DesignReport, ReportData
 from ._design import _design_figures
 from ._run_folder import _read_run, _why

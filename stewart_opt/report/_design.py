@@ -9,23 +9,24 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..analysis import Criterion, safety_margin
-from ..analysis._analyze import analyze_pose, analyze_workspace, feasible_poses
-from ..analysis._criteria import frequencies_over
-from ..analysis._frequency import FrequencyMeasures, FrequencyResponse, frequency_measures, frequency_response
-from ..analysis._modal import (
+from ..analysis import (
+    Criterion,
+    FrequencyMeasures,
+    FrequencyResponse,
+    analyze_pose,
+    analyze_workspace,
+    design_verdict,
+    feasible_poses,
+    frequencies_over,
+    frequency_measures,
+    frequency_response,
     harmonic_screws,
     impulse_response,
+    safety_margin,
     screw_axis,
 )
-from ..analysis._sizing import design_verdict
-from ..model._geometry import leg_lengths
-from ..model._matrices import assemble
-from ..model._platform import Platform
-from ..model._poses import Poses
-from ..model._workspace import AXES, Workspace, check_limits
-from ..problem._file import Problem
-from ..problem._space import Design
+from ..model import AXES, Platform, Poses, Workspace, assemble, check_limits, leg_lengths
+from ..problem import Design, Problem
 from ._content import DesignFigures
 
 #: Ticks per axis of the heat maps (so ``HEATMAP_TICKS**2`` poses).
@@ -64,7 +65,7 @@ def _platform(problem: Problem, design: Design) -> Platform:
 
 def _offsets_of(pose: Poses, home: Poses, ws: Workspace) -> NDArray[np.float64]:
     """A pose's workspace offsets from ``home`` (x, y, z in m; roll, pitch, yaw in rad), within the box."""
-    from ..model._poses import matrix_to_rpy
+    from ..model import matrix_to_rpy
 
     r = matrix_to_rpy(pose.rotation[0] @ home.rotation[0].T)
     offsets = np.concatenate([pose.position[0] - home.position[0], r])

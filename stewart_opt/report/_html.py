@@ -12,7 +12,7 @@ import numpy as np
 
 from ..analysis import CRITERION_WORDS
 from ..optimization import make_folder, write_file
-from ..problem._measures import measure
+from ..problem import measure
 from ._content import BUILD_SAFETY_FACTOR, DesignFigures, DesignReport, ReportData
 from ._data import MAX_POSES, build_report
 from ._figures import _convergence_figure, _design_figures_png, _design_title, _Figure, _front_figure, _pyplot

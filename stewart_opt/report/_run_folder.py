@@ -12,9 +12,8 @@ from typing import Any
 
 from .._imports import optional
 from ..errors import RunFolderError, StewartOptError
-from ..optimization import problem_digest, trials_csv
-from ..optimization._storage import open_storage
-from ..problem._file import Problem, parse_problem
+from ..optimization import open_storage, problem_digest, trials_csv
+from ..problem import Problem, parse_problem
 
 #: What reading a run folder's files can raise, besides the package's own errors.
 _UNREADABLE = (OSError, UnicodeDecodeError, ValueError, tomllib.TOMLDecodeError, RecursionError, csv.Error)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from ..._validate import plain, require
 from ...errors import OptionError, StewartOptError
-from ...problem._file import OptimizeSettings, Problem
+from ...problem import OptimizeSettings, Problem
 from ._boxes import WORST_POSES, _centres, _forms, _infeasible, _rayleigh, _Setting, _setting, _settling_bound, _xi_of
 from ._lifting import RelaxationResult, best_xi, bound_mu_min_squared, objective_bound
 

@@ -34,10 +34,8 @@ from numpy.typing import NDArray
 
 from ...analysis import convex_reason, least_xi
 from ...errors import OptionError
-from ...model._poses import rpy_to_matrix
-from ...problem._file import OptimizeSettings, Problem
-from ...problem._objective import DesignObjective
-from ...problem._space import DesignSpace, _rot_z
+from ...model import rotation_z, rpy_to_matrix
+from ...problem import DesignObjective, DesignSpace, OptimizeSettings, Problem
 from ._affine import Affine, cos_sin, dot
 from ._lifting import RELAXED_MEASURES, at_stiffest
 
@@ -262,7 +260,7 @@ def _plate_forms(s: _Setting, plate: str, sym: dict[str, Affine], B: int) -> lis
             joints.append(xyz)
     if space.symmetry == "3-fold":
         for k in (1, 2):
-            R = _rot_z(np.deg2rad(120.0 * k))
+            R = rotation_z(np.deg2rad(120.0 * k))
             for j in (0, 1):
                 p = joints[j]
                 joints.append([p[0].scale(R[c, 0]) + p[1].scale(R[c, 1]) + p[2].scale(R[c, 2]) for c in range(3)])

@@ -14,10 +14,8 @@ from numpy.typing import NDArray
 
 from ..._validate import plain
 from ...errors import OptionError
-from ...model._matrices import Legs, assemble
-from ...model._poses import Poses
-from ...problem._file import Problem
-from ...problem._space import DesignSpace
+from ...model import Legs, Poses, assemble
+from ...problem import DesignSpace, Problem
 from .._solve import Scales, _scales
 from ._bound import geometry_bound
 from ._lifting import (

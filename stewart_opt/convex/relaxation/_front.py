@@ -21,8 +21,8 @@ import numpy as np
 from ..._results import Result
 from ..._validate import plain
 from ...errors import OptionError
-from ...problem._file import Problem
-from ...problem._measures import measure as measure_of
+from ...problem import Problem
+from ...problem import measure as measure_of
 from ._bound import geometry_bound
 from ._lifting import RELAXED_MEASURES, bound_mu_min_squared, relaxation_applies
 

@@ -27,15 +27,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._results import Result, deprecated_alias
-from ...analysis import convex_reason, least_xi
-from ...analysis._modal import natural_frequencies
+from ...analysis import convex_reason, least_xi, natural_frequencies
 from ...errors import OptionError
-from ...model._matrices import Legs, assemble, skew
-from ...model._poses import Poses, rpy_to_matrix
-from ...problem._file import OptimizeSettings, Problem
-from ...problem._measures import MU_MIN_MEASURES
-from ...problem._objective import DesignObjective
-from ...problem._space import DesignSpace, Region
+from ...model import Legs, Poses, assemble, rpy_to_matrix, skew
+from ...problem import MU_MIN_MEASURES, DesignObjective, DesignSpace, OptimizeSettings, Problem, Region
 from .._solve import Scales, _cvxpy
 from .._solve import _solve as _solve_sdp
 

@@ -7,11 +7,8 @@ from numpy.typing import NDArray
 
 from ..._validate import plain
 from ...errors import OptionError, StewartOptError
-from ...model._matrices import Legs, assemble
-from ...model._poses import Poses, rpy_to_matrix
-from ...problem._file import Problem
-from ...problem._objective import DesignObjective
-from ...problem._space import DesignSpace
+from ...model import Legs, Poses, assemble, rpy_to_matrix
+from ...problem import DesignObjective, DesignSpace, Problem
 from .._solve import Scales, _scales
 from ._lifting import (
     RelaxationResult,
