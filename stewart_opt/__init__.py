@@ -242,16 +242,24 @@ _MOVED: dict[str, str] = {
     "workspace_mu_min": "analysis",
 }
 #: Old names whose object was renamed: old name -> (room, new name).
-_RENAMED: dict[str, tuple[str, str]] = {
-    "BOUNDED_MEASURES": ("problem", "MU_MIN_MEASURES"),
-    "size_damping_scale": ("analysis", "size_damping"),
-    "ScaleSizingResult": ("analysis", "SizingResult"),
-}
+_RENAMED: dict[str, tuple[str, str]] = {"BOUNDED_MEASURES": ("problem", "MU_MIN_MEASURES")}
+#: The 0.1 sizing names, kept by the analysis room until 0.2.
+_SIZING = ("size_damping_scale", "ScaleSizingResult")
 
 
 def __getattr__(name: str) -> Any:
     import importlib
 
+    if name in _SIZING:
+        from .analysis import _sizing
+
+        new = _sizing._RENAMED[name].__name__
+        warnings.warn(
+            f"stewart_opt.{name} is deprecated and will be removed in 0.2: use stewart_opt.{new}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return _sizing._RENAMED[name]
     if name in _RENAMED:
         room, new = _RENAMED[name]
     elif name in _MOVED:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import warnings
 from enum import Enum
 from pathlib import Path
@@ -79,7 +80,7 @@ class deprecated_alias:  # spelt like ``property``, which it stands beside
             DeprecationWarning,
             stacklevel=2,
         )
-        return getattr(obj, self.new)
+        return operator.attrgetter(self.new)(obj)  # a dotted name reads through (``worst.refined``)
 
 
 class Result:

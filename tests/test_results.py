@@ -11,6 +11,7 @@ import dataclasses
 import importlib
 import inspect
 import json
+import operator
 import typing
 import warnings
 from pathlib import Path
@@ -210,6 +211,6 @@ def test_deprecated_names_read_the_new_ones_and_stay_out_of_to_dict(instances):
         result = instances[t]
         with pytest.warns(DeprecationWarning, match=f"{t.__name__}.{name} is deprecated.*use {alias.new}"):
             old = getattr(result, name)
-        new = getattr(result, alias.new)
+        new = operator.attrgetter(alias.new)(result)  # a dotted name reads through
         assert old is new or old == new
         assert name not in result.to_dict()

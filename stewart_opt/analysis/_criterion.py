@@ -247,8 +247,11 @@ class Criterion:
     name: ClassVar[Literal["paper", "Duffin"]]
     words: ClassVar[CriterionWords]
 
-    def __new__(cls, platform: Platform | None = None, *args: Any, **kwargs: Any) -> Criterion:
+    def __new__(cls, *args: Any, **kwargs: Any) -> Criterion:
         if cls is Criterion:  # the one place the rule is applied
+            if not args and "platform" not in kwargs:
+                raise TypeError("Criterion() takes a stewart_opt.Platform: Criterion(platform)")
+            platform = args[0] if args else kwargs["platform"]
             if not isinstance(platform, Platform):
                 raise OptionError(
                     f"Criterion(platform): got {type(platform).__name__}; give a stewart_opt.Platform "
@@ -256,6 +259,15 @@ class Criterion:
                 )
             cls = PaperCriterion if is_proportional(platform.legs, platform.extensions) else DuffinCriterion
         return object.__new__(cls)
+
+    def __post_init__(self) -> None:
+        # a strategy made directly (or by dataclasses.replace) must be the one the rule picks
+        paper = is_proportional(self.platform.legs, self.platform.extensions)
+        if type(self) is not Criterion and paper != (self.name == "paper"):
+            raise OptionError(
+                f"{type(self).__name__} does not apply to this platform (D {'is' if paper else 'is not'} xi K): "
+                "use Criterion(platform), which picks the test that applies"
+            )
 
     @property
     def paper(self) -> bool:

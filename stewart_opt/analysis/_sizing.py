@@ -324,11 +324,9 @@ class SizingResult(Result):
     sampled_scale = deprecated_alias("sampled_damping_scale")
     pose = deprecated_alias("worst_pose")
 
-    @property
-    def _sampled_pose(self) -> Poses:
-        return self.worst.sampled_pose
-
-    sampled_pose = deprecated_alias("_sampled_pose")
+    sampled_pose = deprecated_alias("worst.sampled_pose")
+    refined = deprecated_alias("worst.refined")
+    converged = deprecated_alias("worst.converged")
 
     def cli_dict(self) -> dict[str, Any]:
         """The CLI's ``--json`` document (its documented keys, see docs/cli.md); :meth:`to_dict` has the attributes."""
@@ -433,9 +431,7 @@ def size_damping(
     the damping, so ``s* = max_p s_p`` over-damps every pose. With ``D = xi K`` the two agree
     (``s* = xi* / xi``), which the tests check.
     """
-    _check_safety_factor(safety_factor, "the least damping")
-    if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
-        raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
+    _check_options(safety_factor, starts)
     # The platform as sized: its legs' damping, or delta_i ∝ k_i when there is none; the
     # criterion that judges it sizes it.
     shape = damping_shape(platform.legs)
@@ -448,6 +444,12 @@ def size_damping(
         starts if refine else 0,
         max_evaluations,
     )
+
+
+def _check_options(safety_factor: float, starts: int) -> None:
+    _check_safety_factor(safety_factor, "the least damping")
+    if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
+        raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
 
 
 def _size_xi(
@@ -507,7 +509,11 @@ def _size_factor(
     best = int(np.argmax(scale))
     sampled, sampled_scale = poses[best], float(scale[best])
     pose, s_star, refined, evaluations, converged = sampled, sampled_scale, False, 0, 0
-    offsets = None
+    offsets = (
+        None
+        if workspace.poses is not None
+        else workspace.coordinates(workspace.unit_samples()[feasible.indices][best][None])[0]
+    )
     if starts > 0 and workspace.poses is None and workspace.free_axes.size > 0 and np.isfinite(sampled_scale):
         unit_kept = workspace.unit_samples()[feasible.indices]
 
@@ -677,11 +683,36 @@ def __getattr__(name: str) -> Any:
     # the 0.1 names of the one sizing function and its result
     if name in _RENAMED:
         new = _RENAMED[name]
-        warnings.warn(
-            f"{name} is deprecated and will be removed in 0.2: use {new.__name__}", DeprecationWarning, stacklevel=2
+        warnings.warn(  # stacklevel: the caller of stewart_opt.analysis.<name>
+            f"{name} is deprecated and will be removed in 0.2: use {new.__name__}", DeprecationWarning, stacklevel=3
         )
         return new
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-_RENAMED: dict[str, Any] = {"ScaleSizingResult": SizingResult, "size_damping_scale": size_damping}
+@takes_platform("geometry", "body", "legs", "workspace")
+def _size_damping_scale(
+    platform: Platform,
+    workspace: Workspace,
+    *,
+    limits: Limits | None = None,
+    safety_factor: float = 1.0,
+    refine: bool = True,
+    starts: int = REFINE_STARTS,
+    max_evaluations: int = 600,
+) -> SizingResult:
+    """The 0.1 ``size_damping_scale``: Duffin's least factor on the legs' damping, whatever the
+    model (on ``D = xi K`` it equals :func:`size_damping`'s ``damping_scale``)."""
+    _check_options(safety_factor, starts)
+    return _size_factor(
+        platform.replace(legs=damping_shape(platform.legs)),
+        workspace,
+        limits or Limits(),
+        float(safety_factor),
+        starts if refine else 0,
+        max_evaluations,
+    )
+
+
+_size_damping_scale.__name__ = "size_damping"  # what the deprecation says to use
+_RENAMED: dict[str, Any] = {"ScaleSizingResult": SizingResult, "size_damping_scale": _size_damping_scale}

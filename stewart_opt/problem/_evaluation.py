@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .._results import deprecated_alias
 from .._validate import require
 from ..analysis import Criterion, CriterionResult, FrequencyMeasures, frequency_measures, natural_frequencies
 from ..analysis._criteria import _workspace_mu_min
@@ -65,6 +66,8 @@ class DesignEvaluation:
         self._paper_stiffness = self.criterion.constant_stiffness
         #: ``delta/k`` when common to the legs (None when they differ: Duffin's measures only).
         self.xi: float | None = platform.legs.xi
+
+    proportional = deprecated_alias("criterion.paper")
 
     @property
     def geometry(self) -> Geometry:

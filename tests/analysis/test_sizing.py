@@ -112,9 +112,16 @@ def test_one_sizing_function_decides_by_the_platforms_criterion(problem):
 def test_old_sizing_names_are_deprecated_aliases(problem):
     p, ws = problem
     small = so.Workspace(ws.bounds, "sobol", 16, seed=3)
-    with pytest.warns(DeprecationWarning, match="use stewart_opt.analysis.size_damping"):
+    with pytest.warns(DeprecationWarning, match="use stewart_opt.size_damping"):
         old = so.size_damping_scale
-    assert old is so.size_damping
+    # as in 0.1: Duffin's least factor on the legs' damping, whatever the model
+    scaled = old(p.platform, small, limits=p.limits, refine=False)
+    assert scaled.criterion == "Duffin" and "damping_scale_min" in scaled.cli_dict()
+    assert_allclose(
+        scaled.damping_scale, so.size_damping(p.platform, small, limits=p.limits, refine=False).damping_scale, rtol=1e-9
+    )
+    with pytest.warns(DeprecationWarning, match="use worst.refined"):
+        assert scaled.refined is False
     with pytest.warns(DeprecationWarning, match="use SizingResult"):
         assert so.analysis.ScaleSizingResult is so.SizingResult
     r = so.size_damping(p.platform, small, limits=p.limits, refine=False)
