@@ -149,7 +149,7 @@ def test_workspace_analysis_switches_to_duffin_and_matches_sizing():
     legs = so.Legs(problem.legs.stiffness, problem.legs.damping * sized.damping_scale)
     for factor, expected in ((1.001, True), (0.999, False)):
         legs_f = so.Legs(problem.legs.stiffness, legs.damping * factor)
-        pose = so.analyze_pose(platform.replace(legs=legs_f), sized.pose)
+        pose = so.analyze_pose(platform.replace(legs=legs_f), sized.worst_pose)
         assert pose.overdamped is expected
         assert pose.criterion.startswith("Duffin")
 
