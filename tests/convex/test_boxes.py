@@ -321,3 +321,12 @@ def test_review_cases_softer_legs_and_a_negative_frequency_minimum_do_not_break_
     r = so.convex.box_bound(negative, time_limit=3.0)
     space, objective = evaluator(negative)
     assert r.success and objective.evaluate(space.initial()).objective <= r.bound
+
+
+@settings(max_examples=50, deadline=None)
+@given(form)
+def test_the_enclosure_ends_round_outward(fa):
+    """The ends of an enclosure are rounded outward: ``x0 - radius`` may round up past the exact
+    value by an ulp (Hypothesis found such a product), so a bound taken from ``low`` stays below."""
+    a = linear(fa) * linear(fa)
+    assert np.all(a.low < a.x0 - a.radius) and np.all(a.high > a.x0 + a.radius)

@@ -63,11 +63,13 @@ class Affine:
 
     @property
     def low(self) -> NDArray[np.float64]:
-        return self.x0 - self.radius
+        """The enclosure's lower end, rounded outward (the subtraction may round up by an ulp)."""
+        return np.nextafter(self.x0 - self.radius, -np.inf)
 
     @property
     def high(self) -> NDArray[np.float64]:
-        return self.x0 + self.radius
+        """The enclosure's upper end, rounded outward."""
+        return np.nextafter(self.x0 + self.radius, np.inf)
 
     def __getitem__(self, key: Any) -> Affine:
         """Index the batch axes (plain indices and slices)."""
