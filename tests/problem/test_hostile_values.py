@@ -470,12 +470,13 @@ def test_another_package_s_warning_is_printed_with_escapes(capsys, monkeypatch):
 
 
 def test_running_out_of_memory_is_one_line(tmp_path, capsys, monkeypatch):
-    from stewart_opt.analysis import _analyze
+    import stewart_opt.analysis
 
     def exhausted(*args, **kwargs):
         raise MemoryError("Unable to allocate 687. MiB for an array with shape (10000000, 3, 3) and data type float64")
 
-    monkeypatch.setattr(_analyze, "analyze_workspace", exhausted)
+    # the command takes it from the analysis room's front door when it runs
+    monkeypatch.setattr(stewart_opt.analysis, "analyze_workspace", exhausted)
     assert main(["analyze", str(EXAMPLE), "--workspace"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("stewart-opt: error: out of memory (Unable to allocate 687. MiB"), (
