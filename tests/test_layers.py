@@ -116,18 +116,6 @@ def test_core_does_not_pull_in_heavy_packages():
     assert out == ""
 
 
-# Cross-room imports of private names that wait for work not landed yet: the unchecked forms of
-# workspace_mu_min and workspace_damping_scale (no argument checks, no 0.1 loose form), which the
-# criterion work of issue 29 is reshaping: it makes them public or moves their callers to the
-# criterion. (importing module, room, name); delete an entry once it is gone. An entry left here
-# is only a lapsed exemption, never a failure.
-PENDING_PRIVATE = {
-    ("convex._lmi", "analysis", "_workspace_mu_min"),
-    ("convex._lmi", "analysis", "_workspace_damping_scale"),
-    ("problem._evaluation", "analysis", "_workspace_mu_min"),
-}
-
-
 def cross_room_imports(name: str, path: Path, text: str | None = None):
     """``(module imported from, names)`` of each import of another room in module ``name``
     (``text``, the file's by default), ``if TYPE_CHECKING:`` and function-level imports
@@ -174,8 +162,6 @@ def test_rooms_import_each_other_through_their_front_doors():
         if not name or name == "__main__":
             continue  # the package's own __init__ gathers the public names of every room
         for source, names in cross_room_imports(name, path):
-            if names and all((name, room(source), n) in PENDING_PRIVATE for n in names):
-                continue
             if private(source):
                 through_back.append(f"stewart_opt.{name} imports stewart_opt.{source}")
             for n in names:

@@ -669,7 +669,8 @@ def workspace_mu_min(platform: Platform, poses: Poses, *, method: Method = "auto
     Parameters
     ----------
     platform : Platform
-        The design, on the paper's model (no extensions).
+        The design, with the springs' own K: the paper's model, or one whose extensions
+        change D only (joint friction, which moves no frequency).
     poses : Poses
         P poses.
     method : {"auto", "numba", "numpy"}
@@ -683,9 +684,13 @@ def workspace_mu_min(platform: Platform, poses: Poses, *, method: Method = "auto
     (``mu^2_min > U``), and computes the eigenvalues of the rest. The numbers come from
     the same numpy eigenvalue routine on both paths.
     """
-    _paper_only(platform, "workspace_mu_min")
-    p = platform
-    return _workspace_mu_min(p, poses, method=method)
+    ext = platform.extensions
+    if ext is not None and (ext.actuator is not None or ext.load is not None or ext.joints is not None):
+        raise OptionError(
+            f"workspace_mu_min is the lowest frequency of the legs' springs, and this platform's model adds "
+            f"{', '.join(platform.model)} to K: use frequencies_over(platform, poses), which assembles the whole K"
+        )
+    return _workspace_mu_min(platform, poses, method=method)
 
 
 @takes_platform("geometry", "body", "legs", "poses")

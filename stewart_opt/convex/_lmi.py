@@ -22,8 +22,17 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._validate import per_leg, plain
-from ..analysis import below_bound, convex_reason, damping_scale, damping_shape, duffin_test, feasible_poses, least_xi
-from ..analysis._criteria import _workspace_damping_scale, _workspace_mu_min
+from ..analysis import (
+    below_bound,
+    convex_reason,
+    damping_scale,
+    damping_shape,
+    duffin_test,
+    feasible_poses,
+    least_xi,
+    workspace_damping_scale,
+    workspace_mu_min,
+)
 from ..errors import OptionError, SingularConfigurationError
 from ..model import (
     Geometry,
@@ -83,7 +92,7 @@ def _min_damping_lmi(
     scales = _scales(geometry, body, k)
     P = len(poses)
     try:
-        check: Any = _workspace_mu_min(Platform(geometry, body, legs, struts), poses)
+        check: Any = workspace_mu_min(Platform(geometry, body, legs, struts), poses)
     except SingularConfigurationError:
         check = None  # K singular somewhere: the SDP says it is infeasible
     if not generate and P <= max_poses:
@@ -111,7 +120,7 @@ def _min_damping_lmi(
             break
         active = np.union1d(active, violated[: max(1, max_poses // 2)])
     if check is None:
-        check = _workspace_mu_min(Platform(geometry, body, legs, struts), poses)
+        check = workspace_mu_min(Platform(geometry, body, legs, struts), poses)
     verified = float(least_xi(np.sqrt(check.mu2)))
     discrepancy = abs(xi - verified) / verified
     success, message = _verdict(status, message, discrepancy)
@@ -171,8 +180,8 @@ def allocate_stiffness(
     mu2 = float(s.value) / scales.time**2
     # eigenvalue checks over every pose, of the answer and of equal legs
     tiny = np.where(k > 1e-9 * k.max(), k, 1e-9 * k.max())  # Legs needs k > 0; a dropped leg keeps a trace
-    verified = _workspace_mu_min(Platform(geometry, body, Legs(tiny, np.zeros(6)), struts), poses).mu2
-    equal_mu2 = _workspace_mu_min(Platform(geometry, body, Legs(equal, np.zeros(6)), struts), poses).mu2
+    verified = workspace_mu_min(Platform(geometry, body, Legs(tiny, np.zeros(6)), struts), poses).mu2
+    equal_mu2 = workspace_mu_min(Platform(geometry, body, Legs(equal, np.zeros(6)), struts), poses).mu2
     discrepancy = abs(mu2 - verified) / verified
     success, message = _verdict(status, message, discrepancy)
     return SDPResult(
@@ -383,7 +392,7 @@ def _size_damping_per_leg(
             np.concatenate([extra_poses.rotation, poses.rotation]),
         )
     shape = damping_shape(Legs(k, np.zeros(6)))  # delta ∝ k: the reference shape to scale
-    need = _workspace_damping_scale(Platform(geometry, body, shape, struts, extensions), poses)
+    need = workspace_damping_scale(Platform(geometry, body, shape, struts, extensions), poses)
     chosen = np.union1d(np.argsort(need)[::-1][:max_poses], np.arange(0 if extra_poses is None else len(extra_poses)))
     result: SDPResult | None = None
     worst = np.inf
@@ -396,7 +405,7 @@ def _size_damping_per_leg(
         if result.fun is None:
             return result
         legs = Legs(k, np.asarray(result.x["damping"]))
-        scale = _workspace_damping_scale(Platform(geometry, body, legs, struts, extensions), poses)
+        scale = workspace_damping_scale(Platform(geometry, body, legs, struts, extensions), poses)
         worst = float(scale.max())
         missing = np.setdiff1d(np.flatnonzero(scale > 1.0), chosen)
         if missing.size == 0:

@@ -11,8 +11,14 @@ from numpy.typing import NDArray
 
 from .._results import deprecated_alias
 from .._validate import require
-from ..analysis import Criterion, CriterionResult, FrequencyMeasures, frequency_measures, natural_frequencies
-from ..analysis._criteria import _workspace_mu_min
+from ..analysis import (
+    Criterion,
+    CriterionResult,
+    FrequencyMeasures,
+    frequency_measures,
+    natural_frequencies,
+    workspace_mu_min,
+)
 from ..errors import OptionError
 from ..model import Geometry, Legs, Limits, ModelExtensions, Platform, Poses, RigidBody, StrutInertia, limit_excess
 from ._file import AnalysisSettings
@@ -121,7 +127,7 @@ class DesignEvaluation:
         if "mu" in self.__dict__ or not self._paper_stiffness:
             i = int(np.argmin(self.mu[:, 0]))
             return float(self.mu[i, 0]), i
-        mu2, i, _ = _workspace_mu_min(self.platform, self.poses)
+        mu2, i, _ = workspace_mu_min(self.platform, self.poses)
         return float(np.sqrt(mu2)), i
 
     @property
