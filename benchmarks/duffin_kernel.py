@@ -84,8 +84,8 @@ def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
 def _vectorised(platform: so.Platform, oil: so.Platform, poses: so.Poses, repeat: int) -> None:
     """The vectorised kernels against the pose-by-pose ones, the same answers asserted."""
     P = len(poses)
-    a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, flexure, options, tiny2 = (
-        kernel._arguments(platform)
+    a, b, k, delta, c, inertia, mass, actuator, friction, load, struts, flexure, options, tiny2 = kernel._arguments(
+        platform
     )
     pos, rot = kernel._readonly(poses.position), kernel._readonly(poses.rotation)
     bound = 0.5 * float(np.min(so.workspace_margin(platform, poses[:2000]).mu_min) ** 2)  # every pose passes

@@ -122,8 +122,10 @@ def main() -> None:
         print(f"{name:<46} {rate:>14,.0f} poses/s   {rate / loop_rate:7.1f}x")
     print("Duffin's least damping factor, the general criterion (D not xi K), against its own per-pose baseline:")
     print(f"{'per-pose scipy minimize_scalar + eigh (baseline)':<62} {duffin_loop_rate:>12,.0f} poses/s")
-    print(f"{'batched golden section, every pose (numpy path)':<62} {len(few) / t_duffin:>12,.0f} poses/s   "
-          f"{len(few) / t_duffin / duffin_loop_rate:7.1f}x")
+    print(
+        f"{'batched golden section, every pose (numpy path)':<62} {len(few) / t_duffin:>12,.0f} poses/s   "
+        f"{len(few) / t_duffin / duffin_loop_rate:7.1f}x"
+    )
     for name, rate, exact in duffin_rows:
         print(f"{name:<62} {rate:>12,.0f} poses/s   {rate / duffin_loop_rate:7.1f}x   exact {exact} of {P}")
 

@@ -118,5 +118,7 @@ def test_a_table_of_a_model_not_chosen_is_refused(tmp_path):
 
 def test_a_ball_screw_length_orders_of_magnitude_off_the_platform_is_warned_of(tmp_path):
     path = _write(tmp_path, ELECTRIC.replace("free_length = 0.15", "free_length = 50.0"))
-    with pytest.warns(so.errors.StewartOptWarning, match=r"electromechanical\] free_length = 50.0 m: .*did you give mm"):
+    with pytest.warns(
+        so.errors.StewartOptWarning, match=r"electromechanical\] free_length = 50.0 m: .*did you give mm"
+    ):
         so.load_problem(path)
