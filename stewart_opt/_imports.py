@@ -14,6 +14,7 @@ NEEDED_FOR = {
     "cvxpy": "the SDP formulations need cvxpy and clarabel: pip install 'stewart-opt[sdp]'",
     "matplotlib": "the report draws its figures with matplotlib: pip install matplotlib",
     "psycopg": "PostgreSQL storages need the psycopg driver: pip install 'stewart-opt[postgres]'",
+    "control": "a python-control model needs the control package: pip install 'stewart-opt[control]'",
 }
 
 

@@ -152,6 +152,7 @@ def instances(tmp_path_factory) -> dict[type, object]:
     out += [Criterion(platform).at_pose(m, modes), Criterion(platform).over(poses, mu)]
     out += [so.analysis.frequency_measures(platform, pose), so.analysis.frequency_response(platform, pose, count=8)]
     out += [so.damped_spectrum(K, D, N), so.analysis.screw_axis(modes.screws[:, 0])]
+    out += [so.analysis.state_space(platform, pose, inputs=("force", "base"), outputs=("platform", "point"))]
     out += [so.impulse_response(K, D, N, np.eye(6)[0], np.linspace(0.0, 0.1, 5))]
     lines = so.model.leg_lines(p.geometry, pose)[0]
     out += [so.analysis.modal_participation(K, N, lines, p.legs.stiffness, p.body.com)]

@@ -106,9 +106,14 @@ from ._sizing import (
     refine_worst_pose,
     size_damping,
 )
+from ._state_space import INPUTS, OUTPUTS, StateSpace, state_space
 from ._tolerance import ToleranceAnalysis, tolerance_analysis
 
 __all__ = [
+    "StateSpace",
+    "state_space",
+    "INPUTS",
+    "OUTPUTS",
     "Sensitivities",
     "sensitivities",
     "parameter_names",
@@ -211,4 +216,6 @@ def __getattr__(name: str) -> object:
     # the 0.1 names of the one sizing function and its result, with a DeprecationWarning
     from . import _sizing
 
-    return getattr(_sizing, name)
+    if name in _sizing._RENAMED:
+        return getattr(_sizing, name)
+    raise AttributeError(f"module 'stewart_opt.analysis' has no attribute {name!r}")
