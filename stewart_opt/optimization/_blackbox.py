@@ -37,6 +37,22 @@ def _optuna() -> Any:
     return optional("optuna")
 
 
+@contextlib.contextmanager
+def quiet_optuna() -> Any:
+    """Optuna's INFO lines (one per trial) off while a run goes, as the command line has them:
+    only when its verbosity is Optuna's default, so a level the user chose stands; restored after."""
+    logging = _optuna().logging
+    before = logging.get_verbosity()
+    quiet = before == logging.INFO
+    if quiet:
+        logging.set_verbosity(logging.WARNING)
+    try:
+        yield
+    finally:
+        if quiet and logging.get_verbosity() == logging.WARNING:
+            logging.set_verbosity(before)
+
+
 def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: bool = False) -> Any:
     """The Optuna sampler called ``name`` (see :data:`OPTIMIZE_SAMPLERS`), seeded.
 
@@ -126,6 +142,7 @@ def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, f
     return [(dict(t.params), float(t.value)) for t in picks[: max(count, 1)]]
 
 
+@quiet_optuna()  # a decorator: each call quiets Optuna for its own run
 def blackbox_search(
     problem: Problem,
     *,

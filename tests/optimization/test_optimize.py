@@ -385,3 +385,26 @@ def test_multi_objective_cli(tmp_path, multi_problem_file, capsys):
     assert "Pareto front of min_xi against footprint" in out and "<- knee (best.toml)" in out
     assert main(["runs", "--results", str(tmp_path)]) == 0
     assert "min_xi,footprint" in capsys.readouterr().out
+
+
+def test_optuna_is_quiet_in_the_python_api_unless_the_user_chose_a_level(tmp_path):
+    import optuna
+
+    problem = so.examples.example_problem()
+    before = optuna.logging.get_verbosity()
+    seen = []
+
+    def progress(*args, **kwargs):
+        seen.append(optuna.logging.get_verbosity())
+
+    try:
+        optuna.logging.set_verbosity(optuna.logging.INFO)  # Optuna's default
+        so.optimize(problem, method="blackbox", trials=3, seed=0, results_dir=tmp_path / "a", progress=progress)
+        assert seen and set(seen) == {optuna.logging.WARNING}  # quiet while the run goes
+        assert optuna.logging.get_verbosity() == optuna.logging.INFO  # and restored
+        seen.clear()
+        optuna.logging.set_verbosity(optuna.logging.DEBUG)  # a level of the user's own stands
+        so.optimize(problem, method="blackbox", trials=2, seed=1, results_dir=tmp_path / "b", progress=progress)
+        assert set(seen) == {optuna.logging.DEBUG} and optuna.logging.get_verbosity() == optuna.logging.DEBUG
+    finally:
+        optuna.logging.set_verbosity(before)
