@@ -7,6 +7,7 @@ from ._evaluation import (
 )
 from ._file import (
     FAMILIES,
+    bundled_problems,
     load_problem,
     parse_problem,
 )
@@ -54,6 +55,7 @@ __all__ = [
     "Problem",
     "OptimizeSettings",
     "load_problem",
+    "bundled_problems",
     "parse_problem",
     "FAMILIES",
     "OPTIMIZE_SAMPLERS",

@@ -12,6 +12,7 @@ import os
 import re
 import tomllib
 import warnings
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,7 @@ __all__ = [
     "Problem",
     "OptimizeSettings",
     "load_problem",
+    "bundled_problems",
     "parse_problem",
     "FAMILIES",
     "OPTIMIZE_SAMPLERS",
@@ -418,7 +420,10 @@ def _read_problem_text(path: Path) -> str:
         with path.open("rb") as f:
             raw = f.read(MAX_PROBLEM_BYTES + 1)
     except FileNotFoundError:
-        raise ProblemFileError(f"{path}: no such file: check the path") from None
+        names = ", ".join(bundled_problems())
+        raise ProblemFileError(
+            f"{path}: no such file: check the path" + (f", or give a bundled problem's name ({names})" if names else "")
+        ) from None
     except OSError as exc:
         raise ProblemFileError(f"{path}: cannot be read ({exc.strerror or exc})") from None
     if len(raw) > MAX_PROBLEM_BYTES:
@@ -431,8 +436,33 @@ def _read_problem_text(path: Path) -> str:
         raise ProblemFileError(f"{path}: cannot be read as UTF-8 text ({exc})") from None
 
 
+def bundled_problems() -> tuple[str, ...]:
+    """The names of the problems installed with the package (the repository's ``problems/``),
+    each loadable by name: ``load_problem("flight-simulator")``."""
+    folder = _bundled_folder()
+    return tuple(sorted(p.stem for p in folder.glob("*.toml"))) if folder.is_dir() else ()
+
+
+def _bundled_folder() -> Path:
+    return Path(str(files("stewart_opt") / "data" / "problems"))
+
+
+def _bundled(path: Path) -> Path | None:
+    """The bundled problem a bare name (no folder, no suffix or ``.toml``) means, if any."""
+    if path.parent != Path(".") or path.suffix not in ("", ".toml") or path.exists():
+        return None
+    candidate = _bundled_folder() / f"{path.stem}.toml"
+    return candidate if candidate.is_file() else None
+
+
 def load_problem(path: str | Path) -> Problem:
-    """Read and validate a problem file.
+    """Read and validate a problem file, or a bundled problem by name.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file's path; a bare name such as ``"flight-simulator"`` that is no file here is a
+        bundled problem (see :func:`bundled_problems`).
 
     Raises
     ------
@@ -443,6 +473,7 @@ def load_problem(path: str | Path) -> Problem:
     if not isinstance(path, str | os.PathLike):
         raise ProblemFileError(f"path = {path!r} ({type(path).__name__}): give the problem file's path, a str or Path")
     path = Path(path)
+    path = _bundled(path) or path
     text = _read_problem_text(path)
     try:
         data = tomllib.loads(text)

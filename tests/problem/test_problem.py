@@ -575,3 +575,20 @@ def test_flexure_joints_table(tmp_path):
 def test_bad_flexure_joints_name_file_key_and_fix(tmp_path, table, expected):
     with pytest.raises(ProblemFileError, match=r"p\.toml: .*" + expected):
         so.load_problem(write(tmp_path, GOOD + f"[legs.joints]\n{table}\n"))
+
+
+def test_the_bundled_problems_load_by_name_from_anywhere(tmp_path, monkeypatch):
+    """Installed with the package, so a name works outside a clone (here: another folder)."""
+    monkeypatch.chdir(tmp_path)
+    names = so.problem.bundled_problems()
+    assert "flight-simulator" in names and len(names) >= 9
+    by_name = so.load_problem("flight-simulator")
+    assert (
+        by_name.name == so.load_problem(Path(__file__).resolve().parents[2] / "problems" / "flight-simulator.toml").name
+    )
+    assert so.load_problem("precision-positioner.toml").geometry is not None
+    # a file of that name here wins over the bundled one
+    (tmp_path / "flight-simulator.toml").write_text((by_name.path).read_text().replace(by_name.name, "mine", 1))
+    assert so.load_problem("flight-simulator.toml").name == "mine"
+    with pytest.raises(so.errors.ProblemFileError, match="no such file.*bundled problem's name.*flight-simulator"):
+        so.load_problem("flight-simulatr")
