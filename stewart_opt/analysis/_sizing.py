@@ -431,25 +431,28 @@ def size_damping(
     the damping, so ``s* = max_p s_p`` over-damps every pose. With ``D = xi K`` the two agree
     (``s* = xi* / xi``), which the tests check.
     """
-    _check_options(safety_factor, starts)
-    # The platform as sized: its legs' damping, or delta_i ∝ k_i when there is none; the
-    # criterion that judges it sizes it.
-    shape = damping_shape(platform.legs)
-    sizer = _SIZERS[Criterion(platform.replace(legs=shape)).name]
-    return sizer(
-        platform.replace(legs=shape),
-        workspace,
-        limits or Limits(),
-        float(safety_factor),
-        starts if refine else 0,
-        max_evaluations,
-    )
+    # the criterion that judges the platform as sized (its damping's shape) sizes it
+    return _sized(None, platform, workspace, limits, safety_factor, refine, starts, max_evaluations)
 
 
-def _check_options(safety_factor: float, starts: int) -> None:
+def _sized(
+    criterion: str | None,
+    platform: Platform,
+    workspace: Workspace,
+    limits: Limits | None,
+    safety_factor: float,
+    refine: bool,
+    starts: int,
+    max_evaluations: int,
+) -> SizingResult:
+    """The options checked, the platform as sized (its legs' damping, or delta_i ∝ k_i when there
+    is none), then the sizer of ``criterion`` (None: the one that judges that platform)."""
     _check_safety_factor(safety_factor, "the least damping")
     if isinstance(starts, bool) or not isinstance(starts, int | np.integer) or starts < 0:
         raise OptionError(f"starts = {plain(starts)}: give a whole number >= 0 of samples to refine from")
+    sized = platform.replace(legs=damping_shape(platform.legs))
+    sizer = _SIZERS[criterion or Criterion(sized).name]
+    return sizer(sized, workspace, limits or Limits(), float(safety_factor), starts if refine else 0, max_evaluations)
 
 
 def _size_xi(
@@ -703,15 +706,7 @@ def _size_damping_scale(
 ) -> SizingResult:
     """The 0.1 ``size_damping_scale``: Duffin's least factor on the legs' damping, whatever the
     model (on ``D = xi K`` it equals :func:`size_damping`'s ``damping_scale``)."""
-    _check_options(safety_factor, starts)
-    return _size_factor(
-        platform.replace(legs=damping_shape(platform.legs)),
-        workspace,
-        limits or Limits(),
-        float(safety_factor),
-        starts if refine else 0,
-        max_evaluations,
-    )
+    return _sized("Duffin", platform, workspace, limits, safety_factor, refine, starts, max_evaluations)
 
 
 _size_damping_scale.__name__ = "size_damping"  # what the deprecation says to use
