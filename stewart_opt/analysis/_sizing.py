@@ -665,7 +665,7 @@ class DesignVerdict(Result):
 
     Attributes
     ----------
-    criterion : {"paper", "Duffin"}
+    criterion : {"paper", "Duffin", "moving"}
         The test that decided.
     margin : float
         The worst margin of the design's own damping (positive: over-damped everywhere).
@@ -682,7 +682,7 @@ class DesignVerdict(Result):
         Feasible workspace poses the verdict is taken over (besides the refined pose).
     """
 
-    criterion: Literal["paper", "Duffin"]
+    criterion: Literal["paper", "Duffin", "moving"]
     margin: float
     damping_scale: float
     xi_star: float | None
@@ -700,7 +700,9 @@ def design_verdict(
     ``xi^2 mu_min^2 - 4``; by Duffin's the pose that needs the most damping, and the margin
     is ``4 (1/s*^2 - 1)`` of the legs' own damping (legs without damping are sized on
     dampers ``delta_i ∝ k_i`` for ``xi*``, while the margin stays the design's own, over
-    every pose). A run's best design and a report's chosen ones are judged by it, so they
+    every pose). Along a motion the platform moves on (``workspace.motion``) the margin and
+    ``xi*`` are the moving platform's (criterion ``"moving"``, frozen time), as the optimiser
+    measures them. A run's best design and a report's chosen ones are judged by it, so they
     agree.
 
     Parameters
@@ -716,7 +718,8 @@ def design_verdict(
     """
     limits = limits or Limits()
     criterion = Criterion(platform)
-    return _VERDICTS[criterion.name](criterion, workspace, limits, starts)
+    # along a motion the platform moves on, the moving platform's least factor decides (the sizer's)
+    return _VERDICTS["Duffin" if workspace.motion is not None else criterion.name](criterion, workspace, limits, starts)
 
 
 def _paper_verdict(criterion: Criterion, workspace: Workspace, limits: Limits, starts: int) -> DesignVerdict:
@@ -742,11 +745,15 @@ def _duffin_verdict(criterion: Criterion, workspace: Workspace, limits: Limits, 
         # sized on dampers delta ∝ k, as there are none: xi* is theirs, the margin the design's own
         # over every pose, not at the sized pose alone
         xi_star = float(np.mean(sized.damping_per_leg / legs.stiffness))
-        scale = criterion.evaluate(every).damping_scale
+        if workspace.motion is None:
+            scale = criterion.evaluate(every).damping_scale
+        else:  # the design's own damping (joints alone) while moving, at every reachable instant
+            reached = workspace.motion.subset(feasible_poses(platform.geometry, workspace, limits).indices)
+            scale = float(np.max(motion_damping_scales(platform, reached)))
     p = platform
     mu = _frequencies_over(p, every)
     return DesignVerdict(
-        criterion="Duffin",
+        criterion=sized.criterion,  # "moving" along a motion
         margin=float(equivalent_margin(scale)),
         damping_scale=float(scale),
         xi_star=xi_star,

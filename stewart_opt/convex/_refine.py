@@ -16,7 +16,7 @@ from .._results import Result, deprecated_alias
 from ..analysis import Criterion, convex_reason, mass_normalised_stiffness, natural_frequencies
 from ..errors import OptionError, StewartOptError
 from ..model import Platform, assemble, damping_matrix, leg_lines, stiffness_matrix
-from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome
+from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome, motion_reason
 from ._solve import SDPResult, _cvxpy, _scales, _solve
 
 __all__ = ["sdp_refine", "smooth_refine", "SmoothResult"]
@@ -432,6 +432,9 @@ def _require_refinable(objective: DesignObjective, which: str) -> None:
             f"the {which} refinement targets mu_min: objective {', '.join(names)} is not one of "
             f"{', '.join(MU_MIN_MEASURES)}"
         )
+    moving = motion_reason(objective.problem)
+    if moving is not None:
+        raise OptionError(f"the {which} refinement steps on the platform held still: {moving}")
 
 
 def smooth_refine(

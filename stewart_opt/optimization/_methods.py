@@ -37,7 +37,7 @@ from ..convex.relaxation import (
     round_relaxation,
 )
 from ..errors import OptionError, StewartOptError
-from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome, Problem, check_damping
+from ..problem import MU_MIN_MEASURES, DesignObjective, Outcome, Problem, check_damping, motion_reason
 from ..problem import measure as catalogue_measure
 from ._blackbox import blackbox_search, check_run_inputs
 from ._pareto import design_key
@@ -368,9 +368,11 @@ class _FrontLevel:
 
 
 def _refinable(problem: Problem) -> bool:
-    """The refinement raises ``mu_min`` (or, beyond the paper, lowers Duffin's factor): one such measure only."""
+    """The refinement raises ``mu_min`` (or, beyond the paper, lowers Duffin's factor): one such measure only,
+    of the platform held still (its steps would follow the quasi-static model on a moving one)."""
     settings = problem.optimize
-    return settings is not None and not settings.multi and settings.objective in MU_MIN_MEASURES
+    single = settings is not None and not settings.multi and settings.objective in MU_MIN_MEASURES
+    return single and motion_reason(problem) is None
 
 
 def _unbounded_plan(reason: str) -> RunPlan:

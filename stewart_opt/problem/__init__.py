@@ -13,6 +13,7 @@ from ._file import (
 )
 from ._measures import (
     MEASURES,
+    MOVING_MEASURES,
     MU_MIN_MEASURES,
     Bound,
     Measure,
@@ -30,6 +31,7 @@ from ._problem import (
     OptimizeSettings,
     Problem,
     ReportSettings,
+    motion_reason,
 )
 from ._space import (
     REGIONS,
@@ -44,6 +46,7 @@ __all__ = [
     "Measure",
     "MEASURES",
     "MU_MIN_MEASURES",
+    "MOVING_MEASURES",
     "measure",
     "Bound",
     "Parameter",
@@ -66,4 +69,5 @@ __all__ = [
     "DesignObjective",
     "PENALTY",
     "check_damping",
+    "motion_reason",
 ]

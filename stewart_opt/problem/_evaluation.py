@@ -15,12 +15,27 @@ from ..analysis import (
     Criterion,
     CriterionResult,
     FrequencyMeasures,
+    MotionAnalysis,
+    analyze_motion,
+    damping_shape,
     frequency_measures,
+    motion_damping_scales,
     natural_frequencies,
     workspace_mu_min,
 )
 from ..errors import OptionError
-from ..model import Geometry, Legs, Limits, ModelExtensions, Platform, Poses, RigidBody, StrutInertia, limit_excess
+from ..model import (
+    Geometry,
+    Legs,
+    Limits,
+    ModelExtensions,
+    NominalMotion,
+    Platform,
+    Poses,
+    RigidBody,
+    StrutInertia,
+    limit_excess,
+)
 from ._file import AnalysisSettings
 
 __all__ = ["DesignEvaluation", "FREQUENCY_POSES"]
@@ -48,6 +63,12 @@ class DesignEvaluation:
         The ``[analysis]`` point, band and length scale of the frequency-domain measures
         (peak transmissibility, isolation frequency, peak compliance, static stiffness),
         which are evaluated at up to :data:`FREQUENCY_POSES` poses spread over the set.
+    motion : NominalMotion, optional
+        The platform moves along ``poses`` (its poses, a ``[workspace] trajectory`` with
+        ``dynamics = true``): the measures of :data:`~stewart_opt.problem.MOVING_MEASURES`
+        (margin, ``min_xi``, fundamental frequency, settling rate) are then those of the moving
+        platform, frozen time with the motion's terms in (:func:`~stewart_opt.analysis.analyze_motion`);
+        the others, and :attr:`mu_min` and :attr:`verdict`, stay those of the poses held still.
 
     Notes
     -----
@@ -58,12 +79,21 @@ class DesignEvaluation:
     def __init__(self, platform: Platform | Geometry, *args: Any, **kwargs: Any) -> None:
         if isinstance(platform, Geometry):  # the 0.1 form, the parts loose
             platform, poses, limits, analysis = _loose_form(platform, *args, **kwargs)
+            motion = None
         else:
             require("platform", platform, Platform, "a stewart_opt.Platform (problem.platform)")
-            poses, limits, analysis = _platform_form(*args, **kwargs)
+            poses, limits, analysis, motion = _platform_form(*args, **kwargs)
         #: The design and its model.
         self.platform: Platform = platform
         self.poses = poses
+        if motion is not None:
+            require("motion", motion, NominalMotion, "a NominalMotion (stewart_opt.model.motion_along)")
+            if len(motion) != len(poses):
+                raise OptionError(
+                    f"motion has {len(motion)} instants for {len(poses)} poses: give the motion's own poses"
+                )
+        #: The nominal motion the platform moves along (None: each pose held still).
+        self.motion: NominalMotion | None = motion
         #: Where the frequency-domain measures look (point, band, length scale).
         self.analysis = analysis or AnalysisSettings()
         self.limits = limits or Limits()
@@ -145,15 +175,42 @@ class DesignEvaluation:
         (the paper's from :attr:`worst`, which the frequency measures share)."""
         return self.criterion.evaluate(self.poses, lowest=lambda: self.worst)
 
+    @cached_property
+    def moving(self) -> MotionAnalysis:
+        """The frozen-time analysis along :attr:`motion` (the motion's terms in).
+
+        Raises
+        ------
+        OptionError
+            The platform is held still (no motion given).
+        """
+        if self.motion is None:
+            raise OptionError("this evaluation has no motion: give motion= (a [workspace] trajectory, dynamics = true)")
+        return analyze_motion(self.platform, self.motion)
+
     @property
     def damping_scale(self) -> float:
-        """The least factor on the legs' damping that over-damps every pose (Duffin)."""
+        """The least factor on the legs' damping that over-damps every pose (Duffin), or every
+        instant while moving along :attr:`motion`."""
+        if self.motion is not None:
+            return self.moving.max_damping_scale
         return float(self.verdict.damping_scale)
 
     @property
     def margin(self) -> float:
-        """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K)."""
+        """``xi^2 mu_min^2 - 4``; with D not ``xi K``, ``4 (1/s^2 - 1)`` (the same when D = xi K);
+        along :attr:`motion`, ``4 (1/s*^2 - 1)`` of the moving platform's factor."""
+        if self.motion is not None:
+            return self.moving.min_margin
         return float(self.verdict.margin)
+
+    @property
+    def fundamental_frequency_hz(self) -> float:
+        """The lowest natural frequency over the poses, Hz; along :attr:`motion`, the least
+        modulus of the undamped frozen-time eigenvalues seen from the moving platform."""
+        if self.motion is not None:
+            return float(np.min(self.moving.lowest_frequency_hz))
+        return self.mu_min / (2 * np.pi)
 
     @cached_property
     def min_xi(self) -> float:
@@ -163,21 +220,43 @@ class DesignEvaluation:
         their ``xi``, whatever that ``xi``: legs without damping are sized at a reference one
         (as :func:`size_damping` does), not read as ``inf * 0``.
         """
+        if self.motion is not None:
+            return self._moving_min_xi()
         least = self.criterion.least_xi(self.poses, lambda: self.verdict)
         if least is None:
             self._xi()
         return float(least)  # type: ignore[arg-type]
 
+    def _moving_min_xi(self) -> float:
+        """``s* xi`` of the moving platform's factor, on dampers ``delta_i = xi k_i`` (sized at a
+        reference ``xi`` on legs without damping, as :func:`size_damping` does)."""
+        assert self.motion is not None
+        shaped = damping_shape(self.legs)
+        if shaped.xi is None:
+            raise OptionError("this measure needs legs with one ratio xi = delta/k: give [legs] xi or a free xi")
+        if shaped is self.legs:
+            return self.moving.max_damping_scale * shaped.xi
+        platform = self.platform.replace(legs=shaped)
+        quasi = Criterion(platform).damping_scales(self.poses)
+        return float(np.max(motion_damping_scales(platform, self.motion, start=quasi))) * shaped.xi
+
     @property
     def settling_rate(self) -> float:
-        """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s."""
+        """The slowest decay rate ``min |Re lambda|`` over the poses, 1/s; along :attr:`motion`,
+        over the instants' frozen-time eigenvalues."""
+        if self.motion is not None:
+            return float(np.min(-self.moving.eigenvalues.real))
         return self.criterion.slowest_decay_rate(self.poses, lambda: self.mu)
 
 
 def _platform_form(
-    poses: Poses, limits: Limits | None = None, analysis: AnalysisSettings | None = None
-) -> tuple[Poses, Limits | None, AnalysisSettings | None]:
-    return poses, limits, analysis
+    poses: Poses,
+    limits: Limits | None = None,
+    analysis: AnalysisSettings | None = None,
+    *,
+    motion: NominalMotion | None = None,
+) -> tuple[Poses, Limits | None, AnalysisSettings | None, NominalMotion | None]:
+    return poses, limits, analysis, motion
 
 
 def _loose_form(

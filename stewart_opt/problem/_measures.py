@@ -20,11 +20,16 @@ from ..model import leg_lines
 if TYPE_CHECKING:  # the evaluation needs the analysis layer; naming its entries does not
     from ._evaluation import DesignEvaluation
 
-__all__ = ["Measure", "MEASURES", "MU_MIN_MEASURES", "measure", "Bound"]
+__all__ = ["Measure", "MEASURES", "MU_MIN_MEASURES", "MOVING_MEASURES", "measure", "Bound"]
 
 #: The catalogue entries monotone in the worst ``mu_min^2`` over the poses (on the paper's
 #: model): the ones the SDP refinement and the geometry relaxation can bound and improve.
 MU_MIN_MEASURES: tuple[str, ...] = ("margin", "min_xi", "fundamental_frequency")
+
+#: The entries measured on the moving platform along a ``[workspace] trajectory`` with
+#: ``dynamics = true`` (frozen time, the motion's terms in); the others stay those of the
+#: path's poses held still (the leg lengths, the frequency response, the isotropy).
+MOVING_MEASURES: tuple[str, ...] = ("margin", "min_xi", "fundamental_frequency", "settling_rate")
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,7 @@ MEASURES: dict[str, Measure] = {
             "max",
             "Hz",
             "lowest natural frequency over the poses",
-            lambda e: e.mu_min / (2 * np.pi),
+            lambda e: e.fundamental_frequency_hz,
         ),
         Measure(
             "settling_rate",

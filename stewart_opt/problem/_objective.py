@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from .._results import Result
 from ..errors import OptionError, ProblemFileError, StewartOptError
-from ..model import Poses, Workspace
+from ..model import NominalMotion, Poses, Workspace
 from ._evaluation import DesignEvaluation
 from ._file import OptimizeSettings, Problem
 from ._measures import Measure, measure
@@ -71,8 +71,10 @@ class DesignObjective:
     seed, plus the box's corners, where the worst pose usually lies) as offsets from the
     home pose, so designs with different home heights are compared over the same
     motions. Every sampled pose must respect the stroke and joint limits: a design that
-    cannot reach the whole workspace is infeasible. With several objectives
-    (``settings.objectives``) every outcome carries one value per objective.
+    cannot reach the whole workspace is infeasible. Along a ``[workspace] trajectory`` the
+    platform moves on (``dynamics = true``) the poses are the path's instants and the damping
+    and frequency measures (:data:`MOVING_MEASURES`) are those of the moving platform. With
+    several objectives (``settings.objectives``) every outcome carries one value per objective.
     """
 
     def __init__(self, problem: Problem, space: DesignSpace, settings: OptimizeSettings) -> None:
@@ -84,6 +86,9 @@ class DesignObjective:
         self.sign = float(self.signs[0])
         ws = problem.require_workspace()
         self._explicit: Poses | None = ws.poses
+        #: Along a trajectory the platform moves on, the nominal motion: the damping and frequency
+        #: measures are then the moving platform's (``MOVING_MEASURES``).
+        self._motion: NominalMotion | None = ws.motion
         # The worst pose of a box workspace is usually at a corner: always include them.
         self._workspace = Workspace(ws.bounds, "sobol", settings.workspace_samples, ws.seed, corners=True)
         self._offsets = self._workspace.coordinates(self._workspace.unit_samples())
@@ -121,7 +126,9 @@ class DesignObjective:
     def evaluation(self, design: Design) -> DesignEvaluation:
         """The catalogue's view of ``design`` over its evaluation poses."""
         platform = self.problem.platform.replace(geometry=design.geometry, legs=design.legs)
-        return DesignEvaluation(platform, self.poses(design), self.problem.limits, self.problem.analysis)
+        return DesignEvaluation(
+            platform, self.poses(design), self.problem.limits, self.problem.analysis, motion=self._motion
+        )
 
     def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:
         """Every term of the layout's own constraints, as fractions of the limit (``> 0``

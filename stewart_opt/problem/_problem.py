@@ -35,6 +35,7 @@ __all__ = [
     "AnalysisSettings",
     "OPTIMIZE_SAMPLERS",
     "MULTI_OBJECTIVE_SAMPLERS",
+    "motion_reason",
 ]
 
 
@@ -283,3 +284,21 @@ class Problem:
                 "(m) and roll_deg, pitch_deg, yaw_deg around the home pose (see docs/problem-file.md)"
             )
         return self.workspace
+
+
+def motion_reason(problem: Problem) -> str | None:
+    """Why a bound or refinement built on the platform held still does not cover ``problem``'s
+    measures, or None when it does.
+
+    Along a ``[workspace] trajectory`` the platform moves on (``dynamics = true``), the
+    optimiser measures the moving platform (frozen time, the motion's terms in): its margin may
+    lie above or below the quasi-static one, so a bound on the quasi-static margin bounds nothing.
+    """
+    ws = problem.workspace
+    if ws is None or ws.motion is None:
+        return None
+    return (
+        "the platform moves along its [workspace] trajectory (dynamics = true) and the optimiser measures it "
+        "moving, which the quasi-static model behind the bound does not cover: set [workspace] dynamics = false "
+        "for the quasi-static problem and its bound"
+    )

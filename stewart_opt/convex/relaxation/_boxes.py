@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from ...analysis import convex_reason, least_xi
 from ...errors import OptionError
 from ...model import rotation_z, rpy_to_matrix
-from ...problem import DesignObjective, DesignSpace, OptimizeSettings, Problem
+from ...problem import DesignObjective, DesignSpace, OptimizeSettings, Problem, motion_reason
 from ._affine import Affine, cos_sin, dot
 from ._lifting import RELAXED_MEASURES, at_stiffest
 
@@ -58,6 +58,9 @@ def box_bound_applies(problem: Problem) -> str | None:
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1:
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
+    moving = motion_reason(problem)
+    if moving is not None:
+        return moving
     reason = convex_reason(problem.extensions)
     if reason is not None:
         return reason

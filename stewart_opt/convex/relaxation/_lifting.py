@@ -30,7 +30,7 @@ from ..._results import Result, deprecated_alias
 from ...analysis import convex_reason, least_xi, natural_frequencies
 from ...errors import OptionError
 from ...model import Legs, Poses, assemble, rpy_to_matrix, skew
-from ...problem import MU_MIN_MEASURES, DesignObjective, DesignSpace, OptimizeSettings, Problem, Region
+from ...problem import MU_MIN_MEASURES, DesignObjective, DesignSpace, OptimizeSettings, Problem, Region, motion_reason
 from .._solve import Scales, _cvxpy
 from .._solve import _solve as _solve_sdp
 
@@ -261,6 +261,9 @@ def relaxation_applies(problem: Problem) -> str | None:
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1 or getattr(settings, "multi", False):
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
+    moving = motion_reason(problem)
+    if moving is not None:
+        return moving
     reason = convex_reason(problem.extensions)
     if reason is not None:
         return f"{reason} the relaxation lifts"
