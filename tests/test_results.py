@@ -59,6 +59,7 @@ INPUTS = {
     "Platform",
     "Poses",
     "Workspace",
+    "WaypointRates",
     "Limits",
     "Tolerances",
     "Problem",

@@ -76,6 +76,15 @@ from ._poses import (
     rpy_to_matrix,
     skew,
 )
+from ._rates import (
+    RATE_GROSS,
+    RATE_WARNING,
+    WaypointRates,
+    hermite_positions,
+    hermite_rotations,
+    left_jacobian,
+    rate_disagreement,
+)
 from ._tolerances import MAX_BUILDS, Tolerances, draw_builds
 from ._workspace import (
     AXES,
@@ -131,6 +140,13 @@ __all__ = [
     "bracket_matrix",
     "twist_ad",
     "leg_line_rates",
+    "WaypointRates",
+    "hermite_positions",
+    "hermite_rotations",
+    "left_jacobian",
+    "rate_disagreement",
+    "RATE_WARNING",
+    "RATE_GROSS",
     "JointFriction",
     "FlexureJoints",
     "flexure_matrices",

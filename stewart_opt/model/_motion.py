@@ -27,6 +27,7 @@ from ._geometry import MAX_COORDINATE, leg_vectors, platform_joints
 from ._matrices import damping_matrix, geometric_stiffness, load_stiffness
 from ._platform import Platform
 from ._poses import Poses, skew
+from ._rates import WaypointRates, hermite_positions, hermite_rotations
 from ._workspace import step_grid
 
 #: The most instants of a moving platform an analysis takes: each costs about 60 12x12
@@ -128,6 +129,8 @@ class NominalMotion(Result):
     waypoints : Poses, optional
         The waypoints a spline motion was made from (:func:`motion_along`), so that
         :meth:`resample` can evaluate it at any instant; None for a motion given instant by instant.
+    waypoint_rates : WaypointRates, optional
+        The velocities and accelerations given at those waypoints, which the path takes.
     """
 
     times: NDArray[np.float64]
@@ -139,6 +142,7 @@ class NominalMotion(Result):
     moment: NDArray[np.float64] | None = None
     waypoint_times: NDArray[np.float64] | None = None
     waypoints: Poses | None = None
+    waypoint_rates: WaypointRates | None = None
 
     def __post_init__(self) -> None:
         require("poses", self.poses, Poses, "a Poses")
@@ -176,6 +180,7 @@ class NominalMotion(Result):
             moment=self.moment[i],
             waypoint_times=self.waypoint_times,
             waypoints=self.waypoints,
+            waypoint_rates=self.waypoint_rates,
         )
 
     def resample(self, times: ArrayLike) -> NominalMotion:
@@ -194,7 +199,13 @@ class NominalMotion(Result):
         force = np.column_stack([np.interp(t, self.times, self.force[:, i]) for i in range(3)])
         moment = np.column_stack([np.interp(t, self.times, self.moment[:, i]) for i in range(3)])
         return motion_along(
-            self.waypoint_times, self.waypoints, at=t, force=force, force_point=self.force_point, moment=moment
+            self.waypoint_times,
+            self.waypoints,
+            at=t,
+            force=force,
+            force_point=self.force_point,
+            moment=moment,
+            rates=self.waypoint_rates,
         )
 
     @classmethod
@@ -220,8 +231,10 @@ def motion_along(
     force: ArrayLike | None = None,
     force_point: ArrayLike | None = None,
     moment: ArrayLike | None = None,
+    rates: WaypointRates | None = None,
 ) -> NominalMotion:
-    """The nominal motion through waypoints, twice differentiable: cubic splines.
+    """The nominal motion through waypoints, twice differentiable: cubic splines, or Hermite
+    polynomials through velocities and accelerations given at the waypoints.
 
     Parameters
     ----------
@@ -236,6 +249,9 @@ def motion_along(
         s: these instants instead (increasing, within the waypoints' span).
     force, force_point, moment
         As :class:`NominalMotion`; a per-instant force or moment needs ``(P, 3)`` at the sampled instants.
+    rates : WaypointRates, optional
+        Velocities (and accelerations) at the W waypoints, used instead of the splines' (see
+        :func:`~stewart_opt.model.rate_disagreement` to check them against the positions).
 
     Notes
     -----
@@ -243,7 +259,10 @@ def motion_along(
     SciPy's ``RotationSpline`` (continuous angular rate and acceleration); both pass through
     every waypoint. The angular rate ``omega_b`` and its rate come in platform axes and turn into
     {F} by ``R``: ``omega = R omega_b``, ``omega' = R omega_b'``. Then ``v = pdot - omega x p``
-    and ``v' = pddot - omega' x p - omega x pdot``.
+    and ``v' = pddot - omega' x p - omega x pdot``. Given velocities make the path through the
+    waypoints a cubic Hermite one per segment, with accelerations a quintic (in each segment's
+    rotation vector for rotations, :func:`~stewart_opt.model.hermite_rotations`); what is not
+    given stays the splines'. At a waypoint's instant the path has the given values exactly.
     """
     t = as_float_array("trajectory times", times, (len(waypoints),))
     if len(t) < 2 or np.any(np.diff(t) <= 0):
@@ -266,17 +285,26 @@ def motion_along(
                 "or set [workspace] dynamics = false for the quasi-static analysis"
             )
         grid = np.minimum(grid, t[-1])
+    if rates is not None:
+        require("rates", rates, WaypointRates, "a WaypointRates")
+        if rates.given and len(rates) != len(t):
+            raise WorkspaceError(f"waypoint rates at {len(rates)} waypoints for {len(t)}: give them at every waypoint")
     spline = CubicSpline(t, waypoints.position, axis=0) if len(t) > 2 else None
-    if spline is None:  # two waypoints: a straight line at constant speed
+    if rates is not None and rates.velocity is not None:
+        p, pdot, pddot = hermite_positions(t, waypoints.position, rates, grid)
+    elif spline is None:  # two waypoints: a straight line at constant speed
         slope = (waypoints.position[1] - waypoints.position[0]) / (t[1] - t[0])
         p = waypoints.position[0] + (grid - t[0])[:, None] * slope
         pdot, pddot = np.broadcast_to(slope, p.shape).copy(), np.zeros_like(p)
     else:
         p, pdot, pddot = spline(grid), spline(grid, 1), spline(grid, 2)
-    rotations = RotationSpline(t, Rotation.from_matrix(waypoints.rotation))
-    R = rotations(grid).as_matrix()
-    omega = np.einsum("pij,pj->pi", R, rotations(grid, 1))
-    omega_dot = np.einsum("pij,pj->pi", R, rotations(grid, 2))
+    if rates is not None and rates.angular_velocity is not None:
+        R, omega, omega_dot = hermite_rotations(t, waypoints.rotation, rates, grid)
+    else:
+        rotations = RotationSpline(t, Rotation.from_matrix(waypoints.rotation))
+        R = rotations(grid).as_matrix()
+        omega = np.einsum("pij,pj->pi", R, rotations(grid, 1))
+        omega_dot = np.einsum("pij,pj->pi", R, rotations(grid, 2))
     twist = np.concatenate([omega, pdot - np.cross(omega, p)], axis=-1)
     rate = np.concatenate([omega_dot, pddot - np.cross(omega_dot, p) - np.cross(omega, pdot)], axis=-1)
     return NominalMotion(
@@ -289,6 +317,7 @@ def motion_along(
         moment=moment,  # type: ignore[arg-type]
         waypoint_times=frozen(t.copy()),
         waypoints=waypoints,
+        waypoint_rates=rates if rates is not None and rates.given else None,
     )
 
 

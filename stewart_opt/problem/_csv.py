@@ -27,6 +27,7 @@ __all__ = [
     "LENGTH_UNITS",
     "ANGLE_UNITS",
     "MAX_TABLE_BYTES",
+    "RATE_COLUMNS",
 ]
 
 #: Length units a column may carry, in metres.
@@ -34,6 +35,20 @@ LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "cm": 1e-2, "um": 1e-6, "µm": 1e-6, "in":
 #: Angle units, in degrees.
 ANGLE_UNITS = {"deg": 1.0, "rad": 180.0 / math.pi}
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+#: Units of the optional rate columns of a trajectory, in SI.
+VELOCITY_UNITS = {"m/s": 1.0, "mm/s": 1e-3, "cm/s": 1e-2, "in/s": 0.0254, "m/min": 1 / 60, "mm/min": 1e-3 / 60}
+ANGULAR_RATE_UNITS = {"rad/s": 1.0, "deg/s": math.pi / 180}
+ACCELERATION_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "mm/s^2": 1e-3, "mm/s2": 1e-3, "g": 9.80665}
+ANGULAR_ACCELERATION_UNITS = {"rad/s^2": 1.0, "rad/s2": 1.0, "deg/s^2": math.pi / 180, "deg/s2": math.pi / 180}
+#: A trajectory's optional rate columns (world axes): the waypoint key each group gives (in SI),
+#: its three columns, their units and what they are.
+RATE_COLUMNS: dict[str, tuple[tuple[str, str, str], dict[str, float], str]] = {
+    "velocity": (("vx", "vy", "vz"), VELOCITY_UNITS, "velocities of the platform frame's origin"),
+    "angular_velocity": (("wx", "wy", "wz"), ANGULAR_RATE_UNITS, "angular velocities"),
+    "acceleration": (("ax", "ay", "az"), ACCELERATION_UNITS, "accelerations of the platform frame's origin"),
+    "angular_acceleration": (("alphax", "alphay", "alphaz"), ANGULAR_ACCELERATION_UNITS, "angular accelerations"),
+}
+_SI = {"velocity": "m/s", "angular_velocity": "rad/s", "acceleration": "m/s^2", "angular_acceleration": "rad/s^2"}
 #: The largest table read: a trajectory of a million rows is ~100 MB.
 MAX_TABLE_BYTES = 256 * 2**20
 _JOINT_COLUMNS = tuple(f"{side}_{axis}" for side in ("base", "platform") for axis in "xyz")
@@ -197,7 +212,12 @@ def read_trajectory_csv(path: Path) -> list[dict[str, Any]]:
 
     Columns ``time`` (s or ms), ``x``, ``y``, ``z`` (a length unit, world frame), and the
     orientation as ``roll``, ``pitch``, ``yaw`` (deg or rad) or ``qw``, ``qx``, ``qy``,
-    ``qz`` (no unit).
+    ``qz`` (no unit). Optionally, in world axes and each group of three whole: the velocity of
+    the platform frame's origin ``vx``, ``vy``, ``vz`` (m/s, mm/s, mm/min, ...), the angular
+    velocity ``wx``, ``wy``, ``wz`` (rad/s, deg/s), the acceleration ``ax``, ``ay``, ``az``
+    (m/s^2, mm/s^2, g) and the angular acceleration ``alphax``, ``alphay``, ``alphaz`` (rad/s^2,
+    deg/s^2): they become the waypoints' ``velocity``, ``angular_velocity``, ``acceleration``
+    and ``angular_acceleration`` (SI).
     """
     return read_trajectory_table(path)[0]
 
@@ -218,9 +238,22 @@ def read_trajectory_table(path: Path) -> tuple[list[dict[str, Any]], list[int]]:
             f"{path}:{line}: missing column(s) {', '.join(missing)}: give time (s), x, y, z (m or mm) and roll, "
             "pitch, yaw (deg) or qw, qx, qy, qz"
         )
-    unknown = [n for n in names if n not in need]
+    groups = {key: group for key, group in RATE_COLUMNS.items() if any(c in names for c in group[0])}
+    for columns, _, what in groups.values():
+        absent = [c for c in columns if c not in names]
+        if absent:
+            raise ProblemFileError(
+                f"{path}:{line}: missing column(s) {', '.join(absent)}: the {what} take all three of "
+                f"{', '.join(columns)}, or none"
+            )
+    optional = [c for columns, _, _ in RATE_COLUMNS.values() for c in columns]
+    unknown = [n for n in names if n not in need and n not in optional]
     if unknown:
-        raise ProblemFileError(f"{path}:{line}: unknown column(s) {', '.join(unknown)}: give only {', '.join(need)}")
+        raise ProblemFileError(
+            f"{path}:{line}: unknown column(s) {', '.join(unknown)}: give {', '.join(need)} and optionally "
+            f"{', '.join(optional)}"
+        )
+    fr = {c: _factor(path, line, c, units[c], g[1], g[2]) for g in groups.values() for c in g[0]}
     ft = _factor(path, line, "time", units["time"], TIME_UNITS, "times")
     fl = {c: _factor(path, line, c, units[c], LENGTH_UNITS, "lengths") for c in "xyz"}
     fa = (
@@ -249,6 +282,11 @@ def read_trajectory_table(path: Path) -> tuple[list[dict[str, Any]], list[int]]:
             _check_cell(path, n, cells, c, cell[c], x, "degrees")
         for c in ("qw", "qx", "qy", "qz") if quaternion else ():
             _check_cell(path, n, cells, c, cell[c], v[c], "")
+        for key, (columns, _, _) in groups.items():
+            point[key] = [v[c] * fr[c] for c in columns]
+            for c, x in zip(columns, point[key], strict=True):
+                if abs(x) > MAX_MAGNITUDE:  # small values are a path at rest: only the large refused
+                    _check_cell(path, n, cells, c, cell[c], x, _SI[key])
         if out and point["time"] <= out[-1]["time"]:
             before, text = previous
             raise ProblemFileError(

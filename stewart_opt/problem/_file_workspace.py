@@ -4,19 +4,26 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import warnings
 
 import numpy as np
 
+from ..errors import StewartOptError, StewartOptWarning
 from ..model import (
     MAX_SAMPLES,
+    RATE_GROSS,
+    RATE_WARNING,
     SAMPLERS,
     Geometry,
     Poses,
+    WaypointRates,
     Workspace,
     below_base,
     interpolate_trajectory,
     motion_along,
+    rate_disagreement,
 )
+from ._csv import RATE_COLUMNS
 from ._file_section import _orientation, _Section, _toml
 
 _POSE = {"position", "rpy_deg", "rotation_matrix"}
@@ -26,7 +33,18 @@ _RANGES = ("x", "y", "z", "roll_deg", "pitch_deg", "yaw_deg")
 #: Keys of a trajectory's motion: the analysis of the moving platform and the wrench it carries.
 _MOTION = ("dynamics", "trajectory_force", "trajectory_force_point", "trajectory_moment")
 _WORKSPACE = {*_RANGES, "sampler", "samples", "seed", "poses", "corners", "trajectory", "trajectory_step", *_MOTION}
-_WAYPOINT = {"time", "position", "rpy_deg", "rotation_matrix", "quaternion", "force"}
+#: A waypoint's optional rates (world axes): the key, its unit, the factor to SI, the rate it gives.
+_RATES = (
+    ("velocity", "m/s", 1.0, "velocity"),
+    ("angular_velocity", "rad/s", 1.0, "angular_velocity"),
+    ("angular_velocity_deg", "deg/s", np.pi / 180, "angular_velocity"),
+    ("acceleration", "m/s^2", 1.0, "acceleration"),
+    ("angular_acceleration", "rad/s^2", 1.0, "angular_acceleration"),
+    ("angular_acceleration_deg", "deg/s^2", np.pi / 180, "angular_acceleration"),
+)
+_WAYPOINT = {"time", "position", "rpy_deg", "rotation_matrix", "quaternion", "force", *(r[0] for r in _RATES)}
+#: The keys of a waypoint that are not its pose.
+_NOT_POSE = ("time", "force", *(r[0] for r in _RATES))
 
 
 #: The most poses a ``[[workspace.poses]]`` list may hold (each is a table read one by one).
@@ -76,6 +94,7 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
     if len(items) > MAX_LISTED_POSES:
         raise s.error("trajectory", f"lists {len(items):,} waypoints: give at most {MAX_LISTED_POSES:,}")
     times, positions, rotations, sections, forces = [], [], [], [], []
+    given: list[dict[str, tuple[str, np.ndarray]]] = [{} for _ in items]
     for n, item in enumerate(items):
         label = None if rows is None else f"[workspace] trajectory = {rows[0]!r}, line {rows[1][n]}:"
         t = _Section(item, f"workspace.trajectory[{n}]", s.source, label)
@@ -88,10 +107,15 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
             position = t.array("position", (3,), "m (world frame)", default=geometry.home.position[0])
             pose: Poses = t.build("quaternion", functools.partial(Poses.from_quaternion, position, q))
         else:
-            rest = _Section({k: v for k, v in item.items() if k not in ("time", "force")}, t.name, s.source, label)
+            rest = _Section({k: v for k, v in item.items() if k not in _NOT_POSE}, t.name, s.source, label)
             pose = _pose(rest, geometry, check_base=False)
         if t.has("force"):
             forces.append(t.array("force", (3,), "N (world frame)"))
+        for key, unit, factor, rate in _RATES:
+            if t.has(key):
+                if rate in given[n]:
+                    raise t.error(key, f"and another {rate.replace('_', ' ')} are both given: give one")
+                given[n][rate] = (key, factor * t.array(key, (3,), f"{unit} (world frame)"))
         sections.append(t)
         positions.append(pose.position[0])
         rotations.append(pose.rotation[0])
@@ -100,10 +124,17 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
     _check_listed_above_base(sections, geometry, waypoints)
     if forces and len(forces) != len(items):
         raise s.error("trajectory", "gives a force at some waypoints and not others: give force = [...] at every one")
+    rates = _rates(s, given, sections, np.array(times), waypoints)
     if not s.boolean("dynamics", True):
-        given = [k for k in _MOTION[1:] if s.has(k)] + (["force"] if forces else [])
-        if given:
-            raise s.error("dynamics", f"= false with {', '.join(given)}: a force while moving needs dynamics = true")
+        moving = [k for k in _MOTION[1:] if s.has(k)] + (["force"] if forces else [])
+        if moving:
+            raise s.error("dynamics", f"= false with {', '.join(moving)}: a force while moving needs dynamics = true")
+        if rates is not None:
+            raise s.error(
+                "dynamics",
+                f"= false with the waypoints' {', '.join(rates.given)}: held still, each pose has none; set "
+                "dynamics = true for the moving platform, or drop them",
+            )
         grid, poses = s.build("trajectory", lambda: interpolate_trajectory(np.array(times), waypoints, step))
         return s.build("trajectory", lambda: Workspace(poses=poses, times=grid))  # type: ignore[no-any-return]
     if len(items) < 2:
@@ -111,11 +142,63 @@ def _trajectory(s: _Section, geometry: Geometry, rows: tuple[str, list[int]] | N
             "trajectory",
             "has one waypoint: a moving platform needs two or more; set dynamics = false for a pose at rest",
         )
-    return _moving(s, np.array(times), waypoints, step, np.array(forces) if forces else None)
+    return _moving(s, np.array(times), waypoints, step, np.array(forces) if forces else None, rates)
+
+
+def _rates(
+    s: _Section,
+    given: list[dict[str, tuple[str, np.ndarray]]],
+    sections: list[_Section],
+    times: np.ndarray,
+    waypoints: Poses,
+) -> WaypointRates | None:
+    """The rates given at the waypoints (at every one or none), checked against the positions'."""
+    names = sorted({rate for g in given for rate in g})
+    if not names:
+        return None
+    for rate in names:
+        missing = [n for n, g in enumerate(given) if rate not in g]
+        if missing:
+            raise sections[missing[0]].error(
+                None,
+                f"has no {rate} where other waypoints give one: give it at every waypoint, or at none for the "
+                "spline's own",
+            )
+    values = {rate: np.array([g[rate][1] for g in given]) for rate in names}
+    rates: WaypointRates = s.build("trajectory", lambda: WaypointRates(**values))
+    try:
+        worst = rate_disagreement(times, waypoints, rates)
+    except (StewartOptError, ValueError):  # a path the splines cannot take is refused by motion_along
+        return rates
+    if worst is None or worst[2] <= RATE_WARNING:
+        return rates
+    rate, i, share, value, spline = worst
+    key = given[i][rate][0]
+    factor = next(f for k, _, f, _ in _RATES if k == key)
+    unit = next(u for k, u, _, _ in _RATES if k == key)
+    shown = f"{_toml((value / factor).round(6).tolist())} {unit}"
+    message = (
+        f"= {shown} differs from the {_toml((spline / factor).round(6).tolist())} {unit} the positions' spline "
+        f"gives there by {100 * share:.3g} % of the path's largest {rate.replace('_', ' ')}"
+    )
+    columns = f" (columns {', '.join(RATE_COLUMNS[rate][0])})" if sections[i].label is not None else ""
+    fix = (
+        f"check its unit{columns} and that it is {'of the platform frame origin, ' if 'angular' not in rate else ''}"
+        "in world axes, at its waypoint's time; or drop it for the spline's"
+    )
+    if share > RATE_GROSS:
+        raise sections[i].error(key, f"{message}: {fix}")
+    warnings.warn(f"{sections[i].where(key)} {message}: {fix}", StewartOptWarning, stacklevel=5)
+    return rates
 
 
 def _moving(
-    s: _Section, times: np.ndarray, waypoints: Poses, step: float | None, forces: np.ndarray | None
+    s: _Section,
+    times: np.ndarray,
+    waypoints: Poses,
+    step: float | None,
+    forces: np.ndarray | None,
+    rates: WaypointRates | None = None,
 ) -> Workspace:
     """The workspace of a trajectory the platform moves along (splines, the wrench it carries)."""
     force = s.array("trajectory_force", (3,), "N (world frame)", default=[0.0, 0.0, 0.0])
@@ -123,7 +206,7 @@ def _moving(
     moment = s.array("trajectory_moment", (3,), "N m (world frame)", default=[0.0, 0.0, 0.0])
     if forces is not None and s.has("trajectory_force"):
         raise s.error("trajectory_force", "and a force at the waypoints are both given: give one")
-    motion = s.build("trajectory", lambda: motion_along(times, waypoints, step))
+    motion = s.build("trajectory", lambda: motion_along(times, waypoints, step, rates=rates))
     if forces is not None:
         # a force given at the waypoints, linear in time between them
         force = np.column_stack([np.interp(motion.times, times, forces[:, i]) for i in range(3)])
