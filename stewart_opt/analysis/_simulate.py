@@ -10,6 +10,7 @@ model of the knock's instant, exactly (``expm``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -17,7 +18,8 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 from scipy.linalg import expm
 
-from .._results import Result
+from .._imports import dataframe
+from .._results import Result, Summary
 from .._validate import as_float_array, real_number, require
 from ..errors import OptionError
 from ..model import NominalMotion, Platform, Poses, linearise_motion, skew
@@ -46,7 +48,7 @@ def adjoint(poses: Poses) -> NDArray[np.float64]:
     return out
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class KnockResponse(Result):
     """The platform's deviation from its nominal motion after a knock, and the frozen-time prediction.
 
@@ -100,6 +102,39 @@ class KnockResponse(Result):
     difference: float
     overdamped_at_knock: bool
     truncated: bool
+
+    def _summary(self) -> Summary:
+        verdict = "over-damped" if self.overdamped_at_knock else "rings"
+        return Summary(
+            "KnockResponse",
+            f"knocked at t = {self.knock_time_s:.4g} s ({verdict} frozen there); freezing time misses "
+            f"{100 * self.difference:.3g} % of the peak",
+            [
+                ("knock time", self.knock_time_s, "s"),
+                ("peak deviation", float(self.amplitude.max()), "m"),
+                ("settling time", self.settling_time_s, "s"),
+                ("frozen-time settling time", self.frozen_settling_time_s, "s"),
+                ("frozen-time decay rate", self.frozen_decay_rate, "1/s"),
+                ("frozen-time miss", self.difference, ""),
+                ("window", float(self.times[-1]), "s"),
+                ("truncated by the trajectory's end", self.truncated, ""),
+            ],
+        )
+
+    def to_dataframe(self) -> Any:
+        """One row per output instant (pandas, optional): ``time_s`` after the knock, the
+        ``amplitude``, ``envelope``, ``frozen_amplitude`` and ``frozen_envelope`` (m), and the
+        deviation twist's six parts, integrated and frozen (``theta_x_rad``... ``delta_z_m``,
+        ``frozen_theta_x_rad``...; moving frame, {F} at the knock); units in ``frame.attrs["units"]``."""
+        names = [f"theta_{a}_rad" for a in "xyz"] + [f"delta_{a}_m" for a in "xyz"]
+        columns: dict[str, Any] = {"time_s": self.times}
+        for name in ("amplitude", "envelope", "frozen_amplitude", "frozen_envelope"):
+            columns[name] = getattr(self, name)
+        for i, name in enumerate(names):
+            columns[name] = self.deviation[:, i]
+            columns[f"frozen_{name}"] = self.frozen_deviation[:, i]
+        units = {k: ("s" if k == "time_s" else "rad" if k.endswith("_rad") else "m") for k in columns}
+        return dataframe(columns, units)
 
 
 def _envelope(amplitude: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -12,6 +12,7 @@ drawing. matplotlib is imported when a function draws, not with the room.
 from __future__ import annotations
 
 from ._frequency import RESPONSE_KINDS, frequency_response
+from ._motion import knock_response
 from ._platform import Joints, ModeAxes, geometry, joints_at, mode_axes, modes, plan
 from ._trials import Trials, axis_label, convergence, front, front_gaps, trials_of
 from ._workspace import (
@@ -25,6 +26,7 @@ from ._workspace import (
 
 __all__ = [
     "frequency_response",
+    "knock_response",
     "modes",
     "workspace_margin",
     "front",

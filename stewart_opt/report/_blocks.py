@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from .._results import number, unit
-from ..analysis import CRITERION_WORDS
+from ..analysis import CRITERION_WORDS, SETTLE_FRACTION, KnockResponse
 from ..problem import measure
 from ._content import DesignFigures, DesignReport, ReportData
 from ._figures import _design_title
@@ -339,6 +339,19 @@ def _knock_table(f: DesignFigures) -> Table:
     )
 
 
+def _knock_moving_table(k: KnockResponse) -> Table:
+    """A knock while moving: when, and the time-varying model's decay beside the frozen-time one's."""
+    return Table(
+        ["knock while moving", "time-varying", "frozen at the knock"],
+        [
+            ["knock time (s)", k.knock_time_s, k.knock_time_s],
+            ["peak deviation, mass-weighted (m)", float(k.amplitude.max()), float(k.frozen_amplitude.max())],
+            [f"settling time to {100 * SETTLE_FRACTION:g} % (s)", k.settling_time_s, k.frozen_settling_time_s],
+            ["frozen-time miss (share of the peak)", k.difference, "–"],
+        ],
+    )
+
+
 def _img(d: DesignReport, name: str, figures: set[str]) -> list[Any]:
     key = f"{d.anchor}-{name}.png"
     return [Image(key)] if key in figures else []
@@ -373,6 +386,9 @@ def design_section(data: ReportData, d: DesignReport, figures: set[str]) -> Sect
         out += [Heading("Frequency response", 3), _bode_table(f), *_img(d, "bode", figures)]
     if f.trajectory_times is not None:
         out += [Heading("Along the trajectory", 3), *_img(d, "trajectory", figures)]
+    if f.knock_while_moving is not None:
+        out += [Heading("A knock while moving", 3), _knock_moving_table(f.knock_while_moving)]
+        out += _img(d, "knock-moving", figures)
     return Section(d.anchor, out)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._results import Result, jsonable
-from ..analysis import FrequencyMeasures, FrequencyResponse, ModalParticipation
+from ..analysis import FrequencyMeasures, FrequencyResponse, KnockResponse, ModalParticipation
 
 __all__ = ["ReportData", "DesignReport", "DesignFigures"]
 
@@ -106,6 +106,10 @@ class DesignFigures(Result):
     trajectory_margin : (T,) ndarray or None
         the margin (``4 (1/s*^2 - 1)`` when D is not ``xi K``); while moving (``Workspace.motion``)
         both are the moving ones (:class:`~stewart_opt.analysis.MotionAnalysis`).
+    knock_while_moving : KnockResponse or None
+        Along a trajectory the platform moves on: a knock at the instant of the least moving
+        margin, integrated through the time-varying model beside the frozen-time prediction
+        (:func:`~stewart_opt.analysis.simulate`, its defaults); None otherwise.
     damping : (6,) ndarray or None
         The design's dampers ``delta_i``, N s/m.
     needed_damping : (6,) ndarray or None
@@ -157,6 +161,7 @@ class DesignFigures(Result):
     trajectory_times: NDArray[np.float64] | None = None
     trajectory_frequency_hz: NDArray[np.float64] | None = None
     trajectory_margin: NDArray[np.float64] | None = None
+    knock_while_moving: KnockResponse | None = None
     damping: NDArray[np.float64] | None = None
     needed_damping: NDArray[np.float64] | None = None
     leg_lengths_home: NDArray[np.float64] | None = None

@@ -12,6 +12,7 @@ from ..analysis import (
     Criterion,
     FrequencyMeasures,
     FrequencyResponse,
+    KnockResponse,
     analyze_pose,
     analyze_workspace,
     design_verdict,
@@ -21,8 +22,10 @@ from ..analysis import (
     harmonic_screws,
     impulse_response,
     safety_margin,
+    simulate,
 )
-from ..model import AXES, Platform, Poses, Workspace, assemble, leg_lengths
+from ..errors import OptionError
+from ..model import AXES, NominalMotion, Platform, Poses, Workspace, assemble, leg_lengths
 from ..plot import SLICE_TICKS, default_axes, mode_axes, workspace_slice
 from ..problem import Design, Problem
 from ._content import DesignFigures
@@ -132,17 +135,40 @@ def _along_trajectory(problem: Problem, design: Design, full: Workspace) -> dict
         return {}
     ws = analyze_workspace(_platform(problem, design), full, problem.limits)
     assert ws.times is not None
-    if ws.motion is not None:  # the platform moves along it: the moving answers
+    if ws.motion is not None and full.motion is not None:  # the platform moves along it: the moving answers
         return {
             "trajectory_times": ws.times,
             "trajectory_frequency_hz": ws.motion.lowest_frequency_hz,
             "trajectory_margin": ws.motion.margins,
+            "knock_while_moving": _knock_while_moving(
+                _platform(problem, design), full.motion, ws.times, ws.motion.margins
+            ),
         }
     return {
         "trajectory_times": ws.times,
         "trajectory_frequency_hz": ws.mu[:, 0] / (2 * np.pi),
         "trajectory_margin": ws.margins,
     }
+
+
+def _knock_while_moving(
+    platform: Platform, motion: NominalMotion, times: NDArray[np.float64], margins: NDArray[np.float64]
+) -> KnockResponse | None:
+    """A knock at the instant of the least moving margin (``times`` and ``margins`` of the instants
+    within the limits), integrated by :func:`simulate`; where the path ends before the decay's
+    window (``10 / decay rate``), at the least margin among the instants that leave it. None where
+    the frozen-time model does not decay (nothing to integrate to)."""
+    if len(times) < 2:
+        return None
+    times, margins = times[:-1], np.where(np.isfinite(margins[:-1]), margins[:-1], -np.inf)
+    try:
+        knock = simulate(platform, motion, knock_time=float(times[np.argmin(margins)]))
+        room = times <= motion.times[-1] - 10.0 / knock.frozen_decay_rate
+        if knock.truncated and room.any():
+            knock = simulate(platform, motion, knock_time=float(times[room][np.argmin(margins[room])]))
+    except OptionError:
+        return None
+    return knock
 
 
 #: Frequencies of a design's Bode figure (the [analysis] count, at most this).

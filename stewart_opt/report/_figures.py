@@ -11,7 +11,7 @@ import numpy as np
 from .. import plot
 from .._imports import optional
 from .._validate import printable  # names in titles: a control character is a missing glyph and a warning
-from ..analysis import CRITERION_WORDS
+from ..analysis import CRITERION_WORDS, SETTLE_FRACTION, KnockResponse
 from ._content import DesignFigures, DesignReport, ReportData
 
 __all__: list[str] = []
@@ -171,6 +171,8 @@ def _design_figures_png(plt: Any, data: ReportData, d: DesignReport) -> list[_Fi
         out.append(_bode_figure(plt, f, title, prefix))
     if f.trajectory_times is not None:
         out.append(_trajectory_figure(plt, f, title, prefix))
+    if f.knock_while_moving is not None:
+        out.append(_knock_moving_figure(plt, f.knock_while_moving, title, prefix))
     return out
 
 
@@ -442,4 +444,33 @@ def _trajectory_figure(plt: Any, f: DesignFigures, title: str, prefix: str) -> _
         f"Lowest natural frequency and over-damping margin of {title} along the trajectory, "
         f"{t[0]:.3g} to {t[-1]:.3g} s: lowest margin {low:.3g} at t = {t[worst]:.3g} s",
         "The margin is positive where no mode rings after a knock; instants outside the limits are left out.",
+    )
+
+
+def _knock_moving_figure(plt: Any, knock: KnockResponse, title: str, prefix: str) -> _Figure:
+    """Draw a knock while moving (:func:`stewart_opt.plot.knock_response`).
+
+    Returns
+    -------
+    _Figure
+        ``<prefix>knock-moving.png``: the integrated deviation and the frozen-time one, with their envelopes.
+    """
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), layout="constrained")
+    plot.knock_response(knock, ax=ax)
+    ax.set_title(f"{title}: a knock at t = {knock.knock_time_s:.3g} s while moving")
+
+    def settle(t: float | None) -> str:
+        return "not within the window" if t is None else f"{t:.3g} s"
+
+    return _save(
+        plt,
+        fig,
+        prefix + "knock-moving.png",
+        f"A knock of {title} while it moves, at t = {knock.knock_time_s:.3g} s (the least moving margin that "
+        f"leaves the decay time before the path ends): settled in {settle(knock.settling_time_s)}, "
+        f"{settle(knock.frozen_settling_time_s)} by the frozen-time model, which misses "
+        f"{100 * knock.difference:.3g} % of the peak",
+        "The deviation from the nominal motion, mass-weighted, after an impulse of 1 N s along x through the centre "
+        "of mass: the time-varying model integrated (solid) and the model frozen at the knock (dashed), each with "
+        f"its decay envelope; the dotted lines mark {100 * SETTLE_FRACTION:g} % of the peak and the settling times.",
     )

@@ -194,3 +194,28 @@ def test_a_run_without_its_journal_is_read_from_trials_csv(multi_run, tmp_path):
     (copy / "trials.csv").unlink()
     with pytest.raises(so.errors.RunFolderError, match="trials.csv"):
         plot.front(replace(multi_run, run_dir=copy))
+
+
+def test_knock_response_draws_the_integrated_and_frozen_decays():
+    problem = so.load_problem("pneumatic-motion-seat-ride")
+    knock = so.analysis.simulate(problem.platform, problem.require_workspace().motion, duration=0.5)
+    ax = plot.knock_response(knock)
+    labels = [line.get_label() for line in ax.get_lines()]
+    assert labels[:4] == [
+        "time-varying (integrated)",
+        "its decay envelope",
+        "frozen at the knock",
+        "its decay envelope",
+    ]
+    assert np.allclose(ax.get_lines()[0].get_ydata(), 1e3 * knock.amplitude, rtol=0, atol=1e-15)
+    assert np.allclose(ax.get_lines()[2].get_ydata(), 1e3 * knock.frozen_amplitude, rtol=0, atol=1e-15)
+    assert ax.get_yscale() == "log" and "mm" in ax.get_ylabel()
+    _, given = plt.subplots()
+    assert plot.knock_response(knock, ax=given, log=False) is given and given.get_yscale() == "linear"
+    with pytest.raises(so.errors.OptionError, match="KnockResponse"):
+        plot.knock_response(problem)  # type: ignore[arg-type]
+    # the result's own table and summary
+    frame = knock.to_dataframe()
+    assert len(frame) == len(knock.times) and frame.attrs["units"]["delta_x_m"] == "m"
+    assert np.allclose(frame["frozen_envelope"], knock.frozen_envelope, rtol=0, atol=0)
+    assert "KnockResponse" in knock._repr_html_() and repr(knock).startswith("KnockResponse: knocked at t = ")

@@ -206,3 +206,5 @@ def test_optimize_and_report_along_a_trajectory(trajectory_problem, tmp_path, ca
     capsys.readouterr()
     html = (run / "report.html").read_text()
     assert "Along the trajectory" in html and list((run / "report_figures").glob("*-trajectory.png"))
+    # moving along it, a knock at the worst instant is drawn beside the frozen-time prediction
+    assert "A knock while moving" in html and list((run / "report_figures").glob("*-knock-moving.png"))
