@@ -34,7 +34,7 @@ __all__ = [
 
 #: Given rates that differ from the interpolant's through the positions by more than this share
 #: of the path's largest rate are worth a warning: a spline through waypoints a tenth of a period
-#: apart is within ~1 % of a sine's velocity, so 10 % is data, not interpolation error.
+#: apart is within 0.8 % of a sine's velocity (tests/model/test_rates.py), so 10 % is the data.
 RATE_WARNING = 0.1
 #: ... and by more than this share, an error: half the largest rate is a wrong unit (mm/s read as
 #: m/s), the body frame for the world's, a sign or a column swapped, not a coarse path.

@@ -114,3 +114,12 @@ def test_bad_rates_are_refused():
         motion_along(TIMES, path(TIMES), rates=WaypointRates(velocity=rates.velocity[:5]))
     with pytest.raises(StewartOptError, match="finite"):
         WaypointRates(velocity=np.full((3, 3), np.nan))
+
+
+def test_a_spline_a_tenth_of_a_period_apart_is_within_one_percent_of_a_sine_s_velocity():
+    """The ground of the 10 % warning (docs/problem-file.md): interpolation alone stays near 1 %."""
+    t = np.linspace(0.0, 3.0, 31)  # ten waypoints a period
+    waypoints = Poses.from_rpy(np.column_stack([0.1 * np.sin(2 * np.pi * t), 0 * t, 0.5 + 0 * t]), np.zeros((31, 3)))
+    exact = WaypointRates(velocity=np.column_stack([0.2 * np.pi * np.cos(2 * np.pi * t), 0 * t, 0 * t]))
+    _, _, share, _, _ = rate_disagreement(t, waypoints, exact)  # type: ignore[misc]
+    assert 0.005 < share < 0.01  # 0.77 %

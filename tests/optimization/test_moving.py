@@ -1,49 +1,33 @@
 """Optimising along a trajectory the platform moves on: the measures are the moving platform's.
 
 The bundled motion-cueing path with one free parameter, the base joints' pair angle, and dampers
-strong enough that the layouts are near critical (so margins are of order one, not -3.99): held
+strong enough that the layouts are near critical (so margins are of order one, not -3.99; the
+problem is docs/examples/optimise_moving.py's, whose table docs/optimization.md shows): held
 still, the margin grows as the pair angle closes, so a quasi-static optimum sits at the range's
 small end; moving, closely paired legs lose it (the worst instant moves from t = 1.02 s to 0.40 s)
-and the moving optimum lies near 10 degrees. Measured by a scan of the angle (2 to 16 degrees):
-the least factor s* on the dampers held still is 20.63 at 2 degrees and 20.76 at 10, moving 21.95
-and 20.98, in units of the bundled 3e4 N s/m dashpots.
+and the moving optimum lies near 8 degrees. Measured by a scan of the angle (2 to 16 degrees, the
+0.1 s step): the least factor s* on the dampers held still is 20.63 at 2 degrees and 20.70 at 8,
+moving 21.95 and 20.92, in units of the bundled 3e4 N s/m dashpots.
 """
 
 from __future__ import annotations
+
+import runpy
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import stewart_opt as so
-from stewart_opt.problem import MOVING_MEASURES, DesignEvaluation, DesignObjective, bundled_problems, motion_reason
+from stewart_opt.problem import MOVING_MEASURES, DesignObjective, bundled_problems, motion_reason
 
 pytestmark = [pytest.mark.optuna]
 
-BUNDLED = "motion-cueing-simulator"
-#: 21.7 times the bundled dashpots: the least factor s* of the layouts here is 0.95 to 1.01.
-DAMPING = 6.5e5  # N s/m
-DESIGN = """
-[design]
-family = "semi_regular"
-base_pair_angle_deg = [2.0, 16.0]
-
-[optimize]
-objective = "margin"
-"""
-
-
-def _problem_text(dynamics: bool, load: bool = True) -> str:
-    text = so.load_problem(BUNDLED).text
-    if not load:
-        start = text.index("[load]\n")
-        text = text[:start] + text[text.index("[workspace]\n") :]
-    text = text.replace("damping = 3.0e4 ", f"damping = {DAMPING:.3e} ", 1)
-    # the waypoints' own 0.1 s instead of the bundled 0.02 s: 41 instants, ~40 ms a moving
-    # evaluation, and the same worst instants to 1e-2 in s*
-    text = text.replace("trajectory_step = 0.02 ", "trajectory_step = 0.1 ", 1)
-    if not dynamics:
-        text = text.replace("[workspace]\n", "[workspace]\ndynamics = false\n", 1)
-    return text + DESIGN
+ROOT = Path(__file__).resolve().parents[2]
+#: The problem docs/optimization.md shows, from the script that prints its table.
+SCRIPT = runpy.run_path(str(ROOT / "docs" / "examples" / "optimise_moving.py"))
+BUNDLED = SCRIPT["BUNDLED"]
+_problem_text = SCRIPT["problem_text"]
 
 
 @pytest.fixture(scope="module")
@@ -57,14 +41,7 @@ def problems(tmp_path_factory):
     return out
 
 
-def _moving_margin(problem: so.Problem, values: dict[str, float]) -> tuple[float, float]:
-    """The margin of the design at ``values`` held still and moving, along ``problem``'s motion."""
-    space, settings = problem.require_design()
-    objective = DesignObjective(problem, space, settings)
-    design = space.build(values)
-    evaluation = objective.evaluation(design)
-    still = DesignEvaluation(evaluation.platform, evaluation.poses, problem.limits)
-    return still.margin, evaluation.margin
+_moving_margin = SCRIPT["margins"]
 
 
 def test_the_problem_is_the_bundled_path_and_its_measures_move(problems):
