@@ -93,6 +93,8 @@ def _retry_pending(trial: Any, trials: list[Any], max_retry: int | None) -> bool
     """
     if trial.state.name != "FAIL" or not trial.params or trial.user_attrs.get("stage") == "surplus":
         return False
+    if "fail_reason" in trial.user_attrs:  # the design cannot be evaluated: a retry fails the same way
+        return False
     # Optuna's callback appends to the list it was given, which may be this very snapshot's
     history = [n for n in trial.system_attrs.get("retry_history", ()) if n != trial.number]
     if max_retry is not None and len(history) + 1 > max_retry:

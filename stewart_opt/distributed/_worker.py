@@ -70,6 +70,7 @@ from ..optimization import (
     best_trial,
     check_retry_timeout,
     check_run_options,
+    counts_toward_target,
     epsilon_applies,
     epsilon_front,
     is_journal,
@@ -79,6 +80,7 @@ from ..optimization import (
     record_outcome,
     redact_url,
     stale_trial_callback,
+    tell_outcome,
 )
 from ..problem import OPTIMIZE_SAMPLERS, DesignObjective, OptimizeSettings, Outcome, Problem
 from ._liveness import (
@@ -433,10 +435,6 @@ class _Worker:
         self.interval = float(heartbeat_interval)
         self.orphan_age = float(grace_period or 3 * heartbeat_interval) if self.beating else 10.0
         self.callback = stale_trial_callback(max_retry)
-        # the samplers that read constraints (auto is NSGA-II on a front, CMA-ES on one objective)
-        self.constrained = self.settings.sampler in ("tpe", "nsga2") or (
-            self.settings.sampler == "auto" and self.settings.multi
-        )
         self.watch = _Watch()
         self.window = RETRY_WINDOW * (1.0 + (os.getpid() % 101) / 101.0)
         self.evaluations = 0
@@ -508,7 +506,7 @@ class _Worker:
         if late:
             trials_now = self.snapshot()
             due = [t for t in trials_now if _retry_pending(t, trials_now, self.max_retry)]
-        complete = [t for t in trials_now if t.state == self.state.COMPLETE]
+        complete = [t for t in trials_now if counts_toward_target(t)]  # a design that failed counts
         running = [t for t in trials_now if t.state == self.state.RUNNING]
         return complete, running, due
 
@@ -566,7 +564,11 @@ class _Worker:
     def surplus(self, trial: Any) -> bool:
         """Release ``trial`` (FAIL, stage ``surplus``) if the target's trials precede it: two workers asked at once."""
         state = self.state
-        live = self.retry(lambda: self.handle.get_trials(deepcopy=False, states=(state.COMPLETE, state.RUNNING)))
+        live = [
+            t
+            for t in self.retry(lambda: self.handle.get_trials(deepcopy=False))
+            if t.state == state.RUNNING or counts_toward_target(t)
+        ]
         if sum(1 for t in live if t.number < trial.number) < self.settings.trials:
             return False
 
@@ -587,19 +589,18 @@ class _Worker:
         outcome = self.objective.evaluate(point)
 
         def record() -> None:
-            # constraints cost a storage round trip each: only for the samplers that read them
             stage = None if "stage" in trial.user_attrs else "search"  # a queued start keeps its own
-            record_outcome(trial, outcome, stage, constraints=self.constrained)
+            record_outcome(trial, outcome, stage, multi=self.settings.multi)
 
         self.retry(record)
-        self.retry(lambda: self.handle.tell(trial, outcome.value, skip_if_finished=True))
+        self.retry(lambda: tell_outcome(self.handle, trial, outcome, self.settings.multi, skip_if_finished=True))
         return outcome
 
     def finish(self, run: RunSession, storage: str) -> OptimizeResult:
         """Write the whole study's run folder as this worker leaves it, and return its result."""
         joined, settings = self.joined, self.settings
         all_trials = self.snapshot()
-        complete_n = sum(1 for t in all_trials if t.state == self.state.COMPLETE)
+        complete_n = sum(1 for t in all_trials if counts_toward_target(t))
         extra = {
             "study": joined.name,
             "storage": redact_url(storage),

@@ -9,9 +9,6 @@ trial is the best, and the run folder it leaves (``trials.csv``, ``best.toml``,
 
 from __future__ import annotations
 
-from ._blackbox import (
-    make_sampler,
-)
 from ._epsilon import (
     epsilon_applies,
     level_problem,
@@ -55,7 +52,6 @@ from ._session import (
     check_run_options,
     pareto_front,
     problem_digest,
-    record_outcome,
     trials_csv,
     trials_table,
 )
@@ -70,6 +66,13 @@ from ._storage import (
     redact,
     redact_url,
     stale_trial_callback,
+)
+from ._trials import (
+    counts_toward_target,
+    is_feasible,
+    make_sampler,
+    record_outcome,
+    tell_outcome,
 )
 
 __all__ = [
@@ -106,6 +109,9 @@ __all__ = [
     "RunPlan",
     "RunSession",
     "record_outcome",
+    "tell_outcome",
+    "is_feasible",
+    "counts_toward_target",
     "best_trial",
     "check_run_options",
     "MAX_TRIALS",

@@ -22,13 +22,22 @@ from numpy.typing import NDArray
 
 from .._imports import optional
 from ..errors import OptionError, StewartOptError, StewartOptWarning, WriteError
-from ..problem import OPTIMIZE_SAMPLERS, DesignObjective, DesignSpace, OptimizeSettings, Outcome, Problem
+from ..problem import DesignObjective, DesignSpace, OptimizeSettings, Outcome, Problem
 from ._pareto import design_key
 from ._plan import RunPlan
 from ._result import OptimizeResult
 from ._runs import WRITE_FAILURES, check_name, run_folder, write_error
-from ._session import RunSession, best_trial, check_run_options, pareto_front, problem_digest, record_outcome
+from ._session import RunSession, best_trial, check_run_options, pareto_front, problem_digest
 from ._storage import check_storage_url, open_storage, redact, redact_url
+from ._trials import (
+    counts_toward_target,
+    is_feasible,
+    make_sampler,
+    penalised,
+    record_outcome,
+    recorded_outcome,
+    tell_outcome,
+)
 
 __all__ = ["make_sampler", "blackbox_search", "check_run_inputs"]
 
@@ -51,35 +60,6 @@ def quiet_optuna() -> Any:
     finally:
         if quiet and logging.get_verbosity() == logging.WARNING:
             logging.set_verbosity(before)
-
-
-def make_sampler(name: str, objective: DesignObjective, seed: int, parallel: bool = False) -> Any:
-    """The Optuna sampler called ``name`` (see :data:`OPTIMIZE_SAMPLERS`), seeded.
-
-    ``parallel``: the study is shared by several workers, so TPE uses the constant liar
-    (running trials count as bad) rather than all workers proposing the same point.
-
-    ``auto`` is CMA-ES: rank-based, so the kink of ``mu_min`` where two frequencies
-    cross (at symmetric designs) does not mislead it, and the infeasibility penalty
-    orders designs without constraint support; :func:`optimize` also evaluates the
-    problem's own design first. TPE and NSGA-II read the constraints that every trial
-    records with ``Trial.set_constraint``.
-    """
-    optuna = _optuna()
-    if name not in OPTIMIZE_SAMPLERS:
-        raise OptionError(f"sampler {name!r} is unknown: choose one of {', '.join(OPTIMIZE_SAMPLERS)}")
-    d = len(objective.parameters)
-    if name == "auto" and objective.settings.multi:
-        name = "nsga2"  # a front's own search (an epsilon-constraint front fills its levels with it)
-    if name in ("auto", "cmaes"):
-        return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=1, warn_independent_sampling=False)
-    if name == "tpe":
-        return optuna.samplers.TPESampler(
-            seed=seed, multivariate=True, n_startup_trials=max(10, 2 * d), constant_liar=parallel
-        )
-    if name == "nsga2":
-        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(20, 4 * d))
-    return optuna.samplers.RandomSampler(seed=seed)
 
 
 class _Stop(Exception):
@@ -129,7 +109,7 @@ def _storage(url: str | None, run_dir: Path) -> Any:
 def _starts(trials: list[Any], sense: str, count: int) -> list[tuple[dict[str, float], float]]:
     """Up to ``count`` feasible designs ``(params, value)`` to refine, best first: the best
     of all, the best of each stage (rounding, search, ...), then the next best."""
-    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.value is not None]
+    feasible = [t for t in trials if is_feasible(t) and t.values is not None and len(t.values) == 1]
     feasible.sort(key=lambda t: t.value, reverse=sense == "max")
     picks: list[Any] = feasible[:1]
     for stage in dict.fromkeys(t.user_attrs.get("stage") for t in feasible):
@@ -202,10 +182,7 @@ def blackbox_search(
         # the ends come on top of the front's own trials: taken from them, they thin its middle
         ends_trials = _ends_budget(settings) if plan.search and plan.ends and storage is None else 0
         session = _TrialLoop(study, objective, settings, progress, stop, timeout, mirror)
-        with warnings.catch_warnings():
-            # CMA-ES ranks the penalised values; the constraints it ignores are for TPE and NSGA-II.
-            warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-            _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
+        _planned(study, objective, settings, space, plan, session, session.over, lambda: session.done)
         if ends_trials and not session.over():
             ends = _front_ends(problem, objective, settings, run_dir, session, stop, ends_trials)
             plan = dataclasses.replace(plan, details={**plan.details, "front_ends": ends})
@@ -385,6 +362,7 @@ def _open_run_study(
             f"for method {plan.method!r}"
         )
     _name_metrics(study, objective)
+    _note_penalised(study, study_name or f"{problem.name}/{run_id}")
     if attrs.get("trials") != settings.trials:  # the session's target, as a worker's study records it
         study.set_user_attr("trials", settings.trials)
     existing = len(study.get_trials(deepcopy=False))
@@ -392,12 +370,25 @@ def _open_run_study(
     study.sampler = make_sampler(settings.sampler, objective, (settings.seed + 7919 * existing) % 2**32)
     state = optuna.trial.TrialState
     # A trial left RUNNING by a hard kill of this single-process run can never finish.
-    with warnings.catch_warnings():
-        # telling CMA-ES of it warns of its constraints, as every trial's tell would (see blackbox_search)
-        warnings.filterwarnings("ignore", message="Constraints have been set, but CmaEsSampler")
-        for t in study.get_trials(deepcopy=False, states=(state.RUNNING,)) if fail_running else ():
-            study.tell(t.number, state=state.FAIL)
+    for t in study.get_trials(deepcopy=False, states=(state.RUNNING,)) if fail_running else ():
+        study.tell(t.number, state=state.FAIL)
     return study
+
+
+def _note_penalised(study: Any, name: str) -> None:
+    """Warn when a resumed study holds penalty values: made before stewart-opt recorded
+    infeasible trials with their real values, it resumes, but Optuna's tools draw them."""
+    old = sum(1 for t in study.get_trials(deepcopy=False) if t.state.name == "COMPLETE" and penalised(t))
+    if old:
+        warnings.warn(
+            f"study {name!r} was made by an older stewart-opt: {old} infeasible trials hold penalty values "
+            "(about -1e6 for an objective to maximise, +1e6 to minimise) with their real values in the user "
+            "attribute 'objective'; it resumes (new trials record their real values and constraints), but "
+            "optuna-dashboard and optuna.visualization show the old values as they are: give another --run-id "
+            "(run_id=) for a study they read as it is",
+            StewartOptWarning,
+            stacklevel=4,
+        )
 
 
 def _name_metrics(study: Any, objective: DesignObjective) -> None:
@@ -411,6 +402,9 @@ def _name_metrics(study: Any, objective: DesignObjective) -> None:
     units = {m.name: m.unit for m in objective.measures}
     if study.user_attrs.get("units") != units:
         study.set_user_attr("units", units)
+    # what each of a trial's constraint values (system attribute "constraints") is, in order
+    if study.user_attrs.get("constraint_names") != list(objective.constraint_names):
+        study.set_user_attr("constraint_names", list(objective.constraint_names))
 
 
 class _TrialLoop:
@@ -434,20 +428,21 @@ class _TrialLoop:
         self.study, self.objective, self.settings = study, objective, settings
         self.progress, self.stop, self.timeout, self.mirror = progress, stop, timeout, mirror
         self.start = time.monotonic()
-        state = _optuna().trial.TrialState
-        self.done = len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
+        trials = study.get_trials(deepcopy=False)
+        # designs that could not be evaluated count too: the target is of evaluations
+        evaluated = [t for t in trials if counts_toward_target(t)]
+        self.done = len(evaluated)
         self.evaluations = 0
-        previous = None if settings.multi else best_trial(study.get_trials(deepcopy=False), objective.measure.sense)
+        previous = None if settings.multi else best_trial(trials, objective.measure.sense)
         self.best_value: float | None = previous.value if previous is not None else None
         # Designs already evaluated, this session or before: asked again (an identical rounded
         # layout, the polish's start, a resumed stage), they are answered without a new trial.
-        complete = study.get_trials(deepcopy=False, states=(state.COMPLETE,))
         self.known: dict[tuple[tuple[str, float], ...], Outcome] = {
-            design_key(t.params): _recorded(t) for t in complete
+            design_key(t.params): recorded_outcome(t, objective.signs) for t in evaluated
         }
         #: The trial that evaluated each known design (the first, for one evaluated twice).
         self.numbers: dict[tuple[tuple[str, float], ...], int] = {}
-        for t in complete:
+        for t in evaluated:
             self.numbers.setdefault(design_key(t.params), t.number)
 
     def over(self) -> bool:
@@ -476,7 +471,7 @@ class _TrialLoop:
             trial.set_user_attr(key, value)
         if self.mirror is not None:  # before the tell: a resumed run re-evaluates an untold trial
             self.mirror(point, stage)
-        study.tell(trial, list(outcome.values) if multi else outcome.value)
+        tell_outcome(study, trial, outcome, multi)
         self.done += 1
         self.evaluations += 1
         if outcome.feasible and not multi:
@@ -485,24 +480,6 @@ class _TrialLoop:
         if self.progress is not None:
             self.progress(self.done, self.settings.trials, self.best_value)
         return outcome
-
-
-def _recorded(trial: Any) -> Outcome:
-    """The outcome a complete trial recorded (its violations are kept by Optuna, not here)."""
-    attrs = trial.user_attrs
-    values = tuple(trial.values)
-    objective = attrs.get("objective")
-    objectives = tuple(objective) if isinstance(objective, list) else (objective,)
-    return Outcome(
-        value=values[0],
-        objective=objectives[0],
-        feasible=bool(attrs.get("feasible", False)),
-        violations={},
-        measures=dict(attrs.get("measures") or {}),
-        reason=str(attrs.get("reason", "")),
-        values=values,
-        objectives=objectives,
-    )
 
 
 def _tightened(

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..problem import DesignObjective, Problem, parse_problem
 from ..problem import measure as catalogue_measure
+from ._trials import is_feasible
 
 __all__ = [
     "LEVELS",
@@ -329,7 +330,7 @@ def front_levels(
 
     first, second = objective.settings.names
     s1, s2 = objective.signs
-    feasible = [t for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    feasible = [t for t in trials if is_feasible(t)]
     out: list[dict[str, Any]] = []
     for k, row in enumerate(rows):
         if row["kind"] in ("explore", "second"):

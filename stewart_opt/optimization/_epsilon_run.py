@@ -49,6 +49,7 @@ from ._result import OptimizeResult
 from ._runs import run_folder
 from ._session import RunSession
 from ._storage import open_storage
+from ._trials import counts_toward_target
 
 __all__ = ["LEVEL_BRANCH_TIME", "STALE_S", "epsilon_front"]
 
@@ -179,8 +180,8 @@ def _certified_knee(levels: list[dict[str, Any]], trials: list[Any], objective: 
 
 
 def _complete(study: Any) -> int:
-    state = _optuna().trial.TrialState
-    return len(study.get_trials(deepcopy=False, states=(state.COMPLETE,)))
+    """The trials of a study that evaluated a design (complete, or failed as not evaluable)."""
+    return sum(1 for t in study.get_trials(deepcopy=False) if counts_toward_target(t))
 
 
 @dataclasses.dataclass

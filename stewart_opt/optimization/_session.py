@@ -26,11 +26,12 @@ from .._validate import plain
 from ..analysis import design_verdict
 from ..errors import OptionError, StewartOptWarning
 from ..model import Poses, is_proportional
-from ..problem import Design, DesignObjective, OptimizeSettings, Outcome, Parameter, Problem
+from ..problem import Design, DesignObjective, OptimizeSettings, Parameter, Problem
 from ._pareto import design_key, first_of_each, hypervolume, knee_point, non_dominated
 from ._plan import RunPlan
 from ._result import OptimizeResult
 from ._runs import write_file
+from ._trials import counts_toward_target, is_feasible
 
 __all__ = [
     "MAX_TRIALS",
@@ -40,7 +41,6 @@ __all__ = [
     "check_run_options",
     "pareto_front",
     "problem_digest",
-    "record_outcome",
     "trials_csv",
     "trials_table",
 ]
@@ -87,7 +87,7 @@ def pareto_front(trials: list[Any], objective: DesignObjective) -> tuple[list[An
     """The feasible non-dominated trials of a multi-objective study, in order of the first
     objective, and the knee among them (see :func:`knee_point`); ``([], None)`` when no
     trial is feasible. A design evaluated twice is one entry: its first trial."""
-    feasible = [t for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    feasible = [t for t in trials if is_feasible(t)]
     first = first_of_each(design_key(t.params) for t in feasible)
     feasible = [t for t, keep in zip(feasible, first, strict=True) if keep]
     if not feasible:
@@ -107,7 +107,9 @@ def best_trial(trials: list[Any], sense: str) -> Any | None:
     Parameters
     ----------
     trials : list of optuna.trial.FrozenTrial
-        Trials of a run, any state; those whose ``feasible`` user attribute is true count.
+        Trials of a run, any state; the feasible complete ones count (:func:`is_feasible`:
+        the ``feasible`` user attribute, or all constraint values ``<= 0``), so an
+        infeasible trial, which records its real value, is never the best.
     sense : {"max", "min"}
         Whether the objective is maximised or minimised.
 
@@ -118,48 +120,11 @@ def best_trial(trials: list[Any], sense: str) -> Any | None:
         several values (of a study with several objectives) has no single best, so it is
         left out rather than asked for ``value``, which Optuna refuses for it.
     """
-    feasible = [t for t in trials if t.user_attrs.get("feasible") and t.values is not None and len(t.values) == 1]
+    feasible = [t for t in trials if is_feasible(t) and t.values is not None and len(t.values) == 1]
     if not feasible:
         return None
     key = (lambda t: t.value) if sense == "max" else (lambda t: -t.value)
     return max(feasible, key=key)
-
-
-def record_outcome(
-    trial: Any, outcome: Outcome, stage: str | None, *, multi: bool = False, constraints: bool = True
-) -> None:
-    """Record a design's outcome on its Optuna trial, before the trial is told.
-
-    Parameters
-    ----------
-    trial : optuna.trial.Trial
-        The running trial the design was evaluated for.
-    outcome : Outcome
-        Its evaluation.
-    stage : str or None
-        The stage that asked for it (``search``, ``polish``, ``rounding``...); None
-        leaves a stage the trial has (a queued start point's) as it is.
-    multi : bool
-        The study has several objectives: ``objective`` records all of them.
-    constraints : bool
-        Record the constraint violations (``Trial.set_constraint``), which TPE and
-        NSGA-II read; a shared study's worker skips them for the other samplers (a
-        storage round trip each).
-
-    Notes
-    -----
-    The user attributes are ``feasible``, ``objective``, ``reason``, ``measures`` and
-    ``stage``; :func:`trials_table` and the report read them back.
-    """
-    trial.set_user_attr("feasible", outcome.feasible)
-    trial.set_user_attr("objective", list(outcome.objectives) if multi else outcome.objective)
-    trial.set_user_attr("reason", outcome.reason)
-    trial.set_user_attr("measures", outcome.measures)
-    if constraints:
-        for key, v in outcome.violations.items():
-            trial.set_constraint(key, v)
-    if stage is not None:
-        trial.set_user_attr("stage", stage)
 
 
 def trials_table(
@@ -370,7 +335,7 @@ class RunSession:
         plan = plan or RunPlan()
         problem, objective, settings, run_dir = self.problem, self.objective, self.settings, self.run_dir
         write_file(run_dir / "trials.csv", trials_csv(trials, objective.parameters, settings.names))
-        complete = sum(1 for t in trials if t.state.name == "COMPLETE")
+        complete = sum(1 for t in trials if counts_toward_target(t))  # failed designs were evaluated too
         summary = _summary_head(
             problem, objective, settings, run_dir, trials, evaluations, wall, total_wall, plan, extra
         )
@@ -432,9 +397,9 @@ def _run_notes(
     trials: list[Any], best: Any | None, objective: DesignObjective, settings: OptimizeSettings
 ) -> list[str]:
     """What a reader of the run must know about its numbers: few feasible trials, a search still improving."""
-    complete = [t for t in trials if t.state.name == "COMPLETE"]
+    complete = [t for t in trials if counts_toward_target(t)]
     notes = []
-    feasible = sum(1 for t in complete if t.user_attrs.get("feasible"))
+    feasible = sum(1 for t in complete if is_feasible(t))
     if len(complete) >= 10 and feasible < 0.1 * len(complete):
         notes.append(
             f"only {feasible} of {len(complete)} trials were feasible: the constraints leave little of the design "
@@ -453,7 +418,7 @@ def _run_notes(
         return notes
     best = searched
     # relative to the values' own scale: a margin near 0 gaining 1e-4 is not "100 %"
-    values = [float(t.value) for t in complete if t.user_attrs.get("feasible")]
+    values = [float(t.value) for t in complete if is_feasible(t)]
     scale = max(abs(float(earlier.value)), max(values) - min(values), 1e-300)
     gain = objective.sign * (float(best.value) - float(earlier.value)) / scale
     if gain > STILL_IMPROVING:
@@ -494,8 +459,10 @@ def _summary_head(
         "trials_requested": settings.trials,
         "trials_completed": sum(1 for t in trials if t.state.name == "COMPLETE"),
         "evaluations": sum(1 for t in trials if t.state.name == "COMPLETE"),  # trials_completed's old key, kept
+        # designs that could not be evaluated (FAIL trials with a fail_reason): they count in the trial target
+        "trials_failed": sum(1 for t in trials if t.state.name == "FAIL" and counts_toward_target(t)),
         "evaluations_this_session": evaluations,
-        "feasible_evaluations": sum(1 for t in trials if t.user_attrs.get("feasible")),
+        "feasible_evaluations": sum(1 for t in trials if is_feasible(t)),
         "wall_time_s": wall,
         "wall_time_total_s": total_wall,
         "versions": versions(),
@@ -544,7 +511,7 @@ def _front_entries(
         }
         for t in front
     ]
-    feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+    feasible = [t.values for t in trials if is_feasible(t)]
     senses = [m.sense for m in objective.measures]
     if feasible:
         f = np.asarray(feasible, dtype=float)
@@ -566,7 +533,7 @@ def _front_entries(
     summary["knee_params"] = dict(knee.params)
     summary["knee_measures"] = knee.user_attrs.get("measures", {})
     if plan.front_gaps is not None:
-        feasible = [t.values for t in trials if t.state.name == "COMPLETE" and t.user_attrs.get("feasible")]
+        feasible = [t.values for t in trials if is_feasible(t)]
         summary["outer_front_gaps"] = plan.front_gaps([tuple(float(v) for v in values) for values in feasible])
     return f"; {len(front)} designs on the Pareto front, the knee is trial {knee.number}"
 

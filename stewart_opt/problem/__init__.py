@@ -24,6 +24,7 @@ from ._objective import (
     DesignObjective,
     Outcome,
     check_damping,
+    ranking_value,
 )
 from ._problem import (
     MULTI_OBJECTIVE_SAMPLERS,
@@ -68,6 +69,7 @@ __all__ = [
     "Outcome",
     "DesignObjective",
     "PENALTY",
+    "ranking_value",
     "check_damping",
     "motion_reason",
 ]

@@ -21,12 +21,39 @@ from ._file import OptimizeSettings, Problem
 from ._measures import Measure, measure
 from ._space import Design, DesignSpace, Parameter
 
-__all__ = ["Outcome", "DesignObjective", "PENALTY", "check_damping"]
+__all__ = ["Outcome", "DesignObjective", "PENALTY", "check_damping", "ranking_value"]
 
 #: Added (in the study's bad direction) to the objective of an infeasible design, times
-#: one plus its total relative violation, so samplers without constraint support (CMA-ES)
-#: rank every infeasible design below every feasible one, and nearer-feasible ones higher.
+#: one plus its total relative violation, for the searches without constraint handling
+#: (CMA-ES's ranking, the Nelder-Mead polish): they rank every infeasible design below every
+#: feasible one, and nearer-feasible ones higher. Only :attr:`Outcome.value` holds it: a
+#: study records the real objective values and the constraint values (see ``record_outcome``).
 PENALTY = 1.0e6
+
+
+def ranking_value(objective: float | None, sign: float, violation: float) -> float:
+    """The value a search without constraint handling ranks a design by.
+
+    Parameters
+    ----------
+    objective : float or None
+        The design's objective (in its own unit); None or not finite counts as 0.
+    sign : float
+        1 for an objective to maximise, -1 for one to minimise.
+    violation : float
+        The design's total relative violation, the sum of its positive constraint values
+        (0 for a feasible design).
+
+    Returns
+    -------
+    float
+        ``objective`` for a feasible design; for an infeasible one the objective moved by
+        ``PENALTY * (1 + violation)`` the bad way.
+    """
+    value = objective if objective is not None and np.isfinite(objective) else 0.0
+    if violation <= 0:
+        return float(value)
+    return float(value - sign * PENALTY * (1.0 + violation))
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,9 +63,10 @@ class Outcome(Result):
     Attributes
     ----------
     value : float
-        What the sampler sees: the objective (with the xi cost), or for an infeasible
-        design the objective moved by ``PENALTY * (1 + total violation)`` the bad way.
-        The first objective's of a multi-objective run.
+        The ranking value of the first objective (:func:`ranking_value`): the objective
+        (with the xi cost), or for an infeasible design the objective moved by
+        ``PENALTY * (1 + total violation)`` the bad way, for the searches without constraint
+        handling (the Nelder-Mead polish). A study records ``objectives`` and the constraints.
     objective : float or None
         The objective with the xi cost, None when it could not be computed.
     feasible : bool
@@ -49,9 +77,14 @@ class Outcome(Result):
     reason : str
         Empty, or which constraints the design broke and why.
     values : tuple of float
-        What the sampler sees for each objective (``(value,)`` for one objective).
+        The ranking value of each objective (``(value,)`` for one objective).
     objectives : tuple of float or None
         Each objective, None where it could not be computed.
+    evaluated : bool
+        Whether the design could be evaluated: False for a degenerate layout, a singular
+        pose or a NaN (its trial is FAIL, with ``reason``); True for every feasible design
+        and for an infeasible one whose objectives and constraints all have values (its
+        trial is COMPLETE with the real objectives and its constraint values).
     """
 
     value: float
@@ -62,6 +95,13 @@ class Outcome(Result):
     reason: str
     values: tuple[float, ...] = ()
     objectives: tuple[float | None, ...] = ()
+    evaluated: bool = True
+
+    @property
+    def constraints(self) -> tuple[float, ...]:
+        """The constraint values in the order of ``DesignObjective.constraint_names``
+        (``> 0`` broken), as a study records them."""
+        return tuple(self.violations.values())
 
 
 class DesignObjective:
@@ -189,6 +229,10 @@ class DesignObjective:
         objectives: list[float | None] = list(raws)
         if self.space.xi is not None and self.settings.xi_cost > 0:  # one objective (several take no xi cost)
             objectives[0] = raws[0] - self.sign * self.settings.xi_cost * design.legs.xi  # type: ignore[operator]
+        undefined = [m.name for m, v in zip(self.measures, objectives, strict=True) if v is None or np.isnan(v)]
+        undefined += [k for k, v in violations.items() if np.isnan(v)]
+        if undefined:  # nothing to rank it by: a failed trial, not an infeasible one
+            return self._infeasible(None, violations, measures, f"not a number: {', '.join(undefined)}")
         broken = {k: v for k, v in violations.items() if v > 0}
         for name, v in broken.items():
             reasons.append(f"{name} (by {100 * v:.3g} %)")
@@ -208,13 +252,14 @@ class DesignObjective:
         measures: dict[str, float],
         reason: str,
     ) -> Outcome:
-        total = sum(max(v, 0.0) for v in violations.values())
+        """An infeasible outcome; ``objectives`` None: the design could not be evaluated (a failed trial)."""
+        total = sum(v for v in violations.values() if v > 0) or 1.0  # NaN alone still ranks it infeasible
         known = objectives if objectives is not None else [None] * len(self.measures)
-        values = tuple(
-            (v if v is not None and np.isfinite(v) else 0.0) - sign * PENALTY * (1.0 + total)
-            for v, sign in zip(known, self.signs, strict=True)
+        values = tuple(ranking_value(v, sign, total) for v, sign in zip(known, self.signs, strict=True))
+        complete = self._complete({k: v for k, v in violations.items() if not np.isnan(v)})
+        return Outcome(
+            values[0], known[0], False, complete, measures, reason, values, tuple(known), objectives is not None
         )
-        return Outcome(values[0], known[0], False, self._complete(violations), measures, reason, values, tuple(known))
 
     def to_unit(self, values: dict[str, float]) -> NDArray[np.float64]:
         """Parameter values to the unit cube (log parameters on a log scale)."""

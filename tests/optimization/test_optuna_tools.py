@@ -1,8 +1,10 @@
-"""Runs read in Optuna's own tools: the objectives named (``set_metric_names``) with their units."""
+"""Runs read in Optuna's own tools: the objectives named (``set_metric_names``) with their units,
+the trials' real values, the infeasible ones told apart by their constraint values."""
 
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import pytest
 
@@ -39,3 +41,32 @@ def test_a_run_names_its_objectives_for_optunas_plots(tmp_path, multi_problem_fi
         assert study.user_attrs["units"] == {"min_xi": "s", "footprint": "m"}
         ax = plot_pareto_front(study)
         assert (ax.get_xlabel(), ax.get_ylabel()) == ("min_xi", "footprint")
+
+
+def test_optunas_plots_show_the_real_values_and_the_infeasible_trials(tmp_path):
+    """The history and the front of runs with infeasible trials: every point a real value (no
+    penalty near 1e6), the infeasible ones drawn as such, the best line the best feasible value."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+    from optuna.visualization.matplotlib import plot_optimization_history, plot_pareto_front
+
+    root = Path(__file__).resolve().parents[2] / "problems"
+    single = so.load_problem(root / "vibration-isolator.toml")
+    front = so.load_problem(root / "flight-simulator-tradeoff.toml")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        one = so.optimize(single, method="blackbox", trials=16, results_dir=tmp_path)
+        two = so.optimize(front, method="blackbox", sampler="nsga2", trials=20, results_dir=tmp_path)
+        ax = plot_optimization_history(_study(one, single))
+        points = np.vstack([c.get_offsets() for c in ax.collections])
+        assert len(points) == 16 and np.all(np.abs(points[:, 1]) < 1e3)
+        best_line = next(line for line in ax.get_lines() if line.get_label() == "Best Value")
+        assert best_line.get_ydata()[-1] == pytest.approx(one.fun, rel=1e-12)  # feasible trials only
+        ax = plot_pareto_front(_study(two, front))
+        labels = {c.get_label(): c.get_offsets() for c in ax.collections}
+        assert "Infeasible Trial" in labels and "Best Trial" in labels
+        assert all(np.all(np.abs(np.asarray(xy)) < 1e3) for xy in labels.values())
+        ours = {tuple(d["values"]) for d in two.summary["front"]}  # Optuna's feasible front is ours
+        assert {tuple(float(v) for v in xy) for xy in np.asarray(labels["Best Trial"])} == ours

@@ -17,6 +17,7 @@ from stewart_opt.optimization import (
     best_trial,
     check_run_options,
     record_outcome,
+    tell_outcome,
     trials_csv,
     trials_table,
 )
@@ -41,7 +42,7 @@ def _drive(study: optuna.Study, objective: DesignObjective, points: list[dict[st
         values = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in objective.parameters}
         outcome = objective.evaluate(values)
         record_outcome(trial, outcome, "search")
-        study.tell(trial, outcome.value)
+        tell_outcome(study, trial, outcome, multi=False)
 
 
 def test_a_driver_of_its_own_leaves_the_run_folder(isolator, tmp_path):
