@@ -70,6 +70,7 @@ def test_infeasible_trials_keep_their_real_values_and_constraints(isolator, tmp_
         return
     best = max(feasible, key=lambda t: t.value)
     assert result.fun == best.value and result.summary["best_trial"] == best.number
+    assert study.best_trial.number == best.number  # Optuna's own best reads the constraints too
 
 
 def test_cma_es_ranks_infeasible_trials_below_feasible_ones():
@@ -144,3 +145,30 @@ def test_a_study_written_with_penalty_values_resumes(tmp_path):
     assert result.fun > 0 and abs(result.fun) < 1e3
     run = so.load_run(run_dir)  # the run browser picks the same
     assert run.best is not None and run.best.number == best.number
+
+
+def test_a_shared_study_worker_fails_designs_that_cannot_be_evaluated(isolator, tmp_path, monkeypatch):
+    """A worker of a shared study records and tells as the optimiser does: real values and
+    constraints, FAIL for a design that cannot be evaluated, which counts towards the target."""
+    real = DesignObjective.limit_violations
+    calls = {"n": 0}
+
+    def sometimes_singular(self, design, evaluation):
+        calls["n"] += 1
+        if calls["n"] % 4 == 0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        return real(self, design, evaluation)
+
+    monkeypatch.setattr(DesignObjective, "limit_violations", sometimes_singular)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StewartOptWarning)
+        result = so.run_worker(None, "shared", problem=isolator, create=True, trials=10, results_dir=tmp_path)
+    import optuna
+
+    url = str(tmp_path / isolator.name / "shared" / "study.journal")
+    study = optuna.load_study(study_name="shared", storage=open_storage(url, heartbeat_interval=None))
+    states = [t.state.name for t in study.trials]
+    assert states.count("FAIL") >= 2 and len(states) == 10 == result.nfev
+    assert all("fail_reason" in t.user_attrs for t in study.trials if t.state.name == "FAIL")
+    complete = [t for t in study.trials if t.state.name == "COMPLETE"]
+    assert all(abs(t.value) < 1e3 and len(t.system_attrs["constraints"]) == 5 for t in complete)
