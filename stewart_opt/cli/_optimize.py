@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Any
 
@@ -126,7 +127,8 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
                 + f"at {_pose_text(s['worst_pose'])}"
             )
         if s.get("bound") is not None:
-            gap = "" if s.get("gap") is None else f"; gap {100 * s['gap']:.2f} % on mu_min^2"
+            on = (s.get("relaxation") or {}).get("gap_on") or "mu_min^2"
+            gap = "" if s.get("gap") is None else f"; gap {100 * s['gap']:.2f} % on {on}"
             lines.append(
                 f"method {s['method']}: certified bound {s['objective']} = {s['bound']:.6g} {s['unit']} over the "
                 f"design space ({_bound_source(s)}){gap}"
@@ -225,7 +227,7 @@ def _print_bound(relaxed: Any) -> None:
 
 
 def _print_branch(nodes: int, bound: float | None) -> None:
-    if bound is not None:
+    if bound is not None and math.isfinite(bound):
         emit(f"stewart-opt: branch and bound: {nodes} pieces, bound {bound:.6g}", file=sys.stderr)
 
 

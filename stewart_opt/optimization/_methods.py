@@ -23,6 +23,7 @@ import numpy as np
 
 from .._imports import available
 from .._validate import plain, require
+from ..analysis import convex_reason
 from ..convex import front_gaps, outer_front, outer_front_applies, sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
@@ -32,6 +33,8 @@ from ..convex.relaxation import (
     box_bound,
     box_bound_applies,
     branch_and_bound,
+    extended_gap,
+    gap_measured_on,
     geometry_bound,
     relaxation_applies,
     round_relaxation,
@@ -294,11 +297,12 @@ def _relaxation_plan(
         candidates = tuple(_with_best_xi(problem, evaluator, c) for c in candidates)
     bound = float(relaxed.bound) if relaxed.success and relaxed.bound is not None else None
     for result in (relaxed, boxes):
-        if result is not None and result.solver == "affine" and result.success:
+        if result is not None and result.solver == "affine":
             best = result.details["boxes"]["best"]
             candidates = ((best,) if best is not None else ()) + candidates  # the boxes' best design first
-            b = float(result.bound)  # type: ignore[arg-type]
-            bound = b if bound is None or _tighter(problem, settings.objective, b, bound) else bound
+            if result.success:
+                b = float(result.bound)  # type: ignore[arg-type]
+                bound = b if bound is None or _tighter(problem, settings.objective, b, bound) else bound
     distinct = tuple({design_key(c): c for c in candidates}.values())  # often several round to one layout
     return RunPlan(
         tighten=tighten,
@@ -322,7 +326,7 @@ def _relaxation_plan(
                 "time_s": elapsed,
                 "rounded": len(candidates),
                 "rounded_distinct": len(distinct),
-                "gap_on": "mu_min^2",
+                "gap_on": gap_measured_on(problem),
                 "solver": relaxed.solver,
             },
             **({} if boxes is None else {"boxes_root": _box_numbers(boxes)}),
@@ -429,7 +433,11 @@ def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str
 
 def _gap_on_mu2(problem: Problem, measure: str, bound: float, best: float) -> float:
     """The gap between the bound and the best design, measured on ``mu_min^2``: each
-    objective value as the least ``mu_min^2`` whose bound reaches it."""
+    objective value as the least ``mu_min^2`` whose bound reaches it. Beyond the paper's
+    model on what :func:`gap_measured_on` names (``4 / s*^2`` for the margin, the peak
+    transmissibility itself)."""
+    if convex_reason(problem.extensions) is not None:
+        return extended_gap(problem, bound, best)
     return bound_mu_min_squared(problem, measure, bound) / bound_mu_min_squared(problem, measure, best) - 1.0
 
 
@@ -450,7 +458,9 @@ def _tighten(
     """
     space, settings = problem.require_design()
     coordinates = len([p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")])
-    if branch_time <= 0 or not relaxed.success:
+    # the boxes beyond the paper's model may need more than the root's seconds to bound every box
+    beyond = relaxed.solver == "affine" and convex_reason(problem.extensions) is not None
+    if branch_time <= 0 or not (relaxed.success or beyond):
         return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
     if box_bound_applies(problem) is None:
         root = relaxed.bound if root_bound is None else root_bound

@@ -271,6 +271,7 @@ class ReportData(Result):
     designs: tuple[DesignReport, ...]
     bound: float | None = None
     gap: float | None = None
+    gap_on: str = "mu_min^2"
     provenance: dict[str, Any] = field(default_factory=dict)
     outer_front: tuple[dict[str, Any], ...] = ()
     front_levels: tuple[dict[str, Any], ...] = ()

@@ -121,6 +121,7 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES, safety_fact
         designs=designs,
         bound=shown["bound"],
         gap=shown["gap"],
+        gap_on=_gap_on(summary),
         provenance=_provenance(summary, problem, run_dir, study),
         outer_front=_outer_front(summary),
         front_levels=_front_levels(summary),
@@ -129,6 +130,13 @@ def build_report(run_dir: str | Path, *, max_poses: int = MAX_POSES, safety_fact
         checks=checks,
         safety_factor=factor,
     )
+
+
+def _gap_on(summary: dict[str, Any]) -> str:
+    """What the run's gap is measured on (``mu_min^2`` unless the summary says otherwise)."""
+    relaxation = summary.get("relaxation")
+    on = relaxation.get("gap_on") if isinstance(relaxation, dict) else None
+    return on if isinstance(on, str) and on else "mu_min^2"
 
 
 def _finite(x: Any) -> TypeGuard[float]:

@@ -206,7 +206,7 @@ def test_an_incumbent_prunes_and_the_answer_is_still_a_bound(flight_bound):
 
 def test_box_bound_says_where_it_does_not_apply():
     reasons = {
-        "hydraulic-hexapod-cylinders": "hydraulic",
+        "vibration-isolator-transmissibility": "flexure",
         "flight-simulator-tradeoff": "multi-objective",
     }
     for name, words in reasons.items():

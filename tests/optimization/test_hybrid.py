@@ -89,8 +89,8 @@ def test_resume_with_another_method_is_refused(disc_runs):
 
 
 def test_auto_picks_the_method_the_problem_allows():
-    seat = so.load_problem(ROOT / "problems" / "hydraulic-hexapod-cylinders.toml")  # oil columns: no bound
-    with pytest.raises(OptionError, match="needs a certified bound .* which does not apply: the model has hydraulic"):
+    seat = so.load_problem(ROOT / "problems" / "vibration-isolator-transmissibility.toml")  # flexures: no bound
+    with pytest.raises(OptionError, match="needs a certified bound .* which does not apply: the model has flexure"):
         so.optimize(seat, method="sdp", trials=5)
     with pytest.raises(OptionError, match="method 'fast' is unknown"):
         so.optimize(seat, method="fast")
@@ -289,7 +289,10 @@ def test_the_polish_per_pose_is_the_papers_when_nothing_is_added():
 
 
 def test_hybrid_without_a_relaxation_searches_and_polishes(tmp_path, capsys):
-    args = ["optimize", str(CYLINDERS), "--method", "hybrid", "--trials", "30", "--results", str(tmp_path)]
+    # the lowest frequency of the oil columns under load: beyond the paper, no bound covers it
+    path = tmp_path / "hydraulic-hexapod-cylinders.toml"
+    path.write_text(CYLINDERS.read_text().replace('objective = "margin"', 'objective = "fundamental_frequency"'))
+    args = ["optimize", str(path), "--method", "hybrid", "--trials", "30", "--results", str(tmp_path)]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "method hybrid: no certified bound: the model has hydraulic actuators" in out

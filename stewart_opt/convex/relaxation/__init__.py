@@ -4,6 +4,7 @@ branch and bound, and the layouts rounded from it (see docs/convex.md)."""
 from __future__ import annotations
 
 from ._bound import geometry_bound
+from ._box_extended import EXTENDED_MEASURES, extended_gap, gap_measured_on
 from ._box_search import box_bound
 from ._boxes import BOX_MAX_COORDINATES, bound_applies, box_bound_applies
 from ._branch import branch_and_bound
@@ -30,6 +31,9 @@ __all__ = [
     "box_bound",
     "box_bound_applies",
     "bound_applies",
+    "extended_gap",
+    "gap_measured_on",
+    "EXTENDED_MEASURES",
     "BOX_MAX_COORDINATES",
     "mu_min_squared",
     "objective_bound",

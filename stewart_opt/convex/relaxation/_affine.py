@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Affine", "cos_sin", "dot"]
+__all__ = ["Affine", "cos_sin", "cross", "dot"]
 
 
 @dataclass(frozen=True)
@@ -137,6 +137,31 @@ class Affine:
         gap = (np.sqrt(b) - np.sqrt(a)) ** 2 / ab
         chord = (-self).scale(1.0 / ab) + (a + b) / ab
         return Affine(chord.x0 - 0.5 * gap, chord.x, chord.e + 0.5 * gap)
+
+    def sqrt(self) -> Affine:
+        """``sqrt(x)`` where ``x >= 0`` over the box (NaN where it may not be).
+
+        ``sqrt`` is concave on ``[a, b]``: it lies above its chord ``sqrt a + (x - a)/(sqrt a +
+        sqrt b)`` by at most ``(sqrt b - sqrt a)^2 / (4 (sqrt a + sqrt b))``, reached where the
+        tangent is parallel to the chord.
+        """
+        a, b = self.low, self.high
+        a = np.where(a >= 0, a, np.where(a > -1e-300, 0.0, np.nan))  # an exact 0 rounded outward is 0
+        ra, rb = np.sqrt(a), np.sqrt(b)
+        total = ra + rb
+        slope = np.where(total > 0, 1.0 / np.where(total > 0, total, 1.0), 0.0)
+        gap = np.where(total > 0, (rb - ra) ** 2 / (4.0 * np.where(total > 0, total, 1.0)), 0.0)
+        chord = self.scale(slope) + (ra - a * slope)
+        return Affine(chord.x0 + 0.5 * gap, chord.x, chord.e + 0.5 * gap)
+
+    def interval(self) -> Affine:
+        """The same enclosure with every symbol dropped into the error radius (no correlation kept)."""
+        return Affine(self.x0, np.zeros_like(self.x), self.radius)
+
+
+def cross(a: list[Affine], b: list[Affine]) -> list[Affine]:
+    """``a x b`` of two 3-vectors given as lists of components."""
+    return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
 def dot(a: list[Affine], b: list[Affine]) -> Affine:

@@ -16,9 +16,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..._validate import plain, require
+from ...analysis import convex_reason
 from ...errors import OptionError, StewartOptError
 from ...problem import OptimizeSettings, Problem
-from ._boxes import WORST_POSES, _centres, _forms, _infeasible, _rayleigh, _Setting, _setting, _settling_bound, _xi_of
+from ._boxes import (
+    WORST_POSES,
+    _centres,
+    _forms,
+    _infeasible,
+    _rayleigh,
+    _Setting,
+    _setting,
+    _settling_bound,
+    _xi_of,
+    box_bound_applies,
+)
 from ._lifting import RelaxationResult, best_xi, bound_mu_min_squared, objective_bound
 
 __all__ = ["box_bound"]
@@ -90,6 +102,21 @@ def box_bound(
     """
     require("problem", problem, Problem, "a Problem, e.g. so.load_problem(path)")
     _check(target_gap, time_limit, max_boxes, incumbent)
+    if convex_reason(problem.extensions) is not None:  # beyond the paper's model: Duffin's factor or the gain
+        from ._box_extended import extended_box_bound
+
+        reason = box_bound_applies(problem)
+        if reason is not None:
+            raise OptionError(f"the box bound does not apply: {reason}")
+        return extended_box_bound(
+            problem,
+            incumbent=incumbent,
+            target_gap=target_gap,
+            time_limit=time_limit,
+            max_boxes=max_boxes,
+            progress=progress,
+            stop=stop,
+        )
     started = time.perf_counter()
     search = _BoxSearch(problem, incumbent)
     s = search.s

@@ -63,7 +63,10 @@ def box_bound_applies(problem: Problem) -> str | None:
         return moving
     reason = convex_reason(problem.extensions)
     if reason is not None:
-        return reason
+        from ._box_extended import extended_reason  # beyond the paper: Duffin's factor or the gain
+
+        beyond = extended_reason(problem)
+        return None if beyond is None else f"{reason}, and beyond the paper's model {beyond}"
     if problem.struts is not None:
         return "strut inertia makes N depend on the layout"
     if settings.objective not in RELAXED_MEASURES:
@@ -128,8 +131,11 @@ class _Setting:
     min_t: float  # mu_min^2 below which a design breaks a fundamental_frequency minimum, 1/s^2
 
 
-def _setting(problem: Problem) -> _Setting:
-    reason = box_bound_applies(problem)
+def _setting(problem: Problem, *, checked: bool = True, xi_coordinate: bool = False) -> _Setting:
+    """What every box of ``problem`` shares. ``checked``: the paper's model is required (the
+    bounds beyond it check their own conditions); ``xi_coordinate``: a free ``xi`` is a
+    coordinate of the box (always for the settling rate)."""
+    reason = (box_bound_applies(problem) or convex_reason(problem.extensions)) if checked else None
     if reason is not None:
         raise OptionError(f"the box bound does not apply: {reason}")
     problem = at_stiffest(problem)
@@ -139,7 +145,7 @@ def _setting(problem: Problem) -> _Setting:
     names = [p.name for p in params]
     low, high = [p.low for p in params], [p.high for p in params]
     xi_axis = None
-    if settings.objective == "settling_rate" and space.xi is not None:
+    if (settings.objective == "settling_rate" or xi_coordinate) and space.xi is not None:
         # the settling rate is not monotone in mu_min: the ratio is a coordinate of the box
         xi_axis = len(names)
         names.append("log_xi")

@@ -1,0 +1,201 @@
+"""The box bound beyond the paper's model: Duffin's factor enclosed over boxes, never beaten by a design."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numpy.testing import assert_allclose
+
+import stewart_opt as so
+from stewart_opt.analysis import damping_scale
+from stewart_opt.convex.relaxation import _box_duffin as duffin
+from stewart_opt.convex.relaxation import _boxes as boxes
+from stewart_opt.convex.relaxation._affine import Affine
+from stewart_opt.convex.relaxation._box_extended import (
+    MODES,
+    WORST_POSES,
+    extended_gap,
+    extended_reason,
+    gap_measured_on,
+)
+from stewart_opt.model import damping_matrix, load_stiffness, stiffness_matrix
+
+ROOT = Path(__file__).resolve().parents[2]
+CYLINDERS = ROOT / "problems" / "hydraulic-hexapod-cylinders.toml"
+
+
+def variant(drop: tuple[str, ...] = (), name: str = "cylinders-variant") -> so.Problem:
+    """The hydraulic-cylinder hexapod with some sections of its model left out (``legs.friction``, ``load``)."""
+    data = tomllib.loads(CYLINDERS.read_text())
+    for key in drop:
+        head, _, tail = key.partition(".")
+        if tail:
+            del data[head][tail]
+        else:
+            del data[head]
+    return so.problem.parse_problem(data, name)
+
+
+def centre_and_twists(s, values, count=WORST_POSES):
+    P = len(s.rotations)
+    return duffin.duffin_centres(s.objective, s, [values], np.arange(P)[None], count, MODES)
+
+
+# ------------------------------------------------------------------- affine pieces it adds
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(0.0, 5.0), st.floats(0.0, 2.0), st.floats(-1.0, 1.0))
+def test_sqrt_encloses_the_root(centre_gap, width, eps):
+    x = Affine(np.array(width + centre_gap), np.array([width]), np.array(0.0))  # [gap, 2 width + gap] >= 0
+    value = float(x.x0 + x.x[0] * eps)
+    out = x.sqrt()
+    assert abs(np.sqrt(value) - (out.x0 + out.x[0] * eps)) <= out.e + 1e-12 * (1 + np.sqrt(value))
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(-1.0, 1.0))
+def test_the_actuator_law_form_encloses_k_of_L(a, b, eps):
+    law = so.load_problem(CYLINDERS).extensions.actuator.stiffness_law()
+    lo, hi = sorted((law.retracted_length + law.travel * a, law.retracted_length + law.travel * b))
+    L = Affine(np.array(0.5 * (lo + hi)), np.array([[0.5 * (hi - lo)]])[0], np.array(0.0))
+    form = duffin._law_form(law.constants, L, np.array(lo), np.array(hi))
+    length = 0.5 * (lo + hi) + 0.5 * (hi - lo) * eps
+    k = law.evaluate(np.array(length), law.constants)[1]
+    assert abs(k - (form.x0 + form.x[0] * eps)) <= form.e + 1e-9 * k
+    assert duffin.least_stiffness(law.constants, lo, hi) <= k * (1 + 1e-12)
+
+
+# ------------------------------------------------------------------- the enclosure itself
+
+
+def test_a_zero_width_box_gives_the_optimisers_duffin_factor():
+    """At one design, phi at the centre's maximising twist is Duffin's factor s* at that pose."""
+    problem = so.load_problem(CYLINDERS)
+    s = boxes._setting(problem, checked=False)
+    model = duffin.duffin_model(problem, s)
+    rng = np.random.default_rng(2)
+    c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+    scale, ranked, X = centre_and_twists(s, dict(zip(s.names, c, strict=True)))
+    pose = np.repeat(ranked[:, :WORST_POSES], MODES, axis=1)
+    phi, low, outside = duffin.duffin_phi(s, model, c[None], c[None], pose, X)
+    assert not outside[0]
+    assert_allclose(phi.x0[0, ::MODES], scale[0, ranked[0, :WORST_POSES]], rtol=1e-9)
+    assert np.all(phi.radius < 1e-8 * phi.x0)
+    assert np.all(low[0] <= scale[0, ranked[0, :WORST_POSES]].repeat(MODES) * (1 + 1e-9))
+
+
+def test_the_leg_forces_hold_the_loads_forces_over_a_box():
+    problem = so.load_problem(CYLINDERS)
+    s = boxes._setting(problem, checked=False)
+    model = duffin.duffin_model(problem, s)
+    rng = np.random.default_rng(4)
+    P = len(s.rotations)
+    for _ in range(3):
+        c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+        w = 0.01 * (s.high - s.low)
+        lo, hi = np.maximum(c - w, s.low), np.minimum(c + w, s.high)
+        t = duffin.leg_forces(s, model, lo[None], hi[None], np.arange(P)[None])
+        for _ in range(4):
+            x = lo + rng.random(len(lo)) * (hi - lo)
+            design = s.space.build(dict(zip(s.names, x, strict=True)))
+            exact = load_stiffness(design.geometry, problem.body, s.objective.poses(design), (0.0, 0.0, -9.81)).forces
+            assert np.all(np.abs(exact - t.x0[0]) <= t.e[0] + 1e-9 * np.abs(exact).max())
+
+
+@pytest.mark.parametrize("drop", [(), ("load",), ("load", "legs.friction")], ids=["all", "no-load", "actuators"])
+def test_no_design_in_a_random_box_beats_its_bound(drop):
+    """Every design sampled in a box has, at every one of its evaluation poses, a margin no better than
+    the box's bound (s* at the bound's poses >= its lower bound, and so the design's margin <= 4/s^2 - 4)."""
+    problem = variant(drop)
+    s = boxes._setting(problem, checked=False)
+    model = duffin.duffin_model(problem, s)
+    rng = np.random.default_rng(len(drop))
+    beaten = 0
+    for _ in range(4):
+        c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+        w = (s.high - s.low) * rng.uniform(0.002, 0.03)
+        lo, hi = np.maximum(c - w, s.low), np.minimum(c + w, s.high)
+        _, ranked, X = centre_and_twists(s, dict(zip(s.names, 0.5 * (lo + hi), strict=True)))
+        pose = np.repeat(ranked[:, :WORST_POSES], MODES, axis=1)
+        _, low, _ = duffin.duffin_phi(s, model, lo[None], hi[None], pose, X)
+        for _ in range(6):
+            x = lo + rng.random(len(lo)) * (hi - lo)
+            values = dict(zip(s.names, x, strict=True))
+            design = s.space.build(values)
+            poses = s.objective.poses(design)
+            m = problem.platform.replace(geometry=design.geometry, legs=design.legs).assemble(poses)
+            D = damping_matrix(m.lines, design.legs.damping)
+            scale = damping_scale(m.K, D, m.N, m.D - D).scale  # every evaluation pose
+            at = scale[pose[0]]
+            beaten += int(np.any(at < low[0] * (1 - 1e-9)))
+            outcome = s.objective.evaluate(values)
+            best_s = np.max(np.where(np.isfinite(low[0]), low[0], -np.inf))
+            if outcome.feasible and best_s > 0:
+                assert outcome.objective <= 4.0 / best_s**2 - 4.0 + 1e-9
+    assert beaten == 0
+
+
+def test_actuators_alone_obey_delta_squared_T_over_k_lo_minus_4():
+    """With actuators alone, at every pose of every sampled design the margin is at most
+    delta^2 T / k_lo - 4, T the lowest eigenvalue of (sum w_i w_i^T, N) there (the paper's bound at xi = delta/k_lo)."""
+    problem = variant(("load", "legs.friction"))
+    space, settings_ = problem.require_design()
+    objective = so.problem.DesignObjective(problem, space, settings_)
+    law = problem.extensions.actuator.stiffness_law()
+    stroke = problem.limits.stroke
+    k_lo = duffin.least_stiffness(law.constants, float(stroke[0]), float(stroke[1]))
+    delta = float(problem.legs.damping[0])
+    rng = np.random.default_rng(7)
+    for _ in range(8):
+        values = objective.from_unit(rng.random(len(space.parameters)))
+        design = space.build(values)
+        poses = objective.poses(design)
+        m = problem.platform.replace(geometry=design.geometry, legs=design.legs).assemble(poses)
+        unit = stiffness_matrix(m.lines, np.ones(6))
+        T = so.analysis.natural_frequencies(unit, m.N)[:, 0] ** 2
+        D = damping_matrix(m.lines, design.legs.damping)
+        margin = so.analysis.equivalent_margin(damping_scale(m.K, D, m.N, m.D - D).scale)
+        assert np.all(margin <= delta**2 * T / k_lo - 4.0 + 1e-9)
+
+
+# ----------------------------------------------------------------------- where it applies
+
+
+def test_where_the_bound_beyond_the_paper_applies():
+    problem = so.load_problem(CYLINDERS)
+    assert so.convex.box_bound_applies(problem) is None
+    assert extended_reason(problem) is None
+    assert "paper" in extended_reason(so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml"))
+    assert gap_measured_on(problem) == "4/s*^2 = margin + 4"
+    assert_allclose(extended_gap(problem, -3.96, -3.98), 0.04 / 0.02 - 1.0, rtol=1e-12)
+
+
+# ----------------------------------------------------------------------- quality, over seeds
+
+
+@pytest.mark.quality
+@pytest.mark.optuna
+def test_the_bound_beyond_the_paper_holds_and_closes_over_seeds(tmp_path):
+    """The default path (boxes, search, polish, boxes again) on the oil-column hexapod with its friction
+    and without its load, seeds 0, 1, 2: no trial of any run beats the run's certified bound, and the
+    gap on 4/s*^2 is within 5 % each time (the boxes close it; the search only supplies the incumbent)."""
+    import csv
+
+    problem = variant(("load",), "cylinders-no-load")
+    gaps = []
+    for seed in (0, 1, 2):
+        result = so.optimize(problem, trials=40, seed=seed, branch_time=90, results_dir=tmp_path)
+        s = result.summary
+        assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
+        with open(result.run_dir / "trials.csv") as handle:
+            rows = [r for r in csv.DictReader(handle) if r["feasible"] == "True"]
+        assert rows and max(float(r["objective"]) for r in rows) <= s["bound"] + 1e-9
+        gaps.append(s["gap"])
+    print(f"\nquality cylinders without the load: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %)")
+    assert max(gaps) < 0.05
