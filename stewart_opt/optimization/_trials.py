@@ -112,8 +112,9 @@ def counts_toward_target(trial: Any) -> bool:
 
 
 def penalised(trial: Any) -> bool:
-    """A trial written before 5.x's Optuna-native studies: an infeasible design's values are
-    penalty values (its constraints are ``constraints:<name>`` keys, not ``constraints``)."""
+    """A trial written by stewart-opt before trials kept their real values: an infeasible
+    design's values are penalty values (its constraints are ``constraints:<name>`` keys, not
+    ``constraints``)."""
     return CONSTRAINTS_KEY not in trial.system_attrs and not trial.user_attrs.get("feasible", True)
 
 
