@@ -84,7 +84,8 @@ def _report_run(args: argparse.Namespace, name: str, result: Any, interrupted: i
         emit(json.dumps(result.summary, indent=2))
     else:
         s = result.summary
-        head = f"{name}: {result.message} ({s['evaluations']} evaluations, {s['wall_time_total_s']:.1f} s)"
+        evaluated = s["evaluations"] + s.get("trials_failed", 0)  # a design that could not be evaluated too
+        head = f"{name}: {result.message} ({evaluated} evaluations, {s['wall_time_total_s']:.1f} s)"
         if s.get("shared"):
             states = s["trial_states"]
             head = (

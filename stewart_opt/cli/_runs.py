@@ -37,7 +37,8 @@ def _cmd_runs(args: argparse.Namespace) -> int:
         if r.get("front"):
             best = f"front of {len(r['front'])}"
         objective = ",".join(r.get("objectives") or [r.get("objective") or ""])
-        trials = f"{r.get('evaluations', 0)}/{r.get('trials_requested', '?')}"
+        # designs that could not be evaluated (failed trials) count towards the target too
+        trials = f"{r.get('evaluations', 0) + r.get('trials_failed', 0)}/{r.get('trials_requested', '?')}"
         run = Path(r["_path"]).name
         emit(f"{r['problem']:<28} {run:<18} {trials:>7} {objective:<22} {best:>12}  {r['_path']}")
         if args.environment:

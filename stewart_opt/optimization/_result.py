@@ -71,8 +71,9 @@ class OptimizeResult(Result):
 
     @property
     def trials_completed(self) -> int:
-        """Design evaluations in all, the study's complete trials (SciPy's ``nfev``), beside the
-        ``trials_requested`` of ``summary.json`` (``evaluations`` is its deprecated old name)."""
+        """Design evaluations in all (SciPy's ``nfev``): the study's complete trials and those
+        failed as not evaluable (``summary.json``'s ``trials_completed`` and ``trials_failed``),
+        beside its ``trials_requested`` (``evaluations`` is the deprecated old name)."""
         return self.nfev
 
     evaluations = deprecated_alias("trials_completed")

@@ -96,7 +96,7 @@ def test_cma_es_ranks_infeasible_trials_below_feasible_ones():
     assert min(t.value for t in feasible) < 0.63  # plain CMA-ES: 0.65 at best on this seed
 
 
-def test_a_design_that_cannot_be_evaluated_is_a_failed_trial(isolator, tmp_path, monkeypatch):
+def test_a_design_that_cannot_be_evaluated_is_a_failed_trial(isolator, tmp_path, monkeypatch, capsys):
     """A degenerate layout fails its trial (reason in the user attributes), counts towards the
     target, is never retried as a lost trial, and the run carries on."""
     real = DesignObjective.limit_violations
@@ -123,6 +123,10 @@ def test_a_design_that_cannot_be_evaluated_is_a_failed_trial(isolator, tmp_path,
     from stewart_opt.distributed._liveness import _retry_pending
 
     assert not _retry_pending(failed[0], study.trials, None)
+    from stewart_opt.cli import main
+
+    assert main(["runs", "--results", str(tmp_path)]) == 0
+    assert " 12/12 " in capsys.readouterr().out  # the run browser counts them towards the target
 
 
 def test_a_study_written_with_penalty_values_resumes(tmp_path):
