@@ -129,6 +129,12 @@ class DesignObjective:
         #: Along a trajectory the platform moves on, the nominal motion: the damping and frequency
         #: measures are then the moving platform's (``MOVING_MEASURES``).
         self._motion: NominalMotion | None = ws.motion
+        if ws.motion is not None and problem.struts is not None:  # every design would fail alike
+            raise ProblemFileError(
+                f"{problem.path or '<problem>'}: [workspace] trajectory with dynamics = true and strut inertia: the "
+                "massive legs' own velocity terms are not modelled while moving; drop the legs' strut masses or set "
+                "[workspace] dynamics = false (quasi-static)"
+            )
         # The worst pose of a box workspace is usually at a corner: always include them.
         self._workspace = Workspace(ws.bounds, "sobol", settings.workspace_samples, ws.seed, corners=True)
         self._offsets = self._workspace.coordinates(self._workspace.unit_samples())

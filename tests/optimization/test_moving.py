@@ -12,6 +12,7 @@ moving 21.95 and 20.92, in units of the bundled 3e4 N s/m dashpots.
 
 from __future__ import annotations
 
+import dataclasses
 import runpy
 from pathlib import Path
 
@@ -107,3 +108,11 @@ def test_a_design_optimised_held_still_loses_margin_moving_and_optimising_moving
     # gets back 0.39; the thresholds sit at half of those
     assert min(lost) > 0.25, lost
     assert min(recovered) > 0.15, recovered
+
+
+def test_strut_inertia_while_moving_is_refused_once_not_per_design(problems):
+    moving = problems[True]
+    space, settings = moving.require_design()
+    struts = so.StrutInertia(1.0, 0.1, 0.01, 0.5, 0.1, 0.01)
+    with pytest.raises(so.errors.ProblemFileError, match="strut inertia"):
+        DesignObjective(dataclasses.replace(moving, struts=struts), space, settings)

@@ -81,6 +81,12 @@ def test_csv_rates_are_read_in_their_units_and_taken_at_the_rows(tmp_path):
     v_given = step.twist[:, 3] + np.cross(step.twist[:, :3], step.poses.position)[:, 0]
     v_plain = plain.twist[:, 3] + np.cross(plain.twist[:, :3], plain.poses.position)[:, 0]
     assert np.abs(v_given - exact).max() < 0.1 * np.abs(v_plain - exact).max()
+    # a knock while moving resamples the same Hermite path
+    problem = load_problem(write(tmp_path, csv_text()))
+    knock = so.analysis.simulate(problem.platform, motion, knock_time=0.5, duration=0.05)
+    assert knock.knock_time_s == 0.5 and np.isfinite(knock.difference)
+    resampled = motion.resample(TIMES[3:6])
+    assert_allclose(resampled.twist, motion.twist[3:6], rtol=0, atol=1e-12)
 
 
 def inline(skip: int | None = None, also: str = "", after: str = "") -> str:
