@@ -8,11 +8,8 @@ from ._lmi import (
     min_damping_lmi,
     size_damping_per_leg,
 )
-from ._refine import (
-    SmoothResult,
-    sdp_refine,
-    smooth_refine,
-)
+from ._refine import sdp_refine
+from ._smooth import SmoothResult, smooth_refine
 from ._solve import (
     SOLVER_STATUS,
     SOLVERS,

@@ -122,7 +122,7 @@ def _rows(run_dir):
 
 
 def test_smooth_refine_never_returns_a_worse_design():
-    from stewart_opt.convex._refine import smooth_refine
+    from stewart_opt.convex._smooth import smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
     space, settings = problem.require_design()
@@ -145,7 +145,8 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     used to stall the refinement near 18.757 Hz."""
     import numpy as np
 
-    from stewart_opt.convex._refine import sdp_refine, smooth_refine
+    from stewart_opt.convex._refine import sdp_refine
+    from stewart_opt.convex._smooth import smooth_refine
 
     problem = so.load_problem(ROOT / "problems" / "precision-positioner.toml")
     space, settings = problem.require_design()
@@ -253,7 +254,7 @@ def test_smooth_refine_lowers_duffins_factor_beyond_the_papers_model():
     """Oil columns, friction and gravity: the polish works on 1/s*^2 per pose and never returns worse."""
     import numpy as np
 
-    from stewart_opt.convex._refine import smooth_refine
+    from stewart_opt.convex._smooth import smooth_refine
 
     problem = so.load_problem(CYLINDERS)
     space, settings = problem.require_design()
@@ -274,7 +275,7 @@ def test_the_polish_per_pose_is_the_papers_when_nothing_is_added():
 
     import numpy as np
 
-    from stewart_opt.convex._refine import _Spectra
+    from stewart_opt.convex._smooth import _Spectra
     from stewart_opt.model._matrices import JointFriction, ModelExtensions
 
     plain = so.load_problem(ROOT / "problems" / "hydraulic-machine-tool.toml")
