@@ -9,7 +9,7 @@ from ._lmi import (
     size_damping_per_leg,
 )
 from ._refine import sdp_refine
-from ._smooth import SmoothResult, smooth_refine
+from ._smooth import SmoothResult, analytic_gradient, smooth_refine
 from ._solve import (
     SOLVER_STATUS,
     SOLVERS,
@@ -40,6 +40,7 @@ __all__ = [
     "size_damping_per_leg",
     "sdp_refine",
     "smooth_refine",
+    "analytic_gradient",
     "SmoothResult",
     "RelaxationResult",
     "ALL_CUTS",

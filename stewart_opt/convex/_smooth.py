@@ -16,8 +16,9 @@ from ..analysis import Criterion, convex_reason, mass_normalised_stiffness, natu
 from ..errors import OptionError, StewartOptError
 from ..model import Platform, assemble, leg_lines, stiffness_matrix
 from ..problem import MU_MIN_MEASURES, DesignObjective, motion_reason
+from ._gradient import Point, gradient
 
-__all__ = ["smooth_refine", "SmoothResult"]
+__all__ = ["smooth_refine", "SmoothResult", "analytic_gradient"]
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,22 @@ def smooth_refine(
         else the start itself; :func:`sdp_refine` finishes from it.
     """
     _require_refinable(objective, "smooth")
+    from threadpoolctl import threadpool_limits
+
+    # 6 x 6 matrices and a 24-vector: BLAS threads only cost (L-BFGS-B's own steps took
+    # 2 ms each beside other work on 2 cores)
+    with threadpool_limits(1, user_api="blas"):
+        return _smooth(objective, values, stages, max_iter, interior)
+
+
+def _smooth(
+    objective: DesignObjective,
+    values: dict[str, float],
+    stages: tuple[tuple[float, float], ...],
+    max_iter: int,
+    interior: float,
+) -> SmoothResult:
+    """:func:`smooth_refine`'s work."""
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
     u0 = objective.to_unit(values)
     spectra = _Spectra(objective)
@@ -121,6 +138,14 @@ def smooth_refine(
     x = _polish(soft, stages, max_iter)
     spectra.focus(None)  # the result is judged on every pose
     return _blend_back(objective, values, soft, x, float(first[0][:, 0].min()))
+
+
+def analytic_gradient(objective: DesignObjective) -> bool:
+    """:func:`smooth_refine` has the analytic gradient on ``objective`` (:mod:`._gradient`): the
+    paper's model (``K = sum k_i w_i w_i^T``, ``N`` fixed) on a layout family, whose home pose,
+    and so its evaluation poses, do not move; elsewhere scipy's differences."""
+    problem = objective.problem
+    return objective.space.family == "layout" and problem.struts is None and convex_reason(problem.extensions) is None
 
 
 class _Spectra:
@@ -148,6 +173,12 @@ class _Spectra:
 
     def __call__(self, u: NDArray[np.float64]) -> tuple[NDArray[np.float64], dict[str, float]] | None:
         """``(lambda (P, 6), violations)`` at ``u``; None for a degenerate layout."""
+        got = self.point(u, vectors=False)
+        return None if got is None else (got.lam, got.violations)
+
+    def point(self, u: NDArray[np.float64], vectors: bool = True) -> Point | None:
+        """The spectrum and violations at ``u`` (with what :meth:`gradient` needs when
+        ``vectors`` and :attr:`analytic`); None for a degenerate layout."""
         objective, problem, cache = self.objective, self.objective.problem, self._cache
         self.count += 1
         try:
@@ -160,14 +191,24 @@ class _Spectra:
                 cache.update(key=key, Linv=mass_normalised_stiffness(m.K, m.N)[1])
             violations = objective.limit_violations(design, objective.evaluation(design))
             if convex_reason(problem.extensions) is not None:  # K is not sum k_i w_i w_i^T
-                return self._beyond(design, poses if self.subset is None else poses[self.subset]), violations
+                lam = self._beyond(design, poses if self.subset is None else poses[self.subset])
+                return Point(lam, violations)
             w = leg_lines(design.geometry, poses)
             K = stiffness_matrix(w, design.legs.stiffness)
             Linv = cache["Linv"]
-            lam = np.linalg.eigvalsh(Linv @ K @ np.swapaxes(Linv, -1, -2))
+            A = Linv @ K @ np.swapaxes(Linv, -1, -2)
+            if not (vectors and self.analytic):
+                return Point(np.linalg.eigvalsh(A), violations)
+            lam, Z = np.linalg.eigh(A)
         except (StewartOptError, np.linalg.LinAlgError):
             return None
-        return lam, violations
+        # the N-normalised mode shapes s_j = L^-T z_j: d lambda_j = s_j^T dK s_j
+        return Point(lam, violations, design, poses, w, np.swapaxes(Linv, -1, -2) @ Z)
+
+    @property
+    def analytic(self) -> bool:
+        """The gradient is analytic (:func:`analytic_gradient`)."""
+        return analytic_gradient(self.objective)
 
     def _beyond(self, design: Any, poses: Any) -> NDArray[np.float64]:
         """Beyond the paper's model: the squared frequencies of the whole K (actuators, load)
@@ -204,26 +245,49 @@ class _SoftMinimum:
         got = self.spectra(self.full(x))
         if got is None:
             return 1e6
-        lam = got[0].ravel() / self.scale
-        low = float(lam.min())
-        soft = low - float(np.log(np.sum(np.exp(-beta * (lam - low))))) / beta
-        penalty = sum(max(0.0, v + self.interior) ** 2 for v in got[1].values())
-        return -soft + rho * penalty
+        return self._value(got[0], got[1], beta, rho)[0]
+
+    def cost_and_gradient(self, x: NDArray[np.float64], beta: float, rho: float) -> tuple[float, NDArray[np.float64]]:
+        """:meth:`cost` and its analytic gradient by the free parameters (:func:`gradient`)."""
+        u = self.full(x)
+        point = self.spectra.point(u)
+        if point is None:
+            return 1e6, np.zeros(len(x))
+        value, d_lam, d_limits = self._value(point.lam, point.violations, beta, rho)
+        return value, gradient(self.spectra.objective, u, point, d_lam, d_limits)[self.free]
+
+    def _value(
+        self, lam: NDArray[np.float64], violations: dict[str, float], beta: float, rho: float
+    ) -> tuple[float, NDArray[np.float64], dict[str, float]]:
+        """The cost, and its derivatives by each eigenvalue ``(P, 6)`` and each limit's worst term."""
+        rel = lam / self.scale
+        low = float(rel.min())
+        e = np.exp(-beta * (rel - low))
+        soft = low - float(np.log(np.sum(e))) / beta
+        over = {name: max(0.0, v + self.interior) for name, v in violations.items()}
+        value = -soft + rho * sum(o**2 for o in over.values())
+        # d soft / d lambda: the soft minimum's weights, each eigenvalue's share
+        return value, -e / (np.sum(e) * self.scale), {name: 2.0 * rho * o for name, o in over.items()}
 
 
 def _polish(soft: _SoftMinimum, stages: tuple[tuple[float, float], ...], max_iter: int) -> NDArray[np.float64]:
-    """L-BFGS-B on ``soft`` stage by stage from the start: the free parameters reached."""
+    """L-BFGS-B on ``soft`` stage by stage from the start: the free parameters reached.
+
+    With the analytic gradient (:attr:`_Spectra.analytic`) one evaluation per step of the
+    line search; otherwise scipy's differences, one per parameter more."""
     from scipy.optimize import minimize
 
     x = soft.u0[soft.free].copy()
     bounds = [(0.0, 1.0)] * len(soft.free)
+    analytic = soft.spectra.analytic
     for beta, rho in stages:
         soft.spectra.focus(soft.full(x))
         x = np.clip(
             minimize(
-                soft.cost,
+                soft.cost_and_gradient if analytic else soft.cost,
                 x,
                 args=(beta, rho),
+                jac=analytic,
                 method="L-BFGS-B",
                 bounds=bounds,
                 options={"maxiter": max_iter, "ftol": 1e-10, "gtol": 1e-7},

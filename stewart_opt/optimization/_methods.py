@@ -24,7 +24,7 @@ import numpy as np
 from .._imports import available
 from .._validate import plain, require
 from ..analysis import convex_reason
-from ..convex import front_gaps, outer_front, outer_front_applies, sdp_refine, smooth_refine
+from ..convex import analytic_gradient, front_gaps, outer_front, outer_front_applies, sdp_refine, smooth_refine
 from ..convex.relaxation import (
     RelaxationResult,
     best_xi,
@@ -68,8 +68,9 @@ BRANCH_MAX_COORDINATES = 8
 BOX_ROOT_TIME = 10.0
 BOX_GAP = 0.01
 
-#: Designs the smoothed local search polishes before the SDP steps: the best of the run,
-#: the best rounded layout and the best of the search (see :func:`smooth_refine`).
+#: Polished designs the SDP steps refine (see :func:`_refine`): where the polish's gradient
+#: is not analytic, also the starts it takes (the best of the run, of the rounding and of
+#: the search).
 SMOOTHED = 3
 
 
@@ -312,7 +313,7 @@ def _relaxation_plan(
         # the refinements raise mu_min; the settling rate is bounded by it but not monotone in it
         refine=_refine if settings.objective in MU_MIN_MEASURES else None,
         refine_share=0.25,
-        refine_starts=SMOOTHED,
+        refine_starts=POLISH_STARTS,
         bound=bound,
         gap_of=partial(_gap_on_mu2, problem, settings.objective),
         details={
@@ -386,7 +387,7 @@ def _unbounded_plan(reason: str) -> RunPlan:
         search=True,
         refine=_refine,
         refine_share=0.25,  # as with a bound; what the refinement leaves goes back to the search
-        refine_starts=SMOOTHED,
+        refine_starts=POLISH_STARTS,
         details={"relaxation": {"skipped": reason}},
     )
 
@@ -397,25 +398,61 @@ def _refine(
     evaluate: Callable[..., Outcome],
     budget: int,
 ) -> None:
-    """Polish each start by the smoothed local search, then refine it by SDP steps on its share of the budget.
+    """Polish many starts by the smoothed local search, then refine the best few by SDP steps.
 
-    A polish is one trial but thousands of model evaluations (half a minute on the 24
-    parameters of the disc case); near-optimal layouts of one problem often sit on
-    different local optima, so several starts are refined.
+    Near-optimal layouts of one problem often sit on different local optima, and which
+    one a single polish reaches turns on the last digits of the arithmetic; so where the
+    polish's gradient is analytic (a few hundred model evaluations per start) it starts
+    from up to :data:`POLISH_STARTS` of the run's best designs (the best of each stage,
+    the rounded layouts) and a seeded Sobol spread of :data:`POLISH_SPREAD` more. The
+    polishes are model evaluations, not trials: the best :data:`SMOOTHED` distinct
+    results are recorded (stage ``smooth-refine``), each then refined by SDP steps on its
+    share of the budget. Elsewhere (differences, thousands of evaluations) the best
+    :data:`SMOOTHED` starts are polished, one trial each.
     """
-    chosen = starts[: min(SMOOTHED, max(1, budget // 15))]
-    for n, (values, value) in enumerate(chosen):
-        share = (budget - 1) // (len(chosen) - n) if len(chosen) > n else budget
+    if budget <= 1:
+        return
+    many = analytic_gradient(objective)
+    chosen = starts[:POLISH_STARTS] if many else starts[: min(SMOOTHED, max(1, budget // 15))]
+    if many:
+        chosen = chosen + _spread(objective, starts[0][0], POLISH_SPREAD)
+    polished: dict[tuple[Any, ...], tuple[float, dict[str, float]]] = {}
+    for values, _ in chosen:
+        result = smooth_refine(objective, values)
+        if result.feasible and result.mu2 > result.mu2_start:
+            polished.setdefault(design_key(result.x), (result.mu2, result.x))
+    ranked = sorted(polished.values(), key=lambda item: -item[0])[:SMOOTHED]
+    best_start = starts[0]
+    queue = [(x, None) for _, x in ranked] or [best_start]
+    for n, (values, value) in enumerate(queue):
+        share = (budget - 1) // (len(queue) - n)
         if budget <= 1 or share < 1:
             break
-        polished = smooth_refine(objective, values)
-        if polished.feasible and polished.mu2 > polished.mu2_start:
-            outcome = evaluate(polished.x, "smooth-refine")
+        if value is None:  # a polished design: one trial
+            outcome = evaluate(values, "smooth-refine")
             budget -= 1
-            if outcome.feasible and outcome.objective is not None and objective.sign * (outcome.objective - value) > 0:
-                values, value = polished.x, float(outcome.objective)
+            if not (outcome.feasible and outcome.objective is not None):
+                continue
+            value = float(outcome.objective)
         steps = sdp_refine(objective, values, evaluate=evaluate, max_steps=min(share, budget), start_value=value)
         budget -= int(steps.details.get("steps", 0))
+
+
+#: Starts the polish takes where its gradient is analytic: the run's best designs (see
+#: :func:`_refine`), and this many points of a seeded Sobol spread over the design space.
+POLISH_STARTS = 24
+POLISH_SPREAD = 8
+
+
+def _spread(objective: DesignObjective, like: dict[str, float], count: int) -> list[tuple[dict[str, float], float]]:
+    """``count`` scrambled Sobol points of the unit cube, seeded by the run's seed, with the
+    free ``xi`` (which the polish holds) of ``like``."""
+    from scipy.stats import qmc
+
+    held = [j for j, p in enumerate(objective.parameters) if p.name == "xi"]
+    points = qmc.Sobol(len(objective.parameters), scramble=True, seed=objective.settings.seed).random(count)
+    points[:, held] = objective.to_unit(like)[held]
+    return [(objective.from_unit(u), float("nan")) for u in points]
 
 
 def _with_best_xi(problem: Problem, objective: DesignObjective, values: dict[str, float]) -> dict[str, float]:

@@ -8,6 +8,7 @@ end in ``_deg`` like every angle a user types; everything else is SI.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -211,7 +212,7 @@ class DesignSpace:
                         f"120 and 240 degrees (off by {off:.3g} m): make [geometry] 3-fold symmetric or drop symmetry"
                     )
 
-    @property
+    @cached_property
     def parameters(self) -> tuple[Parameter, ...]:
         """The free parameters, in a fixed order."""
         out: list[Parameter] = []
@@ -348,6 +349,59 @@ class DesignSpace:
         # Without a free xi the damping keeps its ratio to k, or its values when the legs differ in delta/k.
         legs = Legs.proportional(k, xi) if xi is not None else Legs(k, self.legs.damping)
         return Design(geometry, legs, dict(values))
+
+    def joint_derivatives(
+        self, values: dict[str, float]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]] | None:
+        """How the joints and the leg stiffness move with each parameter, for family ``layout``.
+
+        Parameters
+        ----------
+        values : dict
+            A point of the space (every free parameter).
+
+        Returns
+        -------
+        (d_base, d_platform, d_stiffness) or None
+            ``d_base, d_platform`` ``(n, 6, 3)``: the derivative of each joint's position
+            (m, base frame and platform frame) by each of the ``n`` parameters, per unit of
+            the parameter (per degree for an angle); ``d_stiffness`` ``(n, 6)``, N/m per
+            unit. ``xi`` moves nothing. None for ``semi_regular``, whose home pose moves
+            with its height.
+        """
+        if self.family != "layout":
+            return None
+        names = [p.name for p in self.parameters]
+        n = len(names)
+        d_plates = {"base": np.zeros((n, 6, 3)), "platform": np.zeros((n, 6, 3))}
+        d_k = np.zeros((n, 6))
+        r0 = {plate: self._start_polar(plate)[0] for plate in d_plates}
+        for m, name in enumerate(names):
+            if name.startswith("stiffness"):
+                if name == "stiffness":
+                    d_k[m] = 1.0
+                else:  # per leg, or per pair (legs i, i + 2, i + 4) with 3-fold symmetry
+                    i = int(name.removeprefix("stiffness_"))
+                    d_k[m, slice(i, None, 2) if self.symmetry == "3-fold" else slice(i, i + 1)] = 1.0
+                continue
+            if name == "xi":
+                continue
+            plate, j_text, what = name.split("_", 2)
+            j, d = int(j_text), d_plates[plate][m]
+            angle_key, radius_key = f"{plate}_{j}_angle_deg", f"{plate}_{j}_radius"
+            if what == "angle_deg":
+                angle = np.deg2rad(values[angle_key])
+                radius = values.get(radius_key, r0[plate][j])
+                d[j] = np.deg2rad(1.0) * radius * np.array([-np.sin(angle), np.cos(angle), 0.0])
+            elif what == "radius":
+                angle = np.deg2rad(values[angle_key])
+                d[j] = [np.cos(angle), np.sin(angle), 0.0]
+            else:
+                d[j, "xyz".index(what)] = 1.0
+            if self.symmetry == "3-fold":
+                for k in (1, 2):
+                    d[2 * k + j] = d[j] @ rotation_z(np.deg2rad(120.0 * k)).T
+        return d_plates["base"], d_plates["platform"], d_k
 
     def joint_spacing(self, geometry: Geometry) -> float:
         """The smallest distance between two joints of one plate, m."""
