@@ -87,6 +87,7 @@ def gradient(
     L = np.linalg.norm(d, axis=-1)
     u_leg = d / L[..., None]
     S, w = point.modes, point.lines
+    assert S is not None and w is not None  # evaluated with its modes
     C = w @ S  # C[p, i, j] = w_pi . s_pj
     G = 2.0 * k[None, :, None] * np.einsum("pij,pj,paj->pia", C, d_lam, S)  # d/d w_pi
     g_k = np.einsum("pj,pij->i", d_lam, C**2)
@@ -139,11 +140,11 @@ def _add_limits(
             g_a[i] -= weight * sign / (hi - lo) * u_leg[p, i]  # dL = u . (R db - da)
             g_b[i] += weight * sign / (hi - lo) * (R[p].T @ u_leg[p, i])
         elif name == "joint_spacing":
-            gap, side, i, j, e = _closest_joints(design.geometry)
+            _, side, first, second, e = _closest_joints(design.geometry)
             target = g_a if side == 0 else g_b
             step = weight / objective.space.min_joint_spacing * e  # v = (min - gap) / min
-            target[i] -= step
-            target[j] += step
+            target[first] -= step
+            target[second] += step
         else:
             rest[name] = weight
     return rest

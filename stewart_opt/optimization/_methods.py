@@ -423,7 +423,7 @@ def _refine(
             polished.setdefault(design_key(result.x), (result.mu2, result.x))
     ranked = sorted(polished.values(), key=lambda item: -item[0])[:SMOOTHED]
     best_start = starts[0]
-    queue = [(x, None) for _, x in ranked] or [best_start]
+    queue: list[tuple[dict[str, float], float | None]] = [(x, None) for _, x in ranked] or [best_start]
     for n, (values, value) in enumerate(queue):
         share = (budget - 1) // (len(queue) - n)
         if budget <= 1 or share < 1:
