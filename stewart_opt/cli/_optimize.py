@@ -223,6 +223,12 @@ def _print_bound(relaxed: Any) -> None:
             f"{relaxed.bound:.6g}{bare}{boxes}",
             file=sys.stderr,
         )
+        if relaxed.details.get("trivial"):
+            emit(
+                "stewart-opt: geometry relaxation: this is only the translational trace bound sum(k)/(3 m), which "
+                "holds for every layout: the gap may be the bound's looseness as much as the search's",
+                file=sys.stderr,
+            )
     else:
         emit(f"stewart-opt: {source}: {relaxed.message}", file=sys.stderr)
 

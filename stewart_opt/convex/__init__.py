@@ -9,7 +9,7 @@ from ._lmi import (
     size_damping_per_leg,
 )
 from ._refine import sdp_refine
-from ._smooth import SmoothResult, analytic_gradient, smooth_refine
+from ._smooth import RESTART_MIN_COORDINATES, SmoothResult, analytic_gradient, restart_search, smooth_refine
 from ._solve import (
     SOLVER_STATUS,
     SOLVERS,
@@ -41,6 +41,8 @@ __all__ = [
     "sdp_refine",
     "smooth_refine",
     "analytic_gradient",
+    "restart_search",
+    "RESTART_MIN_COORDINATES",
     "SmoothResult",
     "RelaxationResult",
     "ALL_CUTS",

@@ -89,13 +89,13 @@ def gradient(
     S, w = point.modes, point.lines
     assert S is not None and w is not None  # evaluated with its modes
     C = w @ S  # C[p, i, j] = w_pi . s_pj
-    G = 2.0 * k[None, :, None] * np.einsum("pij,pj,paj->pia", C, d_lam, S)  # d/d w_pi
-    g_k = np.einsum("pj,pij->i", d_lam, C**2)
+    G = 2.0 * k[None, :, None] * ((C * d_lam[:, None, :]) @ np.swapaxes(S, -1, -2))  # d/d w_pi
+    g_k = np.einsum("pij,pj->i", C**2, d_lam)
     gm, gd = G[..., :3], G[..., 3:]
     h = gd + np.cross(gm, a)
     h = (h - u_leg * np.sum(u_leg * h, axis=-1, keepdims=True)) / L[..., None]  # P h / L
     g_a = np.sum(np.cross(u_leg, gm) - h, axis=0)
-    g_b = np.einsum("pji,plj->li", R, h)  # R^T h, summed over the poses
+    g_b = np.sum(h @ R, axis=0)  # R^T h, summed over the poses
     numeric = _add_limits(objective, design, (L, u_leg, R), d_limits, g_a, g_b)
     values = objective.from_unit(u)
     derivatives = objective.space.joint_derivatives(values)

@@ -18,7 +18,7 @@ from ..model import Platform, assemble, leg_lines, stiffness_matrix
 from ..problem import MU_MIN_MEASURES, DesignObjective, motion_reason
 from ._gradient import Point, gradient
 
-__all__ = ["smooth_refine", "SmoothResult", "analytic_gradient"]
+__all__ = ["smooth_refine", "SmoothResult", "analytic_gradient", "restart_search"]
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,7 @@ def smooth_refine(
     stages: tuple[tuple[float, float], ...] = SMOOTH_STAGES,
     max_iter: int = 150,
     interior: float = 2e-3,
+    gradient: str = "auto",
 ) -> SmoothResult:
     """Raise the worst-pose ``mu_min^2`` from a design by a smoothed local search.
 
@@ -103,6 +104,10 @@ def smooth_refine(
     interior : float
         The polish aims this far inside every constraint (a fraction of the limit), so
         the result stays feasible.
+    gradient : {"auto", "differences"}
+        ``auto``: analytic where :func:`analytic_gradient` says so (a few hundred model
+        evaluations on 24 parameters), scipy's differences elsewhere; ``differences``
+        always (one evaluation more per parameter and step: the benchmark's baseline).
 
     Returns
     -------
@@ -111,12 +116,14 @@ def smooth_refine(
         else the start itself; :func:`sdp_refine` finishes from it.
     """
     _require_refinable(objective, "smooth")
+    if gradient not in ("auto", "differences"):
+        raise OptionError(f"gradient = {gradient!r}: choose auto or differences")
     from threadpoolctl import threadpool_limits
 
     # 6 x 6 matrices and a 24-vector: BLAS threads only cost (L-BFGS-B's own steps took
     # 2 ms each beside other work on 2 cores)
     with threadpool_limits(1, user_api="blas"):
-        return _smooth(objective, values, stages, max_iter, interior)
+        return _smooth(objective, values, stages, max_iter, interior, gradient == "auto")
 
 
 def _smooth(
@@ -125,6 +132,7 @@ def _smooth(
     stages: tuple[tuple[float, float], ...],
     max_iter: int,
     interior: float,
+    analytic: bool,
 ) -> SmoothResult:
     """:func:`smooth_refine`'s work."""
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
@@ -135,7 +143,7 @@ def _smooth(
         return SmoothResult(dict(values), float("nan"), float("nan"), False, spectra.count)
     scale = max(float(first[0][:, 0].min()), 1e-12 * float(np.abs(first[0]).max()))
     soft = _SoftMinimum(spectra, u0, free, scale, interior)
-    x = _polish(soft, stages, max_iter)
+    x = _polish(soft, stages, max_iter, analytic and spectra.analytic)
     spectra.focus(None)  # the result is judged on every pose
     return _blend_back(objective, values, soft, x, float(first[0][:, 0].min()))
 
@@ -270,16 +278,17 @@ class _SoftMinimum:
         return value, -e / (np.sum(e) * self.scale), {name: 2.0 * rho * o for name, o in over.items()}
 
 
-def _polish(soft: _SoftMinimum, stages: tuple[tuple[float, float], ...], max_iter: int) -> NDArray[np.float64]:
+def _polish(
+    soft: _SoftMinimum, stages: tuple[tuple[float, float], ...], max_iter: int, analytic: bool
+) -> NDArray[np.float64]:
     """L-BFGS-B on ``soft`` stage by stage from the start: the free parameters reached.
 
-    With the analytic gradient (:attr:`_Spectra.analytic`) one evaluation per step of the
-    line search; otherwise scipy's differences, one per parameter more."""
+    With the analytic gradient one evaluation per step of the line search; otherwise
+    scipy's differences, one per parameter more."""
     from scipy.optimize import minimize
 
     x = soft.u0[soft.free].copy()
     bounds = [(0.0, 1.0)] * len(soft.free)
-    analytic = soft.spectra.analytic
     for beta, rho in stages:
         soft.spectra.focus(soft.full(x))
         x = np.clip(
@@ -323,3 +332,86 @@ def _blend_back(
             best, best_mu2, feasible = cand, mu2, True
             break
     return SmoothResult(best, start_mu2, best_mu2, feasible, soft.spectra.count)
+
+
+#: :func:`restart_search` runs where a design space has at least this many coordinates, on
+#: this many model evaluations per coordinate.
+RESTART_MIN_COORDINATES = 12
+RESTART_EVALUATIONS = 250
+
+
+def restart_search(
+    objective: DesignObjective,
+    values: dict[str, float],
+    *,
+    evaluations: int | None = None,
+    seed: int = 0,
+) -> list[dict[str, float]]:
+    """IPOP-CMA-ES on the worst ``mu_min^2`` (the ``cmaes`` package): starts for the polish.
+
+    The first run starts at ``values`` with step 0.2 of the unit cube; each restart (when
+    the run stalls) doubles the population and starts from a seeded uniform point. The
+    cost is ``-min lambda / lambda_0 + 1e3 sum max(0, v)^2`` over the layout's limits, as in
+    :func:`smooth_refine` but with the hard minimum: a rank-based search needs no
+    smoothing. A free ``xi`` is held.
+
+    Parameters
+    ----------
+    objective : DesignObjective
+        As for :func:`smooth_refine`.
+    values : dict
+        The first run's mean.
+    evaluations : int, optional
+        Model evaluations in all (not trials); default :data:`RESTART_EVALUATIONS` per coordinate.
+    seed : int
+
+    Returns
+    -------
+    list of dict
+        The best design of each run, best first.
+    """
+    from cmaes import CMA
+    from threadpoolctl import threadpool_limits
+
+    _require_refinable(objective, "restart")
+    free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
+    budget = RESTART_EVALUATIONS * len(free) if evaluations is None else int(evaluations)
+    u0 = objective.to_unit(values)
+    spectra = _Spectra(objective)
+    first = spectra(u0)
+    if first is None or len(free) < 2:
+        return []
+    scale = max(abs(float(first[0][:, 0].min())), 1e-300)
+
+    def cost(x: NDArray[np.float64]) -> float:
+        u = u0.copy()
+        u[free] = x
+        got = spectra(u)
+        if got is None:
+            return 1e6
+        return -float(got[0][:, 0].min()) / scale + 1e3 * sum(max(0.0, v) ** 2 for v in got[1].values())
+
+    rng = np.random.default_rng(seed)
+    mean, popsize, found = u0[free], 4 + int(3 * np.log(len(free))), []
+    with threadpool_limits(1, user_api="blas"):
+        while spectra.count < budget:
+            cma = CMA(
+                mean=mean,
+                sigma=0.2,
+                bounds=np.tile([0.0, 1.0], (len(free), 1)),
+                population_size=popsize,
+                seed=int(rng.integers(2**31)),
+            )
+            best: tuple[float, NDArray[np.float64]] = (np.inf, mean)
+            while spectra.count < budget and not cma.should_stop():
+                told = [(x, cost(x)) for x in (cma.ask() for _ in range(cma.population_size))]
+                cma.tell(told)
+                best = min([best, *((y, x) for x, y in told)], key=lambda item: item[0])
+            found.append(best)
+            mean, popsize = rng.uniform(0.0, 1.0, len(free)), 2 * popsize
+    out = []
+    for _, x in sorted(found, key=lambda item: item[0]):
+        u = u0.copy()
+        u[free] = x
+        out.append(objective.from_unit(u))
+    return out

@@ -24,7 +24,16 @@ import numpy as np
 from .._imports import available
 from .._validate import plain, require
 from ..analysis import convex_reason
-from ..convex import analytic_gradient, front_gaps, outer_front, outer_front_applies, sdp_refine, smooth_refine
+from ..convex import (
+    RESTART_MIN_COORDINATES,
+    analytic_gradient,
+    front_gaps,
+    outer_front,
+    outer_front_applies,
+    restart_search,
+    sdp_refine,
+    smooth_refine,
+)
 from ..convex.relaxation import (
     RelaxationResult,
     best_xi,
@@ -329,6 +338,8 @@ def _relaxation_plan(
                 "rounded_distinct": len(distinct),
                 "gap_on": gap_measured_on(problem),
                 "solver": relaxed.solver,
+                # the bound is only sum(k) / (3 m), true of every layout
+                "trivial": bool(relaxed.details.get("trivial", False)),
             },
             **({} if boxes is None else {"boxes_root": _box_numbers(boxes)}),
         },
@@ -416,6 +427,9 @@ def _refine(
     chosen = starts[:POLISH_STARTS] if many else starts[: min(SMOOTHED, max(1, budget // 15))]
     if many:
         chosen = chosen + _spread(objective, starts[0][0], POLISH_SPREAD)
+        if len(objective.parameters) >= RESTART_MIN_COORDINATES:  # many coordinates: CMA-ES restarts too
+            found = restart_search(objective, starts[0][0], seed=objective.settings.seed)
+            chosen = chosen + [(x, float("nan")) for x in found]
     polished: dict[tuple[Any, ...], tuple[float, dict[str, float]]] = {}
     for values, _ in chosen:
         result = smooth_refine(objective, values)

@@ -138,6 +138,7 @@ class DesignObjective:
         # The worst pose of a box workspace is usually at a corner: always include them.
         self._workspace = Workspace(ws.bounds, "sobol", settings.workspace_samples, ws.seed, corners=True)
         self._offsets = self._workspace.coordinates(self._workspace.unit_samples())
+        self._poses_at: tuple[tuple[bytes, bytes], Poses] | None = None
         self.parameters: tuple[Parameter, ...] = space.parameters
         keys = ["geometry", "singular"]
         if space.min_joint_spacing > 0:
@@ -167,7 +168,11 @@ class DesignObjective:
         """The evaluation poses of a design (around its own home pose)."""
         if self._explicit is not None:
             return self._explicit
-        return self._workspace.poses_at(design.geometry.home, self._offsets)
+        home = design.geometry.home
+        key = (home.position.tobytes(), home.rotation.tobytes())
+        if self._poses_at is None or self._poses_at[0] != key:  # a layout family keeps its home
+            self._poses_at = (key, self._workspace.poses_at(home, self._offsets))
+        return self._poses_at[1]
 
     def evaluation(self, design: Design) -> DesignEvaluation:
         """The catalogue's view of ``design`` over its evaluation poses."""

@@ -172,6 +172,10 @@ def _coupled(
     return _Coupled(chosen, solved, history)
 
 
+#: A bound within this relative distance of the translational trace bound is reported as only it.
+TRIVIAL_RTOL = 1e-6
+
+
 def _bound_result(
     problem: Problem,
     space: DesignSpace,
@@ -199,6 +203,15 @@ def _bound_result(
     psd = min(float(np.linalg.eigvalsh(Y)[0] / max(np.linalg.eigvalsh(Y)[-1], 1e-300)) for Y in solved.Y)
     success, message = _verdict(solved.status, solved.message, discrepancy)
     t_phys = _raised(max(solved.t, check), solved.status) / scales.time**2
+    # a pure translation x gives mu_min^2 <= sum k_i (u_i . x)^2 / (m |x|^2), whose mean over
+    # three orthogonal x is sum k_i / (3 m): a bound for every layout, with no relaxation
+    trace_t = float(np.sum(problem.legs.stiffness)) / (3.0 * problem.body.mass)
+    trivial = success and t_phys >= trace_t * (1.0 - TRIVIAL_RTOL)
+    if trivial:
+        message += (
+            f"; the bound is only the translational trace bound sum(k)/(3 m) = {trace_t:.6g} 1/s^2, which holds for "
+            "every layout: the relaxation adds nothing over it"
+        )
     bare_t = _bare_bound(problem, space, chosen, scales, frame, solver, Nh, times) if bare else None
     W = _world_lines(space, solved, frame, chosen, solved.decisive)
     ratios = []
@@ -229,6 +242,8 @@ def _bound_result(
             "working_length_m": frame.length,
             "gap_slack": GAP_SLACK[min(solved.status, 1)],
             "instances": len(_instances(chosen, space.start.home, space.symmetry == "3-fold")),
+            "trace_bound_t": trace_t,
+            "trivial": trivial,
         },
     )
 

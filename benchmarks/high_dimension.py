@@ -1,0 +1,93 @@
+"""Search in high dimension: the polish's analytic gradient against differences, and the gaps.
+
+    python benchmarks/high_dimension.py [--starts N] [--seeds 0 1 2] [--trials 60] [--skip-polish]
+
+On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported):
+
+1. The polish (:func:`smooth_refine`) from the first ``--starts`` layouts rounded from the
+   disc case's relaxation (24 parameters), once with scipy's differences (the baseline,
+   ``gradient="differences"``) and once with the analytic gradient: model evaluations,
+   seconds and the margin reached per start, and the ratios.
+2. The default optimiser (``so.optimize``) on the disc case at ``--trials`` trials and on
+   the bundled 24-coordinate ``precision-positioner-free`` at its own budget, for each
+   seed: the best value, the certified bound, the gap on ``mu_min^2`` and the wall time.
+"""
+
+from __future__ import annotations
+
+import os
+
+for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ[var] = "1"
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import stewart_opt as so  # noqa: E402
+from stewart_opt.convex import smooth_refine  # noqa: E402
+from stewart_opt.problem import DesignObjective  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+DISC = ROOT / "tests" / "data" / "relax-disc.toml"
+
+
+def polish_table(starts: int) -> None:
+    problem = so.load_problem(DISC)
+    space, settings = problem.require_design()
+    objective = DesignObjective(problem, space, settings)
+    candidates = so.convex.round_relaxation(problem, so.geometry_bound(problem), count=16, seed=0)[:starts]
+    print(f"polish on the disc case ({len(objective.parameters)} parameters), from {len(candidates)} rounded layouts")
+    print(f"{'start':>5} {'gradient':>12} {'evaluations':>12} {'time s':>8} {'margin':>9}")
+    totals = {"differences": [0, 0.0], "auto": [0, 0.0]}
+    for n, start in enumerate(candidates):
+        for how in ("differences", "auto"):
+            t0 = time.perf_counter()
+            r = smooth_refine(objective, start, gradient=how)
+            dt = time.perf_counter() - t0
+            value = objective.evaluate(r.x).objective
+            totals[how][0] += r.model_evaluations
+            totals[how][1] += dt
+            label = "analytic" if how == "auto" else how
+            print(f"{n:>5} {label:>12} {r.model_evaluations:>12} {dt:>8.2f} {value:>9.4f}")
+    (e0, t0), (e1, t1) = totals["differences"], totals["auto"]
+    print(
+        f"per polish: differences {e0 / len(candidates):.0f} evaluations, {t0 / len(candidates):.1f} s; analytic "
+        f"{e1 / len(candidates):.0f} evaluations, {t1 / len(candidates):.2f} s: {e0 / e1:.1f} times fewer "
+        f"evaluations, {t0 / t1:.1f} times faster"
+    )
+
+
+def gaps(seeds: list[int], trials: int) -> None:
+    print(f"\n{'problem':<28} {'seed':>4} {'trials':>6} {'best':>10} {'bound':>10} {'gap':>7} {'time s':>7}")
+    cases = [(DISC, trials), (ROOT / "problems" / "precision-positioner-free.toml", None)]
+    for path, n in cases:
+        problem = so.load_problem(path)
+        for seed in seeds:
+            with tempfile.TemporaryDirectory() as tmp:
+                t0 = time.perf_counter()
+                r = so.optimize(problem, trials=n, seed=seed, results_dir=tmp)
+                dt = time.perf_counter() - t0
+            shown = problem.optimize.trials if n is None else n  # type: ignore[union-attr]
+            print(
+                f"{problem.name:<28} {seed:>4} {shown:>6} {r.fun:>10.5g} {r.bound:>10.5g} "
+                f"{100 * r.gap:>6.2f}% {dt:>7.0f}",
+                flush=True,
+            )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--starts", type=int, default=4)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--trials", type=int, default=60)
+    parser.add_argument("--skip-polish", action="store_true")
+    args = parser.parse_args()
+    if not args.skip_polish:
+        polish_table(args.starts)
+    gaps(args.seeds, args.trials)
+
+
+if __name__ == "__main__":
+    main()
