@@ -126,3 +126,21 @@ def test_the_analytic_polish_takes_hundreds_of_evaluations_and_never_loses():
     after = objective.evaluate(r.x)
     assert r.model_evaluations < 2000  # scipy's differences took about 16,500 here
     assert after.feasible and (not before.feasible or after.objective >= before.objective - 1e-12)
+
+
+def test_restart_search_is_seeded_and_keeps_to_its_evaluations():
+    from stewart_opt.convex import restart_search
+
+    problem = so.load_problem(DISC)
+    objective = _objective(problem)
+    start = objective.space.initial()
+    first = restart_search(objective, start, evaluations=600, seed=4)
+    again = restart_search(objective, start, evaluations=600, seed=4)
+    other = restart_search(objective, start, evaluations=600, seed=5)
+    assert first and [d == e for d, e in zip(first, again, strict=True)] == [True] * len(first)
+    assert first[0] != other[0]
+    values = [objective.evaluate(d) for d in first]
+    # the first run's best beats its start (margin 1.29): CMA-ES moves the layout on
+    assert values[0].objective > objective.evaluate(start).objective
+    with pytest.raises(so.errors.OptionError, match="gradient = 'exact'"):
+        smooth_refine(objective, start, gradient="exact")

@@ -56,20 +56,23 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
 
 
 @pytest.mark.quality
-def test_disc_case_bound_is_not_beaten_by_search(disc_runs):
-    """The default search on the disc case, under the relaxation's bound solved apart from the run
-    (in tests/convex/test_relax.py until it shared this run: a second run cost its polish again)."""
+def test_disc_case_bound_is_not_beaten_by_search(disc_runs, tmp_path):
+    """The default search on the disc case, under the relaxation's bound solved apart from the
+    run, for two seeds: the search and its many polished starts land within 3 % of the bound
+    on mu_min^2 for each, and on the same optimum (one machine's rounding no longer decides)."""
     problem, result, _, _ = disc_runs
     r = so.geometry_bound(problem)
-    assert result.fun is not None and result.fun <= r.bound + 1e-6 * max(abs(r.bound), 1.0)
-    # the default (hybrid) search with its smoothed polish ends within 10 % of the bound on
-    # mu_min^2, where black-box search alone stays near margin 10 (a gap near 190 %). Its
-    # deterministic polish decides the end, and lands in another local optimum when the last
-    # digits differ: measured 7.2 % (AMD EPYC, OpenBLAS Haswell kernels, numba znver5; the code
-    # before this threshold gives the same there) and 6.8 % (OPENBLAS_CORETYPE=Prescott, numba's
-    # generic target), where the machine the 5 % threshold was set on gave 2.1 %
-    assert result.summary["method"] == "hybrid" and result.gap < 0.10
-    print(f"\nquality relax-disc: gap {result.gap:.4f} (< 0.10), {result.fun:.4g} against bound {r.bound:.4g}")
+    other = so.optimize(problem, trials=24, seed=1, results_dir=tmp_path)
+    for run in (result, other):
+        assert run.fun is not None and run.fun <= r.bound + 1e-6 * max(abs(r.bound), 1.0)
+        # measured 2.05 % for seeds 0, 1 and 2 at 24 and 60 trials, where one polish from one
+        # start gave 2.1 % on one machine and 7.2 % on another (the polish by differences)
+        assert run.summary["method"] == "hybrid" and run.gap < 0.03
+    assert other.fun == pytest.approx(result.fun, rel=2e-3)
+    print(
+        f"\nquality relax-disc: gaps {result.gap:.4f}, {other.gap:.4f} (< 0.03) for seeds 0, 1; "
+        f"{result.fun:.5g}, {other.fun:.5g} against bound {r.bound:.5g}"
+    )
 
 
 def test_rounded_start_points_beat_the_start_design(disc_runs):
