@@ -54,14 +54,17 @@ from ._criterion import (
 )
 from ._duffin import scales_and_nu
 from ._frequency import (
+    COARSE_FREQUENCIES,
     FrequencyMeasures,
     FrequencyResponse,
     base_coupling,
+    frequency_grid,
     frequency_measures,
     frequency_response,
     largest_gain,
     leg_plant,
     point_compliance,
+    point_transform,
     receptance,
     transmissibility,
 )
@@ -134,6 +137,9 @@ __all__ = [
     "frequency_measures",
     "receptance",
     "transmissibility",
+    "point_transform",
+    "frequency_grid",
+    "COARSE_FREQUENCIES",
     "base_coupling",
     "point_compliance",
     "leg_plant",

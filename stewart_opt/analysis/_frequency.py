@@ -62,6 +62,7 @@ __all__ = [
     "FrequencyMeasures",
     "frequency_measures",
     "frequency_grid",
+    "COARSE_FREQUENCIES",
     "check_band",
     "isolation_crossing",
     "MIN_BAND_HZ",

@@ -263,6 +263,11 @@ def _conclude(run: RunSession, study: Any, session: _TrialLoop, plan: RunPlan, s
     stopped = session.done < settings.trials and (plan.search or session.over())
     branch_started = time.perf_counter()
     plan, extra = _tightened(study, plan, best, stopped, settings.multi, session.stop)
+    found = ((extra or {}).get("branch") or {}).get("box_best")
+    if found is not None and plan.box_best_trial and not stopped and not session.over():
+        session(dict(found), "boxes")  # the boxes' best design, where the search is weak: a trial like the others
+        all_trials = study.get_trials(deepcopy=False)
+        best = run.best(all_trials)
     timings = {
         "relaxation_s": plan.details.get("relaxation", {}).get("time_s", 0.0),
         "trials_s": wall,

@@ -269,7 +269,8 @@ def _bounded_run(
     plan = _relaxation_plan(problem, method, root, elapsed, None, boxes_root if relaxed is not None else None)
     # the branching keeps the tighter of its bound and the run's root bound (the SDP's or the boxes')
     tighten = partial(_tighten, problem, root, branch_time, on_branch, stop, root_bound=plan.bound)
-    plan = dataclasses.replace(plan, started=started, tighten=tighten, warm_starts=warm)
+    beyond = convex_reason(problem.extensions) is not None  # the search is weak there; the boxes' best is a trial
+    plan = dataclasses.replace(plan, started=started, tighten=tighten, warm_starts=warm, box_best_trial=beyond)
     return blackbox_search(problem, plan=plan, mirror=mirror, **common)
 
 

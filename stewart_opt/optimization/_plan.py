@@ -61,6 +61,9 @@ class RunPlan:
     started : float, optional
         ``time.perf_counter()`` when the run began (before the relaxation), for the
         whole run's time in ``summary.json`` (``timings``); the search's start by default.
+    box_best_trial : bool
+        After the tightening, evaluate the box branch and bound's best design as one more trial
+        (stage ``boxes``): beyond the paper's model, where the search finds few feasible designs.
     """
 
     method: str = "blackbox"
@@ -77,3 +80,4 @@ class RunPlan:
     details: dict[str, Any] = field(default_factory=dict)
     front_gaps: Callable[[list[tuple[float, ...]]], list[dict[str, Any]]] | None = None
     started: float | None = None
+    box_best_trial: bool = False

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ._evaluation import (
+    FREQUENCY_POSES,
     DesignEvaluation,
 )
 from ._file import (
@@ -66,6 +67,7 @@ __all__ = [
     "MULTI_OBJECTIVE_SAMPLERS",
     "ReportSettings",
     "DesignEvaluation",
+    "FREQUENCY_POSES",
     "Outcome",
     "DesignObjective",
     "PENALTY",

@@ -199,3 +199,103 @@ def test_the_bound_beyond_the_paper_holds_and_closes_over_seeds(tmp_path):
         gaps.append(s["gap"])
     print(f"\nquality cylinders without the load: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %)")
     assert max(gaps) < 0.05
+
+
+# ------------------------------------------------------------- the peak transmissibility's bound
+
+ISOLATOR = ROOT / "problems" / "vibration-isolator-transmissibility.toml"
+
+
+def isolator_setting():
+    from stewart_opt.convex.relaxation import _box_gain as gain
+
+    problem = so.load_problem(ISOLATOR)
+    s = boxes._setting(problem, checked=False, xi_coordinate=True)
+    return problem, s, gain.gain_model(problem, s), gain
+
+
+def isolator_values(s, x):
+    values = {n: float(v) for n, v in zip(s.names, x, strict=True) if n != "log_xi"}
+    values["xi"] = float(np.exp(x[s.xi_axis]))
+    return values
+
+
+def test_a_zero_width_box_gives_the_gain_the_optimiser_reads():
+    problem, s, m, gain = isolator_setting()
+    assert gain.gain_reason(problem) is None and so.convex.box_bound_applies(problem) is None
+    rng = np.random.default_rng(8)
+    c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+    gains, pose, freq, x, v, phase = gain.gain_centres(s.objective, m, [isolator_values(s, c)], 3)
+    low = gain.gain_low(s, m, c[None], c[None], pose, 2 * np.pi * m.grid[freq], x, v, phase)
+    assert_allclose(low[0], gains[0][pose[0], freq[0]], rtol=1e-7)
+    # the library's own frequency measures read at least the coarse gains
+    design = s.space.build(isolator_values(s, c))
+    evaluation = s.objective.evaluation(design)
+    assert evaluation.frequency.peak_transmissibility.max() >= np.nanmax(gains) * (1 - 1e-9)
+
+
+def test_no_design_in_a_random_box_has_a_lower_peak_than_its_bound():
+    """Every design sampled in a box, over all its frequency poses and the whole grid the optimiser
+    reads, has a peak at least the box's bound; a design of a box the isolation test drops breaks the limit."""
+    from stewart_opt.convex.relaxation._box_extended import GainScorer
+
+    problem = so.load_problem(ISOLATOR)
+    scorer = GainScorer(problem)
+    s = scorer.s
+    rng = np.random.default_rng(9)
+    for _ in range(4):
+        c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+        w = (s.high - s.low) * rng.uniform(0.002, 0.03)
+        lo, hi = np.maximum(c - w, s.low), np.minimum(c + w, s.high)
+        sc = scorer.scores(lo[None], hi[None], np.array([np.inf]), np.arange(scorer.poses)[None])
+        bound = -sc.ub[0]
+        for _ in range(5):
+            x = lo + rng.random(len(lo)) * (hi - lo)
+            outcome = s.objective.evaluate(isolator_values(s, x))
+            peak = outcome.measures.get("peak_transmissibility")
+            if peak is not None:
+                assert peak >= bound * (1 - 1e-9)
+            if sc.bad[0]:
+                assert not outcome.feasible
+
+
+def test_the_isolation_test_drops_a_box_of_heavy_damping_only():
+    """A box of xi near its top (isolation far above 400 Hz) is dropped; the start design's is not."""
+    from stewart_opt.convex.relaxation._box_extended import GainScorer
+
+    scorer = GainScorer(so.load_problem(ISOLATOR))
+    s = scorer.s
+    j = s.xi_axis
+    centre = 0.5 * (s.low + s.high)
+    lo, hi = centre - 1e-3 * (s.high - s.low), centre + 1e-3 * (s.high - s.low)
+    heavy_lo, heavy_hi = lo.copy(), hi.copy()
+    heavy_lo[j], heavy_hi[j] = np.log(0.04), np.log(0.041)
+    light_lo, light_hi = lo.copy(), hi.copy()
+    light_lo[j], light_hi[j] = np.log(0.005), np.log(0.0051)
+    P = np.arange(scorer.poses)
+    sc = scorer.scores(
+        np.array([heavy_lo, light_lo]), np.array([heavy_hi, light_hi]), np.full(2, np.inf), np.stack([P, P])
+    )
+    assert sc.bad.tolist() == [True, False]
+    assert not s.objective.evaluate(isolator_values(s, 0.5 * (heavy_lo + heavy_hi))).feasible
+
+
+@pytest.mark.quality
+@pytest.mark.optuna
+def test_the_peak_transmissibility_bound_holds_and_closes_over_seeds(tmp_path):
+    """The default path on the isolator, seeds 0, 1, 2 (few trials: the boxes' best design is a trial
+    of the run): no trial's peak is below the certified bound, and the gap best / bound - 1 is within 5 %."""
+    import csv
+
+    problem = so.load_problem(ISOLATOR)
+    gaps = []
+    for seed in (0, 1, 2):
+        result = so.optimize(problem, trials=30, seed=seed, branch_time=90, results_dir=tmp_path)
+        s = result.summary
+        assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
+        with open(result.run_dir / "trials.csv") as handle:
+            rows = [r for r in csv.DictReader(handle) if r["feasible"] == "True"]
+        assert rows and min(float(r["objective"]) for r in rows) >= s["bound"] * (1 - 1e-9)
+        gaps.append(s["gap"])
+    print(f"\nquality isolator peak transmissibility: gaps {[round(100 * g, 2) for g in gaps]} % (< 5 %)")
+    assert max(gaps) < 0.05

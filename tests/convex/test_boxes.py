@@ -206,12 +206,15 @@ def test_an_incumbent_prunes_and_the_answer_is_still_a_bound(flight_bound):
 
 def test_box_bound_says_where_it_does_not_apply():
     reasons = {
-        "vibration-isolator-transmissibility": "flexure",
         "flight-simulator-tradeoff": "multi-objective",
     }
     for name, words in reasons.items():
         reason = so.convex.box_bound_applies(so.load_problem(ROOT / "problems" / f"{name}.toml"))
         assert reason is not None and words in reason, (name, reason)
+    text = (ROOT / "problems" / "hydraulic-hexapod-cylinders.toml").read_text()
+    data = tomllib.loads(text.replace('objective = "margin"', 'objective = "fundamental_frequency"'))
+    reason = so.convex.box_bound_applies(so.problem.parse_problem(data, "cylinders-frequency"))
+    assert reason is not None and "hydraulic" in reason and "fundamental_frequency" in reason, reason
     disc = so.load_problem(ROOT / "tests" / "data" / "relax-disc.toml")
     assert "24 free joint coordinates" in so.convex.box_bound_applies(disc)
     with pytest.raises(OptionError, match="the box bound does not apply: .*24 free joint coordinates"):

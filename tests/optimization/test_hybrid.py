@@ -91,9 +91,13 @@ def test_resume_with_another_method_is_refused(disc_runs):
         so.optimize(problem, method="blackbox", trials=25, results_dir=tmp, run_id=hybrid.run_dir.name)
 
 
-def test_auto_picks_the_method_the_problem_allows():
-    seat = so.load_problem(ROOT / "problems" / "vibration-isolator-transmissibility.toml")  # flexures: no bound
-    with pytest.raises(OptionError, match="needs a certified bound .* which does not apply: the model has flexure"):
+def test_auto_picks_the_method_the_problem_allows(tmp_path):
+    # the lowest frequency of the oil columns under load: beyond the paper, no bound covers it
+    path = tmp_path / "cylinders.toml"
+    text = (ROOT / "problems" / "hydraulic-hexapod-cylinders.toml").read_text()
+    path.write_text(text.replace('objective = "margin"', 'objective = "fundamental_frequency"'))
+    seat = so.load_problem(path)
+    with pytest.raises(OptionError, match="needs a certified bound .* which does not apply: the model has hydraulic"):
         so.optimize(seat, method="sdp", trials=5)
     with pytest.raises(OptionError, match="method 'fast' is unknown"):
         so.optimize(seat, method="fast")

@@ -20,7 +20,7 @@ def test_the_isolator_optimises_reports_and_draws_its_bode_plot(tmp_path, capsys
     assert "flexure joints" in problem.platform.model
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", so.errors.StewartOptWarning)
-        result = so.optimize(problem, trials=12, seed=1, results_dir=tmp_path)
+        result = so.optimize(problem, trials=12, seed=1, results_dir=tmp_path, branch_time=10)
     assert result.summary["objective"] == "peak_transmissibility" and result.fun is not None
     assert main(["report", str(result.run_dir)]) == 0
     capsys.readouterr()

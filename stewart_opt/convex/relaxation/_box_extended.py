@@ -1,12 +1,11 @@
-"""The box branch and bound beyond the paper's model: Duffin's margin.
+"""The box branch and bound beyond the paper's model: Duffin's margin, the peak transmissibility.
 
-The search is :mod:`._box_search`'s (best first, the boxes of the highest bounds halved along
-the coordinate their decisive enclosure owes most to, the promising centres confirmed as the
-optimiser scores them); what a box's bound is comes from a *scorer*, here Duffin's factor
-(:mod:`._box_duffin`) for the margin on a model with actuators, friction, flexures or a load.
-A scorer ranks boxes by an inner value that is larger for better designs, ``margin + 4 =
-4 / s*^2``; another measure (the peak transmissibility, see docs/convex.md) would be another
-scorer with the same methods.
+The search is :mod:`._box_search`'s (best first, the boxes of the highest bounds halved, the
+promising centres confirmed as the optimiser scores them); what a box's bound is comes from a
+*scorer*: Duffin's factor (:mod:`._box_duffin`) for the margin on a model with actuators,
+friction, flexures or a load, the transmissibility gain (:mod:`._box_gain`) for the peak
+transmissibility. A scorer ranks boxes by an inner value that is larger for better designs:
+``margin + 4 = 4 / s*^2`` and ``-peak``.
 """
 
 from __future__ import annotations
@@ -22,14 +21,14 @@ from numpy.typing import NDArray
 
 from ...problem import OptimizeSettings, Problem
 from ._box_duffin import duffin_centres, duffin_model, duffin_phi
+from ._box_gain import gain_centres, gain_low, gain_model, gain_reason
 from ._boxes import BOX_MAX_COORDINATES, _centres, _forms, _geometric, _infeasible, _Setting, _setting
 from ._lifting import RelaxationResult
 
 __all__ = ["extended_reason", "extended_box_bound", "extended_gap", "gap_measured_on", "EXTENDED_MEASURES"]
 
-#: The objectives the box bound covers beyond the paper's model (the peak transmissibility's
-#: bound is derived in docs/convex.md but not built).
-EXTENDED_MEASURES = ("margin",)
+#: The objectives the box bound covers beyond the paper's model.
+EXTENDED_MEASURES = ("margin", "peak_transmissibility")
 
 #: Relative slack on the final bound, far above the rounding of the affine arithmetic.
 SLACK = 1e-9
@@ -40,6 +39,12 @@ WORST_POSES = 4
 MODES = 3
 CONFIRMED = 2
 BATCH = 64
+#: Pose-frequency pairs of largest gain at a box's centre that give the peak's bound.
+GAIN_PAIRS = 3
+#: Frequency poses a box's centre is evaluated at (its parent's worst and a few new ones).
+GAIN_POSES = 8
+#: Pieces of the frequencies from the last coarse one below the isolation limit to the limit.
+ISOLATION_PIECES = 4
 
 
 def extended_reason(problem: Problem) -> str | None:
@@ -67,7 +72,9 @@ def extended_reason(problem: Problem) -> str | None:
         return "the design space has no free joint coordinate"
     if count > BOX_MAX_COORDINATES:
         return f"{count} free joint coordinates: the box branch and bound splits at most {BOX_MAX_COORDINATES}"
-    return _duffin_reason(problem)
+    if settings.objective == "margin":
+        return _duffin_reason(problem)
+    return gain_reason(problem)
 
 
 def _duffin_reason(problem: Problem) -> str | None:
@@ -83,16 +90,19 @@ def _duffin_reason(problem: Problem) -> str | None:
 
 
 def extended_gap(problem: Problem, bound: float, best: float) -> float:
-    """The gap between a bound and the best design on ``margin + 4 = 4 / s*^2`` (the gap on
-    ``mu_min^2`` when ``D = xi K``)."""
-    return (bound + 4.0) / (best + 4.0) - 1.0
+    """The gap between a bound and the best design: on ``margin + 4 = 4 / s*^2`` (the gap on
+    ``mu_min^2`` when ``D = xi K``), and ``best / bound - 1`` on the peak transmissibility."""
+    if problem.require_design()[1].objective == "margin":
+        return (bound + 4.0) / (best + 4.0) - 1.0
+    return best / bound - 1.0
 
 
 def gap_measured_on(problem: Problem) -> str:
     """What a run's gap is measured on, in words: ``mu_min^2`` on the paper's model."""
     if problem.extensions is None or problem.extensions.empty:
         return "mu_min^2"
-    return "4/s*^2 = margin + 4"
+    settings = problem.optimize or OptimizeSettings()
+    return "4/s*^2 = margin + 4" if settings.objective == "margin" else settings.objective
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,8 +184,93 @@ def _reaches(s: _Setting, length: NDArray[np.float64]) -> NDArray[np.bool_]:
     return np.asarray(((length >= s.stroke[0]) & (length <= s.stroke[1])).all(axis=(1, 2)))
 
 
+class GainScorer:
+    """Boxes ranked by ``-peak``, bounded through :func:`gain_low` at the coarse frequencies; a box
+    whose every design has a gain of at least 1 above the isolation limit is dropped."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.s = _setting(problem, checked=False, xi_coordinate=True)
+        self.model = gain_model(problem, self.s)
+        self.poses = len(self.s.rotations)
+
+    def inner(self, value: float) -> float:
+        return -float(value)
+
+    def outer(self, t: float) -> float:
+        return -float(t)
+
+    def values(self, centre: NDArray[np.float64]) -> dict[str, float]:
+        s = self.s
+        out = {name: float(v) for name, v in zip(s.names, centre, strict=True) if name != "log_xi"}
+        assert s.xi_axis is not None and s.space.xi is not None
+        out["xi"] = float(np.clip(np.exp(centre[s.xi_axis]), *s.space.xi))
+        return out
+
+    def scores(
+        self, lo: NDArray[np.float64], hi: NDArray[np.float64], parent: NDArray[np.float64], cand: NDArray[np.int64]
+    ) -> Scores:
+        s, m = self.s, self.model
+        c = 0.5 * (lo + hi)
+        # the candidate poses among those the frequency measures read, the parent's worst first
+        where = np.searchsorted(m.poses, cand)
+        inside = (where < len(m.poses)) & (m.poses[np.minimum(where, len(m.poses) - 1)] == cand)
+        select = np.array([_first_distinct(w[k], GAIN_POSES, len(m.poses)) for w, k in zip(where, inside, strict=True)])
+        gains, pose, freq, x, v, phase = gain_centres(
+            s.objective, m, [self.values(row) for row in c], GAIN_PAIRS, select
+        )
+        _, _, _, length = _centres(s, lo, hi, cand[:, :1])
+        base, plat, height = _forms(s, lo, hi)
+        bad = _infeasible(s, base, plat, height, length)
+        first = slice(0, GAIN_PAIRS)
+        low = gain_low(s, m, lo, hi, pose[:, first], 2 * np.pi * m.grid[freq[:, first]], x[:, first], v[:, first],
+                       phase[:, first])  # fmt: skip
+        if pose.shape[1] > GAIN_PAIRS:
+            bad |= self._isolated(lo, hi, pose, freq, x, v, phase)
+        ub = np.minimum(-low[:, :GAIN_PAIRS].max(axis=1), parent)
+        with np.errstate(invalid="ignore"):
+            peak = np.nanmax(np.where(np.isnan(gains), -np.inf, gains).reshape(len(lo), -1), axis=1)
+        f_c = np.where(np.isfinite(peak), -peak, -np.inf)
+        width = (hi - lo) / np.maximum(s.high - s.low, 1e-300)
+        worst_first = np.argsort(-np.nan_to_num(gains.max(axis=2), nan=-np.inf), axis=1, kind="stable")
+        ranked = m.poses[np.take_along_axis(select, worst_first, axis=1)]  # handed to the children
+        return Scores(bad, ub, f_c, width, ranked, _reaches(s, length))
+
+    def _isolated(
+        self,
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        pose: NDArray[np.int64],
+        freq: NDArray[np.int64],
+        x: NDArray[np.complex128],
+        v: NDArray[np.complex128],
+        phase: NDArray[np.float64],
+    ) -> NDArray[np.bool_]:
+        """Boxes whose every design's isolation frequency is above the limit, as the optimiser reads
+        it: the gain is at least 1 at a coarse frequency above the limit (the evaluated crossing is
+        at or after it), or at every frequency from the last coarse one at or below the limit up to
+        the limit (then the crossing the evaluation bisects for lies beyond the limit: the coarse
+        frequency is on every grid, and no frequency of that interval has a gain below 1)."""
+        s, m = self.s, self.model
+        at = GAIN_PAIRS
+        above = gain_low(s, m, lo, hi, pose[:, at : at + 1], 2 * np.pi * m.grid[freq[:, at : at + 1]],
+                         x[:, at : at + 1], v[:, at : at + 1], phase[:, at : at + 1])[:, 0]  # fmt: skip
+        out = above >= 1.0 + 1e-9
+        if pose.shape[1] > at + 1 and m.isolation_max is not None:
+            edges = np.geomspace(m.grid[freq[0, at + 1]], m.isolation_max * (1 + 1e-8), ISOLATION_PIECES + 1)
+            mid, half = np.pi * (edges[1:] + edges[:-1]), np.pi * (edges[1:] - edges[:-1])
+            k = ISOLATION_PIECES
+            rep = np.repeat
+            low = gain_low(s, m, lo, hi, rep(pose[:, at + 1 : at + 2], k, 1), np.tile(mid, (len(lo), 1)),
+                           rep(x[:, at + 1 : at + 2], k, 1), rep(v[:, at + 1 : at + 2], k, 1),
+                           rep(phase[:, at + 1 : at + 2], k, 1), np.tile(half, (len(lo), 1)))  # fmt: skip
+            out |= (low >= 1.0 + 1e-9).all(axis=1)
+        return out
+
+
 def _scorer(problem: Problem) -> Scorer:
-    return DuffinScorer(problem)
+    if problem.require_design()[1].objective == "margin":
+        return DuffinScorer(problem)
+    return GainScorer(problem)
 
 
 class ExtendedSearch:
@@ -327,3 +422,12 @@ def extended_box_bound(
 def _within(top: float, best: float, gap: float) -> bool:
     """The open bound is within ``gap`` of the best, relative to the inner value's magnitude."""
     return top <= best + gap * abs(best)
+
+
+def _first_distinct(values: NDArray[np.int64], count: int, limit: int) -> NDArray[np.int64]:
+    """The first ``count`` distinct ``values`` (indices below ``limit``), filled with others in turn."""
+    seen = list(dict.fromkeys(int(v) for v in values if 0 <= v < limit))[:count]
+    rest = (x for x in range(limit) if x not in seen)
+    while len(seen) < min(count, limit):
+        seen.append(next(rest))
+    return np.array(seen, dtype=np.int64)
