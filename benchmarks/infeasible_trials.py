@@ -9,6 +9,11 @@ cannot be evaluated), and for the two-objective problem the hypervolume of the f
 fixed reference point. Run it on two versions of the code (``--out`` keeps the numbers;
 ``--compare OLD.json`` prints the ratios) to see that a change of how infeasible trials are
 recorded leaves the search as good as it was.
+
+``--leave-out-infeasible`` runs the CMA-ES cases with the infeasible trials left out of
+CMA-ES's view, as failed trials would be (CMA-ES then asks again in their place, Optuna's
+way for a sampler without constraint handling), instead of ranked below the feasible ones
+by their constraint values: the alternative the default was chosen against.
 """
 
 from __future__ import annotations
@@ -62,13 +67,33 @@ def one_run(path: Path, sampler: str, seed: int, trials: int, tmp: Path) -> dict
     return out
 
 
+def leave_out_infeasible() -> None:
+    """CMA-ES sees only the feasible complete trials (an infeasible one as if it had failed)."""
+    import optuna
+
+    from stewart_opt.optimization import _trials
+
+    def feasible_only(self, study):  # type: ignore[no-untyped-def]
+        trials = optuna.samplers.CmaEsSampler._get_trials(self, study)
+        return [t for t in trials if not any(v > 0 for v in t.constraints.values())]
+
+    _trials._constrained_cmaes()._get_trials = feasible_only
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="*", default=[0, 1, 2])
     parser.add_argument("--trials", type=int, default=300)
     parser.add_argument("--out", help="write the numbers to this JSON file")
     parser.add_argument("--compare", help="a JSON file of an earlier run of this script: print both")
+    parser.add_argument(
+        "--leave-out-infeasible", action="store_true", help="CMA-ES cases only, infeasible trials hidden from CMA-ES"
+    )
     args = parser.parse_args()
+    cases = CASES
+    if args.leave_out_infeasible:
+        leave_out_infeasible()
+        cases = tuple(c for c in CASES if c[1] == "auto")
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -76,7 +101,7 @@ def main() -> None:
     numbers: dict[str, list[dict[str, float | int | None]]] = {}
     print(f"{args.trials} trials per run, method blackbox, seeds {args.seeds}")
     with tempfile.TemporaryDirectory() as tmpdir:
-        for name, sampler in CASES:
+        for name, sampler in cases:
             key = f"{name}:{sampler}"
             runs = [one_run(ROOT / name, sampler, s, args.trials, Path(tmpdir) / key) for s in args.seeds]
             numbers[key] = runs
