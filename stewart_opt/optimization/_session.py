@@ -389,8 +389,9 @@ class RunSession:
 STILL_IMPROVING = 1e-3
 
 
-#: The stages that refine the best designs found (their gains say nothing about the search).
-REFINE_STAGES = ("smooth-refine", "sdp-refine")
+#: The stages that refine the best designs found, or add the box branch and bound's best design
+#: (their gains say nothing about the search).
+REFINE_STAGES = ("smooth-refine", "sdp-refine", "boxes")
 
 
 def _run_notes(
