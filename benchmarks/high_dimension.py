@@ -1,6 +1,7 @@
 """Search in high dimension: the polish's analytic gradient against differences, and the gaps.
 
     python benchmarks/high_dimension.py [--starts N] [--seeds 0 1 2] [--trials 60] [--skip-polish]
+                                        [--bound-study]
 
 On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported):
 
@@ -11,6 +12,9 @@ On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported
 2. The default optimiser (``so.optimize``) on the disc case at ``--trials`` trials and on
    the bundled 24-coordinate ``precision-positioner-free`` at its own budget, for each
    seed: the best value, the certified bound, the gap on ``mu_min^2`` and the wall time.
+3. With ``--bound-study``, what tightens the disc case's bound: the relaxation coupled at
+   the best design's 1, 2, 4 and 6 lowest poses (rather than the default choice), and 120 s
+   of the SDP branch and bound on the joint regions from the default root.
 """
 
 from __future__ import annotations
@@ -77,16 +81,58 @@ def gaps(seeds: list[int], trials: int) -> None:
             )
 
 
+def bound_study() -> None:
+    from stewart_opt.convex import branch_and_bound
+    from stewart_opt.convex._smooth import _Spectra
+
+    problem = so.load_problem(DISC)
+    space, settings = problem.require_design()
+    objective = DesignObjective(problem, space, settings)
+    root = so.geometry_bound(problem)
+    best = max(
+        (smooth_refine(objective, c) for c in so.convex.round_relaxation(problem, root, count=16, seed=0)[:4]),
+        key=lambda r: r.mu2,
+    )
+    lowest = _Spectra(objective)(objective.to_unit(best.x))[0][:, 0]  # type: ignore[index]
+    order = lowest.argsort()
+    poses = objective.poses(space.build(best.x))
+    print(
+        f"\ndisc case: default root bound {root.bound:.6g} ({len(root.poses)} coupled poses); best polished margin "
+        f"{objective.evaluate(best.x).objective:.6g}, its 6 lowest mu_min^2 "
+        + ", ".join(f"{v:.0f}" for v in lowest[order[:6]])
+    )
+    for k in (1, 2, 4, 6):
+        t0 = time.perf_counter()
+        r = so.geometry_bound(problem, poses=poses[order[:k]], bare=False)
+        print(f"  coupled at its {k} lowest poses: bound {r.bound:.6g} ({time.perf_counter() - t0:.1f} s)", flush=True)
+    t0 = time.perf_counter()
+    b = branch_and_bound(
+        problem,
+        incumbent=float(objective.evaluate(best.x).objective),
+        root=root,
+        time_limit=120,
+        max_nodes=1000,
+        target_gap=0.01,
+    )
+    info = b.details["branch"]
+    print(
+        f"  SDP branch and bound, 120 s: {info['nodes']} solves, bound {b.bound:.6g} ({time.perf_counter() - t0:.0f} s)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--starts", type=int, default=4)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--trials", type=int, default=60)
     parser.add_argument("--skip-polish", action="store_true")
+    parser.add_argument("--bound-study", action="store_true")
     args = parser.parse_args()
     if not args.skip_polish:
         polish_table(args.starts)
     gaps(args.seeds, args.trials)
+    if args.bound_study:
+        bound_study()
 
 
 if __name__ == "__main__":
