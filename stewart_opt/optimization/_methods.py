@@ -416,8 +416,9 @@ def _refine(
     one a single polish reaches turns on the last digits of the arithmetic; so where the
     polish's gradient is analytic (a few hundred model evaluations per start) it starts
     from up to :data:`POLISH_STARTS` of the run's best designs (the best of each stage,
-    the rounded layouts) and a seeded Sobol spread of :data:`POLISH_SPREAD` more. The
-    polishes are model evaluations, not trials: the best :data:`SMOOTHED` distinct
+    the rounded layouts), a seeded Sobol spread of :data:`POLISH_SPREAD` more and, with
+    :data:`RESTART_MIN_COORDINATES` coordinates or more, the bests of IPOP-CMA-ES restarts
+    (:func:`restart_search`). The polishes are model evaluations, not trials: the best :data:`SMOOTHED` distinct
     results are recorded (stage ``smooth-refine``), each then refined by SDP steps on its
     share of the budget. Elsewhere (differences, thousands of evaluations) the best
     :data:`SMOOTHED` starts are polished, one trial each.
