@@ -374,6 +374,9 @@ def restart_search(
     from threadpoolctl import threadpool_limits
 
     _require_refinable(objective, "restart")
+    for name, value, low in (("evaluations", evaluations, 1), ("seed", seed, 0)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low):
+            raise OptionError(f"{name} = {value!r}: give a whole number >= {low}")
     free = np.array([j for j, p in enumerate(objective.parameters) if p.name != "xi"], dtype=int)
     budget = RESTART_EVALUATIONS * len(free) if evaluations is None else int(evaluations)
     u0 = objective.to_unit(values)

@@ -372,6 +372,9 @@ class DesignSpace:
         if self.family != "layout":
             return None
         names = [p.name for p in self.parameters]
+        missing = [name for name in names if name not in values]
+        if missing:
+            raise OptionError(f"no value for design parameter(s) {', '.join(missing)}")
         n = len(names)
         d_plates = {"base": np.zeros((n, 6, 3)), "platform": np.zeros((n, 6, 3))}
         d_k = np.zeros((n, 6))

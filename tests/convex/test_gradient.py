@@ -142,5 +142,8 @@ def test_restart_search_is_seeded_and_keeps_to_its_evaluations():
     values = [objective.evaluate(d) for d in first]
     # the first run's best beats its start (margin 1.29): CMA-ES moves the layout on
     assert values[0].objective > objective.evaluate(start).objective
+    for bad in (0, -5, 2.5, "many", True):
+        with pytest.raises(so.errors.OptionError, match="evaluations = .*whole number >= 1"):
+            restart_search(objective, start, evaluations=bad)
     with pytest.raises(so.errors.OptionError, match="gradient = 'exact'"):
         smooth_refine(objective, start, gradient="exact")
