@@ -178,7 +178,7 @@ def _rates(
     unit = next(u for k, u, _, _ in _RATES if k == key)
     shown = f"{_toml((value / factor).round(6).tolist())} {unit}"
     message = (
-        f"= {shown} differs from the {_toml((spline / factor).round(6).tolist())} {unit} the positions' spline "
+        f"{shown} differs from the {_toml((spline / factor).round(6).tolist())} {unit} the positions' spline "
         f"gives there by {100 * share:.3g} % of the path's largest {rate.replace('_', ' ')}"
     )
     columns = f" (columns {', '.join(RATE_COLUMNS[rate][0])})" if sections[i].label is not None else ""

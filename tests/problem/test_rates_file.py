@@ -124,7 +124,7 @@ def test_rates_far_from_the_positions_are_refused_naming_the_line_and_the_unit(t
     path = write(tmp_path, csv_text(unit_v="m/s"))
     with pytest.raises(
         ProblemFileError,
-        match=r"path.csv', line \d+: velocity: = .* m/s differs .*check its unit \(columns vx, vy, vz\)",
+        match=r"path.csv', line \d+: velocity: \[.*\] m/s differs .*check its unit \(columns vx, vy, vz\)",
     ):
         load_problem(path)
     assert main(["analyze", path]) == 2
