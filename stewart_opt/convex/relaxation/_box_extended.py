@@ -363,7 +363,7 @@ class ExtendedSearch:
             return RelaxationResult(
                 None, None, None, None, False, status, message, "affine", self.measure, None, (), None, {"boxes": info}
             )
-        t_bound = t_bound * (1 + SLACK) + SLACK * abs(t_bound)
+        t_bound = t_bound + 2.0 * SLACK * abs(t_bound)  # raised for rounding, whatever the inner value's sign
         message = f"{self.evaluated} boxes, {len(self.heap)} open ({reason})"
         return RelaxationResult(
             float(outer(t_bound)),
