@@ -565,7 +565,8 @@ def _certificates(data: ReportData) -> list[Any]:
         out.append(Table(header, rows, text_columns=0))
     if data.bound is not None:
         out.append(_h("Bound and gap"))
-        gap = "" if data.gap is None else f"{100 * data.gap:.2f} % (measured on {data.gap_on})"
+        how = "bound / best - 1, measured on mu_min^2" if data.gap_on == "mu_min^2" else f"measured on {data.gap_on}"
+        gap = "" if data.gap is None else f"{100 * data.gap:.2f} % ({how})"
         out.append(Table(["certificate", "value"], [["bound", data.bound], ["gap", gap]]))
     return out
 
