@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from ...problem import OptimizeSettings, Problem
 from ._box_duffin import duffin_centres, duffin_model, duffin_phi
 from ._box_gain import gain_centres, gain_low, gain_model, gain_reason
-from ._boxes import BOX_MAX_COORDINATES, _centres, _forms, _geometric, _infeasible, _Setting, _setting
+from ._boxes import BOX_MAX_COORDINATES, _centres, _forms, _geometric, _infeasible, _Setting, _setting, best_first
 from ._lifting import RelaxationResult
 
 __all__ = ["extended_reason", "extended_box_bound", "extended_gap", "gap_measured_on", "EXTENDED_MEASURES"]
@@ -397,26 +397,16 @@ def extended_box_bound(
     search = ExtendedSearch(problem, incumbent)
     s = search.s
     search.evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(search.scorer.poses)[None])
-    reason = "target gap reached"
-    while search.heap:
-        top = -search.heap[0][0]
-        search.history.append((search.evaluated, top))
-        if progress is not None:
-            best = None if search.best_t is None else search.scorer.outer(search.best_t)
-            progress(search.evaluated, search.scorer.outer(top), best)
-        if np.isfinite(search.t_inc) and _within(top, search.t_inc, target_gap):
-            break
-        if time_limit is not None and time.perf_counter() - started > time_limit:
-            reason = "time limit"
-            break
-        if search.evaluated >= max_boxes:
-            reason = "box limit"
-            break
-        if stop is not None and stop():
-            reason = "stopped"
-            break
-        search.split_best()
-    return search.result(reason, time.perf_counter() - started)
+    return best_first(
+        search,
+        started,
+        search.scorer.outer,
+        lambda top: _within(top, search.t_inc, target_gap),
+        time_limit=time_limit,
+        max_boxes=max_boxes,
+        progress=progress,
+        stop=stop,
+    )
 
 
 def _within(top: float, best: float, gap: float) -> bool:

@@ -29,6 +29,7 @@ from ._boxes import (
     _setting,
     _settling_bound,
     _xi_of,
+    best_first,
     box_bound_applies,
 )
 from ._lifting import RelaxationResult, best_xi, bound_mu_min_squared, objective_bound
@@ -121,27 +122,16 @@ def box_bound(
     search = _BoxSearch(problem, incumbent)
     s = search.s
     search.evaluate(s.low[None], s.high[None], np.array([np.inf]), np.arange(len(s.rotations))[None])
-    reason = "target gap reached"
-    while search.heap:
-        top = -search.heap[0][0]
-        search.history.append((search.evaluated, top))
-        if progress is not None:
-            progress(
-                search.evaluated, search.outer(top), None if search.best_t is None else search.outer(search.best_t)
-            )
-        if np.isfinite(search.t_inc) and top <= max(search.t_inc, 0.0) * (1 + target_gap):
-            break
-        if time_limit is not None and time.perf_counter() - started > time_limit:
-            reason = "time limit"
-            break
-        if search.evaluated >= max_boxes:
-            reason = "box limit"
-            break
-        if stop is not None and stop():
-            reason = "stopped"
-            break
-        search.split_best()
-    return search.result(reason, time.perf_counter() - started)
+    return best_first(
+        search,
+        started,
+        search.outer,
+        lambda top: top <= max(search.t_inc, 0.0) * (1 + target_gap),
+        time_limit=time_limit,
+        max_boxes=max_boxes,
+        progress=progress,
+        stop=stop,
+    )
 
 
 #: An open box: minus its bound (``heapq`` is a min-heap), a tie-breaking count, its low and high

@@ -26,6 +26,8 @@ does not depend on the design (a free height moves the centre of mass with the p
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,7 +39,7 @@ from ...errors import OptionError
 from ...model import rotation_z, rpy_to_matrix
 from ...problem import DesignObjective, DesignSpace, OptimizeSettings, Problem, motion_reason
 from ._affine import Affine, cos_sin, dot
-from ._lifting import RELAXED_MEASURES, at_stiffest
+from ._lifting import RELAXED_MEASURES, RelaxationResult, at_stiffest
 
 __all__ = ["box_bound_applies", "bound_applies", "BOX_MAX_COORDINATES"]
 
@@ -462,3 +464,40 @@ def _settling_bound(
     lowest = np.minimum(peak * t1 / 2.0, 2.0 / peak)
     highest = np.where(xa * np.sqrt(np.maximum(m6, 0.0)) >= 2.0, decay_rate(np.maximum(m6, 0.0), xa), 2.0 / xa)
     return np.asarray((np.minimum(lowest, highest) - s.cost * xa).min(axis=1))
+
+
+def best_first(
+    search: Any,
+    started: float,
+    outer: Callable[[float], float],
+    reached: Callable[[float], bool],
+    *,
+    time_limit: float | None,
+    max_boxes: int,
+    progress: Callable[[int, float, float | None], None] | None,
+    stop: Callable[[], bool] | None,
+) -> RelaxationResult:
+    """Split the open box of largest bound until ``reached(bound)`` (the target gap to the
+    search's incumbent ``t_inc``), the time or box limit, or ``stop()``: the loop of every box
+    branch and bound (``search`` has ``heap``, ``history``, ``evaluated``, ``t_inc``,
+    ``best_t``, ``split_best()`` and ``result(reason, seconds)``; ``outer`` maps its inner
+    values to the objective's)."""
+    reason = "target gap reached"
+    while search.heap:
+        top = -search.heap[0][0]
+        search.history.append((search.evaluated, top))
+        if progress is not None:
+            progress(search.evaluated, outer(top), None if search.best_t is None else outer(search.best_t))
+        if np.isfinite(search.t_inc) and reached(top):
+            break
+        if time_limit is not None and time.perf_counter() - started > time_limit:
+            reason = "time limit"
+            break
+        if search.evaluated >= max_boxes:
+            reason = "box limit"
+            break
+        if stop is not None and stop():
+            reason = "stopped"
+            break
+        search.split_best()
+    return search.result(reason, time.perf_counter() - started)  # type: ignore[no-any-return]
