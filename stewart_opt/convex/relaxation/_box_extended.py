@@ -22,7 +22,19 @@ from numpy.typing import NDArray
 from ...problem import OptimizeSettings, Problem
 from ._box_duffin import duffin_centres, duffin_model, duffin_phi
 from ._box_gain import gain_centres, gain_low, gain_model, gain_reason
-from ._boxes import BOX_MAX_COORDINATES, _centres, _forms, _geometric, _infeasible, _Setting, _setting, best_first
+from ._boxes import (
+    BOX_MAX_COORDINATES,
+    KEPT_POSES,
+    _centres,
+    _forms,
+    _geometric,
+    _infeasible,
+    _Setting,
+    _setting,
+    best_first,
+    single_objective_reason,
+    split_halves,
+)
 from ._lifting import RelaxationResult
 
 __all__ = ["extended_reason", "extended_box_bound", "extended_gap", "gap_measured_on", "EXTENDED_MEASURES"]
@@ -32,13 +44,10 @@ EXTENDED_MEASURES = ("margin", "peak_transmissibility")
 
 #: Relative slack on the final bound, far above the rounding of the affine arithmetic.
 SLACK = 1e-9
-KEPT_POSES = 24
-EXPLORED_POSES = 8
 WORST_POSES = 4
 #: Twists per pose: Duffin's maximiser and the next eigenvectors (see :func:`duffin_centres`).
 MODES = 3
 CONFIRMED = 2
-BATCH = 64
 #: Pose-frequency pairs of largest gain at a box's centre that give the peak's bound.
 GAIN_PAIRS = 3
 #: Frequency poses a box's centre is evaluated at (its parent's worst and a few new ones).
@@ -49,12 +58,11 @@ ISOLATION_PIECES = 4
 
 def extended_reason(problem: Problem) -> str | None:
     """None when the box bound beyond the paper's model applies to ``problem``, else why not."""
-    if problem.design is None:
-        return "the problem has no [design] section"
+    single = single_objective_reason(problem)
+    if single is not None:
+        return single
+    assert problem.design is not None
     space, settings = problem.design, problem.optimize or OptimizeSettings()
-    names = tuple(getattr(settings, "names", (settings.objective,)))
-    if len(names) > 1:
-        return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
     ext = problem.extensions
     if ext is None or ext.empty:
         return "the model is the paper's (the box bound on mu_min applies)"
@@ -316,24 +324,9 @@ class ExtendedSearch:
             heapq.heappush(self.heap, (-float(sc.ub[i]), self.counter, lo[i], hi[i], split, kept))
 
     def split_best(self) -> None:
-        popped = [heapq.heappop(self.heap) for _ in range(min(BATCH, len(self.heap)))]
-        popped = [b for b in popped if -b[0] > self.t_inc]
-        if not popped:
-            return
-        P = self.scorer.poses
-        los, his, parents, cands = [], [], [], []
-        for neg, number, lo, hi, score, kept in popped:
-            j = int(np.argmax(score))
-            mid = 0.5 * (lo[j] + hi[j])
-            left_hi, right_lo = hi.copy(), lo.copy()
-            left_hi[j], right_lo[j] = mid, mid
-            fresh = (number * EXPLORED_POSES + np.arange(EXPLORED_POSES) * max(1, P // EXPLORED_POSES)) % P
-            pool = np.concatenate([kept, fresh])
-            los += [lo, right_lo]
-            his += [left_hi, hi]
-            parents += [-neg, -neg]
-            cands += [pool, pool]
-        self.evaluate(np.array(los), np.array(his), np.array(parents), np.array(cands))
+        children = split_halves(self, self.scorer.poses)
+        if children is not None:
+            self.evaluate(*children)
 
     def result(self, reason: str, elapsed: float) -> RelaxationResult:
         outer = self.scorer.outer

@@ -20,6 +20,7 @@ from ...analysis import convex_reason
 from ...errors import OptionError, StewartOptError
 from ...problem import OptimizeSettings, Problem
 from ._boxes import (
+    KEPT_POSES,
     WORST_POSES,
     _centres,
     _forms,
@@ -31,6 +32,7 @@ from ._boxes import (
     _xi_of,
     best_first,
     box_bound_applies,
+    split_halves,
 )
 from ._lifting import RelaxationResult, best_xi, bound_mu_min_squared, objective_bound
 
@@ -40,15 +42,8 @@ __all__ = ["box_bound"]
 #: Relative slack on the final bound, far above the rounding of the affine arithmetic.
 SLACK = 1e-9
 
-#: Poses a box hands to its children (its worst, in order), and new ones each child tries.
-KEPT_POSES = 24
-EXPLORED_POSES = 8
-
 #: Centres per round evaluated as the optimiser scores them (the most promising that reach the workspace).
 CONFIRMED = 2
-
-#: Boxes split per round (their children are evaluated in one batch).
-BATCH = 64
 
 
 def box_bound(
@@ -271,25 +266,9 @@ class _BoxSearch:
 
     def split_best(self) -> None:
         """Split the best ``BATCH`` open boxes that may still beat the best design, and evaluate the halves."""
-        popped = [heapq.heappop(self.heap) for _ in range(min(BATCH, len(self.heap)))]
-        popped = [b for b in popped if -b[0] > self.t_inc]
-        if not popped:
-            return
-        P = len(self.s.rotations)
-        los, his, parents, cands = [], [], [], []
-        for neg, number, lo, hi, score, kept in popped:
-            j = int(np.argmax(score))
-            mid = 0.5 * (lo[j] + hi[j])
-            left_hi, right_lo = hi.copy(), lo.copy()
-            left_hi[j], right_lo[j] = mid, mid
-            # the parent's worst poses, and a few others in turn (a child's worst may be new)
-            fresh = (number * EXPLORED_POSES + np.arange(EXPLORED_POSES) * max(1, P // EXPLORED_POSES)) % P
-            pool = np.concatenate([kept, fresh])  # a pose twice only costs its repeat
-            los += [lo, right_lo]
-            his += [left_hi, hi]
-            parents += [-neg, -neg]
-            cands += [pool, pool]
-        self.evaluate(np.array(los), np.array(his), np.array(parents), np.array(cands))
+        children = split_halves(self, len(self.s.rotations))
+        if children is not None:
+            self.evaluate(*children)
 
     def result(self, reason: str, elapsed: float) -> RelaxationResult:
         """The bound of what is still open (or the best design, if higher), and the search's record."""

@@ -26,6 +26,7 @@ does not depend on the design (a free height moves the centre of mass with the p
 
 from __future__ import annotations
 
+import heapq
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -51,15 +52,32 @@ BOX_MAX_COORDINATES = 6
 WORST_POSES = 4
 MODES = 2
 
+#: Poses a box hands to its children (its worst, in order), and new ones each child tries.
+KEPT_POSES = 24
+EXPLORED_POSES = 8
 
-def box_bound_applies(problem: Problem) -> str | None:
-    """None when :func:`box_bound` gives a bound for ``problem``, else why not."""
+#: Boxes split per round (their children are evaluated in one batch).
+BATCH = 64
+
+
+def single_objective_reason(problem: Problem) -> str | None:
+    """None when ``problem`` has a design space and one objective (one value for a box bound), else why not."""
     if problem.design is None:
         return "the problem has no [design] section"
-    space, settings = problem.design, problem.optimize or OptimizeSettings()
+    settings = problem.optimize or OptimizeSettings()
     names = tuple(getattr(settings, "names", (settings.objective,)))
     if len(names) > 1:
         return f"a multi-objective run ({', '.join(names)}) has a front, not one value to bound"
+    return None
+
+
+def box_bound_applies(problem: Problem) -> str | None:
+    """None when :func:`box_bound` gives a bound for ``problem``, else why not."""
+    single = single_objective_reason(problem)
+    if single is not None:
+        return single
+    assert problem.design is not None
+    space, settings = problem.design, problem.optimize or OptimizeSettings()
     moving = motion_reason(problem)
     if moving is not None:
         return moving
@@ -464,6 +482,33 @@ def _settling_bound(
     lowest = np.minimum(peak * t1 / 2.0, 2.0 / peak)
     highest = np.where(xa * np.sqrt(np.maximum(m6, 0.0)) >= 2.0, decay_rate(np.maximum(m6, 0.0), xa), 2.0 / xa)
     return np.asarray((np.minimum(lowest, highest) - s.cost * xa).min(axis=1))
+
+
+def split_halves(
+    search: Any, poses: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]] | None:
+    """Pop the best ``BATCH`` open boxes of ``search`` that may still beat its incumbent
+    ``t_inc`` and halve each across its coordinate of largest split score: the children's
+    ``(lo, hi, parent bounds, candidate poses)``, or None when no box is left to split.
+    Each child tries its parent's worst poses and a few of the ``poses`` in turn (a child's
+    worst may be new)."""
+    popped = [heapq.heappop(search.heap) for _ in range(min(BATCH, len(search.heap)))]
+    popped = [b for b in popped if -b[0] > search.t_inc]
+    if not popped:
+        return None
+    los, his, parents, cands = [], [], [], []
+    for neg, number, lo, hi, score, kept in popped:
+        j = int(np.argmax(score))
+        mid = 0.5 * (lo[j] + hi[j])
+        left_hi, right_lo = hi.copy(), lo.copy()
+        left_hi[j], right_lo[j] = mid, mid
+        fresh = (number * EXPLORED_POSES + np.arange(EXPLORED_POSES) * max(1, poses // EXPLORED_POSES)) % poses
+        pool = np.concatenate([kept, fresh])  # a pose twice only costs its repeat
+        los += [lo, right_lo]
+        his += [left_hi, hi]
+        parents += [-neg, -neg]
+        cands += [pool, pool]
+    return np.array(los), np.array(his), np.array(parents), np.array(cands)
 
 
 def best_first(
