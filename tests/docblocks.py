@@ -27,6 +27,26 @@ def blocks(path: Path, language: str) -> list[str]:
     return re.findall(rf"^```{language}\n(.*?)^```", path.read_text(), flags=re.S | re.M)
 
 
+def code_spans(text: str) -> list[str]:
+    """The inline code spans of a markdown text (CommonMark's pairing of backtick runs, a span
+    may cross a line end but not a blank line), fenced blocks left out."""
+    text = re.sub(r"^ {0,3}```.*?^ {0,3}```", "", text, flags=re.S | re.M)
+    runs = list(re.finditer(r"`+", text))
+    spans, i = [], 0
+    while i < len(runs):
+        opening = runs[i]
+        for j in range(i + 1, len(runs)):
+            body = text[opening.end() : runs[j].start()]
+            if "\n\n" in body:
+                break
+            if runs[j].group() == opening.group():
+                spans.append(body.replace("\n", " "))
+                i = j
+                break
+        i += 1
+    return spans
+
+
 def run_python(path: Path) -> dict:
     namespace: dict = {}
     old = Path.cwd()

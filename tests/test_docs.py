@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from docblocks import DOCS, README, ROOT, blocks, run_python, run_shell
+from docblocks import DOCS, README, ROOT, blocks, code_spans, run_python, run_shell
 
 PAGES = sorted(DOCS.glob("*.md"))
 PYTHON_PAGES = [p for p in PAGES if blocks(p, "python") and p.name != "index.md"]
@@ -83,6 +83,61 @@ def test_site_builds_with_strict_checks(tmp_path):
     # the figures drawn by stewart_opt.plot when the site is built
     for name in ("geometry.png", "modes.png", "bode.png", "iff-root-locus.png"):
         assert (site / "figures" / name).read_bytes()[:4] == b"\x89PNG"
+
+
+# Formula symbols: Greek letters, super- and subscripts, operators. A code span holding one is a
+# formula set as code; the manual typesets formulas ($...$, KaTeX) and keeps code spans for code.
+FORMULA = re.compile("[\u0391-\u03a9\u03b1-\u03c9\u00b2\u00b3\u00b9\u2070-\u209c\u1d40-\u1d5b\u2212\u00d7\u00b7\u00b1"
+                     "\u2190-\u21ff\u2200-\u22ff\u2a7d-\u2ab0\u0307\u0308\u00bd]")
+# Code spans that keep such a symbol because they are code or what a program prints (none today).
+KEPT_AS_CODE: frozenset[str] = frozenset()
+TEXT_PAGES = [README, *PAGES, *NOTEBOOKS]
+
+
+@pytest.mark.parametrize("page", TEXT_PAGES, ids=[p.name for p in TEXT_PAGES])
+def test_formulas_are_typeset_not_set_as_code(page):
+    spans = [s for s in code_spans(page.read_text(encoding="utf-8")) if FORMULA.search(s) and s not in KEPT_AS_CODE]
+    assert not spans, f"{page.name}: formulas in code spans, write them as $...$ (LaTeX): {spans[:5]}"
+
+
+@pytest.mark.browser
+def test_katex_typesets_every_formula(tmp_path):
+    """Every formula of the manual, as arithmatex marks it, set by the manual's own math.js and
+    KaTeX in headless Chromium: none is left as an error."""
+    import markdown
+    from browser import ARGS, CHROMIUM
+    from ci import missing
+
+    if not CHROMIUM.exists():
+        missing(f"{CHROMIUM} is not installed", "apt-get install chromium; .ci/run installs it on CI")
+    sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
+    config = {"pymdownx.arithmatex": {"generic": True}}
+    extensions = ["tables", "admonition", "pymdownx.superfences", "pymdownx.arithmatex"]
+    bodies = [markdown.markdown(p.read_text(encoding="utf-8"), extensions=extensions, extension_configs=config)
+              for p in TEXT_PAGES]
+    assets = DOCS / "assets"
+    page = tmp_path / "formulas.html"
+    page.write_text(
+        f'<!DOCTYPE html><html><head><meta charset="utf-8"><link rel="stylesheet" href="{(assets / "katex" / "katex.min.css").as_uri()}">'
+        f'<script src="{(assets / "katex" / "katex.min.js").as_uri()}"></script></head><body>'
+        + "\n".join(bodies)
+        + f'<script src="{(assets / "math.js").as_uri()}"></script></body></html>',
+        encoding="utf-8",
+    )
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=ARGS)
+        try:
+            tab = browser.new_page()
+            tab.goto(page.as_uri(), wait_until="load")
+            counts = tab.evaluate(
+                """() => ({marked: document.querySelectorAll('.arithmatex').length,
+                           set: document.querySelectorAll('.arithmatex > .katex, .arithmatex > .katex-display').length,
+                           errors: Array.from(document.querySelectorAll('.katex-error')).map(e => e.title)})"""
+            )
+        finally:
+            browser.close()
+    assert counts["errors"] == [], counts["errors"][:5]
+    assert counts["marked"] > 900 and counts["set"] == counts["marked"], counts
 
 
 def test_every_page_is_in_the_site_navigation():
