@@ -1,11 +1,14 @@
 """MkDocs hooks of the manual: its figures drawn by ``stewart_opt.plot`` when the site is built,
-and the docstrings' Sphinx roles (``:class:`Poses```) turned into cross-references."""
+the notebooks executed in a Jupyter kernel and shown with their outputs, and the docstrings'
+Sphinx roles (``:class:`Poses```) turned into cross-references."""
 
 from __future__ import annotations
 
+import html
 import io
 import re
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -125,3 +128,49 @@ def _reference(match: re.Match[str]) -> str:
 def on_page_content(html: str, page: Any, config: Any, files: Any) -> str:
     """The docstrings' roles (``:class:`~stewart_opt.Poses```), shown as text until now, as links."""
     return _ROLE.sub(_reference, html)
+
+
+@cache
+def _executed(source: str, folder: str) -> Any:
+    """A jupytext markdown notebook run top to bottom in a fresh Jupyter kernel (nbclient, the
+    engine of nbconvert and nbmake); a cell that raises fails the build."""
+    import jupytext
+    from nbclient import NotebookClient
+
+    notebook = jupytext.reads(source, fmt="md")
+    NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": folder}}).execute()
+    return notebook
+
+
+def _output(output: Any) -> str:
+    """One cell output as markdown: a figure inline, a rich table as its HTML, else the text.
+    stderr (library warnings such as tqdm's) is left out."""
+    kind = output.get("output_type")
+    if kind == "stream":
+        text = output["text"] if output.get("name") == "stdout" else ""
+        return f'<pre class="nb-output"><code>{html.escape(text.rstrip())}</code></pre>' if text.strip() else ""
+    data = output.get("data", {})
+    if "image/png" in data:
+        png = "".join(data["image/png"].split())
+        return f'<div class="nb-output"><img alt="figure" src="data:image/png;base64,{png}"></div>'
+    if "text/html" in data:
+        return f'<div class="nb-output">{data["text/html"]}</div>'
+    if "text/plain" in data:
+        return f'<pre class="nb-output"><code>{html.escape(data["text/plain"].rstrip())}</code></pre>'
+    return ""
+
+
+def on_page_markdown(markdown: str, page: Any, config: Any, files: Any) -> str:
+    """A page under notebooks/ shown as the notebook executed: each code cell, then its outputs."""
+    if not page.file.src_uri.startswith("notebooks/"):
+        return markdown
+    source = Path(page.file.abs_src_path).read_text(encoding="utf-8")
+    notebook = _executed(source, str(Path(config.config_file_path).parent))
+    parts = []
+    for cell in notebook.cells:
+        if cell.cell_type == "markdown":
+            parts.append(cell.source)
+        elif cell.cell_type == "code":
+            parts.append(f"```python\n{cell.source}\n```")
+            parts.extend(shown for shown in map(_output, cell.get("outputs", [])) if shown)
+    return "\n\n".join(parts) + "\n"

@@ -44,10 +44,27 @@ def test_python_examples_run(page, capsys):
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
-def test_the_notebooks_run(notebook):
-    # jupytext markdown: `jupytext --to ipynb` makes each a Jupyter notebook; its cells run in order here
+def test_the_notebooks_execute_in_a_jupyter_kernel(notebook, tmp_path):
+    """Each jupytext markdown notebook, converted to .ipynb, runs in a fresh IPython kernel
+    (nbclient, nbmake's engine; a cell that raises fails here), and shows what a notebook
+    user sees: text, figures, and the results' HTML tables."""
+    import jupytext
+    import nbformat
+    from nbclient import NotebookClient
+
     assert notebook.read_text(encoding="utf-8").startswith("---\njupyter:\n  jupytext:")
-    run_python(notebook)
+    ipynb = tmp_path / notebook.with_suffix(".ipynb").name
+    jupytext.write(jupytext.read(notebook), ipynb)
+    executed = nbformat.read(ipynb, as_version=4)
+    NotebookClient(executed, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}}).execute()
+    code = [c for c in executed.cells if c.cell_type == "code"]
+    assert code and all(c.execution_count for c in code), "every code cell ran"
+    outputs = [o for c in code for o in c.outputs]
+    assert not [o for o in outputs if o.output_type == "error"]
+    shown = {kind for o in outputs for kind in o.get("data", {})}
+    assert "image/png" in shown, "a figure drawn inline"
+    if notebook.name != "size-the-dampers.md":
+        assert "text/html" in shown, "a result or a DataFrame shown as a table"
 
 
 @pytest.mark.slow
@@ -83,12 +100,19 @@ def test_site_builds_with_strict_checks(tmp_path):
     # the figures drawn by stewart_opt.plot when the site is built
     for name in ("geometry.png", "modes.png", "bode.png", "iff-root-locus.png"):
         assert (site / "figures" / name).read_bytes()[:4] == b"\x89PNG"
+    # the notebooks shown executed: the kernel's printed text, inline figures and HTML tables
+    for notebook in NOTEBOOKS:
+        shown = (site / "notebooks" / notebook.stem / "index.html").read_text(encoding="utf-8")
+        assert 'class="nb-output"><img alt="figure" src="data:image/png;base64,' in shown, notebook.name
+        assert '<pre class="nb-output">' in shown, notebook.name
 
 
 # Formula symbols: Greek letters, super- and subscripts, operators. A code span holding one is a
 # formula set as code; the manual typesets formulas ($...$, KaTeX) and keeps code spans for code.
-FORMULA = re.compile("[\u0391-\u03a9\u03b1-\u03c9\u00b2\u00b3\u00b9\u2070-\u209c\u1d40-\u1d5b\u2212\u00d7\u00b7\u00b1"
-                     "\u2190-\u21ff\u2200-\u22ff\u2a7d-\u2ab0\u0307\u0308\u00bd]")
+FORMULA = re.compile(
+    "[\u0391-\u03a9\u03b1-\u03c9\u00b2\u00b3\u00b9\u2070-\u209c\u1d40-\u1d5b\u2212\u00d7\u00b7\u00b1"
+    "\u2190-\u21ff\u2200-\u22ff\u2a7d-\u2ab0\u0307\u0308\u00bd]"
+)
 # Code spans that keep such a symbol because they are code or what a program prints (none today).
 KEPT_AS_CODE: frozenset[str] = frozenset()
 TEXT_PAGES = [README, *PAGES, *NOTEBOOKS]
@@ -113,8 +137,10 @@ def test_katex_typesets_every_formula(tmp_path):
     sync_playwright = pytest.importorskip("playwright.sync_api").sync_playwright
     config = {"pymdownx.arithmatex": {"generic": True}}
     extensions = ["tables", "admonition", "pymdownx.superfences", "pymdownx.arithmatex"]
-    bodies = [markdown.markdown(p.read_text(encoding="utf-8"), extensions=extensions, extension_configs=config)
-              for p in TEXT_PAGES]
+    bodies = [
+        markdown.markdown(p.read_text(encoding="utf-8"), extensions=extensions, extension_configs=config)
+        for p in TEXT_PAGES
+    ]
     assets = DOCS / "assets"
     page = tmp_path / "formulas.html"
     page.write_text(
