@@ -41,6 +41,7 @@ def results(isolator, tmp_path_factory):
         "FrequencyResponse": frequency_response(platform, platform.geometry.home, band_hz=(1.0, 1e3), count=400),
         "OptimizeResult": run,
         "StudyRun": so.load_run(run.run_dir),
+        "StateSpace": so.analysis.state_space(platform, platform.geometry.home, inputs=("force", "legs")),
     }
 
 
@@ -82,7 +83,16 @@ def test_a_summary_escapes_every_string():
 
 @pytest.mark.parametrize(
     "name",
-    ["Problem", "PoseAnalysis", "WorkspaceAnalysis", "SizingResult", "FrequencyResponse", "OptimizeResult", "StudyRun"],
+    [
+        "Problem",
+        "PoseAnalysis",
+        "WorkspaceAnalysis",
+        "SizingResult",
+        "FrequencyResponse",
+        "OptimizeResult",
+        "StudyRun",
+        "StateSpace",
+    ],
 )
 def test_a_short_repr_and_an_html_table(results, name):
     result = results[name]
@@ -91,6 +101,16 @@ def test_a_short_repr_and_an_html_table(results, name):
     page = result._repr_html_()
     assert page.startswith("<table") and page.endswith("</table>") and f"<b>{name}</b>" in page
     assert page.count("<tr>") >= 5 and page.count("<tr>") == page.count("</tr>")
+
+
+def test_a_state_space_model_names_its_signals_and_poles(results):
+    model = results["StateSpace"]
+    assert repr(model).startswith("StateSpace: 6 outputs x 12 inputs, 12 states")
+    page = model._repr_html_()
+    assert "force_fz" in page and "platform_rx" in page and ">Hz<" in page
+    # every pole of the damped platform decays: the slowest decay rate shown is positive
+    slowest = float(np.min(-np.linalg.eigvals(model.A).real))
+    assert slowest > 0 and f"{slowest:.4g}"[:4] in page
 
 
 def test_the_units_are_in_the_tables(results):

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .._imports import optional
-from .._results import Result
+from .._results import Result, Summary
 from .._validate import as_float_array, require
 from ..errors import OptionError
 from ..model import Platform, Poses
@@ -38,7 +38,7 @@ OUTPUTS = ("platform", "point", "legs")
 _AXES = ("rx", "ry", "rz", "x", "y", "z")
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class StateSpace(Result):
     """``x' = A x + B u``, ``y = C x + D u``: the platform linearised at one pose.
 
@@ -69,6 +69,21 @@ class StateSpace(Result):
     outputs: tuple[str, ...]
     states: tuple[str, ...]
     pose: Poses
+
+    def _summary(self) -> Summary:
+        # the slowest and fastest poles say at a glance what the designer is closing a loop around
+        poles = np.linalg.eigvals(self.A)
+        rows: list[tuple[str, Any, str]] = [
+            ("states", len(self.states), ""),
+            ("inputs", list(self.inputs), ""),
+            ("outputs", list(self.outputs), ""),
+            ("pose position", self.pose.position[0], "m"),
+            ("pose roll, pitch, yaw", np.rad2deg(self.pose.rpy[0]), "deg"),
+            ("slowest pole decay", float(np.min(-poles.real)), "1/s"),
+            ("largest pole frequency", float(np.max(np.abs(poles)) / (2 * np.pi)), "Hz"),
+        ]
+        shape = f"{len(self.outputs)} outputs x {len(self.inputs)} inputs, {len(self.states)} states"
+        return Summary("StateSpace", shape, rows)
 
     def frequency_response(self, omega: ArrayLike) -> NDArray[np.complex128]:
         """``C (i omega I - A)^{-1} B + D`` at each angular frequency (rad/s): ``(F, p, m)``."""
