@@ -138,7 +138,12 @@ def _executed(source: str, folder: str) -> Any:
     from nbclient import NotebookClient
 
     notebook = jupytext.reads(source, fmt="md")
-    NotebookClient(notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": folder}}).execute()
+    # the kernel's own log (a notice that its loopback ports are not encrypted) is not the page's
+    quiet = ["--IPKernelApp.log_level=ERROR"]
+    client = NotebookClient(
+        notebook, timeout=600, kernel_name="python3", extra_arguments=quiet, resources={"metadata": {"path": folder}}
+    )
+    client.execute()
     return notebook
 
 

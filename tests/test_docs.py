@@ -56,7 +56,9 @@ def test_the_notebooks_execute_in_a_jupyter_kernel(notebook, tmp_path):
     ipynb = tmp_path / notebook.with_suffix(".ipynb").name
     jupytext.write(jupytext.read(notebook), ipynb)
     executed = nbformat.read(ipynb, as_version=4)
-    NotebookClient(executed, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}}).execute()
+    client = NotebookClient(executed, timeout=300, kernel_name="python3", resources={"metadata": {"path": str(ROOT)}})
+    client.extra_arguments = ["--IPKernelApp.log_level=ERROR"]  # not its notice about unencrypted loopback ports
+    client.execute()
     code = [c for c in executed.cells if c.cell_type == "code"]
     assert code and all(c.execution_count for c in code), "every code cell ran"
     outputs = [o for c in code for o in c.outputs]
