@@ -130,6 +130,11 @@ class Actuator(ABC):
     def stiffness_law(self) -> StiffnessLaw:
         """The model's ``k(L)``."""
 
+    def force_limits(self) -> tuple[float, float] | None:
+        """``(push, pull)``: the largest force the leg can push and pull with, N (both positive),
+        or None when the model rates none."""
+        return None
+
     def stiffness(self, length: ArrayLike) -> NDArray[np.float64]:
         """Axial stiffness (N/m) at leg lengths ``length`` (m), any shape.
 
@@ -232,6 +237,10 @@ class HydraulicActuator(_Cylinder):
     bulk_modulus : float
         Effective bulk modulus of the oil (with hoses and entrained air), Pa; 1.4-1.7 GPa
         for mineral oil, lower with hoses.
+    rated_pressure : float, optional
+        The cylinder's rated (nominal) pressure, Pa: 16 MPa for the ISO 6020-2 series,
+        25 MPa for ISO 6022. The leg then pushes at most ``p A1`` and pulls at most ``p A2``
+        (:meth:`force_limits`). None (the default): no limit.
 
     Notes
     -----
@@ -244,14 +253,57 @@ class HydraulicActuator(_Cylinder):
     """
 
     bulk_modulus: float
+    rated_pressure: float | None = None
 
     def __post_init__(self) -> None:
         self._check_cylinder()
         object.__setattr__(self, "bulk_modulus", _positive("bulk_modulus", self.bulk_modulus, "Pa"))
+        if self.rated_pressure is not None:
+            object.__setattr__(self, "rated_pressure", rated_pressure(self.rated_pressure))
 
     def stiffness_law(self) -> StiffnessLaw:
         """The oil column's ``k(L)``: both chambers with the bulk modulus."""
         return self._columns(self.bulk_modulus, self.bulk_modulus)
+
+    def force_limits(self) -> tuple[float, float] | None:
+        """``(p A1, p A2)`` at the rated pressure ``p``, N: what the cylinder can push with on the
+        cap side and pull with on the rod side (the other chamber at tank pressure); None
+        without a rated pressure."""
+        if self.rated_pressure is None:
+            return None
+        return self.rated_pressure * self.cap_area, self.rated_pressure * self.rod_area
+
+
+#: The range of a hydraulic cylinder's rated pressure, Pa: 1 bar to 10 kbar. Catalogue series
+#: are rated 16-35 MPa (160-350 bar); a value below is most likely given in bar or MPa.
+RATED_PRESSURE_RANGE = (1e5, 1e9)
+
+
+def rated_pressure(value: float) -> float:
+    """``value`` checked as a rated pressure in Pa (:data:`RATED_PRESSURE_RANGE`).
+
+    Raises
+    ------
+    LegParameterError
+        Not positive, or outside the range: the message names the unit slip it most likely is.
+    """
+    p = real_number("rated_pressure", value, "Pa")
+    low, high = RATED_PRESSURE_RANGE
+    if not p > 0:
+        raise LegParameterError(
+            f"rated_pressure = {p!r} Pa: must be positive (the cylinder's rated pressure, e.g. 1.6e7 for 160 bar)"
+        )
+    if p < low:
+        raise LegParameterError(
+            f"rated_pressure = {p!r} Pa: below {low:g} Pa (1 bar), which no hydraulic cylinder is rated at: "
+            f"give it in Pa ({p:g} bar = {p * 1e5:g}, {p:g} MPa = {p * 1e6:g})"
+        )
+    if p > high:
+        raise LegParameterError(
+            f"rated_pressure = {p!r} Pa: beyond {high:g} Pa (10 kbar), which no hydraulic cylinder is rated at: "
+            "give it in Pa (160 bar = 1.6e7)"
+        )
+    return p
 
 
 @dataclass(frozen=True)

@@ -52,7 +52,7 @@ _LEGS = {
     "joints",
 }
 _CYLINDER = {"bore", "rod_diameter", "travel", "retracted_length", "cap_dead_volume", "rod_dead_volume"}
-_HYDRAULIC = {*_CYLINDER, "bulk_modulus"}
+_HYDRAULIC = {*_CYLINDER, "bulk_modulus", "rated_pressure"}
 _PNEUMATIC = {*_CYLINDER, "polytropic_index", "cap_pressure", "rod_pressure"}
 _ELECTROMECHANICAL = {
     "lead",
@@ -116,7 +116,11 @@ def _travel(s: _Section, what: str, stroke: NDArray[np.float64] | None) -> dict[
 def _hydraulic(t: _Section, stroke: NDArray[np.float64] | None) -> Actuator:
     chambers = _cylinder(t, "hydraulic", stroke)
     modulus = t.number("bulk_modulus", "Pa", positive=True)
-    return t.build(None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus))  # type: ignore[no-any-return]
+    # the model checks the rated pressure's range (and names the bar or MPa slip)
+    rated = t.number("rated_pressure", "Pa") if t.has("rated_pressure") else None
+    return t.build(  # type: ignore[no-any-return]
+        None, lambda: HydraulicActuator(**chambers, bulk_modulus=modulus, rated_pressure=rated)
+    )
 
 
 def _pneumatic(t: _Section, stroke: NDArray[np.float64] | None) -> Actuator:

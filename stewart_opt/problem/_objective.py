@@ -152,6 +152,10 @@ class DesignObjective:
             keys.append("base_joint_angle")
         if limits.platform_joint_max_angle is not None:
             keys.append("platform_joint_angle")
+        #: ``(push, pull)`` the legs can hold a load with, N (a rated cylinder), or None.
+        self.force_limits = leg_force_limits(problem)
+        if self.force_limits is not None:
+            keys.append("leg_force")
         check_damping(problem, space, settings)
         names = [settings.objective, *(bound.name for bound in settings.constraints)]
         if "min_xi" in names and space.xi is None and space.legs.xi is None:
@@ -184,7 +188,8 @@ class DesignObjective:
     def limit_terms(self, design: Design, evaluation: DesignEvaluation) -> dict[str, NDArray[np.float64]]:
         """Every term of the layout's own constraints, as fractions of the limit (``> 0``
         broken): joint spacing and leg inclination (one term each), the stroke per pose and
-        leg ``(P * 6,)``, the joint angles per pose ``(P,)``.
+        leg ``(P * 6,)``, the joint angles per pose ``(P,)``, and the leg forces that hold the
+        load per pose and leg ``(P * 6,)`` against what a rated cylinder pushes or pulls with.
 
         Raises what the leg-length computation raises for a degenerate layout.
         """
@@ -208,6 +213,8 @@ class DesignObjective:
         ):
             if limit is not None:
                 out[name] = np.asarray(excess[name], dtype=float) / limit
+        if self.force_limits is not None:
+            out["leg_force"] = force_excess(evaluation.leg_forces, self.force_limits).ravel()
         return out
 
     def limit_violations(self, design: Design, evaluation: DesignEvaluation) -> dict[str, float]:
@@ -298,6 +305,37 @@ class DesignObjective:
 #: The measures that read the damping the legs are given: with none, every layout scores the
 #: same (margin -4, settling rate 0). ``min_xi`` is the damping a layout needs and reads none.
 DAMPED_MEASURES = ("margin", "settling_rate")
+
+
+def leg_force_limits(problem: Problem) -> tuple[float, float] | None:
+    """``(push, pull)``, N, that the legs' static-load forces must keep within: the actuator's
+    (:meth:`~stewart_opt.model.Actuator.force_limits`, a hydraulic cylinder's rated pressure
+    times its areas) when the problem has a ``[load]``; None otherwise (no load: the legs
+    carry no force in the model)."""
+    ext = problem.extensions
+    if ext is None or ext.load is None or ext.actuator is None:
+        return None
+    return ext.actuator.force_limits()
+
+
+def force_excess(forces: NDArray[np.float64] | None, limits: tuple[float, float]) -> NDArray[np.float64]:
+    """How far each leg force goes past its limit, as a fraction of it (``> 0`` broken).
+
+    Parameters
+    ----------
+    forces : (P, 6) ndarray or None
+        Leg forces, N, positive pushing; None (no load): zero.
+    limits : (float, float)
+        ``(push, pull)``, N, both positive.
+
+    Returns
+    -------
+    (P, 6) ndarray
+        ``max(t / push, -t / pull) - 1``: -1 for an unloaded leg, 0 at either limit.
+    """
+    push, pull = limits
+    t = np.zeros((1, 6)) if forces is None else np.asarray(forces, dtype=float)
+    return np.asarray(np.maximum(t / push, -t / pull) - 1.0)
 
 
 def check_damping(problem: Problem, space: DesignSpace, settings: OptimizeSettings) -> None:

@@ -100,7 +100,7 @@ def test_the_leg_forces_hold_the_loads_forces_over_a_box():
         c = s.low + rng.random(len(s.low)) * (s.high - s.low)
         w = 0.01 * (s.high - s.low)
         lo, hi = np.maximum(c - w, s.low), np.minimum(c + w, s.high)
-        t = duffin.leg_forces(s, model, lo[None], hi[None], np.arange(P)[None])
+        t, _ = duffin.leg_forces(s, model, lo[None], hi[None], np.arange(P)[None])
         for _ in range(4):
             x = lo + rng.random(len(lo)) * (hi - lo)
             design = s.space.build(dict(zip(s.names, x, strict=True)))
@@ -139,6 +139,73 @@ def test_no_design_in_a_random_box_beats_its_bound(drop):
             if outcome.feasible and best_s > 0:
                 assert outcome.objective <= 4.0 / best_s**2 - 4.0 + 1e-9
     assert beaten == 0
+
+
+#: A rated pressure at which the legs' force limits bite: 6 bar, about 4.7 kN push and 3.5 kN pull
+#: against the 4.9 kN head, so random layouts fall on both sides of the limit.
+LOW_RATING = 6.0e5
+
+
+@pytest.fixture(scope="module")
+def low_rated():
+    data = tomllib.loads(CYLINDERS.read_text())
+    data["legs"]["hydraulic"]["rated_pressure"] = LOW_RATING
+    problem = so.problem.parse_problem(data, "cylinders-low-rating")
+    s = boxes._setting(problem, checked=False)
+    return problem, s, duffin.duffin_model(problem, s)
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(st.integers(0, 2**32 - 1), st.floats(0.002, 0.05))
+def test_no_feasible_design_of_a_box_beats_its_bound_within_the_force_limits(low_rated, seed, width):
+    """With the leg forces' enclosure cut to [-pull, push]: every design of the box that keeps its forces
+    within the limits has them inside the enclosure at every pose and a margin no better than the box's
+    bound; a box said to hold no design within the limits holds none."""
+    problem, s, model = low_rated
+    assert model.force_limits == problem.extensions.actuator.force_limits()
+    push, pull = model.force_limits
+    rng = np.random.default_rng(seed)
+    c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+    w = (s.high - s.low) * width
+    lo, hi = np.maximum(c - w, s.low), np.minimum(c + w, s.high)
+    P = len(s.rotations)
+    t, unheld = duffin.leg_forces(s, model, lo[None], hi[None], np.arange(P)[None])
+    held = np.isfinite(t.e[0])
+    assert unheld[0] or (held.all() and np.all(t.x0[0] - t.e[0] >= -pull * (1 + 1e-12)))
+    assert unheld[0] or np.all(t.x0[0] + t.e[0] <= push * (1 + 1e-12))
+    _, ranked, X = centre_and_twists(s, dict(zip(s.names, 0.5 * (lo + hi), strict=True)))
+    pose = np.repeat(ranked[:, :WORST_POSES], MODES, axis=1)
+    _, low, outside = duffin.duffin_phi(s, model, lo[None], hi[None], pose, X)
+    best_s = np.max(np.where(np.isfinite(low[0]), low[0], -np.inf))
+    for _ in range(4):
+        x = lo + rng.random(len(lo)) * (hi - lo)
+        values = dict(zip(s.names, x, strict=True))
+        outcome = s.objective.evaluate(values)
+        if not outcome.feasible:
+            continue
+        assert not unheld[0] and not outside[0]
+        design = s.space.build(values)
+        exact = load_stiffness(design.geometry, problem.body, s.objective.poses(design), (0.0, 0.0, -9.81)).forces
+        assert np.all(np.abs(exact - t.x0[0]) <= t.e[0] + 1e-9 * np.abs(exact).max())
+        if best_s > 0:
+            assert outcome.objective <= 4.0 / best_s**2 - 4.0 + 1e-9
+
+
+def test_a_box_beyond_the_force_limits_is_dropped(low_rated):
+    """A zero-width box at a design that needs more than the rated force holds no feasible design: the
+    enclosure says so (and the design's own evaluation agrees)."""
+    problem, s, model = low_rated
+    rng = np.random.default_rng(11)
+    P = len(s.rotations)
+    for _ in range(20):
+        c = s.low + rng.random(len(s.low)) * (s.high - s.low)
+        outcome = s.objective.evaluate(dict(zip(s.names, c, strict=True)))
+        if outcome.evaluated and outcome.violations["leg_force"] > 0.01:
+            break
+    else:
+        pytest.fail("no draw broke the force limit")
+    _, unheld = duffin.leg_forces(s, model, c[None], c[None], np.arange(P)[None])
+    assert unheld[0]
 
 
 def test_actuators_alone_obey_delta_squared_T_over_k_lo_minus_4():
@@ -182,23 +249,30 @@ def test_where_the_bound_beyond_the_paper_applies():
 @pytest.mark.quality
 @pytest.mark.optuna
 def test_the_bound_beyond_the_paper_holds_and_closes_over_seeds(tmp_path):
-    """The default path (boxes, search, polish, boxes again) on the oil-column hexapod with its friction
-    and without its load, seeds 0, 1, 2: no trial of any run beats the run's certified bound, and the
-    gap on 4/s*^2 is within 5 % each time (the boxes close it; the search only supplies the incumbent)."""
+    """The default path (boxes, search, polish, boxes again) on the oil-column hexapod as bundled (friction,
+    the head's weight, cylinders rated at 16 MPa), seeds 0, 1, 2: no feasible trial of any run beats the
+    run's certified bound, the best design keeps its leg forces within the rating, and the gap on 4/s*^2
+    is within 5 % each time (the boxes close it; the search only supplies the incumbent)."""
     import csv
 
-    problem = variant(("load",), "cylinders-no-load")
-    gaps = []
+    problem = so.load_problem(CYLINDERS)
+    space, settings_ = problem.require_design()
+    objective = so.problem.DesignObjective(problem, space, settings_)
+    gaps, forces = [], []
     for seed in (0, 1, 2):
-        result = so.optimize(problem, trials=40, seed=seed, branch_time=90, results_dir=tmp_path)
+        result = so.optimize(problem, trials=20, seed=seed, branch_time=30, results_dir=tmp_path)
         s = result.summary
         assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
         with open(result.run_dir / "trials.csv") as handle:
             rows = [r for r in csv.DictReader(handle) if r["feasible"] == "True"]
         assert rows and max(float(r["objective"]) for r in rows) <= s["bound"] + 1e-9
+        forces.append(objective.evaluate(result.x).violations["leg_force"])
         gaps.append(s["gap"])
-    print(f"\nquality cylinders without the load: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %)")
-    assert max(gaps) < 0.05
+    print(
+        f"\nquality cylinders: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %); best designs' "
+        f"leg forces at {[round(100 * (1 + f), 1) for f in forces]} % of the rating"
+    )
+    assert max(forces) < 0 and max(gaps) < 0.05
 
 
 # ------------------------------------------------------------- the peak transmissibility's bound

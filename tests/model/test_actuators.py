@@ -155,3 +155,33 @@ def test_every_model_is_an_actuator_with_its_travel():
 def test_bad_ball_screw_input_names_the_key_the_value_and_the_fix(key, value, match):
     with pytest.raises(so.errors.LegParameterError, match=match):
         so.model.ElectromechanicalActuator(**dict(SCREW, **{key: value}))
+
+
+# ------------------------------------------------------------------- rated pressure
+
+
+def test_a_rated_cylinder_pushes_p_times_the_bore_and_pulls_p_times_the_annulus():
+    act = so.model.HydraulicActuator(bulk_modulus=1.5e9, rated_pressure=1.6e7, **CYL)
+    push, pull = act.force_limits()
+    assert_allclose(push, 1.6e7 * CYL["cap_area"], rtol=1e-15)
+    assert_allclose(pull, 1.6e7 * CYL["rod_area"], rtol=1e-15)
+    assert so.model.HydraulicActuator(bulk_modulus=1.5e9, **CYL).force_limits() is None  # no rating: no limit
+    assert (
+        so.model.PneumaticActuator(polytropic_index=1.4, cap_pressure=6e5, rod_pressure=4e5, **CYL).force_limits()
+        is None
+    )
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        (0.0, r"rated_pressure = 0.0 Pa: must be positive .*1.6e7 for 160 bar"),
+        (-1.6e7, r"rated_pressure = -16000000.0 Pa: must be positive"),
+        (160.0, r"rated_pressure = 160.0 Pa: below 100000 Pa .*give it in Pa \(160 bar = 1.6e\+07"),
+        (16.0, r"rated_pressure = 16.0 Pa: .*16 MPa = 1.6e\+07"),
+        (1.6e10, r"rated_pressure = 16000000000.0 Pa: beyond 1e\+09 Pa"),
+    ],
+)
+def test_a_rated_pressure_out_of_range_names_the_key_the_value_and_the_unit(value, match):
+    with pytest.raises(so.errors.LegParameterError, match=match):
+        so.model.HydraulicActuator(bulk_modulus=1.5e9, rated_pressure=value, **CYL)

@@ -143,3 +143,45 @@ def test_design_evaluation_takes_one_platform_and_its_loose_form_warns(problem):
     assert problem.platform is problem.platform  # the problem holds one platform
     with pytest.raises(so.errors.OptionError, match="Platform"):
         so.problem.DesignEvaluation(problem.body, poses)
+
+
+def _cylinders(rated: str | None) -> so.Problem:
+    """The oil-column hexapod with its rated pressure replaced (None: removed)."""
+    import tomllib
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "problems" / "hydraulic-hexapod-cylinders.toml").read_text()
+    line = "rated_pressure = 1.6e7"
+    assert line in text
+    data = tomllib.loads(text.replace(line, "" if rated is None else f"rated_pressure = {rated}"))
+    return so.problem.parse_problem(data, "cylinders-rated")
+
+
+def test_a_rated_cylinder_breaks_leg_force_where_it_cannot_hold_the_load():
+    """leg_force is max(t/push, -t/pull) - 1 over poses and legs, t the static-load forces computed
+    apart (load_stiffness); broken by name, as the stroke is; absent without a rating."""
+    assert "leg_force" not in so.problem.DesignObjective(*_unpacked(_cylinders(None))).constraint_names
+    problem = _cylinders("6.0e5")  # 6 bar: about 4.7 kN push, 3.5 kN pull, against a 4.9 kN head
+    objective = so.problem.DesignObjective(*_unpacked(problem))
+    assert objective.constraint_names[-1] == "leg_force"
+    push, pull = problem.extensions.actuator.force_limits()
+    assert_allclose((push, pull), (6e5 * np.pi * 0.1**2 / 4, 6e5 * np.pi * (0.1**2 - 0.05**2) / 4), rtol=1e-12)
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(6):
+        values = objective.from_unit(rng.random(len(objective.parameters)))
+        outcome = objective.evaluate(values)
+        design = objective.space.build(values)
+        t = so.model.load_stiffness(design.geometry, problem.body, objective.poses(design), (0.0, 0.0, -9.81)).forces
+        expected = float(np.max(np.maximum(t / push, -t / pull))) - 1.0
+        assert_allclose(outcome.violations["leg_force"], expected, rtol=1e-9, atol=1e-12)
+        assert ("leg_force" in outcome.reason) == (expected > 0)
+        if expected > 0:
+            assert not outcome.feasible and outcome.evaluated  # infeasible, with its objective recorded
+        seen.add(expected > 0)
+    assert seen == {True, False}  # the draws cover both sides of the limit
+
+
+def _unpacked(problem):
+    space, settings = problem.require_design()
+    return problem, space, settings

@@ -316,3 +316,26 @@ def test_sizes_that_would_make_every_trial_or_the_parse_crawl_are_refused(tmp_pa
     path.write_text(text[:start] + listed + text[end:])
     with pytest.raises(StewartOptError, match=r"poses: lists 11 poses: give at most 10 in the file"):
         so.load_problem(path)
+
+
+CYLINDERS = ROOT / "problems" / "hydraulic-hexapod-cylinders.toml"
+
+
+@pytest.mark.parametrize(
+    ("value", "match"),
+    [
+        ("160", r"\[legs.hydraulic\]: rated_pressure = 160.0 Pa: below .*160 bar = 1.6e\+07"),
+        ("-1.6e7", r"\[legs.hydraulic\]: rated_pressure = -16000000.0 Pa: must be positive"),
+        ("0", r"\[legs.hydraulic\]: rated_pressure = 0.0 Pa: must be positive"),
+    ],
+)
+def test_a_rated_pressure_in_bar_or_not_positive_is_one_line(value, match, tmp_path, capsys):
+    text = CYLINDERS.read_text()
+    old = "rated_pressure = 1.6e7"
+    assert old in text
+    path = tmp_path / "rated.toml"
+    path.write_text(text.replace(old, f"rated_pressure = {value}", 1))
+    with pytest.raises(StewartOptError, match=match):
+        so.load_problem(path)
+    assert main(["analyze", str(path)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1

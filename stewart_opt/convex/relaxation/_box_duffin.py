@@ -27,7 +27,11 @@ leg vector, and
   - sum F . (omega x xdot_F)``, with the leg forces ``t`` enclosed by the perturbed solve
   below (``J^T t = -W``: wherever the box's lines keep ``|C| |J^T - J_c^T|`` of row sums
   ``rho < 1``, ``C = (J_c^T)^-1`` at the centre, ``|t - t_c| <= |C| |r| + |C||Delta| 1
-  ||C r||_inf / (1 - rho)``; where ``rho >= 1`` the box has no bound from that pose).
+  ||C r||_inf / (1 - rho)``; where ``rho >= 1`` the box has no bound from that pose). With
+  legs rated to push at most ``T+`` and pull at most ``T-`` (a cylinder's rated pressure
+  times its areas) every *feasible* design has ``-T- <= t_i <= T+`` at every evaluation pose,
+  so the enclosure is intersected with that interval (the infeasible designs need no bound),
+  and a box whose enclosure of some leg force at some pose misses it holds no feasible design.
 """
 
 from __future__ import annotations
@@ -72,6 +76,9 @@ class DuffinModel:
     loads : tuple of ((P, 3), (3,)) ndarrays
         Each dead-load force (N, {F}) with its point's arm from the centre of mass at every
         evaluation pose (m, world axes).
+    force_limits : (float, float) or None
+        ``(push, pull)``, N: the leg forces a feasible design keeps within (a rated cylinder's),
+        or None.
     inertia : (P, 6, 6) ndarray
         ``N`` about the centre of mass at every evaluation pose, order (v; omega).
     """
@@ -87,6 +94,7 @@ class DuffinModel:
     bending_damping: tuple[NDArray[np.float64], NDArray[np.float64]] | None
     torsion_damping: NDArray[np.float64] | None
     loads: tuple[tuple[NDArray[np.float64], NDArray[np.float64]], ...]
+    force_limits: tuple[float, float] | None
     inertia: NDArray[np.float64]
 
 
@@ -127,6 +135,7 @@ def duffin_model(problem: Problem, s: _Setting) -> DuffinModel:
         bending_damping=None if j is None else (j.base_bending_damping, j.platform_bending_damping),
         torsion_damping=None if j is None else j.torsion_damping,
         loads=tuple(loads),
+        force_limits=s.objective.force_limits,
         inertia=0.5 * (N + np.swapaxes(N, -1, -2)),
     )
 
@@ -191,17 +200,37 @@ FORCE_SPLITS = 1
 
 def leg_forces(
     s: _Setting, model: DuffinModel, lo: NDArray[np.float64], hi: NDArray[np.float64], pose: NDArray[np.int64]
-) -> Affine:
+) -> tuple[Affine, NDArray[np.bool_]]:
     """The leg forces that hold the static load over each box ``(B, n)``, N: an interval form
-    ``(B, Q, 6)`` at poses ``pose`` ``(B, Q)``, by :func:`_forces_over`; a box it cannot enclose
-    is cut into ``2^n`` pieces (again, up to :data:`FORCE_SPLITS` times) and the hull of the
-    pieces' enclosures taken, since every design of the box lies in one piece. Infinite radius
-    where even the pieces leave them unbounded."""
+    ``(B, Q, 6)`` at poses ``pose`` ``(B, Q)``, by :func:`_forces_over` within the legs' force
+    limits; a box it cannot enclose is cut into ``2^n`` pieces (again, up to
+    :data:`FORCE_SPLITS` times) and the hull of the pieces' enclosures taken, since every
+    design of the box lies in one piece. Infinite radius where even the pieces leave them
+    unbounded (only without force limits); and ``(B,)`` True where no design of the box keeps
+    them within the limits at one of the poses (every piece's enclosure of a leg misses them).
+    """
     low, high = _split_forces(s, model, lo, hi, pose, FORCE_SPLITS)
+    empty = (low > high).any(axis=(1, 2))
     with np.errstate(invalid="ignore"):
         centre, radius = 0.5 * (low + high), 0.5 * (high - low)
-    ok = np.isfinite(radius)
-    return Affine(np.where(ok, centre, 0.0), np.zeros((*low.shape, lo.shape[1])), np.where(ok, radius, np.inf))
+    ok = np.isfinite(radius) & (radius >= 0)
+    form = Affine(np.where(ok, centre, 0.0), np.zeros((*low.shape, lo.shape[1])), np.where(ok, radius, np.inf))
+    return form, np.asarray(empty)
+
+
+def _within_limits(
+    model: DuffinModel, low: NDArray[np.float64], high: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``[low, high]`` intersected with ``[-pull, push]``; an empty intersection as ``[inf, -inf]``
+    (which a hull with ``min``/``max`` ignores)."""
+    if model.force_limits is None:
+        return low, high
+    push, pull = model.force_limits
+    a, b = np.maximum(low, -pull), np.minimum(high, push)
+    with np.errstate(invalid="ignore"):
+        empty = ~(a <= b)  # NaN ends: no enclosure, so nothing is known to be empty
+    empty &= ~(np.isnan(low) | np.isnan(high))
+    return np.where(empty, np.inf, a), np.where(empty, -np.inf, b)
 
 
 def _split_forces(
@@ -212,9 +241,10 @@ def _split_forces(
     pose: NDArray[np.int64],
     splits: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    low, high = _force_interval(s, model, lo, hi, pose)
+    raw_low, raw_high = _force_interval(s, model, lo, hi, pose)
+    low, high = _within_limits(model, raw_low, raw_high)
     n = lo.shape[1]
-    todo = np.flatnonzero(~np.isfinite(high - low).all(axis=(1, 2)))
+    todo = np.flatnonzero(~np.isfinite(raw_high - raw_low).all(axis=(1, 2)))
     if splits <= 0 or todo.size == 0 or n == 0:
         return low, high
     corners = np.array(np.meshgrid(*([[0, 1]] * n), indexing="ij")).reshape(n, -1).T.astype(bool)  # (2^n, n)
@@ -225,7 +255,9 @@ def _split_forces(
     plo, phi = _split_forces(s, model, pieces_lo, pieces_hi, np.repeat(pose[todo], len(corners), axis=0), splits - 1)
     shape = (len(todo), len(corners), *plo.shape[1:])
     with np.errstate(invalid="ignore"):
-        low[todo], high[todo] = plo.reshape(shape).min(axis=1), phi.reshape(shape).max(axis=1)
+        # the hull of the pieces', and within the box's own (both hold every feasible design)
+        low[todo] = np.maximum(low[todo], plo.reshape(shape).min(axis=1))
+        high[todo] = np.minimum(high[todo], phi.reshape(shape).max(axis=1))
     return low, high
 
 
@@ -353,7 +385,8 @@ def _duffin_phi(
         other = other + (b2.scale(kb) + p2.scale(kp) + spin.scale(model.torsion)).sum(axis=-1)
         f = f + (b2.scale(cb) + p2.scale(cp) + spin.scale(model.torsion_damping)).sum(axis=-1)
     if model.loads:
-        t = leg_forces(s, model, lo, hi, pose)
+        t, unheld = leg_forces(s, model, lo, hi, pose)
+        outside = outside | unheld
         turn = dot(l, cross(wf, g)) * iL  # u . (omega x g)
         across = (dot(g, g) - s2) * iL  # g^T P g / L
         kg = -((turn + across) * t).sum(axis=-1)
