@@ -207,10 +207,15 @@ class Summary:
     rows: list[tuple[str, Any, str]] = field(default_factory=list)
 
 
+def _unit_after(value: Any, u: str, space: str = "") -> str:
+    # a missing value (shown "–") takes no unit: "bound = – 1/s" would read as a number
+    return "" if u == "" or value is None else space + unit(u)
+
+
 def summary_repr(summary: Summary) -> str:
     """A few lines: ``Kind: headline`` and the first rows, ``label = value unit``."""
     head = f"{summary.kind}: {summary.headline}" if summary.headline else summary.kind
-    parts = [f"{label} = {value_text(value)}{'' if u == '' else ' ' + unit(u)}" for label, value, u in summary.rows]
+    parts = [f"{label} = {value_text(value)}{_unit_after(value, u, ' ')}" for label, value, u in summary.rows]
     shown = parts[:REPR_ROWS]
     more = len(parts) - len(shown)
     lines = [head] + ["  " + "; ".join(shown[i : i + 3]) for i in range(0, len(shown), 3)]
@@ -224,7 +229,7 @@ def summary_html(summary: Summary) -> str:
     e = html.escape
     rows = "".join(
         f"<tr><th style='text-align:left'>{e(label)}</th><td style='text-align:right'>{e(value_text(value))}</td>"
-        f"<td style='text-align:left'>{e('' if u == '' else unit(u))}</td></tr>"
+        f"<td style='text-align:left'>{e(_unit_after(value, u))}</td></tr>"
         for label, value, u in summary.rows
     )
     caption = f"<b>{e(summary.kind)}</b>" + (f": {e(summary.headline)}" if summary.headline else "")

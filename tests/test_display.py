@@ -202,3 +202,6 @@ def test_nan_and_none_values_show_as_such(results):
     page = pose._repr_html_()
     assert ">NaN<" in page and ">–<" in page
     assert "margin = NaN" in repr(pose)
+    # a missing value keeps no unit (the dash alone; "– s" would read as a number)
+    assert "xi (delta/k) = –" in repr(pose) and "xi (delta/k) = – s" not in repr(pose)
+    assert "<td style='text-align:right'>–</td><td style='text-align:left'></td>" in page
