@@ -100,6 +100,11 @@ class PoseAnalysis(Result):
         com``, {F}) and the legs' shares of each mode's strain energy (see
         :func:`modal_participation`; arrays without a pose axis), modes in the order of
         ``mu``; None only for a report built without it.
+    leg_forces : (6,) ndarray or None
+        The leg forces that hold the static load at the pose, N, positive pushing
+        (:meth:`Platform.leg_forces`); None without a load.
+    leg_force_limits : (float, float) or None
+        ``(push, pull)`` the legs are rated for, N (:attr:`Platform.leg_force_limits`), or None.
     """
 
     pose: Poses
@@ -123,6 +128,8 @@ class PoseAnalysis(Result):
     criterion_description: str = ""
     participation: ModalParticipation | None = None
     xi_star: float | None = None
+    leg_forces: NDArray[np.float64] | None = None
+    leg_force_limits: tuple[float, float] | None = None
 
     def _summary(self) -> Summary:
         return pose_summary(self)
@@ -163,6 +170,8 @@ class PoseAnalysis(Result):
             "damping_scale": _finite_or_none(self.damping_scale),
             "model": list(self.model),
             "modal_participation": self._participation_dict(),
+            "leg_forces": None if self.leg_forces is None else self.leg_forces.tolist(),
+            "leg_force_limits": None if self.leg_force_limits is None else list(self.leg_force_limits),
         }
 
     def _participation_dict(self) -> dict[str, Any] | None:
@@ -266,7 +275,13 @@ def analyze_pose(platform: Platform, pose: Poses) -> PoseAnalysis:
         model=platform.model,
         participation=participation,
         xi_star=verdict.xi_star,
+        leg_forces=_first(platform.leg_forces(pose)),
+        leg_force_limits=platform.leg_force_limits,
     )
+
+
+def _first(forces: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
+    return None if forces is None else forces[0]
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -311,6 +326,11 @@ class WorkspaceAnalysis(Result):
     motion : MotionAnalysis or None
         Along a trajectory the platform moves on (``Workspace.motion``): the margins and
         frequencies while moving, beside these quasi-static ones at the same poses.
+    leg_force_range : (float, float) or None
+        The most pulling and the most pushing of the leg forces that hold the static load over
+        the evaluated poses, N (positive pushing); None without a load.
+    leg_force_limits : (float, float) or None
+        ``(push, pull)`` the legs are rated for, N (:attr:`Platform.leg_force_limits`), or None.
     """
 
     poses_evaluated: int
@@ -331,6 +351,8 @@ class WorkspaceAnalysis(Result):
     times: NDArray[np.float64] | None = None
     xi: float | None = None
     motion: MotionAnalysis | None = None
+    leg_force_range: tuple[float, float] | None = None
+    leg_force_limits: tuple[float, float] | None = None
 
     def _summary(self) -> Summary:
         return workspace_summary(self)
@@ -404,6 +426,8 @@ class WorkspaceAnalysis(Result):
             "frequency_range_hz": [[float(lo), float(hi)] for lo, hi in self.frequency_range_hz],
             "sampling": _sampling(self.workspace),
             "trajectory": self._trajectory_dict(),
+            "leg_force_range": None if self.leg_force_range is None else list(self.leg_force_range),
+            "leg_force_limits": None if self.leg_force_limits is None else list(self.leg_force_limits),
         }
 
     def _trajectory_dict(self) -> dict[str, Any] | None:
@@ -512,4 +536,10 @@ def analyze_workspace(platform: Platform, workspace: Workspace, limits: Limits |
         motion=None
         if workspace.motion is None
         else analyze_motion(platform, workspace.motion.subset(feasible.indices)),
+        leg_force_range=_extremes(platform.leg_forces(poses)),
+        leg_force_limits=platform.leg_force_limits,
     )
+
+
+def _extremes(forces: NDArray[np.float64] | None) -> tuple[float, float] | None:
+    return None if forces is None else (float(forces.min()), float(forces.max()))

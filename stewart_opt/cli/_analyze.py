@@ -30,6 +30,13 @@ def _render_pose(name: str, description: str, doc: dict[str, Any]) -> list[str]:
     out = [f"{name}: {description}" if description else name]
     out.append(f"pose: {_pose_text(doc['pose'])}")
     out.append("leg lengths (m): " + ", ".join(f"{x:.4f}" for x in doc["leg_lengths"]))
+    if doc.get("leg_forces") is not None:
+        forces = doc["leg_forces"]
+        out.append(
+            "leg forces holding the load (N, + pushes): "
+            + ", ".join(f"{t:+.0f}" for t in forces)
+            + _rating(min(forces), max(forces), doc.get("leg_force_limits"))
+        )
     out.append("mode    f (Hz)  mu (rad/s)    zeta   pitch (m/rad)  axis point (m)             direction")
     for j, screw in enumerate(doc["harmonic_screws"]):
         pitch = "inf (translation)" if screw["pitch"] is None else f"{screw['pitch']:+.4f}"
@@ -116,6 +123,16 @@ def _equal_frequency_groups(mu: list[float], rtol: float = 1e-6) -> list[tuple[i
     return groups
 
 
+def _rating(low: float, high: float, limits: list[float] | None) -> str:
+    """What the rated legs say of leg forces in ``[low, high]`` N (``limits`` = push, pull)."""
+    if limits is None:
+        return ""
+    push, pull = limits
+    used = max(high / push, -low / pull)
+    verdict = "within the rating" if used <= 1 else "BEYOND the rating (leg_force)"
+    return f"; rated {push:.0f} N push, {pull:.0f} N pull: {100 * used:.1f} % used, {verdict}"
+
+
 def _render_workspace(doc: dict[str, Any]) -> list[str]:
     out = [f"workspace: {doc['poses_evaluated']} poses evaluated, {doc['poses_excluded']} excluded by the limits"]
     broken = {k: v for k, v in doc["exclusions"].items() if v}
@@ -124,6 +141,12 @@ def _render_workspace(doc: dict[str, Any]) -> list[str]:
     out.append(
         "  frequency range per mode (Hz): " + ", ".join(f"{lo:.1f}-{hi:.1f}" for lo, hi in doc["frequency_range_hz"])
     )
+    if doc.get("leg_force_range") is not None:
+        low, high = doc["leg_force_range"]
+        out.append(
+            f"  leg forces holding the load (N, + pushes): {low:+.0f} to {high:+.0f}"
+            + _rating(low, high, doc.get("leg_force_limits"))
+        )
     if doc["min_margin"] is not None:
         out.append(f"  min margin {doc['min_margin']:+.4f} at {_pose_text(doc['worst_pose'])}")
         out.append(

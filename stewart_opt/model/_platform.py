@@ -10,11 +10,12 @@ from dataclasses import dataclass
 from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ..errors import OptionError
 from ._extensions import ModelExtensions
 from ._geometry import Geometry
-from ._matrices import Legs, ModelMatrices, RigidBody, StrutInertia, assemble
+from ._matrices import Legs, ModelMatrices, RigidBody, StrutInertia, assemble, load_stiffness
 from ._poses import Poses
 
 __all__ = ["Platform"]
@@ -64,6 +65,30 @@ class Platform:
     def assemble(self, poses: Poses) -> ModelMatrices:
         """K, D and N at every pose (see :func:`stewart_opt.assemble`): ``(P, 6, 6)`` each, {F}."""
         return assemble(self.geometry, self.body, self.legs, poses, self.struts, self.extensions)
+
+    def leg_forces(self, poses: Poses) -> NDArray[np.float64] | None:
+        """The leg forces that hold the static load at each pose ``(P, 6)``, N, positive pushing
+        the platform away from the base (:func:`load_stiffness`); None without a load.
+
+        Raises
+        ------
+        SingularConfigurationError
+            At a pose where the legs cannot hold the load.
+        """
+        load = None if self.extensions is None else self.extensions.load
+        if load is None:
+            return None
+        return load_stiffness(self.geometry, self.body, poses, load.gravity, load.force, load.force_point).forces
+
+    @property
+    def leg_force_limits(self) -> tuple[float, float] | None:
+        """``(push, pull)``, N (both positive): what the legs can hold a static load with (a
+        hydraulic cylinder's rated pressure times its areas, :meth:`Actuator.force_limits`);
+        None without a load or without a rating."""
+        ext = self.extensions
+        if ext is None or ext.load is None or ext.actuator is None:
+            return None
+        return ext.actuator.force_limits()
 
     def replace(self, **changes: object) -> Platform:
         """A copy with some parts changed, e.g. ``platform.replace(legs=Legs.proportional(k, xi))``."""

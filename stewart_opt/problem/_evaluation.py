@@ -35,7 +35,6 @@ from ..model import (
     RigidBody,
     StrutInertia,
     limit_excess,
-    load_stiffness,
 )
 from ._file import AnalysisSettings
 
@@ -144,18 +143,14 @@ class DesignEvaluation:
     @cached_property
     def leg_forces(self) -> NDArray[np.float64] | None:
         """The leg forces that hold the static load at each pose ``(P, 6)``, N, positive pushing
-        (:func:`~stewart_opt.model.load_stiffness`); None without a ``[load]``.
+        (:meth:`~stewart_opt.model.Platform.leg_forces`); None without a ``[load]``.
 
         Raises
         ------
         SingularConfigurationError
             At a pose where the legs cannot hold the load.
         """
-        ext = self.extensions
-        if ext is None or ext.load is None:
-            return None
-        load = ext.load
-        return load_stiffness(self.geometry, self.body, self.poses, load.gravity, load.force, load.force_point).forces
+        return self.platform.leg_forces(self.poses)
 
     @cached_property
     def lengths(self) -> NDArray[np.float64]:

@@ -153,7 +153,7 @@ class DesignObjective:
         if limits.platform_joint_max_angle is not None:
             keys.append("platform_joint_angle")
         #: ``(push, pull)`` the legs can hold a load with, N (a rated cylinder), or None.
-        self.force_limits = leg_force_limits(problem)
+        self.force_limits = problem.platform.leg_force_limits
         if self.force_limits is not None:
             keys.append("leg_force")
         check_damping(problem, space, settings)
@@ -305,17 +305,6 @@ class DesignObjective:
 #: The measures that read the damping the legs are given: with none, every layout scores the
 #: same (margin -4, settling rate 0). ``min_xi`` is the damping a layout needs and reads none.
 DAMPED_MEASURES = ("margin", "settling_rate")
-
-
-def leg_force_limits(problem: Problem) -> tuple[float, float] | None:
-    """``(push, pull)``, N, that the legs' static-load forces must keep within: the actuator's
-    (:meth:`~stewart_opt.model.Actuator.force_limits`, a hydraulic cylinder's rated pressure
-    times its areas) when the problem has a ``[load]``; None otherwise (no load: the legs
-    carry no force in the model)."""
-    ext = problem.extensions
-    if ext is None or ext.load is None or ext.actuator is None:
-        return None
-    return ext.actuator.force_limits()
 
 
 def force_excess(forces: NDArray[np.float64] | None, limits: tuple[float, float]) -> NDArray[np.float64]:

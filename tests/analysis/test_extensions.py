@@ -334,3 +334,34 @@ def test_size_per_leg_on_the_command_line(capsys):
     assert per_leg["success"] and per_leg["max_damping_scale"] <= 1.0
     assert_allclose(per_leg["common_factor_total"], np.sum(doc["damping_per_leg_at_min_scale"]), rtol=1e-12)
     assert per_leg["total"] <= per_leg["common_factor_total"] * (1 + 1e-6)
+
+
+def test_the_analysis_reports_the_leg_forces_that_hold_the_load_and_the_rating():
+    """At a pose the reported forces balance the load (sum t_i w_i + W = 0, W the head's weight wrench),
+    over the workspace they span the forces at every pose; the rating is p A1 push, p A2 pull."""
+    from pathlib import Path
+
+    from stewart_opt.model import leg_lines
+
+    problem = so.load_problem(Path(__file__).resolve().parents[2] / "problems" / "hydraulic-hexapod-cylinders.toml")
+    platform = problem.platform
+    pose = problem.pose
+    report = so.analysis.analyze_pose(platform, pose)
+    t = report.leg_forces
+    body = problem.body
+    c = pose.position[0] + pose.rotation[0] @ body.com
+    F = body.mass * np.array([0.0, 0.0, -9.81])
+    W = np.concatenate([np.cross(c, F), F])
+    w = leg_lines(platform.geometry, pose)[0]  # rows (u x ...; u): unit wrenches
+    np.testing.assert_allclose(t @ w + W, 0.0, atol=1e-9 * np.abs(F).max())
+    push, pull = report.leg_force_limits
+    np.testing.assert_allclose(
+        (push, pull), (1.6e7 * np.pi * 0.1**2 / 4, 1.6e7 * np.pi * (0.1**2 - 0.05**2) / 4), rtol=1e-12
+    )
+    assert report.cli_dict()["leg_forces"] == t.tolist()
+    ws = so.Workspace(problem.require_workspace().bounds, "sobol", 16, 0)
+    over = so.analysis.analyze_workspace(platform, ws)
+    every = platform.leg_forces(over.poses)
+    assert over.leg_force_range == (every.min(), every.max())
+    plain = so.analysis.analyze_pose(platform.replace(extensions=None), pose)
+    assert plain.leg_forces is None and plain.leg_force_limits is None
