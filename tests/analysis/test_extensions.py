@@ -289,7 +289,8 @@ def test_optimiser_and_report_on_the_extended_model(tmp_path):
         "samples = 1024", "samples = 64"
     )
     small = so.problem.parse_problem(__import__("tomllib").loads(text), "small", text)
-    result = so.optimize(small, trials=10, results_dir=tmp_path, sampler="random")
+    # the black-box path alone: the bound beyond the paper is tested in tests/convex/test_box_extended.py
+    result = so.optimize(small, method="blackbox", trials=10, results_dir=tmp_path, sampler="random")
     assert result.success
     summary = result.summary
     assert summary["xi"] is None and summary["min_xi_overdamped"] is None  # legs differ in delta/k: Duffin only

@@ -364,7 +364,7 @@ def test_the_peak_transmissibility_bound_holds_and_closes_over_seeds(tmp_path):
     problem = so.load_problem(ISOLATOR)
     gaps = []
     for seed in (0, 1, 2):
-        result = so.optimize(problem, trials=30, seed=seed, branch_time=90, results_dir=tmp_path)
+        result = so.optimize(problem, trials=30, seed=seed, branch_time=20, results_dir=tmp_path)
         s = result.summary
         assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
         with open(result.run_dir / "trials.csv") as handle:

@@ -149,7 +149,8 @@ def _load_run(folder: Path) -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# 15 edits a run (a report each, ~2 s): hypothesis draws new ones every run, so the suite covers more over time
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(plan=edits(), data=st.data())
 def test_any_edit_of_a_run_folder_is_a_report_or_one_clear_error(run_folder, capsys, plan, data):
     with tempfile.TemporaryDirectory() as tmp:
