@@ -206,8 +206,29 @@ def test_the_comparison_catches_a_real_change(edit, match):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(commands(GOLDEN)))
-def test_cli_output_unchanged(name, tmp_path, monkeypatch):
+def test_cli_output_unchanged(name, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     argv = commands(tmp_path)[name]
     expected = json.loads((GOLDEN / f"{name}.json").read_text())
     assert_same(run(argv), expected, name)
+    if name.endswith(".optimize"):  # every bundled problem's run reopens, in Python and in `runs`
+        _reopens(tmp_path / name.removesuffix(".optimize"), capsys)
+
+
+def _reopens(problem_results, capsys) -> None:
+    import stewart_opt as so
+    from stewart_opt.cli import main
+
+    (folder,) = [p for p in problem_results.iterdir() if (p / "summary.json").is_file()]
+    run = so.load_run(folder)
+    assert run.trials and run.problem.name == folder.parent.name
+    assert "<table" in run._repr_html_() and len(repr(run)) < 1000
+    capsys.readouterr()
+    for argv in (
+        ["runs", "--results", str(problem_results.parent)],
+        ["runs", "--storage", str(folder / "study.journal")],
+    ):
+        assert main(argv) == 0, capsys.readouterr().err
+        out, err = capsys.readouterr()
+        assert folder.parent.name in out, out  # the problem, with its best or front
+        assert "Traceback" not in err
