@@ -66,10 +66,14 @@ METHODS = ("auto", "blackbox", "sdp", "hybrid", "epsilon")
 ROUNDED = 16
 
 #: Default seconds of branch and bound on the bound, its target gap (on ``mu_min^2``),
-#: and the most free joint coordinates it splits (beyond, its pieces are too many).
+#: and the most free joint coordinates it always splits: beyond, it branches only when a
+#: probe of :data:`BRANCH_PROBE_NODES` solves lowers the bound (on the disc case, with every
+#: leg alike, a split of one leg's region leaves the other legs' lifting as loose as
+#: before, and the bound does not move).
 BRANCH_TIME = 120.0
 BRANCH_GAP = 0.03
 BRANCH_MAX_COORDINATES = 8
+BRANCH_PROBE_NODES = 6
 
 #: Seconds of box branch and bound before the trials where the SDP relaxation does not
 #: apply (family ``semi_regular``): the first bound and the best design, a start point. The
@@ -523,15 +527,27 @@ def _tighten(
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
             "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
         }
+    clock = time.perf_counter()
     if coordinates > BRANCH_MAX_COORDINATES:
-        return None, {
-            "skipped": f"{coordinates} free joint coordinates (branching splits at most {BRANCH_MAX_COORDINATES})"
-        }
+        probe = branch_and_bound(
+            problem,
+            incumbent=best,
+            root=relaxed,
+            time_limit=branch_time,
+            max_nodes=BRANCH_PROBE_NODES,
+            target_gap=BRANCH_GAP,
+            stop=stop,
+        )
+        if probe.t is None or relaxed.t is None or not probe.t < relaxed.t * (1 - 1e-9):
+            return None, {
+                "skipped": f"{coordinates} free joint coordinates: {probe.details['branch']['nodes']} solves of "
+                f"branch and bound left the bound at {relaxed.bound:.6g}, so it does not branch further"
+            }
     result = branch_and_bound(
         problem,
         incumbent=best,
         root=relaxed,
-        time_limit=branch_time,
+        time_limit=max(branch_time - (time.perf_counter() - clock), 0.0),
         max_nodes=1000,
         target_gap=BRANCH_GAP,
         progress=on_branch,

@@ -238,6 +238,8 @@ def _bound_result(
             "cuts": list(cuts),
             "times_s": times,
             "decisive_pose": solved.decisive,
+            "lifting_scores": None if solved.scores is None else [float(v) for v in solved.scores],
+            "leg_groups": [list(g) for g in solved.groups],
             "rank_one_ratio": ratios,
             "working_length_m": frame.length,
             "gap_slack": GAP_SLACK[min(solved.status, 1)],

@@ -77,11 +77,24 @@ def _split(joint: _Joint) -> tuple[float, list[_Joint]]:
     ]
 
 
-def _children(regions: list[dict[str, _Joint]]) -> list[list[dict[str, _Joint]]]:
-    """Split the node's longest joint region."""
+#: Branching rules: ``dual`` splits a joint of the leg whose lifting the LMI's dual says is
+#: worth most (:func:`_lifting_scores`), ``longest`` the joint region of largest extent.
+BRANCH_RULES = ("dual", "longest")
+
+
+def _children(
+    regions: list[dict[str, _Joint]], scores: NDArray[np.float64] | None = None
+) -> list[list[dict[str, _Joint]]]:
+    """Split one joint region of the node: of the top-scoring leg (its plate of larger
+    extent) when the node has dual ``scores``, else the node's longest joint region."""
     best: tuple[float, int, str, list[_Joint]] = (0.0, -1, "", [])
-    for j, plates in enumerate(regions):
-        for plate, joint in plates.items():
+    legs: list[int] = list(range(len(regions)))
+    if scores is not None and np.all(np.isfinite(scores)):
+        splittable = [j for j in legs if any(_split(joint)[0] > 0 for joint in regions[j].values())]
+        if splittable:
+            legs = [max(splittable, key=lambda j: (scores[j], -j))]
+    for j in legs:
+        for plate, joint in regions[j].items():
             extent, parts = _split(joint)
             if extent > best[0]:
                 best = (extent, j, plate, parts)
@@ -106,15 +119,18 @@ def branch_and_bound(
     cuts: tuple[str, ...] = ALL_CUTS,
     progress: Any = None,
     stop: Any = None,
+    rule: str = "dual",
 ) -> RelaxationResult:
     """Tighten the geometry bound by splitting the joint regions (spatial branch and bound).
 
     The relaxation of a smaller region is tighter (a joint confined to a small patch
     leaves its lines little room), and the best layout of the whole design space lies
     in one of the pieces, so the largest bound over the leaves of a partition is still
-    an upper bound on every layout. Best first: the leaf with the largest bound has its
-    longest joint region halved (in radius, angle or a box side; a full circle in
-    thirds) and both halves solved on the root's poses; a half whose relaxation is
+    an upper bound on every layout. Best first: the leaf with the largest bound has one
+    joint region halved (in radius, angle or a box side; a full circle in thirds) and
+    both halves solved on the root's poses. ``rule="dual"`` picks the leg whose lifting
+    the LMI's dual says the bound owes most to (its plate of larger extent), the rule
+    ``"longest"`` (and ``"dual"`` when the solver gave no dual) the longest region; a half whose relaxation is
     infeasible holds no layout. It stops when the largest leaf is within
     ``target_gap`` of ``incumbent`` (on ``mu_min^2``), after ``max_nodes`` solves or
     ``time_limit`` seconds; what is left open still bounds the design space.
@@ -138,6 +154,8 @@ def branch_and_bound(
         Called as ``progress(nodes, bound)`` after each split (bound in objective units).
     stop : callable, optional
         ``() -> bool``, asked before each split: True stops with the bound so far.
+    rule : {"dual", "longest"}
+        Which joint region to split (:data:`BRANCH_RULES`).
 
     Returns
     -------
@@ -149,6 +167,8 @@ def branch_and_bound(
         saying why), without ``details["branch"]``.
     """
     _check_options(max_nodes, time_limit, target_gap, incumbent)
+    if rule not in BRANCH_RULES:
+        raise OptionError(f"rule = {plain(rule)}: give one of {', '.join(BRANCH_RULES)}")
     clock = time.perf_counter()
     problem = at_stiffest(problem)  # a free stiffness: bounded at its largest
     space, settings, _objective_ = _objective(problem)
@@ -157,16 +177,18 @@ def branch_and_bound(
         return root
     cuts = tuple(c for c in ALL_CUTS if c in cuts)
     name = settings.objective
-    nodes = _nodes_of(problem, space, root.poses, float(root.details["working_length_m"]), cuts, solver)
+    nodes = _nodes_of(problem, space, root.poses, float(root.details["working_length_m"]), cuts, solver, rule)
     target = _target(problem, name, incumbent, target_gap)
-    tree = _Tree(heap=[(-float(root.t), 0, _top_regions(space, cuts))], history=[float(root.t)])
+    scores = root.details.get("lifting_scores")
+    top = (-float(root.t), 0, _top_regions(space, cuts), None if scores is None else np.asarray(scores))
+    tree = _Tree(heap=[top], history=[float(root.t)])
     deadline = None if time_limit is None else clock + time_limit
     while tree.heap and not _stopping(tree, target, max_nodes, time_limit, clock, stop):
         if not _split_top(nodes, tree, deadline, stop):
             break  # every joint fixed: nothing to split
         if progress is not None:
             progress(tree.nodes, _in_units(problem, name, tree.history[-1]))
-    return _branch_result(problem, name, root, tree, target_gap, clock)
+    return _branch_result(problem, name, root, tree, target_gap, clock, rule)
 
 
 def _check_options(max_nodes: int, time_limit: float | None, target_gap: float, incumbent: float | None) -> None:
@@ -198,17 +220,24 @@ class _Nodes:
     Nh: NDArray[np.float64]  # the start layout's scaled inertia at the poses (the eigenvalue check)
     cuts: tuple[str, ...]
     solver: str
+    rule: str = "dual"
 
 
 def _nodes_of(
-    problem: Problem, space: DesignSpace, poses: Poses, length: float, cuts: tuple[str, ...], solver: str
+    problem: Problem,
+    space: DesignSpace,
+    poses: Poses,
+    length: float,
+    cuts: tuple[str, ...],
+    solver: str,
+    rule: str = "dual",
 ) -> _Nodes:
     """The shared data in the start layout's units and the root's working length (m)."""
     start = space.build(space.initial())
     scales = _scales(start.geometry, problem.body, start.legs.stiffness)
     frame = _Frame(np.asarray(scales.origin), length)
     m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
-    return _Nodes(problem, space, poses, scales, frame, scales.inertia_form(m.N), cuts, solver)
+    return _Nodes(problem, space, poses, scales, frame, scales.inertia_form(m.N), cuts, solver, rule)
 
 
 def _target(problem: Problem, name: str, incumbent: float | None, target_gap: float) -> float | None:
@@ -228,7 +257,7 @@ def _top_regions(space: DesignSpace, cuts: tuple[str, ...]) -> list[dict[str, _J
 class _Tree:
     """The open leaves (a heap on minus their bound, 1/s^2) and the search's counts."""
 
-    heap: list[tuple[float, int, list[dict[str, _Joint]]]]
+    heap: list[tuple[float, int, list[dict[str, _Joint]], NDArray[np.float64] | None]]  # and the dual scores
     history: list[float]  # the largest open bound after each split
     counter: int = 1  # breaks ties in the heap: the older leaf first
     nodes: int = 0  # relaxations solved
@@ -255,23 +284,23 @@ def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None, stop: 
     and an interrupt are kept to one relaxation.
     """
     t_top = -tree.heap[0][0]
-    _, _, regions = heapq.heappop(tree.heap)
-    kids = _children(regions)
+    _, _, regions, scores = heapq.heappop(tree.heap)
+    kids = _children(regions, scores if nodes.rule == "dual" else None)
     if not kids:
-        heapq.heappush(tree.heap, (-t_top, tree.counter, regions))
+        heapq.heappush(tree.heap, (-t_top, tree.counter, regions, scores))
         return False
     for child in kids:
         if (deadline is not None and time.perf_counter() > deadline) or (stop is not None and stop()):
-            heapq.heappush(tree.heap, (-t_top, tree.counter, child))
+            heapq.heappush(tree.heap, (-t_top, tree.counter, child, None))
             tree.counter += 1
             continue
         left = None if deadline is None else deadline - time.perf_counter()
-        t_child = _node_bound(nodes, child, t_top, left)
+        t_child, child_scores = _node_bound(nodes, child, t_top, left)
         tree.nodes += 1
         if t_child is None:
             tree.infeasible += 1
             continue
-        heapq.heappush(tree.heap, (-t_child, tree.counter, child))
+        heapq.heappush(tree.heap, (-t_child, tree.counter, child, child_scores))
         tree.counter += 1
     tree.history.append(-tree.heap[0][0] if tree.heap else t_top)
     return True
@@ -279,22 +308,23 @@ def _split_top(nodes: _Nodes, tree: _Tree, deadline: float | None = None, stop: 
 
 def _node_bound(
     nodes: _Nodes, regions: list[dict[str, _Joint]], t_parent: float, time_limit: float | None = None
-) -> float | None:
-    """The bound (1/s^2) on the piece ``regions``, at most its parent's; None when it certainly holds no layout.
+) -> tuple[float | None, NDArray[np.float64] | None]:
+    """The bound (1/s^2) on the piece ``regions``, at most its parent's, and the legs' dual
+    scores; None when it certainly holds no layout.
 
     A solve stopped at ``time_limit`` (s) keeps the parent's bound, which still holds."""
     n = nodes
     solved = _relax(n.problem, n.space, n.poses, n.scales, n.frame, n.cuts, n.solver, regions, time_limit)
     if solved.status == 2 and solved.message.startswith("infeasible:"):
-        return None  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
+        return None, None  # certified: no layout in this piece (an inaccurate verdict keeps the parent's bound)
     if solved.t is not None and solved.K is not None and solved.status <= 1:
         check = float(np.min(_generalised_min(solved.K, nodes.Nh)))
-        return min(t_parent, _raised(max(solved.t, check), solved.status) / nodes.scales.time**2)
-    return t_parent
+        return min(t_parent, _raised(max(solved.t, check), solved.status) / nodes.scales.time**2), solved.scores
+    return t_parent, None
 
 
 def _branch_result(
-    problem: Problem, name: str, root: RelaxationResult, tree: _Tree, target_gap: float, clock: float
+    problem: Problem, name: str, root: RelaxationResult, tree: _Tree, target_gap: float, clock: float, rule: str
 ) -> RelaxationResult:
     """The root's result with the largest open bound and ``details["branch"]``."""
     assert root.t is not None  # branching starts from a root with a bound only
@@ -311,5 +341,6 @@ def _branch_result(
         "history_t": tree.history,
         "time_s": time.perf_counter() - clock,
         "target_gap": target_gap,
+        "rule": rule,
     }
     return dataclasses.replace(root, t=float(t_bound), bound=_in_units(problem, name, float(t_bound)), details=details)

@@ -652,6 +652,41 @@ class _Solved:
     Y: list[NDArray[np.float64]]
     K: NDArray[np.float64] | None  # (P, 6, 6) scaled relaxed stiffness
     decisive: int
+    scores: NDArray[np.float64] | None = None  # (legs,) what each leg's lifting gains t (:func:`_lifting_scores`)
+    groups: tuple[tuple[int, ...], ...] = ()  # the legs that shared one moment matrix (:func:`leg_groups`)
+
+
+def _region_key(joint: _Joint) -> tuple[Any, ...]:
+    """What the relaxation reads of a joint region: its start point only where it places the
+    joint (fixed) or an angle range (a region all round the axis does not depend on it)."""
+    placed = joint.kind in ("fixed", "box") or joint.arc is not None or joint.sector is not None
+    return (
+        joint.plate,
+        joint.z,
+        joint.kind,
+        joint.r_in,
+        joint.r_out,
+        joint.sector,
+        joint.box,
+        joint.arc,
+        joint.point if placed else None,
+    )
+
+
+def leg_groups(regions: list[dict[str, _Joint]], stiffness: NDArray[np.float64]) -> tuple[tuple[int, ...], ...]:
+    """The legs that the relaxation cannot tell apart: equal stiffness and equal joint regions.
+
+    Any permutation of the legs of one group maps a feasible point of the SDP (one moment
+    matrix per leg) to a feasible point with the same ``t``, since each leg's constraints
+    are the same and ``K_p`` sums the legs. The SDP is convex, so the average over the
+    group's permutations is feasible too, with the same ``K_p``: the legs of a group may
+    share one moment matrix, weighted by their number, without changing the optimum.
+    """
+    groups: dict[tuple[Any, ...], list[int]] = {}
+    for j, plates in enumerate(regions):
+        key = (float(stiffness[j]), *(_region_key(plates[p]) for p in ("base", "platform")))
+        groups.setdefault(key, []).append(j)
+    return tuple(tuple(g) for g in groups.values())
 
 
 def _relax(
@@ -664,45 +699,104 @@ def _relax(
     solver: str,
     regions: list[dict[str, _Joint]] | None = None,
     time_limit: float | None = None,
+    reduce: bool = True,
 ) -> _Solved:
+    """The SDP on ``poses`` (joint ``regions`` per free leg, the design space's by default).
+
+    With ``reduce`` the legs of one :func:`leg_groups` group share a moment matrix (the same
+    optimum, fewer variables); ``Y`` still has one matrix per free leg.
+    """
     cp = _cvxpy()
     symmetric = space.symmetry == "3-fold"
     free = 2 if symmetric else 6
     instances = _instances(poses, space.start.home, symmetric)
     k = np.asarray(problem.legs.stiffness, dtype=float) / scales.stiffness
-    D = scales.D
     P = len(poses)
     m = assemble(space.start, problem.body, Legs(problem.legs.stiffness, np.zeros(6)), poses)
     Nh = scales.inertia_form(m.N)
-    builds = [
-        _build(space, problem, j, instances, frame, cuts, None if regions is None else regions[j]) for j in range(free)
+    joints = regions or [
+        {plate: _joints(space, plate, j, "spacing" in cuts) for plate in ("base", "platform")} for j in range(free)
     ]
+    # with 3-fold symmetry the two free legs carry the six legs' stiffnesses in turn: kept apart
+    groups = leg_groups(joints, k) if reduce and not symmetric else tuple((j,) for j in range(free))
+    builds = [_build(space, problem, g[0], instances, frame, cuts, joints[g[0]]) for g in groups]
     Ys = [cp.Variable((b.n, b.n), PSD=True) for b in builds]
     cons: list[Any] = []
     for Y, b in zip(Ys, builds, strict=True):
         cons += _constraints(Y, b, cuts)
+    maps = _leg_maps(scales, frame, instances, symmetric)
     parts: list[list[Any]] = [[] for _ in range(P)]
-    for j, (Y, _b) in enumerate(zip(Ys, builds, strict=True)):
+    for g, Y in zip(groups, Ys, strict=True):
         for u, inst in enumerate(instances):
             X = Y[1 + 6 * u : 7 + 6 * u, 1 + 6 * u : 7 + 6 * u]
-            for p, turn in inst.uses:
-                leg = 2 * turn + j if symmetric else j
-                Rz = rpy_to_matrix(np.array([0.0, 0.0, 2 * np.pi * turn / 3]))
-                F = D.T @ _line_rotation(Rz) @ frame.Tinv
-                parts[p].append(k[leg] * (F @ X @ F.T))
+            for (p, turn), F in zip(inst.uses, maps[u], strict=True):
+                weight = sum(k[2 * turn + j if symmetric else j] for j in g)
+                parts[p].append(weight * (F @ X @ F.T))
     Kh = [cp.sum(parts[p]) if len(parts[p]) > 1 else parts[p][0] for p in range(P)]
     t = cp.Variable()
     stacked = cp.reshape(cp.hstack([cp.vec(e, order="C") for e in Kh]), (P, 6, 6), order="C")
-    cons.append(stacked - t * Nh >> 0)  # one batched (P, 6, 6) constraint
-    problem_ = cp.Problem(cp.Maximize(t), cons)
+    lmi = stacked - t * Nh >> 0  # one batched (P, 6, 6) constraint
+    problem_ = cp.Problem(cp.Maximize(t), [*cons, lmi])
     status, message = _solve(problem_, solver, time_limit)
     if status >= 2 or t.value is None:
         return _Solved(status, message, None, [], None, 0)
-    Yv = [np.asarray(Y.value) for Y in Ys]
+    shared = [np.asarray(Y.value) for Y in Ys]
+    Yv = [shared[next(i for i, g in enumerate(groups) if j in g)] for j in range(free)]
     Kv = np.array([np.asarray(e.value) for e in Kh])
     Kv = (Kv + np.swapaxes(Kv, 1, 2)) / 2
     mu2 = _generalised_min(Kv, Nh)
-    return _Solved(status, message, float(t.value), Yv, Kv, int(np.argmin(mu2)))
+    scores = _lifting_scores(lmi.dual_value, Nh, Yv, k, instances, maps, symmetric)
+    return _Solved(status, message, float(t.value), Yv, Kv, int(np.argmin(mu2)), scores, groups)
+
+
+def _leg_maps(
+    scales: Scales, frame: _Frame, instances: list[_Instance], symmetric: bool
+) -> list[list[NDArray[np.float64]]]:
+    """Per line and use, the map ``F`` from the working coordinates to the scaled stiffness's
+    coordinates: ``K_p`` gains ``k F X F^T`` from the line's block ``X``."""
+    out = []
+    for inst in instances:
+        row = []
+        for _p, turn in inst.uses:
+            Rz = rpy_to_matrix(np.array([0.0, 0.0, 2 * np.pi * turn / 3]))
+            row.append(scales.D.T @ _line_rotation(Rz) @ frame.Tinv)
+        out.append(row)
+    return out
+
+
+def _lifting_scores(
+    Z: Any,
+    Nh: NDArray[np.float64],
+    Y: list[NDArray[np.float64]],
+    k: NDArray[np.float64],
+    instances: list[_Instance],
+    maps: list[list[NDArray[np.float64]]],
+    symmetric: bool,
+) -> NDArray[np.float64] | None:
+    """What each free leg's lifting is worth to ``t``, to first order; None without duals.
+
+    A real layout has ``X_u = x_u x_u^T`` for each line ``u`` of a leg; the relaxation
+    lets ``X_u - x_u x_u^T >= 0``. With ``Z_p >= 0`` the dual of the LMI at pose ``p``
+    (normalised so that ``sum_p <Z_p, N_p> = 1``, the derivative of the Lagrangian in
+    ``t``), ``sum_p k <Z_p, F (X_u - x_u x_u^T) F^T>`` over the poses the line serves is
+    how much ``t`` would fall, to first order, were the leg's lifting exact: the leg to
+    branch on.
+    """
+    if Z is None:
+        return None
+    Z = np.asarray(Z, dtype=float).reshape(len(Nh), 6, 6)
+    scale = float(np.einsum("pij,pij->", Z, Nh))
+    if not np.isfinite(scale) or scale <= 0:
+        return None
+    Z = Z / scale
+    out = np.zeros(len(Y))
+    for j, Yj in enumerate(Y):
+        for u, inst in enumerate(instances):
+            x = Yj[0, 1 + 6 * u : 7 + 6 * u]
+            cheat = Yj[1 + 6 * u : 7 + 6 * u, 1 + 6 * u : 7 + 6 * u] - np.outer(x, x)
+            for (p, turn), F in zip(inst.uses, maps[u], strict=True):
+                out[j] += k[2 * turn + j if symmetric else j] * float(np.sum(Z[p] * (F @ cheat @ F.T)))
+    return out
 
 
 def _generalised_min(K: NDArray[np.float64], N: NDArray[np.float64]) -> NDArray[np.float64]:
