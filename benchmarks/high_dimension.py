@@ -1,7 +1,7 @@
 """Search in high dimension: the polish's analytic gradient against differences, and the gaps.
 
     python benchmarks/high_dimension.py [--starts N] [--seeds 0 1 2] [--trials 60] [--skip-polish]
-                                        [--bound-study]
+                                        [--bound-study] [--problems disc positioner]
 
 On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported):
 
@@ -63,9 +63,10 @@ def polish_table(starts: int) -> None:
     )
 
 
-def gaps(seeds: list[int], trials: int) -> None:
-    print(f"\n{'problem':<28} {'seed':>4} {'trials':>6} {'best':>10} {'bound':>10} {'gap':>7} {'time s':>7}")
-    cases = [(DISC, trials), (ROOT / "problems" / "precision-positioner-free.toml", None)]
+def gaps(seeds: list[int], trials: int, problems: list[str]) -> None:
+    print(f"\n{'problem':<28} {'seed':>4} {'trials':>6} {'best':>10} {'bound':>10} {'gap':>7} {'time s':>7}  branching")
+    known = {"disc": (DISC, trials), "positioner": (ROOT / "problems" / "precision-positioner-free.toml", None)}
+    cases = [known[name] for name in problems]
     for path, n in cases:
         problem = so.load_problem(path)
         for seed in seeds:
@@ -74,9 +75,11 @@ def gaps(seeds: list[int], trials: int) -> None:
                 r = so.optimize(problem, trials=n, seed=seed, results_dir=tmp)
                 dt = time.perf_counter() - t0
             shown = problem.optimize.trials if n is None else n  # type: ignore[union-attr]
+            branch = (getattr(r, "summary", None) or {}).get("branch") or {}
+            branched = "skipped" if branch.get("skipped") else f"{branch.get('nodes', 0)} solves"
             print(
                 f"{problem.name:<28} {seed:>4} {shown:>6} {r.fun:>10.5g} {r.bound:>10.5g} "
-                f"{100 * r.gap:>6.2f}% {dt:>7.0f}",
+                f"{100 * r.gap:>6.2f}% {dt:>7.0f}  {branched}",
                 flush=True,
             )
 
@@ -127,10 +130,11 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=60)
     parser.add_argument("--skip-polish", action="store_true")
     parser.add_argument("--bound-study", action="store_true")
+    parser.add_argument("--problems", nargs="+", choices=["disc", "positioner"], default=["disc", "positioner"])
     args = parser.parse_args()
     if not args.skip_polish:
         polish_table(args.starts)
-    gaps(args.seeds, args.trials)
+    gaps(args.seeds, args.trials, args.problems)
     if args.bound_study:
         bound_study()
 

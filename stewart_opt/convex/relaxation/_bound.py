@@ -13,6 +13,7 @@ from ...errors import OptionError, StewartOptError
 from ...model import Legs, Poses, assemble, rpy_to_matrix
 from ...problem import DesignObjective, DesignSpace, Problem
 from .._solve import SOLVERS, Scales, _scales, _verdict
+from ._legs import _line_rotation
 from ._lifting import (
     ALL_CUTS,
     GAP_SLACK,
@@ -21,7 +22,6 @@ from ._lifting import (
     _generalised_min,
     _in_units,
     _instances,
-    _line_rotation,
     _objective,
     _per_pose_mu2,
     _raised,

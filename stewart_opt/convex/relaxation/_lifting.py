@@ -33,6 +33,7 @@ from ...model import Legs, Poses, assemble, rpy_to_matrix, skew
 from ...problem import MU_MIN_MEASURES, DesignObjective, DesignSpace, OptimizeSettings, Problem, Region, motion_reason
 from .._solve import Scales, _cvxpy
 from .._solve import _solve as _solve_sdp
+from ._legs import _leg_maps, _lifting_scores, leg_groups
 
 __all__ = [
     "RelaxationResult",
@@ -110,7 +111,10 @@ class RelaxationResult(Result):
         ``Y_j`` over its largest: negative when the solver left it outside the cone),
         ``history_t`` (the bound on ``mu_min^2`` after each added pose), ``cuts``,
         ``times_s``, ``rank_one_ratio`` (second over first eigenvalue of each ``Y_j``:
-        near 0 means the relaxation is tight), ``instances`` (lines per free leg).
+        near 0 means the relaxation is tight), ``instances`` (lines per free leg),
+        ``leg_groups`` (free legs that shared one moment matrix) and ``lifting_scores`` (per
+        free leg, what its lifting is worth to ``t`` by the LMI's dual, scaled units; None
+        without duals).
     """
 
     bound: float | None
@@ -288,13 +292,6 @@ def relaxation_applies(problem: Problem) -> str | None:
 
 
 # ---------------------------------------------------------------------------- geometry
-
-
-def _line_rotation(R: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Lines (moment about the origin; direction) turned by ``R`` about the origin."""
-    S = np.zeros((6, 6))
-    S[:3, :3] = S[3:, 3:] = R
-    return S
 
 
 def _to_frame(p: NDArray[np.float64], R: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -656,39 +653,6 @@ class _Solved:
     groups: tuple[tuple[int, ...], ...] = ()  # the legs that shared one moment matrix (:func:`leg_groups`)
 
 
-def _region_key(joint: _Joint) -> tuple[Any, ...]:
-    """What the relaxation reads of a joint region: its start point only where it places the
-    joint (fixed) or an angle range (a region all round the axis does not depend on it)."""
-    placed = joint.kind in ("fixed", "box") or joint.arc is not None or joint.sector is not None
-    return (
-        joint.plate,
-        joint.z,
-        joint.kind,
-        joint.r_in,
-        joint.r_out,
-        joint.sector,
-        joint.box,
-        joint.arc,
-        joint.point if placed else None,
-    )
-
-
-def leg_groups(regions: list[dict[str, _Joint]], stiffness: NDArray[np.float64]) -> tuple[tuple[int, ...], ...]:
-    """The legs that the relaxation cannot tell apart: equal stiffness and equal joint regions.
-
-    Any permutation of the legs of one group maps a feasible point of the SDP (one moment
-    matrix per leg) to a feasible point with the same ``t``, since each leg's constraints
-    are the same and ``K_p`` sums the legs. The SDP is convex, so the average over the
-    group's permutations is feasible too, with the same ``K_p``: the legs of a group may
-    share one moment matrix, weighted by their number, without changing the optimum.
-    """
-    groups: dict[tuple[Any, ...], list[int]] = {}
-    for j, plates in enumerate(regions):
-        key = (float(stiffness[j]), *(_region_key(plates[p]) for p in ("base", "platform")))
-        groups.setdefault(key, []).append(j)
-    return tuple(tuple(g) for g in groups.values())
-
-
 def _relax(
     problem: Problem,
     space: DesignSpace,
@@ -747,56 +711,6 @@ def _relax(
     mu2 = _generalised_min(Kv, Nh)
     scores = _lifting_scores(lmi.dual_value, Nh, Yv, k, instances, maps, symmetric)
     return _Solved(status, message, float(t.value), Yv, Kv, int(np.argmin(mu2)), scores, groups)
-
-
-def _leg_maps(
-    scales: Scales, frame: _Frame, instances: list[_Instance], symmetric: bool
-) -> list[list[NDArray[np.float64]]]:
-    """Per line and use, the map ``F`` from the working coordinates to the scaled stiffness's
-    coordinates: ``K_p`` gains ``k F X F^T`` from the line's block ``X``."""
-    out = []
-    for inst in instances:
-        row = []
-        for _p, turn in inst.uses:
-            Rz = rpy_to_matrix(np.array([0.0, 0.0, 2 * np.pi * turn / 3]))
-            row.append(scales.D.T @ _line_rotation(Rz) @ frame.Tinv)
-        out.append(row)
-    return out
-
-
-def _lifting_scores(
-    Z: Any,
-    Nh: NDArray[np.float64],
-    Y: list[NDArray[np.float64]],
-    k: NDArray[np.float64],
-    instances: list[_Instance],
-    maps: list[list[NDArray[np.float64]]],
-    symmetric: bool,
-) -> NDArray[np.float64] | None:
-    """What each free leg's lifting is worth to ``t``, to first order; None without duals.
-
-    A real layout has ``X_u = x_u x_u^T`` for each line ``u`` of a leg; the relaxation
-    lets ``X_u - x_u x_u^T >= 0``. With ``Z_p >= 0`` the dual of the LMI at pose ``p``
-    (normalised so that ``sum_p <Z_p, N_p> = 1``, the derivative of the Lagrangian in
-    ``t``), ``sum_p k <Z_p, F (X_u - x_u x_u^T) F^T>`` over the poses the line serves is
-    how much ``t`` would fall, to first order, were the leg's lifting exact: the leg to
-    branch on.
-    """
-    if Z is None:
-        return None
-    Z = np.asarray(Z, dtype=float).reshape(len(Nh), 6, 6)
-    scale = float(np.einsum("pij,pij->", Z, Nh))
-    if not np.isfinite(scale) or scale <= 0:
-        return None
-    Z = Z / scale
-    out = np.zeros(len(Y))
-    for j, Yj in enumerate(Y):
-        for u, inst in enumerate(instances):
-            x = Yj[0, 1 + 6 * u : 7 + 6 * u]
-            cheat = Yj[1 + 6 * u : 7 + 6 * u, 1 + 6 * u : 7 + 6 * u] - np.outer(x, x)
-            for (p, turn), F in zip(inst.uses, maps[u], strict=True):
-                out[j] += k[2 * turn + j if symmetric else j] * float(np.sum(Z[p] * (F @ cheat @ F.T)))
-    return out
 
 
 def _generalised_min(K: NDArray[np.float64], N: NDArray[np.float64]) -> NDArray[np.float64]:
