@@ -2,6 +2,7 @@
 
     python benchmarks/branch_rules.py [--nodes 16] [--skip-reduction]
                                       [--problems disc machine-tool positioner-free]
+                                      [--rules dual longest]
 
 On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported):
 
@@ -66,12 +67,12 @@ def reduction_table() -> None:
     )
 
 
-def rules_table(nodes: int, names: list[str]) -> None:
+def rules_table(nodes: int, names: list[str], rules: list[str]) -> None:
     for name in names:
         problem = so.load_problem(PROBLEMS[name])
         root = so.geometry_bound(problem)
         print(f"\n{problem.name}: root bound {root.bound:.6g}, {nodes} solves per rule")
-        for rule in ("dual", "longest"):
+        for rule in rules:
             t0 = time.perf_counter()
             r = so.convex.branch_and_bound(problem, root=root, max_nodes=nodes, target_gap=0.0, rule=rule)
             info = r.details["branch"]
@@ -87,11 +88,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--nodes", type=int, default=16, help="relaxations solved per rule and problem")
     parser.add_argument("--problems", nargs="+", choices=sorted(PROBLEMS), default=list(PROBLEMS))
+    parser.add_argument("--rules", nargs="+", choices=["dual", "longest"], default=["dual", "longest"])
     parser.add_argument("--skip-reduction", action="store_true", help="only the rules")
     args = parser.parse_args()
     if not args.skip_reduction:
         reduction_table()
-    rules_table(args.nodes, args.problems)
+    rules_table(args.nodes, args.problems, args.rules)
 
 
 if __name__ == "__main__":

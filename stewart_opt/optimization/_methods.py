@@ -67,7 +67,8 @@ ROUNDED = 16
 
 #: Default seconds of branch and bound on the bound, its target gap (on ``mu_min^2``),
 #: and the most free joint coordinates it always splits: beyond, it branches only when a
-#: probe of :data:`BRANCH_PROBE_NODES` solves lowers the bound (on the disc case, with every
+#: probe of :data:`BRANCH_PROBE_NODES` solves lowers the bound (it never starts when the gap
+#: is within :data:`BRANCH_GAP` already; on the disc case, with every
 #: leg alike, a split of one leg's region leaves the other legs' lifting as loose as
 #: before, and the bound does not move).
 BRANCH_TIME = 120.0
@@ -538,9 +539,15 @@ def _tighten(
             target_gap=BRANCH_GAP,
             stop=stop,
         )
+        solves = probe.details.get("branch", {}).get("nodes", 0)
+        if not solves:  # it stops before any solve at the target gap (or when stopped)
+            return None, {
+                "skipped": f"{coordinates} free joint coordinates: the gap is within the target "
+                f"{100 * BRANCH_GAP:g} % already, or the run was stopped"
+            }
         if probe.t is None or relaxed.t is None or not probe.t < relaxed.t * (1 - 1e-9):
             return None, {
-                "skipped": f"{coordinates} free joint coordinates: {probe.details['branch']['nodes']} solves of "
+                "skipped": f"{coordinates} free joint coordinates: {solves} solves of "
                 f"branch and bound left the bound at {relaxed.bound:.6g}, so it does not branch further"
             }
     result = branch_and_bound(
