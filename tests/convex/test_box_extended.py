@@ -246,31 +246,63 @@ def test_where_the_bound_beyond_the_paper_applies():
 # ----------------------------------------------------------------------- quality, over seeds
 
 
+def _feasible_objectives(run_dir: Path) -> list[float]:
+    import csv
+
+    with open(run_dir / "trials.csv") as handle:
+        return [float(r["objective"]) for r in csv.DictReader(handle) if r["feasible"] == "True"]
+
+
+#: Boxes the quality tests' branch and bound may split: a count, not seconds, so that a slower
+#: machine does the same work (the cylinders reach the 1 % target at about 1,900, the isolator's
+#: best design is found near 1,450; measured with progress on a 2-core machine).
+QUALITY_BOXES = 3000
+
+
+def _closed_by_boxes(problem, incumbents: list[float], better) -> list[tuple[float, float, int]]:
+    """For each run's best value, the box branch and bound from it at :data:`QUALITY_BOXES`:
+    ``(bound, best design of the run or the boxes, boxes)``. The same incumbent gives the same
+    search, so each distinct one is solved once."""
+    solved: dict[float, tuple[float, float | None, int]] = {}
+    out = []
+    for value in incumbents:
+        if value not in solved:
+            r = so.convex.box_bound(problem, incumbent=value, time_limit=None, max_boxes=QUALITY_BOXES)
+            solved[value] = (float(r.bound), r.details["boxes"]["best_value"], int(r.details["boxes"]["boxes"]))
+        bound, found, boxes = solved[value]
+        out.append((bound, value if found is None else better(value, found), boxes))
+    return out
+
+
 @pytest.mark.quality
 @pytest.mark.optuna
 def test_the_bound_beyond_the_paper_holds_and_closes_over_seeds(tmp_path):
     """The default path (boxes, search, polish, boxes again) on the oil-column hexapod as bundled (friction,
-    the head's weight, cylinders rated at 16 MPa), seeds 0, 1, 2: no feasible trial of any run beats the
-    run's certified bound, the best design keeps its leg forces within the rating, and the gap on 4/s*^2
-    is within 5 % each time (the boxes close it; the search only supplies the incumbent)."""
-    import csv
-
+    the head's weight, cylinders rated at 16 MPa), seeds 0, 1, 2, without the boxes at the end: no
+    feasible trial of any run beats the run's certified bound, and the best design keeps its leg forces
+    within the rating. Then the path's last stage, the box branch and bound from each run's best, at a
+    fixed count of boxes rather than seconds (the same work on any machine): no trial beats its bound
+    either, and each seed's gap on 4/s*^2 is within 5 %."""
     problem = so.load_problem(CYLINDERS)
     space, settings_ = problem.require_design()
     objective = so.problem.DesignObjective(problem, space, settings_)
-    gaps, forces = [], []
+    runs, forces = [], []
     for seed in (0, 1, 2):
-        result = so.optimize(problem, trials=20, seed=seed, branch_time=30, results_dir=tmp_path)
+        result = so.optimize(problem, trials=20, seed=seed, branch_time=0, results_dir=tmp_path)
         s = result.summary
         assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
-        with open(result.run_dir / "trials.csv") as handle:
-            rows = [r for r in csv.DictReader(handle) if r["feasible"] == "True"]
-        assert rows and max(float(r["objective"]) for r in rows) <= s["bound"] + 1e-9
+        values = _feasible_objectives(result.run_dir)
+        assert values and max(values) <= s["bound"] + 1e-9
         forces.append(objective.evaluate(result.x).violations["leg_force"])
-        gaps.append(s["gap"])
+        runs.append(max(values))
+    closed = _closed_by_boxes(problem, runs, max)
+    for (bound, best, _), value in zip(closed, runs, strict=True):
+        assert value <= bound + 1e-9 and best >= value
+    gaps = [(bound + 4) / (best + 4) - 1 for bound, best, _ in closed]  # on 4/s*^2 = margin + 4
     print(
-        f"\nquality cylinders: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %); best designs' "
-        f"leg forces at {[round(100 * (1 + f), 1) for f in forces]} % of the rating"
+        f"\nquality cylinders: gaps {[round(100 * g, 2) for g in gaps]} % on 4/s*^2 (< 5 %) after "
+        f"{[boxes for _, _, boxes in closed]} boxes; best designs' leg forces at "
+        f"{[round(100 * (1 + f), 1) for f in forces]} % of the rating"
     )
     assert max(forces) < 0 and max(gaps) < 0.05
 
@@ -357,19 +389,26 @@ def test_the_isolation_test_drops_a_box_of_heavy_damping_only():
 @pytest.mark.quality
 @pytest.mark.optuna
 def test_the_peak_transmissibility_bound_holds_and_closes_over_seeds(tmp_path):
-    """The default path on the isolator, seeds 0, 1, 2 (few trials: the boxes' best design is a trial
-    of the run): no trial's peak is below the certified bound, and the gap best / bound - 1 is within 5 %."""
-    import csv
-
+    """The default path on the isolator, seeds 0, 1, 2, without the boxes at the end: no trial's peak is
+    below the run's certified bound. Then the box branch and bound from each run's best at a fixed count
+    of boxes (the black-box search finds few feasible designs here; the boxes' best design is the one
+    that closes the gap, on every seed): no trial is below that bound either, and each seed's gap
+    best / bound - 1 is within 5 %."""
     problem = so.load_problem(ISOLATOR)
-    gaps = []
+    runs = []
     for seed in (0, 1, 2):
-        result = so.optimize(problem, trials=30, seed=seed, branch_time=20, results_dir=tmp_path)
+        result = so.optimize(problem, trials=30, seed=seed, branch_time=0, results_dir=tmp_path)
         s = result.summary
         assert s["method"] == "hybrid" and s["bound"] is not None, s.get("relaxation")
-        with open(result.run_dir / "trials.csv") as handle:
-            rows = [r for r in csv.DictReader(handle) if r["feasible"] == "True"]
-        assert rows and min(float(r["objective"]) for r in rows) >= s["bound"] * (1 - 1e-9)
-        gaps.append(s["gap"])
-    print(f"\nquality isolator peak transmissibility: gaps {[round(100 * g, 2) for g in gaps]} % (< 5 %)")
+        values = _feasible_objectives(result.run_dir)
+        assert values and min(values) >= s["bound"] * (1 - 1e-9)
+        runs.append(min(values))
+    closed = _closed_by_boxes(problem, runs, min)
+    for (bound, best, _), value in zip(closed, runs, strict=True):
+        assert value >= bound * (1 - 1e-9) and best <= value
+    gaps = [best / bound - 1 for bound, best, _ in closed]
+    print(
+        f"\nquality isolator peak transmissibility: gaps {[round(100 * g, 2) for g in gaps]} % (< 5 %) "
+        f"after {[boxes for _, _, boxes in closed]} boxes"
+    )
     assert max(gaps) < 0.05
