@@ -75,6 +75,10 @@ BRANCH_TIME = 120.0
 BRANCH_GAP = 0.03
 BRANCH_MAX_COORDINATES = 8
 BRANCH_PROBE_NODES = 6
+#: The least relative fall of the bound (on ``mu_min^2``) the probe must show: far above the
+#: solver's tolerance, whose noise alone had sent the disc case into 120 s of branching that
+#: left its bound where it was.
+BRANCH_PROBE_DROP = 1e-5
 
 #: Seconds of box branch and bound before the trials where the SDP relaxation does not
 #: apply (family ``semi_regular``): the first bound and the best design, a start point. The
@@ -545,10 +549,11 @@ def _tighten(
                 "skipped": f"{coordinates} free joint coordinates: the gap is within the target "
                 f"{100 * BRANCH_GAP:g} % already, or the run was stopped"
             }
-        if probe.t is None or relaxed.t is None or not probe.t < relaxed.t * (1 - 1e-9):
+        if probe.t is None or relaxed.t is None or not probe.t < relaxed.t * (1 - BRANCH_PROBE_DROP):
             return None, {
-                "skipped": f"{coordinates} free joint coordinates: {solves} solves of "
-                f"branch and bound left the bound at {relaxed.bound:.6g}, so it does not branch further"
+                "skipped": f"{coordinates} free joint coordinates: {solves} solves of branch and bound left "
+                f"the bound at {relaxed.bound:.6g} (within {BRANCH_PROBE_DROP:g} on mu_min^2), so it does not "
+                "branch further"
             }
     result = branch_and_bound(
         problem,

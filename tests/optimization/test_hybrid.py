@@ -117,6 +117,8 @@ def test_cli_method_prints_the_bound_and_gap(tmp_path, capsys):
     assert "certified bound margin" in out and "gap" in out
     summary = json.loads((tmp_path / "relax-disc" / "sdp-auto-seed0" / "summary.json").read_text())
     assert summary["bound"] is not None and summary["gap"] is not None
+    # a 73 % gap, but the probe's solves move the bound by the solver's noise only: no 120 s of branching
+    assert "does not branch further" in summary["branch"]["skipped"] and summary["timings"]["branch_s"] < 60
     assert main(["optimize", str(DISC), "--method", "quick"]) == 2
     assert "--method 'quick' is unknown" in capsys.readouterr().err
 
