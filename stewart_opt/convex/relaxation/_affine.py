@@ -15,13 +15,30 @@ bounds by a relative slack far above it (see ``_box_search.SLACK``).
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ParamSpec, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["Affine", "cos_sin", "cross", "dot"]
+__all__ = ["Affine", "cos_sin", "cross", "dot", "quiet"]
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def quiet(bound: Callable[_P, _R]) -> Callable[_P, _R]:
+    """``bound`` with numpy's floating-point warnings off: a box's unbounded pieces (an infinite
+    radius, a root of a negative enclosure) give no bound, not a warning."""
+
+    @functools.wraps(bound)
+    def quietly(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return bound(*args, **kwargs)
+
+    return quietly
 
 
 @dataclass(frozen=True)

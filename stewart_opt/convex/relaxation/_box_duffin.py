@@ -45,7 +45,7 @@ from ...analysis import damping_scale
 from ...errors import StewartOptError
 from ...model import damping_matrix
 from ...problem import DesignObjective, Problem
-from ._affine import Affine, cross, dot
+from ._affine import Affine, cross, dot, quiet
 from ._boxes import _forms, _legs, _Setting
 
 __all__ = ["DuffinModel", "duffin_model", "duffin_phi", "duffin_centres"]
@@ -319,20 +319,8 @@ def _forces_over(
     return Affine(centre, np.zeros((*t_c.shape, l[0].n)), spread)
 
 
+@quiet
 def duffin_phi(
-    s: _Setting,
-    model: DuffinModel,
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    pose: NDArray[np.int64],
-    x: NDArray[np.float64],
-) -> tuple[Affine, NDArray[np.float64], NDArray[np.bool_]]:
-    """See :func:`_duffin_phi` (the arithmetic of unbounded pieces is quiet: they give no bound)."""
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        return _duffin_phi(s, model, lo, hi, pose, x)
-
-
-def _duffin_phi(
     s: _Setting,
     model: DuffinModel,
     lo: NDArray[np.float64],

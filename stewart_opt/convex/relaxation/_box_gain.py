@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from ...analysis import COARSE_FREQUENCIES, frequency_grid, point_transform, transmissibility
 from ...errors import StewartOptError
 from ...problem import FREQUENCY_POSES, DesignObjective, Problem
-from ._affine import Affine, cross, dot
+from ._affine import Affine, cross, dot, quiet
 from ._boxes import _forms, _legs, _Setting
 
 __all__ = ["GainModel", "gain_model", "gain_low", "gain_reason", "gain_centres"]
@@ -215,6 +215,7 @@ def _apply(
     return legs, out
 
 
+@quiet
 def gain_low(
     s: _Setting,
     m: GainModel,
@@ -232,22 +233,6 @@ def gain_low(
     ``spread`` of it, when given: the bound then holds at every frequency of that interval) of
     every design of each box, from the vectors ``x``, ``v`` ``(B, Q, 6)`` (the gain's coordinates)
     and the centre's phase of ``v^H R' x``."""
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-        return np.asarray(_gain_low(s, m, lo, hi, pose, omega, x, v, phase, spread))
-
-
-def _gain_low(
-    s: _Setting,
-    m: GainModel,
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    pose: NDArray[np.int64],
-    omega: NDArray[np.float64],
-    x: NDArray[np.complex128],
-    v: NDArray[np.complex128],
-    phase: NDArray[np.float64],
-    spread: NDArray[np.float64] | float = 0.0,
-) -> NDArray[np.float64]:
     base, plat, height = _forms(s, lo, hi)
     l, arm = _legs(s, base, plat, height, m.poses[pose])
     q = dot(l, l)
