@@ -15,6 +15,10 @@ On one core (BLAS, OpenMP and numba threads set to 1 before anything is imported
 3. With ``--bound-study``, what tightens the disc case's bound: the relaxation coupled at
    the best design's 1, 2, 4 and 6 lowest poses (rather than the default choice), and 120 s
    of the SDP branch and bound on the joint regions from the default root.
+4. With ``--lagrangian``, the Lagrangian bound (:func:`lagrangian_bound`) from each seed's
+   best design (a run with ``branch_time=0``), at a fixed count of pieces rather than
+   seconds: the root relaxation's bound and gap against the Lagrangian bound's, the value of
+   its mixtures (the best any such split reaches), its pieces, rounds and seconds.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA
 import argparse  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+from functools import partial  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import stewart_opt as so  # noqa: E402
@@ -123,6 +128,38 @@ def bound_study() -> None:
     )
 
 
+def lagrangian_table(seeds: list[int], trials: int, problems: list[str]) -> None:
+    from stewart_opt.convex import lagrangian_bound
+    from stewart_opt.convex.relaxation import bound_mu_min_squared
+
+    print(
+        f"\n{'problem':<26} {'seed':>4} {'best':>9} {'root':>9} {'gap':>6} {'Lagrangian':>10} {'gap':>6} "
+        f"{'mixtures':>9} {'pieces':>8} {'rounds':>6} {'time s':>6}"
+    )
+    known = {"disc": (DISC, trials), "positioner": (ROOT / "problems" / "precision-positioner-free.toml", None)}
+    for name in problems:
+        path, n = known[name]
+        problem = so.load_problem(path)
+        measure = problem.require_design()[1].objective
+
+        t = partial(bound_mu_min_squared, problem, measure)
+        for seed in seeds:
+            with tempfile.TemporaryDirectory() as tmp:
+                r = so.optimize(problem, trials=n, seed=seed, results_dir=tmp, branch_time=0.0)
+            t0 = time.perf_counter()
+            split = lagrangian_bound(problem, incumbent=dict(r.x), max_pieces=3_000_000)
+            dt = time.perf_counter() - t0
+            info = split.details["lagrangian"]
+            mixtures = so.convex.relaxation.objective_bound(problem, measure, info["sdp_t"])
+            root_gap = 100 * (t(r.bound) / t(r.fun) - 1)
+            print(
+                f"{problem.name:<26} {seed:>4} {r.fun:>9.5g} {r.bound:>9.5g} {root_gap:>5.2f}% "
+                f"{split.bound:>10.5g} {100 * (split.t / t(r.fun) - 1):>5.2f}% {mixtures:>9.5g} {info['pieces']:>8} "
+                f"{len(info['rounds']):>6} {dt:>6.0f}",
+                flush=True,
+            )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--starts", type=int, default=4)
@@ -130,8 +167,12 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=60)
     parser.add_argument("--skip-polish", action="store_true")
     parser.add_argument("--bound-study", action="store_true")
+    parser.add_argument("--lagrangian", action="store_true", help="only the Lagrangian bound's table")
     parser.add_argument("--problems", nargs="+", choices=["disc", "positioner"], default=["disc", "positioner"])
     args = parser.parse_args()
+    if args.lagrangian:
+        lagrangian_table(args.seeds, args.trials, args.problems)
+        return
     if not args.skip_polish:
         polish_table(args.starts)
     gaps(args.seeds, args.trials, args.problems)

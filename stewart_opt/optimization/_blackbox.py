@@ -497,7 +497,7 @@ def _tightened(
     """
     tightened = study.user_attrs.get("tightened")
     if plan.tighten is not None and tightened is None and best is not None and not stopped and not multi:
-        bound, info = plan.tighten(float(best.value))
+        bound, info = plan.tighten(float(best.value), dict(best.params))
         tightened = {"bound": bound, **info}
         if stop is not None and stop():
             tightened["interrupted"] = True

@@ -45,6 +45,8 @@ from ..convex.relaxation import (
     extended_gap,
     gap_measured_on,
     geometry_bound,
+    lagrangian_applies,
+    lagrangian_bound,
     relaxation_applies,
     round_relaxation,
 )
@@ -66,19 +68,15 @@ METHODS = ("auto", "blackbox", "sdp", "hybrid", "epsilon")
 ROUNDED = 16
 
 #: Default seconds of branch and bound on the bound, its target gap (on ``mu_min^2``),
-#: and the most free joint coordinates it always splits: beyond, it branches only when a
-#: probe of :data:`BRANCH_PROBE_NODES` solves lowers the bound (it never starts when the gap
-#: is within :data:`BRANCH_GAP` already; on the disc case, with every
-#: leg alike, a split of one leg's region leaves the other legs' lifting as loose as
-#: before, and the bound does not move).
+#: and the most free joint coordinates it splits: beyond, the legs' coordinates do not
+#: share a region the SDP could split usefully (on the disc case, with every leg alike, a
+#: split of one leg's region leaves the other legs' lifting as loose as before), and the
+#: Lagrangian bound (:func:`lagrangian_bound`) takes the same seconds instead, splitting the
+#: layout into its legs. It runs when the gap is above :data:`LAGRANGIAN_GAP`.
 BRANCH_TIME = 120.0
 BRANCH_GAP = 0.03
 BRANCH_MAX_COORDINATES = 8
-BRANCH_PROBE_NODES = 6
-#: The least relative fall of the bound (on ``mu_min^2``) the probe must show: far above the
-#: solver's tolerance, whose noise alone had sent the disc case into 120 s of branching that
-#: left its bound where it was.
-BRANCH_PROBE_DROP = 1e-5
+LAGRANGIAN_GAP = 0.005
 
 #: Seconds of box branch and bound before the trials where the SDP relaxation does not
 #: apply (family ``semi_regular``): the first bound and the best design, a start point. The
@@ -133,9 +131,11 @@ def optimize(
     on_bound : callable, optional
         Called with the relaxation's result once it is solved (the CLI prints it).
     branch_time : float
-        Seconds of branch and bound (:func:`branch_and_bound`) that tighten the bound
-        once the trials are done, when the gap is above 3 % and the design space has
-        at most 8 free joint coordinates; 0 keeps the relaxation's bound.
+        Seconds that tighten the bound once the trials are done: of the SDP branch and
+        bound (:func:`branch_and_bound`) when the gap is above 3 % and the design space
+        has at most 8 free joint coordinates, of the Lagrangian bound
+        (:func:`lagrangian_bound`) beyond 8 when the gap is above 0.5 %; 0 keeps the
+        relaxation's bound.
     on_branch : callable, optional
         ``(nodes, bound)`` after each split of the branch and bound.
 
@@ -299,7 +299,7 @@ def _relaxation_plan(
     method: str,
     relaxed: RelaxationResult,
     elapsed: float,
-    tighten: Callable[[float], tuple[float | None, dict[str, Any]]] | None,
+    tighten: Callable[[float, dict[str, float]], tuple[float | None, dict[str, Any]]] | None,
     boxes: RelaxationResult | None = None,
 ) -> RunPlan:
     """The stages ``sdp`` and ``hybrid`` add to the search: rounded starts, refinement, the bound.
@@ -510,13 +510,16 @@ def _tighten(
     on_branch: Callable[[int, float | None], None] | None,
     stop: Callable[[], bool] | None,
     best: float,
+    values: dict[str, float] | None = None,
     root_bound: float | None = None,
 ) -> tuple[float | None, dict[str, Any]]:
-    """Branch and bound given the best design: the tighter bound and its numbers.
+    """Branch and bound given the best design (its objective ``best``, its parameter ``values``):
+    the tighter bound and its numbers.
 
     Where the box branch and bound applies (at most ``BOX_MAX_COORDINATES`` free joint
-    coordinates, either family) it splits the parameter box; otherwise the SDP branch and
-    bound splits the joint regions from the relaxation's root.
+    coordinates, either family) it splits the parameter box; up to
+    :data:`BRANCH_MAX_COORDINATES` the SDP branch and bound splits the joint regions from the
+    relaxation's root; beyond, the Lagrangian bound splits the layout into its legs.
     """
     space, settings = problem.require_design()
     coordinates = len([p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")])
@@ -532,29 +535,9 @@ def _tighten(
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
             "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
         }
-    clock = time.perf_counter()
     if coordinates > BRANCH_MAX_COORDINATES:
-        probe = branch_and_bound(
-            problem,
-            incumbent=best,
-            root=relaxed,
-            time_limit=branch_time,
-            max_nodes=BRANCH_PROBE_NODES,
-            target_gap=BRANCH_GAP,
-            stop=stop,
-        )
-        solves = probe.details.get("branch", {}).get("nodes", 0)
-        if not solves:  # it stops before any solve at the target gap (or when stopped)
-            return None, {
-                "skipped": f"{coordinates} free joint coordinates: the gap is within the target "
-                f"{100 * BRANCH_GAP:g} % already, or the run was stopped"
-            }
-        if probe.t is None or relaxed.t is None or not probe.t < relaxed.t * (1 - BRANCH_PROBE_DROP):
-            return None, {
-                "skipped": f"{coordinates} free joint coordinates: {solves} solves of branch and bound left "
-                f"the bound at {relaxed.bound:.6g} (within {BRANCH_PROBE_DROP:g} on mu_min^2), so it does not "
-                "branch further"
-            }
+        return _tighten_legs(problem, relaxed, branch_time, stop, best, values)
+    clock = time.perf_counter()
     result = branch_and_bound(
         problem,
         incumbent=best,
@@ -567,6 +550,40 @@ def _tighten(
     )
     info = result.details["branch"]
     return result.bound, {k: info[k] for k in ("nodes", "leaves", "infeasible", "time_s", "root_bound", "target_gap")}
+
+
+def _tighten_legs(
+    problem: Problem,
+    relaxed: RelaxationResult,
+    branch_time: float,
+    stop: Callable[[], bool] | None,
+    best: float,
+    values: dict[str, float] | None,
+) -> tuple[float | None, dict[str, Any]]:
+    """The Lagrangian bound from the best design, where the gap is above :data:`LAGRANGIAN_GAP`;
+    the tighter of it and the root."""
+    measure = problem.require_design()[1].objective
+    root = relaxed.bound
+    assert root is not None  # a successful root (checked by the caller)
+    gap = _gap_on_mu2(problem, measure, float(root), best)
+    if gap <= LAGRANGIAN_GAP or lagrangian_applies(problem) is not None:
+        why = lagrangian_applies(problem) or f"the gap {100 * gap:.3g} % is within {100 * LAGRANGIAN_GAP:g} % already"
+        return None, {"skipped": why}
+    result = lagrangian_bound(problem, incumbent=values, time_limit=branch_time, stop=stop)
+    info = result.details["lagrangian"]
+    bound = result.bound
+    if bound is None or _tighter(problem, measure, float(root), float(bound)):
+        bound = root  # the root relaxation was tighter
+    return bound, {
+        "kind": "lagrangian",
+        "nodes": info["pieces"],
+        "rounds": len(info["rounds"]),
+        "resolved": info["resolved"],
+        "lagrangian_bound": result.bound,
+        "time_s": info["time_s"],
+        "root_bound": root,
+        "target_gap": LAGRANGIAN_GAP,
+    }
 
 
 #: Seconds between two progress reports of the box branch and bound.

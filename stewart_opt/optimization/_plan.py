@@ -45,8 +45,8 @@ class RunPlan:
         How many designs ``refine`` receives: the best, the best of each stage
         (rounding, search), then the next best.
     tighten : callable, optional
-        ``best objective -> (bound, details)``, run once when the trials are done: a
-        tighter certified bound given the best design (branch and bound); stored in the
+        ``(best objective, its parameter values) -> (bound, details)``, run once when the
+        trials are done: a tighter certified bound given the best design; stored in the
         study (``tightened``) and in ``summary.json`` (``bound``, ``branch``).
     bound : float, optional
         A certified bound on the objective over the design space (objective units).
@@ -74,7 +74,7 @@ class RunPlan:
     refine: RefineHook | None = None
     refine_share: float = 0.1
     refine_starts: int = 1
-    tighten: Callable[[float], tuple[float | None, dict[str, Any]]] | None = None
+    tighten: Callable[[float, dict[str, float]], tuple[float | None, dict[str, Any]]] | None = None
     bound: float | None = None
     gap_of: Callable[[float, float], float] | None = None
     details: dict[str, Any] = field(default_factory=dict)

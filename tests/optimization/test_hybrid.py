@@ -24,8 +24,9 @@ def disc_runs(tmp_path_factory):
     side). Its smoothed polish takes most of its minutes: one run serves every test of it."""
     problem = so.load_problem(DISC)
     tmp = tmp_path_factory.mktemp("runs")
-    # 24 trials: up to 16 rounded starts, a few of the search, the refinement's share
-    hybrid = so.optimize(problem, trials=24, results_dir=tmp)
+    # 24 trials: up to 16 rounded starts, a few of the search, the refinement's share; no
+    # Lagrangian bound after them (its 120 s are the quality test's, at a fixed count of pieces)
+    hybrid = so.optimize(problem, trials=24, results_dir=tmp, branch_time=0.0)
     return problem, hybrid, None, tmp
 
 
@@ -56,22 +57,30 @@ def test_hybrid_records_the_bound_and_is_never_above_it(disc_runs):
 
 
 @pytest.mark.quality
-def test_disc_case_bound_is_not_beaten_by_search(disc_runs, tmp_path):
-    """The default search on the disc case, under the relaxation's bound solved apart from the
-    run, for two seeds: the search and its many polished starts land within 3 % of the bound
-    on mu_min^2 for each, and on the same optimum (one machine's rounding no longer decides)."""
+def test_disc_case_is_within_2_percent_of_the_lagrangian_bound(disc_runs, tmp_path):
+    """The default search on the disc case for two seeds, under the root relaxation's bound and
+    the Lagrangian bound from the run's best (at a fixed count of pieces, not seconds, so that
+    the machine's speed does not decide it): every run is below both, on the same optimum, and
+    within 2 % of the Lagrangian bound on mu_min^2 (issue 31's target; 2.05 % against the
+    root's)."""
     problem, result, _, _ = disc_runs
-    r = so.geometry_bound(problem)
-    other = so.optimize(problem, trials=24, seed=1, results_dir=tmp_path)
+    root = so.geometry_bound(problem)
+    other = so.optimize(problem, trials=24, seed=1, results_dir=tmp_path, branch_time=0.0)
+    split = so.convex.lagrangian_bound(problem, incumbent=result.x, max_pieces=3_000_000)
+    assert split.t < root.t
+    gaps = []
     for run in (result, other):
-        assert run.fun is not None and run.fun <= r.bound + 1e-6 * max(abs(r.bound), 1.0)
-        # measured 2.05 % for seeds 0, 1 and 2 at 24 and 60 trials, where one polish from one
-        # start gave 2.1 % on one machine and 7.2 % on another (the polish by differences)
-        assert run.summary["method"] == "hybrid" and run.gap < 0.03
+        assert run.fun is not None and run.summary["method"] == "hybrid"
+        for bound in (root.bound, split.bound):
+            assert run.fun <= bound + 1e-6 * max(abs(bound), 1.0)
+        gaps.append((split.bound + 4) / (run.fun + 4) - 1)  # on mu_min^2 = (margin + 4) / xi^2
+    assert max(gaps) < 0.02
     assert other.fun == pytest.approx(result.fun, rel=2e-3)
+    info = split.details["lagrangian"]
     print(
-        f"\nquality relax-disc: gaps {result.gap:.4f}, {other.gap:.4f} (< 0.03) for seeds 0, 1; "
-        f"{result.fun:.5g}, {other.fun:.5g} against bound {r.bound:.5g}"
+        f"\nquality relax-disc: {result.fun:.5g}, {other.fun:.5g} for seeds 0, 1 against the root's {root.bound:.5g} "
+        f"and the Lagrangian bound {split.bound:.5g} ({info['pieces']} pieces, {len(info['rounds'])} rounds, "
+        f"{info['time_s']:.0f} s): gaps {gaps[0]:.4f}, {gaps[1]:.4f} (< 0.02)"
     )
 
 
@@ -112,13 +121,16 @@ def test_blackbox_runs_report_no_bound(tmp_path):
 
 def test_cli_method_prints_the_bound_and_gap(tmp_path, capsys):
     args = ["optimize", str(DISC), "--method", "sdp", "--trials", "12", "--results", str(tmp_path), "--quiet"]
+    args += ["--branch-time", "10"]
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "certified bound margin" in out and "gap" in out
     summary = json.loads((tmp_path / "relax-disc" / "sdp-auto-seed0" / "summary.json").read_text())
     assert summary["bound"] is not None and summary["gap"] is not None
-    # a 73 % gap, but the probe's solves move the bound by the solver's noise only: no 120 s of branching
-    assert "does not branch further" in summary["branch"]["skipped"] and summary["timings"]["branch_s"] < 60
+    # 24 free joint coordinates: the Lagrangian bound, cut short at 10 s, is still a bound and tighter
+    branch = summary["branch"]
+    assert branch["kind"] == "lagrangian" and branch["time_s"] < 60 and summary["timings"]["branch_s"] < 60
+    assert summary["best"] <= summary["bound"] <= summary["relaxation"]["bound"]
     assert main(["optimize", str(DISC), "--method", "quick"]) == 2
     assert "--method 'quick' is unknown" in capsys.readouterr().err
 
@@ -169,10 +181,10 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     assert r.details["accepted"] >= 1
 
 
-def test_branching_is_skipped_with_a_reason_on_many_free_joints(disc_runs):
+def test_no_branch_time_keeps_the_root_bound(disc_runs):
     _, hybrid, _, _ = disc_runs
     branch = hybrid.summary["branch"]
-    assert "24 free joint coordinates" in branch["skipped"] and branch["bound"] is None
+    assert branch["skipped"] == "branch_time = 0" and branch["bound"] is None
     assert hybrid.summary["bound"] == hybrid.summary["relaxation"]["bound"]
 
 

@@ -20,7 +20,7 @@ def test_sdp_method_is_rounding_and_refinement_only(tmp_path):
     problem = so.load_problem(DISC)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", so.errors.StewartOptWarning)
-        sdp = so.optimize(problem, method="sdp", trials=24, results_dir=tmp_path)
+        sdp = so.optimize(problem, method="sdp", trials=24, results_dir=tmp_path, branch_time=0.0)
     with open(sdp.run_dir / "trials.csv", newline="") as f:
         stages = {row["stage"] for row in csv.DictReader(f)}
     assert stages <= {"rounding", "smooth-refine", "sdp-refine"} and "rounding" in stages

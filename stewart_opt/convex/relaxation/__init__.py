@@ -9,6 +9,7 @@ from ._box_search import box_bound
 from ._boxes import BOX_MAX_COORDINATES, bound_applies, box_bound_applies
 from ._branch import branch_and_bound
 from ._front import OuterFront, front_gaps, outer_front, outer_front_applies
+from ._lagrangian import lagrangian_applies, lagrangian_bound
 from ._lifting import (
     ALL_CUTS,
     RELAXED_MEASURES,
@@ -28,6 +29,8 @@ __all__ = [
     "geometry_bound",
     "round_relaxation",
     "branch_and_bound",
+    "lagrangian_bound",
+    "lagrangian_applies",
     "box_bound",
     "box_bound_applies",
     "bound_applies",

@@ -265,17 +265,23 @@ def _on_circle(radius: Affine, angles: list[Affine]) -> list[Affine]:
     return [_stack(xs), _stack(ys), _stack([z] * len(angles))]
 
 
-def _plate_forms(s: _Setting, plate: str, sym: dict[str, Affine], B: int) -> list[Affine]:
-    """One plate's joints as forms ``(B, 6)``, as :meth:`DesignSpace._plate` builds them."""
+def _plate_forms(
+    s: _Setting, plate: str, sym: dict[str, Affine], B: int, free: tuple[int, ...] | None = None
+) -> list[Affine]:
+    """One plate's joints as forms ``(B, 6)``, as :meth:`DesignSpace._plate` builds them; with
+    ``free``, only those free joints and their turned copies: ``(B, len(free))``, or three
+    times that with 3-fold symmetry (joint ``j``, then its copies ``j + 2``, ``j + 4``)."""
     space, n = s.space, len(s.names)
     region = space.base if plate == "base" else space.platform
+    free = tuple(space._free_joints()) if free is None else free
+    legs = [j + 2 * k for k in range(3 if space.symmetry == "3-fold" else 1) for j in free]
     if region.kind == "fixed":
-        fixed = space._plate(plate, region, {})  # symmetrised as the design space does
-        return [Affine.constant(np.broadcast_to(fixed[:, c], (B, 6)).copy(), n) for c in range(3)]
+        fixed = space._plate(plate, region, {})[legs]  # symmetrised as the design space does
+        return [Affine.constant(np.broadcast_to(fixed[:, c], (B, len(legs))).copy(), n) for c in range(3)]
     r, theta, z = space._start_polar(plate)
     pts0 = space._start_points(plate)
     joints: list[list[Affine]] = []
-    for j in space._free_joints():
+    for j in free:
         if region.kind in ("circle", "annulus"):
             radius = sym[f"{plate}_{j}_radius"] if region.kind == "annulus" else Affine.constant(np.full(B, r[j]), n)
             c, s_ = cos_sin(sym[f"{plate}_{j}_angle_deg"].scale(np.pi / 180.0))
@@ -290,13 +296,9 @@ def _plate_forms(s: _Setting, plate: str, sym: dict[str, Affine], B: int) -> lis
     if space.symmetry == "3-fold":
         for k in (1, 2):
             R = rotation_z(np.deg2rad(120.0 * k))
-            for j in (0, 1):
-                p = joints[j]
+            for p in joints[: len(free)]:
                 joints.append([p[0].scale(R[c, 0]) + p[1].scale(R[c, 1]) + p[2].scale(R[c, 2]) for c in range(3)])
-        order = [0, 1, 2, 3, 4, 5]
-    else:
-        order = list(range(6))
-    return [_stack([joints[i][c] for i in order]) for c in range(3)]
+    return [_stack([joint[c] for joint in joints]) for c in range(3)]
 
 
 # ------------------------------------------------------------------------------ the bounds
@@ -328,10 +330,17 @@ def _legs(
 
 
 def _rayleigh(
-    s: _Setting, base: list[Affine], plat: list[Affine], height: Affine, pose: NDArray[np.int64], u: NDArray[np.float64]
+    s: _Setting,
+    base: list[Affine],
+    plat: list[Affine],
+    height: Affine,
+    pose: NDArray[np.int64],
+    u: NDArray[np.float64],
+    k: NDArray[np.float64] | None = None,
 ) -> Affine:
     """``sum_i k_i (w_i^T u)^2`` over each box, at poses ``(B, Q)`` and twists ``u`` ``(B, Q, 6)``
-    (translation; rotation about the centre of mass, world axes): a form ``(B, Q)``."""
+    (translation; rotation about the centre of mass, world axes): a form ``(B, Q)``. The legs
+    are the forms' last axis, of stiffness ``k`` (default the six legs' ``s.k``)."""
     l, arm = _legs(s, base, plat, height, pose)
     uv, uw = u[..., None, :3], u[..., None, 3:]
     cross = [
@@ -342,7 +351,7 @@ def _rayleigh(
     g = [cross[c] + uv[..., c] for c in range(3)]
     num = dot(l, g)
     q = l[0].square() + l[1].square() + l[2].square()
-    terms = (num.square() * q.reciprocal()).scale(s.k)
+    terms = (num.square() * q.reciprocal()).scale(s.k if k is None else k)
     return terms.sum(axis=-1)
 
 
