@@ -81,7 +81,12 @@ def gaps(seeds: list[int], trials: int, problems: list[str]) -> None:
                 dt = time.perf_counter() - t0
             shown = problem.optimize.trials if n is None else n  # type: ignore[union-attr]
             branch = (getattr(r, "summary", None) or {}).get("branch") or {}
-            branched = "skipped" if branch.get("skipped") else f"{branch.get('nodes', 0)} solves"
+            if branch.get("skipped"):
+                branched = "skipped"
+            elif branch.get("kind") == "lagrangian":
+                branched = f"Lagrangian, {branch['nodes']} pieces" + ("" if branch["resolved"] else " (time limit)")
+            else:
+                branched = f"{branch.get('nodes', 0)} solves"
             print(
                 f"{problem.name:<28} {seed:>4} {shown:>6} {r.fun:>10.5g} {r.bound:>10.5g} "
                 f"{100 * r.gap:>6.2f}% {dt:>7.0f}  {branched}",

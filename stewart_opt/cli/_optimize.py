@@ -184,7 +184,8 @@ def _level_lines(summary: dict[str, Any]) -> list[str]:
 
 
 def _bound_source(summary: dict[str, Any]) -> str:
-    """Where the certified bound came from: the geometry relaxation or the box branch and bound."""
+    """Where the certified bound came from: the geometry relaxation, the box branch and bound or
+    the Lagrangian bound."""
     branch = summary.get("branch") or {}
     boxes = (summary.get("relaxation") or {}).get("solver") == "affine"
     if branch.get("kind") == "boxes":
@@ -195,6 +196,11 @@ def _bound_source(summary: dict[str, Any]) -> str:
     if not branch.get("nodes"):
         return "geometry relaxation"
     nodes, root = branch["nodes"], branch["root_bound"]
+    if branch.get("kind") == "lagrangian":
+        if branch["lagrangian_bound"] != summary.get("bound"):
+            return f"geometry relaxation (the Lagrangian bound, {branch['lagrangian_bound']:.6g}, was not tighter)"
+        cut = "" if branch["resolved"] else ", cut short by the time limit"
+        return f"the Lagrangian bound, leg by leg on {nodes} pieces{cut}, tightening the relaxation's {root:.6g}"
     return f"geometry relaxation, tightened by branch and bound on {nodes} pieces from {root:.6g}"
 
 
@@ -361,8 +367,9 @@ def add_optimize(sub: Any) -> None:
         type=float,
         default=None,
         metavar="SECONDS",
-        help="seconds of branch and bound that tighten the certified bound after the trials (hybrid and sdp; "
-        f"default {BRANCH_TIME:g}, 0 keeps the relaxation's bound)",
+        help="seconds that tighten the certified bound after the trials (hybrid and sdp; default "
+        f"{BRANCH_TIME:g} of branch and bound, and beyond 8 free joint coordinates the Lagrangian bound's own "
+        "budget of pieces; 0 keeps the relaxation's bound)",
     )
     op.add_argument("--timeout", type=float, help="stop starting trials after this many seconds")
     op.add_argument(

@@ -104,7 +104,7 @@ def optimize(
     progress: Callable[[int, int, float | None], None] | None = None,
     stop: Callable[[], bool] | None = None,
     on_bound: Callable[[Any], None] | None = None,
-    branch_time: float = BRANCH_TIME,
+    branch_time: float | None = None,
     on_branch: Callable[[int, float | None], None] | None = None,
 ) -> OptimizeResult:
     """Optimise a problem's design space; resume the run if it exists.
@@ -130,12 +130,14 @@ def optimize(
         reported (``branch["interrupted"]``) but not kept, so a resumed run branches again.
     on_bound : callable, optional
         Called with the relaxation's result once it is solved (the CLI prints it).
-    branch_time : float
-        Seconds that tighten the bound once the trials are done: of the SDP branch and
-        bound (:func:`branch_and_bound`) when the gap is above 3 % and the design space
-        has at most 8 free joint coordinates, of the Lagrangian bound
+    branch_time : float, optional
+        Seconds that tighten the bound once the trials are done: of the box or SDP branch
+        and bound (:func:`branch_and_bound`; the SDP's when the gap is above 3 % and the
+        design space has at most 8 free joint coordinates), of the Lagrangian bound
         (:func:`lagrangian_bound`) beyond 8 when the gap is above 0.5 %; 0 keeps the
-        relaxation's bound.
+        relaxation's bound. By default :data:`BRANCH_TIME` (120 s) of branch and bound, and
+        the Lagrangian bound's own budget of pieces with no time limit (so that what it
+        certifies does not depend on the machine's speed: about 2 minutes on the disc case).
     on_branch : callable, optional
         ``(nodes, bound)`` after each split of the branch and bound.
 
@@ -164,9 +166,10 @@ def optimize(
     check_damping(problem, space, settings)  # before the bounds, which divide by the legs' xi
     method = _front_method(problem, method, sampler)
     if method == "epsilon":
-        from ._epsilon_run import epsilon_front
+        from ._epsilon_run import LEVEL_BRANCH_TIME, epsilon_front
 
-        return epsilon_front(problem, common, on_bound=on_bound, branch_time=branch_time, on_branch=on_branch)
+        level = LEVEL_BRANCH_TIME if branch_time is None else branch_time
+        return epsilon_front(problem, common, on_bound=on_bound, branch_time=level, on_branch=on_branch)
     return run_method(problem, method, common, on_bound, branch_time, on_branch)
 
 
@@ -175,7 +178,7 @@ def run_method(
     method: str,
     common: dict[str, Any],
     on_bound: Callable[[Any], None] | None = None,
-    branch_time: float = BRANCH_TIME,
+    branch_time: float | None = None,
     on_branch: Callable[[int, float | None], None] | None = None,
     *,
     warm: tuple[dict[str, float], ...] = (),
@@ -249,7 +252,7 @@ def _bounded_run(
     storage: str | None,
     on_bound: Callable[[Any], None] | None,
     stop: Callable[[], bool] | None,
-    branch_time: float,
+    branch_time: float | None,
     on_branch: Callable[[int, float | None], None] | None,
     common: dict[str, Any],
     warm: tuple[dict[str, float], ...] = (),
@@ -283,9 +286,11 @@ def _bounded_run(
     return blackbox_search(problem, plan=plan, mirror=mirror, **common)
 
 
-def _check_options(method: str, branch_time: float) -> None:
-    """The method is known and the branching time finite and at least 0."""
-    if isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time <= 86400:
+def _check_options(method: str, branch_time: float | None) -> None:
+    """The method is known and the branching time None (the default) or finite and at least 0."""
+    if branch_time is not None and (
+        isinstance(branch_time, bool) or not isinstance(branch_time, int | float) or not 0 <= branch_time <= 86400
+    ):
         raise OptionError(
             f"branch_time = {plain(branch_time)}: give a number of seconds from 0 (keep the relaxation's bound) to "
             "86400 (a day)"
@@ -506,7 +511,7 @@ def _gap_on_mu2(problem: Problem, measure: str, bound: float, best: float) -> fl
 def _tighten(
     problem: Problem,
     relaxed: RelaxationResult,
-    branch_time: float,
+    branch_time: float | None,
     on_branch: Callable[[int, float | None], None] | None,
     stop: Callable[[], bool] | None,
     best: float,
@@ -525,24 +530,25 @@ def _tighten(
     coordinates = len([p for p in space.parameters if p.name != "xi" and not p.name.startswith("stiffness")])
     # the boxes beyond the paper's model may need more than the root's seconds to bound every box
     beyond = relaxed.solver == "affine" and convex_reason(problem.extensions) is not None
-    if branch_time <= 0 or not (relaxed.success or beyond):
-        return None, {"skipped": "branch_time = 0" if branch_time <= 0 else "no bound to tighten"}
+    off = branch_time is not None and branch_time <= 0
+    if off or not (relaxed.success or beyond):
+        return None, {"skipped": "branch_time = 0" if off else "no bound to tighten"}
+    seconds = BRANCH_TIME if branch_time is None else branch_time
     if box_bound_applies(problem) is None:
         root = relaxed.bound if root_bound is None else root_bound
-        return _tighten_boxes(problem, root, branch_time, on_branch, stop, best)
+        return _tighten_boxes(problem, root, seconds, on_branch, stop, best)
     if settings.objective not in MU_MIN_MEASURES:
         return None, {
             "skipped": f"{settings.objective} is bounded through mu_min, loosely (the other modes decay more "
             "slowly than the lowest one's bound says): branching on mu_min^2 would not close that gap"
         }
     if coordinates > BRANCH_MAX_COORDINATES:
-        return _tighten_legs(problem, relaxed, branch_time, stop, best, values)
-    clock = time.perf_counter()
+        return _tighten_legs(problem, relaxed, branch_time, on_branch, stop, best, values)
     result = branch_and_bound(
         problem,
         incumbent=best,
         root=relaxed,
-        time_limit=max(branch_time - (time.perf_counter() - clock), 0.0),
+        time_limit=seconds,
         max_nodes=1000,
         target_gap=BRANCH_GAP,
         progress=on_branch,
@@ -555,7 +561,8 @@ def _tighten(
 def _tighten_legs(
     problem: Problem,
     relaxed: RelaxationResult,
-    branch_time: float,
+    branch_time: float | None,
+    on_branch: Callable[[int, float | None], None] | None,
     stop: Callable[[], bool] | None,
     best: float,
     values: dict[str, float] | None,
@@ -569,7 +576,7 @@ def _tighten_legs(
     if gap <= LAGRANGIAN_GAP or lagrangian_applies(problem) is not None:
         why = lagrangian_applies(problem) or f"the gap {100 * gap:.3g} % is within {100 * LAGRANGIAN_GAP:g} % already"
         return None, {"skipped": why}
-    result = lagrangian_bound(problem, incumbent=values, time_limit=branch_time, stop=stop)
+    result = lagrangian_bound(problem, incumbent=values, time_limit=branch_time, stop=stop, progress=on_branch)
     info = result.details["lagrangian"]
     bound = result.bound
     if bound is None or _tighter(problem, measure, float(root), float(bound)):

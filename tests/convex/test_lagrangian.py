@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import stewart_opt as so
+from stewart_opt.analysis import natural_frequencies
 from stewart_opt.convex import lagrangian_applies, lagrangian_bound
 from stewart_opt.convex.relaxation import _lagrangian as lg
 from stewart_opt.convex.relaxation._lifting import at_stiffest
 from stewart_opt.errors import OptionError
-from stewart_opt.analysis import natural_frequencies
 from stewart_opt.model import assemble
 from stewart_opt.problem import DesignObjective
 
@@ -61,10 +61,10 @@ def test_the_lowest_modes_weights_give_mu_min_squared_exactly(path):
         mu2 = natural_frequencies(*_kn(problem, design, poses)) ** 2
         for p in (0, 7, len(poses) - 1):
             x = _leg_values(s, legs, values)
-            G = np.concatenate([lg._lines(s, leg, xi, np.array([p]))[0, 0] for leg, xi in zip(legs, x)])
+            G = np.concatenate([lg._lines(s, leg, xi, np.array([p]))[0, 0] for leg, xi in zip(legs, x, strict=True)])
             lam, V = np.linalg.eigh(G.T @ G)
             w = lg._weights(s, np.array([p]), [np.outer(V[:, 0], V[:, 0])])
-            total = sum(lg._phi_points(s, leg, xi, w)[0] for leg, xi in zip(legs, x))
+            total = sum(lg._phi_points(s, leg, xi, w)[0] for leg, xi in zip(legs, x, strict=True))
             np.testing.assert_allclose(total, mu2[p, 0], rtol=1e-9)
             np.testing.assert_allclose(lam[0], mu2[p, 0], rtol=1e-9)
 
@@ -86,7 +86,9 @@ def test_any_weights_bound_the_worst_pose_of_every_layout(positioner, seed, pose
     for values in _random_layouts(objective, 5, seed):
         design = objective.space.build(values)
         mu2 = natural_frequencies(*_kn(at_stiffest(problem), design, objective.poses(design)))[chosen, 0] ** 2
-        total = sum(lg._phi_points(s, leg, xi, w)[0] for leg, xi in zip(legs, _leg_values(s, legs, values)))
+        total = sum(
+            lg._phi_points(s, leg, xi, w)[0] for leg, xi in zip(legs, _leg_values(s, legs, values), strict=True)
+        )
         assert mu2.min() <= total * (1 + 1e-12)
 
 
@@ -191,3 +193,15 @@ def test_the_optimiser_tightens_many_coordinates_by_the_lagrangian_bound(tmp_pat
     assert reopened.attrs["tightened"]["kind"] == "lagrangian"
     assert reopened.attrs["tightened"]["bound"] == s["bound"]
     print(f"\npositioner, 20 trials: best {s['best']:.5g} Hz, root {branch['root_bound']:.5g}, bound {s['bound']:.5g}")
+
+
+def test_weights_that_no_solver_chose_still_bound(positioner, positioner_bound, monkeypatch):
+    """Where the mixture SDP fails, equal weights on one pose are kept: a looser bound, still one."""
+    problem, objective, _, _ = positioner
+    monkeypatch.setattr(lg, "_mixture_sdp", lambda *args, **kwargs: None)
+    loose = lagrangian_bound(problem, max_pieces=20_000)
+    _, best = positioner_bound
+    assert loose.details["lagrangian"]["sdp_t"] is None and len(loose.details["lagrangian"]["rounds"]) == 1
+    design = objective.space.build(best)
+    mu2 = natural_frequencies(*_kn(at_stiffest(problem), design, objective.poses(design)))[:, 0] ** 2
+    assert loose.t >= mu2[loose.details["lagrangian"]["poses"][0]]

@@ -125,6 +125,7 @@ def test_cli_method_prints_the_bound_and_gap(tmp_path, capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "certified bound margin" in out and "gap" in out
+    assert "the Lagrangian bound, leg by leg" in out or "the Lagrangian bound, " in out and "was not tighter" in out
     summary = json.loads((tmp_path / "relax-disc" / "sdp-auto-seed0" / "summary.json").read_text())
     assert summary["bound"] is not None and summary["gap"] is not None
     # 24 free joint coordinates: the Lagrangian bound, cut short at 10 s, is still a bound and tighter
@@ -181,7 +182,7 @@ def test_sdp_steps_slide_along_an_active_stroke_limit():
     assert r.details["accepted"] >= 1
 
 
-def test_no_branch_time_keeps_the_root_bound(disc_runs):
+def test_a_branch_time_of_zero_keeps_the_root_bound(disc_runs):
     _, hybrid, _, _ = disc_runs
     branch = hybrid.summary["branch"]
     assert branch["skipped"] == "branch_time = 0" and branch["bound"] is None

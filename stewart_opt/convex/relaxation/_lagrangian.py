@@ -28,6 +28,7 @@ import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -55,7 +56,7 @@ PRICE_KEEP = 6
 #: A leg's maximum is resolved when no piece can exceed the best line found by this much
 #: (relative); the cap on the pieces per leg and per maximisation.
 TOLERANCE = 2e-3
-MAX_PIECES = 400_000
+MAX_PIECES = 3_000_000
 BATCH = 16384
 #: Directions of the weights below this share of the largest are dropped.
 WEIGHT_CUT = 1e-6
@@ -238,11 +239,18 @@ class _Maximum:
 
 
 def _maximise(
-    s: _Setting, leg: _Leg, w: _Weights, tolerance: float, max_pieces: int, over: Callable[[], bool] | None = None
+    s: _Setting,
+    leg: _Leg,
+    w: _Weights,
+    tolerance: float,
+    max_pieces: int,
+    over: Callable[[], bool] | None = None,
+    report: Callable[[int, float], None] | None = None,
 ) -> _Maximum:
     """Best-first branch and bound on ``phi`` over the leg's coordinates: every piece is
     resolved (its enclosure within ``tolerance`` of the best line found), dropped by the
-    stroke, or left open at the piece limit or when ``over()``, whose enclosure then counts."""
+    stroke, or left open at the piece limit or when ``over()``, whose enclosure then counts.
+    ``report(pieces, bound)`` after each batch."""
     width = np.maximum(leg.high - leg.low, 1e-300)
     lo, hi = leg.low[None].copy(), leg.high[None].copy()
     pending = np.full(1, np.inf)  # each open piece's bound: its parent's enclosure
@@ -252,6 +260,8 @@ def _maximise(
         if float(pending.max()) <= target:
             settled = max(settled, float(pending.max()))
             break
+        if report is not None and pieces:
+            report(pieces, max(settled, float(pending.max()), best))
         if pieces >= max_pieces or (over is not None and pieces and over()):
             return _Maximum(max(settled, float(pending.max()), best), best, best_x, pieces, False)
         take = np.argsort(-pending, kind="stable")[:BATCH]
@@ -311,9 +321,9 @@ def _mixture_sdp(
     samples: dict[int, NDArray[np.float64]],
     poses: NDArray[np.int64],
     scale: float,
-) -> tuple[float, list[NDArray[np.float64]]]:
+) -> tuple[float, list[NDArray[np.float64]]] | None:
     """``max t`` over mixtures of each leg's sampled lines with ``A_p >= t I`` at each pose (alike
-    legs share one mixture): ``t`` (1/s^2) and the duals ``Z_p``."""
+    legs share one mixture): ``t`` (1/s^2) and the duals ``Z_p``; None if the solver fails."""
     import cvxpy as cp
 
     from ._lifting import _solve
@@ -332,8 +342,8 @@ def _mixture_sdp(
     lmis = [0.5 * (Ac + Ac.T) - t * np.eye(6) >> 0 for Ac in A]
     prob = cp.Problem(cp.Maximize(t), cons + lmis)
     _solve(prob, "CLARABEL")
-    if t.value is None:
-        raise OptionError(f"the mixture SDP did not solve: {prob.status}")
+    if t.value is None or any(c.dual_value is None for c in lmis):
+        return None
     return float(t.value) * scale, [np.asarray(c.dual_value, dtype=float) for c in lmis]
 
 
@@ -387,6 +397,7 @@ def lagrangian_bound(
     max_pieces: int = MAX_PIECES,
     time_limit: float | None = None,
     stop: Callable[[], bool] | None = None,
+    progress: Callable[[int, float | None], None] | None = None,
     seed: int = 0,
 ) -> RelaxationResult:
     """An upper bound on the worst ``mu_min^2`` of every layout, by splitting it into its legs.
@@ -418,6 +429,9 @@ def lagrangian_bound(
         open pieces then count (the bound stays valid, only looser).
     stop : callable, optional
         Polled between rounds and batches; True stops as the time limit does.
+    progress : callable, optional
+        ``(pieces, bound)`` every 2 s of the branch and bound: the bound so far in the
+        objective's unit (None until every distinct leg has started).
     seed : int
 
     Returns
@@ -444,6 +458,7 @@ def lagrangian_bound(
 
     problem = at_stiffest(problem)
     space, settings = problem.require_design()
+    name = settings.objective
     objective = DesignObjective(problem, space, settings)
     s = _setting(problem, checked=False)
     legs = _free_legs(s)
@@ -452,9 +467,23 @@ def lagrangian_bound(
     chosen = _chosen_poses(objective, designs, poses)
     pool = _first_samples(s, legs, alike, designs, samples, seed)
     w, history = _column_generation(s, legs, alike, pool, chosen, rounds, over, seed)
-    maxima = {n: _maximise(s, legs[n], w, tolerance, max_pieces, over) for n in pool}
+    maxima = _maxima(s, legs, alike, w, tolerance, max_pieces, over, progress, partial(_in_units, problem, name))
+    return _result(problem, name, s, chosen, alike, maxima, history, time.perf_counter() - clock)
+
+
+def _result(
+    problem: Any,
+    name: str,
+    s: _Setting,
+    chosen: NDArray[np.int64],
+    alike: list[int],
+    maxima: dict[int, _Maximum],
+    history: list[dict[str, float]],
+    seconds: float,
+) -> RelaxationResult:
+    """:func:`lagrangian_bound`'s answer: the legs' maxima summed (every leg, alike ones each
+    counted) and raised by :data:`SLACK`."""
     t = sum(maxima[f].upper for f in alike) * (1.0 + SLACK)
-    name = settings.objective
     resolved = all(m.resolved for m in maxima.values())
     return RelaxationResult(
         bound=_in_units(problem, name, t),
@@ -475,15 +504,52 @@ def lagrangian_bound(
         details={
             "lagrangian": {
                 "rounds": history,
-                "sdp_t": history[-1]["sdp_t"],
+                "sdp_t": next((h["sdp_t"] for h in reversed(history) if np.isfinite(h["sdp_t"])), None),
                 "pieces": int(sum(m.pieces for m in maxima.values())),
                 "resolved": resolved,
                 "poses": [int(p) for p in chosen],
                 "alike": alike,
-                "time_s": time.perf_counter() - clock,
+                "time_s": seconds,
             }
         },
     )
+
+
+#: Seconds between two progress reports.
+PROGRESS_EVERY = 2.0
+
+
+def _maxima(
+    s: _Setting,
+    legs: list[_Leg],
+    alike: list[int],
+    w: _Weights,
+    tolerance: float,
+    max_pieces: int,
+    over: Callable[[], bool],
+    progress: Callable[[int, float | None], None] | None,
+    outer: Callable[[float], float | None],
+) -> dict[int, _Maximum]:
+    """Each distinct leg's certified maximum, in turn; ``progress(pieces, bound)`` every
+    :data:`PROGRESS_EVERY` seconds with the bound so far (objective units; None while a leg
+    has not started)."""
+    done: dict[int, _Maximum] = {}
+    shown = [time.perf_counter()]
+    total = [0]
+
+    def report(pieces: int, upper: float) -> None:
+        now = time.perf_counter()
+        if progress is None or now - shown[0] < PROGRESS_EVERY:
+            return
+        shown[0] = now
+        known = {**{n: m.upper for n, m in done.items()}, current: upper}
+        whole = None if len(known) < len(set(alike)) else sum(known[f] for f in alike) * (1.0 + SLACK)
+        progress(total[0] + pieces, None if whole is None else outer(whole))
+
+    for current in sorted(set(alike)):
+        done[current] = _maximise(s, legs[current], w, tolerance, max_pieces, over, report)
+        total[0] += done[current].pieces
+    return done
 
 
 def _check(*, tolerance: float, time: float | None, **counts: int) -> None:
@@ -524,7 +590,8 @@ def _first_samples(
         u = qmc.Sobol(len(leg.axes), seed=seed + n).random(samples)
         own = [[d[s.names[m]] for m in legs[i].axes] for d in designs for i, f in enumerate(alike) if f == n]
         x = np.concatenate([np.array(own), leg.low + u * (leg.high - leg.low)])
-        pool[n] = x[_stroke_ok(s, leg, x)]
+        ok = _stroke_ok(s, leg, x)
+        pool[n] = x[ok] if ok.any() else x  # lines beyond the stroke only loosen the weights
     return pool
 
 
@@ -544,8 +611,13 @@ def _column_generation(
     # the SDP's unit: a leg's mean k w^T N^-1 w over its first lines, about one eigenvalue of A
     scale = float(np.mean([np.sum(_lines(s, legs[n], x[:8], chosen[:1]) ** 2) / len(x[:8]) for n, x in pool.items()]))
     history: list[dict[str, float]] = []
+    w = _weights(s, chosen[:1], [np.eye(6)])  # equal weights on one pose: valid, if loose
     for _ in range(rounds):
-        sdp_t, Z = _mixture_sdp(s, legs, alike, pool, chosen, scale)
+        solved = _mixture_sdp(s, legs, alike, pool, chosen, scale)
+        if solved is None:  # keep the last weights (any weights give a bound)
+            history.append({"sdp_t": float("nan"), "priced_t": float("nan")})
+            break
+        sdp_t, Z = solved
         w = _weights(s, chosen, Z)
         priced = {n: _price(s, legs[n], w, rng, PRICE_POINTS, PRICE_KEEP) for n in pool}
         estimate = sum(float(_phi_points(s, legs[n], x, w).max()) * alike.count(n) for n, x in priced.items() if len(x))
