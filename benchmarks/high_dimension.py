@@ -84,7 +84,7 @@ def gaps(seeds: list[int], trials: int, problems: list[str]) -> None:
             if branch.get("skipped"):
                 branched = "skipped"
             elif branch.get("kind") == "lagrangian":
-                branched = f"Lagrangian, {branch['nodes']} pieces" + ("" if branch["resolved"] else " (time limit)")
+                branched = f"Lagrangian, {branch['nodes']} pieces" + ("" if branch["resolved"] else ", open ones counted")
             else:
                 branched = f"{branch.get('nodes', 0)} solves"
             print(
