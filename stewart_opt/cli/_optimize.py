@@ -197,8 +197,10 @@ def _bound_source(summary: dict[str, Any]) -> str:
         return "geometry relaxation"
     nodes, root = branch["nodes"], branch["root_bound"]
     if branch.get("kind") == "lagrangian":
+        if branch["lagrangian_bound"] is None:
+            return "geometry relaxation; the Lagrangian bound was stopped before it had one"
         if branch["lagrangian_bound"] != summary.get("bound"):
-            return f"geometry relaxation (the Lagrangian bound, {branch['lagrangian_bound']:.6g}, was not tighter)"
+            return f"geometry relaxation; the Lagrangian bound, {branch['lagrangian_bound']:.6g}, was not tighter"
         cut = "" if branch["resolved"] else ", cut short by the time limit"
         return f"the Lagrangian bound, leg by leg on {nodes} pieces{cut}, tightening the relaxation's {root:.6g}"
     return f"geometry relaxation, tightened by branch and bound on {nodes} pieces from {root:.6g}"

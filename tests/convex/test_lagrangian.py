@@ -167,8 +167,11 @@ def test_a_time_limit_of_zero_still_gives_a_valid_bound(positioner, positioner_b
     _, best = positioner_bound
     design = objective.space.build(best)
     mu2 = natural_frequencies(*_kn(at_stiffest(problem), design, objective.poses(design)))[:, 0] ** 2
-    assert quick.t >= mu2[quick.details["lagrangian"]["poses"]].min()
     assert len(quick.details["lagrangian"]["rounds"]) == 1
+    if quick.t is None:  # stopped before every piece had an enclosure: no bound, said so
+        assert not quick.success and quick.bound is None and "no bound" in quick.message
+    else:
+        assert quick.success and quick.t >= mu2[quick.details["lagrangian"]["poses"]].min()
 
 
 def test_alike_legs_share_one_maximum():

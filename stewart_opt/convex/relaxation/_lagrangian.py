@@ -483,19 +483,22 @@ def _result(
 ) -> RelaxationResult:
     """:func:`lagrangian_bound`'s answer: the legs' maxima summed (every leg, alike ones each
     counted) and raised by :data:`SLACK`."""
-    t = sum(maxima[f].upper for f in alike) * (1.0 + SLACK)
+    total = float(sum(maxima[f].upper for f in alike)) * (1.0 + SLACK)
+    t = total if np.isfinite(total) else None
     resolved = all(m.resolved for m in maxima.values())
+    message = f"Lagrangian bound over {len(chosen)} poses after {len(history)} rounds; each leg's maximum " + (
+        "resolved" if resolved else "cut short (its open pieces count)"
+    )
+    if t is None:  # stopped before every piece had an enclosure: no bound yet
+        message = "the Lagrangian bound was stopped before every piece of a leg had an enclosure: no bound"
     return RelaxationResult(
         bound=_in_units(problem, name, t),
         t=t,
         bare=None,
         bare_t=None,
-        success=True,
-        status=0,
-        message=(
-            f"Lagrangian bound over {len(chosen)} poses after {len(history)} rounds; each leg's maximum "
-            + ("resolved" if resolved else "cut short (its open pieces count)")
-        ),
+        success=t is not None,
+        status=0 if t is not None else 1,
+        message=message,
         solver="lagrangian",
         objective=name,
         W=None,
