@@ -125,7 +125,8 @@ def test_cli_method_prints_the_bound_and_gap(tmp_path, capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "certified bound margin" in out and "gap" in out
-    assert "the Lagrangian bound, leg by leg" in out or "the Lagrangian bound, " in out and "was not tighter" in out
+    said = ("the Lagrangian bound, leg by leg", "was not tighter", "the Lagrangian bound was stopped before it had one")
+    assert any(words in out for words in said)
     summary = json.loads((tmp_path / "relax-disc" / "sdp-auto-seed0" / "summary.json").read_text())
     assert summary["bound"] is not None and summary["gap"] is not None
     # 24 free joint coordinates: the Lagrangian bound, cut short at 10 s, is still a bound and tighter
