@@ -84,7 +84,8 @@ def gaps(seeds: list[int], trials: int, problems: list[str]) -> None:
             if branch.get("skipped"):
                 branched = "skipped"
             elif branch.get("kind") == "lagrangian":
-                branched = f"Lagrangian, {branch['nodes']} pieces" + ("" if branch["resolved"] else ", open ones counted")
+                rest = "" if branch["resolved"] else ", open ones counted"
+                branched = f"Lagrangian, {branch['nodes']} pieces{rest}"
             else:
                 branched = f"{branch.get('nodes', 0)} solves"
             print(
