@@ -573,8 +573,10 @@ def _tighten_legs(
     root = relaxed.bound
     assert root is not None  # a successful root (checked by the caller)
     gap = _gap_on_mu2(problem, measure, float(root), best)
-    if gap <= LAGRANGIAN_GAP or lagrangian_applies(problem) is not None:
-        why = lagrangian_applies(problem) or f"the gap {100 * gap:.3g} % is within {100 * LAGRANGIAN_GAP:g} % already"
+    why = lagrangian_applies(problem)
+    if why is None and gap <= LAGRANGIAN_GAP:
+        why = f"the gap {100 * gap:.3g} % is within {100 * LAGRANGIAN_GAP:g} % already"
+    if why is not None:
         return None, {"skipped": why}
     result = lagrangian_bound(problem, incumbent=values, time_limit=branch_time, stop=stop, progress=on_branch)
     info = result.details["lagrangian"]

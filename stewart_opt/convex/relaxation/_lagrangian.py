@@ -70,7 +70,7 @@ def lagrangian_applies(problem: Any) -> str | None:
     reason = relaxation_applies(problem)
     if reason is not None:
         return reason
-    space, settings = problem.require_design()
+    settings = problem.require_design()[1]
     if settings.objective not in MU_MIN_MEASURES:
         return f"objective {settings.objective!r} is not monotone in mu_min ({', '.join(MU_MIN_MEASURES)} are)"
     return None
